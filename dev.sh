@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# One entry point for a fresh machine (Python >= 3.11):
+#   ./dev.sh run   -> create .venv, install the package, run the main job
+#   ./dev.sh test  -> create .venv, install the package, run the whole test suite
+set -euo pipefail
+cd "$(dirname "$0")"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+    "$PY" -m venv .venv
+fi
+.venv/bin/pip install -q -e '.[ros,test]'
+case "${1:-}" in
+    run) shift; exec .venv/bin/compressor-vib harmonics "$@" ;;
+    test) shift; exec .venv/bin/python -m pytest -q "$@" ;;
+    *) echo "usage: ./dev.sh run|test [args...]" >&2; exit 2 ;;
+esac

@@ -1,0 +1,37 @@
+"""ament_python package setup for compressor_vib_ros (also pip-installable)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'compressor_vib_ros'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+    ],
+    package_data={PACKAGE: ['data/*.yaml']},
+    include_package_data=True,
+    python_requires='>=3.11',
+    # numba: the fixed-step integrator kernel must run >= 200x real time
+    # (issue 2); a compiled loop is the only way to reach that in Python.
+    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59'],
+    extras_require={
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.1'],
+        'test': ['pytest>=7'],
+    },
+    zip_safe=True,
+    maintainer='compressor_vib_ros maintainers',
+    maintainer_email='compressor-vib@example.com',
+    description='Virtual hermetic compressor vibration model and ROS 2 node.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'compressor-vib = compressor_vib_ros.cli:main',
+        ],
+    },
+)
