@@ -13,9 +13,8 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
     ],
-    package_data={PACKAGE: ['data/*.yaml']},
-    include_package_data=True,
     python_requires='>=3.11',
     # numba: the fixed-step integrator kernel must run >= 200x real time
     # (issue 2); a compiled loop is the only way to reach that in Python.

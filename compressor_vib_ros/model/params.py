@@ -1,0 +1,279 @@
+"""The compressor's parameters: typed sections, SI units, loaded and validated from YAML.
+
+Frame: every position is in the reference frame O_ref, the kit centre of mass at rest;
+x = cylinder (piston) axis, y = transverse, z = vertical along the crankshaft (REP 103).
+Body DOFs are ordered ``{x, y, z, rx, ry, rz}`` (the paper's eq. 6 orders them
+``{y, x, z, ...}`` in its own letters; GUIDE.md section 1 gives the mapping).
+
+Load with :func:`load_compressor`; problems are collected and raised together as
+:class:`~compressor_vib_ros.model.schema.ConfigError`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .schema import (BOOL, CHOICE, INTEGER, MATRIX3, NAME, VECTOR3, ConfigError, build, param,
+                     section, section_list)
+
+INF = math.inf
+
+
+def _pos(desc: str, default=dataclasses.MISSING):
+    return param(default, kind=VECTOR3, unit='m', lo=-1.0, hi=1.0, desc=desc)
+
+
+def _unit_vector_problem(v) -> str | None:
+    n = float(np.linalg.norm(v))
+    return None if n > 1e-9 else f'direction {v!r} has zero length'
+
+
+@dataclass(frozen=True)
+class Mechanism:
+    """Slider-crank, crankshaft, rotor (paper section 2.1, eq. 1-2, 10-11)."""
+
+    bore: float = param(unit='m', lo=1e-3, hi=0.2, desc='cylinder bore D')
+    crank_radius: float = param(unit='m', lo=1e-4, hi=0.1, desc='crank radius r (half stroke)')
+    rod_length: float = param(unit='m', lo=1e-3, hi=0.5, desc='connecting-rod length L, centre to centre')
+    clearance_fraction: float = param(unit='1', lo=1e-4, hi=0.5,
+                                      desc='clearance volume V_c as a fraction of the swept volume')
+    piston_mass: float = param(unit='kg', lo=0.0, hi=5.0, desc='piston + wrist pin mass')
+    rod_mass: float = param(unit='kg', lo=0.0, hi=5.0, desc='connecting-rod mass')
+    rod_cm_from_big_end: float = param(unit='1', lo=0.0, hi=1.0,
+                                       desc='rod CoM distance from the big end, as a fraction of L')
+    rod_inertia: float = param(unit='kg m^2', lo=0.0, hi=1.0, desc='rod moment of inertia about its CoM (z)')
+    crank_pin_mass: float = param(unit='kg', lo=0.0, hi=5.0, desc='crank-pin (eccentric) mass at radius r')
+    counterweight_mass: float = param(unit='kg', lo=0.0, hi=5.0, desc='counterweight mass')
+    counterweight_radius: float = param(unit='m', lo=0.0, hi=0.2, desc='counterweight CoM radius, opposite the pin')
+    counterweight_height: float = param(unit='m', lo=-0.5, hi=0.5, desc='counterweight CoM height z in O_ref')
+    rotor_inertia: float = param(unit='kg m^2', lo=1e-7, hi=1.0,
+                                 desc='polar inertia of rotor + shaft about the crank axis')
+    crank_axis: tuple = param(kind=VECTOR3, unit='m', lo=-0.5, hi=0.5,
+                              desc='a point of the (vertical) crank axis in O_ref; its z is ignored')
+    crank_plane_height: float = param(unit='m', lo=-0.5, hi=0.5,
+                                      desc='height z of the cylinder axis / crank-pin plane in O_ref')
+    piston_damping: float = param(unit='N s/m', lo=0.0, hi=1e3, desc='viscous piston-cylinder friction C_p')
+    bearing_friction: float = param(unit='N m s', lo=0.0, hi=1.0, desc='viscous bearing friction of the shaft')
+
+    @property
+    def lam(self) -> float:
+        """Crank ratio lambda = r / L."""
+        return self.crank_radius / self.rod_length
+
+    @property
+    def piston_area(self) -> float:
+        """Piston area A = pi D^2 / 4 [m^2]."""
+        return math.pi * self.bore ** 2 / 4.0
+
+    @property
+    def clearance_volume(self) -> float:
+        """V_c [m^3] (eq. 11)."""
+        return self.clearance_fraction * self.piston_area * 2.0 * self.crank_radius
+
+    def check(self):
+        if self.lam >= 1.0:
+            yield 'crank_radius', (f'crank ratio r/L = {self.lam:.3g} must be < 1 '
+                                   f'(r = {self.crank_radius} m, L = {self.rod_length} m)')
+
+
+@dataclass(frozen=True)
+class GasCycle:
+    """Idealised polytropic compression cycle (paper section 3.2.1, eq. 11-15)."""
+
+    suction_pressure: float = param(unit='Pa', lo=1e3, hi=1e7, desc='suction pressure P_S (shell pressure)')
+    discharge_pressure: float = param(unit='Pa', lo=1e3, hi=1e8, desc='discharge pressure P_D')
+    polytropic_index: float = param(unit='1', lo=1.0, hi=1.67, desc='polytropic exponent n of P V^n = const')
+    enabled: bool = param(True, kind=BOOL, unit='', desc='false: no gas load (frictional shaft only)')
+
+    def check(self):
+        if self.discharge_pressure <= self.suction_pressure:
+            yield 'discharge_pressure', (f'P_D = {self.discharge_pressure:g} Pa must exceed '
+                                         f'P_S = {self.suction_pressure:g} Pa')
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Torque-speed characteristic (paper section 3.2.2, eq. 16)."""
+
+    model: str = param('induction', kind=CHOICE, unit='', choices=('paper_line', 'induction'),
+                       desc="'paper_line': eq. 16 capped at torque_cap_ratio; 'induction': Kloss curve")
+    poles: int = param(2, kind=INTEGER, unit='1', lo=2, hi=12, desc='number of magnetic poles (even)')
+    nominal_line_frequency: float = param(unit='Hz', lo=1.0, hi=400.0,
+                                          desc='line frequency at which the rated point is given')
+    rated_speed: float = param(unit='Hz', lo=0.1, hi=400.0,
+                               desc='steady shaft speed at the rated point (paper: 58.5 Hz)')
+    rated_torque: float = param(unit='N m', lo=1e-4, hi=100.0, desc='shaft torque at the rated point T_e')
+    torque_cap_ratio: float = param(2.5, unit='1', lo=1.0, hi=50.0,
+                                    desc='paper_line only: torque cap as a multiple of rated torque')
+    breakdown_torque_ratio: float = param(2.2, unit='1', lo=1.05, hi=5.0,
+                                          desc='induction only: breakdown (pull-out) torque / rated torque')
+    starting_torque_ratio: float = param(1.2, unit='1', lo=0.1, hi=5.0,
+                                         desc='induction only: locked-rotor torque / rated torque')
+
+    @property
+    def nominal_sync_speed(self) -> float:
+        """Synchronous shaft speed at the nominal line frequency [rad/s]."""
+        return 4.0 * math.pi * self.nominal_line_frequency / self.poles
+
+    @property
+    def rated_slip(self) -> float:
+        """Slip at the rated point, (w_s - w_e) / w_s [1]."""
+        return 1.0 - 2.0 * math.pi * self.rated_speed / self.nominal_sync_speed
+
+    def check(self):
+        if self.poles % 2:
+            yield 'poles', f'pole count must be even, got {self.poles}'
+        if not 0.0 < self.rated_slip < 0.5:
+            yield 'rated_speed', (f'rated speed {self.rated_speed} Hz gives slip {self.rated_slip:.3g} at '
+                                  f'{self.nominal_line_frequency} Hz line; expected 0 < slip < 0.5')
+        if self.model == 'induction' and self.starting_torque_ratio >= self.breakdown_torque_ratio:
+            yield 'starting_torque_ratio', (f'{self.starting_torque_ratio} must be below the breakdown '
+                                            f'ratio {self.breakdown_torque_ratio}')
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """Mass and inertia of a rigid body (kit or housing)."""
+
+    mass: float = param(unit='kg', lo=1e-3, hi=1e3, desc='mass')
+    inertia: tuple = param(kind=MATRIX3, unit='kg m^2', lo=-100.0, hi=100.0,
+                           desc='inertia tensor about the CoM, axes of O_ref')
+    cm: tuple = param((0.0, 0.0, 0.0), kind=VECTOR3, unit='m', lo=-1.0, hi=1.0, desc='CoM position in O_ref')
+
+    def check(self):
+        inertia = np.array(self.inertia)
+        if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12):
+            yield 'inertia', 'inertia tensor must be symmetric'
+        elif np.linalg.eigvalsh(inertia).min() <= 0.0:
+            yield 'inertia', f'inertia tensor is not positive definite (eigenvalues {np.linalg.eigvalsh(inertia)})'
+        else:
+            ev = np.sort(np.linalg.eigvalsh(inertia))
+            if ev[0] + ev[1] < ev[2] * (1 - 1e-9):
+                yield 'inertia', f'principal inertias {ev} violate the triangle inequality'
+
+
+@dataclass(frozen=True)
+class Link:
+    """A massless visco-elastic link at one point (its elastic centre).
+
+    Stiffness is ``axial`` along ``axis`` and ``lateral`` in the two perpendicular directions
+    (a coil spring, a rubber foot). Damping is equivalent viscous: ``c = eta k / (2 pi f_ref)``,
+    i.e. loss factor ``eta`` matched at the link's reference frequency ``f_ref``.
+    """
+
+    position: tuple = _pos('elastic centre of the link in O_ref')
+    axis: tuple = param((0.0, 0.0, 1.0), kind=VECTOR3, unit='1', lo=-1.0, hi=1.0,
+                        desc='axial direction (normalised on load)')
+    axial_stiffness: float = param(unit='N/m', lo=0.0, hi=1e8, desc='stiffness along the axis')
+    lateral_stiffness: float = param(unit='N/m', lo=0.0, hi=1e8, desc='stiffness across the axis')
+    loss_factor: float = param(0.03, unit='1', lo=0.0, hi=2.0, desc='loss factor eta')
+    reference_frequency: float = param(10.0, unit='Hz', lo=0.1, hi=1e4,
+                                       desc='frequency at which the viscous damping matches eta')
+
+    def check(self):
+        problem = _unit_vector_problem(self.axis)
+        if problem:
+            yield 'axis', problem
+
+    @property
+    def unit_axis(self) -> np.ndarray:
+        a = np.asarray(self.axis, dtype=float)
+        return a / np.linalg.norm(a)
+
+
+@dataclass(frozen=True)
+class Accelerometer:
+    """Accelerometer mounted on the housing (REP 145 specific force, gz-sensors-like noise)."""
+
+    name: str = param('housing_top', kind=NAME, unit='', desc='sensor name (topic and frame-id suffix)')
+    position: tuple = _pos('mount point on the housing in O_ref', (0.0, 0.0, 0.10))
+    rpy: tuple = param((0.0, 0.0, 0.0), kind=VECTOR3, unit='rad', lo=-math.pi, hi=math.pi,
+                       desc='sensor frame orientation (roll, pitch, yaw) relative to O_ref')
+    noise_density: float = param(0.0, unit='m/s^2/sqrt(Hz)', lo=0.0, hi=10.0,
+                                 desc='white-noise density of each axis')
+    bias: tuple = param((0.0, 0.0, 0.0), kind=VECTOR3, unit='m/s^2', lo=-100.0, hi=100.0,
+                        desc='constant bias per axis')
+    bias_random_walk: float = param(0.0, unit='m/s^3/sqrt(Hz)', lo=0.0, hi=10.0,
+                                    desc='bias random-walk density')
+    range: float = param(160.0, unit='m/s^2', lo=1.0, hi=1e5, desc='full-scale range (output clipped to +-range)')
+    resolution: float = param(0.0, unit='m/s^2', lo=0.0, hi=10.0, desc='quantisation step (0: none)')
+    output_rate: float = param(2000.0, unit='Hz', lo=1.0, hi=1e5, desc='output sample rate')
+    gravity: bool = param(True, kind=BOOL, unit='', desc='include gravity in the specific force (REP 145)')
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Time-domain integration settings (paper section 4.2)."""
+
+    internal_rate: float = param(20000.0, unit='Hz', lo=1000.0, hi=1e6, desc='fixed internal step rate')
+    line_frequency: float = param(60.0, unit='Hz', lo=1.0, hi=400.0, desc='operating line frequency')
+
+
+@dataclass(frozen=True)
+class Compressor:
+    """The whole virtual compressor."""
+
+    mechanism: Mechanism = section(Mechanism, desc='slider-crank, shaft, rotor')
+    gas: GasCycle = section(GasCycle, desc='polytropic gas cycle')
+    motor: Motor = section(Motor, desc='motor torque-speed curve')
+    kit: RigidBody = section(RigidBody, desc='internal assembly: block + motor + mechanism')
+    housing: RigidBody = section(RigidBody, desc='hermetic shell')
+    springs: tuple = section_list(Link, desc='suspension springs kit <-> housing', min_len=1)
+    tubes: tuple = section_list(Link, desc='discharge tube(s) kit <-> housing')
+    feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
+    sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
+    simulation: Simulation = section(Simulation, desc='time-domain settings')
+
+    def check(self):
+        if np.linalg.norm(self.kit.cm) > 1e-12:
+            yield 'kit.cm', f'O_ref is the kit CoM at rest, so kit.cm must be (0, 0, 0), got {self.kit.cm}'
+        fs = self.simulation.internal_rate
+        for i, s in enumerate(self.sensors):
+            ratio = fs / s.output_rate
+            if abs(ratio - round(ratio)) > 1e-9 * ratio:
+                yield f'sensors[{i}].output_rate', (f'{s.output_rate:g} Hz must divide the internal rate '
+                                                    f'{fs:g} Hz (integer decimation)')
+        names = [s.name for s in self.sensors]
+        if len(set(names)) != len(names):
+            yield 'sensors', f'sensor names must be unique, got {names}'
+
+
+def from_mapping(raw, source: str = '<config>') -> Compressor:
+    """Build a :class:`Compressor` from a parsed mapping; raise ConfigError listing all problems."""
+    problems: list[str] = []
+    comp = build(Compressor, raw, '', problems)
+    if problems or comp is None:
+        raise ConfigError(problems or ['invalid configuration'], source)
+    return comp
+
+
+def load_compressor(path: str | Path | None = None) -> Compressor:
+    """Load and validate a compressor YAML file (default: the packaged ``compressor.yaml``)."""
+    path = Path(path) if path is not None else default_config_path()
+    try:
+        text = path.read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([f'cannot read file: {exc}'], str(path)) from exc
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError([f'malformed YAML: {exc}'], str(path)) from exc
+    return from_mapping(raw, str(path))
+
+
+def default_config_path() -> Path:
+    """The default compressor file: the source tree's ``config/`` or the installed share dir."""
+    import sys
+    here = Path(__file__).resolve().parents[2] / 'config' / 'compressor.yaml'
+    installed = Path(sys.prefix) / 'share' / 'compressor_vib_ros' / 'config' / 'compressor.yaml'
+    return here if here.exists() else installed
+
+
+def replace(obj, **changes):
+    """``dataclasses.replace`` re-exported for callers that tweak a section."""
+    return dataclasses.replace(obj, **changes)
