@@ -33,7 +33,7 @@ def _unit_vector_problem(v) -> str | None:
     return None if n > 1e-9 else f'direction {v!r} has zero length'
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Mechanism:
     """Slider-crank, crankshaft, rotor (paper section 2.1, eq. 1-2, 10-11)."""
 
@@ -81,7 +81,7 @@ class Mechanism:
                                    f'(r = {self.crank_radius} m, L = {self.rod_length} m)')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class GasCycle:
     """Idealised polytropic compression cycle (paper section 3.2.1, eq. 11-15)."""
 
@@ -96,7 +96,7 @@ class GasCycle:
                                          f'P_S = {self.suction_pressure:g} Pa')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Motor:
     """Torque-speed characteristic (paper section 3.2.2, eq. 16)."""
 
@@ -110,7 +110,7 @@ class Motor:
     rated_torque: float = param(unit='N m', lo=1e-4, hi=100.0, desc='shaft torque at the rated point T_e')
     torque_cap_ratio: float = param(2.5, unit='1', lo=1.0, hi=50.0,
                                     desc='paper_line only: torque cap as a multiple of rated torque')
-    breakdown_torque_ratio: float = param(2.2, unit='1', lo=1.05, hi=5.0,
+    breakdown_torque_ratio: float = param(2.5, unit='1', lo=1.05, hi=5.0,
                                           desc='induction only: breakdown (pull-out) torque / rated torque')
     starting_torque_ratio: float = param(1.2, unit='1', lo=0.1, hi=5.0,
                                          desc='induction only: locked-rotor torque / rated torque')
@@ -136,7 +136,7 @@ class Motor:
                                             f'ratio {self.breakdown_torque_ratio}')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RigidBody:
     """Mass and inertia of a rigid body (kit or housing)."""
 
@@ -157,7 +157,7 @@ class RigidBody:
                 yield 'inertia', f'principal inertias {ev} violate the triangle inequality'
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Link:
     """A massless visco-elastic link at one point (its elastic centre).
 
@@ -186,7 +186,7 @@ class Link:
         return a / np.linalg.norm(a)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Accelerometer:
     """Accelerometer mounted on the housing (REP 145 specific force, gz-sensors-like noise)."""
 
@@ -206,7 +206,7 @@ class Accelerometer:
     gravity: bool = param(True, kind=BOOL, unit='', desc='include gravity in the specific force (REP 145)')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Simulation:
     """Time-domain integration settings (paper section 4.2)."""
 
@@ -214,7 +214,7 @@ class Simulation:
     line_frequency: float = param(60.0, unit='Hz', lo=1.0, hi=400.0, desc='operating line frequency')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Compressor:
     """The whole virtual compressor."""
 

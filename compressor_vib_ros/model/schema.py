@@ -98,6 +98,9 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
         arr = np.array(float(value))
     else:
         shape = {SCALAR: (), VECTOR3: (3,), MATRIX3: (3, 3)}[spec.kind]
+        if isinstance(value, str) and _looks_numeric(value):
+            return None, (f'got the text {value!r}: YAML 1.1 reads exponents without a sign or dot as '
+                          f'text, write e.g. 1.0e+3; expected {spec.expected()}')
         try:
             if isinstance(value, (str, bool)) or _has_bool(value):
                 raise TypeError
@@ -115,6 +118,14 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
     if spec.kind == SCALAR:
         return float(arr), None
     return tuple(map(tuple, arr)) if arr.ndim == 2 else tuple(float(v) for v in arr), None
+
+
+def _looks_numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _has_bool(value: Any) -> bool:

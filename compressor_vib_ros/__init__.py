@@ -1,0 +1,1 @@
+"""compressor_vib_ros: a physics-based virtual hermetic refrigeration compressor."""

@@ -1,0 +1,48 @@
+"""Idealised polytropic compression cycle: cylinder pressure as a function of crank angle.
+
+Paper section 3.2.1, eq. 11-15. With beta measured from top dead centre (TDC):
+
+* expansion, 0 <= beta < pi:  ``P = max(C_D / V^n, P_S)``,  ``C_D = P_D V_c^n``   (eq. 14-15)
+* compression, pi <= beta < 2 pi: ``P = min(C_S / V^n, P_D)``, ``C_S = P_S (V_c + A 2 r)^n``  (eq. 12-13)
+
+where ``V = V_c + A s(beta)`` (eq. 11). The shell is at suction pressure, so the net gas force
+on the piston is ``F_p = (P - P_S) A`` [N], pushing the piston towards the crank (+s); its
+generalised torque on the shaft is ``k1 F_p`` (eq. 10 right side), negative while compressing.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kinematics import AREA, R, VC, slider_crank
+from .params import GasCycle
+
+PS, PD, N_POLY, ENABLED = range(4)
+
+
+def pack(gas: GasCycle) -> np.ndarray:
+    """Pack the gas cycle into the float vector read by :func:`gas_force`."""
+    return np.array([gas.suction_pressure, gas.discharge_pressure, gas.polytropic_index,
+                     1.0 if gas.enabled else 0.0])
+
+
+@njit(cache=True)
+def cylinder_pressure(beta, p, g):
+    """Cylinder pressure P(beta) [Pa] for mechanism vector ``p`` and gas vector ``g``."""
+    s, _, _ = slider_crank(beta, p)
+    vol = p[VC] + p[AREA] * s
+    n = g[N_POLY]
+    if beta - 2.0 * math.pi * math.floor(beta / (2.0 * math.pi)) < math.pi:
+        return max(g[PD] * (p[VC] / vol) ** n, g[PS])
+    v_bdc = p[VC] + p[AREA] * 2.0 * p[R]
+    return min(g[PS] * (v_bdc / vol) ** n, g[PD])
+
+
+@njit(cache=True)
+def gas_force(beta, p, g):
+    """Net gas force on the piston F_p = (P - P_S) A [N] (zero when the gas load is disabled)."""
+    if g[ENABLED] == 0.0:
+        return 0.0
+    return (cylinder_pressure(beta, p, g) - g[PS]) * p[AREA]

@@ -1,0 +1,85 @@
+"""Motor torque-speed characteristics (paper section 3.2.2, eq. 16).
+
+Synchronous speed follows the line frequency f: ``w_s = 4 pi f / poles`` [rad/s].
+
+* ``paper_line`` -- eq. 16, the line through the rated point (w_e, T_e) and (w_s, 0):
+  ``T = V2 (w_s - w)`` with ``V2 = T_e / (w_s,nom - w_e)``, capped at ``torque_cap_ratio T_e``
+  (extended to standstill the line gives ~40x rated torque, which is unphysical).
+* ``induction`` -- Kloss' formula with the stator-resistance term,
+  ``T = 2 T_b (1 + a s_b) s s_b / (s^2 + s_b^2 + 2 a s_b^2 s)``, slip ``s = (w_s - w) / w_s``,
+  fitted through the rated point with the given breakdown and locked-rotor torque ratios.
+  The breakdown torque is held constant when the line frequency changes (constant V/f).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from scipy.optimize import brentq
+
+from .params import Motor
+
+MODEL, POLES, V2, CAP, TB, SB, A_RES = range(7)
+PAPER_LINE, INDUCTION = 0.0, 1.0
+
+
+def kloss_fit(slip_rated: float, breakdown_ratio: float, starting_ratio: float) -> tuple[float, float]:
+    """Breakdown slip s_b and resistance ratio a of the Kloss curve through the three torques.
+
+    Solves T(s_e) = T_e, max T = breakdown_ratio T_e (at s = s_b), T(1) = starting_ratio T_e.
+    Raises ValueError when no such curve exists (``a s_b`` must stay below 1 for a curve
+    without a pole in the generator region).
+    """
+    kb, ks, se = breakdown_ratio, starting_ratio, slip_rated
+
+    def a_of(sb):
+        return (se * se + sb * sb - 2.0 * kb * se * sb) / (2.0 * sb * sb * se * (kb - 1.0))
+
+    def start_residual(sb):
+        a = a_of(sb)
+        return 2.0 * kb * (1.0 + a * sb) * sb / (1.0 + sb * sb + 2.0 * a * sb * sb) - ks
+
+    lo = se * (kb + math.sqrt(kb * kb - 1.0)) * (1.0 + 1e-9)  # a = 0 root: the plain Kloss curve
+    grid = np.geomspace(lo, 1.0, 400)
+    res = [start_residual(s) for s in grid]
+    for s0, s1, r0, r1 in zip(grid[:-1], grid[1:], res[:-1], res[1:]):
+        if r0 * r1 <= 0.0:
+            sb = brentq(start_residual, s0, s1, xtol=1e-14)
+            if a_of(sb) * sb < 1.0:
+                return sb, a_of(sb)
+    raise ValueError(f'no physical Kloss curve (a s_b = R1 / |Z| < 1) with slip {se:.4g} at rated torque, '
+                     f'breakdown {kb}x and starting {ks}x rated torque: raise the breakdown ratio or '
+                     f'lower the starting ratio')
+
+
+def pack(motor: Motor) -> np.ndarray:
+    """Pack the motor into the float vector read by :func:`motor_torque`."""
+    p = np.zeros(7)
+    p[POLES] = motor.poles
+    w_s, slip = motor.nominal_sync_speed, motor.rated_slip
+    if motor.model == 'paper_line':
+        p[MODEL], p[V2], p[CAP] = PAPER_LINE, motor.rated_torque / (w_s * slip), \
+            motor.torque_cap_ratio * motor.rated_torque
+    else:
+        sb, a = kloss_fit(slip, motor.breakdown_torque_ratio, motor.starting_torque_ratio)
+        p[MODEL], p[TB], p[SB], p[A_RES] = INDUCTION, motor.breakdown_torque_ratio * motor.rated_torque, sb, a
+    return p
+
+
+@njit(cache=True)
+def synchronous_speed(line_hz, m):
+    """Synchronous shaft speed w_s = 4 pi f / poles [rad/s]."""
+    return 4.0 * math.pi * line_hz / m[POLES]
+
+
+@njit(cache=True)
+def motor_torque(w, line_hz, on, m):
+    """Motor shaft torque T_m [N m] at shaft speed ``w`` [rad/s]; zero when the motor is off."""
+    if not on:
+        return 0.0
+    w_s = synchronous_speed(line_hz, m)
+    if m[MODEL] == PAPER_LINE:
+        return min(m[V2] * (w_s - w), m[CAP])
+    s, sb, a = (w_s - w) / w_s, m[SB], m[A_RES]
+    return 2.0 * m[TB] * (1.0 + a * sb) * s * sb / (s * s + sb * sb + 2.0 * a * sb * sb * s)
