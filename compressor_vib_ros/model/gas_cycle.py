@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .kinematics import AREA, R, VC, slider_crank
 from .params import GasCycle
@@ -28,7 +28,7 @@ def pack(gas: GasCycle) -> np.ndarray:
                      1.0 if gas.enabled else 0.0])
 
 
-@njit(cache=True)
+@kernel
 def cylinder_pressure(beta, p, g):
     """Cylinder pressure P(beta) [Pa] for mechanism vector ``p`` and gas vector ``g``."""
     s, _, _ = slider_crank(beta, p)
@@ -40,7 +40,7 @@ def cylinder_pressure(beta, p, g):
     return min(g[PS] * (v_bdc / vol) ** n, g[PD])
 
 
-@njit(cache=True)
+@kernel
 def gas_force(beta, p, g):
     """Net gas force on the piston F_p = (P - P_S) A [N] (zero when the gas load is disabled)."""
     if g[ENABLED] == 0.0:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .params import Mechanism
 
@@ -51,7 +51,7 @@ def pack(mech: Mechanism) -> np.ndarray:
     return p
 
 
-@njit(cache=True)
+@kernel
 def slider_crank(beta, p):
     """Piston travel from TDC s [m] and k1 = ds/dbeta, k2 = d2s/dbeta2 [m/rad, m/rad^2].
 
@@ -66,7 +66,7 @@ def slider_crank(beta, p):
     return s, r * sb + r * lam * g, r * cb + r * lam * dg
 
 
-@njit(cache=True)
+@kernel
 def _bodies(beta, p):
     """Per body: mass, position, p', p'' (tuples of 3) of piston, crank pin, rod CoM, counterweight."""
     r, lam, mu, rcw = p[R], p[LAM], p[MU], p[R_CW]
@@ -84,7 +84,7 @@ def _bodies(beta, p):
     return (p[M_PIST], piston), (p[M_PIN], pin), (p[M_ROD], rod), (p[M_CW], cw)
 
 
-@njit(cache=True)
+@kernel
 def rod_angle_coefficients(beta, p):
     """Rod angle phi = -asin(lam sin b): returns phi' and phi'' [rad/rad, rad/rad^2]."""
     lam = p[LAM]
@@ -93,7 +93,7 @@ def rod_angle_coefficients(beta, p):
     return -lam * cb / root, lam * sb / root - lam ** 3 * sb * cb * cb / root ** 3
 
 
-@njit(cache=True)
+@kernel
 def load_coefficients(beta, p, a_out, b_out):
     """Fill A(beta), B(beta) (6,) so that the kit load is ``A w^2 + B alpha`` [N, N m per rad/s^2].
 
@@ -116,7 +116,7 @@ def load_coefficients(beta, p, a_out, b_out):
     b_out[5] -= p[I_ROD] * dphi + p[I_ROT]
 
 
-@njit(cache=True)
+@kernel
 def generalised_inertia(beta, p):
     """J(beta) [kg m^2] and dJ/dbeta / 2 [kg m^2/rad] of the shaft line (eq. 10, left side)."""
     j, hdj = p[I_ROT], 0.0
@@ -127,7 +127,7 @@ def generalised_inertia(beta, p):
     return j + p[I_ROD] * dphi * dphi, hdj + p[I_ROD] * dphi * ddphi
 
 
-@njit(cache=True)
+@kernel
 def load_coefficient_table(betas, p):
     """A and B (n, 6) over an array of crank angles."""
     n = betas.shape[0]

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 from scipy.optimize import brentq
 
 from .params import Motor
@@ -67,13 +67,13 @@ def pack(motor: Motor) -> np.ndarray:
     return p
 
 
-@njit(cache=True)
+@kernel
 def synchronous_speed(line_hz, m):
     """Synchronous shaft speed w_s = 4 pi f / poles [rad/s]."""
     return 4.0 * math.pi * line_hz / m[POLES]
 
 
-@njit(cache=True)
+@kernel
 def motor_torque(w, line_hz, on, m):
     """Motor shaft torque T_m [N m] at shaft speed ``w`` [rad/s]; zero when the motor is off."""
     if not on:

@@ -1,0 +1,159 @@
+"""Steady-state harmonic response (paper section 4.1, eq. 17), per running-speed order.
+
+Two assumptions are offered:
+
+* ``constant_speed=True`` -- the paper's eq. 9/17 assumption: ``w = w0``, ``alpha = 0``, no gas
+  torque; the kit load is ``A(beta) w0^2``.
+* default, the full model's periodic steady state: the shaft equation (eq. 10) with gas cycle and
+  motor curve is solved for its periodic orbit, so the speed ripple and its reaction torque
+  (``B(beta) alpha``) excite the kit. The orbit is found in the crank-angle domain,
+  ``dw/dbeta = alpha(beta, w) / w``, ``dt/dbeta = 1 / w``, by RK4 plus Newton shooting on
+  ``w(0) = w(2 pi)`` -- a formulation independent of the time-domain integrator.
+
+The load's Fourier coefficients over one revolution of period T are computed on a uniform crank
+angle grid, ``c_k = (1/T) sum_j f_j exp(-i k w0 t_j) dbeta / w_j`` (trapezoid rule on a periodic
+integrand), and each order solves ``[K - W^2 M + i W (C + w0 G)] X_k = S F_k`` with W = k w0.
+Amplitudes are single-sided peak values: ``x(t) = Re sum_k X_k exp(i k w0 t)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from ._jit import kernel
+
+from . import gas_cycle, kinematics, motor
+from .params import Compressor
+from .shaft import angular_acceleration
+from .suspension import KIT, Structure, assemble
+
+N_BETA = 2048
+
+
+@kernel
+def _orbit_sweep(w0, n, line_hz, p, g, m):
+    """RK4 in beta over one revolution from w(0) = w0: returns w_j, t_j, alpha_j on the grid."""
+    h = 2.0 * math.pi / n
+    w, t, al = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    w[0], t[0] = w0, 0.0
+    for j in range(n):
+        b, wj = j * h, w[j]
+        k1 = angular_acceleration(b, wj, line_hz, True, p, g, m) / wj
+        k2 = angular_acceleration(b + h / 2, wj + h / 2 * k1, line_hz, True, p, g, m) / (wj + h / 2 * k1)
+        k3 = angular_acceleration(b + h / 2, wj + h / 2 * k2, line_hz, True, p, g, m) / (wj + h / 2 * k2)
+        k4 = angular_acceleration(b + h, wj + h * k3, line_hz, True, p, g, m) / (wj + h * k3)
+        w[j + 1] = wj + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t[j + 1] = t[j] + h / 6 * (1 / wj + 2 / (wj + h / 2 * k1) + 2 / (wj + h / 2 * k2) + 1 / (wj + h * k3))
+        al[j] = k1 * wj
+    al[n] = angular_acceleration(2.0 * math.pi, w[n], line_hz, True, p, g, m)
+    return w, t, al
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Shaft periodic steady state on a uniform crank-angle grid (last point = first + 2 pi)."""
+
+    beta: np.ndarray
+    w: np.ndarray
+    t: np.ndarray
+    alpha: np.ndarray
+
+    @property
+    def period(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def mean_speed(self) -> float:
+        """Mean shaft speed 2 pi / T [rad/s]."""
+        return 2.0 * math.pi / self.period
+
+
+def periodic_orbit(comp: Compressor, line_hz: float, n: int = N_BETA) -> Orbit:
+    """Solve the shaft's periodic orbit at a constant line frequency (motor on).
+
+    Raises RuntimeError when no running orbit exists (the motor stalls against the load).
+    """
+    p, g, m = kinematics.pack(comp.mechanism), gas_cycle.pack(comp.gas), motor.pack(comp.motor)
+    w0 = motor.synchronous_speed(line_hz, m) * (1.0 - comp.motor.rated_slip)
+    for _ in range(30):
+        w, _, _ = _orbit_sweep(w0, n, line_hz, p, g, m)
+        dw = 1e-6 * w0
+        w_d, _, _ = _orbit_sweep(w0 + dw, n, line_hz, p, g, m)
+        res, slope = w[-1] - w0, (w_d[-1] - w[-1]) / dw - 1.0
+        step = -res / slope
+        w0 += step
+        if not (np.all(np.isfinite(w)) and w.min() > 0.0 and w0 > 0.0):
+            raise RuntimeError(f'no running steady state at {line_hz} Hz line: the motor stalls')
+        if abs(step) < 1e-11 * w0:
+            break
+    w, t, al = _orbit_sweep(w0, n, line_hz, p, g, m)
+    return Orbit(np.linspace(0.0, 2 * math.pi, n + 1), w, t, al)
+
+
+def constant_speed_orbit(w0: float, n: int = N_BETA) -> Orbit:
+    """The paper's eq. 9 orbit: beta = w0 t, alpha = 0."""
+    beta = np.linspace(0.0, 2 * math.pi, n + 1)
+    return Orbit(beta, np.full(n + 1, w0), beta / w0, np.zeros(n + 1))
+
+
+def load_harmonics(comp: Compressor, orbit: Orbit, orders: int) -> np.ndarray:
+    """Complex single-sided load amplitudes F_k (orders x 6) on the kit [N, N m], k = 1..orders."""
+    p = kinematics.pack(comp.mechanism)
+    beta, w, t, al = orbit.beta[:-1], orbit.w[:-1], orbit.t[:-1], orbit.alpha[:-1]
+    a, b = kinematics.load_coefficient_table(beta, p)
+    f = a * (w * w)[:, None] + b * al[:, None]
+    weights = (beta[1] - beta[0]) / w / orbit.period
+    k = np.arange(1, orders + 1)
+    phase = np.exp(-1j * np.outer(k, orbit.mean_speed * t))
+    return 2.0 * (phase * weights) @ f
+
+
+@dataclass(frozen=True)
+class HarmonicResponse:
+    """Per-order response: ``orders`` (n,), ``frequency_hz`` (n,), DOF amplitudes ``q`` (n x 12)."""
+
+    speed_hz: float
+    orders: np.ndarray
+    frequency_hz: np.ndarray
+    q: np.ndarray
+    loads: np.ndarray
+
+    def point(self, gather: np.ndarray) -> np.ndarray:
+        """Complex displacement amplitudes (n x 3) of a point, from a 3x12 gather matrix."""
+        return self.q @ gather.T
+
+
+def solve_harmonics(structure: Structure, loads: np.ndarray, speed: float) -> np.ndarray:
+    """Eq. 17 per order: complex DOF amplitudes (orders x 12) for kit loads (orders x 6)."""
+    out = np.empty((loads.shape[0], 12), dtype=complex)
+    for i, fk in enumerate(loads):
+        big_w = (i + 1) * speed
+        z = (structure.stiffness - big_w ** 2 * structure.mass
+             + 1j * big_w * (structure.damping + speed * structure.gyro))
+        rhs = np.zeros(12, dtype=complex)
+        rhs[KIT] = fk
+        out[i] = np.linalg.solve(z, rhs)
+    return out
+
+
+def harmonic_response(comp: Compressor, orders: int = 10, line_hz: float | None = None,
+                      constant_speed: bool = False, speed_hz: float | None = None,
+                      structure: Structure | None = None) -> HarmonicResponse:
+    """Steady-state response per order for the full model (default) or at constant speed.
+
+    ``speed_hz`` fixes the constant speed (default: the full model's mean speed at ``line_hz``,
+    itself defaulting to ``simulation.line_frequency``).
+    """
+    line_hz = comp.simulation.line_frequency if line_hz is None else line_hz
+    if constant_speed:
+        w0 = 2 * math.pi * speed_hz if speed_hz else periodic_orbit(comp, line_hz).mean_speed
+        orbit = constant_speed_orbit(w0)
+    else:
+        orbit = periodic_orbit(comp, line_hz)
+    structure = structure or assemble(comp)
+    loads = load_harmonics(comp, orbit, orders)
+    speed = orbit.mean_speed
+    q = solve_harmonics(structure, loads, speed)
+    k = np.arange(1, orders + 1)
+    return HarmonicResponse(speed / (2 * math.pi), k, k * speed / (2 * math.pi), q, loads)
