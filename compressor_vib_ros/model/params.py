@@ -188,7 +188,13 @@ class Link:
 
 @dataclass(frozen=True, kw_only=True)
 class Accelerometer:
-    """Accelerometer mounted on the housing (REP 145 specific force, gz-sensors-like noise)."""
+    """Accelerometer mounted on the housing (REP 145 specific force, gz-sensors-like noise).
+
+    Signal chain (:mod:`~compressor_vib_ros.model.sensor`): specific force in the sensor frame at
+    the internal rate -> anti-alias low-pass (Chebyshev II, specified by the ``antialias_*``
+    fields relative to ``output_rate``) -> decimation -> bias + bias random walk + white noise
+    -> clip to +-range -> quantise.
+    """
 
     name: str = param('housing_top', kind=NAME, unit='', desc='sensor name (topic and frame-id suffix)')
     position: tuple = _pos('mount point on the housing in O_ref', (0.0, 0.0, 0.10))
@@ -204,6 +210,20 @@ class Accelerometer:
     resolution: float = param(0.0, unit='m/s^2', lo=0.0, hi=10.0, desc='quantisation step (0: none)')
     output_rate: float = param(2000.0, unit='Hz', lo=1.0, hi=1e5, desc='output sample rate')
     gravity: bool = param(True, kind=BOOL, unit='', desc='include gravity in the specific force (REP 145)')
+    antialias_passband: float = param(0.4, unit='1', lo=0.05, hi=0.45,
+                                      desc='anti-alias low-pass passband edge, as a fraction of output_rate')
+    antialias_stopband: float = param(0.6, unit='1', lo=0.5, hi=0.95,
+                                      desc='anti-alias stop-band edge, as a fraction of output_rate')
+    antialias_ripple: float = param(0.1, unit='dB', lo=0.001, hi=3.0,
+                                    desc='largest gain loss below the passband edge')
+    antialias_attenuation: float = param(60.0, unit='dB', lo=20.0, hi=140.0,
+                                         desc='smallest attenuation above the stop-band edge')
+
+    def check(self):
+        if self.antialias_passband + self.antialias_stopband > 1.0 + 1e-12:
+            yield 'antialias_stopband', (f'passband {self.antialias_passband:g} + stopband '
+                                         f'{self.antialias_stopband:g} must not exceed 1: content just above '
+                                         f'the stop-band edge would alias into the passband')
 
 
 @dataclass(frozen=True, kw_only=True)
