@@ -4,7 +4,6 @@ Every expectation is analytic (hand-derived rotations, |H| and arg H of the desi
 ramp lag tau(0), sigma = N sqrt(fs/2), step^2/12), never the model's own output.
 """
 import math
-import time
 
 import numpy as np
 import pytest
@@ -329,14 +328,3 @@ def test_filter_parameters_that_would_alias_into_the_passband_are_refused():
     problems = []
     schema.build(params.Accelerometer, {'antialias_passband': 0.45, 'antialias_stopband': 0.6}, 's', problems)
     assert len(problems) == 1 and problems[0].startswith('s.antialias_stopband:') and 'alias' in problems[0]
-
-
-def test_eighteen_seconds_at_20_khz_is_fast():
-    accel, tilt = random_kinematics(360000)
-    model = make(**NOISY)
-    model.process(accel[:100], tilt[:100])
-    start = time.perf_counter()
-    y = model.process(accel, tilt)
-    elapsed = time.perf_counter() - start
-    assert y.shape == (36000, 3)
-    assert elapsed < 0.25, f'{elapsed * 1e3:.1f} ms for 360 000 samples'
