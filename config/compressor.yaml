@@ -39,41 +39,48 @@ motor:
 # rigid-base modes reproduce Table 1 and the housing top-centre amplitudes at the running speed
 # reproduce Table 2 (analytic columns). Agreement with those columns is therefore by
 # calibration; the experimental columns are the independent comparison.
+# --- Structure. No paper publishes these: values are the GUIDE.md starting set, then fitted by
+# scripts/calibrate.py (bounded least squares within the plausible ranges listed there, with
+# every coupled mode kept >= 10 % away from the running speed) so that the rigid-base modes
+# reproduce Table 1 and the housing top-centre amplitudes at the running speed reproduce
+# Table 2 (analytic columns). Agreement with those columns is by calibration; the experimental
+# columns are the independent comparison.
 kit:
   mass: 5.5                      # block + stator + rotor + mechanism (GUIDE)
-  # fitted; GUIDE start 0.0130/0.0115/0.0095. Ixx > Iyy puts "longitudinal rotation" (rx)
-  # below "transverse rotation" (ry) as in Table 1. Radii of gyration 53/44/41 mm.
-  inertia: [[0.01536, 0.0, 0.0], [0.0, 0.01061, 0.0], [0.0, 0.0, 0.00903]]
+  # fitted; GUIDE start 0.0130/0.0115/0.0095 kg m^2. Ixx > Iyy puts "longitudinal rotation"
+  # (rx) below "transverse rotation" (ry) as in Table 1. Radii of gyration 49/42/37 mm.
+  inertia: [[0.01334, 0.0, 0.0], [0.0, 0.00976, 0.0], [0.0, 0.0, 0.00770]]
   cm: [0.0, 0.0, 0.0]            # O_ref is the kit CoM by definition
 housing:
   mass: 3.0                      # shell + base plate + oil (GUIDE)
   inertia: [[0.022, 0.0, 0.0], [0.0, 0.028, 0.0], [0.0, 0.0, 0.023]]
-  cm: [-0.0003, 0.0042, -0.015]  # fitted 4 mm lateral offset (terminal box side); realistic asymmetry
-# Four vertical coil springs kit -> housing. Fitted: 3300 N/m axial, 2665 N/m lateral (GUIDE
-# start 3500/2800); rectangle 95.7 x 122.6 mm, 59.5 mm below the kit CoM, its centre offset
-# (+3.7, -3.5) mm from the kit CoM (the kit CoM is off the spring pattern's centre).
+  # fitted lateral offset of the shell CoM (terminal box, base-plate brackets): the realistic
+  # asymmetry that couples rocking into the vertical response (GUIDE.md section 1)
+  cm: [-0.0076, 0.0043, -0.015]
+# Four vertical coil springs kit -> housing. Fitted 3163 N/m axial, 2484 N/m lateral (GUIDE start
+# 3500/2800); rectangle 91 x 109 mm, 60.8 mm below the kit CoM, its centre offset (+5.0, +1.2) mm
+# from the kit CoM (the kit CoM is off the spring pattern's centre).
 springs:
-  - {position: [0.0515, 0.0578, -0.0595], axial_stiffness: 3300.0, lateral_stiffness: 2665.0, loss_factor: 0.03, reference_frequency: 10.0}
-  - {position: [-0.0442, 0.0578, -0.0595], axial_stiffness: 3300.0, lateral_stiffness: 2665.0, loss_factor: 0.03, reference_frequency: 10.0}
-  - {position: [-0.0442, -0.0648, -0.0595], axial_stiffness: 3300.0, lateral_stiffness: 2665.0, loss_factor: 0.03, reference_frequency: 10.0}
-  - {position: [0.0515, -0.0648, -0.0595], axial_stiffness: 3300.0, lateral_stiffness: 2665.0, loss_factor: 0.03, reference_frequency: 10.0}
-# Discharge tube kit -> housing, on one side (GUIDE position); fitted 1540 N/m per direction
-# (GUIDE range 300-3000). Loss factor of a steel tube: small.
+  - {position: [0.0504, 0.0556, -0.0608], axial_stiffness: 3163.0, lateral_stiffness: 2484.0, loss_factor: 0.03, reference_frequency: 10.0}
+  - {position: [-0.0405, 0.0556, -0.0608], axial_stiffness: 3163.0, lateral_stiffness: 2484.0, loss_factor: 0.03, reference_frequency: 10.0}
+  - {position: [-0.0405, -0.0532, -0.0608], axial_stiffness: 3163.0, lateral_stiffness: 2484.0, loss_factor: 0.03, reference_frequency: 10.0}
+  - {position: [0.0504, -0.0532, -0.0608], axial_stiffness: 3163.0, lateral_stiffness: 2484.0, loss_factor: 0.03, reference_frequency: 10.0}
+# Discharge tube kit -> housing, on one side (GUIDE position); fitted 2110 N/m per direction
+# (GUIDE range 300-3000). A steel tube: small loss factor.
 tubes:
-  - {position: [0.03, -0.06, 0.02], axial_stiffness: 1540.0, lateral_stiffness: 1540.0, loss_factor: 0.02, reference_frequency: 10.0}
-# Rubber grommets housing -> ground, 150 x 110 mm pattern at the base, 95 mm below the shell CoM.
-# Fitted 82.1 kN/m vertical, 32.4 kN/m horizontal (GUIDE start 60/30); loss factor 0.15 of
-# rubber matched at 50 Hz, where the shell's rocking modes lie. The pattern is offset 2.4 mm
-# from the shell CoM.
+  - {position: [0.03, -0.06, 0.02], axial_stiffness: 2110.0, lateral_stiffness: 2110.0, loss_factor: 0.02, reference_frequency: 10.0}
+# Rubber grommets housing -> ground, 150 x 110 mm pattern, 95 mm below the shell CoM. Fitted
+# 69 kN/m vertical, 25.1 kN/m horizontal (GUIDE start 60/30); rubber loss factor 0.15 matched at
+# 50 Hz, where the shell's rocking modes lie (48.9-52.6 Hz). Pattern 3.3 mm off the shell CoM.
 feet:
-  - {position: [0.0723, 0.055, -0.110], axial_stiffness: 82100.0, lateral_stiffness: 32400.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [-0.0777, 0.055, -0.110], axial_stiffness: 82100.0, lateral_stiffness: 32400.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [-0.0777, -0.055, -0.110], axial_stiffness: 82100.0, lateral_stiffness: 32400.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [0.0723, -0.055, -0.110], axial_stiffness: 82100.0, lateral_stiffness: 32400.0, loss_factor: 0.15, reference_frequency: 50.0}
-# Accelerometer at the top centre of the shell (paper Figure 9), 88.5 mm above the kit CoM
-# (fitted, GUIDE-consistent shell height). Noise: a MEMS-class part (~120 ug/sqrt(Hz)).
+  - {position: [0.0707, 0.055, -0.110], axial_stiffness: 69000.0, lateral_stiffness: 25100.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [-0.0793, 0.055, -0.110], axial_stiffness: 69000.0, lateral_stiffness: 25100.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [-0.0793, -0.055, -0.110], axial_stiffness: 69000.0, lateral_stiffness: 25100.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [0.0707, -0.055, -0.110], axial_stiffness: 69000.0, lateral_stiffness: 25100.0, loss_factor: 0.15, reference_frequency: 50.0}
+# Accelerometer at the top centre of the shell (paper Figure 9), 86.1 mm above the kit CoM
+# (fitted within the shell-height range). Noise: a MEMS-class part, 120 ug/sqrt(Hz).
 sensors:
-  - {name: housing_top, position: [0.0, 0.0, 0.0885], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
+  - {name: housing_top, position: [0.0, 0.0, 0.0861], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
      noise_density: 0.0012, range: 160.0, resolution: 0.0}
 simulation:
   internal_rate: 20000.0

@@ -84,18 +84,24 @@ def apply(comp: params.Compressor, v: np.ndarray) -> params.Compressor:
                       housing=dc.replace(comp.housing, cm=hcm), sensors=(sensor,) + comp.sensors[1:])
 
 
-def figures(comp: params.Compressor, loads: np.ndarray, speed: float) -> tuple[dict, np.ndarray]:
-    """Rigid-base modes {dof: Hz} and order-1 housing-point amplitudes [um]."""
+SEPARATION = 0.10  # coupled modes kept >= 10 % away from the running speed (no resonant fit)
+
+
+def figures(comp: params.Compressor, loads: np.ndarray, speed: float) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Rigid-base modes {dof: Hz}, order-1 housing-point amplitudes [um], coupled modes [Hz]."""
     st = suspension.assemble(comp)
     modes = {m.dof: m.frequency_hz for m in modal.natural_modes(suspension.rigid_base(st), damping=False)}
+    coupled = np.array([m.frequency_hz for m in modal.natural_modes(st, damping=False)])
     q = harmonic.solve_harmonics(st, loads[:1], speed)
-    return modes, np.abs(q @ st.housing_point(comp.sensors[0].position).T)[0] * 1e6
+    return modes, np.abs(q @ st.housing_point(comp.sensors[0].position).T)[0] * 1e6, coupled
 
 
 def residuals(v, comp, loads, speed):
-    modes, amp = figures(apply(comp, v), loads, speed)
+    modes, amp, coupled = figures(apply(comp, v), loads, speed)
     r_modes = [np.log(modes.get(d, 1e-3) / f) / 0.01 for d, f in TABLE1.items()]
-    return np.array(r_modes + list(np.log(amp / TABLE2) / 0.05))
+    gap = np.abs(coupled / (speed / (2 * np.pi)) - 1.0)
+    r_sep = np.clip(SEPARATION - gap, 0.0, None) / 0.002
+    return np.array(r_modes + list(np.log(amp / TABLE2) / 0.05) + list(r_sep))
 
 
 def main() -> None:
@@ -110,12 +116,13 @@ def main() -> None:
     v0 = np.clip(current(comp), lo, hi)
     fit = least_squares(residuals, v0, bounds=(lo, hi), args=(comp, loads, speed), x_scale=(hi - lo),
                         diff_step=1e-4)
-    modes, amp = figures(apply(comp, fit.x), loads, speed)
+    modes, amp, coupled = figures(apply(comp, fit.x), loads, speed)
     for n, val in zip(NAMES, fit.x):
         at = ' (at bound)' if np.isclose(val, BOUNDS[n][0]) or np.isclose(val, BOUNDS[n][1]) else ''
         print(f'{n:16s} {val: .6g}{at}')
     print('modes', {d: round(f, 3) for d, f in modes.items()}, 'table 1', TABLE1)
     print('housing um', np.round(amp, 3), 'table 2', TABLE2)
+    print('coupled modes Hz', np.round(coupled, 2), 'running', round(speed / (2 * np.pi), 3))
     if args.sensitivity:
         for i, n in enumerate(NAMES):
             v = fit.x.copy()

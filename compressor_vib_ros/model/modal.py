@@ -1,8 +1,10 @@
 """Modal analysis: natural frequencies, damping ratios and mode shapes labelled by dominant DOF.
 
-Undamped modes solve ``K phi = w^2 M phi`` (``scipy.linalg.eigh``); each mode is labelled by the
-DOF that holds the largest share of its kinetic energy ``phi_i (M phi)_i`` (unit-consistent for
-mixed translations and rotations). Damping ratios come from the complex eigenvalues of the
+Undamped modes solve ``K phi = w^2 M phi`` (``scipy.linalg.eigh``). Each mode is labelled by a
+DOF from its kinetic-energy distribution ``phi_i (M phi)_i`` (unit-consistent for mixed
+translations and rotations); labels are assigned one DOF per mode so that the summed energy
+share is largest (``scipy.optimize.linear_sum_assignment``), which keeps two strongly coupled
+modes (e.g. a 50/50 pitch-yaw pair) from both taking the same name. Damping ratios come from the complex eigenvalues of the
 damped first-order system at zero shaft speed, matched to the undamped modes by frequency.
 """
 from __future__ import annotations
@@ -11,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eig, eigh
+from scipy.optimize import linear_sum_assignment
 
 from .suspension import DOF_NAMES, Structure
 
@@ -47,12 +50,9 @@ def natural_modes(s: Structure, damping: bool = True) -> list[Mode]:
     w2, phi = eigh(s.stiffness, s.mass)
     freqs = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
     zeta = _damping_ratios(s, freqs) if damping else np.zeros_like(freqs)
+    energy = phi * (s.mass @ phi)
+    energy = energy / energy.sum(axis=0)
+    dof_of_mode = linear_sum_assignment(energy.T, maximize=True)[1]
     bodies = ('kit', 'housing')
-    modes = []
-    for i in range(len(freqs)):
-        energy = phi[:, i] * (s.mass @ phi[:, i])
-        energy = energy / energy.sum()
-        j = int(np.argmax(energy))
-        modes.append(Mode(float(freqs[i]), float(zeta[i]), bodies[j // 6], DOF_NAMES[j % 6],
-                          float(energy[j]), phi[:, i]))
-    return modes
+    return [Mode(float(freqs[i]), float(zeta[i]), bodies[j // 6], DOF_NAMES[j % 6],
+                 float(energy[j, i]), phi[:, i]) for i, j in enumerate(dof_of_mode)]
