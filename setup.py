@@ -30,7 +30,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'compressor-vib = compressor_vib_ros.cli:main',
+            'compressor-vib = compressor_vib_ros.cli:console',
         ],
     },
 )

@@ -1,0 +1,168 @@
+"""``compressor-vib``: the model from the command line (no ROS needed).
+
+Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2).
+Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
+of problems on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .model import harmonic, modal, params, suspension
+from .model.schema import ConfigError
+
+AXES = ('x', 'y', 'z')
+# Paper Table 1 (Hz) and Table 2 (um at 58.5 Hz), in our axes (GUIDE.md section 1).
+TABLE1 = (('x', 'longitudinal translation', 5.1, 4.6), ('y', 'transverse translation', 5.7, 4.9),
+          ('z', 'superior translation', 8.2, 8.5), ('rx', 'longitudinal rotation', 13.2, 13.4),
+          ('ry', 'transverse rotation', 14.0, 16.6), ('rz', 'top rotation', 14.4, 17.3))
+TABLE2 = (('x', 'x', 3.8, 4.2), ('y', 'z', 2.4, 3.0), ('z', 'y', 2.7, 3.4))
+
+
+def _table(rows: list[list], header: list[str]) -> str:
+    """Aligned plain-text table."""
+    cells = [header] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
+    lines = ['  '.join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
+    lines.insert(1, '  '.join('-' * w for w in widths))
+    return '\n'.join(lines)
+
+
+def modes_report(comp: params.Compressor) -> dict:
+    """Rigid-base and coupled natural modes as a JSON-ready dict."""
+    st = suspension.assemble(comp)
+
+    def rows(modes):
+        return [{'frequency_hz': m.frequency_hz, 'dominant_dof': m.dof, 'body': m.body,
+                 'damping_ratio': m.damping_ratio, 'energy_share': m.energy_share} for m in modes]
+    return {'rigid_base': rows(modal.natural_modes(suspension.rigid_base(st))),
+            'coupled': rows(modal.natural_modes(st))}
+
+
+def harmonics_report(comp: params.Compressor, orders: int, line_hz: float | None,
+                     constant_speed: bool, speed_hz: float | None, point) -> dict:
+    """Steady-state amplitudes per order as a JSON-ready dict (peak amplitudes)."""
+    st = suspension.assemble(comp)
+    resp = harmonic.harmonic_response(comp, orders, line_hz, constant_speed, speed_hz, st)
+    house = np.abs(resp.point(st.housing_point(point)))
+    kit = np.abs(resp.q[:, :3])
+    out = []
+    for i, k in enumerate(resp.orders):
+        w = 2 * math.pi * resp.frequency_hz[i]
+        out.append({'order': int(k), 'frequency_hz': float(resp.frequency_hz[i]),
+                    'housing_point_displacement_um': dict(zip(AXES, (house[i] * 1e6).tolist())),
+                    'housing_point_acceleration_ms2': dict(zip(AXES, (house[i] * w * w).tolist())),
+                    'kit_cm_displacement_um': dict(zip(AXES, (kit[i] * 1e6).tolist()))})
+    return {'speed_hz': resp.speed_hz, 'line_frequency_hz': line_hz or comp.simulation.line_frequency,
+            'assumption': 'constant_speed' if constant_speed else 'full_model',
+            'housing_point_m': list(point), 'harmonics': out}
+
+
+def paper_report(comp: params.Compressor) -> dict:
+    """Model vs the paper's Table 1 (rigid-base modes) and Table 2 (housing, order 1)."""
+    rigid = {m['dominant_dof']: m['frequency_hz'] for m in modes_report(comp)['rigid_base']}
+    h = harmonics_report(comp, 1, None, False, None, comp.sensors[0].position)
+    amp = h['harmonics'][0]['housing_point_displacement_um']
+    t1 = [{'dof': d, 'mode': name, 'model_hz': rigid[d], 'paper_analytic_hz': a, 'paper_experimental_hz': e}
+          for d, name, a, e in TABLE1]
+    t2 = [{'axis': ax, 'paper_axis': pax, 'model_um': amp[ax], 'paper_analytic_um': a, 'paper_experimental_um': e}
+          for ax, pax, a, e in TABLE2]
+    return {'speed_hz': h['speed_hz'], 'table1': t1, 'table2': t2}
+
+
+def _print_modes(rep: dict) -> None:
+    for key, title in (('rigid_base', 'Kit on a rigid base'), ('coupled', 'Coupled kit + housing')):
+        rows = [[f'{m["frequency_hz"]:.2f}', f'{m["damping_ratio"]:.4f}', f'{m["body"]}.{m["dominant_dof"]}',
+                 f'{m["energy_share"]:.2f}'] for m in rep[key]]
+        print(f'{title}\n' + _table(rows, ['f [Hz]', 'zeta [1]', 'dominant DOF', 'energy share']) + '\n')
+
+
+def _print_harmonics(rep: dict) -> None:
+    print(f'{rep["assumption"]}: shaft speed {rep["speed_hz"]:.3f} Hz at {rep["line_frequency_hz"]:g} Hz line, '
+          f'housing point {rep["housing_point_m"]} m (peak amplitudes)')
+    rows = []
+    for h in rep['harmonics']:
+        d, a, k = (h[key] for key in ('housing_point_displacement_um', 'housing_point_acceleration_ms2',
+                                      'kit_cm_displacement_um'))
+        rows.append([h['order'], f'{h["frequency_hz"]:.2f}'] + [f'{d[x]:.4f}' for x in AXES]
+                    + [f'{a[x]:.4f}' for x in AXES] + [f'{k[x]:.3f}' for x in AXES])
+    print(_table(rows, ['order', 'f [Hz]', 'hx [um]', 'hy [um]', 'hz [um]', 'ax [m/s2]', 'ay [m/s2]',
+                        'az [m/s2]', 'kit x [um]', 'kit y [um]', 'kit z [um]']))
+
+
+def paper_markdown(rep: dict) -> str:
+    """The README's model-vs-paper tables (Markdown)."""
+    lines = ['| mode (our DOF) | model [Hz] | paper analytic [Hz] | paper experimental [Hz] |',
+             '|---|---|---|---|']
+    lines += [f'| {r["mode"]} ({r["dof"]}) | {r["model_hz"]:.2f} | {r["paper_analytic_hz"]} | '
+              f'{r["paper_experimental_hz"]} |' for r in rep['table1']]
+    lines += ['', f'Housing top centre, order 1 at {rep["speed_hz"]:.2f} Hz (full model):', '',
+              '| our axis (paper axis) | model [um] | paper analytic [um] | paper experimental [um] |',
+              '|---|---|---|---|']
+    lines += [f'| {r["axis"]} ({r["paper_axis"]}) | {r["model_um"]:.2f} | {r["paper_analytic_um"]} | '
+              f'{r["paper_experimental_um"]} |' for r in rep['table2']]
+    return '\n'.join(lines)
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    vals = tuple(float(v) for v in text.split(','))
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f'expected x,y,z in metres, got {text!r}')
+    return vals
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog='compressor-vib', description='Virtual hermetic compressor model.')
+    sub = ap.add_subparsers(dest='command', required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--config', help='compressor YAML (default: config/compressor.yaml)')
+    common.add_argument('--json', action='store_true', help='machine-readable output')
+    sub.add_parser('modes', parents=[common], help='rigid-base and coupled natural frequencies')
+    h = sub.add_parser('harmonics', parents=[common], help='steady-state amplitudes per order')
+    h.add_argument('--orders', type=int, default=10, help='number of running-speed orders (default 10)')
+    h.add_argument('--line-frequency', type=float, help='line frequency [Hz] (default: from config)')
+    h.add_argument('--constant-speed', action='store_true', help="paper's eq. 17 assumption (no gas torque)")
+    h.add_argument('--speed', type=float, help='constant speed [Hz] for --constant-speed')
+    h.add_argument('--point', type=_point, help='housing point x,y,z [m] (default: first sensor)')
+    p = sub.add_parser('paper', parents=[common], help="model vs the paper's Tables 1 and 2")
+    p.add_argument('--markdown', action='store_true', help='Markdown tables (for the README)')
+    return ap
+
+
+def run(args: argparse.Namespace) -> int:
+    comp = params.load_compressor(args.config)
+    if args.command == 'modes':
+        rep = modes_report(comp)
+        print(json.dumps(rep, indent=2)) if args.json else _print_modes(rep)
+    elif args.command == 'harmonics':
+        if not 1 <= args.orders <= 200:
+            raise ConfigError([f'--orders: got {args.orders}, expected 1..200'], 'command line')
+        point = args.point or comp.sensors[0].position
+        rep = harmonics_report(comp, args.orders, args.line_frequency, args.constant_speed, args.speed, point)
+        print(json.dumps(rep, indent=2)) if args.json else _print_harmonics(rep)
+    elif args.command == 'paper':
+        rep = paper_report(comp)
+        print(json.dumps(rep, indent=2) if args.json else paper_markdown(rep))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except (RuntimeError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+
+
+def console() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
