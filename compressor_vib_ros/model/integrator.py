@@ -212,6 +212,18 @@ def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, i_rotor, tab
             k_state += 1
 
 
+def housing_point_rows(structure: Structure, r) -> tuple[np.ndarray, np.ndarray]:
+    """(C, D) output rows of a housing point: acceleration (3) [m/s^2], housing rotation (3) [rad].
+
+    The housing carries no direct load, so its acceleration is a function of the state alone.
+    """
+    a_cont, _ = state_space(structure)
+    c = np.zeros((6, N_STATE))
+    c[:3] = structure.housing_point(r) @ a_cont[12:, :]
+    c[3:, 9:12] = np.eye(3)
+    return c, np.zeros((6, 6))
+
+
 class Simulator:
     """Fixed-step simulator of one compressor; see the module docstring for the scheme.
 
@@ -255,10 +267,7 @@ class Simulator:
 
     def housing_point_outputs(self, r) -> tuple[np.ndarray, np.ndarray]:
         """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad]."""
-        c = np.zeros((6, N_STATE))
-        c[:3] = self.structure.housing_point(r) @ self.a_cont[12:, :]
-        c[3:, 9:12] = np.eye(3)
-        return c, np.zeros((6, 6))
+        return housing_point_rows(self.structure, r)
 
     @property
     def x(self) -> np.ndarray:
@@ -270,12 +279,16 @@ class Simulator:
         """Simulated time of the current state [s]."""
         return self.state.step * self.h
 
-    def set_compressor(self, comp: Compressor) -> None:
-        """Swap parameters (a scenario's parameter change); the physical state carries over."""
+    def set_compressor(self, comp: Compressor, structure: Structure | None = None,
+                       fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None) -> None:
+        """Swap parameters (a scenario's parameter change); the physical state carries over.
+
+        ``fast_outputs`` replaces the output rows (they usually depend on the structure).
+        """
         if comp.simulation.internal_rate != self.comp.simulation.internal_rate:
             raise ValueError('the internal rate cannot change during a run')
         x = self.x
-        self._configure(comp, assemble(comp), self.fast_outputs)
+        self._configure(comp, structure or assemble(comp), fast_outputs or self.fast_outputs)
         self.state.zt = self.modal.to_modal(x, self.state.u)
 
     def step(self, n: int) -> Block:

@@ -106,6 +106,11 @@ class AccelerometerModel:
         self._sigma_walk = spec.bias_random_walk / math.sqrt(2.0 * spec.output_rate)
         self.reset()
 
+    @property
+    def spec(self) -> params.Accelerometer:
+        """The sensor's parameters."""
+        return self._spec
+
     def reset(self):
         """Forget all history: the next sample fed is internal sample 0, the noise restarts."""
         self._zi = np.zeros((len(self._sos), 3, 2))
