@@ -272,18 +272,23 @@ def from_mapping(raw, source: str = '<config>') -> Compressor:
     return comp
 
 
-def load_compressor(path: str | Path | None = None) -> Compressor:
-    """Load and validate a compressor YAML file (default: the packaged ``compressor.yaml``)."""
+def load_raw(path: str | Path | None = None) -> tuple[dict, str]:
+    """The parsed (unvalidated) mapping of a compressor file and its name, for later edits."""
     path = Path(path) if path is not None else default_config_path()
     try:
         text = path.read_text(encoding='utf-8')
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError([f'cannot read file: {exc}'], str(path)) from exc
     try:
-        raw = yaml.safe_load(text)
+        return yaml.safe_load(text), str(path)
     except yaml.YAMLError as exc:
         raise ConfigError([f'malformed YAML: {exc}'], str(path)) from exc
-    return from_mapping(raw, str(path))
+
+
+def load_compressor(path: str | Path | None = None) -> Compressor:
+    """Load and validate a compressor YAML file (default: ``config/compressor.yaml``)."""
+    raw, source = load_raw(path)
+    return from_mapping(raw, source)
 
 
 def default_config_path() -> Path:
