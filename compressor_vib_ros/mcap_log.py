@@ -1,0 +1,757 @@
+"""Write MCAP bags the way rosbag2 (Jazzy, storage plugin ``mcap``) writes them.
+
+One writer serves both the offline simulator (seconds of simulated data written as fast as
+possible) and the live node (long runs, rotation, crash safety)::
+
+    topics = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'), ...]
+    with BagWriter('bags/run', topics, max_duration=60.0) as bag:
+        bag.write('/imu/housing', imu_msg, log_time_ns)      # rclpy message or CDR bytes
+
+``bags/run`` is a rosbag2 bag directory (as ``ros2 bag record -o bags/run`` makes):
+``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is complete on its
+own and opens in ``ros2 bag info/play`` without ``metadata.yaml``:
+
+* header profile ``ros2``; one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``,
+  holding the ``.msg`` text and its dependencies exactly as rosbag2's
+  ``LocalMessageDefinitionSource`` concatenates them; message encoding ``cdr``
+  (``rclpy.serialization.serialize_message``);
+* channel metadata ``offered_qos_profiles`` (the publisher QoS as the ROS graph reports it,
+  serialised like ``rosbag2_storage::serialize_rclcpp_qos_vector``) and ``topic_type_hash``
+  (the RIHS01 hash shipped in ``share/<pkg>/msg/<Type>.json``);
+* a Metadata record ``rosbag2`` (key ``serialized_metadata``, bag metadata version 9) written
+  when a file is opened and again when it is finished, as rosbag2's ``SequentialWriter`` does;
+* zstd or lz4 chunks with message indexes; summary with schemas, channels, statistics, chunk
+  and metadata indexes, and summary offsets.
+
+Crash safety: every ``flush_period`` seconds of log time the open chunk is closed and written
+out (optionally fsync'ed), so a hard kill loses at most that much; the complete chunks of a
+truncated file stay readable by a streaming reader. I/O errors (disk full, EIO) never escape
+``write`` as anything but :class:`BagWriteError`; the writer then cuts the file back to its
+last complete record and, space permitting, finishes it with a summary.
+
+Times are integer nanoseconds; durations given to :class:`BagWriter` are seconds.
+Message and message-index records, the per-message hot path, are packed here with
+precompiled structs (the layout of ``mcap.records.Message``/``MessageIndex``); every other
+record is built with ``mcap.records``.
+"""
+from __future__ import annotations
+
+import errno as errno_codes
+import importlib
+import json
+import os
+import re
+import struct
+import sys
+import zlib
+from array import array
+from dataclasses import dataclass, field
+from importlib.metadata import version as dist_version
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import lz4.frame
+import zstandard
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata,
+                          MetadataIndex, Schema, Statistics, SummaryOffset)
+from mcap.writer import MCAP0_MAGIC
+from rclpy.duration import Infinite
+from rclpy.exceptions import InvalidTopicNameException
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy, qos_profile_sensor_data)
+from rclpy.serialization import serialize_message
+from rclpy.validate_full_topic_name import validate_full_topic_name
+
+__all__ = ['BagWriteError', 'BagWriter', 'QOS_PROFILES', 'TopicSpec', 'describe_qos',
+           'message_definition', 'offered_qos_profile', 'qos_yaml', 'type_hash']
+
+ROSBAG2_METADATA_VERSION = 9          # rosbag2_storage BagMetadata version written by Jazzy
+STORAGE_IDENTIFIER = 'mcap'
+LIBRARY = (f'compressor_vib_ros.mcap_log (rosbag2_storage_mcap compatible, Jazzy); '
+           f'mcap-python {dist_version("mcap")}')
+_NS_MAX = 2**63 - 1                   # rosbag2's "no message yet" starting time
+_NEVER = 2**64                        # a log time no message reaches
+_ZSTD_LEVEL = 1                       # fast; chunks are compressed on the writing thread
+
+#: QoS our publishers use, by :attr:`TopicSpec.qos` key (GUIDE.md section 2).
+QOS_PROFILES: Mapping[str, QoSProfile] = {
+    'sensor_data': qos_profile_sensor_data,
+    'reliable': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE),
+    'reliable_transient_local': QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
+}
+
+_MESSAGE_HEADER = struct.Struct('<BQHIQQ')     # opcode, length, channel, sequence, log, publish
+_MESSAGE_FIXED = 2 + 4 + 8 + 8
+_OP_MESSAGE = int(Opcode.MESSAGE)
+_INDEX_HEADER = struct.Struct('<BQHI')         # opcode, length, channel, records byte length
+_MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+                         'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string'})
+_MSG_TYPE = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/msg/([a-zA-Z][a-zA-Z0-9_]*)$')
+_PLAIN_YAML = re.compile(r'^[A-Za-z_/][A-Za-z0-9_./-]*$')
+_YAML_WORDS = frozenset({'true', 'false', 'yes', 'no', 'on', 'off', 'y', 'n', 'null', '~'})
+if sys.byteorder != 'little' or array('Q').itemsize != 8:
+    raise ImportError('mcap_log writes message indexes straight from uint64 arrays: '
+                      'it needs a little-endian host with 8-byte array("Q")')
+
+
+class BagWriteError(OSError):
+    """Writing the bag failed (disk full, I/O error, unwritable path); ``errno`` says why."""
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """A topic to record: full name, ``pkg/msg/Type`` and a :data:`QOS_PROFILES` key."""
+
+    name: str
+    msg_type: str
+    qos: str = 'sensor_data'
+
+    def __post_init__(self):
+        try:
+            validate_full_topic_name(self.name)
+        except InvalidTopicNameException as err:
+            raise ValueError(str(err)) from None
+        if not _MSG_TYPE.match(self.msg_type):
+            raise ValueError(f'message type {self.msg_type!r} is not of the form pkg/msg/Type')
+        if self.qos not in QOS_PROFILES:
+            raise ValueError(f'QoS {self.qos!r} of {self.name} is not one of {sorted(QOS_PROFILES)}')
+
+
+# --- message definitions and type hashes -----------------------------------------------------
+
+def _share_dir(package: str) -> Path:
+    """``<prefix>/share/<package>`` from the ament index, else from the running interpreter."""
+    try:
+        return Path(get_package_share_directory(package))
+    except (PackageNotFoundError, EnvironmentError):
+        return Path(sys.prefix, 'share', package)
+
+
+def _msg_text(ros_type: str) -> str:
+    """The ``.msg`` file of ``pkg/Type`` or ``pkg/msg/Type``, verbatim."""
+    package, name = ros_type.split('/')[0], ros_type.split('/')[-1]
+    path = _share_dir(package) / 'msg' / f'{name}.msg'
+    try:
+        return path.read_text(encoding='utf-8')
+    except FileNotFoundError:
+        raise ValueError(f'no message definition for {ros_type}: {path} does not exist') from None
+
+
+def _msg_dependencies(text: str, package: str) -> list[str]:
+    """Non-primitive field types of a ``.msg`` text as ``pkg/Type``, sorted like a std::set."""
+    deps = set()
+    for field_type in _MSG_FIELD_TYPE.findall(text):
+        if field_type not in _PRIMITIVES:
+            deps.add(field_type if '/' in field_type else f'{package}/{field_type}')
+    return sorted(deps)
+
+
+def message_definition(msg_type: str) -> str:
+    """Schema data for ``pkg/msg/Type``, as rosbag2's LocalMessageDefinitionSource builds it.
+
+    The type's ``.msg`` text, then depth first, for each dependency not seen yet (in sorted
+    order per level): a newline, a line of 80 ``=``, ``MSG: pkg/Type`` and that type's text.
+    """
+    seen: set[str] = set()
+
+    def expand(ros_type: str) -> str:
+        text = _msg_text(ros_type)
+        parts = [text]
+        for dep in _msg_dependencies(text, ros_type.split('/')[0]):
+            if dep not in seen:
+                seen.add(dep)
+                parts.append(f'\n{"=" * 80}\nMSG: {dep}\n{expand(dep)}')
+        return ''.join(parts)
+
+    return expand(msg_type)
+
+
+def type_hash(msg_type: str) -> str:
+    """RIHS01 type hash of ``pkg/msg/Type`` from the ``.json`` type description it ships."""
+    package, _, name = msg_type.split('/')
+    path = _share_dir(package) / 'msg' / f'{name}.json'
+    try:
+        hashes = json.loads(path.read_text(encoding='utf-8'))['type_hashes']
+    except FileNotFoundError:
+        raise ValueError(f'no type description for {msg_type}: {path} does not exist') from None
+    return next(h['hash_string'] for h in hashes if h['type_name'] == msg_type)
+
+
+def _message_class(msg_type: str) -> type:
+    """The generated Python class of ``pkg/msg/Type``."""
+    package, _, name = msg_type.split('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f'message type {msg_type} is not installed') from None
+
+
+# --- QoS as rosbag2 records it ---------------------------------------------------------------
+
+def offered_qos_profile(qos: str) -> QoSProfile:
+    """What the ROS graph reports for a publisher using ``QOS_PROFILES[qos]``.
+
+    Discovery carries neither history nor depth (reported as unknown, 0); unset deadline,
+    lifespan and lease duration come back infinite; liveliness automatic. This is what
+    ``ros2 bag record`` stores in ``offered_qos_profiles`` (checked against rclpy's graph in
+    the tests).
+    """
+    profile = QOS_PROFILES[qos]
+    return QoSProfile(history=HistoryPolicy.UNKNOWN, depth=0, reliability=profile.reliability,
+                      durability=profile.durability, deadline=Infinite, lifespan=Infinite,
+                      liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Infinite)
+
+
+def _rmw_time(duration) -> dict:
+    """An rclpy Duration as rosbag2 writes rmw_time_t: ``{sec, nsec}``."""
+    sec, nsec = divmod(duration.nanoseconds, 10**9)
+    return {'sec': sec, 'nsec': nsec}
+
+
+def _qos_node(p: QoSProfile) -> dict:
+    """One QoS profile as rosbag2 (metadata version 9) encodes ``Rosbag2QoS``."""
+    return {'history': p.history.short_key, 'depth': p.depth,
+            'reliability': p.reliability.short_key, 'durability': p.durability.short_key,
+            'deadline': _rmw_time(p.deadline), 'lifespan': _rmw_time(p.lifespan),
+            'liveliness': p.liveliness.short_key,
+            'liveliness_lease_duration': _rmw_time(p.liveliness_lease_duration),
+            'avoid_ros_namespace_conventions': p.avoid_ros_namespace_conventions}
+
+
+def qos_yaml(profiles: Sequence[QoSProfile]) -> str:
+    """``offered_qos_profiles`` channel metadata: the profiles as a YAML sequence (yaml-cpp style)."""
+    return _dump_yaml([_qos_node(p) for p in profiles])
+
+
+def describe_qos(topics: Sequence[TopicSpec]) -> str:
+    """A Markdown table of each topic's publisher QoS, for the README."""
+    rows = ['| Topic | Type | Reliability | Durability | History (depth) | Subscriber needs |',
+            '|---|---|---|---|---|---|']
+    for t in topics:
+        p = QOS_PROFILES[t.qos]
+        need = ('best_effort (a reliable subscription receives nothing)'
+                if p.reliability == ReliabilityPolicy.BEST_EFFORT else 'reliable or best_effort')
+        if p.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+            need += '; transient_local to receive the last sample on joining'
+        rows.append(f'| `{t.name}` | `{t.msg_type}` | {p.reliability.short_key} | '
+                    f'{p.durability.short_key} | {p.history.short_key} ({p.depth}) | {need} |')
+    return '\n'.join(rows)
+
+
+# --- YAML as yaml-cpp's YAML::Dump emits it (block style, sequences indented in maps) ---------
+
+def _yaml_scalar(value) -> str:
+    if value is None:
+        return '~'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    if _PLAIN_YAML.match(value) and value.lower() not in _YAML_WORDS:
+        return value
+    return json.dumps(value)
+
+
+def _yaml_lines(value, indent: int) -> list[str]:
+    pad = ' ' * indent
+    if isinstance(value, dict):
+        lines = []
+        for key, item in value.items():
+            if isinstance(item, (dict, list)):
+                lines.append(f'{pad}{key}:')
+                lines.extend(_yaml_lines(item, indent + 2))
+            else:
+                lines.append(f'{pad}{key}: {_yaml_scalar(item)}')
+        return lines
+    lines = []
+    for item in value:
+        if isinstance(item, dict):
+            sub = _yaml_lines(item, indent + 2)
+            lines.append(f'{pad}- {sub[0][indent + 2:]}')
+            lines.extend(sub[1:])
+        else:
+            lines.append(f'{pad}- {_yaml_scalar(item)}')
+    return lines
+
+
+def _dump_yaml(value) -> str:
+    """YAML text without a trailing newline, like ``YAML::Dump``."""
+    return '\n'.join(_yaml_lines(value, 0))
+
+
+# --- the writer -------------------------------------------------------------------------------
+
+def _create(path: Path):
+    """Create a new bag file for unbuffered binary writing (never overwrites)."""
+    return open(path, 'xb', buffering=0)
+
+
+@dataclass(eq=False)
+class _Channel:
+    """One topic's channel; ``index`` interleaves (log time, chunk offset) of the open chunk."""
+
+    id: int
+    spec: TopicSpec
+    msg_class: type
+    schema_id: int
+    metadata: dict
+    last_time: int = 0
+    index: array = field(default_factory=lambda: array('Q'))
+    file_count: int = 0
+    total_count: int = 0
+
+
+@dataclass(eq=False)
+class _File:
+    """The MCAP file being written; ``offset`` counts bytes known to be on disk."""
+
+    path: Path
+    handle: object
+    offset: int = 0
+    chunk_indexes: list = field(default_factory=list)
+    metadata_indexes: list = field(default_factory=list)
+    start: int = _NS_MAX
+    end: int = 0
+    count: int = 0
+
+
+class BagWriter:
+    """Write a rosbag2 bag directory of MCAP files; see the module docstring.
+
+    :param path: bag directory, created (it may exist if empty); files are
+        ``<path>/<name>_<i>.mcap`` and ``<path>/metadata.yaml``.
+    :param topics: topics to record; message types must be installed with their ``.msg``/
+        ``.json`` files.
+    :param compression: ``'zstd'``, ``'lz4'`` or ``'none'`` (chunk compression).
+    :param chunk_size: uncompressed chunk size (bytes) at which a chunk is closed.
+    :param flush_period: log-time span (s) after which the open chunk is closed and written,
+        bounding what a hard kill loses; 0 = only by ``chunk_size``. Checked as messages
+        arrive: if they may pause, call :meth:`flush` from a timer too.
+    :param max_bytes: start a new file once the current one reaches this size (bytes); 0 = off.
+    :param max_duration: start a new file once a message is more than this (s) of log time after
+        the file's first; 0 = off.
+    :param on_error: called with the :class:`BagWriteError` instead of raising it; later writes
+        are then dropped (counted in :attr:`messages_lost`).
+    :param fsync: ``os.fsync`` after every chunk flush (survives power loss, costs latency).
+    :param custom_data: ``custom_data`` of the rosbag2 metadata (string keys and values).
+    :raises BagWriteError: the directory or first file cannot be created.
+
+    Not thread-safe: call from one thread (or hold a lock).
+    """
+
+    def __init__(self, path, topics: Sequence[TopicSpec], *, compression: str = 'zstd',
+                 chunk_size: int = 1 << 20, flush_period: float = 1.0, max_bytes: int = 0,
+                 max_duration: float = 0.0, on_error: Callable[[BagWriteError], None] | None = None,
+                 fsync: bool = False, custom_data: Mapping[str, str] | None = None):
+        self._dir = Path(path)
+        if self._dir.suffix == '.mcap':
+            raise ValueError(f'{path} looks like a file; pass the bag directory (as ros2 bag record -o)')
+        if not topics or len({t.name for t in topics}) != len(topics):
+            raise ValueError('topics must be non-empty with unique names')
+        if compression not in ('zstd', 'lz4', 'none'):
+            raise ValueError(f"compression {compression!r} is not 'zstd', 'lz4' or 'none'")
+        if chunk_size <= 0 or flush_period < 0 or max_bytes < 0 or max_duration < 0:
+            raise ValueError('chunk_size must be > 0; flush_period, max_bytes, max_duration >= 0')
+        self._compression = '' if compression == 'none' else compression
+        self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
+        self._chunk_size = chunk_size
+        self._flush_ns = int(flush_period * 1e9) or _NEVER
+        self._max_bytes = max_bytes
+        self._max_ns = int(max_duration * 1e9) or _NEVER
+        self._on_error = on_error
+        self._fsync = fsync
+        self._custom_data = dict(custom_data or {})
+        self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
+        self._schemas, self._channels = self._resolve(topics)
+        self._live = dict(self._channels)        # emptied when closed or failed
+        self._chunk = bytearray()
+        self._chunk_t0: int | None = None
+        self._file_t0: int | None = None
+        self._next_check = -1                    # log time at which write() takes the slow path
+        self._rotate_pending = False
+        self._done: list[_File] = []
+        self._file: _File | None = None
+        self._error: BagWriteError | None = None
+        self._lost = 0
+        self._make_dir()
+        try:
+            self._open_file()
+        except OSError as err:
+            if self._file:
+                self._file.handle.close()
+            raise BagWriteError(err.errno, f'cannot create bag file in {self._dir}: {err.strerror}',
+                                str(err.filename or self._dir)) from err
+
+    @staticmethod
+    def _resolve(topics: Sequence[TopicSpec]) -> tuple[list[Schema], dict[str, _Channel]]:
+        """Schemas (one per type) and channels (ids in topic order) for the topics."""
+        schemas: dict[str, Schema] = {}
+        channels = {}
+        for i, spec in enumerate(topics, start=1):
+            if spec.msg_type not in schemas:
+                text = message_definition(spec.msg_type).encode()
+                schemas[spec.msg_type] = Schema(len(schemas) + 1, text, 'ros2msg', spec.msg_type)
+            meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
+                    'topic_type_hash': type_hash(spec.msg_type)}
+            channels[spec.name] = _Channel(i, spec, _message_class(spec.msg_type),
+                                           schemas[spec.msg_type].id, meta)
+        return list(schemas.values()), channels
+
+    def _make_dir(self) -> None:
+        try:
+            self._dir.mkdir(parents=True, exist_ok=True)
+            if any(self._dir.iterdir()):
+                raise FileExistsError(errno_codes.EEXIST, 'bag directory exists and is not empty',
+                                      str(self._dir))
+        except OSError as err:
+            raise BagWriteError(err.errno, f'cannot create bag directory {self._dir}: {err.strerror}',
+                                str(self._dir)) from err
+
+    # --- public API ---------------------------------------------------------------------------
+
+    def write(self, topic: str, msg, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Record one message.
+
+        :param topic: a topic given at construction.
+        :param msg: an instance of the topic's message class, or its CDR bytes/bytearray.
+        :param log_time_ns: when the sample was taken (ns, >= 0, non-decreasing per topic);
+            ``ros2 bag play`` schedules by it.
+        :param publish_time_ns: publish time (ns); defaults to ``log_time_ns``.
+        :raises ValueError: unknown topic, log time before the topic's previous one, or closed.
+        :raises TypeError: ``msg`` is neither the topic's message type nor bytes.
+        :raises BagWriteError: an I/O error (only without ``on_error``).
+        """
+        channel = self._live.get(topic)
+        if channel is None:
+            return self._refuse(topic)
+        if log_time_ns < channel.last_time:
+            raise ValueError(f'log_time_ns {log_time_ns} on {topic} is before the previous '
+                             f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic')
+        if type(msg) is channel.msg_class:
+            data = serialize_message(msg)
+        elif isinstance(msg, (bytes, bytearray)):
+            data = msg
+        else:
+            raise TypeError(f'{topic} takes {channel.spec.msg_type} or bytes, not {type(msg).__name__}')
+        if log_time_ns >= self._next_check and not self._guard(self._on_time, log_time_ns,
+                                                               in_flight=1):
+            return
+        chunk = self._chunk
+        channel.index.append(log_time_ns)
+        channel.index.append(len(chunk))
+        chunk += _MESSAGE_HEADER.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data), channel.id, 0, log_time_ns,
+                                      log_time_ns if publish_time_ns is None else publish_time_ns)
+        chunk += data
+        channel.last_time = log_time_ns
+        if len(chunk) >= self._chunk_size:
+            self._guard(self._end_chunk)
+
+    def flush(self) -> None:
+        """Close the open chunk and write it out now (and fsync if configured)."""
+        if self._live:
+            self._guard(self._end_chunk)
+
+    def close(self) -> None:
+        """Finish the current file (summary, indexes) and ``metadata.yaml``; idempotent."""
+        if self._live:
+            self._live = {}
+            self._guard(self._finish_file)
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    @property
+    def files(self) -> list[Path]:
+        """The ``.mcap`` files created so far, in order."""
+        return [f.path for f in self._done] + ([self._file.path] if self._file else [])
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes on disk, all files."""
+        return sum(f.offset for f in self._done) + (self._file.offset if self._file else 0)
+
+    @property
+    def messages_written(self) -> int:
+        """Messages accepted and not lost (those in the open chunk included)."""
+        return sum(c.total_count + len(c.index) // 2 for c in self._channels.values())
+
+    @property
+    def messages_lost(self) -> int:
+        """Messages lost to an I/O error, or dropped after one."""
+        return self._lost
+
+    @property
+    def error(self) -> BagWriteError | None:
+        """The I/O error that stopped the writer, if any."""
+        return self._error
+
+    # --- time-driven work: first message, rotation, periodic flush -----------------------------
+
+    def _on_time(self, t: int) -> None:
+        """Rotate or flush as log time ``t`` requires, then set the next deadline."""
+        if self._rotate_pending or (self._file_t0 is not None and t > self._file_t0 + self._max_ns):
+            self._finish_file()
+            self._open_file()
+        elif self._chunk_t0 is not None and t >= self._chunk_t0 + self._flush_ns:
+            self._end_chunk()
+        if self._file_t0 is None:
+            self._file_t0 = t
+        if self._chunk_t0 is None:
+            self._chunk_t0 = t
+        self._next_check = min(self._chunk_t0 + self._flush_ns, self._file_t0 + self._max_ns + 1)
+
+    # --- records and files ----------------------------------------------------------------------
+
+    def _emit(self, data) -> None:
+        """Write ``data`` completely; ``offset`` advances only once all of it is written."""
+        view = memoryview(data)
+        while view:
+            view = view[self._file.handle.write(view):]
+        self._file.offset += len(data)
+
+    def _open_file(self) -> None:
+        """Start ``<name>_<i>.mcap``: magic, header, the opening rosbag2 metadata record."""
+        path = self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
+        self._file = _File(path, _create(path))
+        for c in self._channels.values():
+            c.file_count = 0
+        builder = RecordBuilder()
+        Header('ros2', LIBRARY).write(builder)
+        self._emit(MCAP0_MAGIC + builder.end())
+        self._emit_rosbag2_metadata()
+        for schema in self._schemas:
+            schema.write(builder)
+        for c in self._channels.values():
+            Channel(c.id, c.spec.name, 'cdr', c.metadata, c.schema_id).write(builder)
+        self._chunk[:] = builder.end()            # schemas and channels open the first chunk
+        self._file_t0 = self._chunk_t0 = None
+        self._rotate_pending = False
+        self._next_check = -1
+
+    def _emit_rosbag2_metadata(self) -> None:
+        builder = RecordBuilder()
+        Metadata('rosbag2', {'serialized_metadata': _dump_yaml(self._bag_metadata())}).write(builder)
+        data = builder.end()
+        offset = self._file.offset
+        self._emit(data)
+        self._file.metadata_indexes.append(MetadataIndex(offset, len(data), 'rosbag2'))
+
+    def _compress(self, data: bytearray) -> bytes:
+        if self._compression == 'zstd':
+            return self._zstd.compress(data)
+        if self._compression == 'lz4':
+            return lz4.frame.compress(data)
+        return bytes(data)
+
+    def _end_chunk(self) -> None:
+        """Write the open chunk and its message indexes; update statistics once on disk."""
+        active = [c for c in self._channels.values() if c.index]
+        if not active:
+            return
+        f, chunk = self._file, self._chunk
+        start, end = min(c.index[0] for c in active), max(c.index[-2] for c in active)
+        data = self._compress(chunk)
+        builder = RecordBuilder()
+        Chunk(compression=self._compression, data=data, message_start_time=start, message_end_time=end,
+              uncompressed_crc=zlib.crc32(chunk), uncompressed_size=len(chunk)).write(builder)
+        record = builder.end()
+        pieces, offsets, at = [record], {}, f.offset + len(record)
+        for c in active:
+            entries = c.index.tobytes()
+            offsets[c.id] = at
+            pieces.append(_INDEX_HEADER.pack(Opcode.MESSAGE_INDEX, 6 + len(entries), c.id, len(entries)))
+            pieces.append(entries)
+            at += _INDEX_HEADER.size + len(entries)
+        chunk_offset = f.offset
+        self._emit(b''.join(pieces))
+        if self._fsync:
+            os.fsync(f.handle.fileno())
+        f.chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
+            chunk_length=len(record), message_index_offsets=offsets,
+            message_index_length=at - chunk_offset - len(record), compression=self._compression,
+            compressed_size=len(data), uncompressed_size=len(chunk)))
+        self._account(active, start, end)
+        if self._max_bytes and f.offset >= self._max_bytes:
+            self._rotate_pending = True
+
+    def _account(self, active: list[_Channel], start: int, end: int) -> None:
+        """Count a chunk now on disk and reset the open chunk."""
+        f = self._file
+        for c in active:
+            n = len(c.index) // 2
+            c.file_count += n
+            c.total_count += n
+            f.count += n
+            del c.index[:]
+        f.start, f.end = min(f.start, start), max(f.end, end)
+        self._chunk.clear()
+        self._chunk_t0 = None
+        self._next_check = -1
+
+    def _write_tail(self) -> None:
+        """Closing rosbag2 metadata record, DataEnd, summary and footer."""
+        self._emit_rosbag2_metadata()
+        f = self._file
+        builder = RecordBuilder()
+        DataEnd(0).write(builder)
+        summary_start = f.offset + builder.count
+        groups = [(Opcode.SCHEMA, self._schemas),
+                  (Opcode.CHANNEL, [Channel(c.id, c.spec.name, 'cdr', c.metadata, c.schema_id)
+                                    for c in self._channels.values()]),
+                  (Opcode.STATISTICS, [self._statistics()]),
+                  (Opcode.CHUNK_INDEX, f.chunk_indexes),
+                  (Opcode.METADATA_INDEX, f.metadata_indexes)]
+        offsets = []
+        for opcode, records in groups:
+            group_start = builder.count
+            for record in records:
+                record.write(builder)
+            if records:
+                offsets.append(SummaryOffset(opcode, f.offset + group_start, builder.count - group_start))
+        summary_offset_start = f.offset + builder.count
+        for offset in offsets:
+            offset.write(builder)
+        body = builder.end()
+        crc = zlib.crc32(body[summary_start - f.offset:])
+        crc = zlib.crc32(struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
+        Footer(summary_start, summary_offset_start, crc).write(builder)
+        self._emit(body + builder.end() + MCAP0_MAGIC)
+
+    def _statistics(self) -> Statistics:
+        f = self._file
+        counts = {c.id: c.file_count for c in self._channels.values() if c.file_count}
+        return Statistics(message_count=f.count, schema_count=len(self._schemas),
+                          channel_count=len(self._channels), attachment_count=0,
+                          metadata_count=len(f.metadata_indexes), chunk_count=len(f.chunk_indexes),
+                          message_start_time=f.start if f.count else 0, message_end_time=f.end,
+                          channel_message_counts=counts)
+
+    def _finish_file(self) -> None:
+        """Flush the open chunk, write the tail, close the file, update ``metadata.yaml``."""
+        self._end_chunk()
+        self._write_tail()
+        self._close_handle()
+        self._write_metadata_yaml()
+
+    def _close_handle(self) -> None:
+        f, self._file = self._file, None
+        self._done.append(f)
+        if self._fsync:
+            os.fsync(f.handle.fileno())
+        f.handle.close()
+
+    # --- rosbag2 bag metadata -------------------------------------------------------------------
+
+    def _bag_metadata(self) -> dict:
+        """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages only."""
+        files = self._done + ([self._file] if self._file else [])
+        counted = [f for f in files if f.count]
+        start = min((f.start for f in counted), default=_NS_MAX)
+        end = max((f.end for f in counted), default=start)
+        topics = [{'topic_metadata': {
+                       'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
+                       'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
+                       'type_description_hash': c.metadata['topic_type_hash']},
+                   'message_count': c.total_count} for c in self._channels.values()]
+        return {'version': ROSBAG2_METADATA_VERSION, 'storage_identifier': STORAGE_IDENTIFIER,
+                'duration': {'nanoseconds': end - start},
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'message_count': sum(f.count for f in files),
+                'topics_with_message_count': topics,
+                'compression_format': '', 'compression_mode': '',
+                'relative_file_paths': [f.path.name for f in files],
+                'files': [{'path': f.path.name,
+                           'starting_time': {'nanoseconds_since_epoch': f.start},
+                           'duration': {'nanoseconds': f.end - f.start if f.count else 0},
+                           'message_count': f.count} for f in files],
+                'custom_data': self._custom_data or None, 'ros_distro': self._ros_distro}
+
+    def _write_metadata_yaml(self) -> None:
+        """``metadata.yaml`` of the finished files, replaced atomically."""
+        text = _dump_yaml({'rosbag2_bagfile_information': self._bag_metadata()})
+        tmp = self._dir / 'metadata.yaml.tmp'
+        try:
+            tmp.write_text(text, encoding='utf-8')
+            os.replace(tmp, self._dir / 'metadata.yaml')
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
+
+    # --- errors ---------------------------------------------------------------------------------
+
+    def _guard(self, action, *args, in_flight: int = 0) -> bool:
+        """Run an I/O action; on OSError salvage the file and report. True if it succeeded.
+
+        ``in_flight`` counts messages the caller holds that the failure also loses.
+        """
+        try:
+            action(*args)
+            return True
+        except OSError as err:
+            self._fail(err, in_flight)
+            return False
+
+    def _fail(self, err: OSError, in_flight: int) -> None:
+        """Drop the open chunk, cut the file to its last complete record, try to finish it."""
+        pending = in_flight + sum(len(c.index) // 2 for c in self._channels.values())
+        for c in self._channels.values():
+            del c.index[:]
+        self._lost += pending
+        self._live = {}
+        path = self._file.path if self._file else self._dir
+        note = ''
+        if self._file is not None:
+            note = ('; cut back to its last complete chunk and finished with a summary' if self._salvage()
+                    else '; it ends at its last complete record, without a summary')
+        self._error = BagWriteError(err.errno, f'writing {path} failed: {err.strerror or err}; '
+                                    f'{pending} messages lost{note}', str(path))
+        self._error.__cause__ = err
+        if self._on_error is None:
+            raise self._error
+        self._on_error(self._error)
+
+    def _salvage(self) -> bool:
+        """Truncate the file to ``offset`` and write the tail; True if the tail fits."""
+        handle = self._file.handle
+        try:
+            handle.seek(self._file.offset)
+            handle.truncate()
+            self._write_tail()
+            return True
+        except OSError:
+            try:
+                handle.seek(self._file.offset)
+                handle.truncate()
+            except OSError:
+                pass
+            return False
+        finally:
+            self._close_quietly()
+
+    def _close_quietly(self) -> None:
+        try:
+            self._close_handle()
+            self._write_metadata_yaml()
+        except OSError:
+            pass
+
+    def _refuse(self, topic: str) -> None:
+        """write() on an unknown topic, a closed writer, or after an I/O error."""
+        if topic not in self._channels:
+            raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
+        if self._error is None:
+            raise ValueError('BagWriter is closed')
+        self._lost += 1
+        if self._on_error is None:
+            raise BagWriteError(self._error.errno, f'bag writer stopped earlier: {self._error.strerror}',
+                                self._error.filename)

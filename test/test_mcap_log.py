@@ -1,0 +1,581 @@
+"""compressor_vib_ros.mcap_log read back with decoders that do not use rclpy (rosbags, mcap_ros2)."""
+from __future__ import annotations
+
+import errno
+import io
+import os
+import re
+import struct
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile
+from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, DataEnd, Message, MessageIndex, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension  # noqa: E402
+
+from compressor_vib_ros import mcap_log  # noqa: E402
+from compressor_vib_ros.mcap_log import (QOS_PROFILES, BagWriteError, BagWriter,  # noqa: E402
+                                         TopicSpec, describe_qos, qos_yaml)
+
+TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
+          TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
+          TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
+          TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
+          TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
+          TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data')]
+T0 = 1_700_000_000 * 10**9                     # log times start here (ns)
+INF = {'sec': 9223372036, 'nsec': 854775807}
+
+# offered_qos_profiles of a best-effort publisher as rosbag2 Jazzy writes it: the layout of a
+# Jazzy metadata.yaml entry (history unknown, depth 0, infinite durations), without its indent.
+SENSOR_DATA_QOS_TEXT = """\
+- history: unknown
+  depth: 0
+  reliability: best_effort
+  durability: volatile
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: automatic
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false"""
+
+
+def _stamped(msg, t):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t - T0 + 10**9 * 5, 10**9)
+    return msg
+
+
+def scenario(seconds: float, imu_hz: int = 2000):
+    """(topic, message, log time, publish time) in global log-time order; values follow n."""
+    items = []
+    for n in range(int(seconds * imu_hz)):
+        t = T0 + n * (10**9 // imu_hz)
+        m = _stamped(Imu(), t)
+        m.header.frame_id = 'housing_top'
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = n * 1e-3, -n * 2e-3, 9.81
+        m.angular_velocity.z = n * 1e-6
+        m.orientation_covariance[0] = -1.0
+        items.append(('/imu/housing', m, t, t + 1000))
+        if n % 20 == 0:
+            js = _stamped(JointState(), t)
+            # effort filled: Fast-CDR pads an empty trailing float64[] with 4 bytes, which
+            # rosbags 0.11 rejects as a size mismatch (mcap_ros2 and rclpy accept it)
+            js.name, js.position, js.velocity, js.effort = ['crank'], [n * 0.01], [367.0 + n], [0.3]
+            items.append(('/joint_states', js, t, t))
+            items.append(('/shaft/speed', serialize_message(Float64(data=n * 0.5)), t, t))
+        if n % 200 == 0:
+            spec = Float64MultiArray(data=[float(n + k) for k in range(64)])
+            spec.layout.dim = [MultiArrayDimension(label='frequency_bin_1Hz', size=64, stride=64)]
+            items.append(('/spectrum', spec, t, t))
+        if n % 1000 == 0:
+            d = _stamped(DiagnosticArray(), t)
+            d.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='compressor', message=f'n={n}',
+                                         values=[KeyValue(key='n', value=str(n))])]
+            items.append(('/diagnostics', d, t, t))
+            items.append(('/motor/enabled', Bool(data=n % 2000 == 0), t, t))
+    return items
+
+
+def write_bag(path, items, **kwargs) -> BagWriter:
+    with BagWriter(path, TOPICS, **kwargs) as bag:
+        for topic, msg, t, pub in items:
+            bag.write(topic, msg, t, pub)
+    return bag
+
+
+def expected_keys(items):
+    return sorted((topic, t) for topic, _, t, _ in items)
+
+
+def read_rosbags(mcap_file: Path):
+    """{topic: [(log time, message)]} decoded by rosbags from the file's embedded schemas."""
+    out = {}
+    with AnyReader([mcap_file]) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def stream_records(data: bytes) -> list:
+    """The data section's complete records of a (possibly truncated) MCAP, chunks expanded."""
+    records = []
+    try:
+        for record in StreamReader(io.BytesIO(data)).records:
+            if isinstance(record, DataEnd):
+                break
+            records.append(record)
+    except EndOfFile:
+        pass
+    return records
+
+
+def top_level_records(data: bytes) -> list[tuple[int, int]]:
+    """(opcode, start offset) of every complete top-level record after the leading magic."""
+    out, at = [], 8
+    while at + 9 <= len(data):
+        opcode, length = struct.unpack_from('<BQ', data, at)
+        if at + 9 + length > len(data):
+            break
+        out.append((opcode, at))
+        at += 9 + length
+    return out
+
+
+def record_boundaries(data: bytes) -> int:
+    """End offset of the last complete top-level record."""
+    opcode, start = top_level_records(data)[-1]
+    return start + 9 + struct.unpack_from('<Q', data, start + 1)[0]
+
+
+def keys_of(records, channels=None) -> list:
+    channels = channels or {r.id: r.topic for r in records if isinstance(r, Channel)}
+    return sorted((channels[r.channel_id], r.log_time) for r in records if isinstance(r, Message))
+
+
+def rosbag2_records(path: Path) -> list[dict]:
+    with open(path, 'rb') as f:
+        return [yaml.safe_load(m.metadata['serialized_metadata'])
+                for m in make_reader(f).iter_metadata() if m.name == 'rosbag2']
+
+
+@pytest.fixture(scope='module')
+def items():
+    return scenario(2.0)
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory, items):
+    path = tmp_path_factory.mktemp('bags') / 'run'
+    writer = write_bag(path, items, custom_data={'scenario': 'start_stop'})
+    return path, writer
+
+
+# --- content round trip -----------------------------------------------------------------------
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_every_message_round_trips_through_rosbags(tmp_path, items, compression):
+    writer = write_bag(tmp_path / 'run', items, compression=compression)
+    assert writer.files == [tmp_path / 'run' / 'run_0.mcap']
+    got = read_rosbags(writer.files[0])
+    assert sorted((topic, t) for topic, msgs in got.items() for t, _ in msgs) == expected_keys(items)
+    imu = got['/imu/housing']
+    for n in (0, 1, 1999, 3999):
+        t, m = imu[n]
+        assert t == T0 + n * 500_000
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == divmod(t - T0 + 5 * 10**9, 10**9)
+        assert m.header.frame_id == 'housing_top'
+        assert (m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z) == (
+            n * 1e-3, -n * 2e-3, 9.81)
+        assert m.angular_velocity.z == n * 1e-6 and m.orientation_covariance[0] == -1.0
+    _, js = got['/joint_states'][3]
+    assert list(js.name) == ['crank'] and list(js.position) == [0.6] and list(js.velocity) == [427.0]
+    assert list(js.effort) == [0.3]
+    _, spec = got['/spectrum'][2]
+    assert spec.layout.dim[0].label == 'frequency_bin_1Hz'
+    assert list(spec.data) == [400.0 + k for k in range(64)]
+    _, diag = got['/diagnostics'][1]
+    assert diag.status[0].level == ord(DiagnosticStatus.WARN) and diag.status[0].values[0].value == '1000'
+    assert [m.data for _, m in got['/motor/enabled']] == [True, False, True, False]
+    assert [m.data for _, m in got['/shaft/speed']][:3] == [0.0, 10.0, 20.0]
+
+
+def test_mcap_ros2_decodes_everything_with_crcs_and_publish_times(bag, items):
+    path, writer = bag
+    want = {(topic, t): pub for topic, _, t, pub in items}
+    with open(writer.files[0], 'rb') as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        decoded = [(ch.topic, msg.log_time, msg.publish_time, obj)
+                   for _, ch, msg, obj in reader.iter_decoded_messages(log_time_order=False)]
+    assert sorted(k[:2] for k in decoded) == sorted(want)
+    assert all(want[(topic, t)] == pub for topic, t, pub, _ in decoded)
+    imu = [obj for topic, _, _, obj in decoded if topic == '/imu/housing']
+    assert imu[10].linear_acceleration.y == -10 * 2e-3
+
+
+# --- file layout as rosbag2 writes it -----------------------------------------------------------
+
+def test_header_schemas_and_channels(bag):
+    path, writer = bag
+    records = stream_records(writer.files[0].read_bytes())
+    header = records[0]
+    assert header.profile == 'ros2' and 'rosbag2' in header.library
+    schemas = {r.name: r for r in records if isinstance(r, Schema)}
+    assert sorted(schemas) == sorted({t.msg_type for t in TOPICS})
+    assert {s.encoding for s in schemas.values()} == {'ros2msg'}
+    channels = [r for r in records if isinstance(r, Channel)]
+    assert [c.topic for c in channels] == [t.name for t in TOPICS]
+    for c, spec in zip(channels, TOPICS):
+        assert c.message_encoding == 'cdr'
+        assert set(c.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+        assert re.fullmatch(r'RIHS01_[0-9a-f]{64}', c.metadata['topic_type_hash'])
+        (qos,) = yaml.safe_load(c.metadata['offered_qos_profiles'])
+        profile = QOS_PROFILES[spec.qos]
+        assert qos == {'history': 'unknown', 'depth': 0, 'reliability': profile.reliability.short_key,
+                       'durability': profile.durability.short_key, 'deadline': INF, 'lifespan': INF,
+                       'liveliness': 'automatic', 'liveliness_lease_duration': INF,
+                       'avoid_ros_namespace_conventions': False}
+    assert channels[0].metadata['offered_qos_profiles'] == SENSOR_DATA_QOS_TEXT
+
+
+def _definition_sections(text: str) -> tuple[str, list[tuple[str, str]]]:
+    parts = text.split('\n' + '=' * 80 + '\n')
+    return parts[0], [tuple(p.split('\n', 1)) for p in parts[1:]]
+
+
+@pytest.mark.parametrize('msg_type, deps', [
+    ('sensor_msgs/msg/Imu', ['geometry_msgs/Quaternion', 'geometry_msgs/Vector3', 'std_msgs/Header',
+                             'builtin_interfaces/Time']),
+    ('diagnostic_msgs/msg/DiagnosticArray', ['diagnostic_msgs/DiagnosticStatus', 'diagnostic_msgs/KeyValue',
+                                             'std_msgs/Header', 'builtin_interfaces/Time']),
+    ('std_msgs/msg/Float64MultiArray', ['std_msgs/MultiArrayLayout', 'std_msgs/MultiArrayDimension']),
+    ('sensor_msgs/msg/JointState', ['std_msgs/Header', 'builtin_interfaces/Time']),
+    ('std_msgs/msg/Bool', []),
+])
+def test_schema_text_is_msg_files_with_rosbag2_delimiters(bag, msg_type, deps):
+    path, writer = bag
+    share = Path(mcap_log._share_dir('std_msgs')).parent
+    with open(writer.files[0], 'rb') as f:
+        schema = next(s for s in make_reader(f).get_summary().schemas.values() if s.name == msg_type)
+    root, sections = _definition_sections(schema.data.decode())
+    pkg, _, name = msg_type.split('/')
+    assert root == (share / pkg / 'msg' / f'{name}.msg').read_text()
+    assert [header for header, _ in sections] == [f'MSG: {d}' for d in deps]
+    for dep, (_, body) in zip(deps, sections):
+        dep_pkg, dep_name = dep.split('/')
+        assert body == (share / dep_pkg / 'msg' / f'{dep_name}.msg').read_text()
+
+
+def test_type_hash_equals_rosbags_hash_of_the_embedded_schema(bag):
+    path, writer = bag
+    with AnyReader([writer.files[0]]) as reader:
+        computed = {t.msg_type: reader.typestore.hash_rihs01(t.msg_type) for t in TOPICS}
+    with open(writer.files[0], 'rb') as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.id: s.name for s in summary.schemas.values()}
+    for ch in summary.channels.values():
+        assert ch.metadata['topic_type_hash'] == computed[schemas[ch.schema_id]]
+
+
+def test_hash_and_qos_match_what_rclpy_graph_reports(bag):
+    """What `ros2 bag record` would store for our publishers: the graph's type hash and QoS."""
+    import rclpy
+    path, writer = bag
+    with open(writer.files[0], 'rb') as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('mcap_log_probe', context=context)
+        for spec in TOPICS:
+            node.create_publisher(mcap_log._message_class(spec.msg_type), spec.name, QOS_PROFILES[spec.qos])
+        for spec in TOPICS:
+            deadline = time.monotonic() + 5.0
+            while not (infos := node.get_publishers_info_by_topic(spec.name)) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            (info,) = infos
+            assert str(info.topic_type_hash) == channels[spec.name].metadata['topic_type_hash']
+            assert qos_yaml([info.qos_profile]) == channels[spec.name].metadata['offered_qos_profiles']
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_summary_statistics_and_message_indexes_point_at_the_messages(bag, items):
+    path, writer = bag
+    data = writer.files[0].read_bytes()
+    with open(writer.files[0], 'rb') as f:
+        summary = make_reader(f).get_summary()
+    stats = summary.statistics
+    ids = {c.topic: c.id for c in summary.channels.values()}
+    assert stats.message_count == len(items) == writer.messages_written
+    assert stats.channel_message_counts == {ids[t.name]: sum(i[0] == t.name for i in items) for t in TOPICS}
+    assert (stats.message_start_time, stats.message_end_time) == (items[0][2], max(i[2] for i in items))
+    assert stats.chunk_count == len(summary.chunk_indexes) >= 2
+    assert [m.name for m in summary.metadata_indexes] == ['rosbag2', 'rosbag2']
+    indexed = []
+    for ci in summary.chunk_indexes:
+        assert ci.compression == 'zstd'
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(data[ci.chunk_start_offset + 9:])))
+        raw = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        for channel_id, offset in ci.message_index_offsets.items():
+            index = MessageIndex.read(ReadDataStream(io.BytesIO(data[offset + 9:])))
+            assert index.channel_id == channel_id
+            for log_time, at in index.records:
+                opcode, length, cid, _, t = struct.unpack_from('<BQHIQ', raw, at)
+                assert (opcode, cid, t) == (0x05, channel_id, log_time)
+                assert ci.message_start_time <= t <= ci.message_end_time
+                indexed.append((channel_id, t))
+    assert sorted(indexed) == sorted((ids[topic], t) for topic, _, t, _ in items)
+
+
+def test_rosbag2_metadata_record_and_metadata_yaml(bag, items):
+    path, writer = bag
+    opening, closing = rosbag2_records(writer.files[0])
+    assert opening['message_count'] == 0 and opening['starting_time']['nanoseconds_since_epoch'] == 2**63 - 1
+    last = max(t for _, _, t, _ in items)
+    assert closing['version'] == 9 and closing['storage_identifier'] == 'mcap'
+    assert closing['message_count'] == len(items)
+    assert closing['starting_time'] == {'nanoseconds_since_epoch': T0}
+    assert closing['duration'] == {'nanoseconds': last - T0}
+    assert closing['relative_file_paths'] == ['run_0.mcap']
+    assert closing['files'] == [{'path': 'run_0.mcap', 'starting_time': {'nanoseconds_since_epoch': T0},
+                                 'duration': {'nanoseconds': last - T0}, 'message_count': len(items)}]
+    assert closing['compression_format'] == '' and closing['compression_mode'] == ''
+    assert closing['custom_data'] == {'scenario': 'start_stop'} and closing['ros_distro']
+    topics = {t['topic_metadata']['name']: t for t in closing['topics_with_message_count']}
+    with open(writer.files[0], 'rb') as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    for spec in TOPICS:
+        meta = topics[spec.name]['topic_metadata']
+        assert topics[spec.name]['message_count'] == sum(i[0] == spec.name for i in items)
+        assert (meta['type'], meta['serialization_format']) == (spec.msg_type, 'cdr')
+        offered = channels[spec.name].metadata['offered_qos_profiles']
+        assert meta['offered_qos_profiles'] == yaml.safe_load(offered)
+        assert meta['type_description_hash'] == channels[spec.name].metadata['topic_type_hash']
+    text = (path / 'metadata.yaml').read_text()
+    assert yaml.safe_load(text) == {'rosbag2_bagfile_information': closing}
+    assert text.startswith('rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n')
+    assert '\n  topics_with_message_count:\n    - topic_metadata:\n        name: /imu/housing\n' in text
+    assert '\n        offered_qos_profiles:\n          - history: unknown\n            depth: 0\n' in text
+    with Reader(path) as reader:                   # rosbags' reader of the bag directory
+        assert reader.message_count == len(items)
+        assert {c.topic: c.msgcount for c in reader.connections} == {
+            s.name: sum(i[0] == s.name for i in items) for s in TOPICS}
+
+
+# --- validation --------------------------------------------------------------------------------
+
+def test_log_time_going_backwards_on_a_channel_is_rejected(tmp_path):
+    with BagWriter(tmp_path / 'b', TOPICS) as w:
+        w.write('/shaft/speed', Float64(data=1.0), T0 + 100)
+        w.write('/shaft/speed', Float64(data=2.0), T0 + 100)          # equal is fine
+        w.write('/motor/enabled', Bool(data=True), T0 + 50)           # another channel may be earlier
+        with pytest.raises(ValueError, match='before the previous'):
+            w.write('/shaft/speed', Float64(data=3.0), T0 + 99)
+        with pytest.raises(ValueError):
+            w.write('/imu/housing', Imu(), -1)
+    got = read_rosbags(w.files[0])
+    assert [m.data for _, m in got['/shaft/speed']] == [1.0, 2.0] and len(got['/motor/enabled']) == 1
+
+
+def test_misuse_is_reported(tmp_path):
+    w = BagWriter(tmp_path / 'b', TOPICS)
+    with pytest.raises(ValueError, match='unknown topic'):
+        w.write('/nope', Bool(), T0)
+    with pytest.raises(TypeError, match='sensor_msgs/msg/Imu'):
+        w.write('/imu/housing', Bool(), T0)
+    w.close()
+    w.close()
+    with pytest.raises(ValueError, match='closed'):
+        w.write('/motor/enabled', Bool(), T0)
+    with pytest.raises(ValueError):
+        TopicSpec('/x', 'std_msgs/msg/Bool', 'best_effort')
+    with pytest.raises(ValueError):
+        TopicSpec('/x', 'std_msgs/Bool')
+    with pytest.raises(ValueError, match='not installed|no message definition'):
+        BagWriter(tmp_path / 'c', [TopicSpec('/x', 'nosuch_msgs/msg/Thing')])
+    assert not (tmp_path / 'c').exists()
+
+
+def test_unwritable_path_fails_at_construction(tmp_path):
+    (tmp_path / 'plain_file').write_text('x')
+    with pytest.raises(BagWriteError, match='cannot create bag directory') as info:
+        BagWriter(tmp_path / 'plain_file' / 'bag', TOPICS)
+    assert info.value.errno in (errno.ENOTDIR, errno.EEXIST)
+    (tmp_path / 'used').mkdir()
+    (tmp_path / 'used' / 'old.mcap').write_bytes(b'')
+    with pytest.raises(BagWriteError, match='not empty') as info:
+        BagWriter(tmp_path / 'used', TOPICS)
+    assert info.value.errno == errno.EEXIST
+    with pytest.raises(ValueError, match='bag directory'):
+        BagWriter(tmp_path / 'run.mcap', TOPICS)
+
+
+# --- rotation ----------------------------------------------------------------------------------
+
+def _check_split(writer: BagWriter, items, path: Path):
+    names = [f.name for f in writer.files]
+    assert names == [f'{path.name}_{i}.mcap' for i in range(len(names))] and len(names) >= 3
+    keys, total = [], 0
+    for f in writer.files:
+        with open(f, 'rb') as fh:
+            summary = make_reader(fh).get_summary()            # each file finished on its own
+        assert summary is not None and len(summary.channels) == len(TOPICS)
+        got = read_rosbags(f)
+        file_keys = [(topic, t) for topic, msgs in got.items() for t, _ in msgs]
+        keys += file_keys
+        total += len(file_keys)
+        record = rosbag2_records(f)[-1]
+        assert record['files'][-1] == {
+            'path': f.name, 'message_count': len(file_keys),
+            'starting_time': {'nanoseconds_since_epoch': min(t for _, t in file_keys)},
+            'duration': {'nanoseconds': max(t for _, t in file_keys) - min(t for _, t in file_keys)}}
+        assert record['message_count'] == total
+    assert sorted(keys) == expected_keys(items)               # nothing lost, nothing duplicated
+    meta = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == names and meta['message_count'] == len(items)
+
+
+def test_rotation_by_duration(tmp_path, items):
+    writer = write_bag(tmp_path / 'dur', items, max_duration=0.5, flush_period=0.2)
+    _check_split(writer, items, tmp_path / 'dur')
+    for f in writer.files:
+        with open(f, 'rb') as fh:
+            stats = make_reader(fh).get_summary().statistics
+        assert stats.message_end_time - stats.message_start_time <= 0.5e9
+
+
+def test_rotation_by_size(tmp_path, items):
+    writer = write_bag(tmp_path / 'size', items, max_bytes=60_000, chunk_size=32 << 10)
+    _check_split(writer, items, tmp_path / 'size')
+    assert all(f.stat().st_size < 60_000 + (32 << 10) + 30_000 for f in writer.files)
+
+
+# --- crash safety ------------------------------------------------------------------------------
+
+def test_truncated_live_file_keeps_everything_older_than_flush_period(tmp_path, items):
+    flush_period, cut_at = 0.25, T0 + int(1.6e9)
+    writer = BagWriter(tmp_path / 'live', TOPICS, flush_period=flush_period, fsync=True)
+    for topic, msg, t, pub in items:
+        if t >= cut_at:
+            break
+        writer.write(topic, msg, t, pub)
+    snapshot = writer.files[0].read_bytes()                  # what a SIGKILL now leaves on disk
+    written = sorted((topic, t) for topic, _, t, _ in items if t < cut_at)
+    last_chunk = max(start for opcode, start in top_level_records(snapshot) if opcode == 0x06)
+    # as left (open chunk lost), and torn inside its last chunk (that chunk lost too)
+    for data, lost_span in ((snapshot, flush_period), (snapshot[:last_chunk + 500], 2 * flush_period + 1e-3)):
+        records = stream_records(data)
+        recovered = keys_of(records)
+        assert {k for k in written if k[1] < cut_at - lost_span * 1e9} <= set(recovered) <= set(written)
+        for spec in TOPICS:                                  # each topic: a prefix, no gaps or repeats
+            times = [t for topic, t in recovered if topic == spec.name]
+            assert times == [t for topic, t in written if topic == spec.name][:len(times)]
+        meta = [r for r in records if isinstance(r, Metadata) and r.name == 'rosbag2']
+        assert meta and yaml.safe_load(meta[0].metadata['serialized_metadata'])['version'] == 9
+        schemas = {r.id: r for r in records if isinstance(r, Schema)}
+        channels = {r.id: r for r in records if isinstance(r, Channel)}
+        decoders = {cid: DecoderFactory().decoder_for('cdr', schemas[c.schema_id])
+                    for cid, c in channels.items()}
+        assert all(decoders[r.channel_id](r.data) is not None for r in records if isinstance(r, Message))
+    writer.close()
+    assert len(read_rosbags(writer.files[0])['/imu/housing']) == sum(k[0] == '/imu/housing' for k in written)
+
+
+# --- I/O errors --------------------------------------------------------------------------------
+
+class DiskFull:
+    """A bag file on a disk with ``capacity`` bytes: writes past it are cut short by ENOSPC."""
+
+    def __init__(self, path, capacity: int, sticky: bool = False):
+        self._f = open(path, 'xb', buffering=0)
+        self.capacity, self.sticky, self.failed = capacity, sticky, False
+
+    def write(self, data):
+        room = self.capacity - os.fstat(self._f.fileno()).st_size
+        if self.failed and self.sticky or len(data) > room:
+            self.failed = True
+            self._f.write(bytes(data[:max(room, 0)]))
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._f.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+
+def _fill_disk(tmp_path, monkeypatch, items, capacity, sticky=False, **kwargs):
+    monkeypatch.setattr(mcap_log, '_create', lambda p: DiskFull(p, capacity, sticky))
+    writer = BagWriter(tmp_path / 'full', TOPICS, **kwargs)
+    sent = 0
+    try:
+        for topic, msg, t, pub in items:
+            sent += 1
+            writer.write(topic, msg, t, pub)
+        writer.close()
+    except BagWriteError as err:
+        return writer, err, sent
+    return writer, None, sent
+
+
+def test_disk_full_raises_bag_write_error_and_leaves_a_finished_file(tmp_path, monkeypatch, items):
+    # each chunk write is ~37 kB: cut back, the failed one leaves room for the ~20 kB tail
+    writer, raised, sent = _fill_disk(tmp_path, monkeypatch, items, capacity=150_000, chunk_size=256 << 10)
+    assert raised is not None and raised.errno == errno.ENOSPC and raised is writer.error
+    assert sent < len(items)                                 # raised by write(), mid-run
+    assert 'messages lost' in str(raised) and 'finished with a summary' in str(raised)
+    with pytest.raises(BagWriteError):
+        writer.write('/motor/enabled', Bool(), T0 + 10**10)
+    writer.close()                                           # no second error, idempotent
+    path = writer.files[0]
+    assert path.stat().st_size <= 150_000
+    with open(path, 'rb') as f:
+        summary = make_reader(f, validate_crcs=True).get_summary()
+    assert summary.statistics.message_count == writer.messages_written > 0
+    got = read_rosbags(path)
+    assert sum(len(v) for v in got.values()) == writer.messages_written
+    assert rosbag2_records(path)[-1]['message_count'] == writer.messages_written
+    assert writer.messages_lost >= 1
+
+
+def test_disk_full_with_no_room_for_a_summary_ends_at_a_record_boundary(tmp_path, monkeypatch, items):
+    writer, raised, _ = _fill_disk(tmp_path, monkeypatch, items, capacity=150_000, sticky=True,
+                                   flush_period=0.1)
+    assert raised.errno == errno.ENOSPC and 'without a summary' in str(raised)
+    data = writer.files[0].read_bytes()
+    assert record_boundaries(data) == len(data)              # no torn record at the end
+    assert len(keys_of(stream_records(data))) == writer.messages_written > 0
+
+
+def test_on_error_callback_keeps_write_from_raising(tmp_path, monkeypatch, items):
+    errors = []
+    writer, raised, sent = _fill_disk(tmp_path, monkeypatch, items, capacity=100_000, on_error=errors.append)
+    assert raised is None and sent == len(items) and len(errors) == 1 and errors[0].errno == errno.ENOSPC
+    assert writer.messages_written + writer.messages_lost == len(items)
+    writer.close()
+
+
+# --- docs and speed ----------------------------------------------------------------------------
+
+def test_describe_qos_table():
+    table = describe_qos(TOPICS).splitlines()
+    assert len(table) == 2 + len(TOPICS)
+    assert '| `/imu/housing` | `sensor_msgs/msg/Imu` | best_effort | volatile | keep_last (5) |' in table[2]
+    assert 'reliable subscription receives nothing' in table[2]
+    assert 'transient_local to receive' in table[6]
+
+
+def test_eighteen_seconds_at_2khz_is_fast(tmp_path):
+    items = scenario(18.0)
+    raw = [(topic, msg if isinstance(msg, bytes) else serialize_message(msg), t, pub)
+           for topic, msg, t, pub in items]
+    start = time.perf_counter()
+    writer = write_bag(tmp_path / 'fast', raw)
+    writer_only = time.perf_counter() - start
+    start = time.perf_counter()
+    write_bag(tmp_path / 'fast2', items)
+    with_serialisation = time.perf_counter() - start
+    print(f'{len(items)} msgs: writer {writer_only * 1e3:.0f} ms, with serialize_message '
+          f'{with_serialisation * 1e3:.0f} ms, file {writer.bytes_written / 1e6:.2f} MB')
+    assert writer.messages_written == len(items) >= 36_000
+    assert writer_only < 0.2
