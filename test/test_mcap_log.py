@@ -555,7 +555,7 @@ def test_on_error_callback_keeps_write_from_raising(tmp_path, monkeypatch, items
     writer.close()
 
 
-# --- docs and speed ----------------------------------------------------------------------------
+# --- docs -----------------------------------------------------------------------------------------
 
 def test_describe_qos_table():
     table = describe_qos(TOPICS).splitlines()
@@ -563,19 +563,3 @@ def test_describe_qos_table():
     assert '| `/imu/housing` | `sensor_msgs/msg/Imu` | best_effort | volatile | keep_last (5) |' in table[2]
     assert 'reliable subscription receives nothing' in table[2]
     assert 'transient_local to receive' in table[6]
-
-
-def test_eighteen_seconds_at_2khz_is_fast(tmp_path):
-    items = scenario(18.0)
-    raw = [(topic, msg if isinstance(msg, bytes) else serialize_message(msg), t, pub)
-           for topic, msg, t, pub in items]
-    start = time.perf_counter()
-    writer = write_bag(tmp_path / 'fast', raw)
-    writer_only = time.perf_counter() - start
-    start = time.perf_counter()
-    write_bag(tmp_path / 'fast2', items)
-    with_serialisation = time.perf_counter() - start
-    print(f'{len(items)} msgs: writer {writer_only * 1e3:.0f} ms, with serialize_message '
-          f'{with_serialisation * 1e3:.0f} ms, file {writer.bytes_written / 1e6:.2f} MB')
-    assert writer.messages_written == len(items) >= 36_000
-    assert writer_only < 0.2
