@@ -20,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
-SCALAR, VECTOR3, MATRIX3, CHOICE, BOOL, INTEGER, NAME = ('scalar', 'vector3', 'matrix3', 'choice', 'bool',
-                                                         'int', 'name')
+SCALAR, VECTOR3, MATRIX3, CHOICE, BOOL, INTEGER, NAME, PREFIX = (
+    'scalar', 'vector3', 'matrix3', 'choice', 'bool', 'int', 'name', 'prefix')
 _NAME_RE = re.compile(r'[A-Za-z][A-Za-z0-9_]{0,63}')
+_PREFIX_RE = re.compile(r'(?:[A-Za-z][A-Za-z0-9_]*/){0,8}')
 
 
 @dataclass(frozen=True)
@@ -89,8 +90,9 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
         return None, f'got {value!r}, expected {spec.expected()}'
     if spec.kind == BOOL:
         return (value, None) if isinstance(value, bool) else (None, f'got {value!r}, expected true or false')
-    if spec.kind == NAME:
-        ok = isinstance(value, str) and _NAME_RE.fullmatch(value)
+    if spec.kind in (NAME, PREFIX):
+        pattern = _NAME_RE if spec.kind == NAME else _PREFIX_RE
+        ok = isinstance(value, str) and pattern.fullmatch(value)
         return (value, None) if ok else (None, f'got {value!r}, expected {spec.expected()}')
     if spec.kind == INTEGER:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -1,0 +1,169 @@
+"""Plant outputs -> serialised ROS messages, the same for the live node and the offline bag.
+
+Each high-rate topic is a fixed-layout message written column-wise by
+:class:`~compressor_vib_ros.fast_cdr.PatchEncoder` (byte-compatible with rclpy). Stamps are the
+samples' own simulated instants, ``t0 + index / rate`` in integer nanoseconds.
+
+Topics (relative names; a namespace gives many virtual compressors):
+
+==========================  ========================  ==================================================
+``housing/imu``             sensor_msgs/Imu           first accelerometer at its output rate (REP 145)
+``housing/<name>/imu``      sensor_msgs/Imu           every further accelerometer
+``kit/pose``                geometry_msgs/PoseStamped kit CoM displacement + small rotation, frame ``compressor``
+``housing/pose``            geometry_msgs/PoseStamped housing CoM displacement + small rotation
+``housing/displacement``    geometry_msgs/PointStamped displacement of the first sensor's mount point
+``shaft/state``             sensor_msgs/JointState    ``crankshaft``: angle [rad, 0..2 pi), speed [rad/s], motor torque [N m]
+==========================  ========================  ==================================================
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PointStamped, PoseStamped
+from sensor_msgs.msg import Imu, JointState
+
+from .fast_cdr import PatchEncoder, stamp_columns
+from .model.params import Compressor
+from .model.plant import Plant, PlantBlock
+from .model.schema import PREFIX, param
+
+FRAME = 'compressor'  # O_ref: the kit CoM at rest
+XYZ = 'xyz'
+
+
+@dataclass(frozen=True, kw_only=True)
+class StreamSettings:
+    """Rates of the derived topics (the accelerometers run at their own ``output_rate``)."""
+
+    motion_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0,
+                               desc='rate of kit/pose, housing/pose, housing/displacement')
+    shaft_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
+    frame_prefix: str = param('', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)')
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Messages of one topic from one block: stamps [ns] and CDR payloads."""
+
+    topic: str
+    msg_type: str
+    stamps_ns: np.ndarray
+    payloads: list[bytes]
+
+
+def stamps(t0_ns: int, index: np.ndarray, rate: float) -> np.ndarray:
+    """``t0 + index / rate`` in integer nanoseconds (exact when ``rate`` divides 1e9)."""
+    return t0_ns + np.round(np.asarray(index, dtype=np.float64) * (1e9 / rate)).astype(np.int64)
+
+
+def imu_topic(i: int, name: str) -> str:
+    return 'housing/imu' if i == 0 else f'housing/{name}/imu'
+
+
+def _decimation(internal_rate: float, rate: float, what: str) -> int:
+    ratio = internal_rate / rate
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(f'{what} {rate:g} Hz must divide the internal rate {internal_rate:g} Hz')
+    return int(round(ratio))
+
+
+class Streams:
+    """Turns :class:`PlantBlock` results into per-topic message batches."""
+
+    def __init__(self, plant: Plant, settings: StreamSettings, t0_ns: int = 0):
+        comp: Compressor = plant.comp
+        self.settings, self.t0_ns = settings, int(t0_ns)
+        self.rate = comp.simulation.internal_rate
+        self.motion_dec = _decimation(self.rate, settings.motion_rate, 'motion_rate')
+        self.shaft_dec = _decimation(self.rate, settings.shaft_rate, 'shaft_rate')
+        if self.motion_dec % plant.sim.state_decimation:
+            raise ValueError('motion_rate must be a multiple of the state recording period')
+        prefix = settings.frame_prefix
+        self._imu = [self._imu_encoder(prefix + s.name, model.linear_acceleration_covariance())
+                     for s, model in zip(comp.sensors, plant.sensor_models.values())]
+        self._pose = PatchEncoder(_pose_template(prefix + FRAME), _pose_fields())
+        point = PointStamped()
+        point.header.frame_id = prefix + FRAME
+        self._point = PatchEncoder(point, _header_fields() | {f'point.{a}': 'float64' for a in XYZ})
+        self._joint = PatchEncoder(JointState(name=['crankshaft'], position=[0.0], velocity=[0.0], effort=[0.0]),
+                                   _header_fields() | {f: 'float64' for f in ('position.0', 'velocity.0', 'effort.0')})
+        self._gather = plant.sim.structure.housing_point(comp.sensors[0].position) if comp.sensors else None
+        self._names = [s.name for s in comp.sensors]
+
+    @staticmethod
+    def _imu_encoder(frame: str, covariance) -> PatchEncoder:
+        m = Imu()
+        m.header.frame_id = frame
+        m.orientation_covariance[0] = -1.0      # REP 145: orientation not provided
+        m.angular_velocity_covariance[0] = -1.0  # accelerometer only
+        m.linear_acceleration_covariance = [float(c) for c in covariance]
+        return PatchEncoder(m, _header_fields() | {f'linear_acceleration.{a}': 'float64' for a in XYZ})
+
+    def topics(self) -> list[tuple[str, str]]:
+        """(relative topic, type) of every stream."""
+        out = [(imu_topic(i, n), 'sensor_msgs/msg/Imu') for i, n in enumerate(self._names)]
+        out += [('kit/pose', 'geometry_msgs/msg/PoseStamped'), ('housing/pose', 'geometry_msgs/msg/PoseStamped'),
+                ('shaft/state', 'sensor_msgs/msg/JointState')]
+        if self._gather is not None:
+            out.append(('housing/displacement', 'geometry_msgs/msg/PointStamped'))
+        return out
+
+    def batches(self, pb: PlantBlock) -> list[Batch]:
+        """All messages due in one plant block, per topic, in stamp order."""
+        out = [self._imu_batch(i, s) for i, s in enumerate(pb.sensors.values())]
+        out += self._motion_batches(pb)
+        out.append(self._shaft_batch(pb))
+        return [b for b in out if len(b.payloads)]
+
+    def _imu_batch(self, i: int, samples) -> Batch:
+        n = len(samples.data)
+        st = stamps(self.t0_ns, samples.first + np.arange(n), samples.rate)
+        cols = stamp_columns(st) | {f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)}
+        return Batch(imu_topic(i, samples.name), 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols))
+
+    def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
+        keep = pb.block.state_index % self.motion_dec == 0
+        idx, x = pb.block.state_index[keep], pb.block.states[keep]
+        st = stamps(self.t0_ns, idx, self.rate)
+        out = [Batch(topic, 'geometry_msgs/msg/PoseStamped', st,
+                     self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, dofs])))
+               for topic, dofs in (('kit/pose', slice(0, 6)), ('housing/pose', slice(6, 12)))]
+        if self._gather is not None:
+            d = x[:, :12] @ self._gather.T
+            cols = stamp_columns(st) | {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}
+            out.append(Batch('housing/displacement', 'geometry_msgs/msg/PointStamped', st,
+                             self._point.encode_bytes(len(idx), cols)))
+        return out
+
+    def _shaft_batch(self, pb: PlantBlock) -> Batch:
+        keep = pb.block.index % self.shaft_dec == 0
+        idx, sh = pb.block.index[keep], pb.block.shaft[keep]
+        st = stamps(self.t0_ns, idx, self.rate)
+        cols = stamp_columns(st) | {'position.0': np.mod(sh[:, 0], 2 * math.pi), 'velocity.0': sh[:, 1],
+                                    'effort.0': sh[:, 3]}
+        return Batch('shaft/state', 'sensor_msgs/msg/JointState', st, self._joint.encode_bytes(len(idx), cols))
+
+
+def _header_fields() -> dict[str, str]:
+    return {'header.stamp.sec': 'int32', 'header.stamp.nanosec': 'uint32'}
+
+
+def _pose_template(frame: str) -> PoseStamped:
+    m = PoseStamped()
+    m.header.frame_id = frame
+    return m
+
+
+def _pose_fields() -> dict[str, str]:
+    fields = _header_fields() | {f'pose.position.{a}': 'float64' for a in XYZ}
+    return fields | {f'pose.orientation.{a}': 'float64' for a in 'xyzw'}
+
+
+def _pose_columns(q6: np.ndarray) -> dict[str, np.ndarray]:
+    """Position and unit quaternion of a small rotation vector theta: q = (theta/2, sqrt(1-|theta/2|^2))."""
+    half = 0.5 * q6[:, 3:6]
+    w = np.sqrt(np.clip(1.0 - (half ** 2).sum(axis=1), 0.0, None))
+    cols = {f'pose.position.{a}': q6[:, j] for j, a in enumerate(XYZ)}
+    return cols | {f'pose.orientation.{a}': half[:, j] for j, a in enumerate(XYZ)} | {'pose.orientation.w': w}
