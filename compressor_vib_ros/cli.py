@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 import numpy as np
@@ -66,7 +67,7 @@ def harmonics_report(comp: params.Compressor, orders: int, line_hz: float | None
 def paper_report(comp: params.Compressor) -> dict:
     """Model vs the paper's Table 1 (rigid-base modes) and Table 2 (housing, order 1)."""
     rigid = {m['dominant_dof']: m['frequency_hz'] for m in modes_report(comp)['rigid_base']}
-    h = harmonics_report(comp, 1, None, False, None, comp.sensors[0].position)
+    h = harmonics_report(comp, 1, None, False, None, _default_point(comp, None))
     amp = h['harmonics'][0]['housing_point_displacement_um']
     t1 = [{'dof': d, 'mode': name, 'model_hz': rigid[d], 'paper_analytic_hz': a, 'paper_experimental_hz': e}
           for d, name, a, e in TABLE1]
@@ -110,10 +111,39 @@ def paper_markdown(rep: dict) -> str:
 
 
 def _point(text: str) -> tuple[float, float, float]:
-    vals = tuple(float(v) for v in text.split(','))
+    try:
+        vals = tuple(float(v) for v in text.split(','))
+    except ValueError:
+        vals = ()
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f'expected x,y,z in metres, got {text!r}')
     return vals
+
+
+def _default_point(comp: params.Compressor, point):
+    """The housing point: ``--point`` or the first sensor's mount (the paper's top centre)."""
+    if point is not None:
+        return point
+    if not comp.sensors:
+        raise ConfigError(['--point: the configuration has no sensors, give the housing point x,y,z'],
+                          'command line')
+    return comp.sensors[0].position
+
+
+def _check_harmonics_args(args: argparse.Namespace) -> None:
+    """Command-line values outside the model's ranges: one ConfigError listing them all."""
+    problems = []
+    if not 1 <= args.orders <= 200:
+        problems.append(f'--orders: got {args.orders}, expected 1..200')
+    if args.line_frequency is not None and not 1.0 <= args.line_frequency <= 400.0:
+        problems.append(f'--line-frequency: got {args.line_frequency:g}, expected 1..400 Hz')
+    if args.speed is not None:
+        if not args.constant_speed:
+            problems.append('--speed: only used with --constant-speed')
+        if not 0.1 <= args.speed <= 400.0:
+            problems.append(f'--speed: got {args.speed:g}, expected 0.1..400 Hz')
+    if problems:
+        raise ConfigError(problems, 'command line')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,14 +165,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.command == 'harmonics':
+        _check_harmonics_args(args)
     comp = params.load_compressor(args.config)
     if args.command == 'modes':
         rep = modes_report(comp)
         print(json.dumps(rep, indent=2)) if args.json else _print_modes(rep)
     elif args.command == 'harmonics':
-        if not 1 <= args.orders <= 200:
-            raise ConfigError([f'--orders: got {args.orders}, expected 1..200'], 'command line')
-        point = args.point or comp.sensors[0].position
+        point = _default_point(comp, args.point)
         rep = harmonics_report(comp, args.orders, args.line_frequency, args.constant_speed, args.speed, point)
         print(json.dumps(rep, indent=2)) if args.json else _print_harmonics(rep)
     elif args.command == 'paper':
@@ -165,4 +195,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. `compressor-vib harmonics | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 1
+    sys.exit(code)

@@ -156,4 +156,6 @@ def harmonic_response(comp: Compressor, orders: int = 10, line_hz: float | None 
     speed = orbit.mean_speed
     q = solve_harmonics(structure, loads, speed)
     k = np.arange(1, orders + 1)
-    return HarmonicResponse(speed / (2 * math.pi), k, k * speed / (2 * math.pi), q, loads)
+    # a given constant speed is reported as given (2 pi / T would round it: 58.50000000000001)
+    f0 = float(speed_hz) if constant_speed and speed_hz else speed / (2 * math.pi)
+    return HarmonicResponse(f0, k, k * f0, q, loads)

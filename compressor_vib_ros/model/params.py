@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .schema import (BOOL, CHOICE, INTEGER, MATRIX3, NAME, VECTOR3, ConfigError, build, param,
+from .schema import (BOOL, CHOICE, INTEGER, MATRIX3, NAME, VECTOR3, ConfigError, build, known, param,
                      section, section_list)
 
 INF = math.inf
@@ -76,7 +76,7 @@ class Mechanism:
         return self.clearance_fraction * self.piston_area * 2.0 * self.crank_radius
 
     def check(self):
-        if self.lam >= 1.0:
+        if known(self, 'crank_radius', 'rod_length') and self.lam >= 1.0:
             yield 'crank_radius', (f'crank ratio r/L = {self.lam:.3g} must be < 1 '
                                    f'(r = {self.crank_radius} m, L = {self.rod_length} m)')
 
@@ -91,6 +91,8 @@ class GasCycle:
     enabled: bool = param(True, kind=BOOL, unit='', desc='false: no gas load (frictional shaft only)')
 
     def check(self):
+        if not known(self, 'discharge_pressure', 'suction_pressure'):
+            return
         if self.discharge_pressure <= self.suction_pressure:
             yield 'discharge_pressure', (f'P_D = {self.discharge_pressure:g} Pa must exceed '
                                          f'P_S = {self.suction_pressure:g} Pa')
@@ -126,14 +128,25 @@ class Motor:
         return 1.0 - 2.0 * math.pi * self.rated_speed / self.nominal_sync_speed
 
     def check(self):
-        if self.poles % 2:
+        if known(self, 'poles') and self.poles % 2:
             yield 'poles', f'pole count must be even, got {self.poles}'
-        if not 0.0 < self.rated_slip < 0.5:
-            yield 'rated_speed', (f'rated speed {self.rated_speed} Hz gives slip {self.rated_slip:.3g} at '
-                                  f'{self.nominal_line_frequency} Hz line; expected 0 < slip < 0.5')
-        if self.model == 'induction' and self.starting_torque_ratio >= self.breakdown_torque_ratio:
+        slip_ok = False
+        if known(self, 'poles', 'rated_speed', 'nominal_line_frequency'):
+            slip_ok = 0.0 < self.rated_slip < 0.5
+            if not slip_ok:
+                yield 'rated_speed', (f'rated speed {self.rated_speed} Hz gives slip {self.rated_slip:.3g} at '
+                                      f'{self.nominal_line_frequency} Hz line; expected 0 < slip < 0.5')
+        if self.model != 'induction' or not known(self, 'starting_torque_ratio', 'breakdown_torque_ratio'):
+            return
+        if self.starting_torque_ratio >= self.breakdown_torque_ratio:
             yield 'starting_torque_ratio', (f'{self.starting_torque_ratio} must be below the breakdown '
                                             f'ratio {self.breakdown_torque_ratio}')
+        elif slip_ok:
+            from .motor import kloss_fit  # motor imports this module
+            try:
+                kloss_fit(self.rated_slip, self.breakdown_torque_ratio, self.starting_torque_ratio)
+            except ValueError as exc:
+                yield 'starting_torque_ratio', str(exc)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,6 +159,8 @@ class RigidBody:
     cm: tuple = param((0.0, 0.0, 0.0), kind=VECTOR3, unit='m', lo=-1.0, hi=1.0, desc='CoM position in O_ref')
 
     def check(self):
+        if not known(self, 'inertia'):
+            return
         inertia = np.array(self.inertia)
         if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12):
             yield 'inertia', 'inertia tensor must be symmetric'
@@ -175,8 +190,13 @@ class Link:
     reference_frequency: float = param(10.0, unit='Hz', lo=0.1, hi=1e4,
                                        desc='frequency at which the viscous damping matches eta')
 
+    def __post_init__(self):
+        n = float(np.linalg.norm(self.axis))
+        if n > 1e-9:
+            object.__setattr__(self, 'axis', tuple(float(v) / n for v in self.axis))
+
     def check(self):
-        problem = _unit_vector_problem(self.axis)
+        problem = _unit_vector_problem(self.axis) if known(self, 'axis') else None
         if problem:
             yield 'axis', problem
 
@@ -220,6 +240,8 @@ class Accelerometer:
                                          desc='smallest attenuation above the stop-band edge')
 
     def check(self):
+        if not known(self, 'antialias_passband', 'antialias_stopband'):
+            return
         if self.antialias_passband + self.antialias_stopband > 1.0 + 1e-12:
             yield 'antialias_stopband', (f'passband {self.antialias_passband:g} + stopband '
                                          f'{self.antialias_stopband:g} must not exceed 1: content just above '
@@ -250,17 +272,22 @@ class Compressor:
     simulation: Simulation = section(Simulation, desc='time-domain settings')
 
     def check(self):
-        if np.linalg.norm(self.kit.cm) > 1e-12:
+        if known(self, 'kit.cm') and np.linalg.norm(self.kit.cm) > 1e-12:
             yield 'kit.cm', f'O_ref is the kit CoM at rest, so kit.cm must be (0, 0, 0), got {self.kit.cm}'
-        fs = self.simulation.internal_rate
-        for i, s in enumerate(self.sensors):
-            ratio = fs / s.output_rate
-            if abs(ratio - round(ratio)) > 1e-9 * ratio:
-                yield f'sensors[{i}].output_rate', (f'{s.output_rate:g} Hz must divide the internal rate '
-                                                    f'{fs:g} Hz (integer decimation)')
-        names = [s.name for s in self.sensors]
-        if len(set(names)) != len(names):
-            yield 'sensors', f'sensor names must be unique, got {names}'
+        sensors = self.sensors or ()
+        if known(self, 'simulation.internal_rate'):
+            fs = self.simulation.internal_rate
+            for i, s in enumerate(sensors):
+                if not known(s, 'output_rate'):
+                    continue
+                ratio = fs / s.output_rate
+                if abs(ratio - round(ratio)) > 1e-9 * ratio:
+                    yield f'sensors[{i}].output_rate', (f'{s.output_rate:g} Hz must divide the internal rate '
+                                                        f'{fs:g} Hz (integer decimation)')
+        names = [s.name for s in sensors if known(s, 'name')]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            yield 'sensors', f'sensor names must be unique, got {names} ({", ".join(duplicates)} repeated)'
 
 
 def from_mapping(raw, source: str = '<config>') -> Compressor:
@@ -272,18 +299,115 @@ def from_mapping(raw, source: str = '<config>') -> Compressor:
     return comp
 
 
+MAX_FILE_BYTES = 1 << 20  # a compressor file is a few kB
+MAX_ALIASES = 1000
+MAX_NODES = 100_000  # YAML nodes after expanding aliases (the default file has ~300)
+
+
 def load_compressor(path: str | Path | None = None) -> Compressor:
-    """Load and validate a compressor YAML file (default: the packaged ``compressor.yaml``)."""
+    """Load and validate a compressor YAML file (default: the packaged ``compressor.yaml``).
+
+    Every failure is a :class:`ConfigError` naming the file: unreadable, larger than
+    ``MAX_FILE_BYTES``, not UTF-8, malformed YAML, duplicate keys, alias bombs (more than
+    ``MAX_ALIASES`` aliases, more than ``MAX_NODES`` nodes once expanded, or a recursive alias),
+    and every schema problem.
+    """
     path = Path(path) if path is not None else default_config_path()
+    source = str(path)
     try:
-        text = path.read_text(encoding='utf-8')
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f'cannot read file: {exc}'], str(path)) from exc
+        with path.open('rb') as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError([f'cannot read file: {exc.strerror or exc}'], source) from exc
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError([f'file larger than {MAX_FILE_BYTES} bytes: not a compressor description'], source)
     try:
-        raw = yaml.safe_load(text)
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise ConfigError([f'not UTF-8 text: {exc}'], source) from exc
+    raw, problems = parse_yaml(text, source)
+    try:
+        comp = from_mapping(raw, source)
+    except ConfigError as exc:
+        raise ConfigError(problems + exc.problems, source) from None
+    if problems:
+        raise ConfigError(problems, source)
+    return comp
+
+
+def parse_yaml(text: str, source: str = '<config>') -> tuple[object, list[str]]:
+    """Parse one YAML document safely: (data, duplicate-key problems); ConfigError if unusable.
+
+    ``yaml.safe_load`` shares aliased nodes, so an alias bomb parses quickly but any code walking
+    the result expands it; the node graph is therefore measured before construction.
+    """
+    loader = yaml.SafeLoader(text)
+    loader.name = source  # YAML error marks name the file
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None, []
+        problems = _node_problems(node)
+        return loader.construct_document(node), problems
+    except ConfigError as exc:
+        raise ConfigError(exc.problems, source) from None
     except yaml.YAMLError as exc:
-        raise ConfigError([f'malformed YAML: {exc}'], str(path)) from exc
-    return from_mapping(raw, str(path))
+        raise ConfigError([f'malformed YAML: {exc}'], source) from None
+    except RecursionError:
+        raise ConfigError(['malformed YAML: nested too deeply'], source) from None
+    except (ValueError, TypeError, AttributeError, OverflowError) as exc:  # bad !!tag / timestamp values
+        raise ConfigError([f'malformed YAML: cannot construct a value: {exc}'], source) from None
+    finally:
+        loader.dispose()
+
+
+def _node_problems(root: yaml.Node) -> list[str]:
+    """Duplicate mapping keys of a composed YAML graph; ConfigError for alias bombs/cycles.
+
+    Iterative DFS: a node reached again after it was finished is an alias, one reached while it
+    is still open is a recursive alias. Sizes are the node counts with aliases expanded.
+    """
+    def children(node):
+        if isinstance(node, yaml.SequenceNode):
+            return node.value
+        if isinstance(node, yaml.MappingNode):
+            return [n for kv in node.value for n in kv]
+        return []
+
+    size: dict[int, int] = {}
+    open_nodes: set[int] = set()
+    aliases, problems = 0, []
+    stack = [(root, False)]
+    while stack:
+        node, leaving = stack.pop()
+        if leaving:
+            open_nodes.discard(id(node))
+            size[id(node)] = 1 + sum(size[id(c)] for c in children(node))
+            if size[id(node)] > MAX_NODES:
+                raise ConfigError([f'line {node.start_mark.line + 1}: more than {MAX_NODES} YAML nodes once '
+                                   f'aliases are expanded (alias bomb?)'])
+            continue
+        if id(node) in size:
+            aliases += 1
+            if aliases > MAX_ALIASES:
+                raise ConfigError([f'more than {MAX_ALIASES} YAML aliases (alias bomb?)'])
+            continue
+        if id(node) in open_nodes:
+            raise ConfigError([f'line {node.start_mark.line + 1}: recursive YAML alias (a value contains '
+                               f'itself)'])
+        open_nodes.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            seen = {}
+            for key, _ in node.value:
+                if isinstance(key, yaml.ScalarNode) and key.tag != 'tag:yaml.org,2002:merge':
+                    ident = (key.tag, key.value)
+                    if ident in seen:
+                        problems.append(f'line {key.start_mark.line + 1}: duplicate key {key.value!r} '
+                                        f'(first on line {seen[ident] + 1}); YAML keeps only the last')
+                    seen.setdefault(ident, key.start_mark.line)
+        stack.append((node, True))
+        stack.extend((c, False) for c in reversed(children(node)))
+    return problems
 
 
 def default_config_path() -> Path:

@@ -5,7 +5,8 @@ A parameter section is a frozen dataclass whose fields are declared with :func:`
 :func:`section_list` (nested sections). :func:`build` turns a plain mapping (parsed YAML)
 into the dataclass and reports *every* problem it finds at once, each naming the key path,
 the offending value and what was expected. Cross-field rules live in a section's optional
-``check(self) -> list[tuple[key, message]]`` method.
+``check(self) -> list[tuple[key, message]]`` method; it also runs on a partial view of a section
+with invalid fields (those fields are None there), so it tests its inputs with :func:`known`.
 
 The same metadata feeds the CLI's error messages and the ROS node's parameter descriptors,
 so a parameter is described exactly once.
@@ -13,8 +14,10 @@ so a parameter is described exactly once.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import re
+import reprlib
 from dataclasses import MISSING, dataclass, field
 from typing import Any
 
@@ -42,6 +45,8 @@ class Spec:
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
         if self.kind == BOOL:
             return 'true or false'
+        if self.kind == NAME:
+            return f'a name matching {_NAME_RE.pattern} (letter first, at most 64 characters)'
         what = {SCALAR: 'a number', INTEGER: 'an integer', VECTOR3: 'a list of 3 numbers',
                 MATRIX3: 'a 3x3 list of numbers'}[self.kind]
         return f'{what} in [{self.lo:g}, {self.hi:g}] {self.unit}'.rstrip()
@@ -81,43 +86,92 @@ class ConfigError(ValueError):
         super().__init__(f'{source}: {len(self.problems)} problem(s)\n{lines}')
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 2, 4, 4, 4  # a 3x3 shows in full
+_REPR.maxstring, _REPR.maxother = 60, 40
+_EXPONENT_TEXT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+')
+
+
+def show(value: Any) -> str:
+    """Bounded repr for messages: never walks (or prints) more than a few entries of a value."""
+    text = _REPR.repr(value)
+    return text if len(text) <= 120 else text[:116] + ' ...'
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _text_hint(value: Any, depth: int = 2) -> str | None:
+    """A hint for a number that YAML read as text (the first such entry of a 3-vector / 3x3)."""
+    items = value if isinstance(value, (list, tuple)) else [value]
+    for v in items[:3]:
+        if isinstance(v, (list, tuple)):
+            hint = _text_hint(v, depth - 1) if depth > 0 else None
+            if hint:
+                return hint
+        elif isinstance(v, str) and _EXPONENT_TEXT.fullmatch(v.strip()):
+            return (f'the text {v!r}: YAML 1.1 reads an exponent without both a dot and a sign as text, '
+                    f'write e.g. 1.0e+3 or 1.0e-3')
+        elif isinstance(v, str) and _looks_numeric(v):
+            return f'the text {show(v)}: write the number without quotes'
+    return None
+
+
+def _numbers(value: Any, shape: tuple[int, ...]) -> list | None:
+    """The numbers of ``value`` if it has exactly ``shape`` (scalar, 3, 3x3), else None.
+
+    Only the expected entries are visited, so a huge or self-referencing value costs nothing.
+    Integers stay Python ints (an integer beyond float range is out of range, not an error).
+    """
+    if not shape:
+        return [value] if _is_number(value) else None
+    if not isinstance(value, (list, tuple)) or len(value) != shape[0]:
+        return None
+    out = []
+    for item in value:
+        sub = _numbers(item, shape[1:])
+        if sub is None:
+            return None
+        out += sub
+    return out
+
+
 def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
     """Convert one raw value per its spec; returns (converted, problem-or-None)."""
+    got = f'got {show(value)}'
     if spec.kind == CHOICE:
-        if value in spec.choices:
-            return value, None
-        return None, f'got {value!r}, expected {spec.expected()}'
+        ok = isinstance(value, str) and value in spec.choices
+        return (value, None) if ok else (None, f'{got}, expected {spec.expected()}')
     if spec.kind == BOOL:
-        return (value, None) if isinstance(value, bool) else (None, f'got {value!r}, expected true or false')
+        return (value, None) if isinstance(value, bool) else (None, f'{got}, expected true or false')
     if spec.kind == NAME:
         ok = isinstance(value, str) and _NAME_RE.fullmatch(value)
-        return (value, None) if ok else (None, f'got {value!r}, expected {spec.expected()}')
+        return (value, None) if ok else (None, f'{got}, expected {spec.expected()}')
+    shape = {SCALAR: (), INTEGER: (), VECTOR3: (3,), MATRIX3: (3, 3)}[spec.kind]
+    nums = _numbers(value, shape)
+    if spec.kind == INTEGER and nums is not None and not isinstance(value, int):
+        nums = None
+    if nums is None:
+        hint = _text_hint(value)
+        if hint:
+            return None, f'got {hint}; expected {spec.expected()}'
+        return None, f'{got}, expected {spec.expected()}'
+    if not all(math.isfinite(v) for v in nums if isinstance(v, float)):
+        return None, f'{got}: not finite, expected {spec.expected()}'
+    if not all(spec.lo <= v <= spec.hi for v in nums):
+        return None, f'{got}: out of range, expected {spec.expected()}'
     if spec.kind == INTEGER:
-        if isinstance(value, bool) or not isinstance(value, int):
-            return None, f'got {value!r}, expected {spec.expected()}'
-        arr = np.array(float(value))
-    else:
-        shape = {SCALAR: (), VECTOR3: (3,), MATRIX3: (3, 3)}[spec.kind]
-        if isinstance(value, str) and _looks_numeric(value):
-            return None, (f'got the text {value!r}: YAML 1.1 reads exponents without a sign or dot as '
-                          f'text, write e.g. 1.0e+3; expected {spec.expected()}')
-        try:
-            if isinstance(value, (str, bool)) or _has_bool(value):
-                raise TypeError
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            return None, f'got {value!r}, expected {spec.expected()}'
-        if arr.shape != shape:
-            return None, f'got {value!r}, expected {spec.expected()}'
-    if not np.all(np.isfinite(arr)):
-        return None, f'got {value!r}: not finite, expected {spec.expected()}'
-    if np.any(arr < spec.lo) or np.any(arr > spec.hi):
-        return None, f'got {value!r}: out of range, expected {spec.expected()}'
-    if spec.kind == INTEGER:
-        return int(value), None
+        return value, None
+    try:
+        floats = [float(v) for v in nums]
+    except OverflowError:
+        return None, f'{got}: out of range, expected {spec.expected()}'
     if spec.kind == SCALAR:
-        return float(arr), None
-    return tuple(map(tuple, arr)) if arr.ndim == 2 else tuple(float(v) for v in arr), None
+        return floats[0], None
+    if spec.kind == VECTOR3:
+        return tuple(floats), None
+    return tuple(tuple(floats[3 * i:3 * i + 3]) for i in range(3)), None
 
 
 def _looks_numeric(text: str) -> bool:
@@ -128,39 +182,61 @@ def _looks_numeric(text: str) -> bool:
     return True
 
 
-def _has_bool(value: Any) -> bool:
-    if isinstance(value, bool):
-        return True
-    if isinstance(value, (list, tuple)):
-        return any(_has_bool(v) for v in value)
-    return False
-
-
 def build(cls: type, raw: Any, path: str, problems: list[str]) -> Any:
-    """Build dataclass ``cls`` from mapping ``raw``; append problems as ``'path.key: msg'``."""
+    """Build dataclass ``cls`` from mapping ``raw``; append problems as ``'path.key: msg'``.
+
+    Returns None when any problem was found in the section. Its ``check`` still runs, on a
+    partial view whose invalid fields are None, so independent cross-field problems are reported
+    in the same pass (checks test their inputs with :func:`known` first).
+    """
+    obj, ok = _build(cls, raw, path, problems)
+    return obj if ok else None
+
+
+def known(obj: Any, *paths: str) -> bool:
+    """True when every dotted attribute path of ``obj`` is valid (not None in a partial view)."""
+    for p in paths:
+        value = obj
+        for name in p.split('.'):
+            value = getattr(value, name, None) if value is not None else None
+        if value is None:
+            return False
+    return True
+
+
+def _build(cls: type, raw: Any, path: str, problems: list[str]) -> tuple[Any, bool]:
+    names = [f.name for f in dataclasses.fields(cls)]
     if not isinstance(raw, dict):
-        problems.append(f'{path or "<root>"}: expected a mapping, got {type(raw).__name__}')
-        return None
-    names = {f.name for f in dataclasses.fields(cls)}
+        what = 'nothing (empty)' if raw is None else f'{type(raw).__name__} {show(raw)}'
+        problems.append(f'{path or "<root>"}: expected a mapping with keys {", ".join(names)}; got {what}')
+        return None, False
     for key in raw:
         if key not in names:
-            problems.append(f'{_join(path, str(key))}: unknown key (known: {", ".join(sorted(names))})')
-    kwargs, ok = {}, True
+            close = difflib.get_close_matches(str(key), names, n=1)
+            hint = f'did you mean {close[0]!r}? ' if close else ''
+            problems.append(f'{_join(path, show(key) if not isinstance(key, str) else key)}: unknown key '
+                            f'({hint}known: {", ".join(sorted(names))})')
+    values, ok = {}, True
     for f in dataclasses.fields(cls):
-        key = _join(path, f.name)
-        value, good = _build_field(f, raw, key, problems)
+        value, good = _build_field(f, raw, _join(path, f.name), problems)
         ok &= good
-        if good and value is not MISSING:
-            kwargs[f.name] = value
-    if not ok:
-        return None
-    obj = cls(**kwargs)
+        values[f.name] = value
+    if ok:
+        obj = cls(**{k: v for k, v in values.items() if v is not MISSING})
+    else:
+        obj = object.__new__(cls)  # partial view for the checks only; never returned by build()
+        for f in dataclasses.fields(cls):
+            value = values[f.name]
+            if value is MISSING:
+                value = f.default_factory() if f.default_factory is not MISSING else f.default
+            object.__setattr__(obj, f.name, value)
     for rel_key, message in getattr(obj, 'check', lambda: [])():
         problems.append(f'{_join(path, rel_key)}: {message}')
-    return obj
+    return obj, ok
 
 
 def _build_field(f: dataclasses.Field, raw: dict, key: str, problems: list[str]) -> tuple[Any, bool]:
+    """(value, ok); when not ok the value is what the checks may still use (None if nothing)."""
     meta = f.metadata
     present = f.name in raw
     if 'section' in meta:
@@ -169,16 +245,16 @@ def _build_field(f: dataclasses.Field, raw: dict, key: str, problems: list[str])
                 problems.append(f'{key}: missing section ({meta["desc"]})')
                 return None, False
             return MISSING, True
-        obj = build(meta['section'], raw[f.name], key, problems)
-        return obj, obj is not None
+        return _build(meta['section'], raw[f.name], key, problems)
     if 'section_list' in meta:
         items = raw.get(f.name, [])
         if not isinstance(items, list) or not meta['min_len'] <= len(items) <= meta['max_len']:
+            count = f'{len(items)} entries' if isinstance(items, list) else show(items)
             problems.append(f'{key}: expected a list of {meta["min_len"]}..{meta["max_len"]} entries '
-                            f'({meta["desc"]}), got {items!r:.80}')
+                            f'({meta["desc"]}), got {count}')
             return None, False
-        built = [build(meta['section_list'], item, f'{key}[{i}]', problems) for i, item in enumerate(items)]
-        return tuple(built), all(b is not None for b in built)
+        built = [_build(meta['section_list'], item, f'{key}[{i}]', problems) for i, item in enumerate(items)]
+        return tuple(b for b, _ in built), all(good for _, good in built)
     spec: Spec = meta['spec']
     if not present:
         if f.default is MISSING:
