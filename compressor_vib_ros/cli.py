@@ -161,6 +161,12 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument('--point', type=_point, help='housing point x,y,z [m] (default: first sensor)')
     p = sub.add_parser('paper', parents=[common], help="model vs the paper's Tables 1 and 2")
     p.add_argument('--markdown', action='store_true', help='Markdown tables (for the README)')
+    s = sub.add_parser('simulate', parents=[common], help='run a scenario faster than real time to MCAP')
+    s.add_argument('--scenario', required=True, help="scenario YAML, or a name in config/scenarios ('paper')")
+    s.add_argument('--out', required=True, help='output: FILE.mcap (one file) or a bag directory')
+    s.add_argument('--duration', type=float, help='override the scenario duration [s]')
+    s.add_argument('--seed', type=int, default=0, help='sensor-noise seed (default 0)')
+    s.add_argument('--quiet', action='store_true', help='no progress bar')
     return ap
 
 
@@ -178,6 +184,13 @@ def run(args: argparse.Namespace) -> int:
     elif args.command == 'paper':
         rep = paper_report(comp)
         print(json.dumps(rep, indent=2) if args.json else paper_markdown(rep))
+    elif args.command == 'simulate':
+        from .simulate import simulate_command  # ROS message packages only needed here
+        rep = simulate_command(args)
+        print(json.dumps(rep, indent=2) if args.json else
+              f'{rep["out"]}: {rep["simulated_s"]:g} s simulated in {rep["wall_s"]:.2f} s '
+              f'({rep["real_time_factor"]:.0f}x real time), {sum(rep["messages"].values())} messages, '
+              f'{rep["bytes"] / 1e6:.2f} MB')
     return 0
 
 

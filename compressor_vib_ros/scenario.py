@@ -160,8 +160,8 @@ def _parse_set(value, line, raw_config, problems) -> dict:
     return changes
 
 
-def apply_changes(raw_config: dict, changes: dict, source: str) -> params.Compressor:
-    """A validated compressor: ``raw_config`` with ``{'a.b[2].c': value}`` edits applied."""
+def apply_changes(raw_config: dict, changes: dict, source: str) -> tuple[dict, params.Compressor]:
+    """``raw_config`` with ``{'a.b[2].c': value}`` edits applied, and its validated compressor."""
     raw = copy.deepcopy(raw_config)
     problems = []
     for path, value in changes.items():
@@ -171,7 +171,7 @@ def apply_changes(raw_config: dict, changes: dict, source: str) -> params.Compre
             problems.append(f'{path}: no such parameter ({exc})')
     if problems:
         raise ConfigError(problems, source)
-    return params.from_mapping(raw, source)
+    return raw, params.from_mapping(raw, source)
 
 
 def _assign(raw: dict, path: str, value) -> None:

@@ -1,0 +1,247 @@
+"""``compressor-vib report RUN.mcap --out DIR/``: figures and a summary of a logged run.
+
+Reads the bag with the ``mcap`` reader (any rosbag2-compatible MCAP with our topics, offline or
+from the node) and writes PNG figures (matplotlib, Agg) plus ``summary.md``:
+
+* ``kit_displacement.png`` -- kit CoM x and z vs time (the paper's Figure 8);
+* ``housing_displacement.png`` -- housing top-centre x and z (Figure 9);
+* ``spectrogram.png`` -- housing acceleration through start-up and stop, running orders overlaid;
+* ``steady_spectrum.png`` -- the steady-state spectrum with 1x, 2x, 3x marked;
+* ``summary.md`` -- steady amplitudes at the running frequency vs the paper's Table 2, and the
+  peak start and stop amplitudes relative to steady state.
+
+Regions: *start* from motor on for ``START_S``; *steady* the last ``STEADY_S`` before motor off
+(the paper compares only the permanent regime); *stop* from motor off to the end.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+from scipy import signal
+
+START_S, STEADY_S = 2.0, 3.0
+TABLE2_UM = {'x': 3.8, 'y': 2.4, 'z': 2.7}  # paper Table 2, analytic, in our axes
+XYZ = 'xyz'
+
+
+@dataclass
+class Run:
+    """Time series of one run [s, SI units]."""
+
+    t_kit: np.ndarray
+    kit: np.ndarray          # (n, 6) kit CoM displacement [m] and rotation [rad]
+    t_point: np.ndarray
+    point: np.ndarray        # (n, 3) housing top-centre displacement [m]
+    t_imu: np.ndarray
+    imu: np.ndarray          # (n, 3) specific force [m/s^2]
+    t_shaft: np.ndarray
+    speed: np.ndarray        # shaft speed [rad/s]
+    motor: list[tuple[float, bool]]
+
+
+def _message_class(schema_name: str):
+    pkg, _, name = schema_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def load_run(path: str | Path) -> Run:
+    """Read the topics the report needs from every ``.mcap`` of a file or bag directory."""
+    path = Path(path)
+    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
+    rows: dict[str, list] = {k: [] for k in ('kit', 'point', 'imu', 'shaft', 'motor')}
+    for file in files:
+        with open(file, 'rb') as fh:
+            for schema, channel, message in make_reader(fh).iter_messages():
+                _collect(rows, channel.topic, deserialize_message(message.data, _message_class(schema.name)),
+                         message.log_time * 1e-9)
+    arr = {k: np.array(sorted(v, key=lambda r: r[0])) if v else np.zeros((0, 2)) for k, v in rows.items()}
+    return Run(arr['kit'][:, 0], arr['kit'][:, 1:], arr['point'][:, 0], arr['point'][:, 1:],
+               arr['imu'][:, 0], arr['imu'][:, 1:], arr['shaft'][:, 0], arr['shaft'][:, 1],
+               [(float(t), bool(v)) for t, v in arr['motor']])
+
+
+def _collect(rows, topic: str, msg, log_time: float) -> None:
+    name = topic.rsplit('/', 2)
+    leaf = '/'.join(name[-2:])
+    if leaf == 'kit/pose':
+        p, o = msg.pose.position, msg.pose.orientation
+        rows['kit'].append((_stamp(msg), p.x, p.y, p.z, 2 * o.x, 2 * o.y, 2 * o.z))
+    elif leaf == 'housing/displacement':
+        rows['point'].append((_stamp(msg), msg.point.x, msg.point.y, msg.point.z))
+    elif leaf == 'housing/imu':
+        a = msg.linear_acceleration
+        rows['imu'].append((_stamp(msg), a.x, a.y, a.z))
+    elif leaf == 'shaft/state':
+        rows['shaft'].append((_stamp(msg), msg.velocity[0]))
+    elif leaf == 'motor/enable':
+        rows['motor'].append((log_time, msg.data))
+
+
+@dataclass(frozen=True)
+class Regions:
+    """Start, steady and stop windows [s]; None where the run has no such phase."""
+
+    start: tuple[float, float] | None
+    steady: tuple[float, float] | None
+    stop: tuple[float, float] | None
+
+
+def regions(run: Run) -> Regions:
+    end = float(run.t_kit[-1]) if len(run.t_kit) else 0.0
+    t_on = next((t for t, on in run.motor if on), None)
+    t_off = next((t for t, on in run.motor if not on and t_on is not None and t > t_on), None)
+    on_end = t_off if t_off is not None else end
+    start = (t_on, min(t_on + START_S, on_end)) if t_on is not None else None
+    steady = (max(on_end - STEADY_S, t_on + START_S), on_end) if t_on is not None and on_end - t_on > START_S else None
+    stop = (t_off, end) if t_off is not None else None
+    return Regions(start, steady, stop)
+
+
+def _window(t: np.ndarray, span) -> np.ndarray:
+    return (t >= span[0]) & (t <= span[1])
+
+
+def order_amplitude(t: np.ndarray, y: np.ndarray, speed_hz: float) -> np.ndarray:
+    """Peak amplitude of the running frequency in ``y`` (n x m) by least squares [units of y]."""
+    w = 2 * math.pi * speed_hz
+    basis = np.array([np.ones_like(t), np.cos(w * t), np.sin(w * t), t - t.mean()]).T
+    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    return np.hypot(coef[1], coef[2])
+
+
+def peak(t: np.ndarray, y: np.ndarray, span) -> np.ndarray:
+    """Largest excursion from the window's median, per column."""
+    sel = y[_window(t, span)]
+    return np.abs(sel - np.median(sel, axis=0)).max(axis=0) if len(sel) else np.full(y.shape[1], np.nan)
+
+
+def summarise(run: Run, reg: Regions) -> dict:
+    """Steady amplitudes at the running speed and start/stop peaks relative to steady state."""
+    out: dict = {}
+    if reg.steady is None:
+        return out
+    sel = _window(run.t_shaft, reg.steady)
+    speed_hz = float(run.speed[sel].mean() / (2 * math.pi))
+    out['speed_hz'] = speed_hz
+    for name, t, y in (('kit', run.t_kit, run.kit[:, :3]), ('housing', run.t_point, run.point)):
+        win = _window(t, reg.steady)
+        out[f'{name}_steady_um'] = dict(zip(XYZ, (order_amplitude(t[win], y[win], speed_hz) * 1e6).tolist()))
+        steady_peak = peak(t, y, reg.steady)
+        for phase in ('start', 'stop'):
+            span = getattr(reg, phase)
+            if span is not None:
+                out[f'{name}_{phase}_peak_ratio'] = dict(zip(XYZ, (peak(t, y, span) / steady_peak).tolist()))
+    return out
+
+
+def _shade(ax, reg: Regions) -> None:
+    for span, colour, label in ((reg.start, 'tab:orange', 'start'), (reg.steady, 'tab:green', 'steady'),
+                                (reg.stop, 'tab:red', 'stop')):
+        if span is not None:
+            ax.axvspan(*span, color=colour, alpha=0.12, label=label)
+
+
+def _displacement_figure(t, y, reg, title, path) -> None:
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5.5))
+    for ax, j, axis in zip(axes, (0, 2), ('x', 'z')):
+        ax.plot(t, y[:, j] * 1e6, lw=0.4)
+        _shade(ax, reg)
+        ax.set_ylabel(f'{axis} [um]')
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc='upper right', fontsize=8)
+    axes[0].set_title(title)
+    axes[1].set_xlabel('time [s]')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _spectrogram_figure(run: Run, path) -> None:
+    import matplotlib.pyplot as plt
+    fs = 1.0 / np.median(np.diff(run.t_imu))
+    y = run.imu - run.imu.mean(axis=0)
+    f, t, sxx = signal.spectrogram(np.linalg.norm(y, axis=1), fs, nperseg=int(fs / 2), noverlap=int(fs / 4))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    mesh = ax.pcolormesh(t + run.t_imu[0], f, 10 * np.log10(sxx + 1e-18), shading='auto', cmap='viridis',
+                         vmin=-100)
+    for k in (1, 2, 3):
+        ax.plot(run.t_shaft, k * run.speed / (2 * math.pi), 'w--', lw=0.6, alpha=0.7)
+    ax.set_ylim(0, min(400, fs / 2))
+    ax.set(xlabel='time [s]', ylabel='frequency [Hz]', title='housing acceleration |a - mean|, PSD [dB re 1 (m/s^2)^2/Hz]; dashed: 1x, 2x, 3x')
+    fig.colorbar(mesh, ax=ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _steady_spectrum_figure(run: Run, reg: Regions, speed_hz: float, path) -> None:
+    import matplotlib.pyplot as plt
+    win = _window(run.t_imu, reg.steady)
+    fs = 1.0 / np.median(np.diff(run.t_imu))
+    n = min(4096, int(win.sum()))
+    f, spec = signal.welch(run.imu[win], fs, window='flattop', nperseg=n, axis=0, scaling='spectrum')
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for j, axis in enumerate(XYZ):
+        ax.semilogy(f, np.sqrt(2 * spec[:, j]), lw=0.8, label=axis)
+    for k in (1, 2, 3):
+        ax.axvline(k * speed_hz, color='k', ls=':', lw=0.8)
+        ax.text(k * speed_hz, ax.get_ylim()[1], f'{k}x', ha='center', va='bottom', fontsize=8)
+    ax.set(xlim=(0, 400), xlabel='frequency [Hz]', ylabel='amplitude [m/s^2 peak]',
+           title=f'steady-state housing acceleration spectrum ({speed_hz:.2f} Hz running speed, flat-top)')
+    ax.legend()
+    ax.grid(alpha=0.3, which='both')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summary_markdown(summary: dict, reg: Regions) -> str:
+    """summary.md text: the Table 2 comparison and the transient peaks."""
+    lines = ['# Run summary', '', f'Regions [s]: start {reg.start}, steady {reg.steady}, stop {reg.stop}', '']
+    if 'speed_hz' not in summary:
+        return '\n'.join(lines + ['No steady state in this run.'])
+    lines += [f'Steady-state housing top-centre displacement at {summary["speed_hz"]:.2f} Hz (1x, peak):', '',
+              '| axis | this run [um] | paper Table 2 analytic [um] |', '|---|---|---|']
+    lines += [f'| {a} | {summary["housing_steady_um"][a]:.2f} | {TABLE2_UM[a]} |' for a in XYZ]
+    lines += ['', 'Peak excursion relative to steady state (the paper: start and stop exceed steady state):', '',
+              '| signal | start / steady | stop / steady |', '|---|---|---|']
+    for name in ('kit', 'housing'):
+        for a in ('x', 'z'):
+            st = summary.get(f'{name}_start_peak_ratio', {}).get(a, math.nan)
+            sp = summary.get(f'{name}_stop_peak_ratio', {}).get(a, math.nan)
+            lines.append(f'| {name} {a} | {st:.2f} | {sp:.2f} |')
+    lines += ['', '![kit](kit_displacement.png)', '', '![housing](housing_displacement.png)', '',
+              '![spectrogram](spectrogram.png)', '', '![spectrum](steady_spectrum.png)', '']
+    return '\n'.join(lines)
+
+
+def make_report(bag: str | Path, out: str | Path) -> dict:
+    """Write the figures and summary.md for ``bag`` into ``out``; returns the summary dict."""
+    import matplotlib
+    matplotlib.use('Agg')
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = load_run(bag)
+    if len(run.t_kit) < 2 or len(run.t_imu) < 2:
+        raise ValueError(f'{bag}: no kit/pose or housing/imu messages to report on')
+    reg = regions(run)
+    summary = summarise(run, reg)
+    _displacement_figure(run.t_kit, run.kit, reg, 'kit CoM displacement (paper Figure 8)', out / 'kit_displacement.png')
+    _displacement_figure(run.t_point, run.point, reg, 'housing top-centre displacement (paper Figure 9)',
+                         out / 'housing_displacement.png')
+    _spectrogram_figure(run, out / 'spectrogram.png')
+    if reg.steady is not None:
+        _steady_spectrum_figure(run, reg, summary['speed_hz'], out / 'steady_spectrum.png')
+    (out / 'summary.md').write_text(summary_markdown(summary, reg), encoding='utf-8')
+    return summary

@@ -1,0 +1,48 @@
+"""``compressor-vib simulate``: a scenario, faster than real time, into a rosbag2-compatible MCAP."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from .mcap_log import BagWriter, TopicSpec
+from .model import params
+from .model.plant import Plant
+from .offline import ScenarioRunner, progress_bar
+from .scenario import load_scenario
+
+SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
+QOS = {'motor/enable': 'reliable', 'line/frequency': 'reliable', 'scenario/events': 'reliable',
+       '/diagnostics': 'reliable'}
+
+
+def scenario_path(name: str) -> Path:
+    """A scenario file: a path, or the name of one shipped in ``config/scenarios``."""
+    path = Path(name)
+    return path if path.suffix in ('.yaml', '.yml') or path.exists() else SCENARIO_DIR / f'{name}.yaml'
+
+
+def absolute(topic: str, namespace: str = '') -> str:
+    """Relative topic -> absolute name, as the node in ``namespace`` would resolve it."""
+    return topic if topic.startswith('/') else f'{namespace.rstrip("/")}/{topic}'
+
+
+def topic_specs(runner: ScenarioRunner) -> list[TopicSpec]:
+    """Bag topics with the QoS the live node offers (sensor data best effort, commands reliable)."""
+    return [TopicSpec(absolute(t), ty, QOS.get(t, 'sensor_data')) for t, ty in runner.topics()]
+
+
+def simulate_command(args: argparse.Namespace) -> dict:
+    """Run ``args.scenario`` with ``args.config`` into ``args.out``; returns a JSON-ready summary."""
+    raw, source, _ = params.load_raw(args.config)
+    comp = params.load_compressor(args.config)
+    scenario = load_scenario(scenario_path(args.scenario), raw)
+    if args.duration is not None:
+        scenario = dataclasses.replace(scenario, duration=float(args.duration))
+    runner = ScenarioRunner(Plant(comp, seed=args.seed), scenario, raw)
+    with BagWriter(args.out, topic_specs(runner)) as bag:
+        summary = runner.run(lambda topic, payload, t: bag.write(absolute(topic), payload, t),
+                             None if args.quiet else progress_bar())
+    return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
+            'wall_s': summary.wall_s, 'real_time_factor': summary.simulated_s / max(summary.wall_s, 1e-9),
+            'messages': summary.messages, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
