@@ -235,6 +235,49 @@ class Simulation:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SpectrumSettings:
+    """Vibration spectra of the accelerometer samples (:mod:`~compressor_vib_ros.model.spectrum`).
+
+    Welch averaging: ``averages`` segments of ``length`` samples, consecutive segments sharing
+    ``overlap`` of their samples, each windowed and Fourier transformed; the powers are averaged.
+    Bin spacing = sample rate / length (0.488 Hz at 2 kHz with the default 4096 samples); one
+    spectrum spans ``length + (averages - 1) * hop`` samples, ``hop = length - round(overlap *
+    length)`` (10 240 samples = 5.12 s with the defaults). Owned by the node, not by
+    :class:`Compressor`.
+    """
+
+    length: int = param(4096, kind=INTEGER, unit='samples', lo=256, hi=65536,
+                        desc='samples per FFT segment, a power of two (bin spacing = sample rate / length)')
+    window: str = param('hann', kind=CHOICE, unit='', choices=('hann', 'flattop', 'rectangular'),
+                        desc="segment window: 'hann' (resolution), 'flattop' (amplitude accuracy), "
+                             "'rectangular' (none)")
+    averages: int = param(4, kind=INTEGER, unit='1', lo=1, hi=64,
+                          desc='number of segments whose powers are averaged into one spectrum')
+    overlap: float = param(0.5, unit='1', lo=0.0, hi=0.9,
+                           desc='fraction of a segment shared with the next segment')
+    scaling: str = param('amplitude', kind=CHOICE, unit='', choices=('amplitude', 'asd'),
+                         desc="'amplitude': peak amplitude of a sinusoid [m/s^2]; 'asd': one-sided "
+                              "amplitude spectral density [m/s^2/sqrt(Hz)]")
+    detrend: str = param('constant', kind=CHOICE, unit='', choices=('none', 'constant'),
+                         desc="'constant': remove each segment's mean (gravity) before windowing; "
+                              "'none': keep it in bin 0")
+
+    @property
+    def hop(self) -> int:
+        """Samples between the starts of consecutive segments."""
+        return self.length - int(round(self.overlap * self.length))
+
+    @property
+    def span(self) -> int:
+        """Samples one spectrum uses, ``length + (averages - 1) * hop``."""
+        return self.length + (self.averages - 1) * self.hop
+
+    def check(self):
+        if self.length & (self.length - 1):
+            yield 'length', f'segment length {self.length} must be a power of two'
+
+
+@dataclass(frozen=True, kw_only=True)
 class Compressor:
     """The whole virtual compressor."""
 
