@@ -295,7 +295,7 @@ class SpectrumSettings:
         return self.length + (self.averages - 1) * self.hop
 
     def check(self):
-        if self.length & (self.length - 1):
+        if known(self, 'length') and self.length & (self.length - 1):
             yield 'length', f'segment length {self.length} must be a power of two'
 
 
