@@ -167,12 +167,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--duration', type=float, help='override the scenario duration [s]')
     s.add_argument('--seed', type=int, default=0, help='sensor-noise seed (default 0)')
     s.add_argument('--quiet', action='store_true', help='no progress bar')
+    r = sub.add_parser('report', help='figures and summary.md of a logged run')
+    r.add_argument('bag', help='an .mcap file or a bag directory')
+    r.add_argument('--out', required=True, help='output directory')
+    r.add_argument('--json', action='store_true', help='print the summary as JSON')
     return ap
 
 
 def run(args: argparse.Namespace) -> int:
     if args.command == 'harmonics':
         _check_harmonics_args(args)
+    if args.command == 'report':
+        from .report import make_report
+        rep = make_report(args.bag, args.out)
+        print(json.dumps(rep, indent=2) if args.json else f'report written to {args.out}')
+        return 0
     comp = params.load_compressor(args.config)
     if args.command == 'modes':
         rep = modes_report(comp)

@@ -124,7 +124,9 @@ class Monitor:
         beta = np.concatenate([w[1] for w in self._window])
         for axis, value in zip('xyz', rms(y)):
             out[f'rms_{axis}_ms2'] = float(value)
-        amps = order_amplitudes(y, beta, ORDERS)
+        steps = np.diff(beta)
+        monotonic = np.all(steps > 0) or np.all(steps < 0)  # orders are undefined while the shaft rocks
+        amps = order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
         for k, row in zip(ORDERS, amps):
             for axis, value in zip('xyz', row):
                 out[f'order{k}_{axis}_ms2'] = float(value)

@@ -170,15 +170,16 @@ def _displacement_figure(t, y, reg, title, path) -> None:
 def _spectrogram_figure(run: Run, path) -> None:
     import matplotlib.pyplot as plt
     fs = 1.0 / np.median(np.diff(run.t_imu))
-    y = run.imu - run.imu.mean(axis=0)
-    f, t, sxx = signal.spectrogram(np.linalg.norm(y, axis=1), fs, nperseg=int(fs / 2), noverlap=int(fs / 4))
+    f, t, sxx = signal.spectrogram(run.imu, fs, nperseg=int(fs / 2), noverlap=int(fs / 4), axis=0)
+    power = sxx.sum(axis=1)  # PSD summed over x, y, z: (freq, time)
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    mesh = ax.pcolormesh(t + run.t_imu[0], f, 10 * np.log10(sxx + 1e-18), shading='auto', cmap='viridis',
-                         vmin=-100)
+    mesh = ax.pcolormesh(t + run.t_imu[0], f, 10 * np.log10(power + 1e-18), shading='auto', cmap='viridis',
+                         vmin=-80)
     for k in (1, 2, 3):
-        ax.plot(run.t_shaft, k * run.speed / (2 * math.pi), 'w--', lw=0.6, alpha=0.7)
+        ax.plot(run.t_shaft, k * run.speed / (2 * math.pi), color='w', ls=(0, (2, 6)), lw=0.5, alpha=0.6)
     ax.set_ylim(0, min(400, fs / 2))
-    ax.set(xlabel='time [s]', ylabel='frequency [Hz]', title='housing acceleration |a - mean|, PSD [dB re 1 (m/s^2)^2/Hz]; dashed: 1x, 2x, 3x')
+    ax.set(xlabel='time [s]', ylabel='frequency [Hz]',
+           title='housing acceleration, PSD summed over x, y, z [dB re 1 (m/s^2)^2/Hz]; dotted: 1x, 2x, 3x')
     fig.colorbar(mesh, ax=ax)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

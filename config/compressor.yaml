@@ -20,7 +20,10 @@ mechanism:
   crank_axis: [-0.012, 0.0, 0.0] # shaft 12 mm behind the kit CoM (cylinder side is +x)
   crank_plane_height: 0.045      # cylinder axis 45 mm above the kit CoM
   piston_damping: 1.0            # N s/m, oil-film piston friction
-  bearing_friction: 1.0e-4       # N m s, journal bearings
+  bearing_friction: 2.0e-5       # N m s, viscous (hydrodynamic) part of the journal-bearing friction
+  boundary_friction: 0.05        # N m, dry (mixed-lubrication) part: with the viscous part ~0.06 N m
+                                 # at speed (GUIDE ~1e-4 N m s x 367 rad/s = 0.04); stops a rocking shaft
+  boundary_speed: 1.0            # rad/s over which the dry friction builds up
 gas:
   suction_pressure: 114800.0     # R134a at -23.3 C evaporating (ASHRAE LBP)
   discharge_pressure: 1469800.0  # R134a at 54.4 C condensing
@@ -30,7 +33,8 @@ motor:
   poles: 2
   nominal_line_frequency: 60.0
   rated_speed: 58.5              # paper: steady speed 58.5 Hz at 60 Hz line
-  rated_torque: 0.30             # steady shaft torque (GUIDE estimate, matches the P-V work)
+  rated_torque: 0.325            # steady shaft torque: the model's own load at 58.5 Hz (P-V work 0.246
+                                 # + friction); GUIDE estimate 0.30
   torque_cap_ratio: 2.5
   breakdown_torque_ratio: 2.5    # small single-phase induction motors: 2-2.5x; 2.5 admits 1.2x start
   starting_torque_ratio: 1.2     # RSIR / PTC start: 1-1.5x

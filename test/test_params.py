@@ -189,7 +189,7 @@ def test_single_faults(base, key, value, message):
 def test_yaml11_exponent_text_gets_the_dedicated_hint(tmp_path):
     text = CONFIG.read_text(encoding='utf-8')
     text = text.replace('bore: 0.022 ', 'bore: 22e-3 ').replace('crank_axis: [-0.012,', 'crank_axis: [-12e-3,')
-    text = text.replace('bearing_friction: 1.0e-4', 'bearing_friction: "1.0e-4"')
+    text = text.replace('bearing_friction: 2.0e-5', 'bearing_friction: "1.0e-4"')
     problems = problems_of(write(tmp_path, text=text))
     assert len(problems) == 3, problems
     for key, shown in (('mechanism.bore', "'22e-3'"), ('mechanism.crank_axis', "'-12e-3'"),

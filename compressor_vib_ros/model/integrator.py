@@ -177,7 +177,7 @@ def _re_dot(mr, mi, row, zr, zi, d, u):
 
 
 @kernel
-def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, i_rotor, table, g, m, dr, di,
+def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, p, table, g, m, dr, di,
              er, ei, egr, egi, omr, omi, omd, cfr, cfi, cfd, vwr, vwi, vwd, dec, step0,
              out_shaft, out_fast, out_states):
     """Compiled loop: n steps in place on st = [beta, w, alpha, gas_c], modal zt = zr + i zi, u."""
@@ -185,8 +185,8 @@ def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, i_rotor, tab
     k_state = 0
     for i in range(n):
         beta, w = st[0], st[1]
-        gyro_x = -i_rotor * w * _re_dot(omr, omi, 1, zr, zi, omd, u)
-        gyro_y = i_rotor * w * _re_dot(omr, omi, 0, zr, zi, omd, u)
+        gyro_x = -p[kinematics.I_ROT] * w * _re_dot(omr, omi, 1, zr, zi, omd, u)
+        gyro_y = p[kinematics.I_ROT] * w * _re_dot(omr, omi, 0, zr, zi, omd, u)
         for k in range(nk):
             re = dr[k] * zr[k] - di[k] * zi[k] + egr[k, 0] * gyro_x + egr[k, 1] * gyro_y
             im = dr[k] * zi[k] + di[k] * zr[k] + egi[k, 0] * gyro_x + egi[k, 1] * gyro_y
@@ -197,9 +197,9 @@ def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, i_rotor, tab
         if prescribed:
             beta1, w1, al1 = beta + w_fixed * h, w_fixed, 0.0
         else:
-            beta1, w1 = rk4_step(beta, w, st[2], st[3], h, line_hz, on, table, g, m)
+            beta1, w1 = rk4_step(beta, w, st[2], st[3], h, line_hz, on, table, p, g, m)
             st[3] = update_trapped_gas(st[3], beta, beta1, table, g)
-            al1 = table_acceleration(beta1, w1, st[3], line_hz, on, table, g, m)
+            al1 = table_acceleration(beta1, w1, st[3], line_hz, on, table, p, g, m)
         kit_load(beta1, w1, al1, table, u)
         st[0], st[1], st[2] = beta1, w1, al1
         out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2] = beta1, w1, al1
@@ -300,7 +300,7 @@ class Simulator:
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
         if not prescribed:  # inputs may have changed since the last step: restart the slope
             s.alpha = table_acceleration(s.beta, s.w, s.gas_c, float(self.line_frequency),
-                                         bool(self.motor_on), self._table, self._g, self._m)
+                                         bool(self.motor_on), self._table, self._p, self._g, self._m)
             kit_load(s.beta, s.w, s.alpha, self._table, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
@@ -309,7 +309,7 @@ class Simulator:
         zr, zi = s.zt.real.copy(), s.zt.imag.copy()
         (cfm, cfd), (omm, omd), (vwm, vwd), mo = self._fast, self._omega, self._states, self.modal
         _advance(n, self.h, st, zr, zi, s.u, float(self.line_frequency), bool(self.motor_on), prescribed,
-                 float(self.prescribed_speed or 0.0), self._p[kinematics.I_ROT], self._table, self._g,
+                 float(self.prescribed_speed or 0.0), self._p, self._table, self._g,
                  self._m, mo.d.real.copy(), mo.d.imag.copy(), mo.e.real.copy(), mo.e.imag.copy(),
                  mo.e_gyro.real.copy(), mo.e_gyro.imag.copy(), omm.real.copy(), omm.imag.copy(), omd,
                  cfm.real.copy(), cfm.imag.copy(), cfd, vwm.real.copy(), vwm.imag.copy(), vwd, dec,

@@ -33,8 +33,8 @@ from .params import Mechanism
 
 # Indices into the packed mechanism vector.
 (R, LAM, XC, YC, ZP, ZCW, M_PIST, M_ROD, MU, I_ROD, M_PIN, M_CW, R_CW, I_ROT, AREA, VC,
- C_PIST, C_BEAR) = range(18)
-N_PACKED = 18
+ C_PIST, C_BEAR, T_DRY, W_DRY) = range(20)
+N_PACKED = 20
 
 
 def pack(mech: Mechanism) -> np.ndarray:
@@ -48,6 +48,7 @@ def pack(mech: Mechanism) -> np.ndarray:
     p[M_PIN], p[M_CW], p[R_CW] = mech.crank_pin_mass, mech.counterweight_mass, mech.counterweight_radius
     p[I_ROT], p[AREA], p[VC] = mech.rotor_inertia, mech.piston_area, mech.clearance_volume
     p[C_PIST], p[C_BEAR] = mech.piston_damping, mech.bearing_friction
+    p[T_DRY], p[W_DRY] = mech.boundary_friction, mech.boundary_speed
     return p
 
 

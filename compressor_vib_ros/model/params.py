@@ -59,6 +59,10 @@ class Mechanism:
                                       desc='height z of the cylinder axis / crank-pin plane in O_ref')
     piston_damping: float = param(unit='N s/m', lo=0.0, hi=1e3, desc='viscous piston-cylinder friction C_p')
     bearing_friction: float = param(unit='N m s', lo=0.0, hi=1.0, desc='viscous bearing friction of the shaft')
+    boundary_friction: float = param(0.0, unit='N m', lo=0.0, hi=5.0,
+                                     desc='dry (boundary-lubrication) friction torque T_c of the shaft line')
+    boundary_speed: float = param(1.0, unit='rad/s', lo=0.01, hi=100.0,
+                                  desc='speed over which dry friction builds up: T_c tanh(w / w_c)')
 
     @property
     def lam(self) -> float:

@@ -6,7 +6,9 @@
 (:func:`kinematics.generalised_inertia`); for the piston alone it reduces to the paper's
 ``I_R + M_p k1^2`` and ``M_p k1 k2``. Viscous piston friction enters as the torque
 ``C_p k1^2 w`` (the paper's ``C_p k1 w`` is dimensionally a force, GUIDE.md section 1);
-``c_b`` is the bearings' viscous friction.
+``c_b`` is the bearings' viscous friction. Dry (boundary-lubrication) friction adds
+``T_c tanh(w / w_c)`` to the load: negligible in the hydrodynamic regime's *shape* (a nearly
+constant torque at speed), but what brings a rocking shaft to rest after a stop.
 
 Two evaluations of the same equation live here:
 
@@ -26,8 +28,14 @@ from ._jit import kernel
 
 from . import crank_tables as tab
 from .gas_cycle import ENABLED, PD, PS, gas_force
-from .kinematics import C_BEAR, C_PIST, generalised_inertia, slider_crank
+from .kinematics import C_BEAR, C_PIST, T_DRY, W_DRY, generalised_inertia, slider_crank
 from .motor import motor_torque
+
+
+@kernel
+def dry_friction(w, p):
+    """Boundary-lubrication friction torque T_c tanh(w / w_c) [N m]."""
+    return p[T_DRY] * math.tanh(w / p[W_DRY])
 
 
 @kernel
@@ -35,7 +43,8 @@ def load_torque(beta, w, p, g):
     """Torque the shaft must overcome at (beta, w), motor excluded [N m]: inertia, friction, gas."""
     _, k1, _ = slider_crank(beta, p)
     _, hdj = generalised_inertia(beta, p)
-    return hdj * w * w + (p[C_BEAR] + p[C_PIST] * k1 * k1) * w - k1 * gas_force(beta, p, g)
+    return (hdj * w * w + (p[C_BEAR] + p[C_PIST] * k1 * k1) * w + dry_friction(w, p)
+            - k1 * gas_force(beta, p, g))
 
 
 @kernel
@@ -46,11 +55,12 @@ def angular_acceleration(beta, w, line_hz, on, p, g, m):
 
 
 @kernel
-def table_acceleration(beta, w, gas_c, line_hz, on, table, g, m):
+def table_acceleration(beta, w, gas_c, line_hz, on, table, p, g, m):
     """alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``."""
     i, dx = tab.locate(beta, table)
     torque = motor_torque(w, line_hz, on, m)
     torque -= tab.value(table, i, dx, tab.HDJ) * w * w + tab.value(table, i, dx, tab.FRICTION) * w
+    torque -= dry_friction(w, p)
     if g[ENABLED] != 0.0:
         pressure = min(max(gas_c * tab.value(table, i, dx, tab.V_NEG_N), g[PS]), g[PD])
         torque += tab.value(table, i, dx, tab.GAS_LEVER) * (pressure - g[PS])
@@ -78,18 +88,18 @@ def update_trapped_gas(gas_c, beta0, beta1, table, g):
 
 
 @kernel
-def rk4_step(beta, w, alpha0, gas_c, h, line_hz, on, table, g, m):
+def rk4_step(beta, w, alpha0, gas_c, h, line_hz, on, table, p, g, m):
     """One classical RK4 step of (beta, w) over ``h`` [s]; ``alpha0`` is the slope at the start.
 
     The trapped-gas constant is held over the step. Returns (beta, w, alpha) at the end of the
     step, alpha being the next step's first slope.
     """
     k2b = w + 0.5 * h * alpha0
-    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, line_hz, on, table, g, m)
+    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, line_hz, on, table, p, g, m)
     k3b = w + 0.5 * h * k2w
-    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, line_hz, on, table, g, m)
+    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, line_hz, on, table, p, g, m)
     k4b = w + h * k3w
-    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, line_hz, on, table, g, m)
+    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, line_hz, on, table, p, g, m)
     beta1 = beta + h / 6.0 * (w + 2.0 * k2b + 2.0 * k3b + k4b)
     w1 = w + h / 6.0 * (alpha0 + 2.0 * k2w + 2.0 * k3w + k4w)
     return beta1, w1
