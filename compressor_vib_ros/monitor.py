@@ -96,9 +96,9 @@ class Monitor:
         if len(samples.data) == 0:
             return
         self.analyzer.push(samples.data)
-        steps = (samples.first + np.arange(len(samples.data))) * self.sensor.decimation
-        angles = pb.block.shaft[steps - pb.block.index[0], 0]
-        self._window.append((samples.data, angles))
+        rows = (samples.first + np.arange(len(samples.data))) * self.sensor.decimation - pb.block.index[0]
+        inside = rows >= 0  # sample 0 (the state at t = 0) precedes the first block's steps
+        self._window.append((samples.data[inside], pb.block.shaft[rows[inside], 0]))
 
     def spectrum_message(self) -> Float64MultiArray:
         """The latest spectrum as a self-describing Float64MultiArray (see the module docstring)."""
@@ -124,8 +124,8 @@ class Monitor:
         beta = np.concatenate([w[1] for w in self._window])
         for axis, value in zip('xyz', rms(y)):
             out[f'rms_{axis}_ms2'] = float(value)
-        steps = np.diff(beta)
-        monotonic = np.all(steps > 0) or np.all(steps < 0)  # orders are undefined while the shaft rocks
+        turn = np.diff(beta)
+        monotonic = np.all(turn > 0) or np.all(turn < 0)  # orders are undefined while the shaft rocks
         amps = order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
         for k, row in zip(ORDERS, amps):
             for axis, value in zip('xyz', row):

@@ -9,7 +9,7 @@ Format::
       - {at: 0.0, motor: true}          # motor on / off
       - {at: 5.0, line_frequency: 50}   # line-frequency step [Hz]
       - {at: 6.0, line_frequency_ramp: {to: 60.0, duration: 2.0}}   # linear ramp [Hz, s]
-      - {at: 9.0, set: {springs[0].axial_stiffness: 1500.0}}      # parameter change
+      - {at: 9.0, set: {'springs[0].axial_stiffness': 1500.0}}    # parameter change (quote [ ] keys)
 
 Each event has ``at`` [s] and exactly one action. A parameter change edits the compressor's
 configuration by key path and re-validates it. Every problem is reported with the file, line

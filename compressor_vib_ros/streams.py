@@ -10,7 +10,6 @@ Topics (relative names; a namespace gives many virtual compressors):
 ``housing/imu``             sensor_msgs/Imu           first accelerometer at its output rate (REP 145)
 ``housing/<name>/imu``      sensor_msgs/Imu           every further accelerometer
 ``kit/pose``                geometry_msgs/PoseStamped kit CoM displacement + small rotation, frame ``compressor``
-``housing/pose``            geometry_msgs/PoseStamped housing CoM displacement + small rotation
 ``housing/displacement``    geometry_msgs/PointStamped displacement of the first sensor's mount point
 ``shaft/state``             sensor_msgs/JointState    ``crankshaft``: angle [rad, 0..2 pi), speed [rad/s], motor torque [N m]
 ==========================  ========================  ==================================================
@@ -38,7 +37,7 @@ class StreamSettings:
     """Rates of the derived topics (the accelerometers run at their own ``output_rate``)."""
 
     motion_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0,
-                               desc='rate of kit/pose, housing/pose, housing/displacement')
+                               desc='rate of kit/pose and housing/displacement')
     shaft_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
     frame_prefix: str = param('', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)')
 
@@ -104,8 +103,7 @@ class Streams:
     def topics(self) -> list[tuple[str, str]]:
         """(relative topic, type) of every stream."""
         out = [(imu_topic(i, n), 'sensor_msgs/msg/Imu') for i, n in enumerate(self._names)]
-        out += [('kit/pose', 'geometry_msgs/msg/PoseStamped'), ('housing/pose', 'geometry_msgs/msg/PoseStamped'),
-                ('shaft/state', 'sensor_msgs/msg/JointState')]
+        out += [('kit/pose', 'geometry_msgs/msg/PoseStamped'), ('shaft/state', 'sensor_msgs/msg/JointState')]
         if self._gather is not None:
             out.append(('housing/displacement', 'geometry_msgs/msg/PointStamped'))
         return out
@@ -127,9 +125,8 @@ class Streams:
         keep = pb.block.state_index % self.motion_dec == 0
         idx, x = pb.block.state_index[keep], pb.block.states[keep]
         st = stamps(self.t0_ns, idx, self.rate)
-        out = [Batch(topic, 'geometry_msgs/msg/PoseStamped', st,
-                     self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, dofs])))
-               for topic, dofs in (('kit/pose', slice(0, 6)), ('housing/pose', slice(6, 12)))]
+        out = [Batch('kit/pose', 'geometry_msgs/msg/PoseStamped', st,
+                     self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, :6])))]
         if self._gather is not None:
             d = x[:, :12] @ self._gather.T
             cols = stamp_columns(st) | {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}

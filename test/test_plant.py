@@ -17,9 +17,10 @@ def quiet(comp):
 def test_resting_compressor_reads_gravity_at_exact_stamps(comp):
     p = plant.Plant(quiet(comp))
     out = p.advance(2000).sensors['housing_top']
-    assert out.first == 1 and len(out.data) == 200  # sample 0 was the state at t = 0
-    np.testing.assert_allclose(out.times, np.arange(1, 201) / 2000.0, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(out.data, np.tile([0, 0, 9.80665], (200, 1)), atol=1e-12)
+    assert out.first == 0 and len(out.data) == 201  # sample 0 is the state at t = 0
+    np.testing.assert_allclose(out.times, np.arange(0, 201) / 2000.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(out.data, np.tile([0, 0, 9.80665], (201, 1)), atol=1e-12)
+    assert p.advance(20).sensors['housing_top'].first == 201
 
 
 def test_sensor_amplitude_at_1x_matches_harmonic_acceleration(comp):

@@ -61,7 +61,8 @@ class Plant:
         structure = assemble(comp)
         self.sim = Simulator(comp, fast_outputs=sensor_rows(comp, structure), structure=structure,
                              state_decimation=state_decimation or finest)
-        self._feed(np.zeros((1, 6 * len(comp.sensors))))  # the resting state at step 0 is sample 0
+        # the resting state at step 0 is sample 0; it goes out with the first advance
+        self._initial: dict[str, SensorSamples] | None = self._feed(np.zeros((1, 6 * len(comp.sensors))))
 
     def _feed(self, fast: np.ndarray) -> dict[str, SensorSamples]:
         out = {}
@@ -83,7 +84,12 @@ class Plant:
     def advance(self, n: int) -> PlantBlock:
         """Advance ``n`` internal steps; returns the integrator block and new sensor samples."""
         block = self.sim.step(n)
-        return PlantBlock(block, self._feed(block.fast))
+        samples = self._feed(block.fast)
+        if self._initial is not None:
+            samples = {k: SensorSamples(k, v.rate, 0, np.vstack([self._initial[k].data, v.data]))
+                       for k, v in samples.items()}
+            self._initial = None
+        return PlantBlock(block, samples)
 
     def steps_until(self, t: float) -> int:
         """Whole internal steps from now to the last step at or before time ``t`` [s]."""
