@@ -18,11 +18,12 @@ setup(
     python_requires='>=3.11',
     # numba: the fixed-step integrator kernel must run >= 200x real time
     # (issue 2); a compiled loop is the only way to reach that in Python.
-    # zstandard, lz4: MCAP chunk compression in mcap_log.
+    # zstandard, lz4: chunk compression of mcap.writer.Writer, which mcap_log writes bags with.
     install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59',
                       'zstandard>=0.21', 'lz4>=4'],
     extras_require={
-        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.1'],
+        # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.6'],
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
         'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5'],

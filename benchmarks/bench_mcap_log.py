@@ -2,14 +2,20 @@
 
 18 s of sensor_msgs/Imu at 2 kHz (36 000 messages) plus JointState and Float64 at 100 Hz,
 a 512-bin Float64MultiArray spectrum at 10 Hz, DiagnosticArray at 1 Hz and a few Bools.
-Prints three timings (best of ``--repeat``): messages built beforehand and serialised by
-the writer, the writer alone on pre-serialised bytes, and serialize_message alone.
+Prints, best of ``--repeat``: the writer on pre-serialised CDR bytes (ms, messages/s, MB/s of
+CDR payload, file size), the writer serialising rclpy messages itself, and serialize_message
+alone. ``--compare FILE`` times another ``mcap_log.py`` (e.g. the previous version) on the
+same bytes in the same run::
 
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST python benchmarks/bench_mcap_log.py
+    git show HEAD~1:compressor_vib_ros/mcap_log.py > /tmp/old_mcap_log.py
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \\
+        python benchmarks/bench_mcap_log.py --compare /tmp/old_mcap_log.py
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -69,6 +75,7 @@ def scenario(seconds: float = 18.0, seed: int = 0) -> list[tuple[str, object, in
 
 
 def _time(fn, repeat: int) -> float:
+    """Best wall time (s) of ``repeat`` calls of ``fn``."""
     best = float('inf')
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -77,32 +84,54 @@ def _time(fn, repeat: int) -> float:
     return best
 
 
+def _load(path: str):
+    """A ``mcap_log.py`` from a file, as its own module (for ``--compare``)."""
+    spec = importlib.util.spec_from_file_location(f'mcap_log_{Path(path).stem}', path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module                  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[float, int]:
+    """Best time (s) to write ``items`` into a fresh bag under ``tmp``, and the file size (bytes)."""
+    def write():
+        path = Path(tempfile.mkdtemp(dir=tmp), 'run')
+        with writer_cls(path, TOPICS, compression=compression) as bag:
+            for topic, m, t in items:
+                bag.write(topic, m, t)
+        return bag
+
+    return _time(write, repeat), write().bytes_written
+
+
 def main() -> None:
+    """Time the writer(s) and print a Markdown table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=5)
     parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'])
+    parser.add_argument('--compare', metavar='FILE', help='another mcap_log.py to time on the same bytes')
     args = parser.parse_args()
     msgs = scenario()
     raw = [(topic, serialize_message(m), t) for topic, m, t in msgs]
-    payload = sum(len(b) for _, b, _ in raw)
+    n, payload = len(msgs), sum(len(b) for _, b, _ in raw)
+    writers = [('mcap_log', BagWriter)]
+    if args.compare:
+        writers.append((args.compare, _load(args.compare).BagWriter))
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        runs = iter(range(10**6))
-
-        def write(items):
-            with BagWriter(Path(tmp, f'run{next(runs)}'), TOPICS, compression=args.compression) as bag:
-                for topic, m, t in items:
-                    bag.write(topic, m, t)
-            return bag
-
-        full = _time(lambda: write(msgs), args.repeat)
-        writer_only = _time(lambda: write(raw), args.repeat)
-        serialise = _time(lambda: [serialize_message(m) for _, m, _ in msgs], args.repeat)
-        size = write(raw).bytes_written
-    n = len(msgs)
-    print(f'{n} messages, {payload / 1e6:.2f} MB CDR payload, file {size / 1e6:.2f} MB ({args.compression})')
-    for label, dt in [('serialise + write', full), ('write pre-serialised', writer_only),
-                      ('serialize_message alone', serialise)]:
-        print(f'{label:26s} {dt * 1e3:7.1f} ms  {n / dt / 1e3:7.0f} kmsg/s  {payload / dt / 1e6:6.1f} MB/s')
+        for label, cls in writers:
+            rows.append((f'{label}: write pre-serialised', *_bench(cls, raw, tmp, args.compression, args.repeat)))
+        rows.append(('mcap_log: serialise + write', *_bench(BagWriter, msgs, tmp, args.compression, args.repeat)))
+    rows.append(('serialize_message alone', _time(lambda: [serialize_message(m) for _, m, _ in msgs],
+                                                  args.repeat), 0))
+    print(f'{n} messages, {payload / 1e6:.2f} MB CDR payload, compression {args.compression}, '
+          f'best of {args.repeat}')
+    print('| case | ms | kmsg/s | MB/s | file MB |\n|---|---:|---:|---:|---:|')
+    for label, dt, size in rows:
+        print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | '
+              f'{size / 1e6:.2f} |' if size else
+              f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | |')
 
 
 if __name__ == '__main__':

@@ -8,56 +8,54 @@ possible) and the live node (long runs, rotation, crash safety)::
         bag.write('/imu/housing', imu_msg, log_time_ns)      # rclpy message or CDR bytes
 
 ``bags/run`` is a rosbag2 bag directory (as ``ros2 bag record -o bags/run`` makes):
-``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is complete on its
-own and opens in ``ros2 bag info/play`` without ``metadata.yaml``:
+``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is written by one
+``mcap.writer.Writer`` (records, chunks, message indexes, CRCs, statistics and summary are
+all the mcap library's), is complete on its own and opens in ``ros2 bag info/play`` without
+``metadata.yaml``:
 
 * header profile ``ros2``; one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``,
   holding the ``.msg`` text and its dependencies exactly as rosbag2's
   ``LocalMessageDefinitionSource`` concatenates them; message encoding ``cdr``
   (``rclpy.serialization.serialize_message``);
 * channel metadata ``offered_qos_profiles`` (the publisher QoS as the ROS graph reports it,
-  serialised like ``rosbag2_storage::serialize_rclcpp_qos_vector``) and ``topic_type_hash``
-  (the RIHS01 hash shipped in ``share/<pkg>/msg/<Type>.json``);
+  the YAML sequence ``rosbag2_storage::serialize_rclcpp_qos_vector`` writes) and
+  ``topic_type_hash`` (the RIHS01 hash shipped in ``share/<pkg>/msg/<Type>.json``);
 * a Metadata record ``rosbag2`` (key ``serialized_metadata``, bag metadata version 9) written
   when a file is opened and again when it is finished, as rosbag2's ``SequentialWriter`` does;
 * zstd or lz4 chunks with message indexes; summary with schemas, channels, statistics, chunk
   and metadata indexes, and summary offsets.
 
-Crash safety: every ``flush_period`` seconds of log time the open chunk is closed and written
-out (optionally fsync'ed), so a hard kill loses at most that much; the complete chunks of a
-truncated file stay readable by a streaming reader. I/O errors (disk full, EIO) never escape
-``write`` as anything but :class:`BagWriteError`; the writer then cuts the file back to its
-last complete record and, space permitting, finishes it with a summary.
+All YAML is PyYAML's ``safe_dump`` (block style, keys in rosbag2's order). The text differs
+from yaml-cpp's (sequences in maps are not indented, ``null`` for ``~``, a final newline) but
+parses to the same nodes, and rosbag2 reads every map by key.
+
+Crash safety: every ``flush_period`` seconds of log time, and whenever the writer closes a
+chunk at ``chunk_size``, the chunk is written out (``Writer.flush``, optionally fsync'ed), so a
+hard kill loses at most that much; the complete chunks of a truncated file stay readable by a
+streaming reader. I/O errors (disk full, EIO) never escape ``write`` as anything but
+:class:`BagWriteError`. An mcap ``Writer`` whose stream failed cannot go on, so the file is
+then cut back to the end of its last flush: it ends on a complete chunk, *without* a summary
+(read it with a streaming reader, or ``mcap recover`` it to a finished file).
 
 Times are integer nanoseconds; durations given to :class:`BagWriter` are seconds.
-Message and message-index records, the per-message hot path, are packed here with
-precompiled structs (the layout of ``mcap.records.Message``/``MessageIndex``); every other
-record is built with ``mcap.records``.
 """
 from __future__ import annotations
 
 import errno as errno_codes
 import importlib
+import io
 import json
 import os
 import re
-import struct
 import sys
-import zlib
-from array import array
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib.metadata import version as dist_version
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-import lz4.frame
-import zstandard
+import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from mcap.data_stream import RecordBuilder
-from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata,
-                          MetadataIndex, Schema, Statistics, SummaryOffset)
-from mcap.writer import MCAP0_MAGIC
+from mcap.writer import CompressionType, Writer
 from rclpy.duration import Infinite
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -74,7 +72,8 @@ LIBRARY = (f'compressor_vib_ros.mcap_log (rosbag2_storage_mcap compatible, Jazzy
            f'mcap-python {dist_version("mcap")}')
 _NS_MAX = 2**63 - 1                   # rosbag2's "no message yet" starting time
 _NEVER = 2**64                        # a log time no message reaches
-_ZSTD_LEVEL = 1                       # fast; chunks are compressed on the writing thread
+_COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                'none': CompressionType.NONE}
 
 #: QoS our publishers use, by :attr:`TopicSpec.qos` key (GUIDE.md section 2).
 QOS_PROFILES: Mapping[str, QoSProfile] = {
@@ -85,19 +84,10 @@ QOS_PROFILES: Mapping[str, QoSProfile] = {
                                            durability=DurabilityPolicy.TRANSIENT_LOCAL),
 }
 
-_MESSAGE_HEADER = struct.Struct('<BQHIQQ')     # opcode, length, channel, sequence, log, publish
-_MESSAGE_FIXED = 2 + 4 + 8 + 8
-_OP_MESSAGE = int(Opcode.MESSAGE)
-_INDEX_HEADER = struct.Struct('<BQHI')         # opcode, length, channel, records byte length
 _MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 _PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
                          'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string'})
 _MSG_TYPE = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/msg/([a-zA-Z][a-zA-Z0-9_]*)$')
-_PLAIN_YAML = re.compile(r'^[A-Za-z_/][A-Za-z0-9_./-]*$')
-_YAML_WORDS = frozenset({'true', 'false', 'yes', 'no', 'on', 'off', 'y', 'n', 'null', '~'})
-if sys.byteorder != 'little' or array('Q').itemsize != 8:
-    raise ImportError('mcap_log writes message indexes straight from uint64 arrays: '
-                      'it needs a little-endian host with 8-byte array("Q")')
 
 
 class BagWriteError(OSError):
@@ -225,7 +215,7 @@ def _qos_node(p: QoSProfile) -> dict:
 
 
 def qos_yaml(profiles: Sequence[QoSProfile]) -> str:
-    """``offered_qos_profiles`` channel metadata: the profiles as a YAML sequence (yaml-cpp style)."""
+    """``offered_qos_profiles`` channel metadata: the profiles as a YAML sequence of maps."""
     return _dump_yaml([_qos_node(p) for p in profiles])
 
 
@@ -244,45 +234,11 @@ def describe_qos(topics: Sequence[TopicSpec]) -> str:
     return '\n'.join(rows)
 
 
-# --- YAML as yaml-cpp's YAML::Dump emits it (block style, sequences indented in maps) ---------
-
-def _yaml_scalar(value) -> str:
-    if value is None:
-        return '~'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int):
-        return str(value)
-    if _PLAIN_YAML.match(value) and value.lower() not in _YAML_WORDS:
-        return value
-    return json.dumps(value)
-
-
-def _yaml_lines(value, indent: int) -> list[str]:
-    pad = ' ' * indent
-    if isinstance(value, dict):
-        lines = []
-        for key, item in value.items():
-            if isinstance(item, (dict, list)):
-                lines.append(f'{pad}{key}:')
-                lines.extend(_yaml_lines(item, indent + 2))
-            else:
-                lines.append(f'{pad}{key}: {_yaml_scalar(item)}')
-        return lines
-    lines = []
-    for item in value:
-        if isinstance(item, dict):
-            sub = _yaml_lines(item, indent + 2)
-            lines.append(f'{pad}- {sub[0][indent + 2:]}')
-            lines.extend(sub[1:])
-        else:
-            lines.append(f'{pad}- {_yaml_scalar(item)}')
-    return lines
-
+# --- YAML ------------------------------------------------------------------------------------
 
 def _dump_yaml(value) -> str:
-    """YAML text without a trailing newline, like ``YAML::Dump``."""
-    return '\n'.join(_yaml_lines(value, 0))
+    """Block-style YAML of plain dicts/lists/scalars, keys in insertion order."""
+    return yaml.safe_dump(value, sort_keys=False, default_flow_style=False)
 
 
 # --- the writer -------------------------------------------------------------------------------
@@ -292,30 +248,46 @@ def _create(path: Path):
     return open(path, 'xb', buffering=0)
 
 
+class _Stream(io.BufferedWriter):
+    """The buffered file an mcap ``Writer`` writes to; ``dirty`` notes that it was written.
+
+    With chunking on, the ``Writer`` writes to its stream only when it closes a chunk (or for
+    a metadata record), so ``dirty`` after ``add_message`` means a chunk reached ``chunk_size``.
+    """
+
+    dirty = False
+
+    def write(self, data) -> int:
+        """Buffer ``data`` (bytes-like) like ``BufferedWriter.write`` and note the write."""
+        self.dirty = True
+        return super().write(data)
+
+
 @dataclass(eq=False)
 class _Channel:
-    """One topic's channel; ``index`` interleaves (log time, chunk offset) of the open chunk."""
+    """One topic; ``pending`` messages since the last flush, the first of them at ``first``."""
 
     id: int
     spec: TopicSpec
     msg_class: type
-    schema_id: int
     metadata: dict
     last_time: int = 0
-    index: array = field(default_factory=lambda: array('Q'))
-    file_count: int = 0
+    first: int = 0
+    pending: int = 0
     total_count: int = 0
 
 
 @dataclass(eq=False)
 class _File:
-    """The MCAP file being written; ``offset`` counts bytes known to be on disk."""
+    """An MCAP file being written; ``offset`` is its size (bytes) after the last flush.
+
+    ``start``/``end``/``count`` (ns, ns, messages) cover what is on disk up to ``offset``.
+    """
 
     path: Path
-    handle: object
+    stream: _Stream
+    writer: Writer
     offset: int = 0
-    chunk_indexes: list = field(default_factory=list)
-    metadata_indexes: list = field(default_factory=list)
     start: int = _NS_MAX
     end: int = 0
     count: int = 0
@@ -329,10 +301,11 @@ class BagWriter:
     :param topics: topics to record; message types must be installed with their ``.msg``/
         ``.json`` files.
     :param compression: ``'zstd'``, ``'lz4'`` or ``'none'`` (chunk compression).
-    :param chunk_size: uncompressed chunk size (bytes) at which a chunk is closed.
+    :param chunk_size: uncompressed chunk size (bytes) beyond which the mcap writer closes a
+        chunk; each such chunk is flushed to the file at once.
     :param flush_period: log-time span (s) after which the open chunk is closed and written,
-        bounding what a hard kill loses; 0 = only by ``chunk_size``. Checked as messages
-        arrive: if they may pause, call :meth:`flush` from a timer too.
+        bounding what a hard kill or a disk-full error loses; 0 = only by ``chunk_size``.
+        Checked as messages arrive: if they may pause, call :meth:`flush` from a timer too.
     :param max_bytes: start a new file once the current one reaches this size (bytes); 0 = off.
     :param max_duration: start a new file once a message is more than this (s) of log time after
         the file's first; 0 = off.
@@ -354,12 +327,11 @@ class BagWriter:
             raise ValueError(f'{path} looks like a file; pass the bag directory (as ros2 bag record -o)')
         if not topics or len({t.name for t in topics}) != len(topics):
             raise ValueError('topics must be non-empty with unique names')
-        if compression not in ('zstd', 'lz4', 'none'):
+        if compression not in _COMPRESSION:
             raise ValueError(f"compression {compression!r} is not 'zstd', 'lz4' or 'none'")
         if chunk_size <= 0 or flush_period < 0 or max_bytes < 0 or max_duration < 0:
             raise ValueError('chunk_size must be > 0; flush_period, max_bytes, max_duration >= 0')
-        self._compression = '' if compression == 'none' else compression
-        self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
+        self._compression = _COMPRESSION[compression]
         self._chunk_size = chunk_size
         self._flush_ns = int(flush_period * 1e9) or _NEVER
         self._max_bytes = max_bytes
@@ -370,7 +342,6 @@ class BagWriter:
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._schemas, self._channels = self._resolve(topics)
         self._live = dict(self._channels)        # emptied when closed or failed
-        self._chunk = bytearray()
         self._chunk_t0: int | None = None
         self._file_t0: int | None = None
         self._next_check = -1                    # log time at which write() takes the slow path
@@ -384,26 +355,25 @@ class BagWriter:
             self._open_file()
         except OSError as err:
             if self._file:
-                self._file.handle.close()
+                self._close_stream(self._file)
             raise BagWriteError(err.errno, f'cannot create bag file in {self._dir}: {err.strerror}',
                                 str(err.filename or self._dir)) from err
 
     @staticmethod
-    def _resolve(topics: Sequence[TopicSpec]) -> tuple[list[Schema], dict[str, _Channel]]:
-        """Schemas (one per type) and channels (ids in topic order) for the topics."""
-        schemas: dict[str, Schema] = {}
+    def _resolve(topics: Sequence[TopicSpec]) -> tuple[dict[str, bytes], dict[str, _Channel]]:
+        """Schema data by type (one per type) and channels (in topic order) for the topics."""
+        schemas: dict[str, bytes] = {}
         channels = {}
-        for i, spec in enumerate(topics, start=1):
+        for spec in topics:
             if spec.msg_type not in schemas:
-                text = message_definition(spec.msg_type).encode()
-                schemas[spec.msg_type] = Schema(len(schemas) + 1, text, 'ros2msg', spec.msg_type)
+                schemas[spec.msg_type] = message_definition(spec.msg_type).encode()
             meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
                     'topic_type_hash': type_hash(spec.msg_type)}
-            channels[spec.name] = _Channel(i, spec, _message_class(spec.msg_type),
-                                           schemas[spec.msg_type].id, meta)
-        return list(schemas.values()), channels
+            channels[spec.name] = _Channel(0, spec, _message_class(spec.msg_type), meta)
+        return schemas, channels
 
     def _make_dir(self) -> None:
+        """Create the bag directory; it must be new or empty."""
         try:
             self._dir.mkdir(parents=True, exist_ok=True)
             if any(self._dir.iterdir()):
@@ -442,20 +412,23 @@ class BagWriter:
         if log_time_ns >= self._next_check and not self._guard(self._on_time, log_time_ns,
                                                                in_flight=1):
             return
-        chunk = self._chunk
-        channel.index.append(log_time_ns)
-        channel.index.append(len(chunk))
-        chunk += _MESSAGE_HEADER.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data), channel.id, 0, log_time_ns,
-                                      log_time_ns if publish_time_ns is None else publish_time_ns)
-        chunk += data
+        f = self._file
+        try:
+            f.writer.add_message(channel.id, log_time_ns, data,
+                                 log_time_ns if publish_time_ns is None else publish_time_ns)
+        except OSError as err:                   # closing a full chunk failed
+            return self._fail(err, in_flight=1)
+        if not channel.pending:
+            channel.first = log_time_ns
+        channel.pending += 1
         channel.last_time = log_time_ns
-        if len(chunk) >= self._chunk_size:
-            self._guard(self._end_chunk)
+        if f.stream.dirty:                       # the writer closed a chunk at chunk_size
+            self._guard(self._flush_chunk)
 
     def flush(self) -> None:
         """Close the open chunk and write it out now (and fsync if configured)."""
         if self._live:
-            self._guard(self._end_chunk)
+            self._guard(self._flush_chunk)
 
     def close(self) -> None:
         """Finish the current file (summary, indexes) and ``metadata.yaml``; idempotent."""
@@ -476,13 +449,13 @@ class BagWriter:
 
     @property
     def bytes_written(self) -> int:
-        """Bytes on disk, all files."""
+        """Bytes on disk (flushed), all files."""
         return sum(f.offset for f in self._done) + (self._file.offset if self._file else 0)
 
     @property
     def messages_written(self) -> int:
-        """Messages accepted and not lost (those in the open chunk included)."""
-        return sum(c.total_count + len(c.index) // 2 for c in self._channels.values())
+        """Messages accepted and not lost (those not flushed yet included)."""
+        return sum(c.total_count + c.pending for c in self._channels.values())
 
     @property
     def messages_lost(self) -> int:
@@ -494,161 +467,83 @@ class BagWriter:
         """The I/O error that stopped the writer, if any."""
         return self._error
 
-    # --- time-driven work: first message, rotation, periodic flush -----------------------------
+    # --- time-driven work: rotation, periodic flush -------------------------------------------
 
     def _on_time(self, t: int) -> None:
-        """Rotate or flush as log time ``t`` requires, then set the next deadline."""
+        """Rotate or flush as log time ``t`` (ns) requires, then set the next deadline."""
         if self._rotate_pending or (self._file_t0 is not None and t > self._file_t0 + self._max_ns):
             self._finish_file()
             self._open_file()
         elif self._chunk_t0 is not None and t >= self._chunk_t0 + self._flush_ns:
-            self._end_chunk()
+            self._flush_chunk()
         if self._file_t0 is None:
             self._file_t0 = t
         if self._chunk_t0 is None:
             self._chunk_t0 = t
         self._next_check = min(self._chunk_t0 + self._flush_ns, self._file_t0 + self._max_ns + 1)
 
-    # --- records and files ----------------------------------------------------------------------
-
-    def _emit(self, data) -> None:
-        """Write ``data`` completely; ``offset`` advances only once all of it is written."""
-        view = memoryview(data)
-        while view:
-            view = view[self._file.handle.write(view):]
-        self._file.offset += len(data)
+    # --- files ----------------------------------------------------------------------------------
 
     def _open_file(self) -> None:
-        """Start ``<name>_<i>.mcap``: magic, header, the opening rosbag2 metadata record."""
+        """Start ``<name>_<i>.mcap``: header and opening rosbag2 metadata (flushed), schemas
+        and channels (they open the first chunk)."""
         path = self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
-        self._file = _File(path, _create(path))
+        stream = _Stream(_create(path))
+        writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression)
+        self._file = _File(path, stream, writer)
+        writer.start(profile='ros2', library=LIBRARY)
+        self._add_rosbag2_metadata()
+        schema_ids = {msg_type: writer.register_schema(msg_type, 'ros2msg', data)
+                      for msg_type, data in self._schemas.items()}
         for c in self._channels.values():
-            c.file_count = 0
-        builder = RecordBuilder()
-        Header('ros2', LIBRARY).write(builder)
-        self._emit(MCAP0_MAGIC + builder.end())
-        self._emit_rosbag2_metadata()
-        for schema in self._schemas:
-            schema.write(builder)
-        for c in self._channels.values():
-            Channel(c.id, c.spec.name, 'cdr', c.metadata, c.schema_id).write(builder)
-        self._chunk[:] = builder.end()            # schemas and channels open the first chunk
+            c.id = writer.register_channel(c.spec.name, message_encoding='cdr',
+                                           schema_id=schema_ids[c.spec.msg_type], metadata=c.metadata)
+        self._flush_chunk()                       # the file's first safe end
         self._file_t0 = self._chunk_t0 = None
         self._rotate_pending = False
         self._next_check = -1
 
-    def _emit_rosbag2_metadata(self) -> None:
-        builder = RecordBuilder()
-        Metadata('rosbag2', {'serialized_metadata': _dump_yaml(self._bag_metadata())}).write(builder)
-        data = builder.end()
-        offset = self._file.offset
-        self._emit(data)
-        self._file.metadata_indexes.append(MetadataIndex(offset, len(data), 'rosbag2'))
+    def _add_rosbag2_metadata(self) -> None:
+        """The ``rosbag2`` metadata record of the bag so far (on-disk messages)."""
+        self._file.writer.add_metadata(
+            'rosbag2', {'serialized_metadata': _dump_yaml(self._bag_metadata())})
 
-    def _compress(self, data: bytearray) -> bytes:
-        if self._compression == 'zstd':
-            return self._zstd.compress(data)
-        if self._compression == 'lz4':
-            return lz4.frame.compress(data)
-        return bytes(data)
-
-    def _end_chunk(self) -> None:
-        """Write the open chunk and its message indexes; update statistics once on disk."""
-        active = [c for c in self._channels.values() if c.index]
-        if not active:
-            return
-        f, chunk = self._file, self._chunk
-        start, end = min(c.index[0] for c in active), max(c.index[-2] for c in active)
-        data = self._compress(chunk)
-        builder = RecordBuilder()
-        Chunk(compression=self._compression, data=data, message_start_time=start, message_end_time=end,
-              uncompressed_crc=zlib.crc32(chunk), uncompressed_size=len(chunk)).write(builder)
-        record = builder.end()
-        pieces, offsets, at = [record], {}, f.offset + len(record)
-        for c in active:
-            entries = c.index.tobytes()
-            offsets[c.id] = at
-            pieces.append(_INDEX_HEADER.pack(Opcode.MESSAGE_INDEX, 6 + len(entries), c.id, len(entries)))
-            pieces.append(entries)
-            at += _INDEX_HEADER.size + len(entries)
-        chunk_offset = f.offset
-        self._emit(b''.join(pieces))
+    def _flush_chunk(self) -> None:
+        """Close the open chunk, flush (and fsync) the file, count what is now on disk."""
+        f = self._file
+        f.writer.flush()
         if self._fsync:
-            os.fsync(f.handle.fileno())
-        f.chunk_indexes.append(ChunkIndex(
-            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
-            chunk_length=len(record), message_index_offsets=offsets,
-            message_index_length=at - chunk_offset - len(record), compression=self._compression,
-            compressed_size=len(data), uncompressed_size=len(chunk)))
-        self._account(active, start, end)
+            os.fsync(f.stream.fileno())
+        f.stream.dirty = False
+        f.offset = f.stream.tell()
+        active = [c for c in self._channels.values() if c.pending]
+        if active:
+            f.start = min(f.start, min(c.first for c in active))
+            f.end = max(f.end, max(c.last_time for c in active))
+        for c in active:
+            c.total_count += c.pending
+            f.count += c.pending
+            c.pending = 0
+        self._chunk_t0 = None
+        self._next_check = -1
         if self._max_bytes and f.offset >= self._max_bytes:
             self._rotate_pending = True
 
-    def _account(self, active: list[_Channel], start: int, end: int) -> None:
-        """Count a chunk now on disk and reset the open chunk."""
-        f = self._file
-        for c in active:
-            n = len(c.index) // 2
-            c.file_count += n
-            c.total_count += n
-            f.count += n
-            del c.index[:]
-        f.start, f.end = min(f.start, start), max(f.end, end)
-        self._chunk.clear()
-        self._chunk_t0 = None
-        self._next_check = -1
-
-    def _write_tail(self) -> None:
-        """Closing rosbag2 metadata record, DataEnd, summary and footer."""
-        self._emit_rosbag2_metadata()
-        f = self._file
-        builder = RecordBuilder()
-        DataEnd(0).write(builder)
-        summary_start = f.offset + builder.count
-        groups = [(Opcode.SCHEMA, self._schemas),
-                  (Opcode.CHANNEL, [Channel(c.id, c.spec.name, 'cdr', c.metadata, c.schema_id)
-                                    for c in self._channels.values()]),
-                  (Opcode.STATISTICS, [self._statistics()]),
-                  (Opcode.CHUNK_INDEX, f.chunk_indexes),
-                  (Opcode.METADATA_INDEX, f.metadata_indexes)]
-        offsets = []
-        for opcode, records in groups:
-            group_start = builder.count
-            for record in records:
-                record.write(builder)
-            if records:
-                offsets.append(SummaryOffset(opcode, f.offset + group_start, builder.count - group_start))
-        summary_offset_start = f.offset + builder.count
-        for offset in offsets:
-            offset.write(builder)
-        body = builder.end()
-        crc = zlib.crc32(body[summary_start - f.offset:])
-        crc = zlib.crc32(struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
-        Footer(summary_start, summary_offset_start, crc).write(builder)
-        self._emit(body + builder.end() + MCAP0_MAGIC)
-
-    def _statistics(self) -> Statistics:
-        f = self._file
-        counts = {c.id: c.file_count for c in self._channels.values() if c.file_count}
-        return Statistics(message_count=f.count, schema_count=len(self._schemas),
-                          channel_count=len(self._channels), attachment_count=0,
-                          metadata_count=len(f.metadata_indexes), chunk_count=len(f.chunk_indexes),
-                          message_start_time=f.start if f.count else 0, message_end_time=f.end,
-                          channel_message_counts=counts)
-
     def _finish_file(self) -> None:
-        """Flush the open chunk, write the tail, close the file, update ``metadata.yaml``."""
-        self._end_chunk()
-        self._write_tail()
-        self._close_handle()
-        self._write_metadata_yaml()
-
-    def _close_handle(self) -> None:
-        f, self._file = self._file, None
-        self._done.append(f)
+        """Flush, write the closing rosbag2 metadata and the summary, close, update
+        ``metadata.yaml``."""
+        self._flush_chunk()
+        self._add_rosbag2_metadata()
+        f = self._file
+        f.writer.finish()
+        f.stream.flush()
         if self._fsync:
-            os.fsync(f.handle.fileno())
-        f.handle.close()
+            os.fsync(f.stream.fileno())
+        f.offset = f.stream.tell()
+        self._file = None
+        self._done.append(f)
+        f.stream.close()
+        self._write_metadata_yaml()
 
     # --- rosbag2 bag metadata -------------------------------------------------------------------
 
@@ -690,7 +585,7 @@ class BagWriter:
     # --- errors ---------------------------------------------------------------------------------
 
     def _guard(self, action, *args, in_flight: int = 0) -> bool:
-        """Run an I/O action; on OSError salvage the file and report. True if it succeeded.
+        """Run an I/O action; on OSError stop and report (see :meth:`_fail`). True if it succeeded.
 
         ``in_flight`` counts messages the caller holds that the failure also loses.
         """
@@ -702,17 +597,14 @@ class BagWriter:
             return False
 
     def _fail(self, err: OSError, in_flight: int) -> None:
-        """Drop the open chunk, cut the file to its last complete record, try to finish it."""
-        pending = in_flight + sum(len(c.index) // 2 for c in self._channels.values())
+        """Drop the unflushed messages, cut the file back to its last flush, report."""
+        pending = in_flight + sum(c.pending for c in self._channels.values())
         for c in self._channels.values():
-            del c.index[:]
+            c.pending = 0
         self._lost += pending
         self._live = {}
         path = self._file.path if self._file else self._dir
-        note = ''
-        if self._file is not None:
-            note = ('; cut back to its last complete chunk and finished with a summary' if self._salvage()
-                    else '; it ends at its last complete record, without a summary')
+        note = self._abandon_file() if self._file else ''
         self._error = BagWriteError(err.errno, f'writing {path} failed: {err.strerror or err}; '
                                     f'{pending} messages lost{note}', str(path))
         self._error.__cause__ = err
@@ -720,30 +612,37 @@ class BagWriter:
             raise self._error
         self._on_error(self._error)
 
-    def _salvage(self) -> bool:
-        """Truncate the file to ``offset`` and write the tail; True if the tail fits."""
-        handle = self._file.handle
+    def _abandon_file(self) -> str:
+        """Close the failed file, cut it back to ``offset`` (remove it if that is 0), update
+        ``metadata.yaml`` if there is room; say how the file now ends."""
+        f, self._file = self._file, None
+        self._close_stream(f)
         try:
-            handle.seek(self._file.offset)
-            handle.truncate()
-            self._write_tail()
-            return True
-        except OSError:
-            try:
-                handle.seek(self._file.offset)
-                handle.truncate()
-            except OSError:
-                pass
-            return False
-        finally:
-            self._close_quietly()
-
-    def _close_quietly(self) -> None:
+            if f.offset:
+                os.truncate(f.path, f.offset)
+                self._done.append(f)
+                note = (f'; {f.path.name} ends at its last complete chunk (byte {f.offset}), '
+                        f'without a summary (streaming readers and `mcap recover` read it)')
+            else:
+                f.path.unlink()
+                note = f'; {f.path.name} held nothing and was removed'
+        except OSError as err:
+            self._done.append(f)
+            note = f'; {f.path.name} could not be cut back ({err.strerror}): it may end in a torn record'
         try:
-            self._close_handle()
             self._write_metadata_yaml()
         except OSError:
             pass
+        return note
+
+    @staticmethod
+    def _close_stream(f: _File) -> None:
+        """Close a file whose writer failed; what its buffer still holds may be lost."""
+        for close in (f.stream.close, f.stream.raw.close):
+            try:
+                close()
+            except (OSError, ValueError):
+                pass
 
     def _refuse(self, topic: str) -> None:
         """write() on an unknown topic, a closed writer, or after an I/O error."""

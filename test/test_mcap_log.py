@@ -41,8 +41,9 @@ TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
 T0 = 1_700_000_000 * 10**9                     # log times start here (ns)
 INF = {'sec': 9223372036, 'nsec': 854775807}
 
-# offered_qos_profiles of a best-effort publisher as rosbag2 Jazzy writes it: the layout of a
-# Jazzy metadata.yaml entry (history unknown, depth 0, infinite durations), without its indent.
+# offered_qos_profiles of a best-effort publisher as rosbag2 Jazzy (yaml-cpp) writes it: the layout
+# of a Jazzy metadata.yaml entry (history unknown, depth 0, infinite durations), without its indent.
+# Our text is PyYAML's, so it is compared parsed: rosbag2 reads each QoS map by key, not by position.
 SENSOR_DATA_QOS_TEXT = """\
 - history: unknown
   depth: 0
@@ -235,7 +236,7 @@ def test_header_schemas_and_channels(bag):
                        'durability': profile.durability.short_key, 'deadline': INF, 'lifespan': INF,
                        'liveliness': 'automatic', 'liveliness_lease_duration': INF,
                        'avoid_ros_namespace_conventions': False}
-    assert channels[0].metadata['offered_qos_profiles'] == SENSOR_DATA_QOS_TEXT
+    assert yaml.safe_load(channels[0].metadata['offered_qos_profiles']) == yaml.safe_load(SENSOR_DATA_QOS_TEXT)
 
 
 def _definition_sections(text: str) -> tuple[str, list[tuple[str, str]]]:
@@ -353,11 +354,12 @@ def test_rosbag2_metadata_record_and_metadata_yaml(bag, items):
         offered = channels[spec.name].metadata['offered_qos_profiles']
         assert meta['offered_qos_profiles'] == yaml.safe_load(offered)
         assert meta['type_description_hash'] == channels[spec.name].metadata['topic_type_hash']
-    text = (path / 'metadata.yaml').read_text()
-    assert yaml.safe_load(text) == {'rosbag2_bagfile_information': closing}
-    assert text.startswith('rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n')
-    assert '\n  topics_with_message_count:\n    - topic_metadata:\n        name: /imu/housing\n' in text
-    assert '\n        offered_qos_profiles:\n          - history: unknown\n            depth: 0\n' in text
+    # metadata.yaml parsed (rosbag2 reads its maps by key; only sequence order matters to it)
+    info = yaml.safe_load((path / 'metadata.yaml').read_text())
+    assert info == {'rosbag2_bagfile_information': closing}
+    first = info['rosbag2_bagfile_information']['topics_with_message_count'][0]['topic_metadata']
+    assert first['name'] == '/imu/housing'
+    assert first['offered_qos_profiles'] == yaml.safe_load(SENSOR_DATA_QOS_TEXT)
     with Reader(path) as reader:                   # rosbags' reader of the bag directory
         assert reader.message_count == len(items)
         assert {c.topic: c.msgcount for c in reader.connections} == {
@@ -518,32 +520,44 @@ def _fill_disk(tmp_path, monkeypatch, items, capacity, sticky=False, **kwargs):
     return writer, None, sent
 
 
-def test_disk_full_raises_bag_write_error_and_leaves_a_finished_file(tmp_path, monkeypatch, items):
-    # each chunk write is ~37 kB: cut back, the failed one leaves room for the ~20 kB tail
+def test_disk_full_raises_bag_write_error_and_cuts_the_file_to_its_last_flush(tmp_path, monkeypatch, items):
+    # chunks close at 256 kB uncompressed or after 1 s: the disk fills while one is written. The mcap
+    # Writer cannot go on after a failed write, so the file is cut back to its last flush and
+    # keeps no summary: a streaming reader gets every message older than flush_period (1 s).
     writer, raised, sent = _fill_disk(tmp_path, monkeypatch, items, capacity=150_000, chunk_size=256 << 10)
     assert raised is not None and raised.errno == errno.ENOSPC and raised is writer.error
     assert sent < len(items)                                 # raised by write(), mid-run
-    assert 'messages lost' in str(raised) and 'finished with a summary' in str(raised)
+    assert 'messages lost' in str(raised) and 'without a summary' in str(raised)
+    assert writer.messages_written + writer.messages_lost == sent and writer.messages_lost >= 1
     with pytest.raises(BagWriteError):
         writer.write('/motor/enabled', Bool(), T0 + 10**10)
+    assert writer.messages_written + writer.messages_lost == sent + 1   # the refused one is counted
     writer.close()                                           # no second error, idempotent
     path = writer.files[0]
-    assert path.stat().st_size <= 150_000
-    with open(path, 'rb') as f:
-        summary = make_reader(f, validate_crcs=True).get_summary()
-    assert summary.statistics.message_count == writer.messages_written > 0
-    got = read_rosbags(path)
-    assert sum(len(v) for v in got.values()) == writer.messages_written
-    assert rosbag2_records(path)[-1]['message_count'] == writer.messages_written
-    assert writer.messages_lost >= 1
+    data = path.read_bytes()
+    assert len(data) == writer.bytes_written <= 150_000
+    assert record_boundaries(data) == len(data) and top_level_records(data)[-1][0] == 0x07  # a chunk's index
+    records = stream_records(data)
+    got, accepted = keys_of(records), expected_keys(items[:sent - 1])
+    t_fail = items[sent - 1][2]
+    assert {k for k in accepted if k[1] < t_fail - 10**9} <= set(got) <= set(accepted)
+    for spec in TOPICS:                                      # each topic: a prefix, no gaps or repeats
+        times = [t for topic, t in got if topic == spec.name]
+        assert times == [t for topic, t in accepted if topic == spec.name][:len(times)]
+    assert len(got) == writer.messages_written > 0
+    opening = [r for r in records if isinstance(r, Metadata) and r.name == 'rosbag2']
+    assert len(opening) == 1 and yaml.safe_load(opening[0].metadata['serialized_metadata'])['version'] == 9
+    meta = yaml.safe_load((path.parent / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == writer.messages_written and meta['relative_file_paths'] == [path.name]
 
 
-def test_disk_full_with_no_room_for_a_summary_ends_at_a_record_boundary(tmp_path, monkeypatch, items):
+def test_disk_full_with_every_later_write_failing_ends_at_a_complete_chunk(tmp_path, monkeypatch, items):
     writer, raised, _ = _fill_disk(tmp_path, monkeypatch, items, capacity=150_000, sticky=True,
                                    flush_period=0.1)
     assert raised.errno == errno.ENOSPC and 'without a summary' in str(raised)
     data = writer.files[0].read_bytes()
     assert record_boundaries(data) == len(data)              # no torn record at the end
+    assert top_level_records(data)[-1][0] == 0x07            # the message index of a complete chunk
     assert len(keys_of(stream_records(data))) == writer.messages_written > 0
 
 
