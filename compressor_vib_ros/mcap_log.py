@@ -7,6 +7,8 @@ possible) and the live node (long runs, rotation, crash safety)::
     with BagWriter('bags/run', topics, max_duration=60.0) as bag:
         bag.write('/imu/housing', imu_msg, log_time_ns)      # rclpy message or CDR bytes
 
+A path ending in ``.mcap`` is written as that one file (no rotation, no ``metadata.yaml``:
+the ``rosbag2`` metadata record inside is all ``ros2 bag`` needs). Otherwise
 ``bags/run`` is a rosbag2 bag directory (as ``ros2 bag record -o bags/run`` makes):
 ``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is written by one
 ``mcap.writer.Writer`` (records, chunks, message indexes, CRCs, statistics and summary are
@@ -322,9 +324,11 @@ class BagWriter:
                  chunk_size: int = 1 << 20, flush_period: float = 1.0, max_bytes: int = 0,
                  max_duration: float = 0.0, on_error: Callable[[BagWriteError], None] | None = None,
                  fsync: bool = False, custom_data: Mapping[str, str] | None = None):
-        self._dir = Path(path)
-        if self._dir.suffix == '.mcap':
-            raise ValueError(f'{path} looks like a file; pass the bag directory (as ros2 bag record -o)')
+        path = Path(path)
+        self._single = path if path.suffix == '.mcap' else None  # one file: no rotation, no metadata.yaml
+        self._dir = path.parent if self._single else path
+        if self._single and (max_bytes or max_duration):
+            raise ValueError(f'{path}: a single .mcap file cannot rotate; pass a bag directory')
         if not topics or len({t.name for t in topics}) != len(topics):
             raise ValueError('topics must be non-empty with unique names')
         if compression not in _COMPRESSION:
@@ -373,10 +377,12 @@ class BagWriter:
         return schemas, channels
 
     def _make_dir(self) -> None:
-        """Create the bag directory; it must be new or empty."""
+        """Create the bag directory; it must be new or empty (a single file: must not exist)."""
         try:
             self._dir.mkdir(parents=True, exist_ok=True)
-            if any(self._dir.iterdir()):
+            if self._single and self._single.exists():
+                raise FileExistsError(errno_codes.EEXIST, 'file exists', str(self._single))
+            if not self._single and any(self._dir.iterdir()):
                 raise FileExistsError(errno_codes.EEXIST, 'bag directory exists and is not empty',
                                       str(self._dir))
         except OSError as err:
@@ -487,7 +493,7 @@ class BagWriter:
     def _open_file(self) -> None:
         """Start ``<name>_<i>.mcap``: header and opening rosbag2 metadata (flushed), schemas
         and channels (they open the first chunk)."""
-        path = self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
+        path = self._single or self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
         stream = _Stream(_create(path))
         writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression)
         self._file = _File(path, stream, writer)
@@ -572,7 +578,9 @@ class BagWriter:
                 'custom_data': self._custom_data or None, 'ros_distro': self._ros_distro}
 
     def _write_metadata_yaml(self) -> None:
-        """``metadata.yaml`` of the finished files, replaced atomically."""
+        """``metadata.yaml`` of the finished files, replaced atomically (bag directories only)."""
+        if self._single:
+            return
         text = _dump_yaml({'rosbag2_bagfile_information': self._bag_metadata()})
         tmp = self._dir / 'metadata.yaml.tmp'
         try:

@@ -410,8 +410,9 @@ def test_unwritable_path_fails_at_construction(tmp_path):
     with pytest.raises(BagWriteError, match='not empty') as info:
         BagWriter(tmp_path / 'used', TOPICS)
     assert info.value.errno == errno.EEXIST
-    with pytest.raises(ValueError, match='bag directory'):
-        BagWriter(tmp_path / 'run.mcap', TOPICS)
+    (tmp_path / 'taken.mcap').write_bytes(b'')
+    with pytest.raises(BagWriteError, match='file exists'):
+        BagWriter(tmp_path / 'taken.mcap', TOPICS)
 
 
 # --- rotation ----------------------------------------------------------------------------------
@@ -577,3 +578,16 @@ def test_describe_qos_table():
     assert '| `/imu/housing` | `sensor_msgs/msg/Imu` | best_effort | volatile | keep_last (5) |' in table[2]
     assert 'reliable subscription receives nothing' in table[2]
     assert 'transient_local to receive' in table[6]
+
+
+def test_single_file_mode_writes_exactly_that_file(tmp_path):
+    path = tmp_path / 'sub' / 'run.mcap'
+    with BagWriter(path, TOPICS[:1]) as bag:
+        bag.write(TOPICS[0].name, serialize_message(_stamped(Imu(), 1_000)), 1_000)
+    assert sorted(p.name for p in path.parent.iterdir()) == ['run.mcap']
+    with AnyReader([path]) as reader:
+        assert [c.msgcount for c in reader.connections] == [1]
+    with pytest.raises(BagWriteError):
+        BagWriter(path, TOPICS[:1])  # never overwrite
+    with pytest.raises(ValueError, match='cannot rotate'):
+        BagWriter(tmp_path / 'x.mcap', TOPICS[:1], max_bytes=10)
