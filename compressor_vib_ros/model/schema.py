@@ -23,10 +23,11 @@ from typing import Any
 
 import numpy as np
 
-SCALAR, VECTOR3, MATRIX3, CHOICE, BOOL, INTEGER, NAME, PREFIX = (
-    'scalar', 'vector3', 'matrix3', 'choice', 'bool', 'int', 'name', 'prefix')
+SCALAR, VECTOR3, MATRIX3, CHOICE, BOOL, INTEGER, NAME, PREFIX, TEXT = (
+    'scalar', 'vector3', 'matrix3', 'choice', 'bool', 'int', 'name', 'prefix', 'text')
 _NAME_RE = re.compile(r'[A-Za-z][A-Za-z0-9_]{0,63}')
 _PREFIX_RE = re.compile(r'(?:[A-Za-z][A-Za-z0-9_]*/){0,8}')
+_TEXT_RE = re.compile(r'[^\x00]{0,4096}')
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,10 @@ class Spec:
             return 'true or false'
         if self.kind == NAME:
             return f'a name matching {_NAME_RE.pattern} (letter first, at most 64 characters)'
+        if self.kind == PREFIX:
+            return "empty, or names each followed by '/' (e.g. 'compressor1/')"
+        if self.kind == TEXT:
+            return 'a text of at most 4096 characters'
         what = {SCALAR: 'a number', INTEGER: 'an integer', VECTOR3: 'a list of 3 numbers',
                 MATRIX3: 'a 3x3 list of numbers'}[self.kind]
         return f'{what} in [{self.lo:g}, {self.hi:g}] {self.unit}'.rstrip()
@@ -146,8 +151,8 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
         return (value, None) if ok else (None, f'{got}, expected {spec.expected()}')
     if spec.kind == BOOL:
         return (value, None) if isinstance(value, bool) else (None, f'{got}, expected true or false')
-    if spec.kind in (NAME, PREFIX):
-        pattern = _NAME_RE if spec.kind == NAME else _PREFIX_RE
+    if spec.kind in (NAME, PREFIX, TEXT):
+        pattern = {NAME: _NAME_RE, PREFIX: _PREFIX_RE, TEXT: _TEXT_RE}[spec.kind]
         ok = isinstance(value, str) and pattern.fullmatch(value)
         return (value, None) if ok else (None, f'{got}, expected {spec.expected()}')
     shape = {SCALAR: (), INTEGER: (), VECTOR3: (3,), MATRIX3: (3, 3)}[spec.kind]
