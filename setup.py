@@ -36,6 +36,7 @@ setup(
     entry_points={
         'console_scripts': [
             'compressor-vib = compressor_vib_ros.cli:console',
+            'compressor_vib_node = compressor_vib_ros.node:console',
         ],
     },
 )

@@ -66,7 +66,7 @@ from rclpy.serialization import serialize_message
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 __all__ = ['BagWriteError', 'BagWriter', 'QOS_PROFILES', 'TopicSpec', 'describe_qos',
-           'message_definition', 'offered_qos_profile', 'qos_yaml', 'type_hash']
+           'message_class', 'message_definition', 'offered_qos_profile', 'qos_yaml', 'type_hash']
 
 ROSBAG2_METADATA_VERSION = 9          # rosbag2_storage BagMetadata version written by Jazzy
 STORAGE_IDENTIFIER = 'mcap'
@@ -175,7 +175,7 @@ def type_hash(msg_type: str) -> str:
     return next(h['hash_string'] for h in hashes if h['type_name'] == msg_type)
 
 
-def _message_class(msg_type: str) -> type:
+def message_class(msg_type: str) -> type:
     """The generated Python class of ``pkg/msg/Type``."""
     package, _, name = msg_type.split('/')
     try:
@@ -373,7 +373,7 @@ class BagWriter:
                 schemas[spec.msg_type] = message_definition(spec.msg_type).encode()
             meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
                     'topic_type_hash': type_hash(spec.msg_type)}
-            channels[spec.name] = _Channel(0, spec, _message_class(spec.msg_type), meta)
+            channels[spec.name] = _Channel(0, spec, message_class(spec.msg_type), meta)
         return schemas, channels
 
     def _make_dir(self) -> None:

@@ -15,7 +15,6 @@ Regions: *start* from motor on for ``START_S``; *steady* the last ``STEADY_S`` b
 """
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,8 @@ import numpy as np
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 from scipy import signal
+
+from .mcap_log import message_class
 
 START_S, STEADY_S = 2.0, 3.0
 TABLE2_UM = {'x': 3.8, 'y': 2.4, 'z': 2.7}  # paper Table 2, analytic, in our axes
@@ -45,11 +46,6 @@ class Run:
     motor: list[tuple[float, bool]]
 
 
-def _message_class(schema_name: str):
-    pkg, _, name = schema_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
-
-
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
@@ -62,7 +58,7 @@ def load_run(path: str | Path) -> Run:
     for file in files:
         with open(file, 'rb') as fh:
             for schema, channel, message in make_reader(fh).iter_messages():
-                _collect(rows, channel.topic, deserialize_message(message.data, _message_class(schema.name)),
+                _collect(rows, channel.topic, deserialize_message(message.data, message_class(schema.name)),
                          message.log_time * 1e-9)
     arr = {k: np.array(sorted(v, key=lambda r: r[0])) if v else np.zeros((0, 2)) for k, v in rows.items()}
     return Run(arr['kit'][:, 0], arr['kit'][:, 1:], arr['point'][:, 0], arr['point'][:, 1:],

@@ -1,0 +1,320 @@
+"""``compressor_vib_node``: the virtual compressor as a real-time ROS 2 node.
+
+A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
+:class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A timer on the *steady* clock
+wakes every ``loop_period`` and advances the model in whole internal steps up to "now" (catch
+up, never drift); each sample is stamped ``t0 + n / fs`` from the model's own step counter, not
+from the wake-up time. With ``use_sim_time`` "now" is the ROS clock (``/clock``); with
+``publish_clock`` the node is the clock and runs at ``real_time_factor``.
+
+Interfaces (relative names: a namespace gives another virtual compressor):
+
+=========================  =======================  ================================================
+``motor/enable``           std_msgs/Bool            subscribed, reliable: motor on/off
+``line/frequency``         std_msgs/Float64         subscribed, reliable: supply frequency [Hz]
+``~/set_motor``            std_srvs/SetBool         service: motor on/off
+``~/reset``                std_srvs/Trigger         service: restart the model from rest (time runs on)
+``housing/imu`` ...        see :mod:`.streams`       sensor-data QoS (best effort, keep last 5)
+``housing/spectrum``       std_msgs/Float64MultiArray sensor-data QoS, see :mod:`.monitor`
+``/diagnostics``           diagnostic_msgs/DiagnosticArray reliable
+``/clock``                 rosgraph_msgs/Clock      with ``publish_clock``
+=========================  =======================  ================================================
+
+Bad input never stops the stream: an invalid line frequency or parameter is rejected with a
+throttled warning and counted in ``/diagnostics``; a failing bag (disk full) stops logging with an
+ERROR status while publishing goes on.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
+
+from . import node_settings
+from .mcap_log import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
+from .model import params
+from .model.plant import Plant
+from .model.schema import ConfigError
+from .monitor import Monitor, MonitorSettings, machine_state
+from .node_settings import NodeSettings
+from .streams import StreamSettings, Streams
+from .scenario import LINE_RANGE
+
+RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
+WARN_THROTTLE_S = 5.0
+
+
+def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
+    """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
+    ratio = comp.simulation.internal_rate / rate
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ConfigError([f'imu_rate: {rate:g} Hz must divide the internal rate '
+                           f'{comp.simulation.internal_rate:g} Hz'], 'node parameters')
+    return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
+
+
+class CompressorVibNode(Node):
+    """The virtual compressor node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__('compressor_vib', **kwargs)
+        self._declare()
+        self.settings = node_settings.from_flat(self._values(), f'node {self.get_fully_qualified_name()}')
+        comp = params.load_compressor(self.settings.compressor_config or None)
+        self.comp = with_imu_rate(comp, self.settings.imu_rate)
+        self.line_frequency = self.settings.line_frequency
+        self.t0_ns = self.get_clock().now().nanoseconds
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wall0 = self._steady.now().nanoseconds
+        self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
+        self._last_warn = {}
+        self._start_pipeline(time_offset_ns=0)
+        self._start_interfaces()
+        self.bag = self._open_bag() if self.settings.bag.enabled else None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if self.settings.motor_autostart:
+            self.plant.sim.motor_on = True
+        self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
+        period = self.settings.status_period
+        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
+
+    # --- set-up ---------------------------------------------------------------------------------
+
+    def _declare(self) -> None:
+        defaults = node_settings.default_values()
+        for name, spec in node_settings.leaves():
+            d = node_settings.descriptor(name, spec)
+            d.dynamic_typing = True  # the schema checks types, with a clearer message than rclpy's
+            self.declare_parameter(name, defaults[name], d)
+
+    def _values(self) -> dict[str, object]:
+        return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
+
+    def _start_pipeline(self, time_offset_ns: int) -> None:
+        """(Re)build plant, streams and monitor; samples continue from ``time_offset_ns``."""
+        s = self.settings
+        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation())
+        self.plant.sim.line_frequency = self.line_frequency
+        self.time_offset_ns = time_offset_ns
+        t0 = self.t0_ns + time_offset_ns
+        self.streams = Streams(self.plant, StreamSettings(motion_rate=s.motion_rate, shaft_rate=s.shaft_rate,
+                                                          frame_prefix=s.frame_prefix), t0)
+        self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
+                                                           diagnostics_period=s.diagnostics_period,
+                                                           spectrum=s.spectrum), t0,
+                               name=self.get_fully_qualified_name())
+
+    def _state_decimation(self) -> int:
+        rate = self.comp.simulation.internal_rate
+        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.motion_rate)]
+        return math.gcd(*dec)
+
+    def _start_interfaces(self) -> None:
+        self.pubs, self.full_names = {}, {}
+        for topic, msg_type in self.streams.topics() + self.monitor.topics():
+            qos = QOS_PROFILES['reliable' if topic in RELIABLE else 'sensor_data']
+            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, qos)
+            self.full_names[topic] = self.pubs[topic].topic_name
+        for topic in ('motor/enable', 'line/frequency'):
+            self.full_names[topic] = self.resolve_topic_name(topic)
+        if self.settings.publish_clock:
+            self.pubs['/clock'] = self.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
+        reliable = QOS_PROFILES['reliable']
+        self.create_subscription(Bool, 'motor/enable', self._on_motor, reliable)
+        self.create_subscription(Float64, 'line/frequency', self._on_line, reliable)
+        self.create_service(SetBool, '~/set_motor', self._srv_set_motor)
+        self.create_service(Trigger, '~/reset', self._srv_reset)
+
+    def _open_bag(self) -> BagWriter | None:
+        b = self.settings.bag
+        name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime(self.t0_ns * 1e-9))
+        streams = self.streams.topics() + self.monitor.topics()
+        commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
+        topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
+                  for t, ty in streams + commands]
+        try:
+            return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
+                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
+        except BagWriteError as exc:
+            raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
+
+    # --- the loop -------------------------------------------------------------------------------
+
+    def _target_step(self) -> int:
+        """Internal step the model should reach now (steady wall clock, or /clock)."""
+        h = self.plant.sim.h
+        if self.get_parameter('use_sim_time').value:
+            elapsed = (self.get_clock().now().nanoseconds - self.t0_ns - self.time_offset_ns) * 1e-9
+        else:
+            rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
+            elapsed = (self._steady.now().nanoseconds - self._wall0 - self.time_offset_ns) * 1e-9 * rtf
+        return int(math.floor(elapsed / h + 1e-9))
+
+    def _tick(self) -> None:
+        sim = self.plant.sim
+        n = self._target_step() - sim.state.step
+        if n <= 0:
+            return
+        limit = max(1, int(self.settings.max_catch_up / sim.h))
+        if n > limit:  # fell behind by more than max_catch_up: skip, do not spiral
+            self.counters['overruns'] += 1
+            self.counters['skipped_steps'] += n - limit
+            self._warn('overrun', f'fell {n * sim.h:.3f} s behind real time; skipping {(n - limit) * sim.h:.3f} s')
+            self.time_offset_ns += int(round((n - limit) * sim.h * 1e9))
+            n = limit
+        pb = self.plant.advance(n)
+        batches = self.streams.batches(pb) + self.monitor.batches(pb, self._extra_diagnostics(),
+                                                                  self._diagnostic_level())
+        for batch in batches:
+            pub = self.pubs[batch.topic]
+            for stamp, payload in zip(batch.stamps_ns.tolist(), batch.payloads):
+                pub.publish(payload)
+                if self.bag is not None:
+                    self.bag.write(self.full_names[batch.topic], payload, stamp)
+        if self.settings.publish_clock:
+            self.pubs['/clock'].publish(self._clock_msg())
+
+    def _clock_msg(self) -> ClockMsg:
+        ns = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+        msg = ClockMsg()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        return msg
+
+    def lag_s(self) -> float:
+        """Wall time minus simulated time [s] (real-time lag; ~ one loop period when keeping up)."""
+        return self._target_step() * self.plant.sim.h - self.plant.time
+
+    def _extra_diagnostics(self) -> dict[str, str]:
+        extra = {k: str(v) for k, v in self.counters.items()} | {'real_time_lag_s': f'{self.lag_s():.6f}'}
+        if self.bag is not None:
+            extra |= {'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
+                      'bag_bytes': str(self.bag.bytes_written), 'bag_messages_lost': str(self.bag.messages_lost)}
+            if self.bag.error is not None:
+                extra['bag_error'] = str(self.bag.error)
+        return extra
+
+    def _diagnostic_level(self) -> str:
+        if self.bag is not None and self.bag.error is not None:
+            return 'ERROR'
+        return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
+
+    def _log_status(self) -> None:
+        summary = self.monitor.summary()
+        rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
+        bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
+        self.get_logger().info(f'{machine_state(self.plant)} speed {self.plant.sim.state.w / (2 * math.pi):6.2f} Hz '
+                               f'line {self.line_frequency:g} Hz rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
+                               f'lag {self.lag_s() * 1e3:.1f} ms bag {bag}')
+
+    # --- inputs ---------------------------------------------------------------------------------
+
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -math.inf) >= WARN_THROTTLE_S:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
+
+    def _log_command(self, topic: str, msg) -> None:
+        self.counters['commands'] += 1
+        if self.bag is not None:
+            stamp = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+            self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
+
+    def _on_motor(self, msg: Bool) -> None:
+        self.plant.sim.motor_on = bool(msg.data)
+        self._log_command('motor/enable', msg)
+
+    def _on_line(self, msg: Float64) -> None:
+        self._log_command('line/frequency', msg)
+        problem = self.set_line_frequency(msg.data)
+        if problem:
+            self.counters['rejected_inputs'] += 1
+            self._warn('line', f'line/frequency rejected: {problem}')
+
+    def set_line_frequency(self, hz: float) -> str | None:
+        """Apply a line frequency [Hz]; returns the reason when it is refused."""
+        lo, hi = LINE_RANGE
+        if not (isinstance(hz, float) and math.isfinite(hz) and lo <= hz <= hi):
+            return f'{hz!r} Hz is not a finite frequency in [{lo:g}, {hi:g}] Hz'
+        self.line_frequency = self.plant.sim.line_frequency = hz
+        return None
+
+    def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.plant.sim.motor_on = bool(request.data)
+        self._log_command('motor/enable', Bool(data=bool(request.data)))
+        response.success, response.message = True, f'motor {"on" if request.data else "off"}'
+        return response
+
+    def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        offset = self.time_offset_ns + int(round(self.plant.time * 1e9))
+        motor = self.plant.sim.motor_on
+        self._start_pipeline(time_offset_ns=offset)
+        self.plant.sim.motor_on = motor
+        response.success, response.message = True, f'model restarted from rest at t = {offset * 1e-9:.6f} s'
+        return response
+
+    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        values = self._values() | {p.name: p.value for p in changes}
+        try:
+            settings = node_settings.from_flat(values)
+        except ConfigError as exc:
+            self.counters['rejected_inputs'] += 1
+            return SetParametersResult(successful=False, reason='; '.join(exc.problems))
+        if settings.line_frequency != self.settings.line_frequency:
+            self.set_line_frequency(float(settings.line_frequency))
+        self.settings = settings
+        self._apply_runtime(settings)
+        return SetParametersResult(successful=True)
+
+    def _apply_runtime(self, s: NodeSettings) -> None:
+        m = self.monitor.settings
+        if (s.spectrum_period, s.diagnostics_period) != (m.spectrum_period, m.diagnostics_period):
+            self.monitor.settings = MonitorSettings(spectrum_period=s.spectrum_period,
+                                                    diagnostics_period=s.diagnostics_period, spectrum=m.spectrum)
+
+    def _on_bag_error(self, err: BagWriteError) -> None:
+        self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
+
+    def close(self) -> None:
+        """Finish the bag (summary, indexes) -- on every shutdown path."""
+        if self.bag is not None:
+            self.bag.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point: run until SIGINT/SIGTERM; the bag is always finished."""
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = None
+    try:
+        node = CompressorVibNode()
+    except ConfigError as exc:
+        print(f'compressor_vib_node: configuration error\n{exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def console() -> None:
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""The node's parameters: one schema gives ROS descriptors, start-up validation and on-set checks.
+
+ROS parameter names are the dotted paths of :class:`NodeSettings` (``bag.path``,
+``spectrum.window``). ``RUNTIME`` lists the ones that may change while the node runs; every
+other parameter is declared read-only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+
+from .model.params import SpectrumSettings
+from .model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
+
+RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor'}
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagSettings:
+    """Live MCAP logging (rosbag2-compatible bag directory)."""
+
+    enabled: bool = param(True, kind=BOOL, unit='', desc='log everything published and received to MCAP')
+    path: str = param('bags', kind=TEXT, unit='', desc='directory under which each run gets a new bag')
+    compression: str = param('zstd', kind=CHOICE, unit='', choices=('zstd', 'lz4', 'none'),
+                             desc='chunk compression')
+    max_bytes: int = param(0, kind=INTEGER, unit='B', lo=0, hi=10 ** 12,
+                           desc='start a new file after this many bytes (0: never)')
+    max_duration: float = param(0.0, unit='s', lo=0.0, hi=10 ** 7,
+                                desc='start a new file after this much log time (0: never)')
+    flush_period: float = param(1.0, unit='s', lo=0.05, hi=60.0,
+                                desc='at most this much data is lost on a hard kill (chunk flush period)')
+
+
+@dataclass(frozen=True, kw_only=True)
+class NodeSettings:
+    """Everything ``compressor_vib_node`` is configured with (``--ros-args --params-file``)."""
+
+    compressor_config: str = param('', kind=TEXT, unit='', desc="compressor YAML ('' : the packaged default)")
+    motor_autostart: bool = param(False, kind=BOOL, unit='', desc='start the motor at launch')
+    line_frequency: float = param(60.0, unit='Hz', lo=1.0, hi=400.0, desc='supply line frequency at start')
+    imu_rate: float = param(2000.0, unit='Hz', lo=10.0, hi=100000.0,
+                            desc='accelerometer output rate, one Imu per sample (divides the internal rate)')
+    motion_rate: float = param(500.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of kit/pose, housing/displacement')
+    shaft_rate: float = param(250.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
+    frame_prefix: str = param('', kind=PREFIX, unit='', desc="prefix of every frame id, e.g. 'c1/'")
+    spectrum_period: float = param(0.5, unit='s', lo=0.05, hi=3600.0, desc='period of housing/spectrum')
+    diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
+    spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
+                                       metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
+    loop_period: float = param(0.005, unit='s', lo=0.0005, hi=0.1, desc='wake-up period of the stepping loop')
+    max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
+                                desc='largest simulated span advanced in one wake-up; beyond it time is skipped')
+    publish_clock: bool = param(False, kind=BOOL, unit='',
+                                desc='publish /clock from the model and run at real_time_factor (lockstep)')
+    real_time_factor: float = param(1.0, unit='1', lo=0.01, hi=1000.0,
+                                    desc='simulated seconds per wall second when publish_clock is true')
+    status_period: float = param(1.0, unit='s', lo=0.0, hi=3600.0, desc='one-line status log period (0: off)')
+    seed: int = param(0, kind=INTEGER, unit='1', lo=0, hi=2 ** 31 - 1, desc='sensor-noise seed')
+    bag: BagSettings = field(default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'})
+
+
+def leaves() -> list[tuple[str, Spec]]:
+    """(dotted name, spec) of every node parameter."""
+    return describe(NodeSettings)
+
+
+def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
+    """A ROS parameter descriptor with type, unit, range and description from the schema."""
+    kinds = {SCALAR: ParameterType.PARAMETER_DOUBLE, INTEGER: ParameterType.PARAMETER_INTEGER,
+             BOOL: ParameterType.PARAMETER_BOOL}
+    d = ParameterDescriptor(name=name, type=kinds.get(spec.kind, ParameterType.PARAMETER_STRING),
+                            description=f'{spec.description} [{spec.unit or "-"}]',
+                            read_only=name not in RUNTIME)
+    if spec.kind == SCALAR and math.isfinite(spec.lo) and math.isfinite(spec.hi):
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)]
+    elif spec.kind == INTEGER:
+        d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
+    if spec.kind == CHOICE:
+        d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+    elif spec.kind in (NAME, PREFIX, TEXT):
+        d.additional_constraints = spec.expected()
+    return d
+
+
+def default_values() -> dict[str, object]:
+    """Flat {dotted name: default} of the schema."""
+    out = {}
+
+    def walk(obj, prefix):
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, f'{prefix}{f.name}.')
+            else:
+                out[prefix + f.name] = value
+    walk(NodeSettings(), '')
+    return out
+
+
+def from_flat(values: dict[str, object], source: str = 'parameters') -> NodeSettings:
+    """Validated settings from flat dotted names; ConfigError lists every problem."""
+    nested: dict = {}
+    for key, value in values.items():
+        node = nested
+        *parents, leaf = key.split('.')
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    problems: list[str] = []
+    settings = build(NodeSettings, nested, '', problems)
+    if problems or settings is None:
+        raise ConfigError(problems or ['invalid parameters'], source)
+    return settings

@@ -1,0 +1,29 @@
+# compressor_vib_node parameters (ros2 run compressor_vib_ros compressor_vib_node
+#   --ros-args --params-file config/node.yaml). Every parameter, its unit and range:
+#   README "Node parameters". Doubles are written with a decimal point.
+/**:
+  ros__parameters:
+    compressor_config: ""          # "" = the packaged config/compressor.yaml
+    motor_autostart: true          # the main job starts the motor at launch
+    line_frequency: 60.0           # Hz
+    imu_rate: 2000.0               # Hz, one sensor_msgs/Imu per sample
+    motion_rate: 500.0             # Hz, kit/pose and housing/displacement
+    shaft_rate: 250.0              # Hz, shaft/state
+    spectrum_period: 0.5           # s
+    diagnostics_period: 1.0        # s
+    spectrum:
+      length: 4096
+      window: hann
+      averages: 4
+      overlap: 0.5
+      scaling: amplitude
+      detrend: constant
+    loop_period: 0.005             # s
+    status_period: 1.0             # s, one-line status (0: off)
+    bag:
+      enabled: true
+      path: bags
+      compression: zstd
+      max_bytes: 0                 # B, 0: no size rotation
+      max_duration: 600.0          # s, a new file every 10 minutes
+      flush_period: 1.0            # s, the most a hard kill can lose
