@@ -289,7 +289,7 @@ def test_hash_and_qos_match_what_rclpy_graph_reports(bag):
     try:
         node = rclpy.create_node('mcap_log_probe', context=context)
         for spec in TOPICS:
-            node.create_publisher(mcap_log._message_class(spec.msg_type), spec.name, QOS_PROFILES[spec.qos])
+            node.create_publisher(mcap_log.message_class(spec.msg_type), spec.name, QOS_PROFILES[spec.qos])
         for spec in TOPICS:
             deadline = time.monotonic() + 5.0
             while not (infos := node.get_publishers_info_by_topic(spec.name)) and time.monotonic() < deadline:
