@@ -36,9 +36,9 @@ XYZ = 'xyz'
 class StreamSettings:
     """Rates of the derived topics (the accelerometers run at their own ``output_rate``)."""
 
-    motion_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0,
+    motion_rate: float = param(500.0, unit='Hz', lo=1.0, hi=20000.0,
                                desc='rate of kit/pose and housing/displacement')
-    shaft_rate: float = param(1000.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
+    shaft_rate: float = param(250.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
     frame_prefix: str = param('', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)')
 
 

@@ -79,7 +79,7 @@ def test_every_message_decodes_without_rclpy_and_imu_stamps_are_gap_free(run):
     stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for _, m in imu])
     np.testing.assert_array_equal(stamps, np.arange(len(imu)) * 500_000)
     np.testing.assert_array_equal([t for t, _ in imu], stamps)  # log time = sample time
-    for topic, rate in (('/kit/pose', 1000), ('/shaft/state', 1000), ('/housing/displacement', 1000)):
+    for topic, rate in (('/kit/pose', 500), ('/shaft/state', 250), ('/housing/displacement', 500)):
         assert len(msgs[topic]) == 4 * rate, topic
         times = np.array([t for t, _ in msgs[topic]])
         assert np.all(np.diff(times) == 10 ** 9 // rate)
