@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from .model import harmonic, modal, params, suspension
-from .model.schema import ConfigError
+from .model.schema import ConfigError, describe
 
 AXES = ('x', 'y', 'z')
 # Paper Table 1 (Hz) and Table 2 (um at 58.5 Hz), in our axes (GUIDE.md section 1).
@@ -110,6 +110,25 @@ def paper_markdown(rep: dict) -> str:
     return '\n'.join(lines)
 
 
+def describe_markdown(what: str) -> str:
+    """Markdown table of every parameter: name, unit, range or choices, default-free description."""
+    if what == 'node':
+        from .node_settings import leaves
+        rows = leaves()
+    else:
+        rows = describe(params.Compressor)
+    lines = ['| parameter | unit | range | description |', '|---|---|---|---|']
+    for key, spec in rows:
+        if spec.choices:
+            rng = ', '.join(spec.choices)
+        elif spec.kind in ('scalar', 'int', 'vector3', 'matrix3'):
+            rng = f'[{spec.lo:g}, {spec.hi:g}]'
+        else:
+            rng = spec.expected()
+        lines.append(f'| `{key}` | {spec.unit or "-"} | {rng} | {spec.description} |')
+    return '\n'.join(lines)
+
+
 def _point(text: str) -> tuple[float, float, float]:
     try:
         vals = tuple(float(v) for v in text.split(','))
@@ -167,6 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--duration', type=float, help='override the scenario duration [s]')
     s.add_argument('--seed', type=int, default=0, help='sensor-noise seed (default 0)')
     s.add_argument('--quiet', action='store_true', help='no progress bar')
+    d = sub.add_parser('describe', help='every parameter with unit, range and description (Markdown)')
+    d.add_argument('what', choices=('compressor', 'node'), help='the compressor YAML or the node parameters')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -177,6 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     if args.command == 'harmonics':
         _check_harmonics_args(args)
+    if args.command == 'describe':
+        print(describe_markdown(args.what))
+        return 0
     if args.command == 'report':
         from .report import make_report
         rep = make_report(args.bag, args.out)
