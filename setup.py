@@ -19,8 +19,9 @@ setup(
     # numba: the fixed-step integrator kernel must run >= 200x real time
     # (issue 2); a compiled loop is the only way to reach that in Python.
     # zstandard, lz4: chunk compression of mcap.writer.Writer, which mcap_log writes bags with.
+    # matplotlib: the figures of `compressor-vib report` (Agg backend, no display needed).
     install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59',
-                      'zstandard>=0.21', 'lz4>=4'],
+                      'zstandard>=0.21', 'lz4>=4', 'matplotlib>=3.7'],
     extras_require={
         # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.6'],
