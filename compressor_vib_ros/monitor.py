@@ -42,7 +42,11 @@ class MonitorSettings:
 
 
 def machine_state(plant: Plant) -> str:
-    """stopped / starting / running / stopping from the motor input and the shaft speed."""
+    """tripped / stalled / starting / running / stopping / stopped from the motor and the shaft."""
+    if plant.tripped:
+        return 'tripped'
+    if plant.stalled and plant.motor_on:
+        return 'stalled'
     sim, motor = plant.sim, plant.comp.motor
     w = abs(sim.state.w)
     running = 4.0 * math.pi * sim.line_frequency / motor.poles * (1.0 - 2.0 * motor.rated_slip)
@@ -116,7 +120,10 @@ class Monitor:
     def summary(self) -> dict[str, float | str]:
         """State, speed, line frequency, RMS and order amplitudes over the current period."""
         sim = self.plant.sim
-        out: dict[str, float | str] = {'state': machine_state(self.plant), 'motor_on': str(sim.motor_on).lower(),
+        out: dict[str, float | str] = {'state': machine_state(self.plant), 'motor_on': str(self.plant.motor_on).lower(),
+                                       'motor_energised': str(sim.motor_on).lower(),
+                                       'suction_pressure_pa': float(sim.pressures[0]),
+                                       'discharge_pressure_pa': float(sim.pressures[1]),
                                        'speed_hz': sim.state.w / (2 * math.pi), 'line_frequency_hz': sim.line_frequency}
         if not self._window:
             return out

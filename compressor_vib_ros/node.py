@@ -86,7 +86,7 @@ class CompressorVibNode(Node):
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.motor_autostart:
-            self.plant.sim.motor_on = True
+            self.plant.motor_on = True
         self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
         period = self.settings.status_period
         self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
@@ -234,7 +234,7 @@ class CompressorVibNode(Node):
             self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
 
     def _on_motor(self, msg: Bool) -> None:
-        self.plant.sim.motor_on = bool(msg.data)
+        self.plant.motor_on = bool(msg.data)
         self._log_command('motor/enable', msg)
 
     def _on_line(self, msg: Float64) -> None:
@@ -253,16 +253,16 @@ class CompressorVibNode(Node):
         return None
 
     def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.plant.sim.motor_on = bool(request.data)
+        self.plant.motor_on = bool(request.data)
         self._log_command('motor/enable', Bool(data=bool(request.data)))
         response.success, response.message = True, f'motor {"on" if request.data else "off"}'
         return response
 
     def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         offset = self.time_offset_ns + int(round(self.plant.time * 1e9))
-        motor = self.plant.sim.motor_on
+        motor = self.plant.motor_on
         self._start_pipeline(time_offset_ns=offset)
-        self.plant.sim.motor_on = motor
+        self.plant.motor_on = motor
         response.success, response.message = True, f'model restarted from rest at t = {offset * 1e-9:.6f} s'
         return response
 

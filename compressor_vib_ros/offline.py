@@ -83,7 +83,7 @@ class ScenarioRunner:
         sim = self.plant.sim
         stamp = self.t0_ns + int(round(sim.state.step * sim.h * 1e9))
         if event.kind == 'motor':
-            sim.motor_on = event.value
+            self.plant.motor_on = event.value
             topic, msg = 'motor/enable', Bool(data=event.value)
         elif event.kind in ('line_frequency', 'line_frequency_ramp'):
             sim.line_frequency = self._line_value(event)

@@ -13,7 +13,7 @@ def drive(comp, seed, blocks):
         while pending and pending[0][0] <= plant.sim.state.step:
             _, what, value = pending.pop(0)
             if what == 'motor':
-                plant.sim.motor_on = value
+                plant.motor_on = value
             else:
                 plant.sim.line_frequency = value
         pb = plant.advance(n)

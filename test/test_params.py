@@ -222,7 +222,7 @@ def test_quoted_number_hint(base):
     ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
     ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
     ('- mechanism\n- gas\n', "<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, "
-                             "tubes, feet, sensors, simulation; got list ['mechanism', 'gas']"),
+                             "tubes, feet, sensors, simulation, circuit, protector; got list ['mechanism', 'gas']"),
 ])
 def test_unusable_files_are_config_errors(tmp_path, content, message):
     path = tmp_path / 'f.yaml'

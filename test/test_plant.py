@@ -30,7 +30,7 @@ def test_sensor_amplitude_at_1x_matches_harmonic_acceleration(comp):
     w0 = 2 * math.pi * hr.speed_hz
     expected = np.abs(hr.point(gather)[0]) * w0 ** 2  # acceleration amplitude [m/s^2]
     p = plant.Plant(c)
-    p.sim.motor_on = True
+    p.motor_on = True
     p.advance(40 * 20000)
     out = p.advance(int(round(100 / hr.speed_hz * 20000))).sensors['housing_top']
     t = out.times
@@ -42,7 +42,7 @@ def test_sensor_amplitude_at_1x_matches_harmonic_acceleration(comp):
 
 def test_parameter_change_mid_run_keeps_streaming(comp):
     p = plant.Plant(quiet(comp))
-    p.sim.motor_on = True
+    p.motor_on = True
     p.advance(20000)
     soft = tuple(replace(s, axial_stiffness=0.5 * s.axial_stiffness) for s in comp.springs)
     p.set_compressor(replace(p.comp, springs=soft))

@@ -155,6 +155,12 @@ class Block:
     state_index: np.ndarray
     states: np.ndarray
 
+    @staticmethod
+    def concatenate(blocks: list['Block']) -> 'Block':
+        """One block from consecutive blocks."""
+        return Block(*(np.concatenate([getattr(b, f) for b in blocks]) for f in
+                       ('index', 'shaft', 'fast', 'state_index', 'states')))
+
 
 @kernel
 def kit_load(beta, w, alpha, table, out):
@@ -268,6 +274,15 @@ class Simulator:
     def housing_point_outputs(self, r) -> tuple[np.ndarray, np.ndarray]:
         """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad]."""
         return housing_point_rows(self.structure, r)
+
+    @property
+    def pressures(self) -> tuple[float, float]:
+        """(suction, discharge) pressure [Pa] in force."""
+        return float(self._g[gas_cycle.PS]), float(self._g[gas_cycle.PD])
+
+    def set_pressures(self, suction: float, discharge: float) -> None:
+        """Suction and discharge pressure [Pa] seen by the valves from the next step on."""
+        self._g[gas_cycle.PS], self._g[gas_cycle.PD] = suction, discharge
 
     @property
     def x(self) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -304,6 +304,46 @@ class SpectrumSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Circuit:
+    """Refrigerant circuit seen by the compressor: suction and discharge pressures in time.
+
+    Running, both relax to the gas cycle's nominal P_S, P_D with ``pull_down_time``; stopped,
+    both relax to ``equalised_pressure`` with ``equalisation_time`` (the capillary tube
+    equalises the sides). First-order lags, updated every ``update_period``.
+    """
+
+    enabled: bool = param(False, kind=BOOL, unit='', desc='false: pressures stay at the gas-cycle values')
+    initial: str = param('nominal', kind=CHOICE, unit='', choices=('nominal', 'equalised'),
+                         desc='pressures at t = 0: running values or equalised (after a long stop)')
+    equalised_pressure: float = param(500e3, unit='Pa', lo=1e3, hi=1e8,
+                                      desc='pressure both sides reach after a long stop')
+    pull_down_time: float = param(30.0, unit='s', lo=0.01, hi=1e5,
+                                  desc='time constant of the pressures towards nominal while running')
+    equalisation_time: float = param(60.0, unit='s', lo=0.01, hi=1e5,
+                                     desc='time constant of pressure equalisation while stopped')
+    update_period: float = param(0.01, unit='s', lo=1e-4, hi=1.0, desc='step of the slow circuit dynamics')
+
+
+@dataclass(frozen=True, kw_only=True)
+class Protector:
+    """Thermal overload protector of the motor (bimetal disc in series with the windings).
+
+    While the motor is energised and the shaft turns slower than ``stall_speed_fraction`` of
+    synchronous speed the protector heats up; after ``trip_time`` accumulated it trips and
+    de-energises the motor for ``reset_time``. Otherwise it cools at ``cooling_ratio`` x the
+    heating rate.
+    """
+
+    enabled: bool = param(False, kind=BOOL, unit='', desc='false: no overload protection')
+    stall_speed_fraction: float = param(0.2, unit='1', lo=0.0, hi=1.0,
+                                        desc='below this fraction of synchronous speed an energised motor stalls')
+    trip_time: float = param(8.0, unit='s', lo=0.1, hi=600.0, desc='locked-rotor time until the protector trips')
+    reset_time: float = param(90.0, unit='s', lo=0.1, hi=3600.0, desc='time a tripped protector stays open')
+    cooling_ratio: float = param(0.5, unit='1', lo=0.0, hi=100.0,
+                                 desc='cooling rate relative to the heating rate when not stalled')
+
+
+@dataclass(frozen=True, kw_only=True)
 class Compressor:
     """The whole virtual compressor."""
 
@@ -317,6 +357,9 @@ class Compressor:
     feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
     sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
     simulation: Simulation = section(Simulation, desc='time-domain settings')
+    circuit: Circuit = field(default_factory=Circuit, metadata={'section': Circuit, 'desc': 'suction/discharge pressures'})
+    protector: Protector = field(default_factory=Protector,
+                                 metadata={'section': Protector, 'desc': 'thermal overload protector'})
 
     def check(self):
         if known(self, 'kit.cm') and np.linalg.norm(self.kit.cm) > 1e-12:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .circuit import CircuitState, ProtectorState
 from .integrator import Block, Simulator, housing_point_rows
 from .params import Compressor
 from .sensor import AccelerometerModel
@@ -63,6 +64,12 @@ class Plant:
                              state_decimation=state_decimation or finest)
         # the resting state at step 0 is sample 0; it goes out with the first advance
         self._initial: dict[str, SensorSamples] | None = self._feed(np.zeros((1, 6 * len(comp.sensors))))
+        self.motor_command = False
+        self.stalled = False
+        self.circuit_state = CircuitState.initial(comp.circuit, comp.gas)
+        self.protector_state = ProtectorState()
+        self._grid = max(1, int(round(comp.circuit.update_period / self.sim.h)))
+        self.sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
 
     def _feed(self, fast: np.ndarray) -> dict[str, SensorSamples]:
         out = {}
@@ -81,9 +88,52 @@ class Plant:
         """Simulated time of the current state [s]."""
         return self.sim.time
 
+    @property
+    def motor_on(self) -> bool:
+        """The motor command (the protector may still keep the motor de-energised)."""
+        return self.motor_command
+
+    @motor_on.setter
+    def motor_on(self, on: bool) -> None:
+        self.motor_command = bool(on)
+        self.sim.motor_on = self.energised
+
+    @property
+    def energised(self) -> bool:
+        """Motor powered: commanded on and the overload protector closed."""
+        return self.motor_command and not self.protector_state.is_open(self.time)
+
+    @property
+    def tripped(self) -> bool:
+        return self.protector_state.is_open(self.time)
+
+    def _slow_update(self) -> None:
+        """Circuit pressures and protector over one grid interval from the current state."""
+        comp, sim, dt = self.comp, self.sim, self._grid * self.sim.h
+        w_sync = 4.0 * np.pi * sim.line_frequency / comp.motor.poles
+        self.stalled = sim.motor_on and abs(sim.state.w) < comp.protector.stall_speed_fraction * w_sync
+        if comp.protector.enabled:
+            self.protector_state.advance(comp.protector, self.stalled, self.time, dt)
+        sim.motor_on = self.energised
+        if comp.circuit.enabled:
+            self.circuit_state.advance(comp.circuit, comp.gas, sim.motor_on and not self.stalled, dt)
+            sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
+
+    def _step(self, n: int) -> Block:
+        """Integrator steps, pausing on the slow grid when circuit or protector are enabled."""
+        if not (self.comp.circuit.enabled or self.comp.protector.enabled):
+            return self.sim.step(n)
+        blocks, end = [], self.sim.state.step + n
+        while self.sim.state.step < end:
+            step = self.sim.state.step
+            if step % self._grid == 0:
+                self._slow_update()
+            blocks.append(self.sim.step(min(end, (step // self._grid + 1) * self._grid) - step))
+        return Block.concatenate(blocks) if blocks else self.sim.step(0)
+
     def advance(self, n: int) -> PlantBlock:
         """Advance ``n`` internal steps; returns the integrator block and new sensor samples."""
-        block = self.sim.step(n)
+        block = self._step(n)
         samples = self._feed(block.fast)
         if self._initial is not None:
             samples = {k: SensorSamples(k, v.rate, 0, np.vstack([self._initial[k].data, v.data]))
@@ -101,3 +151,5 @@ class Plant:
             raise ValueError('sensor set cannot change during a run')
         structure = assemble(comp)
         self.sim.set_compressor(comp, structure, sensor_rows(comp, structure))
+        self.sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
+        self._grid = max(1, int(round(comp.circuit.update_period / self.sim.h)))
