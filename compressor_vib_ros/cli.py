@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from .model import harmonic, modal, params, suspension
+from .model import faults, harmonic, modal, params, suspension
 from .model.schema import ConfigError, describe
 
 AXES = ('x', 'y', 'z')
@@ -207,6 +207,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rep, indent=2) if args.json else f'report written to {args.out}')
         return 0
     comp = params.load_compressor(args.config)
+    if args.command != 'simulate':
+        comp = faults.effective(comp)  # the frequency domain sees the machine as it runs
     if args.command == 'modes':
         rep = modes_report(comp)
         print(json.dumps(rep, indent=2)) if args.json else _print_modes(rep)

@@ -343,6 +343,25 @@ class Protector:
                                  desc='cooling rate relative to the heating rate when not stalled')
 
 
+FAULT_KINDS = ('spring', 'foot', 'unbalance', 'bearing', 'tube_contact')
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fault:
+    """A machine fault (see :mod:`~compressor_vib_ros.model.faults` for each physical model)."""
+
+    kind: str = param(kind=CHOICE, unit='', choices=FAULT_KINDS,
+                      desc='spring / foot: stiffness change; unbalance: counterweight error; bearing: '
+                           'friction increase; tube_contact: discharge tube touching the shell')
+    index: int = param(0, kind=INTEGER, unit='1', lo=0, hi=63, desc='which spring or foot (spring, foot)')
+    factor: float = param(1.0, unit='1', lo=0.0, hi=100.0,
+                          desc='stiffness multiplier (spring, foot; 0 = broken) or friction multiplier (bearing)')
+    counterweight_error: float = param(0.0, unit='1', lo=-1.0, hi=1.0,
+                                       desc='relative counterweight mass error (unbalance)')
+    stiffness: float = param(2.0e5, unit='N/m', lo=0.0, hi=1e8,
+                             desc='contact stiffness between tube and shell (tube_contact)')
+
+
 @dataclass(frozen=True, kw_only=True)
 class Compressor:
     """The whole virtual compressor."""
@@ -357,6 +376,7 @@ class Compressor:
     feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
     sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
     simulation: Simulation = section(Simulation, desc='time-domain settings')
+    faults: tuple = section_list(Fault, desc='active machine faults (empty: healthy)')
     circuit: Circuit = field(default_factory=Circuit, metadata={'section': Circuit, 'desc': 'suction/discharge pressures'})
     protector: Protector = field(default_factory=Protector,
                                  metadata={'section': Protector, 'desc': 'thermal overload protector'})
@@ -378,6 +398,15 @@ class Compressor:
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             yield 'sensors', f'sensor names must be unique, got {names} ({", ".join(duplicates)} repeated)'
+        yield from self._fault_problems()
+
+    def _fault_problems(self):
+        for i, f in enumerate(self.faults or ()):
+            group = {'spring': 'springs', 'foot': 'feet'}.get(f.kind) if known(f, 'kind', 'index') else None
+            if group and known(self, group) and f.index >= len(getattr(self, group)):
+                yield f'faults[{i}].index', f'{f.kind} {f.index} does not exist ({len(getattr(self, group))} {group})'
+            if known(f, 'kind') and f.kind == 'tube_contact' and known(self, 'tubes') and not self.tubes:
+                yield f'faults[{i}].kind', 'tube_contact needs a discharge tube'
 
 
 def from_mapping(raw, source: str = '<config>') -> Compressor:

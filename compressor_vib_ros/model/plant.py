@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .circuit import CircuitState, ProtectorState
+from .faults import effective
 from .integrator import Block, Simulator, housing_point_rows
 from .params import Compressor
 from .sensor import AccelerometerModel
@@ -56,6 +57,8 @@ class Plant:
     """Simulator + accelerometers of one compressor; ``seed`` drives the sensor noise."""
 
     def __init__(self, comp: Compressor, seed: int = 0, state_decimation: int | None = None):
+        self.description = comp  # as configured, faults listed; the model runs effective(comp)
+        comp = effective(comp)
         rate = comp.simulation.internal_rate
         self.sensor_models = {s.name: AccelerometerModel(s, rate, seed + i) for i, s in enumerate(comp.sensors)}
         finest = min((m.decimation for m in self.sensor_models.values()), default=1)
@@ -81,6 +84,7 @@ class Plant:
 
     @property
     def comp(self) -> Compressor:
+        """The compressor the model runs (faults folded in); ``description`` lists the faults."""
         return self.sim.comp
 
     @property
@@ -146,9 +150,10 @@ class Plant:
         return max(0, int(np.floor(t / self.sim.h + 1e-9)) - self.sim.state.step)
 
     def set_compressor(self, comp: Compressor) -> None:
-        """Change parameters mid-run (sensors keep their state; mounts must not change)."""
+        """Change parameters or faults mid-run (sensors keep their state; mounts must not change)."""
         if [s.name for s in comp.sensors] != list(self.sensor_models):
             raise ValueError('sensor set cannot change during a run')
+        self.description, comp = comp, effective(comp)
         structure = assemble(comp)
         self.sim.set_compressor(comp, structure, sensor_rows(comp, structure))
         self.sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)

@@ -1,0 +1,61 @@
+"""Machine faults: how each one changes the physics, and the vibration signature to expect.
+
+A compressor description carries its healthy parameters plus a list of active ``faults``;
+:func:`effective` folds the faults into the parameters the model runs with. Each fault is a
+physical change, not a signal overlay:
+
+==============  =================================================  ==========================================
+kind            model                                              expected signature
+==============  =================================================  ==========================================
+spring          spring ``index``: axial and lateral stiffness x     kit modes fall (a broken spring, factor 0,
+                ``factor`` (fatigue crack, relaxed coil; 0 =        lowers the translation modes by up to
+                broken)                                             ~1 - sqrt(3/4) = 13 %); asymmetry couples
+                                                                    rocking into translation
+foot            foot ``index``: stiffness x ``factor`` (< 1 loose,  housing modes near 50 Hz move; the 1x
+                > 1 hardened rubber)                                 housing response changes, very sensitive
+                                                                    because those modes lie near 58.5 Hz
+unbalance       counterweight mass x (1 + ``counterweight_error``)  1x shaking force grows by
+                                                                    |error| m_cw r_cw w^2: 1x rises, 2x stays
+bearing         viscous and dry bearing friction x ``factor``       higher load torque: lower speed (more slip),
+                (wear, oil starvation)                              larger speed ripple, slower start
+tube_contact    the discharge tube touches the shell: a contact     a stiff path kit -> housing: the housing
+                link of ``stiffness`` in parallel with the tube     response at 1x and above rises sharply
+==============  =================================================  ==========================================
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from .params import Compressor, Fault, Link
+
+
+def _scaled(link: Link, factor: float) -> Link:
+    return dataclasses.replace(link, axial_stiffness=link.axial_stiffness * factor,
+                               lateral_stiffness=link.lateral_stiffness * factor)
+
+
+def _apply(comp: Compressor, f: Fault) -> Compressor:
+    if f.kind in ('spring', 'foot'):
+        group = 'springs' if f.kind == 'spring' else 'feet'
+        links = list(getattr(comp, group))
+        links[f.index] = _scaled(links[f.index], f.factor)
+        return dataclasses.replace(comp, **{group: tuple(links)})
+    m = comp.mechanism
+    if f.kind == 'unbalance':
+        return dataclasses.replace(comp, mechanism=dataclasses.replace(
+            m, counterweight_mass=m.counterweight_mass * (1.0 + f.counterweight_error)))
+    if f.kind == 'bearing':
+        return dataclasses.replace(comp, mechanism=dataclasses.replace(
+            m, bearing_friction=m.bearing_friction * f.factor, boundary_friction=m.boundary_friction * f.factor))
+    tube = comp.tubes[0]
+    contact = Link(position=tube.position, axis=tube.axis, axial_stiffness=f.stiffness,
+                   lateral_stiffness=f.stiffness, loss_factor=0.1, reference_frequency=50.0)
+    return dataclasses.replace(comp, tubes=comp.tubes + (contact,))
+
+
+def effective(comp: Compressor) -> Compressor:
+    """The compressor the model runs: every active fault folded in, the fault list emptied."""
+    out = dataclasses.replace(comp, faults=())
+    for f in comp.faults:
+        out = _apply(out, f)
+    return out
