@@ -188,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     d = sub.add_parser('describe', help='every parameter with unit, range and description (Markdown)')
     d.add_argument('what', choices=('compressor', 'node'), help='the compressor YAML or the node parameters')
+    fr = sub.add_parser('faults-report', parents=[common], help='healthy vs faulty spectra of every fault scenario')
+    fr.add_argument('--out', required=True, help='output directory (faults.md + figures)')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -200,6 +202,10 @@ def run(args: argparse.Namespace) -> int:
         _check_harmonics_args(args)
     if args.command == 'describe':
         print(describe_markdown(args.what))
+        return 0
+    if args.command == 'faults-report':
+        from .simulate import faults_report
+        print(f'fault page written to {faults_report(args)}')
         return 0
     if args.command == 'report':
         from .report import make_report

@@ -242,3 +242,56 @@ def make_report(bag: str | Path, out: str | Path) -> dict:
         _steady_spectrum_figure(run, reg, summary['speed_hz'], out / 'steady_spectrum.png')
     (out / 'summary.md').write_text(summary_markdown(summary, reg), encoding='utf-8')
     return summary
+
+
+FAULT_WINDOWS = ((4.0, 8.0), (12.0, 16.0))  # healthy, faulty steady state in the fault scenarios [s]
+
+
+def _orders(run: Run, span, orders=(1, 2, 3)) -> tuple[float, np.ndarray]:
+    """Running speed [Hz] and housing-acceleration order amplitudes (orders x 3) [m/s^2] in a window."""
+    sel = _window(run.t_shaft, span)
+    speed_hz = float(run.speed[sel].mean() / (2 * math.pi))
+    win = _window(run.t_imu, span)
+    t, y = run.t_imu[win], run.imu[win]
+    cols = [np.ones_like(t)] + [f(2 * math.pi * k * speed_hz * t) for k in orders for f in (np.cos, np.sin)]
+    coef = np.linalg.lstsq(np.array(cols).T, y, rcond=None)[0]
+    return speed_hz, np.hypot(coef[1::2], coef[2::2])
+
+
+def _fault_figure(run: Run, name: str, path) -> None:
+    import matplotlib.pyplot as plt
+    fs = 1.0 / np.median(np.diff(run.t_imu))
+    fig, axes = plt.subplots(1, 2, sharey=True, figsize=(11, 4))
+    for ax, span, title in zip(axes, FAULT_WINDOWS, ('healthy', 'with the fault')):
+        win = _window(run.t_imu, span)
+        f, spec = signal.welch(run.imu[win], fs, window='flattop', nperseg=min(4096, int(win.sum())),
+                               axis=0, scaling='spectrum')
+        for j, axis in enumerate(XYZ):
+            ax.semilogy(f, np.sqrt(2 * spec[:, j]), lw=0.8, label=axis)
+        ax.set(xlim=(0, 300), xlabel='frequency [Hz]', title=f'{name}: {title} ({span[0]:g}-{span[1]:g} s)')
+        ax.grid(alpha=0.3, which='both')
+    axes[0].set_ylabel('housing acceleration [m/s^2 peak]')
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def fault_page(bags: dict[str, Path], out: Path) -> str:
+    """faults.md: healthy vs faulty spectra and order amplitudes for each fault scenario's bag."""
+    import matplotlib
+    matplotlib.use('Agg')
+    lines = ['# Faults: healthy vs faulty', '',
+             'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
+             'Housing top-centre acceleration order amplitudes [m/s^2, peak] (x / y / z):', '',
+             '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty |',
+             '|---|---|---|---|---|---|']
+    figures = []
+    for name, bag in bags.items():
+        run = load_run(bag)
+        (s0, a0), (s1, a1) = (_orders(run, span) for span in FAULT_WINDOWS)
+        fmt = lambda a: ' / '.join(f'{v:.3f}' for v in a)  # noqa: E731
+        lines.append(f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} |')
+        _fault_figure(run, name, out / f'{name}.png')
+        figures.append(f'![{name}]({name}.png)')
+    return '\n'.join(lines + [''] + figures) + '\n'

@@ -151,13 +151,22 @@ def _parse_set(value, line, raw_config, problems) -> dict:
     if not isinstance(value, dict) or len(value) <= 1:
         problems.append(f'line {line}: set: expected a mapping of parameter paths to values')
         return {}
-    changes = {k: v for k, v in value.items() if k != '__line__'}
+    changes = _strip_lines({k: v for k, v in value.items() if k != '__line__'})
     if raw_config is not None:
         try:
             apply_changes(raw_config, changes, f'line {line}')
         except ConfigError as exc:
             problems += [f'line {line}: set: {p}' for p in exc.problems]
     return changes
+
+
+def _strip_lines(value):
+    """The value without the loader's ``__line__`` marks (nested mappings of a ``set``)."""
+    if isinstance(value, dict):
+        return {k: _strip_lines(v) for k, v in value.items() if k != '__line__'}
+    if isinstance(value, list):
+        return [_strip_lines(v) for v in value]
+    return value
 
 
 def apply_changes(raw_config: dict, changes: dict, source: str) -> tuple[dict, params.Compressor]:

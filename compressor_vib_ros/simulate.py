@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import tempfile
 from pathlib import Path
 
 from .mcap_log import BagWriter, TopicSpec
@@ -46,3 +47,20 @@ def simulate_command(args: argparse.Namespace) -> dict:
     return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
             'wall_s': summary.wall_s, 'real_time_factor': summary.simulated_s / max(summary.wall_s, 1e-9),
             'messages': summary.messages, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
+
+
+def faults_report(args: argparse.Namespace) -> Path:
+    """Simulate every shipped ``fault_*.yaml`` and write the healthy-vs-faulty page; its path."""
+    from .report import fault_page
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    bags = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in sorted(SCENARIO_DIR.glob('fault_*.yaml')):
+            name = path.stem.removeprefix('fault_')
+            run_args = argparse.Namespace(config=args.config, scenario=str(path), out=str(Path(tmp) / f'{name}.mcap'),
+                                          duration=None, seed=0, quiet=True)
+            simulate_command(run_args)
+            bags[name] = Path(run_args.out)
+        (out / 'faults.md').write_text(fault_page(bags, out), encoding='utf-8')
+    return out / 'faults.md'

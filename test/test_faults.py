@@ -72,3 +72,15 @@ def test_fault_on_a_missing_spring_is_a_config_error(comp):
     raw['faults'] = [{'kind': 'spring', 'index': 7}]
     with pytest.raises(ConfigError, match=r'faults\[0\].index: spring 7 does not exist'):
         params.from_mapping(raw)
+
+
+def test_shipped_fault_scenarios_validate():
+    from compressor_vib_ros.scenario import load_scenario
+    from compressor_vib_ros.simulate import SCENARIO_DIR
+    raw, _, _ = params.load_raw()
+    paths = sorted(SCENARIO_DIR.glob('fault_*.yaml'))
+    assert len(paths) == 5
+    for path in paths:
+        sc = load_scenario(path, raw)
+        (fault_event,) = [e for e in sc.events if e.kind == 'set']
+        assert fault_event.at == 8.0 and '__line__' not in str(fault_event.value)
