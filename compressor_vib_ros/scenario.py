@@ -196,7 +196,7 @@ def _assign(raw: dict, path: str, value) -> None:
             if last:
                 node[key] = value
             else:
-                node = node[key]
+                node = node.setdefault(key, {})  # optional sections may be absent from the file
         else:
             seq = node[key]
             if last:
