@@ -122,6 +122,7 @@ class Monitor:
         sim = self.plant.sim
         out: dict[str, float | str] = {'state': machine_state(self.plant), 'motor_on': str(self.plant.motor_on).lower(),
                                        'motor_energised': str(sim.motor_on).lower(),
+                                       'faults': _faults_text(self.plant.description.faults),
                                        'suction_pressure_pa': float(sim.pressures[0]),
                                        'discharge_pressure_pa': float(sim.pressures[1]),
                                        'speed_hz': sim.state.w / (2 * math.pi), 'line_frequency_hz': sim.line_frequency}
@@ -147,6 +148,19 @@ class Monitor:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         return msg
+
+
+def _faults_text(faults) -> str:
+    """Active faults, e.g. ``spring[0] x0.5; unbalance -30%`` ('none' when healthy)."""
+    def one(f):
+        if f.kind in ('spring', 'foot'):
+            return f'{f.kind}[{f.index}] x{f.factor:g}'
+        if f.kind == 'unbalance':
+            return f'unbalance {100 * f.counterweight_error:+.0f}%'
+        if f.kind == 'bearing':
+            return f'bearing friction x{f.factor:g}'
+        return f'tube_contact {f.stiffness:g} N/m'
+    return '; '.join(one(f) for f in faults) or 'none'
 
 
 def _fmt(value) -> str:

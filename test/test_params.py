@@ -389,3 +389,17 @@ def test_tilted_link_axis_is_normalised(base):
     assert k @ [0, 1, 0] == pytest.approx([0, 2484.0, 0], abs=1e-9)
     direct = params.Link(position=(0, 0, 0), axis=(0.0, 0.0, 0.5), axial_stiffness=1.0, lateral_stiffness=1.0)
     assert direct.axis == (0.0, 0.0, 1.0)
+
+
+def test_extends_overrides_a_base_file_section_by_section(tmp_path):
+    base = tmp_path / 'base.yaml'
+    base.write_text(CONFIG.read_text(encoding='utf-8'), encoding='utf-8')
+    child = tmp_path / 'child.yaml'
+    child.write_text('extends: base.yaml\nmechanism: {bore: 0.024}\nsensors: []\n', encoding='utf-8')
+    comp = load_compressor(child)
+    assert comp.mechanism.bore == 0.024 and comp.mechanism.crank_radius == 0.0085  # merged
+    assert comp.sensors == ()  # lists are replaced
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text('extends: loop.yaml\n', encoding='utf-8')
+    with pytest.raises(ConfigError, match='levels deep'):
+        load_compressor(loop)

@@ -50,3 +50,30 @@ def test_parameter_change_mid_run_keeps_streaming(comp):
     assert out.first == 2001 and np.all(np.isfinite(out.data))
     with pytest.raises(ValueError, match='sensor set'):
         p.set_compressor(replace(p.comp, sensors=()))
+
+
+def test_bench_with_three_accelerometers_each_in_its_own_frame():
+    from compressor_vib_ros.model import params
+    from compressor_vib_ros.streams import StreamSettings, Streams
+    from scipy.spatial.transform import Rotation
+    bench = params.load_compressor(params.default_config_path().parent / 'compressor_bench.yaml')
+    c = replace(bench, sensors=tuple(replace(s, noise_density=0.0) for s in bench.sensors))
+    hr = harmonic.harmonic_response(c, orders=1)
+    st = suspension.assemble(c)
+    w0 = 2 * math.pi * hr.speed_hz
+    p = plant.Plant(c)
+    topics = [t for t, _ in Streams(p, StreamSettings()).topics()]
+    assert topics[:3] == ['housing/imu', 'housing/side_x/imu', 'housing/base/imu']
+    p.motor_on = True
+    p.advance(40 * 20000)
+    out = p.advance(int(round(100 / hr.speed_hz * 20000))).sensors
+    for s in c.sensors:
+        rot = Rotation.from_euler('xyz', s.rpy).as_matrix()
+        world = hr.point(st.housing_point(s.position))[0] * w0 ** 2 * -1  # acceleration phasor
+        expected = np.abs(rot.T @ world)
+        t, y = out[s.name].times, out[s.name].data
+        basis = np.array([np.ones_like(t), np.cos(w0 * t), np.sin(w0 * t)]).T
+        coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+        big = expected > 0.05 * expected.max()
+        np.testing.assert_allclose(np.hypot(coef[1], coef[2])[big], expected[big], rtol=0.01)
+        np.testing.assert_allclose(coef[0], rot.T @ [0, 0, 9.80665], atol=0.02)  # gravity in the sensor frame

@@ -441,12 +441,36 @@ def load_compressor(path: str | Path | None = None) -> Compressor:
     return comp
 
 
-def load_raw(path: str | Path | None = None) -> tuple[object, str, list[str]]:
+MAX_EXTENDS = 4  # depth of ``extends:`` chains
+
+
+def load_raw(path: str | Path | None = None, _depth: int = 0) -> tuple[object, str, list[str]]:
     """Read and safely parse a compressor file without validating it, for later edits.
 
-    Returns (data, source name, duplicate-key problems); ConfigError if the file is unusable.
+    A file may start from another one: ``extends: compressor.yaml`` (relative to the file)
+    loads that file and overrides it section by section (mappings merge key by key, lists such
+    as ``sensors`` are replaced whole). Returns (data, source name, duplicate-key problems);
+    ConfigError if a file is unusable.
     """
     path = Path(path) if path is not None else default_config_path()
+    raw, source, problems = _read_one(path)
+    if isinstance(raw, dict) and 'extends' in raw:
+        if _depth >= MAX_EXTENDS or not isinstance(raw['extends'], str):
+            raise ConfigError([f'extends: expected a file name, at most {MAX_EXTENDS} levels deep'], source)
+        base, _, base_problems = load_raw(path.parent / raw.pop('extends'), _depth + 1)
+        raw, problems = _merged(base, raw), base_problems + problems
+    return raw, source, problems
+
+
+def _merged(base, override):
+    """``override`` laid over ``base``: mappings merge recursively, anything else replaces."""
+    if not (isinstance(base, dict) and isinstance(override, dict)):
+        return override
+    return {k: _merged(base[k], v) if k in base else v for k, v in override.items()} | \
+        {k: v for k, v in base.items() if k not in override}
+
+
+def _read_one(path: Path) -> tuple[object, str, list[str]]:
     source = str(path)
     try:
         with path.open('rb') as fh:

@@ -1,0 +1,14 @@
+# The default compressor on a test bench with three accelerometers, as a bench mounts them.
+# Everything else comes from compressor.yaml. Each sensor gets its own topic and frame:
+# housing/imu (the first), housing/<name>/imu (the others).
+extends: compressor.yaml
+sensors:
+  # top centre of the shell (paper Figure 9), sensor axes = O_ref
+  - {name: housing_top, position: [0.0, 0.0, 0.0861], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
+     noise_density: 0.0012, range: 160.0}
+  # on the side wall facing +x (cylinder side), glued flat: sensor z along +x (pitch +90 deg)
+  - {name: side_x, position: [0.085, 0.0, 0.0], rpy: [0.0, 1.5707963267948966, 0.0], output_rate: 2000.0,
+     noise_density: 0.0012, range: 160.0}
+  # on the base plate near foot 0
+  - {name: base, position: [0.06, 0.045, -0.105], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
+     noise_density: 0.0012, range: 160.0}
