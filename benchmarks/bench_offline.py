@@ -1,0 +1,118 @@
+"""Benchmark: the paper scenario end to end into MCAP, next to the model alone (issue 3).
+
+Measures, in one run and best of N after a warm-up:
+
+* model only: 18 s of the paper scenario (motor on at 0 s, off at 10 s) in the Plant at the
+  20 kHz internal step, with the accelerometer (no messages);
+* end to end: ``compressor-vib simulate --scenario paper --out run.mcap`` in-process: plant,
+  streams (housing Imu at 2 kHz, pose/displacement at 500 Hz, shaft at 250 Hz, spectra at 2 Hz,
+  diagnostics at 1 Hz, commands), CDR encoding and the rosbag2-compatible MCAP writer;
+* where the end-to-end time goes (writer on pre-encoded payloads vs the rest).
+
+Prints a table and the ratios; ``--out FILE`` also writes it as Markdown.
+
+    python benchmarks/bench_offline.py [--repeat 5] [--out benchmarks/RESULTS_offline.md]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+from compressor_vib_ros.mcap_log import BagWriter  # noqa: E402
+from compressor_vib_ros.model import params  # noqa: E402
+from compressor_vib_ros.model.plant import Plant  # noqa: E402
+from compressor_vib_ros.offline import ScenarioRunner  # noqa: E402
+from compressor_vib_ros.scenario import load_scenario  # noqa: E402
+from compressor_vib_ros.simulate import SCENARIO_DIR, absolute, topic_specs  # noqa: E402
+
+SIMULATED_S = 18.0
+
+
+def model_only(comp) -> float:
+    plant = Plant(comp)
+    t0 = time.perf_counter()
+    plant.motor_on = True
+    plant.advance(200_000)
+    plant.motor_on = False
+    plant.advance(160_000)
+    return time.perf_counter() - t0
+
+
+def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int, list]:
+    """Wall time, message counts, bytes, and the recorded (topic, payload, t) list."""
+    runner = ScenarioRunner(Plant(comp), scenario, raw)
+    recorded = []
+    t0 = time.perf_counter()
+    with BagWriter(tmp / f'e2e_{k}.mcap', topic_specs(runner)) as bag:
+        def sink(topic, payload, t):
+            bag.write(absolute(topic), payload, t)
+            recorded.append((absolute(topic), payload, t))
+        summary = runner.run(sink)
+    return time.perf_counter() - t0, summary.messages, bag.bytes_written, recorded
+
+
+def writer_only(runner_topics, recorded, tmp: Path, k: int) -> float:
+    t0 = time.perf_counter()
+    with BagWriter(tmp / f'w_{k}.mcap', runner_topics) as bag:
+        for topic, payload, t in recorded:
+            bag.write(topic, payload, t)
+    return time.perf_counter() - t0
+
+
+def machine() -> str:
+    model = platform.processor() or ''
+    try:
+        out = subprocess.run(['lscpu'], capture_output=True, text=True, check=False).stdout
+        model = next((ln.split(':', 1)[1].strip() for ln in out.splitlines() if ln.startswith('Model name')), model)
+    except OSError:
+        pass
+    return f'{model}, {os.cpu_count()} CPUs, Python {platform.python_version()}'
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--repeat', type=int, default=5)
+    ap.add_argument('--out', type=Path)
+    args = ap.parse_args()
+    comp = params.load_compressor()
+    raw, _, _ = params.load_raw()
+    scenario = load_scenario(SCENARIO_DIR / 'paper.yaml', raw)
+    model_only(comp)  # warm-up: JIT caches, imports
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        e2e = [end_to_end(comp, raw, scenario, tmp, k) for k in range(args.repeat)]
+        topics = topic_specs(ScenarioRunner(Plant(comp), scenario, raw))
+        writer = [writer_only(topics, e2e[0][3], tmp, k) for k in range(args.repeat)]
+        models = [model_only(comp) for _ in range(args.repeat)]
+    best_e2e = min(e2e, key=lambda r: r[0])
+    t_e2e, counts, nbytes = best_e2e[0], best_e2e[1], best_e2e[2]
+    t_model, t_writer = min(models), min(writer)
+    n = sum(counts.values())
+    rows = [
+        ('model only (plant + accelerometer)', t_model, SIMULATED_S / t_model),
+        ('end to end (simulate -> MCAP)', t_e2e, SIMULATED_S / t_e2e),
+        ('  of which MCAP writer on encoded payloads', t_writer, SIMULATED_S / t_writer),
+    ]
+    lines = [f'# Offline benchmark ({time.strftime("%Y-%m-%d")}, {machine()})', '',
+             f'Paper scenario, {SIMULATED_S:g} s simulated at 20 kHz, best of {args.repeat}.', '',
+             '| what | wall [ms] | x real time |', '|---|---|---|']
+    lines += [f'| {name} | {t * 1e3:.1f} | {rtf:.0f} |' for name, t, rtf in rows]
+    lines += ['', f'{n} messages ({counts.get("housing/imu", 0)} Imu): {n / t_e2e:,.0f} msg/s, '
+              f'{nbytes / 1e6 / t_e2e:.1f} MB/s written, {nbytes / 1e6:.2f} MB file = '
+              f'{nbytes / 1e6 * 60 / SIMULATED_S:.1f} MB per simulated minute.',
+              f'End to end / model only = {t_e2e / t_model:.2f}; target >= 50x real time (<= 360 ms).']
+    text = '\n'.join(lines) + '\n'
+    print(text)
+    if args.out:
+        args.out.write_text(text, encoding='utf-8')
+
+
+if __name__ == '__main__':
+    main()
