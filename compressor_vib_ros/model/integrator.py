@@ -16,6 +16,12 @@ Per step of ``h = 1 / internal_rate``:
    the gyroscopic moment ``-Omega x I_R w z`` is added to the load, held over the step from the
    state at its start.
 
+The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in three passes
+that give the same numbers as one fused loop: the shaft and kit load for the whole chunk (a
+latency-bound chain), then the structure (vectorised over the modes), then the outputs from the
+stored modal states (vectorised over the steps). Every value is computed by the same operations
+whatever the chunk or block boundaries, so the results do not depend on them.
+
 Optionally the shaft speed is prescribed (``prescribed_speed``): beta = w t, alpha = 0 -- the
 paper's eq. 9 assumption, for comparison with ``harmonic_response(constant_speed=True)``.
 """
@@ -25,17 +31,22 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from ._jit import kernel
+from ._jit import inline_kernel, kernel, loop_kernel
 from scipy.linalg import eig, expm
 
 from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
-from .motor import motor_torque
 from .params import Compressor
-from .shaft import rk4_step, table_acceleration, update_trapped_gas
+from .shaft import shaft_step, table_acceleration
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24
+LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
+# Segments of the structure pass's work vector, K values each (K = padded number of modes):
+# the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
+# (Re x, Im x, Re y, Im y) and E (Re columns 0..5, Im columns 0..5).
+SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, N_SEGMENTS = 0, 1, 2, 3, 4, 8, 12, 24
+CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
 SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
 
@@ -109,6 +120,33 @@ class ModalPropagator:
         dm = (cm @ self.gb).real + (0.0 if dmat is None else dmat)
         return np.ascontiguousarray(cm), np.ascontiguousarray(dm)
 
+    def padded_modes(self) -> int:
+        """K: the number of modes padded to a multiple of LANES (the padding modes stay zero)."""
+        return self.d.shape[0] + (-self.d.shape[0] % LANES)
+
+    def work_vector(self, omega: np.ndarray) -> np.ndarray:
+        """The structure pass's work vector: N_SEGMENTS segments of K values (see SEG_*).
+
+        ``omega`` (2 x 24) selects the kit's angular velocity (Omega_x, Omega_y) from x; the
+        state segments are left zero.
+        """
+        k, nk = self.padded_modes(), self.d.shape[0]
+        cm = omega @ self.vw
+        wk = np.zeros((N_SEGMENTS, k))
+        wk[SEG_DR, :nk], wk[SEG_DI, :nk] = self.d.real, self.d.imag
+        wk[SEG_EG:SEG_EG + 2, :nk], wk[SEG_EG + 2:SEG_EG + 4, :nk] = self.e_gyro.T.real, self.e_gyro.T.imag
+        wk[SEG_OMEGA:SEG_OMEGA + 4:2, :nk], wk[SEG_OMEGA + 1:SEG_OMEGA + 4:2, :nk] = cm.real, cm.imag
+        wk[SEG_E:SEG_E + 6, :nk], wk[SEG_E + 6:SEG_E + 12, :nk] = self.e.T.real, self.e.T.imag
+        return wk.ravel()
+
+    def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(Cr, Dm) with ``C x + D u = Cr [Re zt; Im zt] + Dm u``, Cr (rows x 2K) zero-padded."""
+        k, nk = self.padded_modes(), self.d.shape[0]
+        cm, dm = self.output(c, dmat)
+        cr = np.zeros((cm.shape[0], 2 * k))
+        cr[:, :nk], cr[:, k:k + nk] = cm.real, -cm.imag
+        return cr, np.ascontiguousarray(dm)
+
     def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """zt from the physical state x and current load u."""
         return self.vinv @ x - self.gb @ u
@@ -156,60 +194,163 @@ class Block:
     states: np.ndarray
 
 
-@kernel
+@inline_kernel
 def kit_load(beta, w, alpha, table, out):
-    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the crank tables."""
+    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the load table."""
     i, dx = tab.locate(beta, table)
     for j in range(6):
         out[j] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
                   + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
 
 
-@kernel
-def _re_dot(mr, mi, row, zr, zi, d, u):
-    """Re(M[row] . z) + D[row] . u for split real/imaginary arrays."""
-    acc = 0.0
-    for j in range(zr.shape[0]):
-        acc += mr[row, j] * zr[j] - mi[row, j] * zi[j]
-    for j in range(6):
-        acc += d[row, j] * u[j]
-    return acc
+@loop_kernel
+def _shaft_pass(c, h, st, prescribed, w_fixed, op, shaft_table, load_table, g, wh, uh, out_shaft):
+    """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
-
-@kernel
-def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, i_rotor, table, g, m, dr, di,
-             er, ei, egr, egi, omr, omi, omd, cfr, cfi, cfd, vwr, vwi, vwd, dec, step0,
-             out_shaft, out_fast, out_states):
-    """Compiled loop: n steps in place on st = [beta, w, alpha, gas_c], modal zt = zr + i zi, u."""
-    nk, nf = zr.shape[0], cfr.shape[0]
-    k_state = 0
-    for i in range(n):
-        beta, w = st[0], st[1]
-        gyro_x = -i_rotor * w * _re_dot(omr, omi, 1, zr, zi, omd, u)
-        gyro_y = i_rotor * w * _re_dot(omr, omi, 0, zr, zi, omd, u)
-        for k in range(nk):
-            re = dr[k] * zr[k] - di[k] * zi[k] + egr[k, 0] * gyro_x + egr[k, 1] * gyro_y
-            im = dr[k] * zi[k] + di[k] * zr[k] + egi[k, 0] * gyro_x + egi[k, 1] * gyro_y
-            for j in range(6):
-                re += er[k, j] * u[j]
-                im += ei[k, j] * u[j]
-            zr[k], zi[k] = re, im
+    Writes w and u at the end of step i to ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft
+    outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
+    """
+    beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
+    for i in range(c):
         if prescribed:
-            beta1, w1, al1 = beta + w_fixed * h, w_fixed, 0.0
+            beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
         else:
-            beta1, w1 = rk4_step(beta, w, st[2], st[3], h, line_hz, on, table, g, m)
-            st[3] = update_trapped_gas(st[3], beta, beta1, table, g)
-            al1 = table_acceleration(beta1, w1, st[3], line_hz, on, table, g, m)
-        kit_load(beta1, w1, al1, table, u)
-        st[0], st[1], st[2] = beta1, w1, al1
-        out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2] = beta1, w1, al1
-        out_shaft[i, 3] = 0.0 if prescribed else motor_torque(w1, line_hz, on, m)
-        for r in range(nf):
-            out_fast[i, r] = _re_dot(cfr, cfi, r, zr, zi, cfd, u)
-        if (step0 + i + 1) % dec == 0:
-            for r in range(vwr.shape[0]):
-                out_states[k_state, r] = _re_dot(vwr, vwi, r, zr, zi, vwd, u)
-            k_state += 1
+            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, shaft_table, op, g)
+            num, den = motor.torque_fraction(w, op)
+            torque = num / den
+        kit_load(beta, w, alpha, load_table, uh[:, i + 1])
+        wh[i + 1] = w
+        out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2], out_shaft[i, 3] = beta, w, alpha, torque
+    st[0], st[1], st[2], st[3] = beta, w, alpha, gas_c
+
+
+@inline_kernel
+def _segment_dot(wk, k, seg_re, seg_im):
+    """Re(m . zt) with m in segments (seg_re, seg_im) of the work vector [1/s or 1].
+
+    Summed in LANES = 4 interleaved partial sums, which shortens the structure pass's
+    dependency chain from one add per mode to one per four.
+    """
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    mr, mi, zi = seg_re * k, seg_im * k, SEG_ZI * k
+    for q in range(k // 4):
+        j = 4 * q
+        a0 += wk[mr + j] * wk[j] - wk[mi + j] * wk[zi + j]
+        a1 += wk[mr + j + 1] * wk[j + 1] - wk[mi + j + 1] * wk[zi + j + 1]
+        a2 += wk[mr + j + 2] * wk[j + 2] - wk[mi + j + 2] * wk[zi + j + 2]
+        a3 += wk[mr + j + 3] * wk[j + 3] - wk[mi + j + 3] * wk[zi + j + 3]
+    return (a0 + a1) + (a2 + a3)
+
+
+@inline_kernel
+def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
+    """Row j of the 6-column matrix in segments seg..seg+5 of the work vector, times u."""
+    return (wk[seg * k + j] * u0 + wk[(seg + 1) * k + j] * u1 + wk[(seg + 2) * k + j] * u2
+            + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
+
+
+@loop_kernel
+def _structure_pass(c, k, wk, spin, uh, om_d, hist):
+    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n`` in the work vector.
+
+    The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
+    kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
+    at the step start. All modal data live in the one array ``wk`` (segments SEG_*), which lets
+    LLVM vectorise the update over the modes without run-time alias checks. Writes
+    [Re zt; Im zt] after step i to ``hist[:, i]``.
+    """
+    zi, dr, di, egx, egy = SEG_ZI * k, SEG_DR * k, SEG_DI * k, SEG_EG * k, (SEG_EG + 1) * k
+    egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
+    for i in range(c):
+        u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
+        om_x = _segment_dot(wk, k, SEG_OMEGA, SEG_OMEGA + 1) + (
+            om_d[0, 0] * u0 + om_d[0, 1] * u1 + om_d[0, 2] * u2 + om_d[0, 3] * u3 + om_d[0, 4] * u4
+            + om_d[0, 5] * u5)
+        om_y = _segment_dot(wk, k, SEG_OMEGA + 2, SEG_OMEGA + 3) + (
+            om_d[1, 0] * u0 + om_d[1, 1] * u1 + om_d[1, 2] * u2 + om_d[1, 3] * u3 + om_d[1, 4] * u4
+            + om_d[1, 5] * u5)
+        gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
+        for j in range(k):
+            fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
+            fi = _load_product(wk, k, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
+            zr_j, zi_j = wk[j], wk[zi + j]
+            wk[j] = (wk[dr + j] * zr_j - wk[di + j] * zi_j + fr) + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y)
+            wk[zi + j] = (wk[dr + j] * zi_j + wk[di + j] * zr_j + fi) + (wk[egxi + j] * gyro_x
+                                                                       + wk[egyi + j] * gyro_y)
+        for j in range(2 * k):
+            hist[j, i] = wk[j]
+
+
+@loop_kernel
+def _output_pass(c, cr, dm, hist, uh, acc, out, i0):
+    """``out[i0 + i, r] = Cr[r] . hist[:, i] + Dm[r] . u_i+1`` for the chunk's ``c`` steps.
+
+    Vectorised over the steps, four history rows per sweep of the accumulator.
+    """
+    for r in range(cr.shape[0]):
+        d0, d1, d2, d3, d4, d5 = dm[r, 0], dm[r, 1], dm[r, 2], dm[r, 3], dm[r, 4], dm[r, 5]
+        for i in range(c):
+            acc[i] = (d0 * uh[0, i + 1] + d1 * uh[1, i + 1] + d2 * uh[2, i + 1] + d3 * uh[3, i + 1]
+                      + d4 * uh[4, i + 1] + d5 * uh[5, i + 1])
+        for q in range(cr.shape[1] // 4):
+            m = 4 * q
+            c0, c1, c2, c3 = cr[r, m], cr[r, m + 1], cr[r, m + 2], cr[r, m + 3]
+            for i in range(c):
+                acc[i] += (c0 * hist[m, i] + c1 * hist[m + 1, i]) + (c2 * hist[m + 2, i] + c3 * hist[m + 3, i])
+        for i in range(c):
+            out[i0 + i, r] = acc[i]
+
+
+@loop_kernel
+def _state_pass(first, c, dec, cr_t, dm_t, hist, uh, out, k0):
+    """Physical states x at the chunk's steps ``first, first + dec, ...`` into ``out[k0:]``.
+
+    ``cr_t``, ``dm_t`` are the transposed (Cr, Dm) of the identity output: vectorised over the
+    24 components. Returns the next free row of ``out``.
+    """
+    row = k0
+    for i in range(first, c, dec):
+        x = out[row]
+        for r in range(x.shape[0]):
+            x[r] = 0.0
+        for j in range(6):
+            a = uh[j, i + 1]
+            for r in range(x.shape[0]):
+                x[r] += dm_t[j, r] * a
+        for m in range(cr_t.shape[0]):
+            a = hist[m, i]
+            for r in range(x.shape[0]):
+                x[r] += cr_t[m, r] * a
+        row += 1
+    return row
+
+
+@kernel
+def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, shaft_table, load_table, g,
+             om_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
+    """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
+
+    st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
+    u are updated in place; ``fast`` and ``states`` are (Cr, Dm) output matrices from
+    :meth:`ModalPropagator.real_output` (``states`` transposed). The per-step scratch rows are
+    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
+    """
+    k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
+    wh, uh, spin = np.empty(width), np.empty((6, width)), np.empty(width)
+    hist, acc = np.empty((2 * k, width)), np.empty(width)
+    k_state = 0
+    for i0 in range(0, n, CHUNK):
+        c = min(CHUNK, n - i0)
+        wh[0], uh[:, 0] = st[1], u
+        _shaft_pass(c, h, st, prescribed, w_fixed, op, shaft_table, load_table, g, wh, uh,
+                    out_shaft[i0:])
+        for i in range(c):
+            spin[i] = i_rotor * wh[i]
+        _structure_pass(c, k, wk, spin, uh, om_d, hist)
+        _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
+        first = (dec - (step0 + i0 + 1) % dec) % dec
+        k_state = _state_pass(first, c, dec, states[0], states[1], hist, uh, out_states, k_state)
+        u[:] = uh[:, c]
 
 
 class Simulator:
@@ -238,27 +379,33 @@ class Simulator:
         self.comp, self.structure = comp, structure
         self._p = kinematics.pack(comp.mechanism)
         self._g, self._m = gas_cycle.pack(comp.gas), motor.pack(comp.motor)
-        self._table = crank_tables.build(self._p, self._g)
+        self._shaft_table, self._load_table = crank_tables.build(self._p, self._g)
         self.a_cont, self.b_cont = state_space(structure)
         self.modal = ModalPropagator.build(self.a_cont, self.b_cont, self.h)
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
         self.fast_outputs = (np.asarray(c, dtype=float), d)
-        self._fast = self.modal.output(self.fast_outputs[0], d)
         omega_rows = np.zeros((2, N_STATE))
         omega_rows[0, 15], omega_rows[1, 16] = 1.0, 1.0
-        self._omega = self.modal.output(omega_rows)
-        self._states = self.modal.output(np.eye(N_STATE))
+        self._work = self.modal.work_vector(omega_rows)
+        self._omega_d = self.modal.output(omega_rows)[1]
+        self._fast = self.modal.real_output(self.fast_outputs[0], d)
+        self._states = tuple(np.ascontiguousarray(m.T) for m in self.modal.real_output(np.eye(N_STATE)))
 
     def _suction_gas_constant(self, beta: float) -> float:
-        i, dx = crank_tables.locate(beta, self._table)
-        return self._g[gas_cycle.PS] * crank_tables.value(self._table, i, dx, crank_tables.V_POS_N)
+        i, dx = crank_tables.locate(beta, self._shaft_table)
+        return self._g[gas_cycle.PS] * crank_tables.value(self._shaft_table, i, dx, crank_tables.V_POS_N)
 
-    def housing_point_outputs(self, r) -> tuple[np.ndarray, np.ndarray]:
-        """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad]."""
-        c = np.zeros((6, N_STATE))
+    def housing_point_outputs(self, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad].
+
+        ``rotation=False`` gives the acceleration rows only (the rotation is also in the
+        recorded states, x[9:12]); each fast output row costs about 3 ns per step.
+        """
+        c = np.zeros((6 if rotation else 3, N_STATE))
         c[:3] = self.structure.housing_point(r) @ self.a_cont[12:, :]
-        c[3:, 9:12] = np.eye(3)
-        return c, np.zeros((6, 6))
+        if rotation:
+            c[3:, 9:12] = np.eye(3)
+        return c, np.zeros((c.shape[0], 6))
 
     @property
     def x(self) -> np.ndarray:
@@ -285,24 +432,21 @@ class Simulator:
         if not (math.isfinite(self.line_frequency) and self.line_frequency > 0.0):
             raise ValueError(f'line frequency must be finite and > 0 Hz, got {self.line_frequency}')
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
+        op = motor.operating_point(float(self.line_frequency), bool(self.motor_on), self._m)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
-            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, float(self.line_frequency),
-                                         bool(self.motor_on), self._table, self._g, self._m)
-            kit_load(s.beta, s.w, s.alpha, self._table, s.u)
+            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._shaft_table, op, self._g)
+            kit_load(s.beta, s.w, s.alpha, self._load_table, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
         st = np.array([s.beta, s.w, s.alpha, s.gas_c])
-        zr, zi = s.zt.real.copy(), s.zt.imag.copy()
-        (cfm, cfd), (omm, omd), (vwm, vwd), mo = self._fast, self._omega, self._states, self.modal
-        _advance(n, self.h, st, zr, zi, s.u, float(self.line_frequency), bool(self.motor_on), prescribed,
-                 float(self.prescribed_speed or 0.0), self._p[kinematics.I_ROT], self._table, self._g,
-                 self._m, mo.d.real.copy(), mo.d.imag.copy(), mo.e.real.copy(), mo.e.imag.copy(),
-                 mo.e_gyro.real.copy(), mo.e_gyro.imag.copy(), omm.real.copy(), omm.imag.copy(), omd,
-                 cfm.real.copy(), cfm.imag.copy(), cfd, vwm.real.copy(), vwm.imag.copy(), vwd, dec,
-                 s.step, out_shaft, out_fast, out_states)
+        wk, k, nk = self._work, self.modal.padded_modes(), s.zt.shape[0]
+        wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
+        _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
+                 self._p[kinematics.I_ROT], self._shaft_table, self._load_table, self._g,
+                 self._omega_d, self._fast, self._states, dec, s.step, out_shaft, out_fast, out_states)
         s.beta, s.w, s.alpha, s.gas_c = (float(v) for v in st)
-        s.zt = zr + 1j * zi
+        s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
         return Block(np.arange(first, first + n), out_shaft, out_fast, st_idx, out_states)

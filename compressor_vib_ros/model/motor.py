@@ -9,19 +9,27 @@ Synchronous speed follows the line frequency f: ``w_s = 4 pi f / poles`` [rad/s]
   ``T = 2 T_b (1 + a s_b) s s_b / (s^2 + s_b^2 + 2 a s_b^2 s)``, slip ``s = (w_s - w) / w_s``,
   fitted through the rated point with the given breakdown and locked-rotor torque ratios.
   The breakdown torque is held constant when the line frequency changes (constant V/f).
+
+The time-domain kernel evaluates the curve at one line frequency for many steps: it packs the
+frequency-dependent constants once (:func:`operating_point`, with ``1 / w_s``) and reads the
+torque as an unevaluated fraction (:func:`torque_fraction`) whose denominator the shaft equation
+folds into its own division.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from scipy.optimize import brentq
 
 from .params import Motor
 
 MODEL, POLES, V2, CAP, TB, SB, A_RES = range(7)
 PAPER_LINE, INDUCTION = 0.0, 1.0
+# Operating-point vector (:func:`operating_point`); OFF is a third kind besides the two models.
+OP_KIND, OP_WS, OP_INV_WS, OP_C0, OP_C1, OP_C2 = range(6)
+OFF = 2.0
 
 
 def kloss_fit(slip_rated: float, breakdown_ratio: float, starting_ratio: float) -> tuple[float, float]:
@@ -83,3 +91,41 @@ def motor_torque(w, line_hz, on, m):
         return min(m[V2] * (w_s - w), m[CAP])
     s, sb, a = (w_s - w) / w_s, m[SB], m[A_RES]
     return 2.0 * m[TB] * (1.0 + a * sb) * s * sb / (s * s + sb * sb + 2.0 * a * sb * sb * s)
+
+
+@kernel
+def operating_point(line_hz, on, m):
+    """Constants of the torque curve at line frequency ``line_hz`` [Hz] (motor on or off).
+
+    ``[kind, w_s, 1 / w_s, c0, c1, c2]``: for the paper line ``c0 = V2``, ``c1 = cap``; for
+    the Kloss curve ``T = c0 s / (s^2 + c1 + c2 s)`` with ``c0 = 2 T_b (1 + a s_b) s_b``,
+    ``c1 = s_b^2``, ``c2 = 2 a s_b^2``.
+    """
+    op = np.zeros(6)
+    w_s = synchronous_speed(line_hz, m)
+    op[OP_WS], op[OP_INV_WS] = w_s, 1.0 / w_s
+    if not on:
+        op[OP_KIND] = OFF
+    elif m[MODEL] == PAPER_LINE:
+        op[OP_KIND], op[OP_C0], op[OP_C1] = PAPER_LINE, m[V2], m[CAP]
+    else:
+        sb, a = m[SB], m[A_RES]
+        op[OP_KIND], op[OP_C0] = INDUCTION, 2.0 * m[TB] * (1.0 + a * sb) * sb
+        op[OP_C1], op[OP_C2] = sb * sb, 2.0 * a * sb * sb
+    return op
+
+
+@inline_kernel
+def torque_fraction(w, op):
+    """Motor torque ``T_m = num / den`` [N m] at shaft speed ``w`` [rad/s]: returns (num, den).
+
+    The same curve as :func:`motor_torque` (to rounding) at the operating point ``op``; ``den``
+    is 1 unless the curve is Kloss', whose slip is ``s = (w_s - w) / w_s``.
+    """
+    kind = op[OP_KIND]
+    if kind == OFF:
+        return 0.0, 1.0
+    if kind == PAPER_LINE:
+        return min(op[OP_C0] * (op[OP_WS] - w), op[OP_C1]), 1.0
+    s = (op[OP_WS] - w) * op[OP_INV_WS]
+    return op[OP_C0] * s, s * s + op[OP_C1] + op[OP_C2] * s

@@ -16,18 +16,22 @@ Two evaluations of the same equation live here:
   tables (:mod:`crank_tables`) and a *trapped-gas* pressure ``P = clip(C V^-n, P_S, P_D)``
   whose polytropic constant C is reset whenever a valve would open
   (:func:`update_trapped_gas`). In forward rotation this is exactly the ideal cycle; unlike a
-  function of beta alone it stays passive when the shaft rocks back after a stop.
+  function of beta alone it stays passive when the shaft rocks back after a stop. The motor
+  enters through its operating point (:func:`motor.operating_point`) as ``T_m = num / den``,
+  so that eq. 10 is solved with one division::
+
+      alpha = (num - den (dJ/2 w^2 + c w) + den k1 A (P - P_S)) / (den J)
 """
 from __future__ import annotations
 
 import math
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 
 from . import crank_tables as tab
 from .gas_cycle import ENABLED, PD, PS, gas_force
 from .kinematics import C_BEAR, C_PIST, generalised_inertia, slider_crank
-from .motor import motor_torque
+from .motor import motor_torque, torque_fraction
 
 
 @kernel
@@ -45,26 +49,35 @@ def angular_acceleration(beta, w, line_hz, on, p, g, m):
     return (motor_torque(w, line_hz, on, m) - load_torque(beta, w, p, g)) / j
 
 
-@kernel
-def table_acceleration(beta, w, gas_c, line_hz, on, table, g, m):
-    """alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``."""
-    i, dx = tab.locate(beta, table)
-    torque = motor_torque(w, line_hz, on, m)
-    torque -= tab.value(table, i, dx, tab.HDJ) * w * w + tab.value(table, i, dx, tab.FRICTION) * w
+@inline_kernel
+def _acceleration(table, i, dx, w, gas_c, op, g):
+    """alpha [rad/s^2] from eq. 10 with the shaft table at (interval i, offset dx)."""
+    num, den = torque_fraction(w, op)
+    torque = num - den * (tab.value(table, i, dx, tab.HDJ) * w * w
+                          + tab.value(table, i, dx, tab.FRICTION) * w)
     if g[ENABLED] != 0.0:
         pressure = min(max(gas_c * tab.value(table, i, dx, tab.V_NEG_N), g[PS]), g[PD])
-        torque += tab.value(table, i, dx, tab.GAS_LEVER) * (pressure - g[PS])
-    return torque / tab.value(table, i, dx, tab.J)
+        torque += den * (tab.value(table, i, dx, tab.GAS_LEVER) * (pressure - g[PS]))
+    return torque / (den * tab.value(table, i, dx, tab.J))
 
 
-@kernel
-def _clip_gas(gas_c, beta, table, g):
+@inline_kernel
+def table_acceleration(beta, w, gas_c, table, op, g):
+    """alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``.
+
+    ``table`` is the shaft table (:func:`crank_tables.build`), ``op`` the motor's operating point.
+    """
     i, dx = tab.locate(beta, table)
+    return _acceleration(table, i, dx, w, gas_c, op, g)
+
+
+@inline_kernel
+def _clip_gas(gas_c, table, i, dx, g):
     vn = tab.value(table, i, dx, tab.V_POS_N)
     return min(max(gas_c, g[PS] * vn), g[PD] * vn)
 
 
-@kernel
+@inline_kernel
 def update_trapped_gas(gas_c, beta0, beta1, table, g):
     """Polytropic constant C = P V^n after a step from beta0 to beta1 (valves open at P_S, P_D).
 
@@ -73,23 +86,35 @@ def update_trapped_gas(gas_c, beta0, beta1, table, g):
     """
     k0, k1 = math.floor(beta0 / math.pi), math.floor(beta1 / math.pi)
     if k0 != k1:
-        gas_c = _clip_gas(gas_c, math.pi * max(k0, k1), table, g)
-    return _clip_gas(gas_c, beta1, table, g)
+        i, dx = tab.locate(math.pi * max(k0, k1), table)
+        gas_c = _clip_gas(gas_c, table, i, dx, g)
+    i, dx = tab.locate(beta1, table)
+    return _clip_gas(gas_c, table, i, dx, g)
 
 
-@kernel
-def rk4_step(beta, w, alpha0, gas_c, h, line_hz, on, table, g, m):
+@inline_kernel
+def rk4_step(beta, w, alpha0, gas_c, h, table, op, g):
     """One classical RK4 step of (beta, w) over ``h`` [s]; ``alpha0`` is the slope at the start.
 
-    The trapped-gas constant is held over the step. Returns (beta, w, alpha) at the end of the
-    step, alpha being the next step's first slope.
+    The trapped-gas constant is held over the step. Returns (beta, w) at the end of the step.
     """
     k2b = w + 0.5 * h * alpha0
-    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, line_hz, on, table, g, m)
+    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, table, op, g)
     k3b = w + 0.5 * h * k2w
-    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, line_hz, on, table, g, m)
+    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, table, op, g)
     k4b = w + h * k3w
-    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, line_hz, on, table, g, m)
+    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, table, op, g)
     beta1 = beta + h / 6.0 * (w + 2.0 * k2b + 2.0 * k3b + k4b)
     w1 = w + h / 6.0 * (alpha0 + 2.0 * k2w + 2.0 * k3w + k4w)
     return beta1, w1
+
+
+@inline_kernel
+def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
+    """One time step of the shaft: RK4, then the trapped gas, then the slope at the new state.
+
+    Returns (beta, w, alpha, gas_c) at the end of the step [rad, rad/s, rad/s^2, Pa m^(3n)].
+    """
+    beta1, w1 = rk4_step(beta, w, alpha, gas_c, h, table, op, g)
+    gas_c = update_trapped_gas(gas_c, beta, beta1, table, g)
+    return beta1, w1, table_acceleration(beta1, w1, gas_c, table, op, g), gas_c
