@@ -159,3 +159,19 @@ def test_steady_state_matches_the_harmonic_response(comp):
     ref = harmonic.harmonic_response(comp, orders=12, constant_speed=True, speed_hz=speed_hz)
     want = ref.point(gather)[0]
     assert np.abs(got - want).max() <= 1e-3 * np.abs(want).max()
+
+
+def test_full_model_steady_state_matches_the_periodic_orbit(comp):
+    """40 s with the motor on, then mean speed and 1x housing-point amplitude vs the shooting
+    solution of harmonic_response (crank-angle domain, closed forms): two independent schemes."""
+    ref = harmonic.harmonic_response(comp, orders=12)
+    sim = integrator.Simulator(comp, state_decimation=4)
+    sim.motor_on = True
+    sim.step(40 * H_STEPS)
+    block = sim.step(H_STEPS // 2)
+    speed = np.polyfit(block.index * sim.h, block.shaft[:, 0], 1)[0]
+    assert speed == pytest.approx(2 * math.pi * ref.speed_hz, rel=1e-5)
+    gather = sim.structure.housing_point(comp.sensors[0].position)
+    got = np.abs(fit_orders(block.state_index * sim.h, block.states[:, :12] @ gather.T, speed, 12)[0])
+    want = np.abs(ref.point(gather)[0])
+    assert np.abs(got - want).max() <= 1e-3 * want.max()

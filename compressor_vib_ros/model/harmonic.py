@@ -8,7 +8,9 @@ Two assumptions are offered:
   motor curve is solved for its periodic orbit, so the speed ripple and its reaction torque
   (``B(beta) alpha``) excite the kit. The orbit is found in the crank-angle domain,
   ``dw/dbeta = alpha(beta, w) / w``, ``dt/dbeta = 1 / w``, by RK4 plus Newton shooting on
-  ``w(0) = w(2 pi)`` -- a formulation independent of the time-domain integrator.
+  ``w(0) = w(2 pi)`` -- a formulation independent of the time-domain integrator. The angle
+  dependent terms of eq. 10 (closed forms, ideal cycle) are evaluated once on the RK4 grid and
+  shared by all shooting sweeps.
 
 The load's Fourier coefficients over one revolution of period T are computed on a uniform crank
 angle grid, ``c_k = (1/T) sum_j f_j exp(-i k w0 t_j) dbeta / w_j`` (trapezoid rule on a periodic
@@ -21,33 +23,57 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ._jit import kernel
+from ._jit import inline_kernel, loop_kernel
 
 from . import gas_cycle, kinematics, motor
 from .params import Compressor
-from .shaft import angular_acceleration
+from .shaft import shaft_terms
 from .suspension import KIT, Structure, assemble
 
 N_BETA = 2048
 
 
-@kernel
-def _orbit_sweep(w0, n, line_hz, p, g, m):
-    """RK4 in beta over one revolution from w(0) = w0: returns w_j, t_j, alpha_j on the grid."""
+@loop_kernel
+def _angle_terms(p, g, out):
+    """Eq. 10's angle terms (:func:`shaft_terms`) at ``beta_i = i h / 2``, i = 0..2n (h = 2 pi / n).
+
+    Even rows are the sweep's grid points, odd rows the RK4 midpoints; they do not depend on
+    the speed, so every shooting sweep reuses them. ``out`` is (2n + 1, 4).
+    """
+    half = 2.0 * math.pi / (out.shape[0] - 1)
+    for i in range(out.shape[0]):
+        t = shaft_terms(i * half, p, g)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = t[0], t[1], t[2], t[3]
+
+
+@inline_kernel
+def _slope(terms, i, w, op):
+    """dw/dbeta = alpha / w [1/s] at angle row i of :func:`_angle_terms`.
+
+    Eq. 10 with the motor torque as the fraction num / den (:func:`motor.torque_fraction`):
+    ``alpha / w = (num - den (dJ/2 w^2 + c w - k1 F_p)) / (den J w)``, one division.
+    """
+    num, den = motor.torque_fraction(w, op)
+    load = terms[i, 1] * w * w + terms[i, 2] * w - terms[i, 3]
+    return (num - den * load) / (den * terms[i, 0] * w)
+
+
+@loop_kernel
+def _orbit_sweep(w0, terms, op, w, t, al):
+    """RK4 in beta over one revolution from w(0) = w0 into w_j, t_j, alpha_j (j = 0..n)."""
+    n = (terms.shape[0] - 1) // 2
     h = 2.0 * math.pi / n
-    w, t, al = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
     w[0], t[0] = w0, 0.0
     for j in range(n):
-        b, wj = j * h, w[j]
-        k1 = angular_acceleration(b, wj, line_hz, True, p, g, m) / wj
-        k2 = angular_acceleration(b + h / 2, wj + h / 2 * k1, line_hz, True, p, g, m) / (wj + h / 2 * k1)
-        k3 = angular_acceleration(b + h / 2, wj + h / 2 * k2, line_hz, True, p, g, m) / (wj + h / 2 * k2)
-        k4 = angular_acceleration(b + h, wj + h * k3, line_hz, True, p, g, m) / (wj + h * k3)
+        wj = w[j]
+        k1 = _slope(terms, 2 * j, wj, op)
+        k2 = _slope(terms, 2 * j + 1, wj + h / 2 * k1, op)
+        k3 = _slope(terms, 2 * j + 1, wj + h / 2 * k2, op)
+        k4 = _slope(terms, 2 * j + 2, wj + h * k3, op)
         w[j + 1] = wj + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         t[j + 1] = t[j] + h / 6 * (1 / wj + 2 / (wj + h / 2 * k1) + 2 / (wj + h / 2 * k2) + 1 / (wj + h * k3))
         al[j] = k1 * wj
-    al[n] = angular_acceleration(2.0 * math.pi, w[n], line_hz, True, p, g, m)
-    return w, t, al
+    al[n] = _slope(terms, 2 * n, w[n], op) * w[n]
 
 
 @dataclass(frozen=True)
@@ -75,11 +101,16 @@ def periodic_orbit(comp: Compressor, line_hz: float, n: int = N_BETA) -> Orbit:
     Raises RuntimeError when no running orbit exists (the motor stalls against the load).
     """
     p, g, m = kinematics.pack(comp.mechanism), gas_cycle.pack(comp.gas), motor.pack(comp.motor)
+    op = motor.operating_point(line_hz, True, m)
+    terms = np.empty((2 * n + 1, 4))
+    _angle_terms(p, g, terms)
+    w, t, al = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    w_d, t_d, al_d = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
     w0 = motor.synchronous_speed(line_hz, m) * (1.0 - comp.motor.rated_slip)
     for _ in range(30):
-        w, _, _ = _orbit_sweep(w0, n, line_hz, p, g, m)
+        _orbit_sweep(w0, terms, op, w, t, al)
         dw = 1e-6 * w0
-        w_d, _, _ = _orbit_sweep(w0 + dw, n, line_hz, p, g, m)
+        _orbit_sweep(w0 + dw, terms, op, w_d, t_d, al_d)
         res, slope = w[-1] - w0, (w_d[-1] - w[-1]) / dw - 1.0
         step = -res / slope
         w0 += step
@@ -87,7 +118,7 @@ def periodic_orbit(comp: Compressor, line_hz: float, n: int = N_BETA) -> Orbit:
             raise RuntimeError(f'no running steady state at {line_hz} Hz line: the motor stalls')
         if abs(step) < 1e-11 * w0:
             break
-    w, t, al = _orbit_sweep(w0, n, line_hz, p, g, m)
+    _orbit_sweep(w0, terms, op, w, t, al)
     return Orbit(np.linspace(0.0, 2 * math.pi, n + 1), w, t, al)
 
 
@@ -104,9 +135,11 @@ def load_harmonics(comp: Compressor, orbit: Orbit, orders: int) -> np.ndarray:
     a, b = kinematics.load_coefficient_table(beta, p)
     f = a * (w * w)[:, None] + b * al[:, None]
     weights = (beta[1] - beta[0]) / w / orbit.period
-    k = np.arange(1, orders + 1)
-    phase = np.exp(-1j * np.outer(k, orbit.mean_speed * t))
-    return 2.0 * (phase * weights) @ f
+    phase = np.empty((orders, t.size), dtype=complex)
+    phase[0] = np.exp(-1j * orbit.mean_speed * t)
+    for k in range(1, orders):  # exp(-i k w0 t) as powers: error ~ k eps, 10x faster than exp
+        phase[k] = phase[k - 1] * phase[0]
+    return 2.0 * phase @ (f * weights[:, None])
 
 
 @dataclass(frozen=True)
@@ -126,15 +159,12 @@ class HarmonicResponse:
 
 def solve_harmonics(structure: Structure, loads: np.ndarray, speed: float) -> np.ndarray:
     """Eq. 17 per order: complex DOF amplitudes (orders x 12) for kit loads (orders x 6)."""
-    out = np.empty((loads.shape[0], 12), dtype=complex)
-    for i, fk in enumerate(loads):
-        big_w = (i + 1) * speed
-        z = (structure.stiffness - big_w ** 2 * structure.mass
-             + 1j * big_w * (structure.damping + speed * structure.gyro))
-        rhs = np.zeros(12, dtype=complex)
-        rhs[KIT] = fk
-        out[i] = np.linalg.solve(z, rhs)
-    return out
+    big_w = speed * np.arange(1, loads.shape[0] + 1)[:, None, None]
+    z = (structure.stiffness - big_w ** 2 * structure.mass
+         + 1j * big_w * (structure.damping + speed * structure.gyro))
+    rhs = np.zeros((loads.shape[0], 12, 1), dtype=complex)
+    rhs[:, KIT, 0] = loads
+    return np.linalg.solve(z, rhs)[..., 0]
 
 
 def harmonic_response(comp: Compressor, orders: int = 10, line_hz: float | None = None,

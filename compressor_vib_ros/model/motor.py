@@ -17,6 +17,7 @@ folds into its own division.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -32,12 +33,14 @@ OP_KIND, OP_WS, OP_INV_WS, OP_C0, OP_C1, OP_C2 = range(6)
 OFF = 2.0
 
 
+@functools.lru_cache(maxsize=64)
 def kloss_fit(slip_rated: float, breakdown_ratio: float, starting_ratio: float) -> tuple[float, float]:
     """Breakdown slip s_b and resistance ratio a of the Kloss curve through the three torques.
 
     Solves T(s_e) = T_e, max T = breakdown_ratio T_e (at s = s_b), T(1) = starting_ratio T_e.
     Raises ValueError when no such curve exists (``a s_b`` must stay below 1 for a curve
-    without a pole in the generator region).
+    without a pole in the generator region). Cached: the root search costs ~0.3 ms and every
+    :func:`pack` of the same motor repeats it.
     """
     kb, ks, se = breakdown_ratio, starting_ratio, slip_rated
 
@@ -75,13 +78,13 @@ def pack(motor: Motor) -> np.ndarray:
     return p
 
 
-@kernel
+@inline_kernel
 def synchronous_speed(line_hz, m):
     """Synchronous shaft speed w_s = 4 pi f / poles [rad/s]."""
     return 4.0 * math.pi * line_hz / m[POLES]
 
 
-@kernel
+@inline_kernel
 def motor_torque(w, line_hz, on, m):
     """Motor shaft torque T_m [N m] at shaft speed ``w`` [rad/s]; zero when the motor is off."""
     if not on:

@@ -35,18 +35,35 @@ from .motor import motor_torque, torque_fraction
 
 
 @kernel
+def shaft_terms(beta, p, g):
+    """The angle-dependent terms of eq. 10 with the ideal cycle at crank angle ``beta``.
+
+    Returns (J [kg m^2], dJ/dbeta / 2 [kg m^2/rad], friction c_b + C_p k1^2 [N m s],
+    gas torque k1 F_p [N m]).
+    """
+    _, k1, _ = slider_crank(beta, p)
+    j, hdj = generalised_inertia(beta, p)
+    return j, hdj, p[C_BEAR] + p[C_PIST] * k1 * k1, k1 * gas_force(beta, p, g)
+
+
+@inline_kernel
+def acceleration_from_terms(j, hdj, friction, gas, w, line_hz, on, m):
+    """alpha [rad/s^2] from eq. 10 given its angle-dependent terms (:func:`shaft_terms`)."""
+    return (motor_torque(w, line_hz, on, m) - (hdj * w * w + friction * w - gas)) / j
+
+
+@kernel
 def load_torque(beta, w, p, g):
     """Torque the shaft must overcome at (beta, w), motor excluded [N m]: inertia, friction, gas."""
-    _, k1, _ = slider_crank(beta, p)
-    _, hdj = generalised_inertia(beta, p)
-    return hdj * w * w + (p[C_BEAR] + p[C_PIST] * k1 * k1) * w - k1 * gas_force(beta, p, g)
+    _, hdj, friction, gas = shaft_terms(beta, p, g)
+    return hdj * w * w + friction * w - gas
 
 
 @kernel
 def angular_acceleration(beta, w, line_hz, on, p, g, m):
     """alpha = d2beta/dt2 [rad/s^2] from eq. 10 with the ideal cycle (closed forms)."""
-    j, _ = generalised_inertia(beta, p)
-    return (motor_torque(w, line_hz, on, m) - load_torque(beta, w, p, g)) / j
+    j, hdj, friction, gas = shaft_terms(beta, p, g)
+    return acceleration_from_terms(j, hdj, friction, gas, w, line_hz, on, m)
 
 
 @inline_kernel
