@@ -105,7 +105,7 @@ def test_without_rotation_rows_the_acceleration_is_unchanged(comp):
 def test_table_shaft_equation_matches_closed_forms(comp):
     """Eq. 10 from the crank tables vs the closed forms, forward rotation (ideal cycle)."""
     p, g, m = kinematics.pack(comp.mechanism), gas_cycle.pack(comp.gas), motor.pack(comp.motor)
-    table, _ = crank_tables.build(p, g)
+    table = crank_tables.build(p, g)
     line = comp.simulation.line_frequency
     op = motor.operating_point(line, True, m)
     for beta in np.linspace(0.0, 2 * math.pi, 97)[:-1] + 0.013:

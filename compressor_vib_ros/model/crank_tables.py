@@ -7,16 +7,12 @@ tabulated once on ``N_TABLE`` points and interpolated by a periodic cubic spline
 (``scipy.interpolate.CubicSpline``); with 4096 intervals the interpolation error is below
 1e-9 of each coefficient's range (checked by the tests against the closed forms).
 
-Two tables, both ``(n, 4, n_columns)``: interval, power of the local offset (highest first),
-column -- so that one interval's coefficients of all columns are adjacent in memory:
-
-* the shaft table (what eq. 10 needs at every RK4 stage, 3 cache lines per interval):
-  ``J``, ``dJ/dbeta / 2``, friction ``c_b + C_p k1^2``, gas lever ``k1 A``, ``V^-n`` (the
-  trapped gas pressure is ``C V^-n``), ``V^n``;
-* the load table: ``A(beta)`` (6) then ``B(beta)`` (6) of the kit load ``A w^2 + B alpha``.
-
-The number of intervals must be a power of two, so that locating an angle needs no integer
-division.
+Columns: ``J``, ``dJ/dbeta / 2``, friction ``c_b + C_p k1^2``, gas lever ``k1 A``,
+``V^-n`` (so the trapped gas pressure is ``C V^-n``), ``V^n``, then ``A(beta)`` (6) and
+``B(beta)`` (6) of the kit load. The table is ``(n, 4, N_COLUMNS)``: interval, power of the
+local offset (highest first), column -- one interval's coefficients of all columns are adjacent
+in memory, the shaft equation's six first. The number of intervals is a power of two, so that
+locating an angle needs no integer division.
 """
 from __future__ import annotations
 
@@ -30,9 +26,8 @@ from . import gas_cycle
 from .kinematics import AREA, C_BEAR, C_PIST, VC, generalised_inertia, load_coefficient_table, slider_crank
 
 N_TABLE = 4096
-J, HDJ, FRICTION, GAS_LEVER, V_NEG_N, V_POS_N = range(6)
-N_SHAFT = 6
-LOAD_A, LOAD_B, N_LOAD = 0, 6, 12
+J, HDJ, FRICTION, GAS_LEVER, V_NEG_N, V_POS_N, LOAD_A, LOAD_B = 0, 1, 2, 3, 4, 5, 6, 12
+N_COLUMNS = 18
 
 
 @kernel
@@ -46,33 +41,23 @@ def _shaft_columns(betas, p):
     return out
 
 
-def shaft_columns(betas: np.ndarray, p: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """The shaft table's coefficients at crank angles ``betas`` (n x N_SHAFT), from closed forms."""
+def columns(betas: np.ndarray, p: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The tabulated coefficients at crank angles ``betas`` (n x N_COLUMNS), from closed forms."""
     n = g[gas_cycle.N_POLY]
     vol = p[VC] + p[AREA] * np.array([slider_crank(b, p)[0] for b in betas])
-    return np.hstack([_shaft_columns(betas, p), (vol ** -n)[:, None], (vol ** n)[:, None]])
+    a, b = load_coefficient_table(betas, p)
+    return np.hstack([_shaft_columns(betas, p), (vol ** -n)[:, None], (vol ** n)[:, None], a, b])
 
 
-def load_columns(betas: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The load table's coefficients A, B at crank angles ``betas`` (n x N_LOAD)."""
-    return np.hstack(load_coefficient_table(betas, p))
-
-
-def _periodic_spline(values: np.ndarray) -> np.ndarray:
-    """(n, 4, columns) periodic cubic-spline coefficients of samples at 2 pi i / n, i = 0..n."""
-    knots = np.linspace(0.0, 2.0 * math.pi, values.shape[0])
-    values = values.copy()
-    values[-1] = values[0]
-    spline = CubicSpline(knots, values, bc_type='periodic')
-    return np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
-
-
-def build(p: np.ndarray, g: np.ndarray, n: int = N_TABLE) -> tuple[np.ndarray, np.ndarray]:
-    """(shaft table, load table) for mechanism ``p`` and gas ``g``, ``n`` intervals (power of 2)."""
+def build(p: np.ndarray, g: np.ndarray, n: int = N_TABLE) -> np.ndarray:
+    """Spline coefficients (n x 4 x N_COLUMNS), highest power first, knots at 2 pi i / n."""
     if n < 1 or n & (n - 1):
         raise ValueError(f'the number of table intervals must be a power of two, got {n}')
     knots = np.linspace(0.0, 2.0 * math.pi, n + 1)
-    return _periodic_spline(shaft_columns(knots, p, g)), _periodic_spline(load_columns(knots, p))
+    values = columns(knots, p, g)
+    values[-1] = values[0]
+    spline = CubicSpline(knots, values, bc_type='periodic')
+    return np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
 
 
 @inline_kernel

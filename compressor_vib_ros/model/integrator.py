@@ -16,11 +16,12 @@ Per step of ``h = 1 / internal_rate``:
    the gyroscopic moment ``-Omega x I_R w z`` is added to the load, held over the step from the
    state at its start.
 
-The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in three passes
-that give the same numbers as one fused loop: the shaft and kit load for the whole chunk (a
-latency-bound chain), then the structure (vectorised over the modes), then the outputs from the
-stored modal states (vectorised over the steps). Every value is computed by the same operations
-whatever the chunk or block boundaries, so the results do not depend on them.
+The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in passes that
+give the same numbers as one fused loop would: the shaft and kit load for the whole chunk (a
+latency-bound chain), then the structure (vectorised over the modes), then the fast outputs
+from the stored modal states (vectorised over the steps) and the decimated states (vectorised
+over the components). Every value is computed by the same operations whatever the chunk or
+block boundaries, so the results do not depend on them.
 
 Optionally the shaft speed is prescribed (``prescribed_speed``): beta = w t, alpha = 0 -- the
 paper's eq. 9 assumption, for comparison with ``harmonic_response(constant_speed=True)``.
@@ -196,7 +197,7 @@ class Block:
 
 @inline_kernel
 def kit_load(beta, w, alpha, table, out):
-    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the load table."""
+    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the crank table."""
     i, dx = tab.locate(beta, table)
     for j in range(6):
         out[j] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
@@ -204,7 +205,7 @@ def kit_load(beta, w, alpha, table, out):
 
 
 @loop_kernel
-def _shaft_pass(c, h, st, prescribed, w_fixed, op, shaft_table, load_table, g, wh, uh, out_shaft):
+def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft):
     """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
     Writes w and u at the end of step i to ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft
@@ -215,10 +216,10 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, shaft_table, load_table, g, w
         if prescribed:
             beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
         else:
-            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, shaft_table, op, g)
+            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, g)
             num, den = motor.torque_fraction(w, op)
             torque = num / den
-        kit_load(beta, w, alpha, load_table, uh[:, i + 1])
+        kit_load(beta, w, alpha, table, uh[:, i + 1])
         wh[i + 1] = w
         out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2], out_shaft[i, 3] = beta, w, alpha, torque
     st[0], st[1], st[2], st[3] = beta, w, alpha, gas_c
@@ -249,6 +250,13 @@ def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
             + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
 
 
+@inline_kernel
+def _row_dot6(m, r, u0, u1, u2, u3, u4, u5):
+    """Row r of the 6-column matrix m times u = (u0..u5)."""
+    return (m[r, 0] * u0 + m[r, 1] * u1 + m[r, 2] * u2 + m[r, 3] * u3 + m[r, 4] * u4
+            + m[r, 5] * u5)
+
+
 @loop_kernel
 def _structure_pass(c, k, wk, spin, uh, om_d, hist):
     """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n`` in the work vector.
@@ -263,20 +271,17 @@ def _structure_pass(c, k, wk, spin, uh, om_d, hist):
     egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-        om_x = _segment_dot(wk, k, SEG_OMEGA, SEG_OMEGA + 1) + (
-            om_d[0, 0] * u0 + om_d[0, 1] * u1 + om_d[0, 2] * u2 + om_d[0, 3] * u3 + om_d[0, 4] * u4
-            + om_d[0, 5] * u5)
-        om_y = _segment_dot(wk, k, SEG_OMEGA + 2, SEG_OMEGA + 3) + (
-            om_d[1, 0] * u0 + om_d[1, 1] * u1 + om_d[1, 2] * u2 + om_d[1, 3] * u3 + om_d[1, 4] * u4
-            + om_d[1, 5] * u5)
+        om_x = _segment_dot(wk, k, SEG_OMEGA, SEG_OMEGA + 1) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
+        om_y = _segment_dot(wk, k, SEG_OMEGA + 2, SEG_OMEGA + 3) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
         gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
         for j in range(k):
             fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
             fi = _load_product(wk, k, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
             zr_j, zi_j = wk[j], wk[zi + j]
-            wk[j] = (wk[dr + j] * zr_j - wk[di + j] * zi_j + fr) + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y)
-            wk[zi + j] = (wk[dr + j] * zi_j + wk[di + j] * zr_j + fi) + (wk[egxi + j] * gyro_x
-                                                                       + wk[egyi + j] * gyro_y)
+            wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
+                     + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
+            wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
+                          + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
         for j in range(2 * k):
             hist[j, i] = wk[j]
 
@@ -296,7 +301,8 @@ def _output_pass(c, cr, dm, hist, uh, acc, out, i0):
             m = 4 * q
             c0, c1, c2, c3 = cr[r, m], cr[r, m + 1], cr[r, m + 2], cr[r, m + 3]
             for i in range(c):
-                acc[i] += (c0 * hist[m, i] + c1 * hist[m + 1, i]) + (c2 * hist[m + 2, i] + c3 * hist[m + 3, i])
+                acc[i] += ((c0 * hist[m, i] + c1 * hist[m + 1, i])
+                           + (c2 * hist[m + 2, i] + c3 * hist[m + 3, i]))
         for i in range(c):
             out[i0 + i, r] = acc[i]
 
@@ -326,7 +332,7 @@ def _state_pass(first, c, dec, cr_t, dm_t, hist, uh, out, k0):
 
 
 @kernel
-def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, shaft_table, load_table, g,
+def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
              om_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
@@ -342,8 +348,7 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, shaft_table, loa
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
         wh[0], uh[:, 0] = st[1], u
-        _shaft_pass(c, h, st, prescribed, w_fixed, op, shaft_table, load_table, g, wh, uh,
-                    out_shaft[i0:])
+        _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft[i0:])
         for i in range(c):
             spin[i] = i_rotor * wh[i]
         _structure_pass(c, k, wk, spin, uh, om_d, hist)
@@ -379,7 +384,7 @@ class Simulator:
         self.comp, self.structure = comp, structure
         self._p = kinematics.pack(comp.mechanism)
         self._g, self._m = gas_cycle.pack(comp.gas), motor.pack(comp.motor)
-        self._shaft_table, self._load_table = crank_tables.build(self._p, self._g)
+        self._table = crank_tables.build(self._p, self._g)
         self.a_cont, self.b_cont = state_space(structure)
         self.modal = ModalPropagator.build(self.a_cont, self.b_cont, self.h)
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
@@ -392,8 +397,8 @@ class Simulator:
         self._states = tuple(np.ascontiguousarray(m.T) for m in self.modal.real_output(np.eye(N_STATE)))
 
     def _suction_gas_constant(self, beta: float) -> float:
-        i, dx = crank_tables.locate(beta, self._shaft_table)
-        return self._g[gas_cycle.PS] * crank_tables.value(self._shaft_table, i, dx, crank_tables.V_POS_N)
+        i, dx = crank_tables.locate(beta, self._table)
+        return self._g[gas_cycle.PS] * crank_tables.value(self._table, i, dx, crank_tables.V_POS_N)
 
     def housing_point_outputs(self, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad].
@@ -434,8 +439,8 @@ class Simulator:
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
         op = motor.operating_point(float(self.line_frequency), bool(self.motor_on), self._m)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
-            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._shaft_table, op, self._g)
-            kit_load(s.beta, s.w, s.alpha, self._load_table, s.u)
+            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._table, op, self._g)
+            kit_load(s.beta, s.w, s.alpha, self._table, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
@@ -443,9 +448,9 @@ class Simulator:
         wk, k, nk = self._work, self.modal.padded_modes(), s.zt.shape[0]
         wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
         _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
-                 self._p[kinematics.I_ROT], self._shaft_table, self._load_table, self._g,
-                 self._omega_d, self._fast, self._states, dec, s.step, out_shaft, out_fast, out_states)
-        s.beta, s.w, s.alpha, s.gas_c = (float(v) for v in st)
+                 float(self._p[kinematics.I_ROT]), self._table, self._g, self._omega_d, self._fast,
+                 self._states, dec, s.step, out_shaft, out_fast, out_states)
+        s.beta, s.w, s.alpha, s.gas_c = st.tolist()
         s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec

@@ -68,7 +68,7 @@ def angular_acceleration(beta, w, line_hz, on, p, g, m):
 
 @inline_kernel
 def _acceleration(table, i, dx, w, gas_c, op, g):
-    """alpha [rad/s^2] from eq. 10 with the shaft table at (interval i, offset dx)."""
+    """alpha [rad/s^2] from eq. 10 with the crank table at (interval i, offset dx)."""
     num, den = torque_fraction(w, op)
     torque = num - den * (tab.value(table, i, dx, tab.HDJ) * w * w
                           + tab.value(table, i, dx, tab.FRICTION) * w)
@@ -82,7 +82,7 @@ def _acceleration(table, i, dx, w, gas_c, op, g):
 def table_acceleration(beta, w, gas_c, table, op, g):
     """alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``.
 
-    ``table`` is the shaft table (:func:`crank_tables.build`), ``op`` the motor's operating point.
+    ``table`` is the crank table (:func:`crank_tables.build`), ``op`` the motor's operating point.
     """
     i, dx = tab.locate(beta, table)
     return _acceleration(table, i, dx, w, gas_c, op, g)
