@@ -286,49 +286,58 @@ def _structure_pass(c, k, wk, spin, uh, om_d, hist):
             hist[j, i] = wk[j]
 
 
+@inline_kernel
+def _load_part(dm, r, uh, i):
+    """Dm[r] . u_i+1 (the load part of output row r after step i)."""
+    return (dm[r, 0] * uh[0, i + 1] + dm[r, 1] * uh[1, i + 1] + dm[r, 2] * uh[2, i + 1]
+            + dm[r, 3] * uh[3, i + 1] + dm[r, 4] * uh[4, i + 1] + dm[r, 5] * uh[5, i + 1])
+
+
+@inline_kernel
+def _modal_part(cr, r, m, h0, h1, h2, h3):
+    """Cr[r, m:m + 4] . (h0, h1, h2, h3), summed pairwise."""
+    return (cr[r, m] * h0 + cr[r, m + 1] * h1) + (cr[r, m + 2] * h2 + cr[r, m + 3] * h3)
+
+
 @loop_kernel
 def _output_pass(c, cr, dm, hist, uh, acc, out, i0):
     """``out[i0 + i, r] = Cr[r] . hist[:, i] + Dm[r] . u_i+1`` for the chunk's ``c`` steps.
 
-    Vectorised over the steps, four history rows per sweep of the accumulator.
+    Vectorised over the steps; three rows share each sweep over four history rows (``acc`` is
+    3 x c scratch), the last group repeating the last row when the count is not a multiple of 3.
+    Every value is the same sum in the same order whatever its group.
     """
-    for r in range(cr.shape[0]):
-        d0, d1, d2, d3, d4, d5 = dm[r, 0], dm[r, 1], dm[r, 2], dm[r, 3], dm[r, 4], dm[r, 5]
+    last = cr.shape[0] - 1
+    for r0 in range(0, last + 1, 3):
+        r1, r2 = min(r0 + 1, last), min(r0 + 2, last)
         for i in range(c):
-            acc[i] = (d0 * uh[0, i + 1] + d1 * uh[1, i + 1] + d2 * uh[2, i + 1] + d3 * uh[3, i + 1]
-                      + d4 * uh[4, i + 1] + d5 * uh[5, i + 1])
+            acc[0, i] = _load_part(dm, r0, uh, i)
+            acc[1, i] = _load_part(dm, r1, uh, i)
+            acc[2, i] = _load_part(dm, r2, uh, i)
         for q in range(cr.shape[1] // 4):
             m = 4 * q
-            c0, c1, c2, c3 = cr[r, m], cr[r, m + 1], cr[r, m + 2], cr[r, m + 3]
             for i in range(c):
-                acc[i] += ((c0 * hist[m, i] + c1 * hist[m + 1, i])
-                           + (c2 * hist[m + 2, i] + c3 * hist[m + 3, i]))
+                h0, h1, h2, h3 = hist[m, i], hist[m + 1, i], hist[m + 2, i], hist[m + 3, i]
+                acc[0, i] += _modal_part(cr, r0, m, h0, h1, h2, h3)
+                acc[1, i] += _modal_part(cr, r1, m, h0, h1, h2, h3)
+                acc[2, i] += _modal_part(cr, r2, m, h0, h1, h2, h3)
         for i in range(c):
-            out[i0 + i, r] = acc[i]
+            out[i0 + i, r0], out[i0 + i, r1], out[i0 + i, r2] = acc[0, i], acc[1, i], acc[2, i]
 
 
 @loop_kernel
-def _state_pass(first, c, dec, cr_t, dm_t, hist, uh, out, k0):
-    """Physical states x at the chunk's steps ``first, first + dec, ...`` into ``out[k0:]``.
-
-    ``cr_t``, ``dm_t`` are the transposed (Cr, Dm) of the identity output: vectorised over the
-    24 components. Returns the next free row of ``out``.
-    """
-    row = k0
+def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
+    """Copy the chunk's steps ``first, first + dec, ...`` (< c) from ``hist``, ``uh`` to the
+    front of ``sel_hist``, ``sel_uh`` in the layout :func:`_output_pass` reads; returns their
+    number."""
+    count = 0
     for i in range(first, c, dec):
-        x = out[row]
-        for r in range(x.shape[0]):
-            x[r] = 0.0
+        for m in range(hist.shape[0]):
+            sel_hist[m, count] = hist[m, i]
         for j in range(6):
-            a = uh[j, i + 1]
-            for r in range(x.shape[0]):
-                x[r] += dm_t[j, r] * a
-        for m in range(cr_t.shape[0]):
-            a = hist[m, i]
-            for r in range(x.shape[0]):
-                x[r] += cr_t[m, r] * a
-        row += 1
-    return row
+            sel_uh[j, count + 1] = uh[j, i + 1]
+        count += 1
+    return count
 
 
 @kernel
@@ -338,12 +347,14 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
 
     st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
     u are updated in place; ``fast`` and ``states`` are (Cr, Dm) output matrices from
-    :meth:`ModalPropagator.real_output` (``states`` transposed). The per-step scratch rows are
-    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
+    :meth:`ModalPropagator.real_output`: the states are the identity output at the recorded
+    steps, gathered first. The per-step scratch rows are CHUNK + 8 long: a stride of a multiple
+    of 4 KiB would put a step's values in one L1 set.
     """
     k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
     wh, uh, spin = np.empty(width), np.empty((6, width)), np.empty(width)
-    hist, acc = np.empty((2 * k, width)), np.empty(width)
+    hist, acc = np.empty((2 * k, width)), np.empty((3, width))
+    sel_hist, sel_uh = np.empty((2 * k, width)), np.empty((6, width))
     k_state = 0
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
@@ -354,7 +365,9 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
         _structure_pass(c, k, wk, spin, uh, om_d, hist)
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
         first = (dec - (step0 + i0 + 1) % dec) % dec
-        k_state = _state_pass(first, c, dec, states[0], states[1], hist, uh, out_states, k_state)
+        count = _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh)
+        _output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
+        k_state += count
         u[:] = uh[:, c]
 
 
@@ -394,7 +407,7 @@ class Simulator:
         self._work = self.modal.work_vector(omega_rows)
         self._omega_d = self.modal.output(omega_rows)[1]
         self._fast = self.modal.real_output(self.fast_outputs[0], d)
-        self._states = tuple(np.ascontiguousarray(m.T) for m in self.modal.real_output(np.eye(N_STATE)))
+        self._states = self.modal.real_output(np.eye(N_STATE))
 
     def _suction_gas_constant(self, beta: float) -> float:
         i, dx = crank_tables.locate(beta, self._table)
