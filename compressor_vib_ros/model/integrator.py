@@ -45,8 +45,10 @@ N_STATE = 24
 LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
 # Segments of the structure pass's work vector, K values each (K = padded number of modes):
 # the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
-# (Re x, Im x, Re y, Im y) and E (Re columns 0..5, Im columns 0..5).
-SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, N_SEGMENTS = 0, 1, 2, 3, 4, 8, 12, 24
+# (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5) and scratch for the per-mode
+# terms of Omega_x, Omega_y.
+SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = 0, 1, 2, 3, 4, 8, 12, 24, 25
+N_SEGMENTS = 26
 CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
 SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
@@ -226,20 +228,32 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft):
 
 
 @inline_kernel
-def _segment_dot(wk, k, seg_re, seg_im):
-    """Re(m . zt) with m in segments (seg_re, seg_im) of the work vector [1/s or 1].
+def _omega_terms(wk, k):
+    """Per-mode terms of Re(Cm_omega zt) (kit Omega_x, Omega_y) into segments SEG_PX, SEG_PY.
 
-    Summed in LANES = 4 interleaved partial sums, which shortens the structure pass's
-    dependency chain from one add per mode to one per four.
+    An element-wise loop, vectorised over the modes; :func:`_segment_sum` adds them up.
+    """
+    zi, px, py = SEG_ZI * k, SEG_PX * k, SEG_PY * k
+    cxr, cxi, cyr, cyi = SEG_OMEGA * k, (SEG_OMEGA + 1) * k, (SEG_OMEGA + 2) * k, (SEG_OMEGA + 3) * k
+    for j in range(k):
+        wk[px + j] = wk[cxr + j] * wk[j] - wk[cxi + j] * wk[zi + j]
+        wk[py + j] = wk[cyr + j] * wk[j] - wk[cyi + j] * wk[zi + j]
+
+
+@inline_kernel
+def _segment_sum(wk, seg, k):
+    """Sum of segment ``seg`` of the work vector in LANES = 4 interleaved partial sums.
+
+    The partial sums shorten the structure pass's dependency chain from one add per mode to
+    one per four.
     """
     a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
-    mr, mi, zi = seg_re * k, seg_im * k, SEG_ZI * k
     for q in range(k // 4):
-        j = 4 * q
-        a0 += wk[mr + j] * wk[j] - wk[mi + j] * wk[zi + j]
-        a1 += wk[mr + j + 1] * wk[j + 1] - wk[mi + j + 1] * wk[zi + j + 1]
-        a2 += wk[mr + j + 2] * wk[j + 2] - wk[mi + j + 2] * wk[zi + j + 2]
-        a3 += wk[mr + j + 3] * wk[j + 3] - wk[mi + j + 3] * wk[zi + j + 3]
+        j = seg * k + 4 * q
+        a0 += wk[j]
+        a1 += wk[j + 1]
+        a2 += wk[j + 2]
+        a3 += wk[j + 3]
     return (a0 + a1) + (a2 + a3)
 
 
@@ -271,8 +285,9 @@ def _structure_pass(c, k, wk, spin, uh, om_d, hist):
     egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-        om_x = _segment_dot(wk, k, SEG_OMEGA, SEG_OMEGA + 1) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
-        om_y = _segment_dot(wk, k, SEG_OMEGA + 2, SEG_OMEGA + 3) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
+        _omega_terms(wk, k)
+        om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
+        om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
         gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
         for j in range(k):
             fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
