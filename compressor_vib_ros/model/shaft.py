@@ -10,8 +10,9 @@
 
 Two evaluations of the same equation live here:
 
-* :func:`angular_acceleration` -- closed forms with the ideal cycle ``P(beta)`` of eq. 11-15;
-  used for the periodic steady state (forward rotation only).
+* :func:`shaft_terms` / :func:`angular_acceleration` -- closed forms with the ideal cycle
+  ``P(beta)`` of eq. 11-15; the periodic steady state (:mod:`harmonic`, forward rotation only)
+  tabulates :func:`shaft_terms` on its own grid.
 * :func:`table_acceleration` / :func:`rk4_step` -- the time-domain kernel's version: crank-angle
   tables (:mod:`crank_tables`) and a *trapped-gas* pressure ``P = clip(C V^-n, P_S, P_D)``
   whose polytropic constant C is reset whenever a valve would open
@@ -46,24 +47,11 @@ def shaft_terms(beta, p, g):
     return j, hdj, p[C_BEAR] + p[C_PIST] * k1 * k1, k1 * gas_force(beta, p, g)
 
 
-@inline_kernel
-def acceleration_from_terms(j, hdj, friction, gas, w, line_hz, on, m):
-    """alpha [rad/s^2] from eq. 10 given its angle-dependent terms (:func:`shaft_terms`)."""
-    return (motor_torque(w, line_hz, on, m) - (hdj * w * w + friction * w - gas)) / j
-
-
-@kernel
-def load_torque(beta, w, p, g):
-    """Torque the shaft must overcome at (beta, w), motor excluded [N m]: inertia, friction, gas."""
-    _, hdj, friction, gas = shaft_terms(beta, p, g)
-    return hdj * w * w + friction * w - gas
-
-
 @kernel
 def angular_acceleration(beta, w, line_hz, on, p, g, m):
     """alpha = d2beta/dt2 [rad/s^2] from eq. 10 with the ideal cycle (closed forms)."""
     j, hdj, friction, gas = shaft_terms(beta, p, g)
-    return acceleration_from_terms(j, hdj, friction, gas, w, line_hz, on, m)
+    return (motor_torque(w, line_hz, on, m) - (hdj * w * w + friction * w - gas)) / j
 
 
 @inline_kernel
