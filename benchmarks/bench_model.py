@@ -54,14 +54,25 @@ REPO = Path(__file__).resolve().parents[1]
 T_TOTAL, T_OFF, DECIMATION = 18.0, 10.0, 10
 
 
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    """(minimum wall time [s], last result) of ``repeat`` calls after one warm-up call."""
-    result, best = fn(), math.inf
+def timed(fn) -> tuple[float, float, object]:
+    """(CPU time of this thread [s], wall time [s], result) of one call.
+
+    The machine is shared: wall time includes the time the thread waits for a core, CPU time
+    does not (on an idle core the two agree), so CPU time is the figure of merit here.
+    """
+    c0, w0 = time.thread_time(), time.perf_counter()
+    result = fn()
+    return time.thread_time() - c0, time.perf_counter() - w0, result
+
+
+def best_of(fn, repeat: int) -> tuple[float, float, object]:
+    """(minimum CPU time [s], minimum wall time [s], last result) of ``repeat`` calls after a
+    warm-up call."""
+    result, cpu, wall = fn(), math.inf, math.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
+        c, w, result = timed(fn)
+        cpu, wall = min(cpu, c), min(wall, w)
+    return cpu, wall, result
 
 
 # ---------------------------------------------------------------- (a) the Simulator, scenario
@@ -252,7 +263,8 @@ def machine() -> str:
 
 
 def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_ref: float):
-    """{label: (best time of the 18 s scenario [s], deviation vs ref or None)}, interleaved rounds."""
+    """{label: (CPU, wall time of the 18 s scenario [s], deviation vs ref or None)}, best of
+    ``repeat`` interleaved rounds."""
     variants = {'Simulator (this version), 6 fast rows': (integrator, comp, {}),
                 'Simulator, 3 fast rows (acceleration only)': (integrator, comp, {'rows': 3}),
                 'Simulator, 6 fast rows, 10 ms blocks (1800 step() calls)':
@@ -264,35 +276,36 @@ def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_
             variants[f'Simulator ({baseline}), 6 fast rows'] = (old, old_comp, {})
         devs = {label: deviation(ideal_start_states(module, c, t_ref), ref)
                 for label, (module, c, kw) in variants.items() if not kw}
-        best = {label: math.inf for label in variants}
+        cpu, wall = {label: math.inf for label in variants}, {label: math.inf for label in variants}
         for module, c, kw in variants.values():  # warm-up (compiles the baseline)
             paper_scenario(module, c, **kw)()
         for _ in range(repeat):  # interleaved rounds: the machine's load hits all alike
             for label, (module, c, kw) in variants.items():
-                run = paper_scenario(module, c, **kw)
-                t0 = time.perf_counter()
-                run()
-                best[label] = min(best[label], time.perf_counter() - t0)
-    return {label: (best[label], devs.get(label)) for label in variants}
+                t_cpu, t_wall, _ = timed(paper_scenario(module, c, **kw))
+                cpu[label], wall[label] = min(cpu[label], t_cpu), min(wall[label], t_wall)
+    return {label: (cpu[label], wall[label], devs.get(label)) for label in variants}
 
 
 def time_baselines(ode: Ode, repeat: int, numpy_seconds: float, ref: np.ndarray, t_ivp: float,
                    nfev: int, t_ref: float):
-    """{label: (time for 18 s [s], how, deviation text)} of (b), (c), (d)."""
+    """{label: (CPU, wall time for 18 s [s], how, deviation text)} of (b), (c), (d); ``t_ivp``
+    is (CPU, wall) of the solve_ivp run over ``t_ref``."""
+    scale = T_TOTAL / t_ref
     out = {f'solve_ivp RK45 rtol 1e-8 ({nfev} RHS calls)':
-           (t_ivp * T_TOTAL / t_ref, f'first {t_ref:g} s x {T_TOTAL / t_ref:g}', 'reference')}
-    t_np, np_states = best_of(lambda: rk4_numpy(ode, numpy_seconds), 1)
+           (t_ivp[0] * scale, t_ivp[1] * scale, f'first {t_ref:g} s x {scale:g}', 'reference')}
+    c_np, w_np, np_states = best_of(lambda: rk4_numpy(ode, numpy_seconds), 1)
+    scale = T_TOTAL / numpy_seconds
     out['RK4 20 kHz, Python loop + numpy'] = (
-        t_np * T_TOTAL / numpy_seconds, f'first {numpy_seconds:g} s x {T_TOTAL / numpy_seconds:g}',
+        c_np * scale, w_np * scale, f'first {numpy_seconds:g} s x {scale:g}',
         f'{deviation(np_states[:, 2:], ref[:len(np_states)]):.1e} (first {numpy_seconds:g} s)')
-    t_nb, nb_states = best_of(lambda: rk4_numba(ode, T_TOTAL), repeat)
-    out['RK4 20 kHz, numba loop'] = (t_nb, f'best of {repeat}, full 18 s',
+    c_nb, w_nb, nb_states = best_of(lambda: rk4_numba(ode, T_TOTAL), repeat)
+    out['RK4 20 kHz, numba loop'] = (c_nb, w_nb, f'best of {repeat}, full 18 s',
                                      f'{deviation(nb_states[:len(ref), 2:], ref):.1e}')
     return out
 
 
 def time_frequency_domain(comp) -> dict[str, float]:
-    """{call: best of 20 [s]}: harmonic response and natural modes."""
+    """{call: best CPU time of 20 [s]}: harmonic response and natural modes."""
     structure = assemble(comp)
 
     def modes():
@@ -320,33 +333,36 @@ def main(argv=None) -> None:
     n_total = int(round(T_TOTAL * rate))
     ode = Ode(comp)
     t_ref = min(args.ivp_seconds, T_OFF)
-    t_ivp, (ref, nfev) = best_of(lambda: ivp_run(ode, t_ref, int(round(t_ref * rate)) // DECIMATION),
-                                 max(1, args.repeat // 3))
+    c_ivp, w_ivp, (ref, nfev) = best_of(
+        lambda: ivp_run(ode, t_ref, int(round(t_ref * rate)) // DECIMATION), max(1, args.repeat // 3))
     sims = time_simulators(comp, args.repeat, args.baseline, ref[:, 2:], t_ref)
-    rows = {label: (t, f'best of {args.repeat} interleaved rounds, full 18 s',
-                    '' if dev is None else f'{dev:.1e}') for label, (t, dev) in sims.items()}
-    rows |= time_baselines(ode, max(1, args.repeat // 3), args.numpy_seconds, ref[:, 2:], t_ivp,
-                           nfev, t_ref)
+    rows = {label: (c, w, f'best of {args.repeat} interleaved rounds, full 18 s',
+                    '' if dev is None else f'{dev:.1e}') for label, (c, w, dev) in sims.items()}
+    rows |= time_baselines(ode, max(1, args.repeat // 3), args.numpy_seconds, ref[:, 2:],
+                           (c_ivp, w_ivp), nfev, t_ref)
     freq = time_frequency_domain(comp)
-    t_ctor, _ = best_of(lambda: integrator.Simulator(comp), args.repeat)
+    t_ctor = best_of(lambda: integrator.Simulator(comp), args.repeat)[0]
     compile_s = cold_compile_seconds()
 
     print('# Model benchmarks: time-domain kernel, generic integrators, frequency domain\n')
     print(f'{datetime.date.today().isoformat()}; {machine()}.  ')
     print('Command: `PYTHONPATH=. python benchmarks/bench_model.py'
           + (f' --baseline {args.baseline}' if args.baseline else '') + '`  ')
-    print('The machine is shared (2 cores, other jobs running): best-of times, ratios in one run.\n')
+    print('The machine is shared (2 cores, other jobs running): times are the best CPU time of '
+          'the benchmark thread (preemption excluded; the best wall time is shown too), and the '
+          'variants compared are timed in the same run.\n')
     print(f'Paper scenario: motor on at t = 0 from rest, off at t = {T_OFF:g} s, {T_TOTAL:g} s at '
           f'{rate:g} Hz ({n_total} steps), one housing-point accelerometer, state every '
           f'{DECIMATION} steps. Deviation: max over the 24 structural states of max|x - x_ref| / '
           f'max|x_ref| against solve_ivp over the first {t_ref:g} s (the Simulator started with the '
           f'cylinder at P_D, as the ideal cycle is; see ideal_start_states).\n')
-    print('| method | ms for 18 s | x real time | ns/step | how | deviation vs solve_ivp |')
-    print('|---|---:|---:|---:|---|---|')
-    for label, (t, how, dev) in rows.items():
-        print(f'| {label} | {t * 1e3:,.1f} | {T_TOTAL / t:,.0f} | {t / n_total * 1e9:,.0f} | {how} '
-              f'| {dev} |')
-    print('\nFrequency domain and modes (best of 20):\n')
+    print('| method | CPU ms for 18 s | x real time | ns/step | wall ms | how '
+          '| deviation vs solve_ivp |')
+    print('|---|---:|---:|---:|---:|---|---|')
+    for label, (cpu, wall, how, dev) in rows.items():
+        print(f'| {label} | {cpu * 1e3:,.1f} | {T_TOTAL / cpu:,.0f} | {cpu / n_total * 1e9:,.0f} | '
+              f'{wall * 1e3:,.1f} | {how} | {dev} |')
+    print('\nFrequency domain and modes (best CPU time of 20):\n')
     print('| call | ms |')
     print('|---|---:|')
     for label, t in freq.items():
