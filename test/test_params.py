@@ -3,9 +3,10 @@
 Expected messages are written out by hand from the schema's declared ranges and the rules in
 params.py, so a wrong range, a lost problem or an exception of another type fails a test.
 """
+import contextlib
 import copy
 import math
-import time
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -253,15 +254,30 @@ def test_duplicate_keys_are_reported_with_the_schema_problems(tmp_path):
                         f'(mass)']
 
 
+@contextlib.contextmanager
+def no_hang(seconds: int = 60):
+    """Fail instead of hanging: expanding an alias bomb would take hours, not seconds.
+
+    A liveness guard, not a speed target (those live in benchmarks/)."""
+    def timeout(*_):
+        raise AssertionError(f'still running after {seconds} s: the input is being expanded')
+    old = signal.signal(signal.SIGALRM, timeout)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
 BOMB = ('lol0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n'
         + ''.join(f'lol{i}: &l{i} [' + ', '.join([f'*l{i - 1}'] * 9) + ']\n' for i in range(1, 9)))
 
 
 def test_safe_load_shares_alias_bomb_nodes():
     """What yaml.safe_load does: fast, because aliases become shared objects (9^9 leaves unexpanded)."""
-    t0 = time.perf_counter()
-    data = yaml.safe_load(BOMB)
-    assert time.perf_counter() - t0 < 0.5
+    with no_hang():
+        data = yaml.safe_load(BOMB)
     assert all(item is data['lol7'] for item in data['lol8'])
     # ...so anything that walks it (repr, np.asarray, a validator) faces 9^9 = 387 420 489 strings.
 
@@ -277,9 +293,8 @@ def test_alias_bomb_is_rejected_quickly(tmp_path, where):
             'crank_axis: [-0.012, 0.0, 0.0]', 'crank_axis: *l8')
     else:
         text = text.replace('\nsprings:\n', '\n' + BOMB + 'springs: *l8\nold_springs:\n')
-    t0 = time.perf_counter()
-    problems = problems_of(write(tmp_path, text=text))
-    assert time.perf_counter() - t0 < 1.0
+    with no_hang():
+        problems = problems_of(write(tmp_path, text=text))
     assert len(problems) == 1 and 'YAML nodes once aliases are expanded (alias bomb?)' in problems[0]
 
 
@@ -292,10 +307,9 @@ def test_too_many_aliases(tmp_path):
 def test_recursive_alias_and_deep_nesting(tmp_path):
     assert problems_of(write(tmp_path, text='mechanism: &m {bore: *m}\n')) == [
         'line 1: recursive YAML alias (a value contains itself)']
-    t0 = time.perf_counter()
-    assert problems_of(write(tmp_path, text='a: ' + '[' * 5000 + ']' * 5000)) == [
-        'malformed YAML: nested too deeply']
-    assert time.perf_counter() - t0 < 2.0
+    with no_hang():
+        assert problems_of(write(tmp_path, text='a: ' + '[' * 5000 + ']' * 5000)) == [
+            'malformed YAML: nested too deeply']
 
 
 def test_file_size_limit(tmp_path):
@@ -318,10 +332,8 @@ def test_validator_stays_fast_on_shared_structures_from_code(base):
     looped = []
     looped.append(looped)
     raw['housing']['cm'] = looped
-    t0 = time.perf_counter()
-    with pytest.raises(ConfigError) as info:
+    with no_hang(), pytest.raises(ConfigError) as info:
         params.from_mapping(raw)
-    assert time.perf_counter() - t0 < 0.5
     assert len(info.value.problems) == 6, info.value.problems  # axis, inertia, 3 springs, cm
     assert all(len(p) < 400 for p in info.value.problems)
 

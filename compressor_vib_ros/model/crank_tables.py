@@ -9,17 +9,20 @@ tabulated once on ``N_TABLE`` points and interpolated by a periodic cubic spline
 
 Columns: ``J``, ``dJ/dbeta / 2``, friction ``c_b + C_p k1^2``, gas lever ``k1 A``,
 ``V^-n`` (so the trapped gas pressure is ``C V^-n``), ``V^n``, then ``A(beta)`` (6) and
-``B(beta)`` (6) of the kit load.
+``B(beta)`` (6) of the kit load. The table is ``(n, 4, N_COLUMNS)``: interval, power of the
+local offset (highest first), column -- one interval's coefficients of all columns are adjacent
+in memory, the shaft equation's six first. The number of intervals is a power of two, so that
+locating an angle needs no integer division.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from scipy.interpolate import CubicSpline
 
-from . import gas_cycle, kinematics
+from . import gas_cycle
 from .kinematics import AREA, C_BEAR, C_PIST, VC, generalised_inertia, load_coefficient_table, slider_crank
 
 N_TABLE = 4096
@@ -47,27 +50,26 @@ def columns(betas: np.ndarray, p: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 def build(p: np.ndarray, g: np.ndarray, n: int = N_TABLE) -> np.ndarray:
-    """Spline coefficients (n x N_COLUMNS x 4), highest power first, knots at 2 pi i / n."""
+    """Spline coefficients (n x 4 x N_COLUMNS), highest power first, knots at 2 pi i / n."""
+    if n < 1 or n & (n - 1):
+        raise ValueError(f'the number of table intervals must be a power of two, got {n}')
     knots = np.linspace(0.0, 2.0 * math.pi, n + 1)
     values = columns(knots, p, g)
     values[-1] = values[0]
     spline = CubicSpline(knots, values, bc_type='periodic')
-    return np.ascontiguousarray(np.transpose(spline.c, (1, 2, 0)))
+    return np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
 
 
-@kernel
+@inline_kernel
 def locate(beta, table):
     """(interval, local offset [rad]) of crank angle ``beta`` in the periodic table."""
     n = table.shape[0]
     q = beta * (n / (2.0 * math.pi))
-    fq = math.floor(q)
-    i = int(fq) % n
-    if i < 0:
-        i += n
-    return i, (q - fq) * (2.0 * math.pi / n)
+    fq = np.floor(q)  # a float: math.floor would round-trip through an integer
+    return int(fq) & (n - 1), (q - fq) * (2.0 * math.pi / n)
 
 
-@kernel
+@inline_kernel
 def value(table, i, dx, col):
     """Spline value of column ``col`` in interval ``i`` at offset ``dx``."""
-    return ((table[i, col, 0] * dx + table[i, col, 1]) * dx + table[i, col, 2]) * dx + table[i, col, 3]
+    return ((table[i, 0, col] * dx + table[i, 1, col]) * dx + table[i, 2, col]) * dx + table[i, 3, col]

@@ -16,6 +16,13 @@ Per step of ``h = 1 / internal_rate``:
    the gyroscopic moment ``-Omega x I_R w z`` is added to the load, held over the step from the
    state at its start.
 
+The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in passes that
+give the same numbers as one fused loop would: the shaft and kit load for the whole chunk (a
+latency-bound chain), then the structure (vectorised over the modes), then the fast outputs
+from the stored modal states (vectorised over the steps) and the decimated states (vectorised
+over the components). Every value is computed by the same operations whatever the chunk or
+block boundaries, so the results do not depend on them.
+
 Optionally the shaft speed is prescribed (``prescribed_speed``): beta = w t, alpha = 0 -- the
 paper's eq. 9 assumption, for comparison with ``harmonic_response(constant_speed=True)``.
 """
@@ -25,17 +32,24 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from ._jit import kernel
+from ._jit import inline_kernel, kernel, loop_kernel
 from scipy.linalg import eig, expm
 
 from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
-from .motor import motor_torque
 from .params import Compressor
-from .shaft import rk4_step, table_acceleration, update_trapped_gas
+from .shaft import line_point, shaft_step, table_acceleration
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24
+LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
+# Segments of the structure pass's work vector, K values each (K = padded number of modes):
+# the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
+# (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5) and scratch for the per-mode
+# terms of Omega_x, Omega_y.
+SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = 0, 1, 2, 3, 4, 8, 12, 24, 25
+N_SEGMENTS = 26
+CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
 SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
 
@@ -109,6 +123,33 @@ class ModalPropagator:
         dm = (cm @ self.gb).real + (0.0 if dmat is None else dmat)
         return np.ascontiguousarray(cm), np.ascontiguousarray(dm)
 
+    def padded_modes(self) -> int:
+        """K: the number of modes padded to a multiple of LANES (the padding modes stay zero)."""
+        return self.d.shape[0] + (-self.d.shape[0] % LANES)
+
+    def work_vector(self, omega: np.ndarray) -> np.ndarray:
+        """The structure pass's work vector: N_SEGMENTS segments of K values (see SEG_*).
+
+        ``omega`` (2 x 24) selects the kit's angular velocity (Omega_x, Omega_y) from x; the
+        state segments are left zero.
+        """
+        k, nk = self.padded_modes(), self.d.shape[0]
+        cm = omega @ self.vw
+        wk = np.zeros((N_SEGMENTS, k))
+        wk[SEG_DR, :nk], wk[SEG_DI, :nk] = self.d.real, self.d.imag
+        wk[SEG_EG:SEG_EG + 2, :nk], wk[SEG_EG + 2:SEG_EG + 4, :nk] = self.e_gyro.T.real, self.e_gyro.T.imag
+        wk[SEG_OMEGA:SEG_OMEGA + 4:2, :nk], wk[SEG_OMEGA + 1:SEG_OMEGA + 4:2, :nk] = cm.real, cm.imag
+        wk[SEG_E:SEG_E + 6, :nk], wk[SEG_E + 6:SEG_E + 12, :nk] = self.e.T.real, self.e.T.imag
+        return wk.ravel()
+
+    def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(Cr, Dm) with ``C x + D u = Cr [Re zt; Im zt] + Dm u``, Cr (rows x 2K) zero-padded."""
+        k, nk = self.padded_modes(), self.d.shape[0]
+        cm, dm = self.output(c, dmat)
+        cr = np.zeros((cm.shape[0], 2 * k))
+        cr[:, :nk], cr[:, k:k + nk] = cm.real, -cm.imag
+        return cr, np.ascontiguousarray(dm)
+
     def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """zt from the physical state x and current load u."""
         return self.vinv @ x - self.gb @ u
@@ -162,72 +203,207 @@ class Block:
                        ('index', 'shaft', 'fast', 'state_index', 'states')))
 
 
-@kernel
+@inline_kernel
 def kit_load(beta, w, alpha, table, out):
-    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the crank tables."""
+    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the crank table."""
     i, dx = tab.locate(beta, table)
     for j in range(6):
         out[j] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
                   + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
 
 
-@kernel
-def _re_dot(mr, mi, row, zr, zi, d, u):
-    """Re(M[row] . z) + D[row] . u for split real/imaginary arrays."""
-    acc = 0.0
-    for j in range(zr.shape[0]):
-        acc += mr[row, j] * zr[j] - mi[row, j] * zi[j]
-    for j in range(6):
-        acc += d[row, j] * u[j]
-    return acc
+@loop_kernel
+def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft):
+    """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
-
-@kernel
-def _advance(n, h, st, zr, zi, u, line_hz, on, prescribed, w_fixed, p, table, g, m, dr, di,
-             er, ei, egr, egi, omr, omi, omd, cfr, cfi, cfd, vwr, vwi, vwd, dec, step0,
-             out_shaft, out_fast, out_states):
-    """Compiled loop: n steps in place on st = [beta, w, alpha, gas_c], modal zt = zr + i zi, u."""
-    nk, nf = zr.shape[0], cfr.shape[0]
-    k_state = 0
-    for i in range(n):
-        beta, w = st[0], st[1]
-        gyro_x = -p[kinematics.I_ROT] * w * _re_dot(omr, omi, 1, zr, zi, omd, u)
-        gyro_y = p[kinematics.I_ROT] * w * _re_dot(omr, omi, 0, zr, zi, omd, u)
-        for k in range(nk):
-            re = dr[k] * zr[k] - di[k] * zi[k] + egr[k, 0] * gyro_x + egr[k, 1] * gyro_y
-            im = dr[k] * zi[k] + di[k] * zr[k] + egi[k, 0] * gyro_x + egi[k, 1] * gyro_y
-            for j in range(6):
-                re += er[k, j] * u[j]
-                im += ei[k, j] * u[j]
-            zr[k], zi[k] = re, im
+    Writes w and u at the end of step i to ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft
+    outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
+    """
+    beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
+    for i in range(c):
         if prescribed:
-            beta1, w1, al1 = beta + w_fixed * h, w_fixed, 0.0
+            beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
         else:
-            beta1, w1 = rk4_step(beta, w, st[2], st[3], h, line_hz, on, table, p, g, m)
-            st[3] = update_trapped_gas(st[3], beta, beta1, table, g)
-            al1 = table_acceleration(beta1, w1, st[3], line_hz, on, table, p, g, m)
-        kit_load(beta1, w1, al1, table, u)
-        st[0], st[1], st[2] = beta1, w1, al1
-        out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2] = beta1, w1, al1
-        out_shaft[i, 3] = 0.0 if prescribed else motor_torque(w1, line_hz, on, m)
-        for r in range(nf):
-            out_fast[i, r] = _re_dot(cfr, cfi, r, zr, zi, cfd, u)
-        if (step0 + i + 1) % dec == 0:
-            for r in range(vwr.shape[0]):
-                out_states[k_state, r] = _re_dot(vwr, vwi, r, zr, zi, vwd, u)
-            k_state += 1
+            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, g)
+            num, den = motor.torque_fraction(w, op)
+            torque = num / den
+        kit_load(beta, w, alpha, table, uh[:, i + 1])
+        wh[i + 1] = w
+        out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2], out_shaft[i, 3] = beta, w, alpha, torque
+    st[0], st[1], st[2], st[3] = beta, w, alpha, gas_c
 
 
-def housing_point_rows(structure: Structure, r) -> tuple[np.ndarray, np.ndarray]:
-    """(C, D) output rows of a housing point: acceleration (3) [m/s^2], housing rotation (3) [rad].
+@inline_kernel
+def _omega_terms(wk, k):
+    """Per-mode terms of Re(Cm_omega zt) (kit Omega_x, Omega_y) into segments SEG_PX, SEG_PY.
+
+    An element-wise loop, vectorised over the modes; :func:`_segment_sum` adds them up.
+    """
+    zi, px, py = SEG_ZI * k, SEG_PX * k, SEG_PY * k
+    cxr, cxi, cyr, cyi = SEG_OMEGA * k, (SEG_OMEGA + 1) * k, (SEG_OMEGA + 2) * k, (SEG_OMEGA + 3) * k
+    for j in range(k):
+        wk[px + j] = wk[cxr + j] * wk[j] - wk[cxi + j] * wk[zi + j]
+        wk[py + j] = wk[cyr + j] * wk[j] - wk[cyi + j] * wk[zi + j]
+
+
+@inline_kernel
+def _segment_sum(wk, seg, k):
+    """Sum of segment ``seg`` of the work vector in LANES = 4 interleaved partial sums.
+
+    The partial sums shorten the structure pass's dependency chain from one add per mode to
+    one per four.
+    """
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    for q in range(k // 4):
+        j = seg * k + 4 * q
+        a0 += wk[j]
+        a1 += wk[j + 1]
+        a2 += wk[j + 2]
+        a3 += wk[j + 3]
+    return (a0 + a1) + (a2 + a3)
+
+
+@inline_kernel
+def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
+    """Row j of the 6-column matrix in segments seg..seg+5 of the work vector, times u."""
+    return (wk[seg * k + j] * u0 + wk[(seg + 1) * k + j] * u1 + wk[(seg + 2) * k + j] * u2
+            + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
+
+
+@inline_kernel
+def _row_dot6(m, r, u0, u1, u2, u3, u4, u5):
+    """Row r of the 6-column matrix m times u = (u0..u5)."""
+    return (m[r, 0] * u0 + m[r, 1] * u1 + m[r, 2] * u2 + m[r, 3] * u3 + m[r, 4] * u4
+            + m[r, 5] * u5)
+
+
+@loop_kernel
+def _structure_pass(c, k, wk, spin, uh, om_d, hist):
+    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n`` in the work vector.
+
+    The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
+    kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
+    at the step start. All modal data live in the one array ``wk`` (segments SEG_*), which lets
+    LLVM vectorise the update over the modes without run-time alias checks. Writes
+    [Re zt; Im zt] after step i to ``hist[:, i]``.
+    """
+    zi, dr, di, egx, egy = SEG_ZI * k, SEG_DR * k, SEG_DI * k, SEG_EG * k, (SEG_EG + 1) * k
+    egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
+    for i in range(c):
+        u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
+        _omega_terms(wk, k)
+        om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
+        om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
+        gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
+        for j in range(k):
+            fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
+            fi = _load_product(wk, k, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
+            zr_j, zi_j = wk[j], wk[zi + j]
+            wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
+                     + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
+            wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
+                          + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
+        for j in range(2 * k):
+            hist[j, i] = wk[j]
+
+
+@inline_kernel
+def _load_part(dm, r, uh, i):
+    """Dm[r] . u_i+1 (the load part of output row r after step i)."""
+    return (dm[r, 0] * uh[0, i + 1] + dm[r, 1] * uh[1, i + 1] + dm[r, 2] * uh[2, i + 1]
+            + dm[r, 3] * uh[3, i + 1] + dm[r, 4] * uh[4, i + 1] + dm[r, 5] * uh[5, i + 1])
+
+
+@inline_kernel
+def _modal_part(cr, r, m, h0, h1, h2, h3):
+    """Cr[r, m:m + 4] . (h0, h1, h2, h3), summed pairwise."""
+    return (cr[r, m] * h0 + cr[r, m + 1] * h1) + (cr[r, m + 2] * h2 + cr[r, m + 3] * h3)
+
+
+@loop_kernel
+def _output_pass(c, cr, dm, hist, uh, acc, out, i0):
+    """``out[i0 + i, r] = Cr[r] . hist[:, i] + Dm[r] . u_i+1`` for the chunk's ``c`` steps.
+
+    Vectorised over the steps; three rows share each sweep over four history rows (``acc`` is
+    3 x c scratch), the last group repeating the last row when the count is not a multiple of 3.
+    Every value is the same sum in the same order whatever its group.
+    """
+    last = cr.shape[0] - 1
+    for r0 in range(0, last + 1, 3):
+        r1, r2 = min(r0 + 1, last), min(r0 + 2, last)
+        for i in range(c):
+            acc[0, i] = _load_part(dm, r0, uh, i)
+            acc[1, i] = _load_part(dm, r1, uh, i)
+            acc[2, i] = _load_part(dm, r2, uh, i)
+        for q in range(cr.shape[1] // 4):
+            m = 4 * q
+            for i in range(c):
+                h0, h1, h2, h3 = hist[m, i], hist[m + 1, i], hist[m + 2, i], hist[m + 3, i]
+                acc[0, i] += _modal_part(cr, r0, m, h0, h1, h2, h3)
+                acc[1, i] += _modal_part(cr, r1, m, h0, h1, h2, h3)
+                acc[2, i] += _modal_part(cr, r2, m, h0, h1, h2, h3)
+        for i in range(c):
+            out[i0 + i, r0], out[i0 + i, r1], out[i0 + i, r2] = acc[0, i], acc[1, i], acc[2, i]
+
+
+@loop_kernel
+def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
+    """Copy the chunk's steps ``first, first + dec, ...`` (< c) from ``hist``, ``uh`` to the
+    front of ``sel_hist``, ``sel_uh`` in the layout :func:`_output_pass` reads; returns their
+    number."""
+    count = 0
+    for i in range(first, c, dec):
+        for m in range(hist.shape[0]):
+            sel_hist[m, count] = hist[m, i]
+        for j in range(6):
+            sel_uh[j, count + 1] = uh[j, i + 1]
+        count += 1
+    return count
+
+
+@kernel
+def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
+             om_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
+    """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
+
+    st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
+    u are updated in place; ``fast`` and ``states`` are (Cr, Dm) output matrices from
+    :meth:`ModalPropagator.real_output`: the states are the identity output at the recorded
+    steps, gathered first. The per-step scratch rows are CHUNK + 8 long: a stride of a multiple
+    of 4 KiB would put a step's values in one L1 set.
+    """
+    k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
+    wh, uh, spin = np.empty(width), np.empty((6, width)), np.empty(width)
+    hist, acc = np.empty((2 * k, width)), np.empty((3, width))
+    sel_hist, sel_uh = np.empty((2 * k, width)), np.empty((6, width))
+    k_state = 0
+    for i0 in range(0, n, CHUNK):
+        c = min(CHUNK, n - i0)
+        wh[0], uh[:, 0] = st[1], u
+        _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft[i0:])
+        for i in range(c):
+            spin[i] = i_rotor * wh[i]
+        _structure_pass(c, k, wk, spin, uh, om_d, hist)
+        _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
+        first = (dec - (step0 + i0 + 1) % dec) % dec
+        count = _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh)
+        _output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
+        k_state += count
+        u[:] = uh[:, c]
+
+
+def housing_point_rows(structure: Structure, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(C, D) output rows of a housing point: acceleration (3) [m/s^2], then housing rotation (3)
+    [rad] unless ``rotation`` is False (each fast output row costs about 3 ns per step).
 
     The housing carries no direct load, so its acceleration is a function of the state alone.
     """
     a_cont, _ = state_space(structure)
-    c = np.zeros((6, N_STATE))
+    c = np.zeros((6 if rotation else 3, N_STATE))
     c[:3] = structure.housing_point(r) @ a_cont[12:, :]
-    c[3:, 9:12] = np.eye(3)
-    return c, np.zeros((6, 6))
+    if rotation:
+        c[3:, 9:12] = np.eye(3)
+    return c, np.zeros((c.shape[0], 6))
 
 
 class Simulator:
@@ -261,19 +437,20 @@ class Simulator:
         self.modal = ModalPropagator.build(self.a_cont, self.b_cont, self.h)
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
         self.fast_outputs = (np.asarray(c, dtype=float), d)
-        self._fast = self.modal.output(self.fast_outputs[0], d)
         omega_rows = np.zeros((2, N_STATE))
         omega_rows[0, 15], omega_rows[1, 16] = 1.0, 1.0
-        self._omega = self.modal.output(omega_rows)
-        self._states = self.modal.output(np.eye(N_STATE))
+        self._work = self.modal.work_vector(omega_rows)
+        self._omega_d = self.modal.output(omega_rows)[1]
+        self._fast = self.modal.real_output(self.fast_outputs[0], d)
+        self._states = self.modal.real_output(np.eye(N_STATE))
 
     def _suction_gas_constant(self, beta: float) -> float:
         i, dx = crank_tables.locate(beta, self._table)
         return self._g[gas_cycle.PS] * crank_tables.value(self._table, i, dx, crank_tables.V_POS_N)
 
-    def housing_point_outputs(self, r) -> tuple[np.ndarray, np.ndarray]:
-        """(C, D) rows for a housing point: acceleration (3) [m/s^2] then housing rotation (3) [rad]."""
-        return housing_point_rows(self.structure, r)
+    def housing_point_outputs(self, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(C, D) rows for a housing point, see :func:`housing_point_rows`."""
+        return housing_point_rows(self.structure, r, rotation)
 
     @property
     def pressures(self) -> tuple[float, float]:
@@ -313,24 +490,21 @@ class Simulator:
         if not (math.isfinite(self.line_frequency) and self.line_frequency > 0.0):
             raise ValueError(f'line frequency must be finite and > 0 Hz, got {self.line_frequency}')
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
+        op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
-            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, float(self.line_frequency),
-                                         bool(self.motor_on), self._table, self._p, self._g, self._m)
+            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._table, op, self._g)
             kit_load(s.beta, s.w, s.alpha, self._table, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
         st = np.array([s.beta, s.w, s.alpha, s.gas_c])
-        zr, zi = s.zt.real.copy(), s.zt.imag.copy()
-        (cfm, cfd), (omm, omd), (vwm, vwd), mo = self._fast, self._omega, self._states, self.modal
-        _advance(n, self.h, st, zr, zi, s.u, float(self.line_frequency), bool(self.motor_on), prescribed,
-                 float(self.prescribed_speed or 0.0), self._p, self._table, self._g,
-                 self._m, mo.d.real.copy(), mo.d.imag.copy(), mo.e.real.copy(), mo.e.imag.copy(),
-                 mo.e_gyro.real.copy(), mo.e_gyro.imag.copy(), omm.real.copy(), omm.imag.copy(), omd,
-                 cfm.real.copy(), cfm.imag.copy(), cfd, vwm.real.copy(), vwm.imag.copy(), vwd, dec,
-                 s.step, out_shaft, out_fast, out_states)
-        s.beta, s.w, s.alpha, s.gas_c = (float(v) for v in st)
-        s.zt = zr + 1j * zi
+        wk, k, nk = self._work, self.modal.padded_modes(), s.zt.shape[0]
+        wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
+        _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
+                 float(self._p[kinematics.I_ROT]), self._table, self._g, self._omega_d, self._fast,
+                 self._states, dec, s.step, out_shaft, out_fast, out_states)
+        s.beta, s.w, s.alpha, s.gas_c = st.tolist()
+        s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
         return Block(np.arange(first, first + n), out_shaft, out_fast, st_idx, out_states)
