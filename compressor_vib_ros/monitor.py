@@ -159,6 +159,8 @@ def _faults_text(faults) -> str:
             return f'unbalance {100 * f.counterweight_error:+.0f}%'
         if f.kind == 'bearing':
             return f'bearing friction x{f.factor:g}'
+        if f.kind == 'valve_leak':
+            return f'{f.valve} valve leak {f.leak_time:g} s'
         return f'tube_contact {f.stiffness:g} N/m'
     return '; '.join(one(f) for f in faults) or 'none'
 

@@ -79,8 +79,27 @@ def test_shipped_fault_scenarios_validate():
     from compressor_vib_ros.simulate import SCENARIO_DIR
     raw, _, _ = params.load_raw()
     paths = sorted(SCENARIO_DIR.glob('fault_*.yaml'))
-    assert len(paths) == 5
+    assert len(paths) == 6
     for path in paths:
         sc = load_scenario(path, raw)
         (fault_event,) = [e for e in sc.events if e.kind == 'set']
         assert fault_event.at == 8.0 and '__line__' not in str(fault_event.value)
+
+
+def test_discharge_valve_leak_changes_the_gas_torque_pulsation(comp):
+    """A leaking discharge valve (appearing while running) lets gas back during expansion: the load
+    rises, the shaft slows and the gas-torque pulsation (speed ripple) grows."""
+    from compressor_vib_ros.model.plant import Plant
+
+    def steady(fault):
+        p = Plant(comp)
+        p.motor_on = True
+        p.advance(3 * 20000)
+        if fault:
+            p.set_compressor(with_fault(comp, kind='valve_leak', valve='discharge', leak_time=0.1))
+        p.advance(2 * 20000)
+        w = p.advance(20000).block.shaft[:, 1]
+        return w.mean(), w.std()
+    (w0, ripple0), (w1, ripple1) = steady(False), steady(True)
+    assert w1 < w0 - 2 * math.pi * 0.5
+    assert ripple1 > 1.2 * ripple0

@@ -49,7 +49,7 @@ def test_trapped_gas_reproduces_the_ideal_cycle_in_forward_rotation(comp, packed
     worst = 0.0
     for k in range(1, 3 * 342):
         b0, b1 = 0.3 + (k - 1) * h, 0.3 + k * h
-        c = shaft.update_trapped_gas(c, b0, b1, table, g)
+        c = shaft.update_trapped_gas(c, b0, b1, 1.0 / 20000, table, g)
         if k > 342:  # after one revolution the valves have set the state
             i, dx = crank_tables.locate(b1, table)
             trapped = min(max(c * crank_tables.value(table, i, dx, crank_tables.V_NEG_N), g[0]), g[1])

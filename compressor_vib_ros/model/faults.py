@@ -20,6 +20,10 @@ bearing         viscous and dry bearing friction x ``factor``       higher load 
                 (wear, oil starvation)                              larger speed ripple, slower start
 tube_contact    the discharge tube touches the shell: a contact     a stiff path kit -> housing: the housing
                 link of ``stiffness`` in parallel with the tube     response at 1x and above rises sharply
+valve_leak      a leaking suction or discharge valve: the trapped  a changed P-V cycle: less work per cycle,
+                gas relaxes towards that side's pressure with       a different gas-torque pulsation (orders
+                ``leak_time`` (time domain only; the frequency-     of the speed ripple and of the kit's
+                domain orbit keeps the ideal cycle)                 reaction torque change)
 ==============  =================================================  ==========================================
 """
 from __future__ import annotations
@@ -47,6 +51,9 @@ def _apply(comp: Compressor, f: Fault) -> Compressor:
     if f.kind == 'bearing':
         return dataclasses.replace(comp, mechanism=dataclasses.replace(
             m, bearing_friction=m.bearing_friction * f.factor, boundary_friction=m.boundary_friction * f.factor))
+    if f.kind == 'valve_leak':
+        key = 'suction_leak_time' if f.valve == 'suction' else 'discharge_leak_time'
+        return dataclasses.replace(comp, gas=dataclasses.replace(comp.gas, **{key: f.leak_time}))
     tube = comp.tubes[0]
     contact = Link(position=tube.position, axis=tube.axis, axial_stiffness=f.stiffness,
                    lateral_stiffness=f.stiffness, loss_factor=0.1, reference_frequency=50.0)

@@ -19,13 +19,17 @@ from ._jit import kernel
 from .kinematics import AREA, R, VC, slider_crank
 from .params import GasCycle
 
-PS, PD, N_POLY, ENABLED = range(4)
+PS, PD, N_POLY, ENABLED, LEAK_S, LEAK_D = range(6)
 
 
 def pack(gas: GasCycle) -> np.ndarray:
-    """Pack the gas cycle into the float vector read by :func:`gas_force`."""
+    """Pack the gas cycle into the float vector read by :func:`gas_force` (leaks as rates 1/tau)."""
     return np.array([gas.suction_pressure, gas.discharge_pressure, gas.polytropic_index,
-                     1.0 if gas.enabled else 0.0])
+                     1.0 if gas.enabled else 0.0, _rate(gas.suction_leak_time), _rate(gas.discharge_leak_time)])
+
+
+def _rate(tau: float) -> float:
+    return 0.0 if tau == 0.0 else 1.0 / tau
 
 
 @kernel

@@ -93,6 +93,10 @@ class GasCycle:
     discharge_pressure: float = param(unit='Pa', lo=1e3, hi=1e8, desc='discharge pressure P_D')
     polytropic_index: float = param(unit='1', lo=1.0, hi=1.67, desc='polytropic exponent n of P V^n = const')
     enabled: bool = param(True, kind=BOOL, unit='', desc='false: no gas load (frictional shaft only)')
+    suction_leak_time: float = param(0.0, unit='s', lo=0.0, hi=1e4,
+                                     desc='time constant of a leaking suction valve (0: tight); time domain only')
+    discharge_leak_time: float = param(0.0, unit='s', lo=0.0, hi=1e4,
+                                       desc='time constant of a leaking discharge valve (0: tight); time domain only')
 
     def check(self):
         if not known(self, 'discharge_pressure', 'suction_pressure'):
@@ -343,7 +347,7 @@ class Protector:
                                  desc='cooling rate relative to the heating rate when not stalled')
 
 
-FAULT_KINDS = ('spring', 'foot', 'unbalance', 'bearing', 'tube_contact')
+FAULT_KINDS = ('spring', 'foot', 'unbalance', 'bearing', 'tube_contact', 'valve_leak')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -360,6 +364,10 @@ class Fault:
                                        desc='relative counterweight mass error (unbalance)')
     stiffness: float = param(2.0e5, unit='N/m', lo=0.0, hi=1e8,
                              desc='contact stiffness between tube and shell (tube_contact)')
+    valve: str = param('discharge', kind=CHOICE, unit='', choices=('suction', 'discharge'),
+                       desc='which valve leaks (valve_leak)')
+    leak_time: float = param(0.02, unit='s', lo=1e-4, hi=1e4,
+                             desc='time constant of the leak through the valve (valve_leak)')
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -34,7 +34,7 @@ import numpy as np
 from ._jit import inline_kernel, kernel
 
 from . import crank_tables as tab
-from .gas_cycle import ENABLED, PD, PS, gas_force
+from .gas_cycle import ENABLED, LEAK_D, LEAK_S, PD, PS, gas_force
 from .kinematics import C_BEAR, C_PIST, T_DRY, W_DRY, generalised_inertia, slider_crank
 from .motor import N_OP, motor_torque, operating_point, torque_fraction
 
@@ -102,17 +102,22 @@ def _clip_gas(gas_c, table, i, dx, g):
 
 
 @inline_kernel
-def update_trapped_gas(gas_c, beta0, beta1, table, g):
+def update_trapped_gas(gas_c, beta0, beta1, h, table, g):
     """Polytropic constant C = P V^n after a step from beta0 to beta1 (valves open at P_S, P_D).
 
     A dead centre crossed inside the step (V extreme) is applied first, so the expansion after
-    top dead centre starts exactly from ``P_D V_c^n`` (eq. 14).
+    top dead centre starts exactly from ``P_D V_c^n`` (eq. 14). A leaking valve (fault) pulls the
+    trapped gas towards its side's pressure with rate ``1 / tau``:
+    ``C += -h (C - P_side V^n) / tau`` (explicit, h << tau).
     """
     k0, k1 = math.floor(beta0 / math.pi), math.floor(beta1 / math.pi)
     if k0 != k1:
         i, dx = tab.locate(math.pi * max(k0, k1), table)
         gas_c = _clip_gas(gas_c, table, i, dx, g)
     i, dx = tab.locate(beta1, table)
+    if g[LEAK_S] != 0.0 or g[LEAK_D] != 0.0:
+        vn = tab.value(table, i, dx, tab.V_POS_N)
+        gas_c -= h * (g[LEAK_S] * (gas_c - g[PS] * vn) + g[LEAK_D] * (gas_c - g[PD] * vn))
     return _clip_gas(gas_c, table, i, dx, g)
 
 
@@ -140,5 +145,5 @@ def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
     Returns (beta, w, alpha, gas_c) at the end of the step [rad, rad/s, rad/s^2, Pa m^(3n)].
     """
     beta1, w1 = rk4_step(beta, w, alpha, gas_c, h, table, op, g)
-    gas_c = update_trapped_gas(gas_c, beta, beta1, table, g)
+    gas_c = update_trapped_gas(gas_c, beta, beta1, h, table, g)
     return beta1, w1, table_acceleration(beta1, w1, gas_c, table, op, g), gas_c
