@@ -26,6 +26,7 @@ ERROR status while publishing goes on.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import signal
 import sys
@@ -35,6 +36,7 @@ from pathlib import Path
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -55,6 +57,28 @@ from .scenario import LINE_RANGE
 
 RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
 WARN_THROTTLE_S = 5.0
+#: parameters rclpy declares itself, which a params file may set
+ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
+    """Every output rate that does not divide the model's internal rate."""
+    out = []
+    for name in ('imu_rate', 'motion_rate', 'shaft_rate'):
+        rate = getattr(settings, name)
+        ratio = internal_rate / rate
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            near = _whole_divisors(internal_rate, rate)
+            hint = f' (nearest: {" or ".join(f"{r:g}" for r in near)} Hz)' if near else ''
+            out.append(f'{name}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz{hint}')
+    return out
+
+
+def _whole_divisors(internal_rate: float, rate: float) -> list[float]:
+    """The whole-hertz rates dividing ``internal_rate`` just below and above ``rate``."""
+    ok = [internal_rate / k for k in range(1, 100_001) if (internal_rate / k).is_integer()]
+    below, above = [r for r in ok if r < rate], [r for r in ok if r > rate]
+    return ([max(below)] if below else []) + ([min(above)] if above else [])
 
 
 def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
@@ -71,9 +95,11 @@ class CompressorVibNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('compressor_vib', **kwargs)
-        self._declare()
-        self.settings = node_settings.from_flat(self._values(), f'node {self.get_fully_qualified_name()}')
+        self.settings = self._declare()
         comp = params.load_compressor(self.settings.compressor_config or None)
+        problems = rate_problems(comp.simulation.internal_rate, self.settings)
+        if problems:
+            raise ConfigError(problems, f'node {self.get_fully_qualified_name()}')
         self.comp = with_imu_rate(comp, self.settings.imu_rate)
         self.line_frequency = self.settings.line_frequency
         self.t0_ns = self.get_clock().now().nanoseconds
@@ -93,12 +119,34 @@ class CompressorVibNode(Node):
 
     # --- set-up ---------------------------------------------------------------------------------
 
-    def _declare(self) -> None:
-        defaults = node_settings.default_values()
-        for name, spec in node_settings.leaves():
+    def _declare(self) -> NodeSettings:
+        """Validate the overrides (params file, ``-p``) with the schema, then declare every parameter.
+
+        Left to itself, rclpy checks each override against its descriptor while declaring it and
+        raises on the first one out of range, with a traceback; the schema reports every problem
+        at once (key, value, unit, range) and takes an int where a double is expected
+        (``line_frequency: 60``). Each parameter is then declared with its validated value, so its
+        ROS type is the schema's (a double stays a double).
+        """
+        leaves = node_settings.leaves()
+        names = {name for name, _ in leaves}
+        # rclpy keeps the overrides that apply to this node (params files and parameter_overrides)
+        # in Node._parameter_overrides; there is no public accessor.
+        overrides = {n: p.value for n, p in getattr(self, '_parameter_overrides', {}).items()}
+        unknown = sorted(n for n in overrides if n not in names and n not in ROS_OWN_PARAMETERS
+                         and not n.startswith('qos_overrides.'))
+        if unknown:
+            hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
+                     for n in unknown]
+            self.get_logger().warning(f'ignoring unknown parameter(s): {", ".join(hints)}')
+        values = node_settings.default_values() | {n: v for n, v in overrides.items() if n in names}
+        settings = node_settings.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
+        flat = node_settings.to_flat(settings)
+        for name, spec in leaves:
             d = node_settings.descriptor(name, spec)
-            d.dynamic_typing = True  # the schema checks types, with a clearer message than rclpy's
-            self.declare_parameter(name, defaults[name], d)
+            d.dynamic_typing = True  # the on-set callback checks types with the schema (ints for doubles too)
+            self.declare_parameter(name, flat[name], d, ignore_override=True)
+        return settings
 
     def _values(self) -> dict[str, object]:
         return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
@@ -295,8 +343,16 @@ class CompressorVibNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point: run until SIGINT/SIGTERM; the bag is always finished."""
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    """Console entry point: run until SIGINT/SIGTERM; the bag is always finished.
+
+    Exit codes: 0 after SIGINT/SIGTERM, 2 for a configuration error (every problem listed) or
+    ROS arguments rcl cannot parse (a params file that is missing or not YAML).
+    """
+    try:
+        rclpy.init(args=argv if argv is not None else sys.argv)
+    except _rclpy.RCLError as exc:
+        print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
+        return 2
     node = None
     try:
         node = CompressorVibNode()
@@ -318,3 +374,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     sys.exit(main())
+
+
+if __name__ == '__main__':
+    console()
+

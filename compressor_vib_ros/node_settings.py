@@ -86,8 +86,8 @@ def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
     return d
 
 
-def default_values() -> dict[str, object]:
-    """Flat {dotted name: default} of the schema."""
+def to_flat(settings: NodeSettings) -> dict[str, object]:
+    """Flat {dotted name: value} of validated settings (floats for every scalar)."""
     out = {}
 
     def walk(obj, prefix):
@@ -97,8 +97,13 @@ def default_values() -> dict[str, object]:
                 walk(value, f'{prefix}{f.name}.')
             else:
                 out[prefix + f.name] = value
-    walk(NodeSettings(), '')
+    walk(settings, '')
     return out
+
+
+def default_values() -> dict[str, object]:
+    """Flat {dotted name: default} of the schema."""
+    return to_flat(NodeSettings())
 
 
 def from_flat(values: dict[str, object], source: str = 'parameters') -> NodeSettings:
