@@ -102,9 +102,8 @@ class CompressorVibNode(Node):
             raise ConfigError(problems, f'node {self.get_fully_qualified_name()}')
         self.comp = with_imu_rate(comp, self.settings.imu_rate)
         self.line_frequency = self.settings.line_frequency
-        self.t0_ns = self.get_clock().now().nanoseconds
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._wall0 = self._steady.now().nanoseconds
+        self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
         self._last_warn = {}
         self._start_pipeline(time_offset_ns=0)
@@ -113,6 +112,8 @@ class CompressorVibNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.motor_autostart:
             self.plant.sim.motor_on = True
+        self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
+        self._start_clock()
         self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
         period = self.settings.status_period
         self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
@@ -165,6 +166,17 @@ class CompressorVibNode(Node):
                                                            spectrum=s.spectrum), t0,
                                name=self.get_fully_qualified_name())
 
+    def _start_clock(self) -> None:
+        """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
+
+        Called once the slow set-up (plant, bag, the kernels' first call) is done: otherwise the
+        first wake-up finds the model that far behind and publishes it in one burst (which a
+        best-effort keep-last subscriber drops) or, beyond ``max_catch_up``, skips it.
+        """
+        self.t0_ns = self.get_clock().now().nanoseconds
+        self._wall0 = self._steady.now().nanoseconds
+        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns + self.time_offset_ns
+
     def _state_decimation(self) -> int:
         rate = self.comp.simulation.internal_rate
         dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.motion_rate)]
@@ -188,7 +200,7 @@ class CompressorVibNode(Node):
 
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
-        name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime(self.t0_ns * 1e-9))
+        name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
         streams = self.streams.topics() + self.monitor.topics()
         commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
         topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
