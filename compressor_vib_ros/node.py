@@ -35,12 +35,13 @@ from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.serialization import serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -359,26 +360,38 @@ def main(argv: list[str] | None = None) -> int:
 
     Exit codes: 0 after SIGINT/SIGTERM, 2 for a configuration error (every problem listed) or
     ROS arguments rcl cannot parse (a params file that is missing or not YAML).
+
+    Stopping is cooperative: the handlers only note the signal and the loop ends between two
+    callbacks. rclpy's own handlers are not installed: they shut the context down from another
+    thread while a callback may be publishing (RCLError "publisher's context is invalid", exit 1)
+    and raise KeyboardInterrupt wherever the main thread happens to be, e.g. inside a bag write.
     """
     try:
-        rclpy.init(args=argv if argv is not None else sys.argv)
+        rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as exc:
         print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
         return 2
-    node = None
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     try:
         node = CompressorVibNode()
     except ConfigError as exc:
         print(f'compressor_vib_node: configuration error\n{exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # the loop timer wakes it every loop_period anyway
+    except ExternalShutdownException:
         pass
     finally:
         node.close()
+        if stop:
+            node.get_logger().info(f'{signal.Signals(stop[0]).name}: stopped, bag finished')
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
