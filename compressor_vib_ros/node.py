@@ -107,7 +107,7 @@ class CompressorVibNode(Node):
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
         self._last_warn = {}
-        self._start_pipeline(time_offset_ns=0)
+        self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -153,13 +153,17 @@ class CompressorVibNode(Node):
     def _values(self) -> dict[str, object]:
         return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
 
-    def _start_pipeline(self, time_offset_ns: int) -> None:
-        """(Re)build plant, streams and monitor; samples continue from ``time_offset_ns``."""
+    def _start_pipeline(self, t0: int, emit_initial: bool = True) -> None:
+        """(Re)build plant, streams and monitor; the plant's step 0 is stamped ``t0`` [ns].
+
+        ``emit_initial=False``: sample 0 is not published (the previous plant's last sample has
+        that instant).
+        """
         s = self.settings
-        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation())
+        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation(),
+                           emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
-        self.time_offset_ns = time_offset_ns
-        t0 = self.t0_ns + time_offset_ns
+        self.pipeline_t0_ns = t0
         self.streams = Streams(self.plant, StreamSettings(motion_rate=s.motion_rate, shaft_rate=s.shaft_rate,
                                                           frame_prefix=s.frame_prefix), t0)
         self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
@@ -174,9 +178,12 @@ class CompressorVibNode(Node):
         first wake-up finds the model that far behind and publishes it in one burst (which a
         best-effort keep-last subscriber drops) or, beyond ``max_catch_up``, skips it.
         """
-        self.t0_ns = self.get_clock().now().nanoseconds
-        self._wall0 = self._steady.now().nanoseconds
-        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns + self.time_offset_ns
+        self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
+        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
+        self._wall_base_ns = self._steady.now().nanoseconds
+        self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
+        self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
+        self.behind_ns = 0        # model time skipped by overruns: stamps lag the clock by this
 
     def _state_decimation(self) -> int:
         rate = self.comp.simulation.internal_rate
@@ -214,15 +221,32 @@ class CompressorVibNode(Node):
 
     # --- the loop -------------------------------------------------------------------------------
 
-    def _target_step(self) -> int:
-        """Internal step the model should reach now (steady wall clock, or /clock)."""
-        h = self.plant.sim.h
+    # Time line: model time t [ns since t0] follows the steady clock (times real_time_factor with
+    # publish_clock) or, with use_sim_time, the ROS clock. Samples are stamped from the step
+    # counter, pipeline_t0_ns + step h; ~/reset starts a new plant whose step 0 continues the
+    # stamps on the same grid. An overrun skips model time: the stamps stay gap-free and fall
+    # behind the clock by behind_ns (diagnostics: overruns, skipped_steps).
+
+    def _clock_ns(self) -> int:
+        """Model time [ns since t0] the clock says it is now."""
         if self.get_parameter('use_sim_time').value:
-            elapsed = (self.get_clock().now().nanoseconds - self.t0_ns - self.time_offset_ns) * 1e-9
-        else:
-            rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
-            elapsed = (self._steady.now().nanoseconds - self._wall0 - self.time_offset_ns) * 1e-9 * rtf
-        return int(math.floor(elapsed / h + 1e-9))
+            return self.get_clock().now().nanoseconds - self.t0_ns
+        return self._clock_base_ns + int((self._steady.now().nanoseconds - self._wall_base_ns) * self._rtf)
+
+    def _set_rate(self, rtf: float) -> None:
+        """Change the real-time factor from now on (model time continues, no jump)."""
+        if rtf != self._rtf:
+            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), self._steady.now().nanoseconds
+            self._rtf = rtf
+
+    def _target_step(self) -> int:
+        """Internal step of the current plant the model should reach now."""
+        elapsed_ns = self._clock_ns() - self.behind_ns - (self.pipeline_t0_ns - self.t0_ns)
+        return math.floor(elapsed_ns * 1e-9 / self.plant.sim.h + 1e-9)
+
+    def stamp_now_ns(self) -> int:
+        """Stamp of the model's current state [ns] (commands in the bag, /clock)."""
+        return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
 
     def _tick(self) -> None:
         sim = self.plant.sim
@@ -234,9 +258,12 @@ class CompressorVibNode(Node):
             self.counters['overruns'] += 1
             self.counters['skipped_steps'] += n - limit
             self._warn('overrun', f'fell {n * sim.h:.3f} s behind real time; skipping {(n - limit) * sim.h:.3f} s')
-            self.time_offset_ns += int(round((n - limit) * sim.h * 1e9))
+            self.behind_ns += round((n - limit) * sim.h * 1e9)
             n = limit
-        pb = self.plant.advance(n)
+        self._publish(self.plant.advance(n))
+
+    def _publish(self, pb) -> None:
+        """Publish (and log) every message due in one plant block."""
         batches = self.streams.batches(pb) + self.monitor.batches(pb, self._extra_diagnostics(),
                                                                   self._diagnostic_level())
         for batch in batches:
@@ -249,7 +276,7 @@ class CompressorVibNode(Node):
             self.pubs['/clock'].publish(self._clock_msg())
 
     def _clock_msg(self) -> ClockMsg:
-        ns = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+        ns = self.stamp_now_ns()
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
         return msg
@@ -291,7 +318,7 @@ class CompressorVibNode(Node):
     def _log_command(self, topic: str, msg) -> None:
         self.counters['commands'] += 1
         if self.bag is not None:
-            stamp = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+            stamp = self.stamp_now_ns()
             self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
 
     def _on_motor(self, msg: Bool) -> None:
@@ -320,11 +347,23 @@ class CompressorVibNode(Node):
         return response
 
     def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        offset = self.time_offset_ns + int(round(self.plant.time * 1e9))
-        motor = self.plant.sim.motor_on
-        self._start_pipeline(time_offset_ns=offset)
+        """Restart the model from rest; every stream's stamps continue on their grid, gap-free.
+
+        The old plant runs on to the next step on which every stream has a sample (a few ms at
+        most); the new plant's step 0 is that instant, and its sample 0 is not published again.
+        """
+        sim = self.plant.sim
+        grid = math.lcm(self.streams.motion_dec, self.streams.shaft_dec,
+                        *(m.decimation for m in self.plant.sensor_models.values()))
+        end = -(-sim.state.step // grid) * grid
+        if end > sim.state.step:
+            self._publish(self.plant.advance(end - sim.state.step))
+        t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
+        motor = sim.motor_on
+        self._start_pipeline(t0, emit_initial=end == 0)
         self.plant.sim.motor_on = motor
-        response.success, response.message = True, f'model restarted from rest at t = {offset * 1e-9:.6f} s'
+        response.success = True
+        response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
         return response
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
@@ -338,6 +377,7 @@ class CompressorVibNode(Node):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
         self._apply_runtime(settings)
+        self._set_rate(settings.real_time_factor if settings.publish_clock else 1.0)
         return SetParametersResult(successful=True)
 
     def _apply_runtime(self, s: NodeSettings) -> None:

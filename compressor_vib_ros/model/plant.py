@@ -52,9 +52,15 @@ def sensor_rows(comp: Compressor, structure: Structure) -> tuple[np.ndarray, np.
 
 
 class Plant:
-    """Simulator + accelerometers of one compressor; ``seed`` drives the sensor noise."""
+    """Simulator + accelerometers of one compressor; ``seed`` drives the sensor noise.
 
-    def __init__(self, comp: Compressor, seed: int = 0, state_decimation: int | None = None):
+    ``emit_initial=False``: sample 0 (the resting state at step 0) is not returned, for a plant
+    that continues another one's time line whose last sample has that instant; sample numbers
+    still start at 0, so the first returned sample is sample 1.
+    """
+
+    def __init__(self, comp: Compressor, seed: int = 0, state_decimation: int | None = None, *,
+                 emit_initial: bool = True):
         rate = comp.simulation.internal_rate
         self.sensor_models = {s.name: AccelerometerModel(s, rate, seed + i) for i, s in enumerate(comp.sensors)}
         finest = min((m.decimation for m in self.sensor_models.values()), default=1)
@@ -63,6 +69,8 @@ class Plant:
                              state_decimation=state_decimation or finest)
         # the resting state at step 0 is sample 0; it goes out with the first advance
         self._initial: dict[str, SensorSamples] | None = self._feed(np.zeros((1, 6 * len(comp.sensors))))
+        if not emit_initial:
+            self._initial = None
 
     def _feed(self, fast: np.ndarray) -> dict[str, SensorSamples]:
         out = {}
