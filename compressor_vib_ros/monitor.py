@@ -63,6 +63,17 @@ class Monitor:
         self._window: list[tuple[np.ndarray, np.ndarray]] = []  # (samples, crank angles) this period
         self._next_spectrum = settings.spectrum_period
         self._next_diag = settings.diagnostics_period
+        self.last_summary: dict[str, float | str] = {}   # of the latest diagnostics message
+
+    def set_periods(self, spectrum_period: float, diagnostics_period: float) -> None:
+        """New periods from now on: the next message is due at most one new period from now."""
+        s, now = self.settings, self.plant.time
+        if (spectrum_period, diagnostics_period) == (s.spectrum_period, s.diagnostics_period):
+            return
+        self.settings = MonitorSettings(spectrum_period=spectrum_period, diagnostics_period=diagnostics_period,
+                                        spectrum=s.spectrum)
+        self._next_spectrum = min(self._next_spectrum, now + spectrum_period)
+        self._next_diag = min(self._next_diag, now + diagnostics_period)
 
     def topics(self) -> list[tuple[str, str]]:
         out = [('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
@@ -133,7 +144,7 @@ class Monitor:
         return out
 
     def diagnostics_message(self, stamp_ns: int, extra: dict[str, str], level: str) -> DiagnosticArray:
-        summary = self.summary()
+        summary = self.last_summary = self.summary()
         status = DiagnosticStatus(level=LEVELS[level], name=f'{self.name}: virtual compressor',
                                   message=str(summary['state']), hardware_id='compressor_vib_ros')
         status.values = [KeyValue(key=k, value=_fmt(v)) for k, v in (summary | extra).items()]

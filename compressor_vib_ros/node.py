@@ -116,8 +116,7 @@ class CompressorVibNode(Node):
         self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
         self._start_clock()
         self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
-        period = self.settings.status_period
-        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
+        self._start_status_timer(self.settings.status_period)
 
     # --- set-up ---------------------------------------------------------------------------------
 
@@ -300,7 +299,7 @@ class CompressorVibNode(Node):
         return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
 
     def _log_status(self) -> None:
-        summary = self.monitor.summary()
+        summary = self.monitor.last_summary | self.monitor.summary()  # RMS over the last full period
         rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
         bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
         self.get_logger().info(f'{machine_state(self.plant)} speed {self.plant.sim.state.w / (2 * math.pi):6.2f} Hz '
@@ -367,24 +366,38 @@ class CompressorVibNode(Node):
         return response
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
+        names = {name for name, _ in node_settings.leaves()}
+        foreign = [p.name for p in changes if p.name not in names]
+        if foreign:  # use_sim_time: the model's time line follows one clock from start to end
+            self.counters['rejected_inputs'] += 1
+            return SetParametersResult(successful=False,
+                                       reason=f'{", ".join(foreign)}: cannot change while the node runs')
         values = self._values() | {p.name: p.value for p in changes}
         try:
             settings = node_settings.from_flat(values)
         except ConfigError as exc:
             self.counters['rejected_inputs'] += 1
             return SetParametersResult(successful=False, reason='; '.join(exc.problems))
-        if settings.line_frequency != self.settings.line_frequency:
+        # applied whenever it is set: line/frequency may have changed the line since the last set
+        if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
         self._apply_runtime(settings)
-        self._set_rate(settings.real_time_factor if settings.publish_clock else 1.0)
         return SetParametersResult(successful=True)
 
     def _apply_runtime(self, s: NodeSettings) -> None:
-        m = self.monitor.settings
-        if (s.spectrum_period, s.diagnostics_period) != (m.spectrum_period, m.diagnostics_period):
-            self.monitor.settings = MonitorSettings(spectrum_period=s.spectrum_period,
-                                                    diagnostics_period=s.diagnostics_period, spectrum=m.spectrum)
+        """Apply the runtime parameters (node_settings.RUNTIME) of new settings."""
+        self.monitor.set_periods(s.spectrum_period, s.diagnostics_period)
+        self._set_rate(s.real_time_factor if s.publish_clock else 1.0)
+        if s.status_period != self._status_period:
+            if self._status_timer is not None:
+                self.destroy_timer(self._status_timer)
+            self._start_status_timer(s.status_period)
+
+    def _start_status_timer(self, period: float) -> None:
+        self._status_period = period
+        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
 
     def _on_bag_error(self, err: BagWriteError) -> None:
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
