@@ -178,6 +178,8 @@ class CompressorVibNode(Node):
         best-effort keep-last subscriber drops) or, beyond ``max_catch_up``, skips it.
         """
         self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
+        # with use_sim_time the ROS clock reads 0 until the first /clock message
+        self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
         self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
         self._wall_base_ns = self._steady.now().nanoseconds
         self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
@@ -248,6 +250,10 @@ class CompressorVibNode(Node):
         return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
 
     def _tick(self) -> None:
+        if self._awaiting_clock:
+            if self.get_clock().now().nanoseconds == 0:
+                return  # use_sim_time and no /clock yet
+            self._start_clock()  # model time 0 = the first /clock time
         sim = self.plant.sim
         n = self._target_step() - sim.state.step
         if n <= 0:
