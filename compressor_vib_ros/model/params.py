@@ -467,11 +467,19 @@ def _node_problems(root: yaml.Node) -> list[str]:
 
 
 def default_config_path() -> Path:
-    """The default compressor file: the source tree's ``config/`` or the installed share dir."""
+    """The default compressor file: the source tree's ``config/`` or the installed share dir.
+
+    Installed, this module is ``<prefix>/lib/pythonX.Y/site-packages/compressor_vib_ros/model/``
+    and the file ``<prefix>/share/compressor_vib_ros/config/compressor.yaml``, whether the prefix
+    is a venv (pip) or a colcon install space (``install/compressor_vib_ros``).
+    """
     import sys
-    here = Path(__file__).resolve().parents[2] / 'config' / 'compressor.yaml'
-    installed = Path(sys.prefix) / 'share' / 'compressor_vib_ros' / 'config' / 'compressor.yaml'
-    return here if here.exists() else installed
+    here = Path(__file__).resolve()
+    share = Path('share') / 'compressor_vib_ros' / 'config' / 'compressor.yaml'
+    candidates = [here.parents[2] / 'config' / 'compressor.yaml', Path(sys.prefix) / share]
+    if len(here.parents) > 5:
+        candidates.insert(1, here.parents[5] / share)
+    return next((c for c in candidates if c.exists()), candidates[-1])
 
 
 def replace(obj, **changes):
