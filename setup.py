@@ -27,6 +27,9 @@ setup(
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
         'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5'],
+        # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
+        'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
+                   'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],
     },
     zip_safe=True,
     maintainer='compressor_vib_ros maintainers',
