@@ -1,0 +1,635 @@
+"""compressor_vib_node through rclpy: the node in this process, then the console process.
+
+The in-process part starts one :class:`CompressorVibNode` (module scope, bag in a temp dir) on its
+own executor thread, and a probe node on another with the subscribers, publishers and service
+clients a user would have. Every DDS participant stays on this machine
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a domain picked at random per session, so
+parallel sessions do not hear each other. The console part runs ``python -m
+compressor_vib_ros.node --ros-args --params-file config/node.yaml`` and stops it with SIGINT /
+SIGTERM, and checks a bad params file exits 2.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+DOMAIN = random.SystemRandom().randint(1, 100)
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)  # the console processes below inherit it
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from mcap.reader import make_reader  # noqa: E402
+from rcl_interfaces.msg import ParameterType  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from rosbags.highlevel import AnyReader  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from compressor_vib_ros.mcap_log import QOS_PROFILES  # noqa: E402
+from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
+from compressor_vib_ros.node import CompressorVibNode  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+IMU_RATE = 2000.0
+IMU_NS = 500_000                      # 1 / IMU_RATE
+SHAFT_RATE = 250.0
+SPECTRUM = {'spectrum.length': 2048, 'spectrum.averages': 2}  # one spectrum spans 3072 samples = 1.54 s
+SPECTRUM_SPAN_S = 3072 / IMU_RATE
+RESOLUTION_HZ = IMU_RATE / 2048
+RUNNING_60_HZ, RUNNING_50_HZ = 58.5, 48.75   # 2-pole motor at its rated slip (README: 58.48, 48.73)
+BIG_QUEUE = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)  # sensor data, no drops here
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def wait_for(predicate, timeout: float, what: str, poll: float = 0.02):
+    """Poll ``predicate`` until it returns something truthy; fail after ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > end:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(poll)
+
+
+class Probe(Node):
+    """What a user of the node has: subscribers, command publishers, service clients."""
+
+    def __init__(self, context: Context, target: str):
+        super().__init__('probe', context=context)
+        self.imu: list[tuple[int, int]] = []          # (receive wall ns, stamp ns)
+        self.shaft: list[tuple[int, float]] = []      # (stamp ns, speed Hz)
+        self.spectra: list[tuple[int, Float64MultiArray]] = []   # (receive wall ns, message)
+        self.diagnostics: list[tuple[int, int, dict[str, str]]] = []  # (receive wall ns, level, values)
+        self.create_subscription(JointState, 'shaft/state', self._on_shaft, BIG_QUEUE)
+        self.create_subscription(Float64MultiArray, 'housing/spectrum', self._on_spectrum, BIG_QUEUE)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, QOS_PROFILES['reliable'])
+        self.motor = self.create_publisher(Bool, 'motor/enable', QOS_PROFILES['reliable'])
+        self.line = self.create_publisher(Float64, 'line/frequency', QOS_PROFILES['reliable'])
+        self.set_motor = self.create_client(SetBool, f'{target}/set_motor')
+        self.reset = self.create_client(Trigger, f'{target}/reset')
+        self.set_params = self.create_client(SetParameters, f'{target}/set_parameters')
+        self.get_params = self.create_client(GetParameters, f'{target}/get_parameters')
+
+    @contextlib.contextmanager
+    def imu_listening(self):
+        """Subscribe to housing/imu for the duration (2 kHz of Python callbacks in the test
+        process would otherwise compete with the node for the GIL in every test)."""
+        sub = self.create_subscription(Imu, 'housing/imu', self._on_imu, BIG_QUEUE)
+        try:
+            start = len(self.imu)
+            wait_for(lambda: len(self.imu) > start + 10, 5.0, 'housing/imu')
+            yield
+        finally:
+            self.destroy_subscription(sub)
+
+    def _on_imu(self, msg: Imu) -> None:
+        self.imu.append((time.time_ns(), ns(msg.header.stamp)))
+
+    def _on_shaft(self, msg: JointState) -> None:
+        self.shaft.append((ns(msg.header.stamp), msg.velocity[0] / (2 * math.pi)))
+
+    def _on_spectrum(self, msg: Float64MultiArray) -> None:
+        self.spectra.append((time.time_ns(), msg))
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        status = msg.status[0]
+        self.diagnostics.append((time.time_ns(), status.level, {kv.key: kv.value for kv in status.values}))
+
+    # --- helpers used by the tests ---------------------------------------------------------
+
+    def call(self, client, request, timeout: float = 5.0):
+        assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
+        future = client.call_async(request)
+        wait_for(future.done, timeout, f'response of {client.srv_name}')
+        return future.result()
+
+    def set_remote(self, name: str, value):
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.call(self.set_params, req).results[0]
+
+    def get_remote(self, name: str):
+        return self.call(self.get_params, GetParameters.Request(names=[name])).values[0]
+
+    def speed(self, since_ns: int = 0, span_s: float = 0.1) -> float | None:
+        """Mean shaft speed [Hz] over the last ``span_s`` of stamps (0.1 s: ~6 revolutions)."""
+        rows = [r for r in self.shaft[-int(span_s * SHAFT_RATE):] if r[0] >= since_ns]
+        return float(np.mean([v for _, v in rows])) if len(rows) >= int(span_s * SHAFT_RATE) else None
+
+    def last_stamp(self) -> int:
+        return self.shaft[-1][0] if self.shaft else 0
+
+    def latest_diag(self, after_ns: int = 0) -> dict[str, str] | None:
+        rows = [d for t, _, d in self.diagnostics if t > after_ns]
+        return rows[-1] if rows else None
+
+    def spectrum_peak(self, after_ns: int) -> float | None:
+        """Frequency [Hz] of the largest bin (x + y + z, above 5 Hz) of the first spectrum
+        received after ``after_ns`` (wall)."""
+        msgs = [m for t, m in self.spectra if t > after_ns]
+        return dominant_frequency(msgs[0]) if msgs else None
+
+
+def spectrum_rows(msg: Float64MultiArray) -> np.ndarray:
+    """The spectrum's (rows x bins) array, shaped from its layout alone (monitor.py)."""
+    rows, bins = msg.layout.dim[0].size, msg.layout.dim[1].size
+    assert msg.layout.dim[0].label.startswith('rows: frequency_hz, x, y, z')
+    assert msg.layout.dim[0].stride == rows * bins and msg.layout.dim[1].stride == bins
+    return np.asarray(msg.data).reshape(rows, bins)
+
+
+def dominant_frequency(msg: Float64MultiArray) -> float:
+    a = spectrum_rows(msg)
+    freq, power = a[0], a[1:].sum(axis=0)
+    power[freq < 5.0] = 0.0
+    return float(freq[np.argmax(power)])
+
+
+class Harness:
+    """The node and the probe, each spun by its own executor thread."""
+
+    def __init__(self, context: Context, bag_dir: Path, overrides: dict):
+        params = {'bag.path': str(bag_dir), 'motor_autostart': True, 'status_period': 0.0,
+                  'spectrum_period': 0.25, 'diagnostics_period': 0.25} | SPECTRUM | overrides
+        self.node = CompressorVibNode(context=context,
+                                      parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.probe = Probe(context, self.node.get_fully_qualified_name())
+        self.executors = []
+        for n in (self.node, self.probe):
+            ex = SingleThreadedExecutor(context=context)
+            ex.add_node(n)
+            thread = threading.Thread(target=ex.spin, daemon=True)
+            thread.start()
+            self.executors.append((ex, thread))
+        self.stopped = False
+
+    def stop(self) -> None:
+        if self.stopped:
+            return
+        self.stopped = True
+        for ex, thread in self.executors:
+            ex.shutdown(timeout_sec=2.0)
+            thread.join(timeout=5.0)
+        self.node.close()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+
+
+@pytest.fixture(scope='module')
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    yield ctx
+    ctx.try_shutdown()
+
+
+@pytest.fixture(scope='module')
+def harness(context, tmp_path_factory):
+    h = Harness(context, tmp_path_factory.mktemp('bag'), {})
+    wait_for(lambda: len(h.probe.shaft) > 10, 10.0, 'the first shaft/state messages')
+    yield h
+    h.stop()
+
+
+def running_at(probe: Probe, target: float, timeout: float = 10.0, tol: float = 0.3) -> int:
+    """Wait until the mean speed is within ``tol`` of ``target``; return the stamp [ns] it was."""
+    wait_for(lambda: (s := probe.speed()) is not None and abs(s - target) <= tol, timeout,
+             f'shaft speed {target} +- {tol} Hz (last {probe.speed()})')
+    return probe.last_stamp()
+
+
+@pytest.fixture
+def running(harness):
+    """Each test starts from the same state: motor on, 60 Hz line, running at speed."""
+    node, p = harness.node, harness.probe
+    if node.line_frequency != 60.0:
+        p.line.publish(Float64(data=60.0))
+        wait_for(lambda: node.line_frequency == 60.0, 5.0, 'line frequency 60 Hz')
+    if not node.plant.sim.motor_on:
+        assert p.call(p.set_motor, SetBool.Request(data=True)).success
+        # a stopped shaft does not restart (test_motor_restarts_after_a_stop, xfail): from rest
+        assert p.call(p.reset, Trigger.Request()).success
+    running_at(p, RUNNING_60_HZ)
+    return p
+
+
+def gap_free(stamps) -> bool:
+    d = np.diff(np.asarray(stamps, dtype=np.int64))
+    return d.size > 0 and bool(np.all(d == IMU_NS))
+
+
+# --- streaming ---------------------------------------------------------------------------------
+
+def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
+    p = harness.probe
+    with p.imu_listening():
+        time.sleep(0.2)
+        start, t0 = len(p.imu), time.time_ns()
+        time.sleep(2.0)
+        end, t1 = len(p.imu), time.time_ns()
+    rows = p.imu[start:end]
+    expected = IMU_RATE * (t1 - t0) * 1e-9
+    assert abs(len(rows) - expected) <= 0.05 * expected, (len(rows), expected)
+    stamps = np.array([s for _, s in rows])
+    assert gap_free(stamps), np.unique(np.diff(stamps), return_counts=True)
+    assert np.all((stamps - harness.node.t0_ns) % IMU_NS == 0)
+    # t0 is the ROS clock at start, so receive time - stamp is the publish lag: never negative
+    # (no sample goes out before its instant) and small (in this process it includes waiting
+    # for the GIL; benchmarks/bench_node.py measures it from another process)
+    lag_ms = (np.array([r for r, _ in rows]) - stamps) * 1e-6
+    assert 0.0 < lag_ms.min() and np.median(lag_ms) < 250.0, np.percentile(lag_ms, [0, 50, 100])
+
+
+def test_motor_on_from_rest_ramps_to_58_5_hz_at_a_60_hz_line(running):
+    p = running
+    assert p.call(p.set_motor, SetBool.Request(data=False)).success
+    response = p.call(p.reset, Trigger.Request())
+    assert response.success and 'restarted from rest' in response.message
+    after_reset = p.last_stamp()
+    wait_for(lambda: p.speed(since_ns=after_reset + 1) is not None, 5.0, 'shaft/state after the reset')
+    assert abs(p.speed(since_ns=after_reset + 1)) < 0.01  # at rest, motor off
+    p.motor.publish(Bool(data=True))
+    at_speed = running_at(p, RUNNING_60_HZ)
+    started = next(t for t, v in p.shaft if t > after_reset and v > 0.1)
+    assert (at_speed - started) * 1e-9 < 1.5   # model time from the first turn to 58.5 Hz (~0.5 s)
+    now = time.time_ns()
+    diag = wait_for(lambda: p.latest_diag(now), 5.0, '/diagnostics')
+    assert diag['state'] == 'running' and diag['motor_on'] == 'true'
+    assert float(diag['line_frequency_hz']) == 60.0
+
+
+def test_reset_keeps_imu_stamps_gap_free(running):
+    p = running
+    before = len(p.imu)
+    with p.imu_listening():
+        for _ in range(3):
+            assert p.call(p.reset, Trigger.Request()).success
+            time.sleep(0.3)
+        time.sleep(0.3)
+    stamps = [s for _, s in p.imu[before:]]
+    assert gap_free(stamps), np.unique(np.diff(stamps), return_counts=True)
+    running_at(p, RUNNING_60_HZ)  # the motor stayed on through the resets
+
+
+def test_line_frequency_change_moves_speed_and_spectrum_peak(running):
+    p = running
+    settled = time.time_ns() + int(SPECTRUM_SPAN_S * 1e9)
+    peak = wait_for(lambda: p.spectrum_peak(settled), 10.0, 'a spectrum at 60 Hz line')
+    assert abs(peak - RUNNING_60_HZ) <= RESOLUTION_HZ, peak
+    p.line.publish(Float64(data=50.0))
+    running_at(p, RUNNING_50_HZ)
+    settled = time.time_ns() + int(SPECTRUM_SPAN_S * 1e9)
+    peak = wait_for(lambda: p.spectrum_peak(settled), 10.0, 'a spectrum at 50 Hz line')
+    assert abs(peak - RUNNING_50_HZ) <= RESOLUTION_HZ, peak
+    now = time.time_ns()
+    diag = wait_for(lambda: p.latest_diag(now), 5.0, '/diagnostics')
+    assert float(diag['line_frequency_hz']) == 50.0
+    p.line.publish(Float64(data=60.0))
+    running_at(p, RUNNING_60_HZ)
+
+
+def test_spectrum_labels_every_bin(harness):
+    msg = wait_for(lambda: harness.probe.spectra and harness.probe.spectra[-1][1], 5.0, 'a spectrum')
+    rows = spectrum_rows(msg)
+    assert rows.shape == (4, 2048 // 2 + 1)
+    np.testing.assert_allclose(rows[0], np.arange(rows.shape[1]) * RESOLUTION_HZ)
+    label = msg.layout.dim[0].label
+    assert 'scaling=amplitude' in label and 'window=hann' in label and f'resolution_hz={RESOLUTION_HZ:g}' in label
+
+
+def test_motor_off_speed_decays_to_zero_and_diagnostics_keep_coming(running):
+    p = running
+    p.motor.publish(Bool(data=False))
+    wait_for(lambda: (d := p.latest_diag()) and d['motor_on'] == 'false', 5.0, 'motor_on false')
+    off = next(t for t, v in reversed(p.shaft) if v > 55.0)      # last stamp at speed
+    wait_for(lambda: (rows := p.shaft[-int(0.2 * SHAFT_RATE):]) and max(abs(v) for _, v in rows) < 0.5,
+             10.0, '|speed| < 0.5 Hz for 0.2 s')
+    rows = list(p.shaft)
+    last_moving = next(i for i in range(len(rows) - 1, -1, -1) if abs(rows[i][1]) >= 0.5)
+    stopped = rows[last_moving + 1][0]       # from here on |speed| < 0.5 Hz
+    assert (stopped - off) * 1e-9 < 3.0      # model time: spin-down, rocking, at rest (~1 s)
+    # the motor is off and nothing changes: /diagnostics still goes out every diagnostics_period
+    t0 = time.time_ns()
+    time.sleep(1.5)
+    rows = [(lvl, d) for t, lvl, d in p.diagnostics if t > t0]
+    assert len(rows) >= 5, len(rows)          # 0.25 s period over 1.5 s: 6
+    assert all(d['state'] == 'stopped' and d['motor_on'] == 'false' for _, d in rows)
+    assert abs(float(rows[-1][1]['speed_hz'])) < 0.5
+
+
+def test_set_motor_service_switches_the_motor(running):
+    p = running
+    response = p.call(p.set_motor, SetBool.Request(data=False))
+    assert response.success and response.message == 'motor off'
+    now = time.time_ns()
+    wait_for(lambda: (d := p.latest_diag(now)) and d['motor_on'] == 'false', 5.0, 'motor_on false')
+    wait_for(lambda: (s := p.speed()) is not None and abs(s) < 0.5, 10.0, 'the shaft to stop')
+    assert p.call(p.reset, Trigger.Request()).success      # from rest at TDC, motor still off
+    time.sleep(0.3)
+    assert abs(p.speed()) < 0.01
+    response = p.call(p.set_motor, SetBool.Request(data=True))
+    assert response.success and response.message == 'motor on'
+    running_at(p, RUNNING_60_HZ)
+
+
+@pytest.mark.xfail(strict=True, reason='model gap: with constant suction/discharge pressures (no pressure '
+                   'equalisation after a stop) the starting torque (1.2 x rated) cannot carry the shaft '
+                   'through a compression from where it comes to rest (~163 deg); it starts only from '
+                   'crank angles within ~330..60 deg, so the node needs ~/reset before a restart')
+def test_motor_restarts_after_a_stop():
+    """Offline (no ROS): run, stop, wait, motor on again -> running again?"""
+    from compressor_vib_ros.model import params
+    from compressor_vib_ros.model.plant import Plant
+    plant = Plant(params.load_compressor())
+    sim = plant.sim
+    sim.line_frequency, sim.motor_on = 60.0, True
+    plant.advance(40_000)                       # 2 s: running
+    sim.motor_on = False
+    plant.advance(60_000)                       # 3 s: stopped
+    assert abs(sim.state.w) < 0.5 * 2 * math.pi
+    sim.motor_on = True
+    block = plant.advance(60_000).block          # 3 s with the motor on
+    assert abs(block.shaft[-4000:, 1].mean() / (2 * math.pi) - RUNNING_60_HZ) < 0.3
+
+
+def test_invalid_line_frequency_is_rejected_counted_and_streaming_goes_on(running, harness):
+    p = running
+    count = int(wait_for(lambda: p.latest_diag(), 5.0, '/diagnostics')['rejected_inputs'])
+    before = len(p.imu)
+    with p.imu_listening():
+        t_start = time.time_ns()
+        for bad in (math.nan, math.inf, -math.inf, -5.0, 0.0, 1e12):
+            t0 = time.time_ns()
+            p.line.publish(Float64(data=bad))
+            diag = wait_for(lambda: (d := p.latest_diag(t0)) and int(d['rejected_inputs']) > count and d, 5.0,
+                            f'rejected_inputs to count {bad}')
+            count += 1
+            assert int(diag['rejected_inputs']) == count, bad
+            assert float(diag['line_frequency_hz']) == 60.0, bad      # unchanged
+        t_end = time.time_ns()
+    rows = [s for r, s in p.imu[before:] if t_start <= r <= t_end]
+    expected = IMU_RATE * (t_end - t_start) * 1e-9
+    assert abs(len(rows) - expected) < 0.1 * expected + 20, (len(rows), expected)   # Imu kept flowing
+    assert [lvl for t, lvl, _ in p.diagnostics if t > t_start][-1] == DiagnosticStatus.WARN
+    assert harness.node.plant.sim.line_frequency == 60.0
+    running_at(p, RUNNING_60_HZ)
+
+
+# --- parameters --------------------------------------------------------------------------------
+
+def test_out_of_range_wrong_type_and_read_only_parameters_are_refused(running, harness):
+    p = running
+    for name, value, why in [('line_frequency', 1000.0, 'range'), ('line_frequency', -3, 'range'),
+                             ('line_frequency', 'fast', 'expected a number'),
+                             ('line_frequency', math.nan, 'range'),   # rclpy's range check sees NaN first
+                             ('spectrum_period', 0.0, 'range'), ('diagnostics_period', True, 'expected a number'),
+                             ('imu_rate', 5000.0, 'read-only'), ('bag.enabled', False, 'read-only')]:
+        result = p.set_remote(name, value)
+        assert not result.successful, (name, value)
+        assert why in result.reason, (name, value, result.reason)
+    value = p.get_remote('line_frequency')
+    assert value.type == ParameterType.PARAMETER_DOUBLE and value.double_value == 60.0
+    assert harness.node.line_frequency == 60.0
+
+
+def test_runtime_parameters_are_applied(running, harness):
+    p = running
+    assert p.set_remote('spectrum_period', 0.5).successful
+    assert harness.node.monitor.settings.spectrum_period == 0.5
+    t0 = time.time_ns()
+    time.sleep(2.1)
+    stamps = [m for t, m in p.spectra if t > t0]
+    assert 3 <= len(stamps) <= 5, len(stamps)   # 2 Hz now
+    assert p.set_remote('spectrum_period', 0.25).successful
+    # the status line: off, then every 0.5 s
+    assert harness.node._status_timer is None
+    assert p.set_remote('status_period', 0.5).successful
+    assert harness.node._status_timer.timer_period_ns == 500_000_000
+    assert p.set_remote('status_period', 0.0).successful and harness.node._status_timer is None
+    result = p.set_remote('use_sim_time', True)
+    assert not result.successful and 'cannot change while the node runs' in result.reason
+    # an int for a double, and line_frequency as a parameter
+    assert p.set_remote('line_frequency', 50).successful
+    running_at(p, RUNNING_50_HZ)
+    p.line.publish(Float64(data=60.0))      # the topic changes it too ...
+    running_at(p, RUNNING_60_HZ)
+    assert p.set_remote('line_frequency', 50.0).successful   # ... and the parameter again
+    running_at(p, RUNNING_50_HZ)
+    assert p.set_remote('line_frequency', 60.0).successful
+    running_at(p, RUNNING_60_HZ)
+
+
+def test_params_file_with_ints_for_doubles(tmp_path):
+    path = tmp_path / 'ints.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    line_frequency: 50\n    imu_rate: 5000\n'
+                    '    spectrum_period: 1\n    bag:\n      enabled: false\n', encoding='utf-8')
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN, args=['test', '--ros-args', '--params-file', str(path)])
+    try:
+        node = CompressorVibNode(context=ctx)
+        try:
+            assert node.settings.line_frequency == 50.0 and node.settings.imu_rate == 5000.0
+            for name, value in [('line_frequency', 50.0), ('imu_rate', 5000.0), ('spectrum_period', 1.0)]:
+                param = node.get_parameter(name)
+                assert param.type_ == Parameter.Type.DOUBLE and param.value == value
+            assert node.plant.sim.line_frequency == 50.0
+            assert list(node.plant.sensor_models.values())[0].spec.output_rate == 5000.0
+        finally:
+            node.close()
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+
+
+def test_bad_overrides_list_every_problem(tmp_path, context):
+    with pytest.raises(ConfigError) as err:
+        CompressorVibNode(context=context, parameter_overrides=[
+            Parameter('line_frequency', value=-3.0), Parameter('spectrum.window', value='foo'),
+            Parameter('bag.path', value=str(tmp_path))])
+    text = str(err.value)
+    assert 'line_frequency: got -3.0: out of range' in text and "spectrum.window: got 'foo'" in text
+    with pytest.raises(ConfigError) as err:
+        CompressorVibNode(context=context, parameter_overrides=[
+            Parameter('motion_rate', value=3000.0), Parameter('shaft_rate', value=7.0),
+            Parameter('bag.path', value=str(tmp_path))])
+    assert 'motion_rate: 3000 Hz must divide' in str(err.value) and 'shaft_rate: 7 Hz must divide' in str(err.value)
+
+
+# --- the in-process node's bag -----------------------------------------------------------------
+
+def read_bag(path: Path) -> dict[str, list]:
+    out: dict[str, list] = {}
+    with AnyReader([path]) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def mcap_files(root: Path) -> list[Path]:
+    return sorted(root.rglob('*.mcap'))
+
+
+def assert_finished(path: Path) -> None:
+    with path.open('rb') as f:
+        assert make_reader(f).get_summary() is not None, f'{path} has no summary'
+
+
+def test_bag_of_the_run_is_finished_and_gap_free(harness):
+    """Last of the in-process tests: stop the node and read its bag back (no rclpy)."""
+    bag_dir = Path(harness.node.settings.bag.path)
+    harness.stop()
+    files = mcap_files(bag_dir)
+    assert len(files) == 1
+    assert_finished(files[0])
+    msgs = read_bag(files[0].parent)
+    stamps = [ns(m.header.stamp) for _, m in msgs['/housing/imu']]
+    assert stamps[0] == harness.node.t0_ns and gap_free(stamps)   # through three resets
+    assert [t for t, _ in msgs['/housing/imu']] == stamps           # log time = sample instant
+    logged = len(msgs.get('/line/frequency', [])) + len(msgs.get('/motor/enable', []))
+    assert logged == harness.node.counters['commands']   # every command received is in the bag
+    assert {'/kit/pose', '/shaft/state', '/housing/displacement', '/housing/spectrum', '/diagnostics',
+            '/motor/enable'} <= set(msgs)
+
+
+# --- clocks (after the module's node has stopped: these nodes publish /diagnostics too) -------
+
+@contextlib.contextmanager
+def spinning(context: Context, *nodes: Node):
+    ex = SingleThreadedExecutor(context=context)
+    for n in nodes:
+        ex.add_node(n)
+    thread = threading.Thread(target=ex.spin, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        ex.shutdown(timeout_sec=2.0)
+        thread.join(timeout=5.0)
+        for n in nodes:
+            if isinstance(n, CompressorVibNode):
+                n.close()
+            n.destroy_node()
+
+
+def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
+    node = CompressorVibNode(context=context, namespace='simtime', parameter_overrides=[
+        Parameter('bag.enabled', value=False), Parameter('use_sim_time', value=True),
+        Parameter('status_period', value=0.0)])
+    source = Node('clock_source', context=context, namespace='simtime')
+    clock = source.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
+    stamps = []
+    source.create_subscription(Imu, 'housing/imu', lambda m: stamps.append(ns(m.header.stamp)), BIG_QUEUE)
+    with spinning(context, node, source):
+        time.sleep(0.3)
+        assert stamps == []                       # no /clock, no time, no samples
+        t = 1000 * 10 ** 9
+        for _ in range(50):                       # 0.5 s of simulated time, 10 ms a step
+            msg = ClockMsg()
+            msg.clock.sec, msg.clock.nanosec = divmod(t, 10 ** 9)
+            clock.publish(msg)
+            t += 10_000_000
+            time.sleep(0.01)
+        wait_for(lambda: stamps and stamps[-1] >= t - 20_000_000, 5.0, 'samples up to the last /clock')
+        time.sleep(0.2)
+    assert stamps[0] == 1000 * 10 ** 9 and gap_free(stamps)
+    assert stamps[-1] <= t - 10_000_000           # never ahead of the clock
+
+
+def test_real_time_factor_change_does_not_jump_the_clock(context):
+    node = CompressorVibNode(context=context, namespace='lockstep', parameter_overrides=[
+        Parameter('bag.enabled', value=False), Parameter('publish_clock', value=True),
+        Parameter('status_period', value=0.0)])
+    listener = Node('clock_listener', context=context, namespace='lockstep')
+    ticks = []
+    listener.create_subscription(ClockMsg, '/clock', lambda m: ticks.append((time.monotonic(), ns(m.clock))),
+                                 QoSProfile(depth=1000))
+    with spinning(context, node, listener):
+        wait_for(lambda: len(ticks) > 20, 5.0, '/clock')
+        time.sleep(0.5)
+        assert node.set_parameters([Parameter('real_time_factor', value=4.0)])[0].successful
+        changed = time.monotonic()
+        time.sleep(0.6)
+    clock = np.array([c for _, c in ticks], dtype=np.int64)
+    assert np.all(np.diff(clock) > 0) and np.diff(clock).max() < 100_000_000, np.diff(clock).max()
+    before = [c for w, c in ticks if w < changed - 0.05]
+    after = [(w, c) for w, c in ticks if w > changed + 0.1]
+    rate = (after[-1][1] - after[0][1]) * 1e-9 / (after[-1][0] - after[0][0])
+    assert 3.0 < rate < 5.0, rate                 # simulated seconds per wall second
+    assert before[-1] - node.t0_ns < 2.0e9        # ran at 1x before the change
+    assert node.counters['overruns'] == 0
+
+
+# --- the console process -----------------------------------------------------------------------
+
+def node_process(*args: str) -> subprocess.Popen:
+    env = os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(DOMAIN),
+                        'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
+    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.node', '--ros-args', *args],
+                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
+    proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
+                        '-p', 'status_period:=0.0')
+    try:
+        wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 20.0, 'the bag file')
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(3.0)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err, err
+    files = mcap_files(tmp_path)
+    assert len(files) == 1
+    assert_finished(files[0])
+    assert (files[0].parent / 'metadata.yaml').is_file()
+    msgs = read_bag(files[0].parent)          # every message decodes
+    stamps = [ns(m.header.stamp) for _, m in msgs['/housing/imu']]
+    assert gap_free(stamps)
+    assert 2.8 * IMU_RATE < len(stamps) < 6.0 * IMU_RATE, len(stamps)
+    assert len(msgs['/diagnostics']) >= 2
+
+
+def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    line_frequency: -3.0\n    spectrum:\n      window: foo\n',
+                   encoding='utf-8')
+    proc = node_process('--params-file', str(bad), '-p', f'bag.path:={tmp_path / "bags"}')
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, err
+    assert 'line_frequency: got -3.0: out of range' in err and "spectrum.window: got 'foo'" in err
+    assert 'Traceback' not in err
+    assert not (tmp_path / 'bags').exists()
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('/**:\n  ros__parameters:\n    line_frequency: [60.0\n', encoding='utf-8')
+    proc = node_process('--params-file', str(broken))
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and "Couldn't parse params file" in err and 'Traceback' not in err, err
