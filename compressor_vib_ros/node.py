@@ -26,6 +26,7 @@ ERROR status while publishing goes on.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import signal
 import sys
@@ -34,11 +35,13 @@ from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.serialization import serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -55,6 +58,28 @@ from .scenario import LINE_RANGE
 
 RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
 WARN_THROTTLE_S = 5.0
+#: parameters rclpy declares itself, which a params file may set
+ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
+    """Every output rate that does not divide the model's internal rate."""
+    out = []
+    for name in ('imu_rate', 'motion_rate', 'shaft_rate'):
+        rate = getattr(settings, name)
+        ratio = internal_rate / rate
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            near = _whole_divisors(internal_rate, rate)
+            hint = f' (nearest: {" or ".join(f"{r:g}" for r in near)} Hz)' if near else ''
+            out.append(f'{name}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz{hint}')
+    return out
+
+
+def _whole_divisors(internal_rate: float, rate: float) -> list[float]:
+    """The whole-hertz rates dividing ``internal_rate`` just below and above ``rate``."""
+    ok = [internal_rate / k for k in range(1, 100_001) if (internal_rate / k).is_integer()]
+    below, above = [r for r in ok if r < rate], [r for r in ok if r > rate]
+    return ([max(below)] if below else []) + ([min(above)] if above else [])
 
 
 def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
@@ -71,51 +96,95 @@ class CompressorVibNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('compressor_vib', **kwargs)
-        self._declare()
-        self.settings = node_settings.from_flat(self._values(), f'node {self.get_fully_qualified_name()}')
+        self.settings = self._declare()
         comp = params.load_compressor(self.settings.compressor_config or None)
+        problems = rate_problems(comp.simulation.internal_rate, self.settings)
+        if problems:
+            raise ConfigError(problems, f'node {self.get_fully_qualified_name()}')
         self.comp = with_imu_rate(comp, self.settings.imu_rate)
         self.line_frequency = self.settings.line_frequency
-        self.t0_ns = self.get_clock().now().nanoseconds
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._wall0 = self._steady.now().nanoseconds
+        self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
         self._last_warn = {}
-        self._start_pipeline(time_offset_ns=0)
+        self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.motor_autostart:
             self.plant.motor_on = True
+        self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
+        self._start_clock()
         self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
-        period = self.settings.status_period
-        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
+        self._start_status_timer(self.settings.status_period)
 
     # --- set-up ---------------------------------------------------------------------------------
 
-    def _declare(self) -> None:
-        defaults = node_settings.default_values()
-        for name, spec in node_settings.leaves():
+    def _declare(self) -> NodeSettings:
+        """Validate the overrides (params file, ``-p``) with the schema, then declare every parameter.
+
+        Left to itself, rclpy checks each override against its descriptor while declaring it and
+        raises on the first one out of range, with a traceback; the schema reports every problem
+        at once (key, value, unit, range) and takes an int where a double is expected
+        (``line_frequency: 60``). Each parameter is then declared with its validated value, so its
+        ROS type is the schema's (a double stays a double).
+        """
+        leaves = node_settings.leaves()
+        names = {name for name, _ in leaves}
+        # rclpy keeps the overrides that apply to this node (params files and parameter_overrides)
+        # in Node._parameter_overrides; there is no public accessor.
+        overrides = {n: p.value for n, p in getattr(self, '_parameter_overrides', {}).items()}
+        unknown = sorted(n for n in overrides if n not in names and n not in ROS_OWN_PARAMETERS
+                         and not n.startswith('qos_overrides.'))
+        if unknown:
+            hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
+                     for n in unknown]
+            self.get_logger().warning(f'ignoring unknown parameter(s): {", ".join(hints)}')
+        values = node_settings.default_values() | {n: v for n, v in overrides.items() if n in names}
+        settings = node_settings.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
+        flat = node_settings.to_flat(settings)
+        for name, spec in leaves:
             d = node_settings.descriptor(name, spec)
-            d.dynamic_typing = True  # the schema checks types, with a clearer message than rclpy's
-            self.declare_parameter(name, defaults[name], d)
+            d.dynamic_typing = True  # the on-set callback checks types with the schema (ints for doubles too)
+            self.declare_parameter(name, flat[name], d, ignore_override=True)
+        return settings
 
     def _values(self) -> dict[str, object]:
         return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
 
-    def _start_pipeline(self, time_offset_ns: int) -> None:
-        """(Re)build plant, streams and monitor; samples continue from ``time_offset_ns``."""
+    def _start_pipeline(self, t0: int, emit_initial: bool = True) -> None:
+        """(Re)build plant, streams and monitor; the plant's step 0 is stamped ``t0`` [ns].
+
+        ``emit_initial=False``: sample 0 is not published (the previous plant's last sample has
+        that instant).
+        """
         s = self.settings
-        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation())
+        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation(),
+                           emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
-        self.time_offset_ns = time_offset_ns
-        t0 = self.t0_ns + time_offset_ns
+        self.pipeline_t0_ns = t0
         self.streams = Streams(self.plant, StreamSettings(motion_rate=s.motion_rate, shaft_rate=s.shaft_rate,
                                                           frame_prefix=s.frame_prefix), t0)
         self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
                                                            diagnostics_period=s.diagnostics_period,
                                                            spectrum=s.spectrum), t0,
                                name=self.get_fully_qualified_name())
+
+    def _start_clock(self) -> None:
+        """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
+
+        Called once the slow set-up (plant, bag, the kernels' first call) is done: otherwise the
+        first wake-up finds the model that far behind and publishes it in one burst (which a
+        best-effort keep-last subscriber drops) or, beyond ``max_catch_up``, skips it.
+        """
+        self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
+        # with use_sim_time the ROS clock reads 0 until the first /clock message
+        self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
+        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
+        self._wall_base_ns = self._steady.now().nanoseconds
+        self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
+        self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
+        self.behind_ns = 0        # model time skipped by overruns: stamps lag the clock by this
 
     def _state_decimation(self) -> int:
         rate = self.comp.simulation.internal_rate
@@ -140,7 +209,7 @@ class CompressorVibNode(Node):
 
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
-        name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime(self.t0_ns * 1e-9))
+        name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
         streams = self.streams.topics() + self.monitor.topics()
         commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
         topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
@@ -153,17 +222,38 @@ class CompressorVibNode(Node):
 
     # --- the loop -------------------------------------------------------------------------------
 
-    def _target_step(self) -> int:
-        """Internal step the model should reach now (steady wall clock, or /clock)."""
-        h = self.plant.sim.h
+    # Time line: model time t [ns since t0] follows the steady clock (times real_time_factor with
+    # publish_clock) or, with use_sim_time, the ROS clock. Samples are stamped from the step
+    # counter, pipeline_t0_ns + step h; ~/reset starts a new plant whose step 0 continues the
+    # stamps on the same grid. An overrun skips model time: the stamps stay gap-free and fall
+    # behind the clock by behind_ns (diagnostics: overruns, skipped_steps).
+
+    def _clock_ns(self) -> int:
+        """Model time [ns since t0] the clock says it is now."""
         if self.get_parameter('use_sim_time').value:
-            elapsed = (self.get_clock().now().nanoseconds - self.t0_ns - self.time_offset_ns) * 1e-9
-        else:
-            rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
-            elapsed = (self._steady.now().nanoseconds - self._wall0 - self.time_offset_ns) * 1e-9 * rtf
-        return int(math.floor(elapsed / h + 1e-9))
+            return self.get_clock().now().nanoseconds - self.t0_ns
+        return self._clock_base_ns + int((self._steady.now().nanoseconds - self._wall_base_ns) * self._rtf)
+
+    def _set_rate(self, rtf: float) -> None:
+        """Change the real-time factor from now on (model time continues, no jump)."""
+        if rtf != self._rtf:
+            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), self._steady.now().nanoseconds
+            self._rtf = rtf
+
+    def _target_step(self) -> int:
+        """Internal step of the current plant the model should reach now."""
+        elapsed_ns = self._clock_ns() - self.behind_ns - (self.pipeline_t0_ns - self.t0_ns)
+        return math.floor(elapsed_ns * 1e-9 / self.plant.sim.h + 1e-9)
+
+    def stamp_now_ns(self) -> int:
+        """Stamp of the model's current state [ns] (commands in the bag, /clock)."""
+        return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
 
     def _tick(self) -> None:
+        if self._awaiting_clock:
+            if self.get_clock().now().nanoseconds == 0:
+                return  # use_sim_time and no /clock yet
+            self._start_clock()  # model time 0 = the first /clock time
         sim = self.plant.sim
         n = self._target_step() - sim.state.step
         if n <= 0:
@@ -173,9 +263,12 @@ class CompressorVibNode(Node):
             self.counters['overruns'] += 1
             self.counters['skipped_steps'] += n - limit
             self._warn('overrun', f'fell {n * sim.h:.3f} s behind real time; skipping {(n - limit) * sim.h:.3f} s')
-            self.time_offset_ns += int(round((n - limit) * sim.h * 1e9))
+            self.behind_ns += round((n - limit) * sim.h * 1e9)
             n = limit
-        pb = self.plant.advance(n)
+        self._publish(self.plant.advance(n))
+
+    def _publish(self, pb) -> None:
+        """Publish (and log) every message due in one plant block."""
         batches = self.streams.batches(pb) + self.monitor.batches(pb, self._extra_diagnostics(),
                                                                   self._diagnostic_level())
         for batch in batches:
@@ -188,7 +281,7 @@ class CompressorVibNode(Node):
             self.pubs['/clock'].publish(self._clock_msg())
 
     def _clock_msg(self) -> ClockMsg:
-        ns = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+        ns = self.stamp_now_ns()
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
         return msg
@@ -212,7 +305,7 @@ class CompressorVibNode(Node):
         return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
 
     def _log_status(self) -> None:
-        summary = self.monitor.summary()
+        summary = self.monitor.last_summary | self.monitor.summary()  # RMS over the last full period
         rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
         bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
         self.get_logger().info(f'{machine_state(self.plant)} speed {self.plant.sim.state.w / (2 * math.pi):6.2f} Hz '
@@ -230,7 +323,7 @@ class CompressorVibNode(Node):
     def _log_command(self, topic: str, msg) -> None:
         self.counters['commands'] += 1
         if self.bag is not None:
-            stamp = self.t0_ns + self.time_offset_ns + int(round(self.plant.time * 1e9))
+            stamp = self.stamp_now_ns()
             self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
 
     def _on_motor(self, msg: Bool) -> None:
@@ -259,31 +352,58 @@ class CompressorVibNode(Node):
         return response
 
     def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        offset = self.time_offset_ns + int(round(self.plant.time * 1e9))
+        """Restart the model from rest; every stream's stamps continue on their grid, gap-free.
+
+        The old plant runs on to the next step on which every stream has a sample (a few ms at
+        most); the new plant's step 0 is that instant, and its sample 0 is not published again.
+        """
+        sim = self.plant.sim
+        grid = math.lcm(self.streams.motion_dec, self.streams.shaft_dec,
+                        *(m.decimation for m in self.plant.sensor_models.values()))
+        end = -(-sim.state.step // grid) * grid
+        if end > sim.state.step:
+            self._publish(self.plant.advance(end - sim.state.step))
+        t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
         motor = self.plant.motor_on
-        self._start_pipeline(time_offset_ns=offset)
+        self._start_pipeline(t0, emit_initial=end == 0)
         self.plant.motor_on = motor
-        response.success, response.message = True, f'model restarted from rest at t = {offset * 1e-9:.6f} s'
+        response.success = True
+        response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
         return response
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
+        names = {name for name, _ in node_settings.leaves()}
+        foreign = [p.name for p in changes if p.name not in names]
+        if foreign:  # use_sim_time: the model's time line follows one clock from start to end
+            self.counters['rejected_inputs'] += 1
+            return SetParametersResult(successful=False,
+                                       reason=f'{", ".join(foreign)}: cannot change while the node runs')
         values = self._values() | {p.name: p.value for p in changes}
         try:
             settings = node_settings.from_flat(values)
         except ConfigError as exc:
             self.counters['rejected_inputs'] += 1
             return SetParametersResult(successful=False, reason='; '.join(exc.problems))
-        if settings.line_frequency != self.settings.line_frequency:
+        # applied whenever it is set: line/frequency may have changed the line since the last set
+        if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
         self._apply_runtime(settings)
         return SetParametersResult(successful=True)
 
     def _apply_runtime(self, s: NodeSettings) -> None:
-        m = self.monitor.settings
-        if (s.spectrum_period, s.diagnostics_period) != (m.spectrum_period, m.diagnostics_period):
-            self.monitor.settings = MonitorSettings(spectrum_period=s.spectrum_period,
-                                                    diagnostics_period=s.diagnostics_period, spectrum=m.spectrum)
+        """Apply the runtime parameters (node_settings.RUNTIME) of new settings."""
+        self.monitor.set_periods(s.spectrum_period, s.diagnostics_period)
+        self._set_rate(s.real_time_factor if s.publish_clock else 1.0)
+        if s.status_period != self._status_period:
+            if self._status_timer is not None:
+                self.destroy_timer(self._status_timer)
+            self._start_status_timer(s.status_period)
+
+    def _start_status_timer(self, period: float) -> None:
+        self._status_period = period
+        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
 
     def _on_bag_error(self, err: BagWriteError) -> None:
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
@@ -295,22 +415,42 @@ class CompressorVibNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point: run until SIGINT/SIGTERM; the bag is always finished."""
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    node = None
+    """Console entry point: run until SIGINT/SIGTERM; the bag is always finished.
+
+    Exit codes: 0 after SIGINT/SIGTERM, 2 for a configuration error (every problem listed) or
+    ROS arguments rcl cannot parse (a params file that is missing or not YAML).
+
+    Stopping is cooperative: the handlers only note the signal and the loop ends between two
+    callbacks. rclpy's own handlers are not installed: they shut the context down from another
+    thread while a callback may be publishing (RCLError "publisher's context is invalid", exit 1)
+    and raise KeyboardInterrupt wherever the main thread happens to be, e.g. inside a bag write.
+    """
+    try:
+        rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:
+        print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
+        return 2
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     try:
         node = CompressorVibNode()
     except ConfigError as exc:
         print(f'compressor_vib_node: configuration error\n{exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # the loop timer wakes it every loop_period anyway
+    except ExternalShutdownException:
         pass
     finally:
         node.close()
+        if stop:
+            node.get_logger().info(f'{signal.Signals(stop[0]).name}: stopped, bag finished')
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -318,3 +458,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     sys.exit(main())
+
+
+if __name__ == '__main__':
+    console()
+
