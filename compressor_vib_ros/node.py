@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import rclpy
+import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -50,7 +51,7 @@ from . import node_settings
 from .mcap_log import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
 from .model import params
 from .model.plant import Plant
-from .model.schema import ConfigError
+from .model.schema import ConfigError, build
 from .monitor import Monitor, MonitorSettings, machine_state
 from .node_settings import NodeSettings
 from .streams import StreamSettings, Streams
@@ -82,6 +83,24 @@ def _whole_divisors(internal_rate: float, rate: float) -> list[float]:
     return ([max(below)] if below else []) + ([min(above)] if above else [])
 
 
+def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
+    """``comp`` with the faults of the YAML list ``text`` (validated by the compressor schema)."""
+    try:
+        faults = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError([f'faults: malformed YAML: {exc}'], 'node parameters') from None
+    if not isinstance(faults, list):
+        raise ConfigError([f'faults: expected a YAML list of faults, got {text!r}'], 'node parameters')
+    problems: list[str] = []
+    built = [build(params.Fault, f, f'faults[{i}]', problems) for i, f in enumerate(faults)]
+    if not problems:
+        out = params.replace(comp, faults=tuple(built))
+        problems = [f'{key}: {msg}' for key, msg in out.check()]
+    if problems:
+        raise ConfigError(problems, 'node parameters')
+    return out
+
+
 def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
     ratio = comp.simulation.internal_rate / rate
@@ -101,7 +120,7 @@ class CompressorVibNode(Node):
         problems = rate_problems(comp.simulation.internal_rate, self.settings)
         if problems:
             raise ConfigError(problems, f'node {self.get_fully_qualified_name()}')
-        self.comp = with_imu_rate(comp, self.settings.imu_rate)
+        self.comp = with_faults(with_imu_rate(comp, self.settings.imu_rate), self.settings.faults)
         self.line_frequency = self.settings.line_frequency
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
@@ -385,6 +404,15 @@ class CompressorVibNode(Node):
         except ConfigError as exc:
             self.counters['rejected_inputs'] += 1
             return SetParametersResult(successful=False, reason='; '.join(exc.problems))
+        if settings.faults != self.settings.faults:
+            try:
+                comp = with_faults(self.comp, settings.faults)
+            except ConfigError as exc:
+                self.counters['rejected_inputs'] += 1
+                return SetParametersResult(successful=False, reason='; '.join(exc.problems))
+            self.comp = comp
+            self.plant.set_compressor(comp)
+            self.get_logger().info(f'faults now {settings.faults}')
         # applied whenever it is set: line/frequency may have changed the line since the last set
         if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))

@@ -16,7 +16,8 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from .model.params import SpectrumSettings
 from .model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
 
-RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor'}
+RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor',
+           'faults'}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,6 +61,8 @@ class NodeSettings:
                                     desc='simulated seconds per wall second when publish_clock is true')
     status_period: float = param(1.0, unit='s', lo=0.0, hi=3600.0, desc='one-line status log period (0: off)')
     seed: int = param(0, kind=INTEGER, unit='1', lo=0, hi=2 ** 31 - 1, desc='sensor-noise seed')
+    faults: str = param('[]', kind=TEXT, unit='',
+                        desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'")
     bag: BagSettings = field(default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'})
 
 

@@ -20,6 +20,7 @@
       detrend: constant
     loop_period: 0.005             # s
     status_period: 1.0             # s, one-line status (0: off)
+    faults: "[]"                   # runtime: e.g. "[{kind: spring, index: 0, factor: 0.5}]"
     bag:
       enabled: true
       path: bags

@@ -442,6 +442,20 @@ def test_runtime_parameters_are_applied(running, harness):
     running_at(p, RUNNING_60_HZ)
 
 
+def test_faults_are_injected_and_cleared_at_runtime(running, harness):
+    p = running
+    bad = p.set_remote('faults', '[{kind: spring, index: 9, factor: 0.5}]')
+    assert not bad.successful and 'spring 9 does not exist' in bad.reason
+    assert not p.set_remote('faults', '[{kind: meteor}]').successful
+    assert p.set_remote('faults', '[{kind: unbalance, counterweight_error: -0.3}]').successful
+    assert harness.node.plant.description.faults[0].kind == 'unbalance'
+    assert harness.node.plant.comp.mechanism.counterweight_mass == pytest.approx(
+        0.7 * harness.node.plant.description.mechanism.counterweight_mass)
+    wait_for(lambda: p.diagnostics and p.diagnostics[-1][2].get('faults') == 'unbalance -30%', 5.0,
+             'the fault in /diagnostics')
+    assert p.set_remote('faults', '[]').successful and harness.node.plant.description.faults == ()
+
+
 def test_params_file_with_ints_for_doubles(tmp_path):
     path = tmp_path / 'ints.yaml'
     path.write_text('/**:\n  ros__parameters:\n    line_frequency: 50\n    imu_rate: 5000\n'
