@@ -1,0 +1,261 @@
+"""Suspension optimisation (paper section 6): spring model, evaluation, search, constraints, CLI.
+
+Every figure the optimiser reports is re-derived here by an independent path: the model's own
+``suspension.assemble`` / ``harmonic`` / ``modal`` on the compressor the optimiser writes out, and
+closed forms (spring rates from wire properties, the analytic tilt of a symmetric layout).
+"""
+import dataclasses as dc
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from compressor_vib_ros import cli
+from compressor_vib_ros.model import harmonic, modal, optimize, params, suspension
+from compressor_vib_ros.model.suspension import KIT
+
+FAST = dict(popsize=8, maxiter=40)  # small searches: the tests check behaviour, not the optimum
+
+
+def rms_of(comp, line_hz, orders=10):
+    """Housing RMS at the sensors from the model's own harmonic solution (the objective's definition)."""
+    st = suspension.assemble(comp)
+    hr = harmonic.harmonic_response(comp, orders, line_hz, structure=st)
+    amp2 = [np.abs(hr.point(st.housing_point(s.position))) ** 2 for s in comp.sensors]
+    return math.sqrt(sum(a.sum() for a in amp2) / (2 * len(amp2)))
+
+
+@pytest.fixture(scope='module')
+def problem(comp):
+    return optimize.SuspensionProblem(comp)
+
+
+@pytest.fixture(scope='module')
+def default_run(comp):
+    return optimize.optimize(comp, optimize.Settings(**FAST, seed=2))
+
+
+# --- spring model ------------------------------------------------------------------------------
+
+def test_calibrated_spring_reproduces_the_baseline_rates():
+    model, free = optimize.SpringModel.calibrate(3163.0, 2484.0, 0.0038)
+    assert model.axial(free) == pytest.approx(3163.0, rel=1e-12)
+    assert model.lateral(free, free - 0.0038) == pytest.approx(2484.0, rel=1e-12)
+    assert free - 0.0038 == pytest.approx(1.7361 * 0.020, rel=1e-4)  # L1 / D from k_lat / k_ax
+    assert model.solid_length(free) < free - 0.0038
+
+
+def test_spring_rates_follow_the_wire_formulas():
+    """k_ax = G d^4 / (8 D^3 n); k_lat from the guided Timoshenko beam with Haringx's rigidities."""
+    m, free = optimize.SpringModel.calibrate(3163.0, 2484.0, 0.004)
+    for l0 in (0.8 * free, free, 1.4 * free):
+        n = (l0 - 2 * m.wire_diameter) / m.pitch
+        g, nu, d, r = m.shear_modulus, m.poisson, m.wire_diameter, m.coil_diameter / 2
+        e, i_w = 2 * g * (1 + nu), math.pi * d ** 4 / 64
+        assert m.axial(l0) == pytest.approx(g * d ** 4 / (8 * (2 * r) ** 3 * n), rel=1e-12)
+        l1 = l0 - 0.003
+        bend = e * i_w * l1 / (math.pi * n * r * (2 + nu))
+        shear = e * i_w * l1 / (math.pi * n * r ** 3)
+        assert m.lateral(l0, l1) == pytest.approx(1 / (l1 ** 3 / (12 * bend) + l1 / shear), rel=1e-12)
+    # fixed wire, coil and pitch: a longer spring is a softer one, k (L0 - 2 d) constant
+    assert m.axial(1.3 * free) * (1.3 * free - 2 * m.wire_diameter) == pytest.approx(
+        m.axial(free) * (free - 2 * m.wire_diameter), rel=1e-12)
+
+
+def test_impossible_spring_is_refused():
+    with pytest.raises(ValueError, match='no helical spring'):
+        optimize.SpringModel.calibrate(1000.0, 3000.0, 0.004)  # k_lat / k_ax above 2 (1 + nu)
+
+
+# --- evaluation --------------------------------------------------------------------------------
+
+def test_baseline_evaluation_is_the_model(comp, problem):
+    b = problem.baseline
+    assert b.feasible
+    for line in (60.0, 50.0):
+        assert b.rms[line] == pytest.approx(rms_of(comp, line), rel=1e-10)
+    st = suspension.assemble(comp)
+    np.testing.assert_allclose(b.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
+                               rtol=1e-9)
+    static = np.linalg.solve(st.stiffness[KIT, KIT], [0, 0, -comp.kit.mass * optimize.G0, 0, 0, 0])
+    np.testing.assert_allclose(b.static, static, rtol=1e-10, atol=1e-15)
+    for s, s0 in zip(b.springs, comp.springs):  # the spring model gives back the configured springs
+        assert s.axial_stiffness == pytest.approx(s0.axial_stiffness, rel=1e-12)
+        assert s.lateral_stiffness == pytest.approx(s0.lateral_stiffness, rel=1e-12)
+        np.testing.assert_allclose(s.position, s0.position, atol=1e-12)
+
+
+def test_written_design_is_the_evaluated_design(comp, problem, tmp_path):
+    rng = np.random.default_rng(7)
+    lo, hi = np.array(problem.bounds).T
+    x = lo + (hi - lo) * rng.random(len(lo))
+    ev = problem.evaluate(x)
+    path = tmp_path / 'design.yaml'
+    optimize.dump_compressor(problem.compressor(x), path, 'test design')
+    loaded = params.load_compressor(path)
+    for line in (60.0, 50.0):
+        assert ev.rms[line] == pytest.approx(rms_of(loaded, line), rel=1e-9)
+    st = suspension.assemble(loaded)
+    np.testing.assert_allclose(ev.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
+                               rtol=1e-9)
+    tilt = [math.degrees(math.acos(s.axis[2])) for s in loaded.springs]
+    np.testing.assert_allclose(tilt, np.abs(x[4:]), atol=1e-9)
+    assert dc.replace(loaded, springs=comp.springs) == comp  # only the springs changed
+
+
+def test_batched_scores_equal_single_scores(problem):
+    rng = np.random.default_rng(3)
+    lo, hi = np.array(problem.bounds).T
+    x = lo + (hi - lo) * rng.random((25, len(lo)))
+    batch = problem.scores(x)
+    assert np.array_equal(batch, [problem(v) for v in x])
+    assert np.array_equal(batch, np.concatenate([problem.scores(x[:9]), problem.scores(x[9:])]))
+
+
+# --- search ------------------------------------------------------------------------------------
+
+def test_optimiser_improves_a_deliberately_poor_geometry(comp):
+    """Stiff springs (5000 / 4500 N/m) transmit more; the search must undo most of it.
+
+    The stiff baseline pushes the grommet modes inside the margin at both lines, where the
+    default 'no_worse' rule pins them; this test is about the search, so they are exempt.
+    """
+    poor = dc.replace(comp, springs=tuple(dc.replace(s, axial_stiffness=5000.0, lateral_stiffness=4500.0)
+                                          for s in comp.springs))
+    res = optimize.optimize(poor, optimize.Settings(**FAST, seed=1, inherited_modes='exempt'))
+    assert res.optimum.feasible
+    assert res.reduction_percent > 50.0
+    assert res.optimum.objective < 0.8 * optimize.SuspensionProblem(comp).baseline.objective  # below the default too
+
+
+def test_returned_design_satisfies_every_constraint(comp):
+    """Tight limits so that the constraints bind; each is re-checked on the written compressor."""
+    s = optimize.Settings(**FAST, seed=4, sag_limit=0.0042, static_tilt_limit_deg=0.8, lateral_clearance=0.0003,
+                          variables=('length', 'tilt', 'position'), inherited_modes='exempt')
+    res = optimize.optimize(comp, s)
+    opt, ev, p = res.problem.compressor(res.optimum.x), res.optimum, res.problem
+    assert res.reduction_percent > 5.0 and ev.feasible
+    st = suspension.assemble(opt)
+    static = np.linalg.solve(st.stiffness[KIT, KIT], [0, 0, -comp.kit.mass * optimize.G0, 0, 0, 0])
+    assert -static[2] <= s.sag_limit * (1 + 1e-12)
+    assert math.hypot(static[3], static[4]) <= math.radians(s.static_tilt_limit_deg) * (1 + 1e-12)
+    tops = [np.asarray(sp.position) + 0.5 * l1 * np.asarray(sp.axis) for sp, l1 in zip(opt.springs, ev.loaded_length)]
+    lateral = max(math.hypot(*(suspension.point_transform(r) @ static)[:2]) for r in tops)
+    assert lateral <= s.lateral_clearance * (1 + 1e-12)
+    assert min(ev.travel) >= s.solid_clearance
+    freqs = np.array([m.frequency_hz for m in modal.natural_modes(st, damping=False)])
+    for line in s.line_frequencies:
+        bands = np.arange(1, 4) * p.speed[line] / (2 * math.pi)
+        sep = np.abs(freqs[:, None] / bands - 1)
+        exempt = p.baseline.separation[line] < s.frequency_margin  # the grommet modes at 50 Hz
+        assert np.all(sep[~exempt] >= s.frequency_margin - 1e-12)
+        assert exempt.sum() == (3 if line == 50.0 else 0)
+    assert np.all(ev.ground_force <= p.baseline.ground_force * (1 + 1e-12))
+    assert min(freqs.min(), ev.rigid_base.min()) > s.min_frequency
+    # the limit really binds: the search went to the edge of the feasible set
+    assert 'sag' in {lim.get('constraint') for lim in optimize.active_limits(p, ev)}
+
+
+def test_nothing_feasible_returns_the_baseline(comp):
+    """'strict' margins at 50 Hz cannot be met by any spring layout (grommet modes at 48.9-52.6 Hz)."""
+    res = optimize.optimize(comp, optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict'))
+    assert not res.baseline.feasible and res.baseline.violations['frequency_margin'] > 0
+    assert res.optimum is res.baseline and res.reduction_percent == 0.0
+    modes = optimize.baseline_band_modes(res.problem)
+    assert {m['line_hz'] for m in modes} == {50.0} and {m['mode'] for m in modes} == {10, 11, 12}
+
+
+def test_same_seed_same_result_for_any_worker_count(comp, default_run):
+    again = optimize.optimize(comp, optimize.Settings(**FAST, seed=2))
+    assert np.array_equal(again.optimum.x, default_run.optimum.x)
+    parallel = optimize.optimize(comp, optimize.Settings(**FAST, seed=2, workers=2))
+    assert np.array_equal(parallel.optimum.x, default_run.optimum.x)
+    other = optimize.optimize(comp, optimize.Settings(**FAST, seed=5))
+    assert not np.array_equal(other.optimum.x, default_run.optimum.x)
+
+
+def test_default_search_beats_the_baseline_within_the_constraints(default_run):
+    assert default_run.optimum.feasible and default_run.reduction_percent > 15.0
+    assert all(abs(t) <= math.radians(45.0) + 1e-12 for t in default_run.optimum.tilt)
+
+
+def toy_compressor(comp):
+    """A symmetric layout: springs at (+-50, +-50, -60) mm, no tube, housing and feet centred."""
+    corners = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+    springs = tuple(dc.replace(comp.springs[0], position=(0.05 * sx, 0.05 * sy, -0.06)) for sx, sy in corners)
+    feet = tuple(dc.replace(comp.feet[0], position=(0.075 * sx, 0.055 * sy, -0.110)) for sx, sy in corners)
+    return dc.replace(comp, springs=springs, tubes=(), feet=feet,
+                      housing=dc.replace(comp.housing, cm=(0.0, 0.0, -0.015)))
+
+
+def test_symmetric_toy_finds_the_analytic_tilt(comp):
+    """Vertical load on a symmetric layout: the kit only moves vertically, so the housing response
+    grows with the vertical rate ``4 k_zz(phi) = 4 (k_ax cos^2 + k_lat sin^2)``; the best common tilt
+    is the one where the sag limit becomes active: ``4 k_zz(phi*) = m g / sag_limit``, with k_lat at
+    the loaded length ``L0 - sag cos(phi*)``."""
+    toy = toy_compressor(comp)
+    w0 = 2 * math.pi * 58.5
+    loads = {60.0: (w0, np.array([[0, 0, 10.0, 0, 0, 0]], dtype=complex))}
+    s = optimize.Settings(variables=('tilt',), shared=('tilt',), orders=1, line_frequencies=(60.0,),
+                          frequency_margin=0.0, sag_limit=0.0046, popsize=10, maxiter=100)
+    p = optimize.SuspensionProblem(toy, s, loads=loads)
+    assert p.baseline.sag < s.sag_limit
+    m, l0, mg = p.models[0], p.base_free[0], toy.kit.mass * optimize.G0
+
+    def vertical_rate_gap(phi):
+        k_lat = m.lateral(l0, l0 - s.sag_limit * math.cos(phi))
+        return 4 * (m.axial(l0) * math.cos(phi) ** 2 + k_lat * math.sin(phi) ** 2) - mg / s.sag_limit
+    phi_star = math.degrees(brentq(vertical_rate_gap, 0.0, math.radians(45.0)))
+    assert 20.0 < phi_star < 40.0  # an interior optimum
+    res = optimize.optimize(toy, s, p)
+    assert abs(res.optimum.x[0]) == pytest.approx(phi_star, abs=0.02)
+    np.testing.assert_allclose(res.optimum.static[[0, 1, 3, 4, 5]], 0.0, atol=1e-12)  # symmetry held
+
+
+def test_time_domain_agrees_with_the_frequency_domain(comp, problem):
+    td = optimize.time_domain_check(comp, orders=3)
+    assert td['window_s'] == [6.0, 10.0] and td['speed_hz'] == pytest.approx(58.5, abs=0.01)
+    assert td['steady_rms_m'] == pytest.approx(problem.baseline.rms[60.0], rel=0.005)
+    assert td['stop_peak_m'] > td['steady_rms_m']
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError) as err:
+        optimize.SuspensionProblem(params.load_compressor(), optimize.Settings(variables=('length', 'spin'),
+                                                                                 combine='median', orders=0))
+    text = str(err.value)
+    assert 'variables' in text and 'combine' in text and 'orders' in text
+
+
+# --- command line ------------------------------------------------------------------------------
+
+def test_cli_optimize_writes_a_loadable_compressor_report_and_figure(capsys, tmp_path):
+    out = tmp_path / 'opt.yaml'
+    code = cli.main(['optimize', '--json', '--out', str(out), '--maxiter', '15', '--popsize', '6', '--no-verify'])
+    text, err = capsys.readouterr()
+    assert code == 0, err
+    rep = json.loads(text)
+    for key in ('rms_reduction_percent', 'baseline_rms', 'optimized_rms', 'design_variables', 'design',
+                'active_limits', 'search'):
+        assert key in rep
+    assert rep['optimized_rms'] < rep['baseline_rms']
+    assert rep['rms_reduction_percent'] == pytest.approx(100 * (1 - rep['optimized_rms'] / rep['baseline_rms']))
+    assert len(rep['design_variables']) == 8 and rep['search']['nfev'] > 0
+    assert Path(rep['files']['figure']).stat().st_size > 10_000
+    assert Path(rep['files']['report']).read_text().startswith('# Suspension')
+    assert out.read_text().startswith('# Generated by `compressor-vib optimize`')
+    for command in ('modes', 'harmonics', 'paper'):
+        assert cli.main([command, '--config', str(out), '--json']) == 0
+        capsys.readouterr()
+    loaded = params.load_compressor(out)
+    assert rms_of(loaded, 60.0) * 1e6 == pytest.approx(rep['optimized']['rms_by_line']['60.0'], rel=1e-9)
+
+
+def test_cli_optimize_rejects_bad_settings(capsys, tmp_path):
+    code = cli.main(['optimize', '--variables', 'length,twist', '--line-frequencies', '60,x', '--out',
+                     str(tmp_path / 'o.yaml')])
+    _, err = capsys.readouterr()
+    assert code == 2 and 'variables' in err and 'line_frequencies' in err
