@@ -3,7 +3,7 @@
 The paper varies "each spring's length" and "the angular position of each spring, constrained
 to [-45 deg, 45 deg]" with a genetic algorithm and reports a 36 % lower RMS of the housing
 vibration. This module does the same with :func:`scipy.optimize.differential_evolution` on the
-frequency-domain model (eq. 17), under the constraints a designer would insist on.
+frequency-domain model (eq. 17), under the constraints a designer would insist on. No ROS.
 
 Spring model (:class:`SpringModel`)
 -----------------------------------
@@ -14,22 +14,25 @@ shear modulus G, Poisson ratio nu, ``n`` active coils at a fixed pitch p:
 * axial rate ``k_ax = G d^4 / (8 D^3 n)``: with d, D, p fixed, ``n = (L0 - 2 d) / p``, so a longer
   spring is a softer one, ``k_ax ~ 1 / (L0 - 2 d)``;
 * lateral rate of the spring with both ends held parallel (guided), as a Timoshenko beam of the
-  loaded length ``L1`` with the equivalent rigidities of a coil spring (Timoshenko & Gere,
-  *Theory of elastic stability*, 1961, sec. 2.?; Haringx 1949): shear ``S = E I l / (pi n R^3)``,
-  bending ``B = E I l / (pi n R (2 + nu))``, ``I = pi d^4 / 64``, ``R = D / 2``. With
-  ``1 / k_lat = L1^3 / (12 B) + L1 / S`` this is
+  loaded length ``L1`` with the equivalent rigidities of a coil spring (Haringx 1949; Timoshenko
+  & Gere, *Theory of elastic stability*, 1961, buckling of helical springs): shear
+  ``S = E I L1 / (pi n R^3)``, bending ``B = E I L1 / (pi n R (2 + nu))``, ``I = pi d^4 / 64``,
+  ``R = D / 2``. With ``1 / k_lat = L1^3 / (12 B) + L1 / S`` this is
 
       k_lat / k_ax = 1 / (c1 (L1 / D)^2 + c2),  c1 = (2 + nu) / (6 (1 + nu)),  c2 = 1 / (2 (1 + nu))
 
   (c1 = 0.295, c2 = 0.385 for steel) -- the form of Wahl's lateral-rate formula. The axial
-  preload's reduction of the lateral rate (Haringx) is neglected: the kit's weight is about 3 %
-  of the spring's buckling load.
+  preload's reduction of the lateral rate is not modelled: a baseline spring carries ~13 N, about
+  8 % of the buckling load of the shear-flexible equivalent beam (``P_E / (1 + P_E / S)`` with
+  ``P_E = 4 pi^2 B / L1^2``, ~170 N). The calibration absorbs that factor at the baseline (it
+  reproduces the configured lateral rate); only its change with length and tilt is neglected.
 
 Calibration (:meth:`SpringModel.calibrate`): with D (default 20 mm) and the spring index D/d
 (default 9) chosen, the baseline spring's ``k_lat / k_ax`` fixes its loaded length
 (1.736 D = 34.7 mm for the default 3163 / 2484 N/m), its axial rate fixes n (9.55 coils) and its
-static compression under the kit's weight fixes L0 (38.4 mm) and with it the pitch. The
-baseline springs therefore come out of the model exactly, at their baseline length.
+static compression under the kit's weight (2.9-4.6 mm: the kit CoM is off the pattern's
+centre) fixes L0 (37.6-39.4 mm) and with it the pitch. Each baseline spring therefore comes
+out of the model exactly, at its baseline length (the baseline springs must be vertical).
 
 Geometry convention
 -------------------
@@ -45,9 +48,16 @@ exact at the baseline).
 "Angular position" = tilt: the spring axis ``a = cos(phi) z - sin(phi) t`` turns by ``phi`` in
 the vertical plane through the kit's vertical CoM axis and the spring's seat (``t`` = the
 horizontal unit vector from that axis to the seat), ``phi > 0`` leaning the top toward the kit
-centre, ``|phi| <= 45 deg`` (the paper's bound). Optional variables (:class:`Settings`): the tilt
-plane's azimuth ``psi`` (turns ``t`` about z; +-90 deg reaches tangential tilts) and the seat's
-horizontal position offset.
+centre, ``|phi| <= 45 deg`` (the paper's bound).
+
+Design variables (:class:`Settings`, ``variables``; default the paper's ``('length', 'tilt')``)
+----------------------------------------------------------------------------------------------
+``length``: free length / baseline free length per spring, in ``length_range`` (0.7-1.5);
+``tilt``: phi per spring [deg]; ``azimuth``: turns the tilt plane about z [deg], +-90 reaches
+tangential tilts; ``position``: housing-seat offset dx, dy per spring [mm], +-``position_limit``;
+``feet``: scale of the grommets' axial and lateral rates (not a suspension variable: it is the
+only way to move the housing-on-grommet modes, see below). A kind in ``shared`` has one value
+for all springs (e.g. one spring part number).
 
 Objective
 ---------
@@ -56,29 +66,38 @@ RMS of the housing displacement at the configured sensor points over the running
 frequency), the three axes summed in quadrature: ``RMS^2 = (1 / P) sum_points sum_k |X_k|^2 / 2``
 (peak amplitudes ``X_k``). Evaluated at each line frequency (default 60 and 50 Hz) and combined
 as their mean (``combine='mean'``) or the worse of the two (``'max'``); ``quantity='acceleration'``
-weights each order by ``(k w0)^2``.
+weights each order by ``(k w0)^2``. Start/stop transients are not part of it (see
+:func:`time_domain_check`).
 
 Constraints
 -----------
 * static sag: vertical displacement of the kit CoM under the kit's weight, housing held (the
   kit's stiffness block; exact for the kit-to-housing motion), ``<= sag_limit`` (5 mm);
 * kit clearance: horizontal static displacement of every kit-side seat ``<= lateral_clearance``
-  (5 mm), static tilt of the kit ``<= static_tilt_limit`` (1 deg), and every spring's loaded
+  (5 mm), static tilt of the kit ``<= static_tilt_limit_deg`` (1 deg), and every spring's loaded
   length ``>= solid length + solid_clearance`` (3 mm of travel left for start/stop);
+* the force the grommets pass to the ground (the cabinet), RMS over feet, axes and orders, at
+  most ``ground_force_limit`` (1.0) times the baseline's at every line frequency;
 * every undamped coupled natural frequency at least ``frequency_margin`` (10 %) away from
   ``k f_run``, k = 1..``harmonic_bands`` (3), at every line frequency. The default compressor's
   housing-on-grommet modes (48.9, 51.8, 52.6 Hz) sit 0.3-8 % from the 48.7 Hz running speed of
-  the 50 Hz line whatever the springs do (they change those modes by < 1 %): with
-  ``inherited_modes='no_worse'`` (default) a mode the baseline already has inside a band must
-  not move closer than it was; ``'strict'`` applies the margin to every mode regardless;
+  the 50 Hz line whatever the springs do (the springs move them by about 1 %): no spring layout
+  meets the margin there. ``inherited_modes`` says what to do with a mode the baseline already
+  has inside a band: ``'no_worse'`` (default) -- it must not move closer than it was;
+  ``'exempt'`` -- it is free (every other mode still needs the margin); ``'strict'`` -- the margin
+  applies regardless (infeasible for the default compressor unless the grommets change);
 * positive-definite stiffness: the lowest coupled and kit-on-rigid-base frequencies
   ``>= min_frequency`` (1 Hz).
 
+Search
+------
 Infeasible candidates score ``PENALTY + sum of normalised violations`` (feasible ones score
-``RMS / RMS_baseline < PENALTY``), so any feasible design beats any infeasible one and DE's
-polishing cannot return an infeasible point; the baseline seeds the population, so the result
-is never worse than the baseline. ``updating='deferred'`` makes the result independent of
-``workers``.
+``RMS / RMS_baseline < PENALTY``), so any feasible design beats any infeasible one and the
+local polish cannot return an infeasible point; the baseline seeds the population, so the
+result is never worse than the baseline. Each generation is scored as one batch
+(:class:`BatchMap` is DE's ``workers``: in-process or split over a process pool), with
+``updating='deferred'``, so the result depends on the seed only, not on ``workers``; then
+:func:`polish` (L-BFGS-B with batched finite differences).
 """
 from __future__ import annotations
 
@@ -92,7 +111,7 @@ import numpy as np
 import yaml
 from scipy.optimize import differential_evolution
 
-from . import harmonic, modal, params, suspension
+from . import harmonic, params, suspension
 from ._jit import kernel
 from .suspension import KIT
 
@@ -100,6 +119,7 @@ G0 = 9.80665
 PENALTY = 10.0  # score floor of infeasible candidates (feasible scores are RMS / RMS_baseline)
 FIXED_POINT_PASSES = 3  # statics <-> loaded length: pass 3 is within ~1e-5 of the converged sag and RMS
 VARIABLE_KINDS = ('length', 'tilt', 'azimuth', 'position', 'feet')
+SEARCH_FIELDS = ('seed', 'workers', 'popsize', 'maxiter', 'tol', 'mutation', 'recombination', 'polish')
 
 
 # --- spring model ------------------------------------------------------------------------------
@@ -219,6 +239,17 @@ class Settings:
             out.append(f'length_range: got {self.length_range}, expected 0.2 <= lo <= 1 <= hi <= 3')
         if not 0.0 < self.tilt_limit_deg <= 80.0:
             out.append(f'tilt_limit_deg: got {self.tilt_limit_deg}, expected (0, 80]')
+        if not 0.0 < self.azimuth_limit_deg <= 180.0:
+            out.append(f'azimuth_limit_deg: got {self.azimuth_limit_deg}, expected (0, 180]')
+        if not 0.0 < self.position_limit <= 0.1:
+            out.append(f'position_limit: got {self.position_limit}, expected (0, 0.1] m')
+        lo, hi = self.feet_range
+        if not 0.1 <= lo <= 1.0 <= hi <= 10.0:
+            out.append(f'feet_range: got {self.feet_range}, expected 0.1 <= lo <= 1 <= hi <= 10')
+        if not self.ground_force_limit > 0:
+            out.append(f'ground_force_limit: got {self.ground_force_limit}, expected > 0 (inf: none)')
+        if not 1 <= self.harmonic_bands <= 20:
+            out.append(f'harmonic_bands: got {self.harmonic_bands}, expected 1..20')
         if not 1 <= self.orders <= 200:
             out.append(f'orders: got {self.orders}, expected 1..200')
         if not self.line_frequencies or not all(1.0 <= f <= 400.0 for f in self.line_frequencies):
@@ -334,12 +365,14 @@ def _harmonic_batch(k, c, mass, gyro, big_w, w0, rhs, gather, foot_rows, foot_lo
 
 
 class SuspensionProblem:
-    """The optimisation problem for one compressor: picklable, cheap to evaluate (~0.2 ms).
+    """The optimisation problem for one compressor: picklable, cheap to evaluate.
 
-    Loads per line frequency, mass, the tube/feet stiffness and the baseline springs' calibrated
-    spring models are computed once; a call assembles the four springs' contribution (vectorised),
-    one 12x12 symmetric eigenproblem, one 6x6 static solve (two for the fixed point) and one
-    batched complex solve of all orders at all line frequencies.
+    The kit loads per line frequency (they depend on mechanism, gas, motor and line only), the
+    mass, tube and grommet matrices and the baseline springs' calibrated spring models are built
+    once. Scoring a batch of designs (:meth:`scores`, ~60 us of CPU per design) assembles the
+    springs' contributions vectorised over springs and designs, runs three static fixed-point
+    passes (6x6 solves), the 12x12 and 6x6 symmetric eigenvalue problems and, in one compiled
+    loop, the complex 12x12 solves of every order at every line frequency.
     """
 
     def __init__(self, comp: params.Compressor, settings: Settings = Settings(), loads: dict | None = None):
@@ -415,7 +448,10 @@ class SuspensionProblem:
         self.base_delta = base_delta
         self.base_loaded = self.base_free - base_delta
         self.seat = self.base_pos - np.outer(self.base_loaded / 2, [0.0, 0.0, 1.0])
-        radial = self.base_pos[:, :2] / np.linalg.norm(self.base_pos[:, :2], axis=1)[:, None]
+        r_xy = np.linalg.norm(self.base_pos[:, :2], axis=1)
+        if np.any(r_xy < 1e-6):
+            raise ValueError('a spring on the kit\'s vertical CoM axis has no tilt plane (radial direction)')
+        radial = self.base_pos[:, :2] / r_xy[:, None]
         self.radial = np.column_stack([radial, np.zeros(self.n)])
         self.tangent = np.cross([0.0, 0.0, 1.0], self.radial)
         self._wire = np.array([m.wire_diameter for m in self.models])
@@ -737,9 +773,15 @@ def optimize(comp: params.Compressor, settings: Settings = Settings(),
     population (``x0``), ``updating='deferred'`` and :class:`BatchMap` as its ``workers``;
     L-BFGS-B polishing when ``settings.polish``. The returned optimum is re-evaluated and checked:
     it satisfies every constraint the baseline satisfies and is never worse than the baseline.
+    A prebuilt ``problem`` may be reused; ``settings`` may then differ from its own only in the
+    search fields (``SEARCH_FIELDS``).
     """
-    problem = problem or SuspensionProblem(comp, settings)
-    s = problem.settings
+    if problem is None:
+        problem = SuspensionProblem(comp, settings)
+    elif dataclasses.replace(problem.settings, **{k: getattr(settings, k) for k in SEARCH_FIELDS}) != settings:
+        raise ValueError('optimize: settings differ from the problem\'s in more than the search fields '
+                         f'{SEARCH_FIELDS}')
+    s = settings
     t0 = time.perf_counter()
     with BatchMap(problem, s.workers) as pool:
         res = differential_evolution(problem, problem.bounds, seed=s.seed, workers=pool, updating='deferred',
@@ -770,7 +812,9 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
     (mean speed from the crank angle there), the raw RMS of the window (mean removed, includes
     what is left of the start transient), and the peak displacement during the start (before
     the window) and after the stop. The default window is the last ``window_s`` seconds before
-    the first motor-off event (the paper scenario: 6-10 s).
+    the first motor-off event (the paper scenario: 6-10 s). ``spring_excursion_*`` are the largest
+    dynamic kit-to-housing displacements across the springs (elastic centres) over the whole run,
+    horizontal and vertical, to add to the static offsets when checking the kit's clearance.
     """
     from .. import scenario as scen  # no ROS
     from .integrator import N_STATE, Simulator
@@ -778,8 +822,10 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
     sc = scen.load_scenario(path)
     st = suspension.assemble(comp)
     pts = [s.position for s in comp.sensors]
-    c = np.zeros((3 * len(pts), N_STATE))
-    c[:, :12] = np.vstack([st.housing_point(p) for p in pts])
+    n_pts, n_sp = len(pts), len(comp.springs)
+    c = np.zeros((3 * (n_pts + n_sp), N_STATE))
+    c[:3 * n_pts, :12] = np.vstack([st.housing_point(p) for p in pts])
+    c[3 * n_pts:, :12] = np.vstack([st.kit_point(sp.position) - st.housing_point(sp.position) for sp in comp.springs])
     sim = Simulator(comp, fast_outputs=(c, None), structure=st, state_decimation=10 ** 9)
     h, end = sim.h, int(round(sc.duration / sim.h))
     events = sorted((int(math.ceil(e.at / h - 1e-9)), e) for e in sc.events)
@@ -805,6 +851,8 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
         shaft.append(block.shaft[:, :2])
         step = stop
     y, sh = np.vstack(fast), np.vstack(shaft)
+    rel = y[:, 3 * n_pts:].reshape(len(y), n_sp, 3)   # spring deflection about the static state
+    y = y[:, :3 * n_pts]
     t = np.arange(1, len(y) + 1) * h
     sel = (t >= window[0]) & (t <= window[1])
     tw, yw = t[sel], y[sel]
@@ -812,13 +860,14 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
     basis = [np.ones_like(tw)] + [f(k * w0 * (tw - tw[0])) for k in range(1, orders + 1) for f in (np.cos, np.sin)]
     coef = np.linalg.lstsq(np.array(basis).T, yw, rcond=None)[0]
     amp = np.hypot(coef[1::2], coef[2::2])                       # (orders, 3P)
-    n_pts = len(pts)
     mag = np.linalg.norm(y.reshape(len(y), n_pts, 3), axis=2).max(axis=1)
     return {'scenario': sc.name, 'window_s': list(window), 'speed_hz': float(w0 / (2 * math.pi)),
             'steady_rms_m': float(math.sqrt((amp ** 2).sum() / (2 * n_pts))),
             'window_raw_rms_m': float(math.sqrt(((yw - yw.mean(axis=0)) ** 2).sum(axis=1).mean() / n_pts)),
             'start_peak_m': float(mag[t < window[0]].max()),
             'stop_peak_m': float(mag[t >= stop_t].max()) if stop_t < sc.duration else float('nan'),
+            'spring_excursion_horizontal_m': float(np.hypot(rel[..., 0], rel[..., 1]).max()),
+            'spring_excursion_vertical_m': float(np.abs(rel[..., 2]).max()),
             'order_amplitudes_m': amp.reshape(orders, n_pts, 3).tolist(),
             'spectrum': _window_spectrum(yw, h, n_pts)}
 
@@ -959,6 +1008,12 @@ def summary(result: Result, unit_scale: float = 1e6) -> dict:
             'optimized_start_peak_um': td['optimized']['start_peak_m'] * 1e6,
             'baseline_stop_peak_um': td['baseline']['stop_peak_m'] * 1e6,
             'optimized_stop_peak_um': td['optimized']['stop_peak_m'] * 1e6}
+        for key in ('spring_excursion_horizontal_m', 'spring_excursion_vertical_m'):
+            for tag in ('baseline', 'optimized'):
+                out['time_domain'][f'{tag}_{key[:-2]}_mm'] = td[tag][key] * 1e3
+        o_td = out['time_domain']
+        o_td['clearance_with_transients_ok'] = bool(
+            o.lateral + td['optimized']['spring_excursion_horizontal_m'] <= s.lateral_clearance)
     return out
 
 
@@ -1016,7 +1071,15 @@ def report_markdown(rep: dict) -> str:
             td['optimized_window_raw_rms_um'])
         row('time domain start peak [um]', td['baseline_start_peak_um'], td['optimized_start_peak_um'])
         row('time domain stop peak [um]', td['baseline_stop_peak_um'], td['optimized_stop_peak_um'])
+        row('largest dynamic horizontal excursion across a spring, whole run [mm]',
+            td['baseline_spring_excursion_horizontal_mm'], td['optimized_spring_excursion_horizontal_mm'])
+        row('largest dynamic vertical excursion across a spring, whole run [mm]',
+            td['baseline_spring_excursion_vertical_mm'], td['optimized_spring_excursion_vertical_mm'])
     lines += ['', f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]}.']
+    if 'time_domain' in rep:
+        ok = rep['time_domain']['clearance_with_transients_ok']
+        lines += ['', f'Static lateral offset + largest start/stop excursion within the lateral clearance: '
+                      f'{"yes" if ok else "NO (transients are not constrained by the search)"}.']
     if rep['baseline_modes_inside_margin']:
         lines += ['', 'Baseline modes already inside the frequency margin (no spring design can clear them):', '']
         lines += [f'- mode {m["mode"]} at {m["mode_hz"]:.2f} Hz is {100 * m["separation"]:.2f} % from '
@@ -1082,7 +1145,8 @@ def spectrum_figure(result: Result, path) -> None:
     axes[len(p.lines) - 1, 0].set_xlabel('order / frequency [Hz]', fontsize=8)
     if td:
         ax = axes[-1, 0]
-        for key, label, c, lw in (('baseline', 'baseline', 'tab:gray', 1.6), ('optimized', 'optimised', 'tab:blue', 0.8)):
+        for key, label, c, lw in (('baseline', 'baseline', 'tab:gray', 1.6),
+                                  ('optimized', 'optimised', 'tab:blue', 0.8)):
             sp = td[key]['spectrum']
             ax.semilogy(sp['frequency_hz'], np.asarray(sp['amplitude_m']) * 1e6, color=c, lw=lw,
                         label=f'{label}: steady orders RMS {td[key]["steady_rms_m"] * 1e6:.3f} um')
