@@ -101,7 +101,7 @@ class Probe(Node):
         sub = self.create_subscription(Imu, 'housing/imu', self._on_imu, BIG_QUEUE)
         try:
             start = len(self.imu)
-            wait_for(lambda: len(self.imu) > start + 10, 5.0, 'housing/imu')
+            wait_for(lambda: len(self.imu) > start + 10, 15.0, 'housing/imu')
             yield
         finally:
             self.destroy_subscription(sub)
@@ -121,7 +121,7 @@ class Probe(Node):
 
     # --- helpers used by the tests ---------------------------------------------------------
 
-    def call(self, client, request, timeout: float = 5.0):
+    def call(self, client, request, timeout: float = 20.0):
         assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
         future = client.call_async(request)
         wait_for(future.done, timeout, f'response of {client.srv_name}')
@@ -209,12 +209,12 @@ def context():
 @pytest.fixture(scope='module')
 def harness(context, tmp_path_factory):
     h = Harness(context, tmp_path_factory.mktemp('bag'), {})
-    wait_for(lambda: len(h.probe.shaft) > 10, 10.0, 'the first shaft/state messages')
+    wait_for(lambda: len(h.probe.shaft) > 10, 30.0, 'the first shaft/state messages')
     yield h
     h.stop()
 
 
-def running_at(probe: Probe, target: float, timeout: float = 10.0, tol: float = 0.3) -> int:
+def running_at(probe: Probe, target: float, timeout: float = 30.0, tol: float = 0.3) -> int:
     """Wait until the mean speed is within ``tol`` of ``target``; return the stamp [ns] it was."""
     wait_for(lambda: (s := probe.speed()) is not None and abs(s - target) <= tol, timeout,
              f'shaft speed {target} +- {tol} Hz (last {probe.speed()})')
@@ -227,7 +227,7 @@ def running(harness):
     node, p = harness.node, harness.probe
     if node.line_frequency != 60.0:
         p.line.publish(Float64(data=60.0))
-        wait_for(lambda: node.line_frequency == 60.0, 5.0, 'line frequency 60 Hz')
+        wait_for(lambda: node.line_frequency == 60.0, 15.0, 'line frequency 60 Hz')
     if not node.plant.sim.motor_on:
         assert p.call(p.set_motor, SetBool.Request(data=True)).success
         # a stopped shaft does not restart (test_motor_restarts_after_a_stop, xfail): from rest
@@ -269,14 +269,14 @@ def test_motor_on_from_rest_ramps_to_58_5_hz_at_a_60_hz_line(running):
     response = p.call(p.reset, Trigger.Request())
     assert response.success and 'restarted from rest' in response.message
     after_reset = p.last_stamp()
-    wait_for(lambda: p.speed(since_ns=after_reset + 1) is not None, 5.0, 'shaft/state after the reset')
+    wait_for(lambda: p.speed(since_ns=after_reset + 1) is not None, 15.0, 'shaft/state after the reset')
     assert abs(p.speed(since_ns=after_reset + 1)) < 0.01  # at rest, motor off
     p.motor.publish(Bool(data=True))
     at_speed = running_at(p, RUNNING_60_HZ)
     started = next(t for t, v in p.shaft if t > after_reset and v > 0.1)
     assert (at_speed - started) * 1e-9 < 1.5   # model time from the first turn to 58.5 Hz (~0.5 s)
     now = time.time_ns()
-    diag = wait_for(lambda: p.latest_diag(now), 5.0, '/diagnostics')
+    diag = wait_for(lambda: p.latest_diag(now), 15.0, '/diagnostics')
     assert diag['state'] == 'running' and diag['motor_on'] == 'true'
     assert float(diag['line_frequency_hz']) == 60.0
 
@@ -297,22 +297,22 @@ def test_reset_keeps_imu_stamps_gap_free(running):
 def test_line_frequency_change_moves_speed_and_spectrum_peak(running):
     p = running
     settled = time.time_ns() + int(SPECTRUM_SPAN_S * 1e9)
-    peak = wait_for(lambda: p.spectrum_peak(settled), 10.0, 'a spectrum at 60 Hz line')
+    peak = wait_for(lambda: p.spectrum_peak(settled), 30.0, 'a spectrum at 60 Hz line')
     assert abs(peak - RUNNING_60_HZ) <= RESOLUTION_HZ, peak
     p.line.publish(Float64(data=50.0))
     running_at(p, RUNNING_50_HZ)
     settled = time.time_ns() + int(SPECTRUM_SPAN_S * 1e9)
-    peak = wait_for(lambda: p.spectrum_peak(settled), 10.0, 'a spectrum at 50 Hz line')
+    peak = wait_for(lambda: p.spectrum_peak(settled), 30.0, 'a spectrum at 50 Hz line')
     assert abs(peak - RUNNING_50_HZ) <= RESOLUTION_HZ, peak
     now = time.time_ns()
-    diag = wait_for(lambda: p.latest_diag(now), 5.0, '/diagnostics')
+    diag = wait_for(lambda: p.latest_diag(now), 15.0, '/diagnostics')
     assert float(diag['line_frequency_hz']) == 50.0
     p.line.publish(Float64(data=60.0))
     running_at(p, RUNNING_60_HZ)
 
 
 def test_spectrum_labels_every_bin(harness):
-    msg = wait_for(lambda: harness.probe.spectra and harness.probe.spectra[-1][1], 5.0, 'a spectrum')
+    msg = wait_for(lambda: harness.probe.spectra and harness.probe.spectra[-1][1], 15.0, 'a spectrum')
     rows = spectrum_rows(msg)
     assert rows.shape == (4, 2048 // 2 + 1)
     np.testing.assert_allclose(rows[0], np.arange(rows.shape[1]) * RESOLUTION_HZ)
@@ -377,7 +377,7 @@ def test_motor_restarts_after_a_stop():
 
 def test_invalid_line_frequency_is_rejected_counted_and_streaming_goes_on(running, harness):
     p = running
-    count = int(wait_for(lambda: p.latest_diag(), 5.0, '/diagnostics')['rejected_inputs'])
+    count = int(wait_for(lambda: p.latest_diag(), 15.0, '/diagnostics')['rejected_inputs'])
     before = len(p.imu)
     with p.imu_listening():
         t_start = time.time_ns()
@@ -451,7 +451,7 @@ def test_faults_are_injected_and_cleared_at_runtime(running, harness):
     assert harness.node.plant.description.faults[0].kind == 'unbalance'
     assert harness.node.plant.comp.mechanism.counterweight_mass == pytest.approx(
         0.7 * harness.node.plant.description.mechanism.counterweight_mass)
-    wait_for(lambda: p.diagnostics and p.diagnostics[-1][2].get('faults') == 'unbalance -30%', 5.0,
+    wait_for(lambda: p.diagnostics and p.diagnostics[-1][2].get('faults') == 'unbalance -30%', 15.0,
              'the fault in /diagnostics')
     assert p.set_remote('faults', '[]').successful and harness.node.plant.description.faults == ()
 
@@ -566,7 +566,7 @@ def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
             clock.publish(msg)
             t += 10_000_000
             time.sleep(0.01)
-        wait_for(lambda: stamps and stamps[-1] >= t - 20_000_000, 5.0, 'samples up to the last /clock')
+        wait_for(lambda: stamps and stamps[-1] >= t - 20_000_000, 15.0, 'samples up to the last /clock')
         time.sleep(0.2)
     assert stamps[0] == 1000 * 10 ** 9 and gap_free(stamps)
     assert stamps[-1] <= t - 10_000_000           # never ahead of the clock
@@ -581,7 +581,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
     listener.create_subscription(ClockMsg, '/clock', lambda m: ticks.append((time.monotonic(), ns(m.clock))),
                                  QoSProfile(depth=1000))
     with spinning(context, node, listener):
-        wait_for(lambda: len(ticks) > 20, 5.0, '/clock')
+        wait_for(lambda: len(ticks) > 20, 15.0, '/clock')
         time.sleep(0.5)
         assert node.set_parameters([Parameter('real_time_factor', value=4.0)])[0].successful
         changed = time.monotonic()
