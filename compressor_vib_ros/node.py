@@ -35,6 +35,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -376,14 +377,12 @@ class CompressorVibNode(Node):
         names = {name for name, _ in node_settings.leaves()}
         foreign = [p.name for p in changes if p.name not in names]
         if foreign:  # use_sim_time: the model's time line follows one clock from start to end
-            self.counters['rejected_inputs'] += 1
             return SetParametersResult(successful=False,
                                        reason=f'{", ".join(foreign)}: cannot change while the node runs')
         values = self._values() | {p.name: p.value for p in changes}
         try:
             settings = node_settings.from_flat(values)
         except ConfigError as exc:
-            self.counters['rejected_inputs'] += 1
             return SetParametersResult(successful=False, reason='; '.join(exc.problems))
         # applied whenever it is set: line/frequency may have changed the line since the last set
         if any(p.name == 'line_frequency' for p in changes):
@@ -391,6 +390,27 @@ class CompressorVibNode(Node):
         self.settings = settings
         self._apply_runtime(settings)
         return SetParametersResult(successful=True)
+
+    def _set_parameters_atomically(self, parameter_list):
+        """Count every refused parameter change in ``rejected_inputs``.
+
+        rclpy refuses read-only, out-of-range and undeclared parameters itself, before
+        :meth:`_on_set_parameters` runs; both ``set_parameters`` (the ``~/set_parameters``
+        service) and ``set_parameters_atomically`` go through this one (private) rclpy method,
+        so the count is taken here, once per refused request.
+        """
+        try:
+            result = super()._set_parameters_atomically(parameter_list)
+        except ParameterNotDeclaredException:
+            self._count_rejection()
+            raise
+        if not result.successful:
+            self._count_rejection()
+        return result
+
+    def _count_rejection(self) -> None:
+        if hasattr(self, 'counters'):  # not while declaring (before the counters exist)
+            self.counters['rejected_inputs'] += 1
 
     def _apply_runtime(self, s: NodeSettings) -> None:
         """Apply the runtime parameters (node_settings.RUNTIME) of new settings."""
