@@ -68,12 +68,12 @@ class _LineLoader(yaml.SafeLoader):
 def load_scenario(path: str | Path, raw_config: dict | None = None) -> Scenario:
     """Load and validate a scenario file; ``raw_config`` (the compressor mapping) checks ``set``."""
     path = Path(path)
-    try:
-        doc = yaml.load(path.read_text(encoding='utf-8'), Loader=_LineLoader)  # noqa: S506 (safe subclass)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f'cannot read file: {exc}'], str(path)) from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError([f'malformed YAML: {exc}'], str(path)) from exc
+    # the compressor files' hardened reader: size limit, UTF-8, alias bombs and recursive
+    # aliases refused before anything walks the document, duplicate keys reported
+    text = params.read_text(path, 'a scenario')
+    doc, problems = params.parse_yaml(text, str(path), loader_class=_LineLoader)
+    if problems:
+        raise ConfigError(problems, str(path))
     return parse_scenario(doc, str(path), raw_config)
 
 

@@ -480,28 +480,33 @@ def _merged(base, override):
 
 def _read_one(path: Path) -> tuple[object, str, list[str]]:
     source = str(path)
-    try:
-        with path.open('rb') as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError([f'cannot read file: {exc.strerror or exc}'], source) from exc
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError([f'file larger than {MAX_FILE_BYTES} bytes: not a compressor description'], source)
-    try:
-        text = data.decode('utf-8')
-    except UnicodeDecodeError as exc:
-        raise ConfigError([f'not UTF-8 text: {exc}'], source) from exc
-    raw, problems = parse_yaml(text, source)
+    raw, problems = parse_yaml(read_text(path, 'a compressor description'), source)
     return raw, source, problems
 
 
-def parse_yaml(text: str, source: str = '<config>') -> tuple[object, list[str]]:
+def read_text(path: Path, what: str, max_bytes: int | None = None) -> str:
+    """A configuration file's UTF-8 text; ConfigError if unreadable, too large or not UTF-8."""
+    source, limit = str(path), MAX_FILE_BYTES if max_bytes is None else max_bytes
+    try:
+        with path.open('rb') as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise ConfigError([f'cannot read file: {exc.strerror or exc}'], source) from exc
+    if len(data) > limit:
+        raise ConfigError([f'file larger than {limit} bytes: not {what}'], source)
+    try:
+        return data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise ConfigError([f'not UTF-8 text: {exc}'], source) from exc
+
+
+def parse_yaml(text: str, source: str = '<config>', loader_class=yaml.SafeLoader) -> tuple[object, list[str]]:
     """Parse one YAML document safely: (data, duplicate-key problems); ConfigError if unusable.
 
     ``yaml.safe_load`` shares aliased nodes, so an alias bomb parses quickly but any code walking
     the result expands it; the node graph is therefore measured before construction.
     """
-    loader = yaml.SafeLoader(text)
+    loader = loader_class(text)
     loader.name = source  # YAML error marks name the file
     try:
         node = loader.get_single_node()
