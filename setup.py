@@ -28,7 +28,8 @@ setup(
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.6'],
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
-        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5'],
+        # hypothesis: the fuzz test of test_reliability.py.
+        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
         'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
                    'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],
