@@ -4,6 +4,8 @@
 #                      and logging to ./bags/ (Ctrl-C stops it and finishes the bag)
 #   ./dev.sh test   -> create .venv, install the package, colcon-build it, run the whole test suite
 #   ./dev.sh colcon -> create .venv, install the package, colcon-build it and check the install space
+#   ./dev.sh soak [--duration S] -> real-time soak of the node (default 30 min; CI: --duration 120),
+#                      RSS/CPU/lag/gaps to benchmarks/soak.{csv,md} (README "Reliability")
 set -euo pipefail
 cd "$(dirname "$0")"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
@@ -54,5 +56,6 @@ case "${1:-}" in
     run) shift; exec .venv/bin/compressor_vib_node --ros-args --params-file config/node.yaml "$@" ;;
     test) shift; colcon_build; exec .venv/bin/python -m pytest -q "$@" ;;
     colcon) colcon_build ;;
-    *) echo "usage: ./dev.sh run|test|colcon [args...]" >&2; exit 2 ;;
+    soak) shift; PYTHONPATH=$PWD exec .venv/bin/python benchmarks/soak.py "$@" ;;
+    *) echo "usage: ./dev.sh run|test|colcon|soak [args...]" >&2; exit 2 ;;
 esac
