@@ -45,6 +45,9 @@ def main() -> None:
     from sensor_msgs.msg import Imu
 
     from compressor_vib_ros.mcap_log import QOS_PROFILES
+    from compressor_vib_ros.model import params
+
+    h_s = 1.0 / params.load_compressor().simulation.internal_rate   # one skipped step [s]
 
     tmp = tempfile.TemporaryDirectory()
     root = Path(tmp.name)
@@ -100,6 +103,9 @@ def main() -> None:
                    'imu_missing_at_subscriber': missing,
                    'latency_p50_ms': round(float(np.percentile(lat, 50)), 2) if len(lat) else '',
                    'latency_p99_ms': round(float(np.percentile(lat, 99)), 2) if len(lat) else '',
+                   # stamps fall behind the clock by the model time overruns skipped: without it
+                   'latency_minus_skipped_p99_ms': round(float(np.percentile(lat, 99)) - int(
+                       diag.get('skipped_steps', 0) or 0) * h_s * 1e3, 2) if len(lat) else '',
                    'node_lag_s': diag.get('real_time_lag_s', ''), 'overruns': diag.get('overruns', ''),
                    'skipped_steps': diag.get('skipped_steps', ''), 'bag_bytes': diag.get('bag_bytes', '')}
             rows.append(row)
@@ -132,6 +138,8 @@ def main() -> None:
         'cpu_mean_pct': round(float(cpu.mean()), 1), 'cpu_max_pct': round(float(cpu.max()), 1),
         'imu_rate_mean_hz': round(float(np.mean([r['imu_rate_hz'] for r in rows])), 1),
         'latency_p99_ms_worst_interval': max(p99) if p99 else None,
+        'latency_minus_skipped_p99_ms_worst_interval': max(
+            (r['latency_minus_skipped_p99_ms'] for r in rows if r['latency_minus_skipped_p99_ms'] != ''), default=None),
         'imu_missing_at_subscriber': int(sum(r['imu_missing_at_subscriber'] for r in rows)),
         'overruns': rows[-1]['overruns'], 'skipped_steps': rows[-1]['skipped_steps'],
         'bag_files': len(files), 'bag_files_finished': sum(finished(f) for f in files),
