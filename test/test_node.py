@@ -587,7 +587,8 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
         changed = time.monotonic()
         time.sleep(0.6)
     clock = np.array([c for _, c in ticks], dtype=np.int64)
-    assert np.all(np.diff(clock) > 0) and np.diff(clock).max() < 100_000_000, np.diff(clock).max()
+    # a jump would be the elapsed time x (4 - 1), seconds; one wake-up advances at most max_catch_up
+    assert np.all(np.diff(clock) > 0) and np.diff(clock).max() <= 500_000_000, np.diff(clock).max()
     before = [c for w, c in ticks if w < changed - 0.05]
     after = [(w, c) for w, c in ticks if w > changed + 0.1]
     rate = (after[-1][1] - after[0][1]) * 1e-9 / (after[-1][0] - after[0][0])
