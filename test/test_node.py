@@ -228,7 +228,7 @@ def running(harness):
     if node.line_frequency != 60.0:
         p.line.publish(Float64(data=60.0))
         wait_for(lambda: node.line_frequency == 60.0, 5.0, 'line frequency 60 Hz')
-    if not node.plant.sim.motor_on:
+    if not node.plant.motor_on:
         assert p.call(p.set_motor, SetBool.Request(data=True)).success
         # a stopped shaft does not restart (test_motor_restarts_after_a_stop, xfail): from rest
         assert p.call(p.reset, Trigger.Request()).success
@@ -365,12 +365,12 @@ def test_motor_restarts_after_a_stop():
     from compressor_vib_ros.model.plant import Plant
     plant = Plant(params.load_compressor())
     sim = plant.sim
-    sim.line_frequency, sim.motor_on = 60.0, True
+    sim.line_frequency, plant.motor_on = 60.0, True
     plant.advance(40_000)                       # 2 s: running
-    sim.motor_on = False
+    plant.motor_on = False
     plant.advance(60_000)                       # 3 s: stopped
     assert abs(sim.state.w) < 0.5 * 2 * math.pi
-    sim.motor_on = True
+    plant.motor_on = True
     block = plant.advance(60_000).block          # 3 s with the motor on
     assert abs(block.shaft[-4000:, 1].mean() / (2 * math.pi) - RUNNING_60_HZ) < 0.3
 
