@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -83,8 +84,13 @@ class Monitor:
         out = [('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
         return out + ([('housing/spectrum', 'std_msgs/msg/Float64MultiArray')] if self.sensor else [])
 
-    def batches(self, pb: PlantBlock, extra: dict[str, str] | None = None, level: str = 'OK') -> list[Batch]:
-        """Spectrum and diagnostics messages due by the end of this block."""
+    def batches(self, pb: PlantBlock,
+                status: Callable[[], tuple[dict[str, str], str]] | None = None) -> list[Batch]:
+        """Spectrum and diagnostics messages due by the end of this block.
+
+        ``status`` returns the caller's extra diagnostics values and the level ('OK', 'WARN',
+        'ERROR'); it is called only when a diagnostics message is due.
+        """
         self._collect(pb)
         now = self.plant.time
         stamp = int(stamps(self.t0_ns, np.array([self.plant.sim.state.step]), 1.0 / self.plant.sim.h)[0])
@@ -98,7 +104,8 @@ class Monitor:
         if now + 1e-12 >= self._next_diag:
             self._next_diag += self.settings.diagnostics_period * math.floor(
                 1 + (now - self._next_diag) / self.settings.diagnostics_period)
-            msg = self.diagnostics_message(stamp, extra or {}, level)
+            extra, level = status() if status is not None else ({}, 'OK')
+            msg = self.diagnostics_message(stamp, extra, level)
             out.append(Batch('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', np.array([stamp]),
                              [serialize_message(msg)]))
             self._window.clear()

@@ -1,11 +1,16 @@
 """``compressor_vib_node``: the virtual compressor as a real-time ROS 2 node.
 
 A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
-:class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A timer on the *steady* clock
-wakes every ``loop_period`` and advances the model in whole internal steps up to "now" (catch
-up, never drift); each sample is stamped ``t0 + n / fs`` from the model's own step counter, not
-from the wake-up time. With ``use_sim_time`` "now" is the ROS clock (``/clock``); with
-``publish_clock`` the node is the clock and runs at ``real_time_factor``.
+:class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
+``loop_period`` on the steady clock. It keeps the model computed up to two ``block_period`` ahead of
+"now", in whole internal steps (catch up, never drift), and publishes every message whose stamp
+has come due (:mod:`.release`): each sample goes out within one ``loop_period`` of its instant,
+stamped ``t0 + n / fs`` from the model's own step counter. Commands are applied to the model at
+the end of what is already computed: they take effect one to two blocks after they arrive, as a
+contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now" is the
+ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
+``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
+the node and share one lock with the real-time thread.
 
 Interfaces (relative names: a namespace gives another virtual compressor):
 
@@ -30,7 +35,10 @@ import difflib
 import math
 import signal
 import sys
+import threading
 import time
+import traceback
+import functools
 from pathlib import Path
 
 import rclpy
@@ -55,6 +63,7 @@ from .model.plant import Plant
 from .model.schema import ConfigError, build
 from .monitor import Monitor, MonitorSettings, machine_state
 from .node_settings import NodeSettings
+from .release import ReleaseQueue
 from .streams import StreamSettings, Streams
 from .scenario import LINE_RANGE
 
@@ -111,6 +120,21 @@ def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
 
 
+def _locked(callback):
+    """Run an executor callback under the node's lock (the real-time thread holds it per cycle)."""
+    @functools.wraps(callback)
+    def wrapper(self, *args):
+        with self._lock:
+            return callback(self, *args)
+    return wrapper
+
+
+def _clock_msg(ns: int) -> ClockMsg:
+    msg = ClockMsg()
+    msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+    return msg
+
+
 class CompressorVibNode(Node):
     """The virtual compressor node; see the module docstring."""
 
@@ -127,6 +151,12 @@ class CompressorVibNode(Node):
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
         self._last_warn = {}
+        self._lock = threading.RLock()      # the real-time thread vs executor callbacks
+        self._halt = threading.Event()
+        self.failure: BaseException | None = None  # what stopped the real-time thread, if anything
+        self._use_sim_time = bool(self.get_parameter('use_sim_time').value)  # read-only here
+        self.queue = ReleaseQueue()         # computed, not yet due; survives ~/reset
+        self._release_lag_ns = 0            # worst publish delay since the last diagnostics
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.bag = self._open_bag() if self.settings.bag.enabled else None
@@ -134,9 +164,10 @@ class CompressorVibNode(Node):
         if self.settings.motor_autostart:
             self.plant.motor_on = True
         self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
-        self._start_clock()
-        self._loop = self.create_timer(self.settings.loop_period, self._tick, clock=self._steady)
         self._start_status_timer(self.settings.status_period)
+        self._start_clock()
+        self._thread = threading.Thread(target=self._run, name='compressor_vib_loop', daemon=True)
+        self._thread.start()
 
     # --- set-up ---------------------------------------------------------------------------------
 
@@ -201,7 +232,7 @@ class CompressorVibNode(Node):
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
         self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
-        self._wall_base_ns = self._steady.now().nanoseconds
+        self._wall_base_ns = time.monotonic_ns()  # the steady clock (CLOCK_MONOTONIC), cheaper than rclpy's
         self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
         self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
         self.behind_ns = 0        # model time skipped by overruns: stamps lag the clock by this
@@ -245,73 +276,115 @@ class CompressorVibNode(Node):
     # Time line: model time t [ns since t0] follows the steady clock (times real_time_factor with
     # publish_clock) or, with use_sim_time, the ROS clock. Samples are stamped from the step
     # counter, pipeline_t0_ns + step h; ~/reset starts a new plant whose step 0 continues the
-    # stamps on the same grid. An overrun skips model time: the stamps stay gap-free and fall
-    # behind the clock by behind_ns (diagnostics: overruns, skipped_steps).
+    # stamps on the same grid. The stamp that is due now is t0 + t - behind_ns: an overrun skips
+    # model time, so the stamps stay gap-free and fall behind the clock by behind_ns
+    # (diagnostics: overruns, skipped_steps). The model is computed ahead of the due stamp by
+    # one to two block_period; the release queue holds what is computed and not yet due.
 
     def _clock_ns(self) -> int:
         """Model time [ns since t0] the clock says it is now."""
-        if self.get_parameter('use_sim_time').value:
+        if self._use_sim_time:
             return self.get_clock().now().nanoseconds - self.t0_ns
-        return self._clock_base_ns + int((self._steady.now().nanoseconds - self._wall_base_ns) * self._rtf)
+        return self._clock_base_ns + int((time.monotonic_ns() - self._wall_base_ns) * self._rtf)
 
     def _set_rate(self, rtf: float) -> None:
         """Change the real-time factor from now on (model time continues, no jump)."""
         if rtf != self._rtf:
-            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), self._steady.now().nanoseconds
+            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), time.monotonic_ns()
             self._rtf = rtf
 
-    def _target_step(self) -> int:
-        """Internal step of the current plant the model should reach now."""
-        elapsed_ns = self._clock_ns() - self.behind_ns - (self.pipeline_t0_ns - self.t0_ns)
-        return math.floor(elapsed_ns * 1e-9 / self.plant.sim.h + 1e-9)
+    def due_ns(self) -> int:
+        """The stamp [ns] that is due now: every message stamped up to it has been published."""
+        return self.t0_ns + self._clock_ns() - self.behind_ns
 
     def stamp_now_ns(self) -> int:
-        """Stamp of the model's current state [ns] (commands in the bag, /clock)."""
+        """Stamp of the model's current state [ns]: where a command takes effect (and is logged)."""
         return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
 
-    def _tick(self) -> None:
+    def _run(self) -> None:
+        """The real-time thread: every ``loop_period`` (steady clock), one :meth:`_cycle`."""
+        period, wake = self.settings.loop_period, time.monotonic()
+        while not self._halt.is_set():
+            wake += period
+            delay = wake - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            else:
+                wake = time.monotonic()  # woke late: keep the period from now, do not spiral
+            with self._lock:
+                if self._halt.is_set() or not self.context.ok():
+                    return
+                try:
+                    self._cycle()
+                except Exception as exc:  # noqa: BLE001 - report it, stop streaming, let main() exit 1
+                    self._fail(exc)
+                    return
+
+    def _fail(self, exc: Exception) -> None:
+        if not self.context.ok():
+            return  # shut down under our feet: not a failure
+        self.failure = exc
+        self.get_logger().fatal(f'real-time loop stopped: {exc!r}\n{traceback.format_exc()}')
+
+    def _cycle(self) -> None:
+        """Publish what has come due, then top up the model's lead over the clock."""
         if self._awaiting_clock:
             if self.get_clock().now().nanoseconds == 0:
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
-        sim = self.plant.sim
-        n = self._target_step() - sim.state.step
-        if n <= 0:
-            return
-        limit = max(1, int(self.settings.max_catch_up / sim.h))
-        if n > limit:  # fell behind by more than max_catch_up: skip, do not spiral
-            self.counters['overruns'] += 1
-            self.counters['skipped_steps'] += n - limit
-            self._warn('overrun', f'fell {n * sim.h:.3f} s behind real time; skipping {(n - limit) * sim.h:.3f} s')
-            self.behind_ns += round((n - limit) * sim.h * 1e9)
-            n = limit
-        self._publish(self.plant.advance(n))
-
-    def _publish(self, pb) -> None:
-        """Publish (and log) every message due in one plant block."""
-        batches = self.streams.batches(pb) + self.monitor.batches(pb, self._extra_diagnostics(),
-                                                                  self._diagnostic_level())
-        for batch in batches:
-            pub = self.pubs[batch.topic]
-            for stamp, payload in zip(batch.stamps_ns.tolist(), batch.payloads):
-                pub.publish(payload)
-                if self.bag is not None:
-                    self.bag.write(self.full_names[batch.topic], payload, stamp)
+        due = self.due_ns()
+        self._release(due)
+        self._compute(due)
         if self.settings.publish_clock:
-            self.pubs['/clock'].publish(self._clock_msg())
+            self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _clock_msg(self) -> ClockMsg:
-        ns = self.stamp_now_ns()
-        msg = ClockMsg()
-        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
-        return msg
+    def _release(self, due: int) -> None:
+        out, oldest = self.queue.pop_due(due)
+        for topic, payloads in out:
+            publish = self.pubs[topic].publish
+            for payload in payloads:
+                publish(payload)
+        if oldest is not None:
+            self._release_lag_ns = max(self._release_lag_ns, due - oldest)
+
+    def _compute(self, due: int) -> None:
+        """When less than one block is computed ahead of ``due``, compute up to two blocks ahead."""
+        block_ns = round(self.settings.block_period * 1e9)
+        lead = self.stamp_now_ns() - due
+        if lead >= block_ns:
+            return
+        h = self.plant.sim.h
+        if -lead > self.settings.max_catch_up * 1e9:  # fell behind: skip, do not spiral
+            skip = math.floor(-lead * 1e-9 / h)
+            self.counters['overruns'] += 1
+            self.counters['skipped_steps'] += skip
+            self._warn('overrun', f'fell {-lead * 1e-9:.3f} s behind real time; skipping {skip * h:.3f} s')
+            self.behind_ns += round(skip * h * 1e9)
+            lead += round(skip * h * 1e9)
+        self._emit(self.plant.advance(math.floor((2 * block_ns - lead) * 1e-9 / h + 1e-9)))
+
+    def _emit(self, pb) -> None:
+        """Log every message of one plant block and queue it for its release."""
+        batches = self.streams.batches(pb) + self.monitor.batches(pb, self._status)
+        if self.bag is not None:
+            for batch in batches:
+                name = self.full_names[batch.topic]
+                for stamp, payload in zip(batch.stamps_ns.tolist(), batch.payloads):
+                    self.bag.write(name, payload, stamp)
+        self.queue.push(batches)
 
     def lag_s(self) -> float:
-        """Wall time minus simulated time [s] (real-time lag; ~ one loop period when keeping up)."""
-        return self._target_step() * self.plant.sim.h - self.plant.time
+        """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
+        return (self.due_ns() - self.stamp_now_ns()) * 1e-9
+
+    def _status(self) -> tuple[dict[str, str], str]:
+        """Diagnostics the node adds to the monitor's, and the level (when a message is due)."""
+        extra, self._release_lag_ns = self._extra_diagnostics(), 0
+        return extra, self._diagnostic_level()
 
     def _extra_diagnostics(self) -> dict[str, str]:
-        extra = {k: str(v) for k, v in self.counters.items()} | {'real_time_lag_s': f'{self.lag_s():.6f}'}
+        extra = {k: str(v) for k, v in self.counters.items()} | {
+            'real_time_lag_s': f'{self.lag_s():.6f}', 'publish_lag_max_s': f'{self._release_lag_ns * 1e-9:.6f}'}
         if self.bag is not None:
             extra |= {'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
                       'bag_bytes': str(self.bag.bytes_written), 'bag_messages_lost': str(self.bag.messages_lost)}
@@ -324,6 +397,7 @@ class CompressorVibNode(Node):
             return 'ERROR'
         return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
 
+    @_locked
     def _log_status(self) -> None:
         summary = self.monitor.last_summary | self.monitor.summary()  # RMS over the last full period
         rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
@@ -346,10 +420,12 @@ class CompressorVibNode(Node):
             stamp = self.stamp_now_ns()
             self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
 
+    @_locked
     def _on_motor(self, msg: Bool) -> None:
         self.plant.motor_on = bool(msg.data)
         self._log_command('motor/enable', msg)
 
+    @_locked
     def _on_line(self, msg: Float64) -> None:
         self._log_command('line/frequency', msg)
         problem = self.set_line_frequency(msg.data)
@@ -365,12 +441,14 @@ class CompressorVibNode(Node):
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 
+    @_locked
     def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.plant.motor_on = bool(request.data)
         self._log_command('motor/enable', Bool(data=bool(request.data)))
         response.success, response.message = True, f'motor {"on" if request.data else "off"}'
         return response
 
+    @_locked
     def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Restart the model from rest; every stream's stamps continue on their grid, gap-free.
 
@@ -382,7 +460,7 @@ class CompressorVibNode(Node):
                         *(m.decimation for m in self.plant.sensor_models.values()))
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
-            self._publish(self.plant.advance(end - sim.state.step))
+            self._emit(self.plant.advance(end - sim.state.step))
         t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
         motor = self.plant.motor_on
         self._start_pipeline(t0, emit_initial=end == 0)
@@ -391,6 +469,7 @@ class CompressorVibNode(Node):
         response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
         return response
 
+    @_locked
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
         names = {name for name, _ in node_settings.leaves()}
@@ -457,19 +536,29 @@ class CompressorVibNode(Node):
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
 
     def close(self) -> None:
-        """Finish the bag (summary, indexes) -- on every shutdown path."""
-        if self.bag is not None:
-            self.bag.close()
+        """Stop the real-time thread, then finish the bag (summary, indexes) -- on every shutdown path."""
+        self._halt.set()
+        thread = getattr(self, '_thread', None)  # absent when the constructor failed
+        if thread is not None and thread.is_alive() and thread is not threading.current_thread():
+            thread.join()
+        with self._lock:
+            if self.bag is not None:
+                self.bag.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: run until SIGINT/SIGTERM; the bag is always finished.
 
     Exit codes: 0 after SIGINT/SIGTERM, 2 for a configuration error (every problem listed) or
-    ROS arguments rcl cannot parse (a params file that is missing or not YAML).
+    ROS arguments rcl cannot parse (a params file that is missing or not YAML), 1 when the
+    real-time loop failed (the error is logged; the bag is finished).
 
-    Stopping is cooperative: the handlers only note the signal and the loop ends between two
-    callbacks. rclpy's own handlers are not installed: they shut the context down from another
+    Stopping is cooperative: the handlers only note the signal; the executor loop ends between two
+    callbacks and :meth:`CompressorVibNode.close` stops the real-time thread between two cycles. rclpy's own handlers are not installed: they shut the context down from another
     thread while a callback may be publishing (RCLError "publisher's context is invalid", exit 1)
     and raise KeyboardInterrupt wherever the main thread happens to be, e.g. inside a bag write.
     """
@@ -490,8 +579,8 @@ def main(argv: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)  # the loop timer wakes it every loop_period anyway
+        while not stop and rclpy.ok() and node.failure is None:
+            executor.spin_once(timeout_sec=0.1)  # commands, services, parameters, status
     except ExternalShutdownException:
         pass
     finally:
@@ -501,7 +590,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if node.failure is not None else 0
 
 
 def console() -> None:

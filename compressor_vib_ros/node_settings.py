@@ -52,9 +52,13 @@ class NodeSettings:
     diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
     spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
                                        metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
-    loop_period: float = param(0.005, unit='s', lo=0.0005, hi=0.1, desc='wake-up period of the stepping loop')
+    loop_period: float = param(0.001, unit='s', lo=0.0002, hi=0.1,
+                               desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
+    block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
+                                desc='model time computed per block; the model runs 1-2 blocks ahead of the '
+                                     'clock, so a command takes effect 1-2 blocks after it arrives')
     max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
-                                desc='largest simulated span advanced in one wake-up; beyond it time is skipped')
+                                desc='how far the model may fall behind the clock; a larger backlog is skipped')
     publish_clock: bool = param(False, kind=BOOL, unit='',
                                 desc='publish /clock from the model and run at real_time_factor (lockstep)')
     real_time_factor: float = param(1.0, unit='1', lo=0.01, hi=1000.0,

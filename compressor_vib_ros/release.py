@@ -1,0 +1,53 @@
+"""Messages computed ahead of the clock, handed out when their stamps come due (no ROS imports).
+
+The node computes the model in blocks a little ahead of real time and releases each message at
+the first wake-up at or after its stamp, so a subscriber sees samples within one wake-up period
+of their instant, a few per wake-up instead of a block's worth in one burst. Per topic, messages
+come out in stamp order.
+"""
+from __future__ import annotations
+
+from bisect import bisect_right
+from collections import deque
+from dataclasses import dataclass, field
+
+from .streams import Batch
+
+
+@dataclass
+class _Pending:
+    topic: str
+    stamps_ns: list[int]
+    payloads: list[bytes]
+    pos: int = field(default=0)
+
+
+class ReleaseQueue:
+    """FIFO of message batches, released by stamp [ns]."""
+
+    def __init__(self):
+        self._pending: deque[_Pending] = deque()
+
+    def __len__(self) -> int:
+        """Messages not released yet."""
+        return sum(len(p.stamps_ns) - p.pos for p in self._pending)
+
+    def push(self, batches: list[Batch]) -> None:
+        """Queue batches (each in stamp order; a topic's batches pushed in stamp order)."""
+        self._pending.extend(_Pending(b.topic, b.stamps_ns.tolist(), b.payloads) for b in batches)
+
+    def pop_due(self, now_ns: int) -> tuple[list[tuple[str, list[bytes]]], int | None]:
+        """``[(topic, payloads)]`` of every message stamped at or before ``now_ns``, and the
+        earliest of their stamps [ns] (None when nothing is due)."""
+        out, oldest, keep = [], None, deque()
+        for p in self._pending:
+            k = bisect_right(p.stamps_ns, now_ns, p.pos)
+            if k > p.pos:
+                out.append((p.topic, p.payloads[p.pos:k]))
+                first = p.stamps_ns[p.pos]
+                oldest = first if oldest is None else min(oldest, first)
+                p.pos = k
+            if p.pos < len(p.stamps_ns):
+                keep.append(p)
+        self._pending = keep
+        return out, oldest

@@ -1,0 +1,41 @@
+"""The release queue: computed-ahead messages go out exactly when their stamps come due."""
+import numpy as np
+
+from compressor_vib_ros.release import ReleaseQueue
+from compressor_vib_ros.streams import Batch
+
+
+def batch(topic: str, stamps: list[int]) -> Batch:
+    return Batch(topic, 'x/msg/Y', np.array(stamps, dtype=np.int64), [f'{topic}@{s}'.encode() for s in stamps])
+
+
+def test_each_message_is_released_once_at_its_stamp_in_stamp_order_per_topic():
+    q = ReleaseQueue()
+    q.push([batch('imu', [0, 5, 10, 15]), batch('pose', [0, 20])])
+    q.push([batch('imu', [20, 25])])
+    assert len(q) == 8
+    released = {}
+    for now in range(-5, 40):  # one wake-up per ns step of the clock
+        out, oldest = q.pop_due(now)
+        for topic, payloads in out:
+            for p in payloads:
+                stamp = int(p.decode().split('@')[1])
+                assert stamp == now  # a wake-up every ns: out at its stamp, never early or late
+                released.setdefault(topic, []).append(stamp)
+        if out:
+            assert oldest == min(int(p.decode().split('@')[1]) for _, ps in out for p in ps)
+        else:
+            assert oldest is None
+    assert released == {'imu': [0, 5, 10, 15, 20, 25], 'pose': [0, 20]}
+    assert len(q) == 0
+
+
+def test_a_late_wake_up_releases_the_backlog_and_reports_the_oldest():
+    q = ReleaseQueue()
+    q.push([batch('imu', [0, 5, 10]), batch('pose', [3, 30])])
+    out, oldest = q.pop_due(12)
+    assert [(t, len(p)) for t, p in out] == [('imu', 3), ('pose', 1)] and oldest == 0
+    assert len(q) == 1
+    assert q.pop_due(29) == ([], None)
+    out, oldest = q.pop_due(30)
+    assert out == [('pose', [b'pose@30'])] and oldest == 30
