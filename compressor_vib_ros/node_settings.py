@@ -52,7 +52,7 @@ class NodeSettings:
     diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
     spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
                                        metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
-    loop_period: float = param(0.001, unit='s', lo=0.0002, hi=0.1,
+    loop_period: float = param(0.002, unit='s', lo=0.0002, hi=0.1,
                                desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
     block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
                                 desc='model time computed per block; the model runs 1-2 blocks ahead of the '
