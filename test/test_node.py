@@ -556,6 +556,24 @@ def spinning(context: Context, *nodes: Node):
             n.destroy_node()
 
 
+def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
+    """An exception in the real-time thread is kept in ``failure`` (main() then exits 1), logged,
+    and ends the thread instead of vanishing with it."""
+    node = CompressorVibNode(context=context, namespace='failing', parameter_overrides=[
+        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
+    try:
+        def diverge(n):
+            raise FloatingPointError('model state not finite')
+        with node._lock:
+            node.plant.advance = diverge
+        wait_for(lambda: node.failure is not None, 10.0, 'the loop failure')
+        assert isinstance(node.failure, FloatingPointError)
+        node._thread.join(timeout=5.0)
+        assert not node._thread.is_alive()
+    finally:
+        node.destroy_node()
+
+
 def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
     node = CompressorVibNode(context=context, namespace='simtime', parameter_overrides=[
         Parameter('bag.enabled', value=False), Parameter('use_sim_time', value=True),
