@@ -4,10 +4,16 @@ Measures, in one run and best of N after a warm-up:
 
 * model only: 18 s of the paper scenario (motor on at 0 s, off at 10 s) in the Plant at the
   20 kHz internal step, with the accelerometer (no messages);
-* end to end: ``compressor-vib simulate --scenario paper --out run.mcap`` in-process: plant,
-  streams (housing Imu at 2 kHz, pose/displacement at 500 Hz, shaft at 250 Hz, spectra at 2 Hz,
-  diagnostics at 1 Hz, commands), CDR encoding and the rosbag2-compatible MCAP writer;
-* where the end-to-end time goes (writer on pre-encoded payloads vs the rest).
+* end to end: ``compressor-vib simulate --scenario paper --out run.mcap``'s pipeline
+  (``simulate.run_to_bag``) until the bag is finished: plant, streams (housing Imu at 2 kHz,
+  pose/displacement at 500 Hz, shaft at 250 Hz, spectra at 2 Hz, diagnostics at 1 Hz, commands)
+  and CDR encoding here, the rosbag2-compatible MCAP writer in a forked child process
+  (``bag_process``);
+* the same run with the writer in this process (one core), and the writer alone on the
+  pre-encoded payloads: where the time goes and what the second process buys.
+
+The variants are interleaved, one of each per repetition, so machine load hits them alike;
+the 1-minute load average at start and end is printed.
 
 Prints a table and the ratios; ``--out FILE`` also writes it as Markdown.
 
@@ -30,7 +36,7 @@ from compressor_vib_ros.model import params  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
 from compressor_vib_ros.offline import ScenarioRunner  # noqa: E402
 from compressor_vib_ros.scenario import load_scenario  # noqa: E402
-from compressor_vib_ros.simulate import SCENARIO_DIR, absolute, topic_specs  # noqa: E402
+from compressor_vib_ros.simulate import SCENARIO_DIR, absolute, run_to_bag, topic_specs  # noqa: E402
 
 SIMULATED_S = 18.0
 
@@ -45,17 +51,27 @@ def model_only(comp) -> float:
     return time.perf_counter() - t0
 
 
-def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int, list]:
-    """Wall time, message counts, bytes, and the recorded (topic, payload, t) list."""
+def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int]:
+    """``compressor-vib simulate``'s pipeline (model here, MCAP in a child process) until the
+    bag is finished: wall time, message counts, bytes."""
+    runner = ScenarioRunner(Plant(comp), scenario, raw)
+    t0 = time.perf_counter()
+    summary, bag = run_to_bag(runner, tmp / f'e2e_{k}.mcap')
+    return time.perf_counter() - t0, summary.messages, bag.bytes_written
+
+
+def in_process(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, list]:
+    """The same run with the BagWriter in this process (one core): wall time and the recorded
+    (topic, payload, t) list."""
     runner = ScenarioRunner(Plant(comp), scenario, raw)
     recorded = []
     t0 = time.perf_counter()
-    with BagWriter(tmp / f'e2e_{k}.mcap', topic_specs(runner)) as bag:
-        def sink(topic, payload, t):
-            bag.write(absolute(topic), payload, t)
-            recorded.append((absolute(topic), payload, t))
-        summary = runner.run(sink)
-    return time.perf_counter() - t0, summary.messages, bag.bytes_written, recorded
+    with BagWriter(tmp / f'inproc_{k}.mcap', topic_specs(runner)) as bag:
+        def sink(topic, times, payloads):
+            bag.write_many(absolute(topic), times, payloads)
+            recorded.extend((absolute(topic), p, t) for t, p in zip(times, payloads))
+        runner.run(sink)
+    return time.perf_counter() - t0, recorded
 
 
 def writer_only(runner_topics, recorded, tmp: Path, k: int) -> float:
@@ -84,30 +100,37 @@ def main() -> None:
     comp = params.load_compressor()
     raw, _, _ = params.load_raw()
     scenario = load_scenario(SCENARIO_DIR / 'paper.yaml', raw)
+    load0 = os.getloadavg()[0]
     model_only(comp)  # warm-up: JIT caches, imports
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        e2e = [end_to_end(comp, raw, scenario, tmp, k) for k in range(args.repeat)]
+        e2e, inproc, writer, models = [], [], [], []
         topics = topic_specs(ScenarioRunner(Plant(comp), scenario, raw))
-        writer = [writer_only(topics, e2e[0][3], tmp, k) for k in range(args.repeat)]
-        models = [model_only(comp) for _ in range(args.repeat)]
+        for k in range(args.repeat):  # interleaved, so that machine load hits every variant alike
+            e2e.append(end_to_end(comp, raw, scenario, tmp, k))
+            inproc.append(in_process(comp, raw, scenario, tmp, k))
+            writer.append(writer_only(topics, inproc[0][1], tmp, k))
+            models.append(model_only(comp))
     best_e2e = min(e2e, key=lambda r: r[0])
-    t_e2e, counts, nbytes = best_e2e[0], best_e2e[1], best_e2e[2]
-    t_model, t_writer = min(models), min(writer)
+    t_e2e, counts, nbytes = best_e2e
+    t_model, t_writer, t_inproc = min(models), min(writer), min(r[0] for r in inproc)
     n = sum(counts.values())
     rows = [
         ('model only (plant + accelerometer)', t_model, SIMULATED_S / t_model),
-        ('end to end (simulate -> MCAP)', t_e2e, SIMULATED_S / t_e2e),
-        ('  of which MCAP writer on encoded payloads', t_writer, SIMULATED_S / t_writer),
+        ('end to end (simulate -> MCAP, writer in a child process)', t_e2e, SIMULATED_S / t_e2e),
+        ('end to end, writer in the same process (one core)', t_inproc, SIMULATED_S / t_inproc),
+        ('MCAP writer alone on the encoded payloads', t_writer, SIMULATED_S / t_writer),
     ]
     lines = [f'# Offline benchmark ({time.strftime("%Y-%m-%d")}, {machine()})', '',
-             f'Paper scenario, {SIMULATED_S:g} s simulated at 20 kHz, best of {args.repeat}.', '',
+             f'Paper scenario, {SIMULATED_S:g} s simulated at 20 kHz, best of {args.repeat}; '
+             f'1-minute load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end.', '',
              '| what | wall [ms] | x real time |', '|---|---|---|']
     lines += [f'| {name} | {t * 1e3:.1f} | {rtf:.0f} |' for name, t, rtf in rows]
     lines += ['', f'{n} messages ({counts.get("housing/imu", 0)} Imu): {n / t_e2e:,.0f} msg/s, '
               f'{nbytes / 1e6 / t_e2e:.1f} MB/s written, {nbytes / 1e6:.2f} MB file = '
               f'{nbytes / 1e6 * 60 / SIMULATED_S:.1f} MB per simulated minute.',
-              f'End to end / model only = {t_e2e / t_model:.2f}; target >= 50x real time (<= 360 ms).']
+              f'End to end / model only = {t_e2e / t_model:.2f}; writer in the same process / in a child = '
+              f'{t_inproc / t_e2e:.2f}; target >= 50x real time (<= 360 ms).']
     text = '\n'.join(lines) + '\n'
     print(text)
     if args.out:

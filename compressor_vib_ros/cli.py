@@ -331,9 +331,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    except (RuntimeError, ValueError) as exc:
+    except (RuntimeError, ValueError, OSError) as exc:  # OSError: BagWriteError (disk full, ...)
         print(f'error: {exc}', file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: a bag being written is finished on the way out
+        print('interrupted', file=sys.stderr)
+        return 130
 
 
 def console() -> None:

@@ -431,6 +431,11 @@ class BagWriter:
         if f.stream.dirty:                       # the writer closed a chunk at chunk_size
             self._guard(self._flush_chunk)
 
+    def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
+        """Record several messages of one topic (``write`` for each, in order)."""
+        for t, payload in zip(log_times_ns, payloads):
+            self.write(topic, payload, t)
+
     def flush(self) -> None:
         """Close the open chunk and write it out now (and fsync if configured)."""
         if self._live:

@@ -26,7 +26,7 @@ CHUNK_S = 0.25  # simulated seconds per plant advance
 COMMAND_TOPICS = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64'),
                   ('scenario/events', 'std_msgs/msg/String')]
 
-Sink = Callable[[str, bytes, int], None]  # (relative topic, CDR payload, log time [ns])
+Sink = Callable[[str, list[int], list[bytes]], None]  # (relative topic, log times [ns], CDR payloads)
 
 
 @dataclass
@@ -75,8 +75,7 @@ class ScenarioRunner:
 
     @staticmethod
     def _emit(batch: Batch, sink: Sink, counts: dict[str, int]) -> None:
-        for stamp, payload in zip(batch.stamps_ns.tolist(), batch.payloads):
-            sink(batch.topic, payload, stamp)
+        sink(batch.topic, batch.stamps_ns.tolist(), batch.payloads)
         counts[batch.topic] = counts.get(batch.topic, 0) + len(batch.payloads)
 
     def _apply(self, event: Event, sink: Sink, counts: dict[str, int]) -> None:
@@ -93,7 +92,7 @@ class ScenarioRunner:
                                                   f'{self.scenario.source} line {event.line}')
             self.plant.set_compressor(comp)
             topic, msg = 'scenario/events', String(data=yaml.safe_dump({'set': event.value}, sort_keys=False))
-        sink(topic, serialize_message(msg), stamp)
+        sink(topic, [stamp], [serialize_message(msg)])
         counts[topic] = counts.get(topic, 0) + 1
 
     def _line_value(self, event: Event) -> float:

@@ -4,12 +4,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import tempfile
+import time
 from pathlib import Path
 
-from .mcap_log import BagWriter, TopicSpec
+from .bag_process import BagResult, BagWriterProcess
+from .mcap_log import TopicSpec
 from .model import params
 from .model.plant import Plant
-from .offline import ScenarioRunner, progress_bar
+from .offline import RunSummary, ScenarioRunner, progress_bar
 from .scenario import load_scenario
 
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
@@ -33,6 +35,15 @@ def topic_specs(runner: ScenarioRunner) -> list[TopicSpec]:
     return [TopicSpec(absolute(t), ty, QOS.get(t, 'sensor_data')) for t, ty in runner.topics()]
 
 
+def run_to_bag(runner: ScenarioRunner, out, progress=None) -> tuple[RunSummary, BagResult]:
+    """Run a scenario into the bag ``out`` (a ``.mcap`` file or a bag directory), simulating in
+    this process while a child process writes the MCAP (:mod:`.bag_process`)."""
+    with BagWriterProcess(out, topic_specs(runner)) as bag:
+        summary = runner.run(lambda topic, times, payloads: bag.write_many(absolute(topic), times, payloads),
+                             progress)
+    return summary, bag.result
+
+
 def simulate_command(args: argparse.Namespace) -> dict:
     """Run ``args.scenario`` with ``args.config`` into ``args.out``; returns a JSON-ready summary."""
     raw, source, _ = params.load_raw(args.config)
@@ -41,11 +52,11 @@ def simulate_command(args: argparse.Namespace) -> dict:
     if args.duration is not None:
         scenario = dataclasses.replace(scenario, duration=float(args.duration))
     runner = ScenarioRunner(Plant(comp, seed=args.seed), scenario, raw)
-    with BagWriter(args.out, topic_specs(runner)) as bag:
-        summary = runner.run(lambda topic, payload, t: bag.write(absolute(topic), payload, t),
-                             None if args.quiet else progress_bar())
+    start = time.perf_counter()
+    summary, bag = run_to_bag(runner, args.out, None if args.quiet else progress_bar())
+    wall = time.perf_counter() - start   # until the bag is finished
     return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
-            'wall_s': summary.wall_s, 'real_time_factor': summary.simulated_s / max(summary.wall_s, 1e-9),
+            'wall_s': wall, 'real_time_factor': summary.simulated_s / max(wall, 1e-9),
             'messages': summary.messages, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
 
 

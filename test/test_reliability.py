@@ -418,3 +418,26 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
     finally:
         subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
         shutil.rmtree(mnt, ignore_errors=True)
+
+
+def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_file():
+    """The offline writer (a child process) hits ENOSPC: one 'error:' line naming it, exit 1, no
+    traceback, and the file keeps every complete chunk (gap-free Imu up to where it ends)."""
+    mnt = _tmpfs('1m')
+    if mnt is None:
+        pytest.skip('cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run')
+    try:
+        out = mnt / 'run.mcap'
+        env = os.environ | {'PYTHONPATH': str(ROOT)}
+        proc = subprocess.run([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
+                               '--out', str(out), '--quiet'], env=env, cwd=ROOT, capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 1 and proc.stderr.startswith('error: ') and 'Traceback' not in proc.stderr, \
+            proc.stderr
+        assert 'No space left' in proc.stderr and 'messages lost' in proc.stderr, proc.stderr
+        stamps = stream_imu_stamps(out)
+        assert stamps and gap_free(stamps)
+        print(f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; {proc.stderr.strip()}')
+    finally:
+        subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
+        shutil.rmtree(mnt, ignore_errors=True)

@@ -1,0 +1,157 @@
+"""A :class:`~.mcap_log.BagWriter` in a child process, so simulating and writing use two cores.
+
+The mcap library writes every record in Python (~4-7 us a message), as long as the model takes
+to compute them; an offline run hands its batches to a forked child that owns the
+``BagWriter`` and keeps simulating while the child writes, the way ``ros2 bag record`` writes
+from a thread fed by a message cache. The child is started with ``fork`` (no interpreter start,
+no re-import): use it from offline tools only, never from a process with a ROS context (DDS
+threads must not be forked).
+
+Errors keep the writer's meaning: a bag that cannot be created raises :class:`BagWriteError`
+from the constructor; an I/O error while writing raises it from the next :meth:`write_many` or
+from :meth:`close` (the child finishes or cuts back the file as ``BagWriter`` does). SIGINT goes
+to the parent only in effect: the child ignores it and finishes the bag once the parent closes
+the pipe, so Ctrl-C leaves a finished file.
+"""
+from __future__ import annotations
+
+import errno as errno_codes
+import multiprocessing
+import signal
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from .mcap_log import BagWriteError, BagWriter, TopicSpec
+
+
+@dataclass
+class BagResult:
+    """What the child reports when the bag is closed."""
+
+    files: list[Path] = field(default_factory=list)
+    bytes_written: int = 0
+    messages_written: int = 0
+    messages_lost: int = 0
+    error: tuple | None = None   # (errno, strerror, filename) of the BagWriteError, if any
+
+
+def _result(bag: BagWriter) -> BagResult:
+    err = bag.error
+    return BagResult(bag.files, bag.bytes_written, bag.messages_written, bag.messages_lost,
+                     None if err is None else (err.errno, err.strerror, err.filename))
+
+
+def _as_tuple(err: OSError) -> tuple:
+    return (err.errno or errno_codes.EIO, err.strerror or str(err), err.filename)
+
+
+def _serve(conn, path, topics: Sequence[TopicSpec], options: dict) -> None:
+    """The child: build the writer, report, then write batches until told to close."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        bag = BagWriter(path, topics, **options)
+    except (OSError, ValueError) as exc:
+        conn.send(('failed', _as_tuple(exc) if isinstance(exc, OSError) else (None, str(exc), None)))
+        return
+    conn.send(('ready', None))
+    reported = False
+    try:
+        while True:
+            try:
+                item = conn.recv()
+            except EOFError:  # the parent went away: finish what we have
+                break
+            if item is None:
+                break
+            try:
+                bag.write_many(*item)
+            except BagWriteError as exc:
+                if not reported:
+                    conn.send(('error', _as_tuple(exc)))
+                    reported = True
+    finally:
+        bag.close()
+    try:
+        conn.send(('closed', _result(bag)))
+    except (BrokenPipeError, OSError):
+        pass
+
+
+class BagWriterProcess:
+    """:class:`BagWriter`'s batch interface (``write_many``, ``close``) over a child process.
+
+    Takes :class:`BagWriter`'s arguments except ``on_error`` (errors raise here). After
+    :meth:`close`, :attr:`files` and :attr:`bytes_written` hold the child's final figures.
+    """
+
+    def __init__(self, path, topics: Sequence[TopicSpec], **options):
+        ctx = multiprocessing.get_context('fork')
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_serve, args=(child, path, list(topics), options),
+                                 name='bag-writer', daemon=True)
+        self._proc.start()
+        child.close()
+        self.result: BagResult | None = None
+        kind, info = self._recv()
+        if kind == 'failed':
+            self._proc.join()
+            if info[0] is None:
+                raise ValueError(info[1])
+            raise BagWriteError(*info)
+
+    def _recv(self):
+        try:
+            return self._conn.recv()
+        except EOFError:
+            raise BagWriteError(errno_codes.EPIPE, f'the bag writer process exited (code {self._proc.exitcode})',
+                                None) from None
+
+    def write_many(self, topic: str, log_times_ns: list[int], payloads: list) -> None:
+        """Queue messages of one topic (CDR bytes, log times non-decreasing)."""
+        if self.result is not None:
+            raise ValueError('BagWriterProcess is closed')
+        if self._conn.poll():
+            kind, info = self._recv()
+            raise BagWriteError(*info)
+        try:
+            self._conn.send((topic, log_times_ns, payloads))
+        except (BrokenPipeError, OSError):
+            self.close()
+
+    def close(self) -> BagResult:
+        """Finish the bag and wait for the child; raises :class:`BagWriteError` if writing failed."""
+        if self.result is None:
+            try:
+                self._conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            kind, info = self._recv()
+            while kind == 'error':   # already raised from write_many, or not yet seen
+                kind, info = self._recv()
+            self.result = info
+            self._conn.close()
+            self._proc.join()
+        if self.result.error is not None:
+            raise BagWriteError(*self.result.error)
+        return self.result
+
+    def __enter__(self) -> BagWriterProcess:
+        return self
+
+    def __exit__(self, exc_type, *_exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:  # an exception is on its way out: finish the bag, do not mask it
+            try:
+                self.close()
+            except BagWriteError:
+                pass
+
+    @property
+    def files(self) -> list[Path]:
+        return self.result.files if self.result else []
+
+    @property
+    def bytes_written(self) -> int:
+        return self.result.bytes_written if self.result else 0

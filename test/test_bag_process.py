@@ -1,0 +1,86 @@
+"""The MCAP writer in a child process (offline runs): same bag, same errors, finished on Ctrl-C."""
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+import time
+from itertools import groupby
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rclpy.serialization import serialize_message
+
+from compressor_vib_ros.bag_process import BagWriterProcess
+from compressor_vib_ros.mcap_log import BagWriteError, BagWriter
+from test_mcap_log import TOPICS, scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def batches(items):
+    """Consecutive messages of one topic as (topic, log times, CDR payloads) batches."""
+    out = []
+    for topic, group in groupby(items, key=lambda it: it[0]):
+        group = list(group)
+        out.append((topic, [t for _, _, t, _ in group],
+                    [m if isinstance(m, bytes) else serialize_message(m) for _, m, _, _ in group]))
+    return out
+
+
+def messages(path: Path):
+    with path.open('rb') as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None  # finished: summary and indexes written
+        return [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+
+
+def test_the_child_writes_the_same_messages_as_an_in_process_writer(tmp_path):
+    work = batches(scenario(1.0))
+    with BagWriterProcess(tmp_path / 'child.mcap', TOPICS) as child:
+        for b in work:
+            child.write_many(*b)
+    with BagWriter(tmp_path / 'here.mcap', TOPICS) as here:
+        for b in work:
+            here.write_many(*b)
+    assert child.result.messages_written == here.messages_written == sum(len(b[1]) for b in work)
+    assert child.files == [tmp_path / 'child.mcap'] and child.bytes_written == (tmp_path / 'child.mcap').stat().st_size
+    assert messages(tmp_path / 'child.mcap') == messages(tmp_path / 'here.mcap')
+
+
+def test_a_bag_that_cannot_be_created_raises_from_the_constructor(tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('x')
+    with pytest.raises(BagWriteError) as info:
+        BagWriterProcess(blocker / 'run.mcap', TOPICS)
+    assert info.value.errno in (errno.ENOTDIR, errno.EEXIST) and 'a_file' in str(info.value)
+    with pytest.raises(ValueError, match='unique names'):
+        BagWriterProcess(tmp_path / 'x.mcap', TOPICS + TOPICS[:1])
+
+
+def test_simulate_interrupted_finishes_the_bag(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) mid-run: exit 130, the child
+    writer finishes the file (summary) with everything simulated up to then."""
+    out = tmp_path / 'long.mcap'
+    env = os.environ | {'PYTHONPATH': str(ROOT)}
+    proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
+                             '--duration', '3000', '--out', str(out), '--quiet'], cwd=ROOT, env=env,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out.exists() and out.stat().st_size > 200_000) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 130 and 'interrupted' in err and 'Traceback' not in err, err
+    stamps = [t for topic, t, _ in messages(out) if topic == '/housing/imu']
+    assert len(stamps) > 2000
+    assert all(b - a == 500_000 for a, b in zip(stamps, stamps[1:]))  # gap-free up to the interrupt
