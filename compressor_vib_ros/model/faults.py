@@ -29,6 +29,7 @@ valve_leak      a leaking suction or discharge valve: the trapped  a changed P-V
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from .params import Compressor, Fault, Link
 
@@ -50,11 +51,14 @@ def _apply(comp: Compressor, f: Fault) -> Compressor:
             m, counterweight_mass=m.counterweight_mass * (1.0 + f.counterweight_error)))
     if f.kind == 'bearing':
         return dataclasses.replace(comp, mechanism=dataclasses.replace(
-            m, bearing_friction=m.bearing_friction * f.factor, boundary_friction=m.boundary_friction * f.factor))
+            m, bearing_friction=m.bearing_friction * f.factor, boundary_friction=m.boundary_friction * f.factor,
+            bearing_noise_force=math.hypot(m.bearing_noise_force, f.noise_force)))
     if f.kind == 'valve_leak':
         key = 'suction_leak_time' if f.valve == 'suction' else 'discharge_leak_time'
         return dataclasses.replace(comp, gas=dataclasses.replace(comp.gas, **{key: f.leak_time}))
     tube = comp.tubes[0]
+    if f.kind == 'tube_rattle':
+        return dataclasses.replace(comp, contacts=comp.contacts + (f.contact(tube.position),))
     contact = Link(position=tube.position, axis=tube.axis, axial_stiffness=f.stiffness,
                    lateral_stiffness=f.stiffness, loss_factor=0.1, reference_frequency=50.0)
     return dataclasses.replace(comp, tubes=comp.tubes + (contact,))

@@ -45,10 +45,16 @@ N_STATE = 24
 LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
 # Segments of the structure pass's work vector, K values each (K = padded number of modes):
 # the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
-# (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5) and scratch for the per-mode
-# terms of Omega_x, Omega_y.
+# (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5), scratch for the per-mode
+# terms of Omega_x, Omega_y; the contact's rows of Cm (closure, closing speed: Re, Im, Re, Im),
+# its held input Ec (Re, Im) and scratch for their per-mode terms.
 SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = 0, 1, 2, 3, 4, 8, 12, 24, 25
-N_SEGMENTS = 26
+SEG_CONTACT, SEG_EC, SEG_QP = 26, 30, 32
+N_SEGMENTS = 34
+# The contact array: [on, gap [m], stiffness [N/m], damping [N s/m], both sides]; the bearing-noise
+# array: [gain [N s/rad], bearing x, y, z [m]].
+C_ON, C_GAP, C_K, C_C, C_BOTH = range(5)
+GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment
 CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
 SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
@@ -127,20 +133,28 @@ class ModalPropagator:
         """K: the number of modes padded to a multiple of LANES (the padding modes stay zero)."""
         return self.d.shape[0] + (-self.d.shape[0] % LANES)
 
-    def work_vector(self, omega: np.ndarray) -> np.ndarray:
+    def work_vector(self, omega: np.ndarray, contact: np.ndarray, e_contact: np.ndarray) -> np.ndarray:
         """The structure pass's work vector: N_SEGMENTS segments of K values (see SEG_*).
 
-        ``omega`` (2 x 24) selects the kit's angular velocity (Omega_x, Omega_y) from x; the
-        state segments are left zero.
+        ``omega`` (2 x 24) selects the kit's angular velocity (Omega_x, Omega_y) from x,
+        ``contact`` (2 x 24) the contact's closure and closing speed, ``e_contact`` (modes) is
+        the modal input of the held contact force; the state segments are left zero.
         """
         k, nk = self.padded_modes(), self.d.shape[0]
-        cm = omega @ self.vw
         wk = np.zeros((N_SEGMENTS, k))
         wk[SEG_DR, :nk], wk[SEG_DI, :nk] = self.d.real, self.d.imag
         wk[SEG_EG:SEG_EG + 2, :nk], wk[SEG_EG + 2:SEG_EG + 4, :nk] = self.e_gyro.T.real, self.e_gyro.T.imag
-        wk[SEG_OMEGA:SEG_OMEGA + 4:2, :nk], wk[SEG_OMEGA + 1:SEG_OMEGA + 4:2, :nk] = cm.real, cm.imag
+        for seg, rows in ((SEG_OMEGA, omega), (SEG_CONTACT, contact)):
+            cm = rows @ self.vw
+            wk[seg:seg + 4:2, :nk], wk[seg + 1:seg + 4:2, :nk] = cm.real, cm.imag
         wk[SEG_E:SEG_E + 6, :nk], wk[SEG_E + 6:SEG_E + 12, :nk] = self.e.T.real, self.e.T.imag
+        wk[SEG_EC, :nk], wk[SEG_EC + 1, :nk] = e_contact.real, e_contact.imag
         return wk.ravel()
+
+    def held_input(self, a: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
+        """Modal input (modes) of a load with state-space column ``b`` (24) held over each step."""
+        _, ga, gb = foh_discretise(a, b[:, None], h)
+        return self.vinv @ (ga + gb)[:, 0]
 
     def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(Cr, Dm) with ``C x + D u = Cr [Re zt; Im zt] + Dm u``, Cr (rows x 2K) zero-padded."""
@@ -212,12 +226,53 @@ def kit_load(beta, w, alpha, table, out):
                   + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
 
 
+@inline_kernel
+def _mix64(z):
+    """splitmix64's finaliser: a bijective hash of a uint64."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def noise_key(seed: int) -> int:
+    """The bearing noise's stream key for a run's ``seed`` (63 bits, an int64 for the kernel)."""
+    return int(_mix64(np.uint64(seed) ^ np.uint64(0x5EED0B1A5EED0B1A))) >> 1
+
+
+@inline_kernel
+def bearing_noise(step, w, noise, key, out):
+    """Add the worn bearing's random impact force at global ``step`` to the kit load ``out`` (6,).
+
+    Two independent unit normals (Box-Muller on a counter-based hash of key and step: the same
+    numbers whatever the block split) times ``noise[0] |w|`` [N] form the force (Fx, Fy) at the
+    bearing point b = noise[1:4] [m]; ``out`` gets F [N] and its moment b x F [N m].
+    """
+    z = _mix64(np.uint64(key) + np.uint64(step) * GOLDEN)
+    u1 = ((z >> np.uint64(32)) + np.uint64(1)) * 2.0 ** -32
+    u2 = (z & np.uint64(0xFFFFFFFF)) * 2.0 ** -32
+    r = noise[0] * abs(w) * math.sqrt(-2.0 * math.log(u1))
+    fx, fy = r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)
+    out[0] += fx
+    out[1] += fy
+    out[3] -= noise[3] * fy
+    out[4] += noise[3] * fx
+    out[5] += noise[1] * fy - noise[2] * fx
+
+
+@inline_kernel
+def load_at(step, beta, w, alpha, table, noise, key, out):
+    """Kit load (6,) [N, N m] at global ``step``: the mechanism's plus a worn bearing's noise."""
+    kit_load(beta, w, alpha, table, out)
+    if noise[0] != 0.0:
+        bearing_noise(step, w, noise, key, out)
+
+
 @loop_kernel
-def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft):
+def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step1, noise, key, wh, uh, out_shaft):
     """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
-    Writes w and u at the end of step i to ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft
-    outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
+    Writes w and u at the end of step i (global step ``step1 + i``) to ``wh[i + 1]``,
+    ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
     """
     beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
     for i in range(c):
@@ -227,20 +282,21 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft):
             beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, g)
             num, den = motor.torque_fraction(w, op)
             torque = num / den
-        kit_load(beta, w, alpha, table, uh[:, i + 1])
+        load_at(step1 + i, beta, w, alpha, table, noise, key, uh[:, i + 1])
         wh[i + 1] = w
         out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2], out_shaft[i, 3] = beta, w, alpha, torque
     st[0], st[1], st[2], st[3] = beta, w, alpha, gas_c
 
 
 @inline_kernel
-def _omega_terms(wk, k):
-    """Per-mode terms of Re(Cm_omega zt) (kit Omega_x, Omega_y) into segments SEG_PX, SEG_PY.
+def _row_pair_terms(wk, k, rows, terms):
+    """Per-mode terms of Re(Cm zt) for the two rows of Cm in segments ``rows``..``rows + 3``
+    (Re, Im, Re, Im) into segments ``terms``, ``terms + 1``.
 
     An element-wise loop, vectorised over the modes; :func:`_segment_sum` adds them up.
     """
-    zi, px, py = SEG_ZI * k, SEG_PX * k, SEG_PY * k
-    cxr, cxi, cyr, cyi = SEG_OMEGA * k, (SEG_OMEGA + 1) * k, (SEG_OMEGA + 2) * k, (SEG_OMEGA + 3) * k
+    zi, px, py = SEG_ZI * k, terms * k, (terms + 1) * k
+    cxr, cxi, cyr, cyi = rows * k, (rows + 1) * k, (rows + 2) * k, (rows + 3) * k
     for j in range(k):
         wk[px + j] = wk[cxr + j] * wk[j] - wk[cxi + j] * wk[zi + j]
         wk[py + j] = wk[cyr + j] * wk[j] - wk[cyi + j] * wk[zi + j]
@@ -277,21 +333,61 @@ def _row_dot6(m, r, u0, u1, u2, u3, u4, u5):
             + m[r, 5] * u5)
 
 
+@inline_kernel
+def contact_law(closure, speed, contact):
+    """Contact force [N] on the kit along the normal (the housing gets its opposite).
+
+    ``closure`` [m] is the kit-minus-housing motion of the point along the normal, ``speed``
+    [m/s] its rate; beyond the gap (either side if ``contact[C_BOTH]``) the penetration p gives
+    ``k p + c p'`` pushing the bodies apart, never pulling (clamped at zero).
+    """
+    side = -1.0 if contact[C_BOTH] != 0.0 and closure < 0.0 else 1.0
+    p = side * closure - contact[C_GAP]
+    if p <= 0.0:
+        return 0.0
+    return -side * max(0.0, contact[C_K] * p + contact[C_C] * side * speed)
+
+
+@inline_kernel
+def _contact_force(wk, k, cd, contact, uh, i):
+    """Contact force [N] from zt in ``wk`` and the load u_i: closure and speed are
+    ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`)."""
+    _row_pair_terms(wk, k, SEG_CONTACT, SEG_QP)
+    u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
+    closure = _segment_sum(wk, SEG_QP, k) + _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
+    speed = _segment_sum(wk, SEG_QP + 1, k) + _row_dot6(cd, 1, u0, u1, u2, u3, u4, u5)
+    return contact_law(closure, speed, contact)
+
+
+@inline_kernel
+def _add_held(wk, k, f):
+    """zt += Ec f: the contact force f [N] held over the step."""
+    zi, er, ei = SEG_ZI * k, SEG_EC * k, (SEG_EC + 1) * k
+    for j in range(k):
+        wk[j] += wk[er + j] * f
+        wk[zi + j] += wk[ei + j] * f
+
+
 @loop_kernel
-def _structure_pass(c, k, wk, spin, uh, om_d, hist):
-    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n`` in the work vector.
+def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, hist):
+    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n + Ec f_n`` in ``wk``.
 
     The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
     kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
     at the step start. All modal data live in the one array ``wk`` (segments SEG_*), which lets
-    LLVM vectorise the update over the modes without run-time alias checks. Writes
-    [Re zt; Im zt] after step i to ``hist[:, i]``.
+    LLVM vectorise the update over the modes without run-time alias checks. With a contact
+    (``contact[C_ON]``) the force ``f_n`` [N] of :func:`_contact_force` at the step start is
+    held over the step and written to ``fh[i]`` (``fh[i + 1]`` after step i); without one
+    nothing of it runs. Writes [Re zt; Im zt] after step i to ``hist[:, i]``.
     """
     zi, dr, di, egx, egy = SEG_ZI * k, SEG_DR * k, SEG_DI * k, SEG_EG * k, (SEG_EG + 1) * k
     egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
+    on = contact[C_ON] != 0.0
+    if on:
+        fh[0] = _contact_force(wk, k, cd, contact, uh, 0)
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-        _omega_terms(wk, k)
+        _row_pair_terms(wk, k, SEG_OMEGA, SEG_PX)
         om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
         om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
         gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
@@ -303,6 +399,10 @@ def _structure_pass(c, k, wk, spin, uh, om_d, hist):
                      + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
             wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
                           + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
+        if on:
+            if fh[i] != 0.0:
+                _add_held(wk, k, fh[i])
+            fh[i + 1] = _contact_force(wk, k, cd, contact, uh, i + 1)
         for j in range(2 * k):
             hist[j, i] = wk[j]
 
@@ -347,6 +447,14 @@ def _output_pass(c, cr, dm, hist, uh, acc, out, i0):
 
 
 @loop_kernel
+def _add_feedthrough(c, dc, fh, out, i0):
+    """``out[i0 + i, r] += dc[r] f_i+1``: the contact force's direct term in each output row."""
+    for i in range(c):
+        for r in range(dc.shape[0]):
+            out[i0 + i, r] += dc[r] * fh[i + 1]
+
+
+@loop_kernel
 def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
     """Copy the chunk's steps ``first, first + dec, ...`` (< c) from ``hist``, ``uh`` to the
     front of ``sel_hist``, ``sel_uh`` in the layout :func:`_output_pass` reads; returns their
@@ -362,29 +470,34 @@ def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
 
 
 @kernel
-def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
-             om_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
+def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise, key,
+             om_d, contact, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
     st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
-    u are updated in place; ``fast`` and ``states`` are (Cr, Dm) output matrices from
-    :meth:`ModalPropagator.real_output`: the states are the identity output at the recorded
-    steps, gathered first. The per-step scratch rows are CHUNK + 8 long: a stride of a multiple
-    of 4 KiB would put a step's values in one L1 set.
+    u are updated in place; ``noise`` and ``key`` drive the bearing noise (see
+    :func:`bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
+    :func:`_structure_pass`; dc its direct term in the fast outputs); ``fast`` and ``states``
+    are (Cr, Dm) output matrices from :meth:`ModalPropagator.real_output`: the states are the
+    identity output at the recorded steps, gathered first. The per-step scratch rows are
+    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
     """
     k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
-    wh, uh, spin = np.empty(width), np.empty((6, width)), np.empty(width)
+    wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
     hist, acc = np.empty((2 * k, width)), np.empty((3, width))
     sel_hist, sel_uh = np.empty((2 * k, width)), np.empty((6, width))
     k_state = 0
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
         wh[0], uh[:, 0] = st[1], u
-        _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, wh, uh, out_shaft[i0:])
+        _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step0 + i0 + 1, noise, key, wh, uh,
+                    out_shaft[i0:])
         for i in range(c):
             spin[i] = i_rotor * wh[i]
-        _structure_pass(c, k, wk, spin, uh, om_d, hist)
+        _structure_pass(c, k, wk, spin, uh, om_d, contact[0], contact[1], fh, hist)
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
+        if contact[0][C_ON] != 0.0:
+            _add_feedthrough(c, contact[2], fh, out_fast, i0)
         first = (dec - (step0 + i0 + 1) % dec) % dec
         count = _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh)
         _output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
@@ -392,31 +505,53 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g,
         u[:] = uh[:, c]
 
 
+def bearing_noise_terms(comp: Compressor) -> np.ndarray:
+    """The kernel's bearing-noise array [gain, x, y, z]: per-axis RMS force per unit shaft speed
+    [N s/rad] (``bearing_noise_force`` is the RMS of the in-plane force vector at the rated
+    speed) and the main-bearing point on the crank axis [m]."""
+    m = comp.mechanism
+    gain = m.bearing_noise_force / (math.sqrt(2.0) * 2.0 * math.pi * comp.motor.rated_speed)
+    return np.array([gain, m.crank_axis[0], m.crank_axis[1], m.main_bearing_height])
+
+
 def housing_point_rows(structure: Structure, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """(C, D) output rows of a housing point: acceleration (3) [m/s^2], then housing rotation (3)
     [rad] unless ``rotation`` is False (each fast output row costs about 3 ns per step).
 
-    The housing carries no direct load, so its acceleration is a function of the state alone.
+    D (rows x 12) is the direct term per unit generalised force on the 12 DOFs [m/s^2 per N or
+    N m]: the kit load (its first 6 columns) does not reach the housing directly, a kit <->
+    housing contact force does.
     """
     a_cont, _ = state_space(structure)
-    c = np.zeros((6 if rotation else 3, N_STATE))
-    c[:3] = structure.housing_point(r) @ a_cont[12:, :]
+    p = structure.housing_point(r)
+    c, d = np.zeros((6 if rotation else 3, N_STATE)), np.zeros((6 if rotation else 3, 12))
+    c[:3], d[:3] = p @ a_cont[12:, :], p @ np.linalg.inv(structure.mass)
     if rotation:
         c[3:, 9:12] = np.eye(3)
-    return c, np.zeros((c.shape[0], 6))
+    return c, d
 
 
 class Simulator:
     """Fixed-step simulator of one compressor; see the module docstring for the scheme.
 
-    ``fast_outputs`` is an (n_fast x 24) matrix C and optional (n_fast x 6) D giving
-    ``y = C x + D u`` at every internal step (e.g. a sensor's acceleration, see
-    :meth:`housing_point_outputs`); ``state_decimation`` sets how often x is recorded.
+    ``fast_outputs`` is an (n_fast x 24) matrix C and optional (n_fast x 12) D giving
+    ``y = C x + D Q`` at every internal step, Q the generalised force on the 12 DOFs (the kit load
+    u and a contact's force; e.g. a sensor's acceleration, see :meth:`housing_point_outputs`);
+    ``state_decimation`` sets how often x is recorded; ``seed`` seeds a worn bearing's noise.
+
+    Nonlinear loads: a worn bearing's random force (``mechanism.bearing_noise_force``) is part
+    of the kit load, a sample per step linearly interpolated by the first-order hold (white to
+    within 2 % up to internal_rate / 20). An intermittent contact (``comp.contacts``) is
+    explicit like the gyroscopic moment: its force is computed from the state at the step start
+    and held over the step, equal and opposite on kit and housing. Its spring part uses the
+    closure predicted half a step ahead, ``delta + (h / 2) delta'``: an undamped contact then
+    keeps a restitution of 1 (within 0.1 % up to omega h = 1; the step-start closure would
+    gain about (pi / 4) omega h per impact), damped ones follow exp(-pi zeta) to 1 % up to omega h = 0.5.
     """
 
     def __init__(self, comp: Compressor, *, fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None,
                  state_decimation: int = 1, prescribed_speed: float | None = None,
-                 structure: Structure | None = None):
+                 structure: Structure | None = None, seed: int = 0):
         if state_decimation < 1:
             raise ValueError(f'state_decimation must be >= 1, got {state_decimation}')
         self.h = 1.0 / comp.simulation.internal_rate
@@ -425,6 +560,7 @@ class Simulator:
         self.prescribed_speed = prescribed_speed
         self.state_decimation = int(state_decimation)
         self.state = SimState()
+        self._key = noise_key(seed)
         self._configure(comp, structure or assemble(comp), fast_outputs)
         self.state.gas_c = self._suction_gas_constant(0.0)
 
@@ -436,13 +572,33 @@ class Simulator:
         self.a_cont, self.b_cont = state_space(structure)
         self.modal = ModalPropagator.build(self.a_cont, self.b_cont, self.h)
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
-        self.fast_outputs = (np.asarray(c, dtype=float), d)
+        c = np.asarray(c, dtype=float)
+        d = np.zeros((c.shape[0], 12)) if d is None else np.asarray(d, dtype=float)
+        if d.shape != (c.shape[0], 12):
+            raise ValueError(f'fast-output D must be {c.shape[0]} x 12 (generalised forces), got {d.shape}')
+        self.fast_outputs = (c, d)
         omega_rows = np.zeros((2, N_STATE))
         omega_rows[0, 15], omega_rows[1, 16] = 1.0, 1.0
-        self._work = self.modal.work_vector(omega_rows)
+        contact_rows, e_contact, self._contact = self._contact_terms(comp, structure, d)
+        self._work = self.modal.work_vector(omega_rows, contact_rows, e_contact)
         self._omega_d = self.modal.output(omega_rows)[1]
-        self._fast = self.modal.real_output(self.fast_outputs[0], d)
+        self._noise = bearing_noise_terms(comp)
+        self._fast = self.modal.real_output(c, d[:, KIT])
         self._states = self.modal.real_output(np.eye(N_STATE))
+
+    def _contact_terms(self, comp: Compressor, structure: Structure, d: np.ndarray):
+        """Output rows (2 x 24) of the contact's closure predicted h / 2 ahead [m] and its speed
+        [m/s], the held force's modal input, and the kernel's (contact array, cd, dc)."""
+        arr, g = np.zeros(5), np.zeros(12)
+        if comp.contacts:
+            ct = comp.contacts[0]
+            g = np.asarray(ct.normal) @ (structure.kit_point(ct.position) - structure.housing_point(ct.position))
+            arr[:] = 1.0, ct.gap, ct.stiffness, ct.damping, float(ct.sides == 'both')
+        rows, b = np.zeros((2, N_STATE)), np.zeros(N_STATE)
+        rows[0, :12], rows[0, 12:], rows[1, 12:] = g, 0.5 * self.h * g, g
+        b[12:] = np.linalg.solve(structure.mass, g)
+        cd = self.modal.output(rows)[1]
+        return rows, self.modal.held_input(self.a_cont, b, self.h), (arr, cd, d @ g)
 
     def _suction_gas_constant(self, beta: float) -> float:
         i, dx = crank_tables.locate(beta, self._table)
@@ -493,7 +649,7 @@ class Simulator:
         op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
             s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._table, op, self._g)
-            kit_load(s.beta, s.w, s.alpha, self._table, s.u)
+            load_at(s.step, s.beta, s.w, s.alpha, self._table, self._noise, self._key, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
@@ -501,8 +657,9 @@ class Simulator:
         wk, k, nk = self._work, self.modal.padded_modes(), s.zt.shape[0]
         wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
         _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
-                 float(self._p[kinematics.I_ROT]), self._table, self._g, self._omega_d, self._fast,
-                 self._states, dec, s.step, out_shaft, out_fast, out_states)
+                 float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
+                 self._omega_d, self._contact, self._fast, self._states, dec, s.step, out_shaft, out_fast,
+                 out_states)
         s.beta, s.w, s.alpha, s.gas_c = st.tolist()
         s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]
         s.step += n

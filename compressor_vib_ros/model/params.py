@@ -33,6 +33,49 @@ def _unit_vector_problem(v) -> str | None:
     return None if n > 1e-9 else f'direction {v!r} has zero length'
 
 
+def _direction_problems(obj, name: str):
+    """The check of a direction field: (name, message) if it has zero length."""
+    problem = _unit_vector_problem(getattr(obj, name)) if known(obj, name) else None
+    if problem:
+        yield name, problem
+
+
+def _normalised(obj, name: str) -> None:
+    """Set the 3-vector field ``name`` of a frozen section to unit length (if it has a length)."""
+    v = getattr(obj, name)
+    n = float(np.linalg.norm(v)) if v is not None else 0.0
+    if n > 1e-9:
+        object.__setattr__(obj, name, tuple(float(c) / n for c in v))
+
+
+def _tagged(spec: dict, kinds: str) -> dict:
+    """A shared parameter spec whose description names the fault kinds that use it."""
+    return spec | {'desc': f"{spec['desc']} ({kinds})"}
+
+
+BEARING_NOISE = dict(
+    unit='N', lo=0.0, hi=100.0,
+    desc='RMS of the random journal-on-block impact force of a worn main bearing at the rated speed, '
+         'in the plane normal to the shaft (proportional to the shaft speed; 0: none); time domain only')
+# Intermittent contact (a rattling discharge tube); shared by the Contact section and the tube_rattle fault.
+MAX_CONTACT_OMEGA_H = 0.5  # contact frequency x step: the explicit contact keeps its restitution to 1 % up to here
+CONTACT_GAP = dict(unit='m', lo=0.0, hi=0.02,
+                   desc='clearance along the normal at rest; the contact force is zero while it stays open')
+CONTACT_STIFFNESS = dict(
+    unit='N/m', lo=0.0, hi=1e7,
+    desc='contact stiffness once the gap is closed; the force is explicit in time, so sqrt(k / m_eff) / '
+         f'internal_rate must be <= {MAX_CONTACT_OMEGA_H} (checked; m_eff = effective mass of kit and '
+         'housing at the point along the normal, 0.8-1.3 kg by default, which allows 8e7 N/m at 20 kHz)')
+CONTACT_DAMPING = dict(unit='N s/m', lo=0.0, hi=2000.0,
+                       desc='contact damping while in contact (the force only pushes: no adhesion)')
+CONTACT_NORMAL = dict(kind=VECTOR3, unit='1', lo=-1.0, hi=1.0,
+                      desc='direction in which kit-minus-housing motion of the point closes the gap '
+                           '(normalised on load)')
+CONTACT_SIDES = dict(kind=CHOICE, unit='', choices=('one', 'both'),
+                     desc="'one': a wall on the normal's side only; 'both': the point rattles between two "
+                          'walls (a tube in a bracket hole)')
+
+
 @dataclass(frozen=True, kw_only=True)
 class Mechanism:
     """Slider-crank, crankshaft, rotor (paper section 2.1, eq. 1-2, 10-11)."""
@@ -63,6 +106,10 @@ class Mechanism:
                                      desc='dry (boundary-lubrication) friction torque T_c of the shaft line')
     boundary_speed: float = param(1.0, unit='rad/s', lo=0.01, hi=100.0,
                                   desc='speed over which dry friction builds up: T_c tanh(w / w_c)')
+    bearing_noise_force: float = param(0.0, **BEARING_NOISE)
+    main_bearing_height: float = param(0.02, unit='m', lo=-0.5, hi=0.5,
+                                       desc='height z in O_ref of the main journal bearing on the crank axis, '
+                                            'where bearing_noise_force acts')
 
     @property
     def lam(self) -> float:
@@ -199,14 +246,10 @@ class Link:
                                        desc='frequency at which the viscous damping matches eta')
 
     def __post_init__(self):
-        n = float(np.linalg.norm(self.axis))
-        if n > 1e-9:
-            object.__setattr__(self, 'axis', tuple(float(v) / n for v in self.axis))
+        _normalised(self, 'axis')
 
     def check(self):
-        problem = _unit_vector_problem(self.axis) if known(self, 'axis') else None
-        if problem:
-            yield 'axis', problem
+        yield from _direction_problems(self, 'axis')
 
     @property
     def unit_axis(self) -> np.ndarray:
@@ -347,7 +390,52 @@ class Protector:
                                  desc='cooling rate relative to the heating rate when not stalled')
 
 
-FAULT_KINDS = ('spring', 'foot', 'unbalance', 'bearing', 'tube_contact', 'valve_leak')
+def _point_mobility(body: RigidBody, r, n) -> float:
+    """Translational mobility 1 / m + (r x n)^T I^-1 (r x n) [1/kg] of a body at r from its CoM along n."""
+    a = np.cross(r, n)
+    return 1.0 / body.mass + float(a @ np.linalg.solve(np.array(body.inertia), a))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Contact:
+    """An intermittent kit <-> housing contact (a discharge tube rattling against the shell).
+
+    The kit point at ``position`` moves by ``delta = n . (d_kit - d_housing)`` along ``normal``
+    relative to the housing; the contact closes when ``delta > gap`` (``sides = 'both'``: also
+    when ``delta < -gap``) and then pushes the two bodies apart with ``k p + c p'`` (p the
+    penetration), never pulling. Nonlinear: time domain only; the frequency domain ignores it.
+    """
+
+    position: tuple = _pos('kit point that strikes the shell, in O_ref at rest')
+    normal: tuple = param((0.0, -1.0, 0.0), **CONTACT_NORMAL)
+    gap: float = param(**CONTACT_GAP)
+    stiffness: float = param(**CONTACT_STIFFNESS)
+    damping: float = param(0.0, **CONTACT_DAMPING)
+    sides: str = param('one', **CONTACT_SIDES)
+
+    def __post_init__(self):
+        _normalised(self, 'normal')
+
+    def check(self):
+        yield from _direction_problems(self, 'normal')
+
+    def effective_mass(self, kit: RigidBody, housing: RigidBody) -> float:
+        """Mass [kg] the contact force sees: 1 / (kit + housing point mobility along the normal)."""
+        r, n = np.asarray(self.position, dtype=float), np.asarray(self.normal, dtype=float)
+        return 1.0 / (_point_mobility(kit, r, n) + _point_mobility(housing, r - np.asarray(housing.cm), n))
+
+    def stability_problem(self, kit: RigidBody, housing: RigidBody, rate: float) -> str | None:
+        """Why the explicit contact would be inaccurate at ``rate`` [Hz] (None if it is fine)."""
+        m_eff = self.effective_mass(kit, housing)
+        omega_h = math.sqrt(self.stiffness / m_eff) / rate
+        if omega_h <= MAX_CONTACT_OMEGA_H and self.damping / (m_eff * rate) <= MAX_CONTACT_OMEGA_H:
+            return None
+        return (f'stiffness {self.stiffness:g} N/m and damping {self.damping:g} N s/m on m_eff = {m_eff:.3g} kg '
+                f'give omega h = {omega_h:.3g}, c h / m = {self.damping / (m_eff * rate):.3g} at {rate:g} Hz; '
+                f'both must be <= {MAX_CONTACT_OMEGA_H} (lower them or raise simulation.internal_rate)')
+
+
+FAULT_KINDS = ('spring', 'foot', 'unbalance', 'bearing', 'tube_contact', 'valve_leak', 'tube_rattle')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -356,7 +444,8 @@ class Fault:
 
     kind: str = param(kind=CHOICE, unit='', choices=FAULT_KINDS,
                       desc='spring / foot: stiffness change; unbalance: counterweight error; bearing: '
-                           'friction increase; tube_contact: discharge tube touching the shell')
+                           'friction increase and impact noise; tube_contact: discharge tube touching the '
+                           'shell; tube_rattle: tube striking the shell across a gap')
     index: int = param(0, kind=INTEGER, unit='1', lo=0, hi=63, desc='which spring or foot (spring, foot)')
     factor: float = param(1.0, unit='1', lo=0.0, hi=100.0,
                           desc='stiffness multiplier (spring, foot; 0 = broken) or friction multiplier (bearing)')
@@ -368,6 +457,23 @@ class Fault:
                        desc='which valve leaks (valve_leak)')
     leak_time: float = param(0.02, unit='s', lo=1e-4, hi=1e4,
                              desc='time constant of the leak through the valve (valve_leak)')
+    noise_force: float = param(0.0, **_tagged(BEARING_NOISE, 'bearing'))
+    gap: float = param(1e-4, **_tagged(CONTACT_GAP, 'tube_rattle'))
+    contact_stiffness: float = param(2e6, **_tagged(CONTACT_STIFFNESS, 'tube_rattle'))
+    contact_damping: float = param(100.0, **_tagged(CONTACT_DAMPING, 'tube_rattle'))
+    normal: tuple = param((0.0, -1.0, 0.0), **_tagged(CONTACT_NORMAL, 'tube_rattle'))
+    sides: str = param('one', **_tagged(CONTACT_SIDES, 'tube_rattle'))
+
+    def __post_init__(self):
+        _normalised(self, 'normal')
+
+    def check(self):
+        yield from _direction_problems(self, 'normal')
+
+    def contact(self, position) -> Contact:
+        """The intermittent contact of a tube_rattle fault at the tube's ``position`` [m]."""
+        return Contact(position=position, normal=self.normal, gap=self.gap, stiffness=self.contact_stiffness,
+                       damping=self.contact_damping, sides=self.sides)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -384,6 +490,8 @@ class Compressor:
     feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
     sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
     simulation: Simulation = section(Simulation, desc='time-domain settings')
+    contacts: tuple = section_list(Contact, max_len=1,
+                                   desc='intermittent kit <-> housing contact, at most one (empty: none); time domain only')
     faults: tuple = section_list(Fault, desc='active machine faults (empty: healthy)')
     circuit: Circuit = field(default_factory=Circuit, metadata={'section': Circuit, 'desc': 'suction/discharge pressures'})
     protector: Protector = field(default_factory=Protector,
@@ -413,8 +521,31 @@ class Compressor:
             group = {'spring': 'springs', 'foot': 'feet'}.get(f.kind) if known(f, 'kind', 'index') else None
             if group and known(self, group) and f.index >= len(getattr(self, group)):
                 yield f'faults[{i}].index', f'{f.kind} {f.index} does not exist ({len(getattr(self, group))} {group})'
-            if known(f, 'kind') and f.kind == 'tube_contact' and known(self, 'tubes') and not self.tubes:
-                yield f'faults[{i}].kind', 'tube_contact needs a discharge tube'
+            if known(f, 'kind') and f.kind in ('tube_contact', 'tube_rattle') and known(self, 'tubes') and not self.tubes:
+                yield f'faults[{i}].kind', f'{f.kind} needs a discharge tube'
+        yield from self._contact_problems()
+
+    def all_contacts(self) -> list[tuple[str, Contact]]:
+        """(key, contact) of the configured contacts and of every tube_rattle fault (at the first tube)."""
+        out = [(f'contacts[{i}]', c) for i, c in enumerate(self.contacts or ())
+               if known(c, 'position', 'normal', 'stiffness', 'damping')]
+        if not (known(self, 'tubes') and self.tubes and known(self.tubes[0], 'position')):
+            return out
+        return out + [(f'faults[{i}]', f.contact(self.tubes[0].position)) for i, f in enumerate(self.faults or ())
+                      if known(f, 'kind', 'gap', 'contact_stiffness', 'contact_damping', 'normal', 'sides')
+                      and f.kind == 'tube_rattle']
+
+    def _contact_problems(self):
+        contacts = self.all_contacts()
+        if len(contacts) > 1:
+            yield 'faults', f'at most one intermittent contact (contacts + tube_rattle faults), got {len(contacts)}'
+        if not known(self, 'kit.mass', 'kit.inertia', 'housing.mass', 'housing.inertia', 'housing.cm',
+                     'simulation.internal_rate'):
+            return
+        for key, c in contacts:
+            problem = c.stability_problem(self.kit, self.housing, self.simulation.internal_rate)
+            if problem:
+                yield key, problem
 
 
 def from_mapping(raw, source: str = '<config>') -> Compressor:

@@ -49,12 +49,12 @@ def sensor_rows(comp: Compressor, structure: Structure) -> tuple[np.ndarray, np.
     """Stacked fast-output rows of all sensors: per sensor 3 acceleration + 3 tilt rows."""
     rows = [housing_point_rows(structure, s.position) for s in comp.sensors]
     if not rows:
-        return np.zeros((0, 24)), np.zeros((0, 6))
+        return np.zeros((0, 24)), np.zeros((0, 12))
     return np.vstack([r[0] for r in rows]), np.vstack([r[1] for r in rows])
 
 
 class Plant:
-    """Simulator + accelerometers of one compressor; ``seed`` drives the sensor noise.
+    """Simulator + accelerometers of one compressor; ``seed`` drives the sensor and bearing noise.
 
     ``emit_initial=False``: sample 0 (the resting state at step 0) is not returned, for a plant
     that continues another one's time line whose last sample has that instant; sample numbers
@@ -70,7 +70,7 @@ class Plant:
         finest = min((m.decimation for m in self.sensor_models.values()), default=1)
         structure = assemble(comp)
         self.sim = Simulator(comp, fast_outputs=sensor_rows(comp, structure), structure=structure,
-                             state_decimation=state_decimation or finest)
+                             state_decimation=state_decimation or finest, seed=seed)
         # the resting state at step 0 is sample 0; it goes out with the first advance
         self._initial: dict[str, SensorSamples] | None = self._feed(np.zeros((1, 6 * len(comp.sensors))))
         if not emit_initial:
