@@ -169,9 +169,11 @@ def _faults_text(faults) -> str:
         if f.kind == 'unbalance':
             return f'unbalance {100 * f.counterweight_error:+.0f}%'
         if f.kind == 'bearing':
-            return f'bearing friction x{f.factor:g}'
+            return f'bearing friction x{f.factor:g}' + (f', noise {f.noise_force:g} N' if f.noise_force else '')
         if f.kind == 'valve_leak':
             return f'{f.valve} valve leak {f.leak_time:g} s'
+        if f.kind == 'tube_rattle':
+            return f'tube_rattle gap {1e6 * f.gap:g} um, {f.contact_stiffness:g} N/m'
         return f'tube_contact {f.stiffness:g} N/m'
     return '; '.join(one(f) for f in faults) or 'none'
 

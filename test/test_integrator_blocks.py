@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from compressor_vib_ros.model import crank_tables, gas_cycle, harmonic, integrator, kinematics, motor, params, shaft
+from compressor_vib_ros.model import (crank_tables, faults, gas_cycle, harmonic, integrator, kinematics, motor, params,
+                                      shaft)
 
 H_STEPS = 20000  # steps per simulated second at the default internal rate
 
@@ -61,10 +62,18 @@ IRREGULAR = [0, 1, 2, 511, 512, 513, 1024, 1999, 5003, 17777, H_STEPS, 33000, 33
              2 * H_STEPS - 7000, 47000, 59999]
 
 
+def worn_and_rattling(comp):
+    """Both nonlinear loads: a worn bearing's random force and a tube striking the shell."""
+    return params.replace(comp, faults=(params.Fault(kind='bearing', noise_force=20.0),
+                                        params.Fault(kind='tube_rattle', gap=5e-5, sides='both')))
+
+
 @pytest.mark.parametrize('decimation', [1, 10, 7])
-def test_blocks_of_any_size_match_one_long_run(comp, decimation):
-    one = run(make_sim(comp, state_decimation=decimation), split(TOTAL, list(EVENTS)), EVENTS)
-    many = run(make_sim(comp, state_decimation=decimation),
+@pytest.mark.parametrize('machine', ['healthy', 'worn_and_rattling'])
+def test_blocks_of_any_size_match_one_long_run(comp, decimation, machine):
+    comp = faults.effective(worn_and_rattling(comp)) if machine != 'healthy' else comp
+    one = run(make_sim(comp, state_decimation=decimation, seed=3), split(TOTAL, list(EVENTS)), EVENTS)
+    many = run(make_sim(comp, state_decimation=decimation, seed=3),
                split(TOTAL, sorted(set(IRREGULAR) | set(EVENTS))), EVENTS)
     for name in one:
         assert np.array_equal(one[name], many[name]), name
@@ -96,7 +105,7 @@ def test_prescribed_speed_blocks_match(comp):
 def test_without_rotation_rows_the_acceleration_is_unchanged(comp):
     sim = integrator.Simulator(comp)
     c, d = sim.housing_point_outputs(comp.sensors[0].position, rotation=False)
-    assert c.shape == (3, 24) and d.shape == (3, 6)
+    assert c.shape == (3, 24) and d.shape == (3, 12)
     full = run(make_sim(comp), [5000], {0: motor_on})
     short = run(integrator.Simulator(comp, fast_outputs=(c, d)), [5000], {0: motor_on})
     assert np.array_equal(full['fast'][:, :3], short['fast'])
