@@ -258,6 +258,36 @@ def _orders(run: Run, span, orders=(1, 2, 3)) -> tuple[float, np.ndarray]:
     return speed_hz, np.hypot(coef[1::2], coef[2::2])
 
 
+FAULT_NOTES = """\
+The models are in `compressor_vib_ros/model/faults.py`. Three are nonlinear and exist in the time
+domain only (the frequency-domain solution, `compressor-vib harmonics`, keeps the linear machine):
+`valve_leak`; `bearing` with `noise_force` (a random radial journal-on-block force at the main
+bearing, a new sample every step from a counter-based hash of the seed and the step, so any block
+split gives the same run; its RMS is `noise_force` at the rated speed and proportional to the
+speed, zero at rest); and `tube_rattle` (an intermittent contact between the discharge tube and the
+shell across `gap`, explicit in time, equal and opposite on kit and housing; with a gap never
+closed the run is bit for bit the healthy one).
+
+Signatures: the worn bearing's random force is transmitted by the soft suspension mainly below
+the running speed, so it lifts the floor at the kit modes (5-15 Hz) and the housing modes
+(~50 Hz), horizontally (x, y; the force is normal to the vertical shaft); above ~100 Hz the housing
+does not see it. The rattling tube strikes about once per revolution: the running-speed
+harmonics and the floor above 150 Hz rise along the contact normal (y); the impacts are not
+periodic, so the floor below 1x (the kit and housing modes) rises too. With a gap larger than the
+steady excursion (~75 um at the tube) it rattles only during the start and stop transients."""
+
+FLOOR_BANDS = ((3.0, 50.0), (150.0, 900.0))  # below 1x (kit and housing modes); impacts [Hz]
+
+
+def _floors(run: Run, span) -> list[np.ndarray]:
+    """Broadband floor per FLOOR_BANDS: median housing amplitude spectral density per axis
+    [m/s^2/sqrt(Hz)] in a window (Welch, 1 s Hann segments)."""
+    win = _window(run.t_imu, span)
+    fs = 1.0 / np.median(np.diff(run.t_imu))
+    f, psd = signal.welch(run.imu[win], fs, nperseg=int(fs), axis=0)
+    return [np.median(np.sqrt(psd[(f >= lo) & (f <= hi)]), axis=0) for lo, hi in FLOOR_BANDS]
+
+
 def _fault_figure(run: Run, name: str, path) -> None:
     import matplotlib.pyplot as plt
     fs = 1.0 / np.median(np.diff(run.t_imu))
@@ -283,15 +313,22 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
     matplotlib.use('Agg')
     lines = ['# Faults: healthy vs faulty', '',
              'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
-             'Housing top-centre acceleration order amplitudes [m/s^2, peak] (x / y / z):', '',
-             '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty |',
-             '|---|---|---|---|---|---|']
+             'Housing top-centre acceleration order amplitudes [m/s^2, peak] and broadband floors '
+             '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
+             'no vibration there it is the sensor\'s own noise) (x / y / z):', '',
+             '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
+             + ' | '.join(f'floor {lo:g}-{hi:g} Hz {state}' for lo, hi in FLOOR_BANDS for state in ('healthy', 'faulty'))
+             + ' |',
+             '|---|---|---|---|---|---|' + '---|---|' * len(FLOOR_BANDS)]
     figures = []
+    fmt = lambda a, scale=1.0, digits=3: ' / '.join(f'{scale * v:.{digits}f}' for v in a)  # noqa: E731
     for name, bag in bags.items():
         run = load_run(bag)
         (s0, a0), (s1, a1) = (_orders(run, span) for span in FAULT_WINDOWS)
-        fmt = lambda a: ' / '.join(f'{v:.3f}' for v in a)  # noqa: E731
-        lines.append(f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} |')
+        f0, f1 = (_floors(run, span) for span in FAULT_WINDOWS)
+        floors = ' | '.join(f'{fmt(h, 1e3, 1)} | {fmt(x, 1e3, 1)}' for h, x in zip(f0, f1))
+        lines.append(f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} '
+                     f'| {floors} |')
         _fault_figure(run, name, out / f'{name}.png')
         figures.append(f'![{name}]({name}.png)')
-    return '\n'.join(lines + [''] + figures) + '\n'
+    return '\n'.join(lines + ['', FAULT_NOTES, ''] + figures) + '\n'

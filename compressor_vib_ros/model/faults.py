@@ -2,7 +2,8 @@
 
 A compressor description carries its healthy parameters plus a list of active ``faults``;
 :func:`effective` folds the faults into the parameters the model runs with. Each fault is a
-physical change, not a signal overlay:
+physical change, not a signal overlay. The nonlinear ones (valve_leak, a bearing's noise,
+tube_rattle) exist in the time domain only; the frequency-domain solution keeps the linear machine:
 
 ==============  =================================================  ==========================================
 kind            model                                              expected signature
@@ -17,13 +18,27 @@ foot            foot ``index``: stiffness x ``factor`` (< 1 loose,  housing mode
 unbalance       counterweight mass x (1 + ``counterweight_error``)  1x shaking force grows by
                                                                     |error| m_cw r_cw w^2: 1x rises, 2x stays
 bearing         viscous and dry bearing friction x ``factor``       higher load torque: lower speed (more slip),
-                (wear, oil starvation)                              larger speed ripple, slower start
+                (wear, oil starvation); with ``noise_force`` the    larger speed ripple, slower start; the
+                journal knocks in its worn clearance: a random      noise lifts the housing floor below 1x,
+                radial force on the kit at the main bearing         at the kit modes (5-15 Hz) and housing
+                (``mechanism.main_bearing_height``, normal to the   modes (~50 Hz), horizontally; the soft
+                shaft), white at the step rate, RMS ``noise_force`` suspension hides it above ~100 Hz
+                at the rated speed and proportional to the speed;
+                seeded by the run's seed and the step number
+                (time domain only)
 tube_contact    the discharge tube touches the shell: a contact     a stiff path kit -> housing: the housing
                 link of ``stiffness`` in parallel with the tube     response at 1x and above rises sharply
 valve_leak      a leaking suction or discharge valve: the trapped  a changed P-V cycle: less work per cycle,
                 gas relaxes towards that side's pressure with       a different gas-torque pulsation (orders
                 ``leak_time`` (time domain only; the frequency-     of the speed ripple and of the kit's
                 domain orbit keeps the ideal cycle)                 reaction torque change)
+tube_rattle     the discharge tube's clamp is loose: the tube       impacts once per revolution when the
+                point strikes the shell across ``gap`` along        excursion exceeds the gap: running-speed
+                ``normal`` (``sides`` one or both) with             harmonics and the floor above 150 Hz rise
+                ``contact_stiffness``, ``contact_damping``; the     along the normal; below the threshold
+                force (only pushing) is explicit in time, equal     (gap never closed) bit for bit healthy;
+                and opposite on kit and housing (time domain        a gap between the steady and start-up
+                only; a ``contacts`` entry of the compressor)       excursions rattles only in transients
 ==============  =================================================  ==========================================
 """
 from __future__ import annotations

@@ -65,7 +65,7 @@ CONTACT_STIFFNESS = dict(
     unit='N/m', lo=0.0, hi=1e7,
     desc='contact stiffness once the gap is closed; the force is explicit in time, so sqrt(k / m_eff) / '
          f'internal_rate must be <= {MAX_CONTACT_OMEGA_H} (checked; m_eff = effective mass of kit and '
-         'housing at the point along the normal, 0.8-1.3 kg by default, which allows 8e7 N/m at 20 kHz)')
+         'housing at the point along the normal: 0.8-1.3 kg by default, so the whole range is fine at 20 kHz)')
 CONTACT_DAMPING = dict(unit='N s/m', lo=0.0, hi=2000.0,
                        desc='contact damping while in contact (the force only pushes: no adhesion)')
 CONTACT_NORMAL = dict(kind=VECTOR3, unit='1', lo=-1.0, hi=1.0,
