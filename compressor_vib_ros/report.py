@@ -317,8 +317,8 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
              '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
              'no vibration there it is the sensor\'s own noise) (x / y / z):', '',
              '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
-             + ' | '.join(f'floor {lo:g}-{hi:g} Hz {state}' for lo, hi in FLOOR_BANDS for state in ('healthy', 'faulty'))
-             + ' |',
+             + ' | '.join(f'floor {lo:g}-{hi:g} Hz {state}' for lo, hi in FLOOR_BANDS
+                          for state in ('healthy', 'faulty')) + ' |',
              '|---|---|---|---|---|---|' + '---|---|' * len(FLOOR_BANDS)]
     figures = []
     fmt = lambda a, scale=1.0, digits=3: ' / '.join(f'{scale * v:.{digits}f}' for v in a)  # noqa: E731

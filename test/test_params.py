@@ -154,6 +154,7 @@ def test_each_parameter_rejects_a_wrong_value_alone(base, key):
     for bad in ({'a': 1}, None):
         raw = copy.deepcopy(base)
         raw.setdefault('faults', [{'kind': 'spring'}])  # the default file lists none
+        raw.setdefault('contacts', [{'position': [0.03, -0.06, 0.02], 'gap': 1e-3, 'stiffness': 1e6}])  # nor any
         set_key(raw, key.replace('[i]', '[0]'), bad)
         with pytest.raises(ConfigError) as info:
             params.from_mapping(raw)
@@ -224,7 +225,7 @@ def test_quoted_number_hint(base):
     ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
     ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
     ('- mechanism\n- gas\n', "<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, "
-                             "tubes, feet, sensors, simulation, faults, circuit, protector; got list ['mechanism', 'gas']"),
+                             "tubes, feet, sensors, simulation, contacts, faults, circuit, protector; got list ['mechanism', 'gas']"),
 ])
 def test_unusable_files_are_config_errors(tmp_path, content, message):
     path = tmp_path / 'f.yaml'

@@ -10,11 +10,13 @@ Per step of ``h = 1 / internal_rate``:
 
 1. the shaft (eq. 10) advances by classical RK4, as in the paper; the kit's small motion does
    not feed back into it (linear-vibration assumption);
-2. the kit load ``u = A(beta) w^2 + B(beta) alpha`` is evaluated at the new step;
+2. the kit load ``u = A(beta) w^2 + B(beta) alpha`` is evaluated at the new step, plus a worn
+   bearing's random force if there is one (a function of the seed and the step number);
 3. the linear 12-DOF structure (eq. 8) advances *exactly* for a load that is linear over the
    step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with ``Phi = expm(A_c h)``;
-   the gyroscopic moment ``-Omega x I_R w z`` is added to the load, held over the step from the
-   state at its start.
+   the gyroscopic moment ``-Omega x I_R w z`` and an intermittent contact's force (kit <->
+   housing, if there is one) are added to the load, held over the step from the state at its
+   start (see :class:`Simulator` for the contact's accuracy).
 
 The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in passes that
 give the same numbers as one fused loop would: the shaft and kit load for the whole chunk (a

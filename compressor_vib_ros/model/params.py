@@ -490,8 +490,8 @@ class Compressor:
     feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
     sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
     simulation: Simulation = section(Simulation, desc='time-domain settings')
-    contacts: tuple = section_list(Contact, max_len=1,
-                                   desc='intermittent kit <-> housing contact, at most one (empty: none); time domain only')
+    contacts: tuple = section_list(Contact, max_len=1, desc='intermittent kit <-> housing contact, at most one '
+                                                            '(empty: none); time domain only')
     faults: tuple = section_list(Fault, desc='active machine faults (empty: healthy)')
     circuit: Circuit = field(default_factory=Circuit, metadata={'section': Circuit, 'desc': 'suction/discharge pressures'})
     protector: Protector = field(default_factory=Protector,
@@ -521,7 +521,8 @@ class Compressor:
             group = {'spring': 'springs', 'foot': 'feet'}.get(f.kind) if known(f, 'kind', 'index') else None
             if group and known(self, group) and f.index >= len(getattr(self, group)):
                 yield f'faults[{i}].index', f'{f.kind} {f.index} does not exist ({len(getattr(self, group))} {group})'
-            if known(f, 'kind') and f.kind in ('tube_contact', 'tube_rattle') and known(self, 'tubes') and not self.tubes:
+            tube_fault = known(f, 'kind') and f.kind in ('tube_contact', 'tube_rattle')
+            if tube_fault and known(self, 'tubes') and not self.tubes:
                 yield f'faults[{i}].kind', f'{f.kind} needs a discharge tube'
         yield from self._contact_problems()
 
