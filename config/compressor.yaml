@@ -24,6 +24,8 @@ mechanism:
   boundary_friction: 0.05        # N m, dry (mixed-lubrication) part: with the viscous part ~0.06 N m
                                  # at speed (GUIDE ~1e-4 N m s x 367 rad/s = 0.04); stops a rocking shaft
   boundary_speed: 1.0            # rad/s over which the dry friction builds up
+  main_bearing_height: 0.020     # main journal bearing centre on the crank axis, between crank plane and rotor
+  bearing_noise_force: 0.0       # N RMS at rated speed: a worn bearing's knocking (fault 'bearing', noise_force)
 gas:
   suction_pressure: 114800.0     # R134a at -23.3 C evaporating (ASHRAE LBP)
   discharge_pressure: 1469800.0  # R134a at 54.4 C condensing
