@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--scenario', required=True, help="scenario YAML, or a name in config/scenarios ('paper')")
     s.add_argument('--out', required=True, help='output: FILE.mcap (one file) or a bag directory')
     s.add_argument('--duration', type=float, help='override the scenario duration [s]')
-    s.add_argument('--seed', type=int, default=0, help='sensor-noise seed (default 0)')
+    s.add_argument('--seed', type=int, default=0, help="seed of the sensor noise and of a worn bearing's knocking (default 0)")
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     d = sub.add_parser('describe', help='every parameter with unit, range and description (Markdown)')
     d.add_argument('what', choices=('compressor', 'node'), help='the compressor YAML or the node parameters')
