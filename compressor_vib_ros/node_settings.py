@@ -60,7 +60,8 @@ class NodeSettings:
     real_time_factor: float = param(1.0, unit='1', lo=0.01, hi=1000.0,
                                     desc='simulated seconds per wall second when publish_clock is true')
     status_period: float = param(1.0, unit='s', lo=0.0, hi=3600.0, desc='one-line status log period (0: off)')
-    seed: int = param(0, kind=INTEGER, unit='1', lo=0, hi=2 ** 31 - 1, desc="seed of the sensor noise and of a worn bearing's knocking")
+    seed: int = param(0, kind=INTEGER, unit='1', lo=0, hi=2 ** 31 - 1,
+                      desc="seed of the sensor noise and of a worn bearing's knocking")
     faults: str = param('[]', kind=TEXT, unit='',
                         desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'")
     bag: BagSettings = field(default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'})
