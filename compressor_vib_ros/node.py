@@ -2,11 +2,13 @@
 
 A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
 :class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
-``loop_period`` on the steady clock. It keeps the model computed up to two ``block_period`` ahead of
-"now", in whole internal steps (catch up, never drift), and publishes every message whose stamp
+``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
+``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
+drift), and publishes every message whose stamp
 has come due (:mod:`.release`): each sample goes out within one ``loop_period`` of its instant,
 stamped ``t0 + n / fs`` from the model's own step counter. Commands are applied to the model at
-the end of what is already computed: they take effect one to two blocks after they arrive, as a
+the end of what is already computed: they take effect within two loop periods plus one block
+(4-14 ms at the defaults) after they arrive, as a
 contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now" is the
 ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
 ``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
@@ -279,7 +281,8 @@ class CompressorVibNode(Node):
     # stamps on the same grid. The stamp that is due now is t0 + t - behind_ns: an overrun skips
     # model time, so the stamps stay gap-free and fall behind the clock by behind_ns
     # (diagnostics: overruns, skipped_steps). The model is computed ahead of the due stamp by
-    # one to two block_period; the release queue holds what is computed and not yet due.
+    # two loop_period to that plus one block_period; the release queue holds what is computed
+    # and not yet due.
 
     def _clock_ns(self) -> int:
         """Model time [ns since t0] the clock says it is now."""
@@ -348,10 +351,14 @@ class CompressorVibNode(Node):
             self._release_lag_ns = max(self._release_lag_ns, due - oldest)
 
     def _compute(self, due: int) -> None:
-        """When less than one block is computed ahead of ``due``, compute up to two blocks ahead."""
-        block_ns = round(self.settings.block_period * 1e9)
+        """When less than two wake-ups are computed ahead of ``due``, compute one more block.
+
+        The lead then stays between two ``loop_period`` (the next wake-up finds its messages
+        computed even if this one's block took a while) and that plus one ``block_period``.
+        """
+        low = round(2 * self.settings.loop_period * self._rtf * 1e9)  # two wake-ups of model time
         lead = self.stamp_now_ns() - due
-        if lead >= block_ns:
+        if lead >= low:
             return
         h = self.plant.sim.h
         if -lead > self.settings.max_catch_up * 1e9:  # fell behind: skip, do not spiral
@@ -361,7 +368,8 @@ class CompressorVibNode(Node):
             self._warn('overrun', f'fell {-lead * 1e-9:.3f} s behind real time; skipping {skip * h:.3f} s')
             self.behind_ns += round(skip * h * 1e9)
             lead += round(skip * h * 1e9)
-        self._emit(self.plant.advance(math.floor((2 * block_ns - lead) * 1e-9 / h + 1e-9)))
+        target = low + self.settings.block_period * 1e9
+        self._emit(self.plant.advance(math.floor((target - lead) * 1e-9 / h + 1e-9)))
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""

@@ -55,8 +55,8 @@ class NodeSettings:
     loop_period: float = param(0.002, unit='s', lo=0.0002, hi=0.1,
                                desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
     block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
-                                desc='model time computed per block; the model runs 1-2 blocks ahead of the '
-                                     'clock, so a command takes effect 1-2 blocks after it arrives')
+                                desc='model time computed per block; the model runs up to one block (plus two '
+                                     'loop periods) ahead of the clock, and a command takes effect there')
     max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
                                 desc='how far the model may fall behind the clock; a larger backlog is skipped')
     publish_clock: bool = param(False, kind=BOOL, unit='',

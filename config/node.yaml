@@ -19,7 +19,7 @@
       scaling: amplitude
       detrend: constant
     loop_period: 0.002             # s, release loop: a message goes out within this of its stamp
-    block_period: 0.01             # s, model computed per block (runs 1-2 blocks ahead of the clock)
+    block_period: 0.01             # s, model computed per block (runs up to a block + 2 loop periods ahead)
     status_period: 1.0             # s, one-line status (0: off)
     faults: "[]"                   # runtime: e.g. "[{kind: spring, index: 0, factor: 0.5}]"
     bag:
