@@ -112,9 +112,10 @@ def ideal_start_states(module, comp, seconds: float):
 
 
 def load_revision(rev: str, tmp: Path):
-    """The ``integrator`` and ``params`` modules of git revision ``rev``, as package cvr_<rev>."""
+    """The ``integrator`` and ``params`` modules of git revision ``rev``, as package cvr_<rev>
+    (its ``config/`` is extracted beside it: :func:`revision_config`)."""
     name = f'cvr_{rev}'
-    archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros'],
+    archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros', 'config'],
                              check=True, capture_output=True).stdout
     subprocess.run(['tar', '-x', '-C', str(tmp)], input=archive, check=True)
     (tmp / 'compressor_vib_ros').rename(tmp / name)
@@ -272,7 +273,7 @@ def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_
     with tempfile.TemporaryDirectory() as tmp:
         if baseline:
             old, old_params = load_revision(baseline, Path(tmp))
-            old_comp = old_params.load_compressor(params.default_config_path())
+            old_comp = old_params.load_compressor(Path(tmp) / 'config' / 'compressor.yaml')  # its own file
             variants[f'Simulator ({baseline}), 6 fast rows'] = (old, old_comp, {})
         devs = {label: deviation(ideal_start_states(module, c, t_ref), ref)
                 for label, (module, c, kw) in variants.items() if not kw}
