@@ -349,9 +349,9 @@ def main(argv=None) -> None:
     print(f'{datetime.date.today().isoformat()}; {machine()}.  ')
     print('Command: `PYTHONPATH=. python benchmarks/bench_model.py'
           + (f' --baseline {args.baseline}' if args.baseline else '') + '`  ')
-    print('The machine is shared (2 cores, other jobs running): times are the best CPU time of '
-          'the benchmark thread (preemption excluded; the best wall time is shown too), and the '
-          'variants compared are timed in the same run.\n')
+    print(f'1-minute load average {os.getloadavg()[0]:.2f} at the start (the machine may be shared): '
+          'times are the best CPU time of the benchmark thread (preemption excluded; the best wall '
+          'time is shown too), and the variants compared are timed in the same run.\n')
     print(f'Paper scenario: motor on at t = 0 from rest, off at t = {T_OFF:g} s, {T_TOTAL:g} s at '
           f'{rate:g} Hz ({n_total} steps), one housing-point accelerometer, state every '
           f'{DECIMATION} steps. Deviation: max over the 24 structural states of max|x - x_ref| / '
