@@ -34,13 +34,13 @@ ERROR status while publishing goes on.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import signal
 import sys
 import threading
 import time
 import traceback
-import functools
 from pathlib import Path
 
 import rclpy
@@ -297,7 +297,7 @@ class CompressorVibNode(Node):
             self._rtf = rtf
 
     def due_ns(self) -> int:
-        """The stamp [ns] that is due now: every message stamped up to it has been published."""
+        """The stamp [ns] that is due now: every message stamped up to it goes out at this wake-up."""
         return self.t0_ns + self._clock_ns() - self.behind_ns
 
     def stamp_now_ns(self) -> int:
