@@ -10,8 +10,10 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from .streams import Batch
+if TYPE_CHECKING:  # a Batch is any object with topic, stamps_ns (int array) and payloads
+    from .streams import Batch
 
 
 @dataclass
