@@ -11,6 +11,7 @@ during the window and the bag's Imu stamps gap-free with >= 99 % of real time co
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import tempfile
 import threading
@@ -127,8 +128,9 @@ def main() -> None:
     text = '\n'.join(lines)
     head = (f'# Load: {args.nodes} nodes, {span:.1f} s window ({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})'
             f'\n\n`benchmarks/load.py --nodes {args.nodes} --duration {args.duration:g}`; config/node.yaml in '
-            f'namespaces, a bag each; {startup_s:.0f} s until all published; {__import__("os").cpu_count()} cores '
-            f'shared with other jobs. Total node CPU {total_cpu:.0f} % of one core; '
+            f'namespaces, a bag each; {startup_s:.0f} s until all published; {os.cpu_count()} cores, 1-minute '
+            f'load average {os.getloadavg()[0]:.2f} at the end (the nodes included). Total node CPU '
+            f'{total_cpu:.0f} % of one core; '
             f'{sum(r["holds_rate"] for r in rows)}/{len(rows)} hold their rate.\n\n')
     print(head + text)
     if args.out:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import signal
 import tempfile
 import threading
@@ -154,7 +155,8 @@ def main() -> None:
     md = [f'# Soak ({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}): '
           f'`benchmarks/soak.py --duration {args.duration:g}`', '',
           'config/node.yaml, 2 kHz Imu, bag rotated every '
-          f'{rotate:g} s; subscriber in the measuring process; machine shared with other jobs.', '',
+          f'{rotate:g} s; subscriber in the measuring process; 1-minute load average '
+          f'{os.getloadavg()[0]:.2f} at the end (the machine may be shared).', '',
           '| figure | value |', '|---|---|'] + [f'| {k} | {v} |' for k, v in summary.items()]
     Path(f'{args.out}.md').write_text('\n'.join(md) + f'\n\nPer-interval rows: `{args.out.name}.csv`.\n')
     print('\n'.join(md))
