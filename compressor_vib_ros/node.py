@@ -330,14 +330,16 @@ class CompressorVibNode(Node):
         self.get_logger().fatal(f'real-time loop stopped: {exc!r}\n{traceback.format_exc()}')
 
     def _cycle(self) -> None:
-        """Publish what has come due, then top up the model's lead over the clock."""
+        """Publish what has come due, then top up the model's lead over the clock (and publish
+        what that block made due at once: after a start or a stall the lead can be short)."""
         if self._awaiting_clock:
             if self.get_clock().now().nanoseconds == 0:
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
         self._release(due)
-        self._compute(due)
+        if self._compute(due):
+            self._release(due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
@@ -350,8 +352,9 @@ class CompressorVibNode(Node):
         if oldest is not None:
             self._release_lag_ns = max(self._release_lag_ns, due - oldest)
 
-    def _compute(self, due: int) -> None:
-        """When less than two wake-ups are computed ahead of ``due``, compute one more block.
+    def _compute(self, due: int) -> bool:
+        """When less than two wake-ups are computed ahead of ``due``, compute one more block
+        (returns whether it did).
 
         The lead then stays between two ``loop_period`` (the next wake-up finds its messages
         computed even if this one's block took a while) and that plus one ``block_period``.
@@ -359,7 +362,7 @@ class CompressorVibNode(Node):
         low = round(2 * self.settings.loop_period * self._rtf * 1e9)  # two wake-ups of model time
         lead = self.stamp_now_ns() - due
         if lead >= low:
-            return
+            return False
         h = self.plant.sim.h
         if -lead > self.settings.max_catch_up * 1e9:  # fell behind: skip, do not spiral
             skip = math.floor(-lead * 1e-9 / h)
@@ -370,6 +373,7 @@ class CompressorVibNode(Node):
             lead += round(skip * h * 1e9)
         target = low + self.settings.block_period * 1e9
         self._emit(self.plant.advance(math.floor((target - lead) * 1e-9 / h + 1e-9)))
+        return True
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
