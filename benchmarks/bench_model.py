@@ -81,7 +81,8 @@ def paper_scenario(module, comp, rows: int = 6, block_s: float | None = None):
     """A fresh ``module.Simulator`` and a function running the 18 s scenario on it (motor off at
     10 s; returns the recorded states): construction stays out of the timed call."""
     probe = module.Simulator(comp)
-    c, d = probe.housing_point_outputs(comp.sensors[0].position)
+    rows_of = getattr(probe, 'point_outputs', None) or probe.housing_point_outputs  # its name before 2026-12-15
+    c, d = rows_of(comp.sensors[0].position)
     sim = module.Simulator(comp, fast_outputs=(c[:rows], d[:rows]), state_decimation=DECIMATION)
     rate = comp.simulation.internal_rate
     n_total, n_off = int(round(T_TOTAL * rate)), int(round(T_OFF * rate))

@@ -8,7 +8,9 @@ Topics (relative names; a namespace gives many virtual compressors):
 
 ==========================  ========================  ==================================================
 ``housing/imu``             sensor_msgs/Imu           first accelerometer at its output rate (REP 145)
-``housing/<name>/imu``      sensor_msgs/Imu           every further accelerometer
+``housing/<name>/imu``      sensor_msgs/Imu           every further accelerometer on the housing
+``kit/imu``                 sensor_msgs/Imu           the first on the kit (``body: kit``), if any
+``kit/<name>/imu``          sensor_msgs/Imu           every further one on the kit
 ``kit/pose``                geometry_msgs/PoseStamped kit CoM displacement + small rotation, frame ``compressor``
 ``housing/displacement``    geometry_msgs/PointStamped displacement of the first sensor's mount point
 ``shaft/state``             sensor_msgs/JointState    ``crankshaft``: angle [rad, 0..2 pi), speed [rad/s], motor torque [N m]
@@ -57,8 +59,14 @@ def stamps(t0_ns: int, index: np.ndarray, rate: float) -> np.ndarray:
     return t0_ns + np.round(np.asarray(index, dtype=np.float64) * (1e9 / rate)).astype(np.int64)
 
 
-def imu_topic(i: int, name: str) -> str:
-    return 'housing/imu' if i == 0 else f'housing/{name}/imu'
+def imu_topics(sensors) -> list[str]:
+    """Each accelerometer's topic: ``<body>/imu`` for the first on its body (housing or kit),
+    ``<body>/<name>/imu`` for the others."""
+    out, seen = [], set()
+    for s in sensors:
+        out.append(f'{s.body}/{s.name}/imu' if s.body in seen else f'{s.body}/imu')
+        seen.add(s.body)
+    return out
 
 
 def _decimation(internal_rate: float, rate: float, what: str) -> int:
@@ -89,7 +97,7 @@ class Streams:
         self._joint = PatchEncoder(JointState(name=['crankshaft'], position=[0.0], velocity=[0.0], effort=[0.0]),
                                    _header_fields() | {f: 'float64' for f in ('position.0', 'velocity.0', 'effort.0')})
         self._gather = plant.sim.structure.housing_point(comp.sensors[0].position) if comp.sensors else None
-        self._names = [s.name for s in comp.sensors]
+        self._imu_topics = imu_topics(comp.sensors)
 
     @staticmethod
     def _imu_encoder(frame: str, covariance) -> PatchEncoder:
@@ -102,7 +110,7 @@ class Streams:
 
     def topics(self) -> list[tuple[str, str]]:
         """(relative topic, type) of every stream."""
-        out = [(imu_topic(i, n), 'sensor_msgs/msg/Imu') for i, n in enumerate(self._names)]
+        out = [(t, 'sensor_msgs/msg/Imu') for t in self._imu_topics]
         out += [('kit/pose', 'geometry_msgs/msg/PoseStamped'), ('shaft/state', 'sensor_msgs/msg/JointState')]
         if self._gather is not None:
             out.append(('housing/displacement', 'geometry_msgs/msg/PointStamped'))
@@ -119,7 +127,7 @@ class Streams:
         n = len(samples.data)
         st = stamps(self.t0_ns, samples.first + np.arange(n), samples.rate)
         cols = stamp_columns(st) | {f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)}
-        return Batch(imu_topic(i, samples.name), 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols))
+        return Batch(self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols))
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
         keep = pb.block.state_index % self.motion_dec == 0

@@ -1,6 +1,7 @@
-# The default compressor on a test bench with three accelerometers, as a bench mounts them.
-# Everything else comes from compressor.yaml. Each sensor gets its own topic and frame:
-# housing/imu (the first), housing/<name>/imu (the others).
+# The default compressor on a test bench with three accelerometers, as a bench mounts them, plus a
+# virtual one inside on the compressor block (no real bench has that). Everything else comes from
+# compressor.yaml. Each sensor gets its own topic and frame: housing/imu (the first),
+# housing/<name>/imu (the other housing ones), kit/imu (the one on the kit).
 extends: compressor.yaml
 sensors:
   # top centre of the shell (paper Figure 9), sensor axes = O_ref
@@ -11,4 +12,7 @@ sensors:
      noise_density: 0.0012, range: 160.0}
   # on the base plate near foot 0
   - {name: base, position: [0.06, 0.045, -0.105], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
+     noise_density: 0.0012, range: 160.0}
+  # virtual, inside: on top of the compressor block, 20 mm towards the cylinder
+  - {name: kit_block, body: kit, position: [0.02, 0.0, 0.03], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
      noise_density: 0.0012, range: 160.0}

@@ -20,9 +20,13 @@ def comp():
 
 
 def make_sim(comp, **kw):
+    """A Simulator with the rows of the first sensor's housing point and of a kit point (whose
+    acceleration has direct terms: the kit load and the gyroscopic moment)."""
     sim = integrator.Simulator(comp)
-    c, d = sim.housing_point_outputs(comp.sensors[0].position)
-    return integrator.Simulator(comp, fast_outputs=(c, d), **kw)
+    housing = sim.point_outputs(comp.sensors[0].position)
+    kit = sim.point_outputs((0.02, 0.0, 0.03), body='kit')
+    return integrator.Simulator(comp, fast_outputs=(np.vstack([housing[0], kit[0]]),
+                                                    np.vstack([housing[1], kit[1]])), **kw)
 
 
 def run(sim, sizes, events=None):
@@ -104,7 +108,7 @@ def test_prescribed_speed_blocks_match(comp):
 
 def test_without_rotation_rows_the_acceleration_is_unchanged(comp):
     sim = integrator.Simulator(comp)
-    c, d = sim.housing_point_outputs(comp.sensors[0].position, rotation=False)
+    c, d = sim.point_outputs(comp.sensors[0].position, rotation=False)
     assert c.shape == (3, 24) and d.shape == (3, 12)
     full = run(make_sim(comp), [5000], {0: motor_on})
     short = run(integrator.Simulator(comp, fast_outputs=(c, d)), [5000], {0: motor_on})

@@ -52,7 +52,9 @@ def test_parameter_change_mid_run_keeps_streaming(comp):
         p.set_compressor(replace(p.comp, sensors=()))
 
 
-def test_bench_with_three_accelerometers_each_in_its_own_frame():
+def test_bench_accelerometers_on_housing_and_kit_each_in_its_own_frame():
+    """Each sensor's 1x specific force (time domain) equals the frequency-domain acceleration of its
+    mount point on its own body, rotated into its frame; gravity shows in the sensor frame."""
     from compressor_vib_ros.model import params
     from compressor_vib_ros.streams import StreamSettings, Streams
     from scipy.spatial.transform import Rotation
@@ -63,13 +65,14 @@ def test_bench_with_three_accelerometers_each_in_its_own_frame():
     w0 = 2 * math.pi * hr.speed_hz
     p = plant.Plant(c)
     topics = [t for t, _ in Streams(p, StreamSettings()).topics()]
-    assert topics[:3] == ['housing/imu', 'housing/side_x/imu', 'housing/base/imu']
+    assert topics[:4] == ['housing/imu', 'housing/side_x/imu', 'housing/base/imu', 'kit/imu']
     p.motor_on = True
     p.advance(40 * 20000)
     out = p.advance(int(round(100 / hr.speed_hz * 20000))).sensors
     for s in c.sensors:
         rot = Rotation.from_euler('xyz', s.rpy).as_matrix()
-        world = hr.point(st.housing_point(s.position))[0] * w0 ** 2 * -1  # acceleration phasor
+        gather = st.housing_point(s.position) if s.body == 'housing' else st.kit_point(s.position)
+        world = hr.point(gather)[0] * w0 ** 2 * -1  # acceleration phasor
         expected = np.abs(rot.T @ world)
         t, y = out[s.name].times, out[s.name].data
         basis = np.array([np.ones_like(t), np.cos(w0 * t), np.sin(w0 * t)]).T

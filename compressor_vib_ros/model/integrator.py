@@ -370,13 +370,25 @@ def _add_held(wk, k, f):
         wk[zi + j] += wk[ei + j] * f
 
 
+@inline_kernel
+def _gyro(wk, k, om_d, uh, i, spin_i):
+    """Gyroscopic moment (x, y) [N m] on the kit, ``I_R w (-Omega_y, Omega_x)``, from the modal
+    state in ``wk``, the load u_i and ``spin_i = I_R w_i``."""
+    u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
+    _row_pair_terms(wk, k, SEG_OMEGA, SEG_PX)
+    om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
+    om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
+    return -spin_i * om_y, spin_i * om_x
+
+
 @loop_kernel
-def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, hist):
+def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hist):
     """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n + Ec f_n`` in ``wk``.
 
     The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
     kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
-    at the step start. All modal data live in the one array ``wk`` (segments SEG_*), which lets
+    at the step start (``spin`` has c + 1 values); with ``keep_gyro`` it is written to
+    ``gh[:, i + 1]`` after step i, for the outputs' direct term. All modal data live in the one array ``wk`` (segments SEG_*), which lets
     LLVM vectorise the update over the modes without run-time alias checks. With a contact
     (``contact[C_ON]``) the force ``f_n`` [N] of :func:`_contact_force` at the step start is
     held over the step and written to ``fh[i]`` (``fh[i + 1]`` after step i); without one
@@ -387,12 +399,9 @@ def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, hist):
     on = contact[C_ON] != 0.0
     if on:
         fh[0] = _contact_force(wk, k, cd, contact, uh, 0)
+    gyro_x, gyro_y = _gyro(wk, k, om_d, uh, 0, spin[0])
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-        _row_pair_terms(wk, k, SEG_OMEGA, SEG_PX)
-        om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
-        om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
-        gyro_x, gyro_y = -spin[i] * om_y, spin[i] * om_x
         for j in range(k):
             fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
             fi = _load_product(wk, k, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
@@ -405,6 +414,9 @@ def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, hist):
             if fh[i] != 0.0:
                 _add_held(wk, k, fh[i])
             fh[i + 1] = _contact_force(wk, k, cd, contact, uh, i + 1)
+        gyro_x, gyro_y = _gyro(wk, k, om_d, uh, i + 1, spin[i + 1])  # for the next step
+        if keep_gyro:
+            gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
         for j in range(2 * k):
             hist[j, i] = wk[j]
 
@@ -457,6 +469,15 @@ def _add_feedthrough(c, dc, fh, out, i0):
 
 
 @loop_kernel
+def _add_gyro_feedthrough(c, dg, gh, out, i0):
+    """``out[i0 + i, r] += dg[r] . g_i+1``: the gyroscopic moment's direct term in each output
+    row (nonzero for kit points only)."""
+    for i in range(c):
+        for r in range(dg.shape[0]):
+            out[i0 + i, r] += dg[r, 0] * gh[0, i + 1] + dg[r, 1] * gh[1, i + 1]
+
+
+@loop_kernel
 def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
     """Copy the chunk's steps ``first, first + dec, ...`` (< c) from ``hist``, ``uh`` to the
     front of ``sel_hist``, ``sel_uh`` in the layout :func:`_output_pass` reads; returns their
@@ -473,19 +494,21 @@ def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
 
 @kernel
 def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise, key,
-             om_d, contact, fast, states, dec, step0, out_shaft, out_fast, out_states):
+             om_d, contact, gyro_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
     st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
     u are updated in place; ``noise`` and ``key`` drive the bearing noise (see
     :func:`bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
-    :func:`_structure_pass`; dc its direct term in the fast outputs); ``fast`` and ``states``
+    :func:`_structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
+    gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states``
     are (Cr, Dm) output matrices from :meth:`ModalPropagator.real_output`: the states are the
     identity output at the recorded steps, gathered first. The per-step scratch rows are
     CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
     """
     k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
     wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
+    gh = np.empty((2, width))
     hist, acc = np.empty((2 * k, width)), np.empty((3, width))
     sel_hist, sel_uh = np.empty((2 * k, width)), np.empty((6, width))
     k_state = 0
@@ -494,12 +517,14 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise,
         wh[0], uh[:, 0] = st[1], u
         _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step0 + i0 + 1, noise, key, wh, uh,
                     out_shaft[i0:])
-        for i in range(c):
+        for i in range(c + 1):
             spin[i] = i_rotor * wh[i]
-        _structure_pass(c, k, wk, spin, uh, om_d, contact[0], contact[1], fh, hist)
+        _structure_pass(c, k, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist)
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
         if contact[0][C_ON] != 0.0:
             _add_feedthrough(c, contact[2], fh, out_fast, i0)
+        if gyro_d[0]:
+            _add_gyro_feedthrough(c, gyro_d[1], gh, out_fast, i0)
         first = (dec - (step0 + i0 + 1) % dec) % dec
         count = _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh)
         _output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
@@ -516,20 +541,23 @@ def bearing_noise_terms(comp: Compressor) -> np.ndarray:
     return np.array([gain, m.crank_axis[0], m.crank_axis[1], m.main_bearing_height])
 
 
-def housing_point_rows(structure: Structure, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """(C, D) output rows of a housing point: acceleration (3) [m/s^2], then housing rotation (3)
-    [rad] unless ``rotation`` is False (each fast output row costs about 3 ns per step).
+def point_rows(structure: Structure, r, body: str = 'housing',
+               rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(C, D) output rows of a point ``r`` (O_ref) of ``body`` ('housing' or 'kit'): its
+    acceleration (3) [m/s^2], then the body's rotation (3) [rad] unless ``rotation`` is False
+    (each fast output row costs about 3 ns per step).
 
     D (rows x 12) is the direct term per unit generalised force on the 12 DOFs [m/s^2 per N or
-    N m]: the kit load (its first 6 columns) does not reach the housing directly, a kit <->
-    housing contact force does.
+    N m]: the kit load (its first 6 columns) reaches a kit point directly but not the housing,
+    a kit <-> housing contact force reaches both.
     """
     a_cont, _ = state_space(structure)
-    p = structure.housing_point(r)
+    p = structure.housing_point(r) if body == 'housing' else structure.kit_point(r)
     c, d = np.zeros((6 if rotation else 3, N_STATE)), np.zeros((6 if rotation else 3, 12))
     c[:3], d[:3] = p @ a_cont[12:, :], p @ np.linalg.inv(structure.mass)
     if rotation:
-        c[3:, 9:12] = np.eye(3)
+        first = 9 if body == 'housing' else 3   # rotation DOFs of the body in q
+        c[3:, first:first + 3] = np.eye(3)
     return c, d
 
 
@@ -538,7 +566,7 @@ class Simulator:
 
     ``fast_outputs`` is an (n_fast x 24) matrix C and optional (n_fast x 12) D giving
     ``y = C x + D Q`` at every internal step, Q the generalised force on the 12 DOFs (the kit load
-    u and a contact's force; e.g. a sensor's acceleration, see :meth:`housing_point_outputs`);
+    u and a contact's force; e.g. a sensor's acceleration, see :meth:`point_outputs`);
     ``state_decimation`` sets how often x is recorded; ``seed`` seeds a worn bearing's noise.
 
     Nonlinear loads: a worn bearing's random force (``mechanism.bearing_noise_force``) is part
@@ -586,6 +614,8 @@ class Simulator:
         self._omega_d = self.modal.output(omega_rows)[1]
         self._noise = bearing_noise_terms(comp)
         self._fast = self.modal.real_output(c, d[:, KIT])
+        dg = d[:, 3:5].copy()  # the kit's rotation columns: where the gyroscopic moment enters
+        self._gyro_d = (bool(np.any(dg)), dg)
         self._states = self.modal.real_output(np.eye(N_STATE))
 
     def _contact_terms(self, comp: Compressor, structure: Structure, d: np.ndarray):
@@ -606,9 +636,9 @@ class Simulator:
         i, dx = crank_tables.locate(beta, self._table)
         return self._g[gas_cycle.PS] * crank_tables.value(self._table, i, dx, crank_tables.V_POS_N)
 
-    def housing_point_outputs(self, r, rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """(C, D) rows for a housing point, see :func:`housing_point_rows`."""
-        return housing_point_rows(self.structure, r, rotation)
+    def point_outputs(self, r, body: str = 'housing', rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(C, D) rows for a point of the housing or the kit, see :func:`point_rows`."""
+        return point_rows(self.structure, r, body, rotation)
 
     @property
     def pressures(self) -> tuple[float, float]:
@@ -660,7 +690,7 @@ class Simulator:
         wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
         _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
                  float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
-                 self._omega_d, self._contact, self._fast, self._states, dec, s.step, out_shaft, out_fast,
+                 self._omega_d, self._contact, self._gyro_d, self._fast, self._states, dec, s.step, out_shaft, out_fast,
                  out_states)
         s.beta, s.w, s.alpha, s.gas_c = st.tolist()
         s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]

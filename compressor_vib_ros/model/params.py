@@ -259,7 +259,8 @@ class Link:
 
 @dataclass(frozen=True, kw_only=True)
 class Accelerometer:
-    """Accelerometer mounted on the housing (REP 145 specific force, gz-sensors-like noise).
+    """Accelerometer on the housing, or a virtual one inside on the kit (REP 145 specific force,
+    gz-sensors-like noise).
 
     Signal chain (:mod:`~compressor_vib_ros.model.sensor`): specific force in the sensor frame at
     the internal rate -> anti-alias low-pass (Chebyshev II, specified by the ``antialias_*``
@@ -268,7 +269,10 @@ class Accelerometer:
     """
 
     name: str = param('housing_top', kind=NAME, unit='', desc='sensor name (topic and frame-id suffix)')
-    position: tuple = _pos('mount point on the housing in O_ref', (0.0, 0.0, 0.10))
+    body: str = param('housing', kind=CHOICE, unit='', choices=('housing', 'kit'),
+                      desc="the body it is fixed to: 'housing' (the shell, as on a test bench) or 'kit' "
+                           "(inside, on the block: a virtual sensor no real bench has)")
+    position: tuple = _pos('mount point on that body in O_ref (at rest)', (0.0, 0.0, 0.10))
     rpy: tuple = param((0.0, 0.0, 0.0), kind=VECTOR3, unit='rad', lo=-math.pi, hi=math.pi,
                        desc='sensor frame orientation (roll, pitch, yaw) relative to O_ref')
     noise_density: float = param(0.0, unit='m/s^2/sqrt(Hz)', lo=0.0, hi=10.0,
@@ -488,7 +492,7 @@ class Compressor:
     springs: tuple = section_list(Link, desc='suspension springs kit <-> housing', min_len=1)
     tubes: tuple = section_list(Link, desc='discharge tube(s) kit <-> housing')
     feet: tuple = section_list(Link, desc='housing feet (grommets) housing <-> ground')
-    sensors: tuple = section_list(Accelerometer, desc='accelerometers on the housing')
+    sensors: tuple = section_list(Accelerometer, desc='accelerometers; the first on the housing')
     simulation: Simulation = section(Simulation, desc='time-domain settings')
     contacts: tuple = section_list(Contact, max_len=1, desc='intermittent kit <-> housing contact, at most one '
                                                             '(empty: none); time domain only')
@@ -510,6 +514,9 @@ class Compressor:
                 if abs(ratio - round(ratio)) > 1e-9 * ratio:
                     yield f'sensors[{i}].output_rate', (f'{s.output_rate:g} Hz must divide the internal rate '
                                                         f'{fs:g} Hz (integer decimation)')
+        if sensors and known(sensors[0], 'body') and sensors[0].body != 'housing':
+            yield 'sensors[0].body', ("the first accelerometer must be on the housing (it is housing/imu, "
+                                      "the spectrum's and housing/displacement's sensor)")
         names = [s.name for s in sensors if known(s, 'name')]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:

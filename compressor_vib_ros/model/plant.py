@@ -16,7 +16,7 @@ import numpy as np
 
 from .circuit import CircuitState, ProtectorState
 from .faults import effective
-from .integrator import Block, Simulator, housing_point_rows
+from .integrator import Block, Simulator, point_rows
 from .params import Compressor
 from .sensor import AccelerometerModel
 from .suspension import Structure, assemble
@@ -46,8 +46,9 @@ class PlantBlock:
 
 
 def sensor_rows(comp: Compressor, structure: Structure) -> tuple[np.ndarray, np.ndarray]:
-    """Stacked fast-output rows of all sensors: per sensor 3 acceleration + 3 tilt rows."""
-    rows = [housing_point_rows(structure, s.position) for s in comp.sensors]
+    """Stacked fast-output rows of all sensors: per sensor 3 acceleration + 3 tilt rows (of the
+    body it is fixed to)."""
+    rows = [point_rows(structure, s.position, s.body) for s in comp.sensors]
     if not rows:
         return np.zeros((0, 24)), np.zeros((0, 12))
     return np.vstack([r[0] for r in rows]), np.vstack([r[1] for r in rows])

@@ -5,7 +5,8 @@ Signal chain for every block handed to :meth:`AccelerometerModel.process`:
 1. **Specific force** (REP 145) ``f = a - g`` in O_ref, ``g = (0, 0, -9.80665) m/s^2`` when
    ``spec.gravity``, seen from the sensor::
 
-       f_sensor = R_s^T R_h^T f,   R_h^T f ~= f - tilt x f   (first order in the housing tilt)
+       f_sensor = R_s^T R_b^T f,   R_b^T f ~= f - tilt x f   (first order in the tilt of the body,
+                                                             housing or kit, the sensor is fixed to)
 
    ``R_s`` is the sensor orientation ``spec.rpy`` (roll, pitch, yaw about the fixed x, y, z axes,
    REP 103: ``R_s = Rz(yaw) Ry(pitch) Rx(roll)``). A still, level sensor reads ``(0, 0, +9.80665)``.
@@ -155,7 +156,7 @@ class AccelerometerModel:
         """Feed N internal-rate samples; return the M sensor samples they complete.
 
         :param accel: (N, 3) acceleration of the mount point in O_ref (world, z up) [m/s^2].
-        :param tilt: (N, 3) small rotation vector of the housing [rad] (projects gravity).
+        :param tilt: (N, 3) small rotation vector of the body it is fixed to [rad] (projects gravity).
         :returns: (M, 3) specific force in the sensor frame [m/s^2] at ``output_rate``; output
             sample k is internal sample ``k * decimation`` counted from the first sample fed
             since construction/reset (its content lags by :attr:`group_delay_s`).
@@ -165,12 +166,12 @@ class AccelerometerModel:
         if len(accel) == 0:
             return np.empty((0, 3))
         if self._offset is None:
-            self._offset = self._housing_frame_force(accel[:1], tilt[:1])
-        housing = np.concatenate([self._filter_decimate(accel[i:i + CHUNK], tilt[i:i + CHUNK])
-                                  for i in range(0, len(accel), CHUNK)], axis=1)
-        self._emitted += housing.shape[1]
+            self._offset = self._body_frame_force(accel[:1], tilt[:1])
+        body = np.concatenate([self._filter_decimate(accel[i:i + CHUNK], tilt[i:i + CHUNK])
+                               for i in range(0, len(accel), CHUNK)], axis=1)
+        self._emitted += body.shape[1]
         r = self._rot
-        sensor = np.stack([r[0, i] * housing[0] + r[1, i] * housing[1] + r[2, i] * housing[2]
+        sensor = np.stack([r[0, i] * body[0] + r[1, i] * body[1] + r[2, i] * body[2]
                            for i in range(3)], axis=1)
         return self._add_sensor_errors(sensor)
 
@@ -188,8 +189,8 @@ class AccelerometerModel:
                                  f'(internal sample {self._fed + row}): {arr[row].tolist()}')
         return accel, tilt
 
-    def _housing_frame_force(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """(3, N) specific force in the housing frame, ``f - tilt x f`` with ``f = a - g``.
+    def _body_frame_force(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+        """(3, N) specific force in the body's frame, ``f - tilt x f`` with ``f = a - g``.
 
         Written out element-wise (no BLAS, whose kernels may depend on the array size) so every
         sample is computed identically whatever the block length.
@@ -199,8 +200,8 @@ class AccelerometerModel:
         return np.stack([fx - (ty * fz - tz * fy), fy - (tz * fx - tx * fz), fz - (tx * fy - ty * fx)])
 
     def _filter_decimate(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M) housing frame."""
-        deviation = self._housing_frame_force(accel, tilt) - self._offset
+        """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M) body frame."""
+        deviation = self._body_frame_force(accel, tilt) - self._offset
         filtered, self._zi = signal.sosfilt(self._sos, deviation, axis=-1, zi=self._zi)
         first = -self._fed % self._decimation
         self._fed += len(accel)
