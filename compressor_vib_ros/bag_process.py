@@ -11,7 +11,7 @@ Errors keep the writer's meaning: a bag that cannot be created raises :class:`Ba
 from the constructor; an I/O error while writing raises it from the next :meth:`write_many` or
 from :meth:`close` (the child finishes or cuts back the file as ``BagWriter`` does). SIGINT goes
 to the parent only in effect: the child ignores it and finishes the bag once the parent closes
-the pipe, so Ctrl-C leaves a finished file.
+the pipe, so Ctrl-C leaves a finished file (and SIGTERM to the child finishes it too).
 """
 from __future__ import annotations
 
@@ -46,36 +46,71 @@ def _as_tuple(err: OSError) -> tuple:
     return (err.errno or errno_codes.EIO, err.strerror or str(err), err.filename)
 
 
+def _send_whole(conn, item) -> None:
+    """Send one item with SIGINT held until it is out: a Ctrl-C in the middle of a send would
+    leave half a message in the pipe, and the child would wait for the rest of it for ever."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        conn.send(item)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+class _Terminated(Exception):
+    """SIGTERM reached the child while it was waiting for a batch."""
+
+
 def _serve(conn, path, topics: Sequence[TopicSpec], options: dict) -> None:
-    """The child: build the writer, report, then write batches until told to close."""
+    """The child: build the writer, report, then write batches until told to close.
+
+    SIGINT is the parent's to handle. SIGTERM (``terminate()``, e.g. at the parent's exit after
+    a second Ctrl-C) ends the loop with the bag finished: at once while waiting for a batch,
+    after the batch being written otherwise (a record is never left half-written).
+    """
+    writing, stop = [False], [False]
+
+    def on_term(*_):
+        if writing[0]:
+            stop[0] = True
+        else:
+            raise _Terminated
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, on_term)
     try:
         bag = BagWriter(path, topics, **options)
     except (OSError, ValueError) as exc:
         conn.send(('failed', _as_tuple(exc) if isinstance(exc, OSError) else (None, str(exc), None)))
         return
     conn.send(('ready', None))
-    reported = False
     try:
-        while True:
-            try:
-                item = conn.recv()
-            except EOFError:  # the parent went away: finish what we have
-                break
-            if item is None:
-                break
-            try:
-                bag.write_many(*item)
-            except BagWriteError as exc:
-                if not reported:
-                    conn.send(('error', _as_tuple(exc)))
-                    reported = True
+        _write_until_closed(conn, bag, writing, stop)
+    except (EOFError, _Terminated):  # the parent went away, or we are told to stop
+        pass
     finally:
         bag.close()
     try:
         conn.send(('closed', _result(bag)))
     except (BrokenPipeError, OSError):
         pass
+
+
+def _write_until_closed(conn, bag: BagWriter, writing: list, stop: list) -> None:
+    """Write each batch received until the parent sends None (or a SIGTERM set ``stop``)."""
+    reported = False
+    while not stop[0]:
+        item = conn.recv()
+        if item is None:
+            return
+        writing[0] = True
+        try:
+            bag.write_many(*item)
+        except BagWriteError as exc:
+            if not reported:
+                conn.send(('error', _as_tuple(exc)))
+                reported = True
+        finally:
+            writing[0] = False
 
 
 class BagWriterProcess:
@@ -115,7 +150,7 @@ class BagWriterProcess:
             kind, info = self._recv()
             raise BagWriteError(*info)
         try:
-            self._conn.send((topic, log_times_ns, payloads))
+            _send_whole(self._conn, (topic, log_times_ns, payloads))
         except (BrokenPipeError, OSError):
             self.close()
 
@@ -123,7 +158,7 @@ class BagWriterProcess:
         """Finish the bag and wait for the child; raises :class:`BagWriteError` if writing failed."""
         if self.result is None:
             try:
-                self._conn.send(None)
+                _send_whole(self._conn, None)
             except (BrokenPipeError, OSError):
                 pass
             kind, info = self._recv()

@@ -61,9 +61,11 @@ def test_a_bag_that_cannot_be_created_raises_from_the_constructor(tmp_path):
         BagWriterProcess(tmp_path / 'x.mcap', TOPICS + TOPICS[:1])
 
 
-def test_simulate_interrupted_finishes_the_bag(tmp_path):
-    """Ctrl-C (SIGINT to the process group, as a terminal sends it) mid-run: exit 130, the child
-    writer finishes the file (summary) with everything simulated up to then."""
+@pytest.mark.parametrize('after_bytes', [200_000, 700_000, 1_500_000, 3_000_000])
+def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) mid-run, at four points: exit
+    130, the child writer finishes the file (summary) with everything simulated up to then. The
+    parent spends much of its time sending batches: a SIGINT there must not cut one in half."""
     out = tmp_path / 'long.mcap'
     env = os.environ | {'PYTHONPATH': str(ROOT)}
     proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
@@ -71,7 +73,7 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path):
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while not (out.exists() and out.stat().st_size > 200_000) and time.monotonic() < deadline:
+        while not (out.exists() and out.stat().st_size > after_bytes) and time.monotonic() < deadline:
             time.sleep(0.1)
         assert proc.poll() is None, proc.communicate()
         os.killpg(proc.pid, signal.SIGINT)
@@ -84,3 +86,17 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path):
     stamps = [t for topic, t, _ in messages(out) if topic == '/housing/imu']
     assert len(stamps) > 2000
     assert all(b - a == 500_000 for a, b in zip(stamps, stamps[1:]))  # gap-free up to the interrupt
+
+
+def test_sigterm_to_the_child_finishes_the_bag(tmp_path):
+    """terminate() (what multiprocessing does to a daemon child at exit) leaves a finished file."""
+    work = batches(scenario(1.0))
+    bag = BagWriterProcess(tmp_path / 't.mcap', TOPICS)
+    for b in work[: len(work) // 2]:
+        bag.write_many(*b)
+    time.sleep(0.5)  # the child has written what it got and waits for more
+    bag._proc.terminate()
+    bag._proc.join(timeout=30)
+    assert bag._proc.exitcode == 0
+    written = messages(tmp_path / 't.mcap')   # finished: summary present
+    assert len(written) == sum(len(b[1]) for b in work[: len(work) // 2])
