@@ -4,13 +4,12 @@ A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.
 :class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
 ``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
 ``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
-drift), and publishes every message whose stamp
-has come due (:mod:`.release`): each sample goes out within one ``loop_period`` of its instant,
-stamped ``t0 + n / fs`` from the model's own step counter. Commands are applied to the model at
-the end of what is already computed: they take effect within two loop periods plus one block
-(4-14 ms at the defaults) after they arrive, as a
-contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now" is the
-ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
+drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
+goes out within one ``loop_period`` of its instant, stamped ``t0 + n / fs`` from the model's own
+step counter. Commands are applied to the model at the end of what is already computed: they
+take effect within two loop periods plus one block (4-14 ms at the defaults) after they arrive,
+as a contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now"
+is the ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
 ``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
 the node and share one lock with the real-time thread.
 
@@ -569,8 +568,9 @@ def main(argv: list[str] | None = None) -> int:
     ROS arguments rcl cannot parse (a params file that is missing or not YAML), 1 when the
     real-time loop failed (the error is logged; the bag is finished).
 
-    Stopping is cooperative: the handlers only note the signal; the executor loop ends between two
-    callbacks and :meth:`CompressorVibNode.close` stops the real-time thread between two cycles. rclpy's own handlers are not installed: they shut the context down from another
+    Stopping is cooperative: the handlers only note the signal; the executor loop ends between
+    two callbacks and :meth:`CompressorVibNode.close` stops the real-time thread between two
+    cycles. rclpy's own handlers are not installed: they shut the context down from another
     thread while a callback may be publishing (RCLError "publisher's context is invalid", exit 1)
     and raise KeyboardInterrupt wherever the main thread happens to be, e.g. inside a bag write.
     """

@@ -388,8 +388,9 @@ def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hi
     The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
     kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
     at the step start (``spin`` has c + 1 values); with ``keep_gyro`` it is written to
-    ``gh[:, i + 1]`` after step i, for the outputs' direct term. All modal data live in the one array ``wk`` (segments SEG_*), which lets
-    LLVM vectorise the update over the modes without run-time alias checks. With a contact
+    ``gh[:, i + 1]`` after step i, for the outputs' direct term. All modal data live in the one
+    array ``wk`` (segments SEG_*), which lets LLVM vectorise the update over the modes without
+    run-time alias checks. With a contact
     (``contact[C_ON]``) the force ``f_n`` [N] of :func:`_contact_force` at the step start is
     held over the step and written to ``fh[i]`` (``fh[i + 1]`` after step i); without one
     nothing of it runs. Writes [Re zt; Im zt] after step i to ``hist[:, i]``.
