@@ -114,7 +114,7 @@ def ideal_start_states(module, comp, seconds: float):
 
 def load_revision(rev: str, tmp: Path):
     """The ``integrator`` and ``params`` modules of git revision ``rev``, as package cvr_<rev>
-    (its ``config/`` is extracted beside it: :func:`revision_config`)."""
+    (its ``config/`` is extracted beside it, so the baseline runs with its own compressor.yaml)."""
     name = f'cvr_{rev}'
     archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros', 'config'],
                              check=True, capture_output=True).stdout

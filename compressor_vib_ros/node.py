@@ -368,8 +368,9 @@ class CompressorVibNode(Node):
             self.counters['overruns'] += 1
             self.counters['skipped_steps'] += skip
             self._warn('overrun', f'fell {-lead * 1e-9:.3f} s behind real time; skipping {skip * h:.3f} s')
-            self.behind_ns += round(skip * h * 1e9)
-            lead += round(skip * h * 1e9)
+            skipped_ns = round(skip * h * 1e9)
+            self.behind_ns += skipped_ns
+            lead += skipped_ns
         target = low + self.settings.block_period * 1e9
         self._emit(self.plant.advance(math.floor((target - lead) * 1e-9 / h + 1e-9)))
         return True
@@ -379,9 +380,7 @@ class CompressorVibNode(Node):
         batches = self.streams.batches(pb) + self.monitor.batches(pb, self._status)
         if self.bag is not None:
             for batch in batches:
-                name = self.full_names[batch.topic]
-                for stamp, payload in zip(batch.stamps_ns.tolist(), batch.payloads):
-                    self.bag.write(name, payload, stamp)
+                self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
         self.queue.push(batches)
 
     def lag_s(self) -> float:
