@@ -41,8 +41,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'compressor-vib = compressor_vib_ros.cli:console',
-            'compressor_vib_node = compressor_vib_ros.node:console',
+            'compressor-vib = compressor_vib_ros.tools.cli:console',
+            'compressor_vib_node = compressor_vib_ros.ros.node:console',
         ],
     },
 )

@@ -21,7 +21,7 @@ IMU_NS = 500_000   # config/node.yaml: imu_rate 2000 Hz
 
 def node_process(*args: str, stdout=subprocess.DEVNULL) -> subprocess.Popen:
     env = os.environ | {'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
-    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.node', '--ros-args',
+    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args',
                              '--params-file', str(ROOT / 'config/node.yaml'), *args],
                             cwd=ROOT, env=env, stdout=stdout, stderr=subprocess.PIPE, text=True)
 

@@ -1,4 +1,4 @@
-"""Throughput of compressor_vib_ros.mcap_log.BagWriter for the 18 s offline scenario.
+"""Throughput of compressor_vib_ros.bag.writer.BagWriter for the 18 s offline scenario.
 
 18 s of sensor_msgs/Imu at 2 kHz (36 000 messages) plus JointState and Float64 at 100 Hz,
 a 512-bin Float64MultiArray spectrum at 10 Hz, DiagnosticArray at 1 Hz and a few Bools.
@@ -26,7 +26,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension
 
-from compressor_vib_ros.mcap_log import BagWriter, TopicSpec
+from compressor_vib_ros.bag.writer import BagWriter, TopicSpec
 
 TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
           TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),

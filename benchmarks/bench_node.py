@@ -1,6 +1,6 @@
 """Real-time behaviour of ``compressor_vib_node``, measured from another process.
 
-The node runs as a subprocess (``python -m compressor_vib_ros.node --ros-args --params-file
+The node runs as a subprocess (``python -m compressor_vib_ros.ros.node --ros-args --params-file
 config/node.yaml``, MCAP on, bag in a temp dir); this script is the subscriber. DDS stays on this
 machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a random domain.
 
@@ -81,7 +81,7 @@ class NodeProcess:
                 '-p', 'status_period:=0.0']
         for p in (*self.extra, *params):
             args += ['-p', p]
-        self.proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.node', '--ros-args', *args],
+        self.proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
                                      cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
 
     def wait_started(self, timeout: float = 30.0) -> None:

@@ -31,12 +31,12 @@ from pathlib import Path
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-from compressor_vib_ros.mcap_log import BagWriter  # noqa: E402
+from compressor_vib_ros.bag.writer import BagWriter  # noqa: E402
 from compressor_vib_ros.model import params  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
-from compressor_vib_ros.offline import ScenarioRunner  # noqa: E402
-from compressor_vib_ros.scenario import load_scenario  # noqa: E402
-from compressor_vib_ros.simulate import SCENARIO_DIR, absolute, run_to_bag, topic_specs  # noqa: E402
+from compressor_vib_ros.runtime.runner import ScenarioRunner  # noqa: E402
+from compressor_vib_ros.runtime.scenario import load_scenario  # noqa: E402
+from compressor_vib_ros.tools.simulate import SCENARIO_DIR, absolute, run_to_bag, topic_specs  # noqa: E402
 
 SIMULATED_S = 18.0
 

@@ -74,8 +74,8 @@ def limits_text(problem, ev) -> str:
 def bag_check(comp_path: Path, tmp: Path) -> dict | None:
     """`simulate` (paper scenario) of a compressor file, read back with `report`: 1x housing amplitudes."""
     try:
-        from compressor_vib_ros import cli
-        from compressor_vib_ros.report import load_run, regions, summarise
+        from compressor_vib_ros.tools import cli
+        from compressor_vib_ros.tools.report import load_run, regions, summarise
     except ImportError:
         return None
     bag = tmp / f'{comp_path.stem}.mcap'

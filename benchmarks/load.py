@@ -36,7 +36,7 @@ def main() -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from compressor_vib_ros.mcap_log import QOS_PROFILES
+    from compressor_vib_ros.bag.writer import QOS_PROFILES
 
     tmp = tempfile.TemporaryDirectory()
     names = [f'c{i + 1}' for i in range(args.nodes)]

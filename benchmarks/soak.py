@@ -45,7 +45,7 @@ def main() -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu
 
-    from compressor_vib_ros.mcap_log import QOS_PROFILES
+    from compressor_vib_ros.bag.writer import QOS_PROFILES
     from compressor_vib_ros.model import params
 
     h_s = 1.0 / params.load_compressor().simulation.internal_rate   # one skipped step [s]

@@ -1,5 +1,5 @@
 """``python -m compressor_vib_ros`` runs the ``compressor-vib`` command line."""
 
-from .cli import console
+from .tools.cli import console
 
 console()

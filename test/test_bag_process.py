@@ -14,8 +14,8 @@ import pytest
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 
-from compressor_vib_ros.bag_process import BagWriterProcess
-from compressor_vib_ros.mcap_log import BagWriteError, BagWriter
+from compressor_vib_ros.bag.process import BagWriterProcess
+from compressor_vib_ros.bag.writer import BagWriteError, BagWriter
 from test_mcap_log import TOPICS, scenario
 
 ROOT = Path(__file__).resolve().parents[1]

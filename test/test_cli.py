@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from compressor_vib_ros import cli
+from compressor_vib_ros.tools import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / 'config' / 'compressor.yaml')

@@ -6,7 +6,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import Imu, JointState
 
-from compressor_vib_ros.fast_cdr import PatchEncoder, stamp_columns
+from compressor_vib_ros.ros.fast_cdr import PatchEncoder, stamp_columns
 
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

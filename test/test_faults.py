@@ -75,8 +75,8 @@ def test_fault_on_a_missing_spring_is_a_config_error(comp):
 
 
 def test_shipped_fault_scenarios_validate():
-    from compressor_vib_ros.scenario import load_scenario
-    from compressor_vib_ros.simulate import SCENARIO_DIR
+    from compressor_vib_ros.runtime.scenario import load_scenario
+    from compressor_vib_ros.tools.simulate import SCENARIO_DIR
     raw, _, _ = params.load_raw()
     paths = sorted(SCENARIO_DIR.glob('fault_*.yaml'))
     assert len(paths) == 7
@@ -246,6 +246,6 @@ def test_a_contact_too_stiff_for_the_step_is_a_config_error():
 
 
 def test_diagnostics_name_the_nonlinear_faults():
-    from compressor_vib_ros.monitor import _faults_text
+    from compressor_vib_ros.ros.diagnostics import _faults_text
     text = _faults_text((params.Fault(**WORN), params.Fault(kind='tube_rattle', gap=5e-5)))
     assert text == 'bearing friction x3, noise 20 N; tube_rattle gap 50 um, 2e+06 N/m'

@@ -1,4 +1,4 @@
-"""compressor_vib_ros.mcap_log read back with decoders that do not use rclpy (rosbags, mcap_ros2)."""
+"""compressor_vib_ros.bag.writer read back with decoders that do not use rclpy (rosbags, mcap_ros2)."""
 from __future__ import annotations
 
 import errno
@@ -28,8 +28,8 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension  # noqa: E402
 
-from compressor_vib_ros import mcap_log  # noqa: E402
-from compressor_vib_ros.mcap_log import (QOS_PROFILES, BagWriteError, BagWriter,  # noqa: E402
+from compressor_vib_ros.bag import writer as mcap_log  # noqa: E402
+from compressor_vib_ros.bag.writer import (QOS_PROFILES, BagWriteError, BagWriter,  # noqa: E402
                                          TopicSpec, describe_qos, qos_yaml)
 
 TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),

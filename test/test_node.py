@@ -5,7 +5,7 @@ own executor thread, and a probe node on another with the subscribers, publisher
 clients a user would have. Every DDS participant stays on this machine
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a domain picked at random per session, so
 parallel sessions do not hear each other. The console part runs ``python -m
-compressor_vib_ros.node --ros-args --params-file config/node.yaml`` and stops it with SIGINT /
+compressor_vib_ros.ros.node --ros-args --params-file config/node.yaml`` and stops it with SIGINT /
 SIGTERM, and checks a bad params file exits 2.
 """
 from __future__ import annotations
@@ -44,9 +44,9 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from compressor_vib_ros.mcap_log import QOS_PROFILES  # noqa: E402
+from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
-from compressor_vib_ros.node import CompressorVibNode  # noqa: E402
+from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 IMU_RATE = 2000.0
@@ -662,7 +662,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
 def node_process(*args: str) -> subprocess.Popen:
     env = os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(DOMAIN),
                         'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
-    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.node', '--ros-args', *args],
+    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

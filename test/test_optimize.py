@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from compressor_vib_ros import cli
+from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import harmonic, modal, optimize, params, suspension
 from compressor_vib_ros.model.suspension import KIT
 

@@ -1,8 +1,8 @@
 """The release queue: computed-ahead messages go out exactly when their stamps come due."""
 import numpy as np
 
-from compressor_vib_ros.release import ReleaseQueue
-from compressor_vib_ros.streams import Batch
+from compressor_vib_ros.runtime.release import ReleaseQueue
+from compressor_vib_ros.ros.streams import Batch
 
 
 def batch(topic: str, stamps: list[int]) -> Batch:

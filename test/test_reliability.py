@@ -37,9 +37,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from compressor_vib_ros import cli  # noqa: E402
-from compressor_vib_ros.mcap_log import QOS_PROFILES  # noqa: E402
-from compressor_vib_ros.scenario import LINE_RANGE  # noqa: E402
+from compressor_vib_ros.tools import cli  # noqa: E402
+from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
+from compressor_vib_ros.runtime.scenario import LINE_RANGE  # noqa: E402
 
 import rclpy  # noqa: E402
 

@@ -816,7 +816,7 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
     dynamic kit-to-housing displacements across the springs (elastic centres) over the whole run,
     horizontal and vertical, to add to the static offsets when checking the kit's clearance.
     """
-    from .. import scenario as scen  # no ROS
+    from ..runtime import scenario as scen  # the one scenario loader (runtime; to be undone: model must not import it)
     from .integrator import N_STATE, Simulator
     path = Path(scenario_path) if scenario_path else params.default_config_path().parent / 'scenarios' / 'paper.yaml'
     sc = scen.load_scenario(path)

@@ -26,8 +26,8 @@ from typing import Any
 
 import yaml
 
-from .model import params
-from .model.schema import ConfigError
+from ..model import params
+from ..model.schema import ConfigError
 
 RAMP_STEP = 1e-3  # s between the line-frequency steps of a ramp
 LINE_RANGE = (1.0, 400.0)  # Hz

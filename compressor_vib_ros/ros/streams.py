@@ -1,7 +1,7 @@
 """Plant outputs -> serialised ROS messages, the same for the live node and the offline bag.
 
 Each high-rate topic is a fixed-layout message written column-wise by
-:class:`~compressor_vib_ros.fast_cdr.PatchEncoder` (byte-compatible with rclpy). Stamps are the
+:class:`~compressor_vib_ros.ros.fast_cdr.PatchEncoder` (byte-compatible with rclpy). Stamps are the
 samples' own simulated instants, ``t0 + index / rate`` in integer nanoseconds.
 
 Topics (relative names; a namespace gives many virtual compressors):
@@ -26,9 +26,9 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import Imu, JointState
 
 from .fast_cdr import PatchEncoder, stamp_columns
-from .model.params import Compressor
-from .model.plant import Plant, PlantBlock
-from .model.schema import PREFIX, param
+from ..model.params import Compressor
+from ..model.plant import Plant, PlantBlock
+from ..model.schema import PREFIX, param
 
 FRAME = 'compressor'  # O_ref: the kit CoM at rest
 XYZ = 'xyz'

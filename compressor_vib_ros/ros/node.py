@@ -57,16 +57,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from . import node_settings
-from .mcap_log import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
-from .model import params
-from .model.plant import Plant
-from .model.schema import ConfigError, build
-from .monitor import Monitor, MonitorSettings, machine_state
-from .node_settings import NodeSettings
-from .release import ReleaseQueue
+from . import parameters
+from ..bag.writer import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
+from ..model import params
+from ..model.plant import Plant
+from ..model.schema import ConfigError, build
+from .diagnostics import Monitor, MonitorSettings, machine_state
+from .parameters import NodeSettings
+from ..runtime.release import ReleaseQueue
 from .streams import StreamSettings, Streams
-from .scenario import LINE_RANGE
+from ..runtime.scenario import LINE_RANGE
 
 RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
 WARN_THROTTLE_S = 5.0
@@ -181,7 +181,7 @@ class CompressorVibNode(Node):
         (``line_frequency: 60``). Each parameter is then declared with its validated value, so its
         ROS type is the schema's (a double stays a double).
         """
-        leaves = node_settings.leaves()
+        leaves = parameters.leaves()
         names = {name for name, _ in leaves}
         # rclpy keeps the overrides that apply to this node (params files and parameter_overrides)
         # in Node._parameter_overrides; there is no public accessor.
@@ -192,17 +192,17 @@ class CompressorVibNode(Node):
             hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
                      for n in unknown]
             self.get_logger().warning(f'ignoring unknown parameter(s): {", ".join(hints)}')
-        values = node_settings.default_values() | {n: v for n, v in overrides.items() if n in names}
-        settings = node_settings.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
-        flat = node_settings.to_flat(settings)
+        values = parameters.default_values() | {n: v for n, v in overrides.items() if n in names}
+        settings = parameters.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
+        flat = parameters.to_flat(settings)
         for name, spec in leaves:
-            d = node_settings.descriptor(name, spec)
+            d = parameters.descriptor(name, spec)
             d.dynamic_typing = True  # the on-set callback checks types with the schema (ints for doubles too)
             self.declare_parameter(name, flat[name], d, ignore_override=True)
         return settings
 
     def _values(self) -> dict[str, object]:
-        return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
+        return {name: self.get_parameter(name).value for name, _ in parameters.leaves()}
 
     def _start_pipeline(self, t0: int, emit_initial: bool = True) -> None:
         """(Re)build plant, streams and monitor; the plant's step 0 is stamped ``t0`` [ns].
@@ -482,14 +482,14 @@ class CompressorVibNode(Node):
     @_locked
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
-        names = {name for name, _ in node_settings.leaves()}
+        names = {name for name, _ in parameters.leaves()}
         foreign = [p.name for p in changes if p.name not in names]
         if foreign:  # use_sim_time: the model's time line follows one clock from start to end
             return SetParametersResult(successful=False,
                                        reason=f'{", ".join(foreign)}: cannot change while the node runs')
         values = self._values() | {p.name: p.value for p in changes}
         try:
-            settings = node_settings.from_flat(values)
+            settings = parameters.from_flat(values)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason='; '.join(exc.problems))
         if settings.faults != self.settings.faults:
@@ -530,7 +530,7 @@ class CompressorVibNode(Node):
             self.counters['rejected_inputs'] += 1
 
     def _apply_runtime(self, s: NodeSettings) -> None:
-        """Apply the runtime parameters (node_settings.RUNTIME) of new settings."""
+        """Apply the runtime parameters (parameters.RUNTIME) of new settings."""
         self.monitor.set_periods(s.spectrum_period, s.diagnostics_period)
         self._set_rate(s.real_time_factor if s.publish_clock else 1.0)
         if s.status_period != self._status_period:

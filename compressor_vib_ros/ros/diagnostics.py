@@ -21,10 +21,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from .model.params import SpectrumSettings
-from .model.plant import Plant, PlantBlock
-from .model.schema import param
-from .model.spectrum import SpectrumAnalyzer, order_amplitudes, rms, to_rows
+from ..model.params import SpectrumSettings
+from ..model.plant import Plant, PlantBlock
+from ..model.schema import param
+from ..model.spectrum import SpectrumAnalyzer, order_amplitudes, rms, to_rows
 from .streams import Batch, stamps
 
 ORDERS = (1, 2, 3)

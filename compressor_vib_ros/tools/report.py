@@ -24,7 +24,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 from scipy import signal
 
-from .mcap_log import message_class
+from ..bag.writer import message_class
 
 START_S, STEADY_S = 2.0, 3.0
 TABLE2_UM = {'x': 3.8, 'y': 2.4, 'z': 2.7}  # paper Table 2, analytic, in our axes

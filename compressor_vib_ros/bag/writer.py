@@ -70,7 +70,7 @@ __all__ = ['BagWriteError', 'BagWriter', 'QOS_PROFILES', 'TopicSpec', 'describe_
 
 ROSBAG2_METADATA_VERSION = 9          # rosbag2_storage BagMetadata version written by Jazzy
 STORAGE_IDENTIFIER = 'mcap'
-LIBRARY = (f'compressor_vib_ros.mcap_log (rosbag2_storage_mcap compatible, Jazzy); '
+LIBRARY = (f'compressor_vib_ros.bag.writer (rosbag2_storage_mcap compatible, Jazzy); '
            f'mcap-python {dist_version("mcap")}')
 _NS_MAX = 2**63 - 1                   # rosbag2's "no message yet" starting time
 _NEVER = 2**64                        # a log time no message reaches

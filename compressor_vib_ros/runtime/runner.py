@@ -17,10 +17,10 @@ import yaml
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool, Float64, String
 
-from .model.plant import Plant
-from .monitor import Monitor, MonitorSettings
+from ..model.plant import Plant
+from ..ros.diagnostics import Monitor, MonitorSettings
 from .scenario import Event, Scenario, apply_changes
-from .streams import Batch, StreamSettings, Streams
+from ..ros.streams import Batch, StreamSettings, Streams
 
 CHUNK_S = 0.25  # simulated seconds per plant advance
 COMMAND_TOPICS = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64'),

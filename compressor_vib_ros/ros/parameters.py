@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
-from .model.params import SpectrumSettings
-from .model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
+from ..model.params import SpectrumSettings
+from ..model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
 
 RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor',
            'faults'}

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # a Batch is any object with topic, stamps_ns (int array) and payloads
-    from .streams import Batch
+    from ..ros.streams import Batch
 
 
 @dataclass

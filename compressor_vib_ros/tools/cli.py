@@ -16,8 +16,8 @@ import sys
 
 import numpy as np
 
-from .model import faults, harmonic, modal, params, suspension
-from .model.schema import ConfigError, describe
+from ..model import faults, harmonic, modal, params, suspension
+from ..model.schema import ConfigError, describe
 
 AXES = ('x', 'y', 'z')
 # Paper Table 1 (Hz) and Table 2 (um at 58.5 Hz), in our axes (GUIDE.md section 1).
@@ -115,7 +115,7 @@ def paper_markdown(rep: dict) -> str:
 def describe_markdown(what: str) -> str:
     """Markdown table of every parameter: name, unit, range or choices, default-free description."""
     if what == 'node':
-        from .node_settings import leaves
+        from ..ros.parameters import leaves
         rows = leaves()
     else:
         rows = describe(params.Compressor)
@@ -173,7 +173,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 def optimize_settings(args: argparse.Namespace):
     """Optimiser settings from the command line; ConfigError listing every bad value."""
-    from .model import optimize
+    from ..model import optimize
     problems = []
     try:
         lines = tuple(float(v) for v in _names(args.line_frequencies))
@@ -196,7 +196,7 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
     """Run the optimisation, write YAML + report + figure, optionally verify in the time domain."""
     from pathlib import Path
 
-    from .model import optimize
+    from ..model import optimize
     settings = optimize_settings(args)
     result = optimize.optimize(comp, settings)
     out = Path(args.out)

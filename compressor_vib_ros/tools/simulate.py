@@ -7,12 +7,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from .bag_process import BagResult, BagWriterProcess
-from .mcap_log import TopicSpec
-from .model import params
-from .model.plant import Plant
-from .offline import RunSummary, ScenarioRunner, progress_bar
-from .scenario import load_scenario
+from ..bag.process import BagResult, BagWriterProcess
+from ..bag.writer import TopicSpec
+from ..model import params
+from ..model.plant import Plant
+from ..runtime.runner import RunSummary, ScenarioRunner, progress_bar
+from ..runtime.scenario import load_scenario
 
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
 QOS = {'motor/enable': 'reliable', 'line/frequency': 'reliable', 'scenario/events': 'reliable',
@@ -37,7 +37,7 @@ def topic_specs(runner: ScenarioRunner) -> list[TopicSpec]:
 
 def run_to_bag(runner: ScenarioRunner, out, progress=None) -> tuple[RunSummary, BagResult]:
     """Run a scenario into the bag ``out`` (a ``.mcap`` file or a bag directory), simulating in
-    this process while a child process writes the MCAP (:mod:`.bag_process`)."""
+    this process while a child process writes the MCAP (:mod:`..bag.process`)."""
     with BagWriterProcess(out, topic_specs(runner)) as bag:
         summary = runner.run(lambda topic, times, payloads: bag.write_many(absolute(topic), times, payloads),
                              progress)

@@ -1,4 +1,4 @@
-"""A :class:`~.mcap_log.BagWriter` in a child process, so simulating and writing use two cores.
+"""A :class:`~.writer.BagWriter` in a child process, so simulating and writing use two cores.
 
 The mcap library writes every record in Python (~4-7 us a message), as long as the model takes
 to compute them; an offline run hands its batches to a forked child that owns the
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from .mcap_log import BagWriteError, BagWriter, TopicSpec
+from .writer import BagWriteError, BagWriter, TopicSpec
 
 
 @dataclass
