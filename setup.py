@@ -29,7 +29,8 @@ setup(
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
         # hypothesis: the fuzz test of test_reliability.py.
-        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6'],
+        # import-linter: the layer contracts in setup.cfg (test/test_layers.py).
+        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6', 'import-linter>=2.1'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
         'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
                    'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],

@@ -36,7 +36,8 @@ from compressor_vib_ros.model import params  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
 from compressor_vib_ros.runtime.runner import ScenarioRunner  # noqa: E402
 from compressor_vib_ros.runtime.scenario import load_scenario  # noqa: E402
-from compressor_vib_ros.tools.simulate import SCENARIO_DIR, absolute, run_to_bag, topic_specs  # noqa: E402
+from compressor_vib_ros.ros.recording import Recording  # noqa: E402
+from compressor_vib_ros.tools.simulate import SCENARIO_DIR, absolute, record, run_to_bag, topic_specs  # noqa: E402
 
 SIMULATED_S = 18.0
 
@@ -56,21 +57,23 @@ def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int
     bag is finished: wall time, message counts, bytes."""
     runner = ScenarioRunner(Plant(comp), scenario, raw)
     t0 = time.perf_counter()
-    summary, bag = run_to_bag(runner, tmp / f'e2e_{k}.mcap')
-    return time.perf_counter() - t0, summary.messages, bag.bytes_written
+    _, counts, bag = run_to_bag(runner, tmp / f'e2e_{k}.mcap')
+    return time.perf_counter() - t0, counts, bag.bytes_written
 
 
 def in_process(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, list]:
     """The same run with the BagWriter in this process (one core): wall time and the recorded
     (topic, payload, t) list."""
     runner = ScenarioRunner(Plant(comp), scenario, raw)
+    recording = Recording(runner.plant)
     recorded = []
     t0 = time.perf_counter()
-    with BagWriter(tmp / f'inproc_{k}.mcap', topic_specs(runner)) as bag:
-        def sink(topic, times, payloads):
-            bag.write_many(absolute(topic), times, payloads)
-            recorded.extend((absolute(topic), p, t) for t, p in zip(times, payloads))
-        runner.run(sink)
+    with BagWriter(tmp / f'inproc_{k}.mcap', topic_specs(recording)) as bag:
+        def write(batch):
+            times = batch.stamps_ns.tolist()
+            bag.write_many(absolute(batch.topic), times, batch.payloads)
+            recorded.extend((absolute(batch.topic), p, t) for t, p in zip(times, batch.payloads))
+        record(runner, recording, write)
     return time.perf_counter() - t0, recorded
 
 
@@ -105,7 +108,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         e2e, inproc, writer, models = [], [], [], []
-        topics = topic_specs(ScenarioRunner(Plant(comp), scenario, raw))
+        topics = topic_specs(Recording(Plant(comp)))
         for k in range(args.repeat):  # interleaved, so that machine load hits every variant alike
             e2e.append(end_to_end(comp, raw, scenario, tmp, k))
             inproc.append(in_process(comp, raw, scenario, tmp, k))

@@ -2,7 +2,7 @@
 import numpy as np
 
 from compressor_vib_ros.runtime.release import ReleaseQueue
-from compressor_vib_ros.ros.streams import Batch
+from compressor_vib_ros.runtime.release import Batch
 
 
 def batch(topic: str, stamps: list[int]) -> Batch:

@@ -39,7 +39,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from compressor_vib_ros.tools import cli  # noqa: E402
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
-from compressor_vib_ros.runtime.scenario import LINE_RANGE  # noqa: E402
+from compressor_vib_ros.model.line import LINE_RANGE  # noqa: E402
 
 import rclpy  # noqa: E402
 

@@ -18,6 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .kloss import kloss_fit
+from .line import LINE_RANGE, synchronous_speed
+from .sampling import rate_problem
 from .schema import (BOOL, CHOICE, INTEGER, MATRIX3, NAME, VECTOR3, ConfigError, build, known, param,
                      section, section_list)
 
@@ -160,7 +163,7 @@ class Motor:
     model: str = param('induction', kind=CHOICE, unit='', choices=('paper_line', 'induction'),
                        desc="'paper_line': eq. 16 capped at torque_cap_ratio; 'induction': Kloss curve")
     poles: int = param(2, kind=INTEGER, unit='1', lo=2, hi=12, desc='number of magnetic poles (even)')
-    nominal_line_frequency: float = param(unit='Hz', lo=1.0, hi=400.0,
+    nominal_line_frequency: float = param(unit='Hz', lo=LINE_RANGE[0], hi=LINE_RANGE[1],
                                           desc='line frequency at which the rated point is given')
     rated_speed: float = param(unit='Hz', lo=0.1, hi=400.0,
                                desc='steady shaft speed at the rated point (paper: 58.5 Hz)')
@@ -175,7 +178,11 @@ class Motor:
     @property
     def nominal_sync_speed(self) -> float:
         """Synchronous shaft speed at the nominal line frequency [rad/s]."""
-        return 4.0 * math.pi * self.nominal_line_frequency / self.poles
+        return self.synchronous_speed_at(self.nominal_line_frequency)
+
+    def synchronous_speed_at(self, line_hz: float) -> float:
+        """Synchronous shaft speed on a line of ``line_hz`` [Hz], in rad/s."""
+        return synchronous_speed(line_hz, self.poles)
 
     @property
     def rated_slip(self) -> float:
@@ -197,7 +204,6 @@ class Motor:
             yield 'starting_torque_ratio', (f'{self.starting_torque_ratio} must be below the breakdown '
                                             f'ratio {self.breakdown_torque_ratio}')
         elif slip_ok:
-            from .motor import kloss_fit  # motor imports this module
             try:
                 kloss_fit(self.rated_slip, self.breakdown_torque_ratio, self.starting_torque_ratio)
             except ValueError as exc:
@@ -308,7 +314,8 @@ class Simulation:
     """Time-domain integration settings (paper section 4.2)."""
 
     internal_rate: float = param(20000.0, unit='Hz', lo=1000.0, hi=1e6, desc='fixed internal step rate')
-    line_frequency: float = param(60.0, unit='Hz', lo=1.0, hi=400.0, desc='operating line frequency')
+    line_frequency: float = param(60.0, unit='Hz', lo=LINE_RANGE[0], hi=LINE_RANGE[1],
+                                  desc='operating line frequency')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -510,10 +517,9 @@ class Compressor:
             for i, s in enumerate(sensors):
                 if not known(s, 'output_rate'):
                     continue
-                ratio = fs / s.output_rate
-                if abs(ratio - round(ratio)) > 1e-9 * ratio:
-                    yield f'sensors[{i}].output_rate', (f'{s.output_rate:g} Hz must divide the internal rate '
-                                                        f'{fs:g} Hz (integer decimation)')
+                problem = rate_problem(f'sensors[{i}].output_rate', fs, s.output_rate)
+                if problem:
+                    yield f'sensors[{i}].output_rate', problem.split(': ', 1)[1]
         if sensors and known(sensors[0], 'body') and sensors[0].body != 'housing':
             yield 'sensors[0].body', ("the first accelerometer must be on the housing (it is housing/imu, "
                                       "the spectrum's and housing/displacement's sensor)")

@@ -97,6 +97,16 @@ class Plant:
         return self.sim.comp
 
     @property
+    def rate(self) -> float:
+        """The internal rate [Hz]: one integrator step lasts ``1 / rate``."""
+        return self.comp.simulation.internal_rate
+
+    @property
+    def step(self) -> int:
+        """Integrator steps taken since the plant started."""
+        return self.sim.state.step
+
+    @property
     def time(self) -> float:
         """Simulated time of the current state [s]."""
         return self.sim.time
@@ -123,7 +133,7 @@ class Plant:
     def _slow_update(self) -> None:
         """Circuit pressures and protector over one grid interval from the current state."""
         comp, sim, dt = self.comp, self.sim, self._grid * self.sim.h
-        w_sync = 4.0 * np.pi * sim.line_frequency / comp.motor.poles
+        w_sync = comp.motor.synchronous_speed_at(sim.line_frequency)
         self.stalled = sim.motor_on and abs(sim.state.w) < comp.protector.stall_speed_fraction * w_sync
         if comp.protector.enabled:
             self.protector_state.advance(comp.protector, self.stalled, self.time, dt)

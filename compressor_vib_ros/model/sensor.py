@@ -50,6 +50,7 @@ from scipy import signal
 from scipy.spatial.transform import Rotation
 
 from . import params
+from .sampling import require_decimation
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
 CHUNK = 16384  # internal samples filtered per step inside process()
@@ -94,11 +95,8 @@ class AccelerometerModel:
     """
 
     def __init__(self, spec: params.Accelerometer, internal_rate: float, seed: int = 0):
-        ratio = internal_rate / spec.output_rate
-        if not (math.isfinite(ratio) and ratio > 0.5 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
-            raise ValueError(f'output_rate {spec.output_rate:g} Hz must be an integer divisor of the '
-                             f'internal rate {internal_rate:g} Hz')
-        self._spec, self._seed, self._decimation = spec, seed, int(round(ratio))
+        self._decimation = require_decimation('output_rate', internal_rate, spec.output_rate)
+        self._spec, self._seed = spec, seed
         self._sos = antialias_sos(spec, internal_rate)
         self._group_delay_s = dc_group_delay(self._sos) / internal_rate
         self._rot = Rotation.from_euler('xyz', spec.rpy).as_matrix()

@@ -1,7 +1,7 @@
 """``compressor_vib_node``: the virtual compressor as a real-time ROS 2 node.
 
 A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
-:class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
+:class:`~..runtime.monitoring.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
 ``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
 ``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
 drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
@@ -21,7 +21,7 @@ Interfaces (relative names: a namespace gives another virtual compressor):
 ``~/set_motor``            std_srvs/SetBool         service: motor on/off
 ``~/reset``                std_srvs/Trigger         service: restart the model from rest (time runs on)
 ``housing/imu`` ...        see :mod:`.streams`       sensor-data QoS (best effort, keep last 5)
-``housing/spectrum``       std_msgs/Float64MultiArray sensor-data QoS, see :mod:`.monitor`
+``housing/spectrum``       std_msgs/Float64MultiArray sensor-data QoS, see :mod:`.diagnostics`
 ``/diagnostics``           diagnostic_msgs/DiagnosticArray reliable
 ``/clock``                 rosgraph_msgs/Clock      with ``publish_clock``
 =========================  =======================  ================================================
@@ -57,18 +57,21 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from . import parameters
 from ..bag.writer import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
 from ..model import params
+from ..model.line import line_problem
 from ..model.plant import Plant
+from ..model.sampling import rate_problem
 from ..model.schema import ConfigError, build
-from .diagnostics import Monitor, MonitorSettings, machine_state
-from .parameters import NodeSettings
+from ..runtime.monitoring import Monitor, MonitorSettings, machine_state
 from ..runtime.release import ReleaseQueue
+from ..runtime.timebase import stamp_ns
+from . import parameters
+from .diagnostics import DiagnosticsStreams
+from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
+from .parameters import NodeSettings
 from .streams import StreamSettings, Streams
-from ..runtime.scenario import LINE_RANGE
 
-RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
 WARN_THROTTLE_S = 5.0
 #: parameters rclpy declares itself, which a params file may set
 ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
@@ -76,22 +79,9 @@ ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
     """Every output rate that does not divide the model's internal rate."""
-    out = []
-    for name in ('imu_rate', 'motion_rate', 'shaft_rate'):
-        rate = getattr(settings, name)
-        ratio = internal_rate / rate
-        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            near = _whole_divisors(internal_rate, rate)
-            hint = f' (nearest: {" or ".join(f"{r:g}" for r in near)} Hz)' if near else ''
-            out.append(f'{name}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz{hint}')
-    return out
-
-
-def _whole_divisors(internal_rate: float, rate: float) -> list[float]:
-    """The whole-hertz rates dividing ``internal_rate`` just below and above ``rate``."""
-    ok = [internal_rate / k for k in range(1, 100_001) if (internal_rate / k).is_integer()]
-    below, above = [r for r in ok if r < rate], [r for r in ok if r > rate]
-    return ([max(below)] if below else []) + ([min(above)] if above else [])
+    problems = (rate_problem(name, internal_rate, getattr(settings, name))
+                for name in ('imu_rate', 'motion_rate', 'shaft_rate'))
+    return [p for p in problems if p]
 
 
 def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
@@ -114,10 +104,9 @@ def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
 
 def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
-    ratio = comp.simulation.internal_rate / rate
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ConfigError([f'imu_rate: {rate:g} Hz must divide the internal rate '
-                           f'{comp.simulation.internal_rate:g} Hz'], 'node parameters')
+    problem = rate_problem('imu_rate', comp.simulation.internal_rate, rate)
+    if problem:
+        raise ConfigError([problem], 'node parameters')
     return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
 
 
@@ -219,8 +208,8 @@ class CompressorVibNode(Node):
                                                           frame_prefix=s.frame_prefix), t0)
         self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
                                                            diagnostics_period=s.diagnostics_period,
-                                                           spectrum=s.spectrum), t0,
-                               name=self.get_fully_qualified_name())
+                                                           spectrum=s.spectrum))
+        self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
 
     def _start_clock(self) -> None:
         """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
@@ -232,7 +221,7 @@ class CompressorVibNode(Node):
         self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
-        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
+        self.streams.t0_ns = self.diagnostics.t0_ns = self.t0_ns
         self._wall_base_ns = time.monotonic_ns()  # the steady clock (CLOCK_MONOTONIC), cheaper than rclpy's
         self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
         self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
@@ -245,27 +234,24 @@ class CompressorVibNode(Node):
 
     def _start_interfaces(self) -> None:
         self.pubs, self.full_names = {}, {}
-        for topic, msg_type in self.streams.topics() + self.monitor.topics():
-            qos = QOS_PROFILES['reliable' if topic in RELIABLE else 'sensor_data']
-            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, qos)
+        for topic, msg_type in self.streams.topics() + self.diagnostics.topics():
+            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, QOS_PROFILES[qos_name(topic)])
             self.full_names[topic] = self.pubs[topic].topic_name
-        for topic in ('motor/enable', 'line/frequency'):
+        for topic, _ in COMMAND_TOPICS:
             self.full_names[topic] = self.resolve_topic_name(topic)
         if self.settings.publish_clock:
             self.pubs['/clock'] = self.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
         reliable = QOS_PROFILES['reliable']
-        self.create_subscription(Bool, 'motor/enable', self._on_motor, reliable)
-        self.create_subscription(Float64, 'line/frequency', self._on_line, reliable)
+        self.create_subscription(Bool, MOTOR[0], self._on_motor, reliable)
+        self.create_subscription(Float64, LINE[0], self._on_line, reliable)
         self.create_service(SetBool, '~/set_motor', self._srv_set_motor)
         self.create_service(Trigger, '~/reset', self._srv_reset)
 
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
         name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
-        streams = self.streams.topics() + self.monitor.topics()
-        commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
-        topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
-                  for t, ty in streams + commands]
+        topics = [TopicSpec(self.full_names[t], ty, qos_name(t))
+                  for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
         try:
             return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
                              max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
@@ -301,7 +287,7 @@ class CompressorVibNode(Node):
 
     def stamp_now_ns(self) -> int:
         """Stamp of the model's current state [ns]: where a command takes effect (and is logged)."""
-        return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
+        return stamp_ns(self.pipeline_t0_ns, self.plant.step, self.plant.rate)
 
     def _run(self) -> None:
         """The real-time thread: every ``loop_period`` (steady clock), one :meth:`_cycle`."""
@@ -377,7 +363,7 @@ class CompressorVibNode(Node):
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
-        batches = self.streams.batches(pb) + self.monitor.batches(pb, self._status)
+        batches = self.streams.batches(pb) + self.diagnostics.batches(pb, self._status)
         if self.bag is not None:
             for batch in batches:
                 self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
@@ -409,11 +395,13 @@ class CompressorVibNode(Node):
 
     @_locked
     def _log_status(self) -> None:
-        summary = self.monitor.last_summary | self.monitor.summary()  # RMS over the last full period
-        rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
+        summary = self.monitor.last_summary  # the period /diagnostics reported last
+        nan = float('nan')
+        rms = [summary.get(f'rms_{a}_ms2', nan) for a in 'xyz']
         bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
-        self.get_logger().info(f'{machine_state(self.plant)} speed {self.plant.sim.state.w / (2 * math.pi):6.2f} Hz '
-                               f'line {self.line_frequency:g} Hz rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
+        self.get_logger().info(f'{machine_state(self.plant)} speed {summary.get("speed_hz", nan):6.2f} Hz '
+                               f'(ripple {summary.get("speed_ripple_hz", nan):.2f}) line {self.line_frequency:g} Hz '
+                               f'rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
                                f'lag {self.lag_s() * 1e3:.1f} ms bag {bag}')
 
     # --- inputs ---------------------------------------------------------------------------------
@@ -445,9 +433,9 @@ class CompressorVibNode(Node):
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""
-        lo, hi = LINE_RANGE
-        if not (isinstance(hz, float) and math.isfinite(hz) and lo <= hz <= hi):
-            return f'{hz!r} Hz is not a finite frequency in [{lo:g}, {hi:g}] Hz'
+        problem = line_problem(hz)
+        if problem:
+            return problem
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 

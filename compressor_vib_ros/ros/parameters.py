@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
+from ..model.line import LINE_RANGE
 from ..model.params import SpectrumSettings
 from ..model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
 
@@ -42,7 +43,8 @@ class NodeSettings:
 
     compressor_config: str = param('', kind=TEXT, unit='', desc="compressor YAML ('' : the packaged default)")
     motor_autostart: bool = param(False, kind=BOOL, unit='', desc='start the motor at launch')
-    line_frequency: float = param(60.0, unit='Hz', lo=1.0, hi=400.0, desc='supply line frequency at start')
+    line_frequency: float = param(60.0, unit='Hz', lo=LINE_RANGE[0], hi=LINE_RANGE[1],
+                                  desc='supply line frequency at start')
     imu_rate: float = param(2000.0, unit='Hz', lo=10.0, hi=100000.0,
                             desc='accelerometer output rate, one Imu per sample (divides the internal rate)')
     motion_rate: float = param(500.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of kit/pose, housing/displacement')

@@ -25,10 +25,13 @@ import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import Imu, JointState
 
-from .fast_cdr import PatchEncoder, stamp_columns
 from ..model.params import Compressor
 from ..model.plant import Plant, PlantBlock
+from ..model.sampling import require_decimation
 from ..model.schema import PREFIX, param
+from ..runtime.release import Batch
+from ..runtime.timebase import stamps
+from .fast_cdr import PatchEncoder, stamp_columns
 
 FRAME = 'compressor'  # O_ref: the kit CoM at rest
 XYZ = 'xyz'
@@ -44,21 +47,6 @@ class StreamSettings:
     frame_prefix: str = param('', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)')
 
 
-@dataclass(frozen=True)
-class Batch:
-    """Messages of one topic from one block: stamps [ns] and CDR payloads."""
-
-    topic: str
-    msg_type: str
-    stamps_ns: np.ndarray
-    payloads: list[bytes]
-
-
-def stamps(t0_ns: int, index: np.ndarray, rate: float) -> np.ndarray:
-    """``t0 + index / rate`` in integer nanoseconds (exact when ``rate`` divides 1e9)."""
-    return t0_ns + np.round(np.asarray(index, dtype=np.float64) * (1e9 / rate)).astype(np.int64)
-
-
 def imu_topics(sensors) -> list[str]:
     """Each accelerometer's topic: ``<body>/imu`` for the first on its body (housing or kit),
     ``<body>/<name>/imu`` for the others."""
@@ -69,13 +57,6 @@ def imu_topics(sensors) -> list[str]:
     return out
 
 
-def _decimation(internal_rate: float, rate: float, what: str) -> int:
-    ratio = internal_rate / rate
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(f'{what} {rate:g} Hz must divide the internal rate {internal_rate:g} Hz')
-    return int(round(ratio))
-
-
 class Streams:
     """Turns :class:`PlantBlock` results into per-topic message batches."""
 
@@ -83,8 +64,8 @@ class Streams:
         comp: Compressor = plant.comp
         self.settings, self.t0_ns = settings, int(t0_ns)
         self.rate = comp.simulation.internal_rate
-        self.motion_dec = _decimation(self.rate, settings.motion_rate, 'motion_rate')
-        self.shaft_dec = _decimation(self.rate, settings.shaft_rate, 'shaft_rate')
+        self.motion_dec = require_decimation('motion_rate', self.rate, settings.motion_rate)
+        self.shaft_dec = require_decimation('shaft_rate', self.rate, settings.shaft_rate)
         if self.motion_dec % plant.sim.state_decimation:
             raise ValueError('motion_rate must be a multiple of the state recording period')
         prefix = settings.frame_prefix

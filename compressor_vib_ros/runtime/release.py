@@ -10,10 +10,18 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # a Batch is any object with topic, stamps_ns (int array) and payloads
-    from ..ros.streams import Batch
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Messages of one topic from one block: stamps [ns] and serialised payloads."""
+
+    topic: str
+    msg_type: str
+    stamps_ns: np.ndarray
+    payloads: list[bytes]
 
 
 @dataclass

@@ -27,10 +27,10 @@ from typing import Any
 import yaml
 
 from ..model import params
+from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
 
 RAMP_STEP = 1e-3  # s between the line-frequency steps of a ramp
-LINE_RANGE = (1.0, 400.0)  # Hz
 ACTIONS = ('motor', 'line_frequency', 'line_frequency_ramp', 'set')
 _PATH_TOKEN = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
 

@@ -17,6 +17,7 @@ import sys
 import numpy as np
 
 from ..model import faults, harmonic, modal, params, suspension
+from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError, describe
 
 AXES = ('x', 'y', 'z')
@@ -156,8 +157,9 @@ def _check_harmonics_args(args: argparse.Namespace) -> None:
     problems = []
     if not 1 <= args.orders <= 200:
         problems.append(f'--orders: got {args.orders}, expected 1..200')
-    if args.line_frequency is not None and not 1.0 <= args.line_frequency <= 400.0:
-        problems.append(f'--line-frequency: got {args.line_frequency:g}, expected 1..400 Hz')
+    lo, hi = LINE_RANGE
+    if args.line_frequency is not None and not lo <= args.line_frequency <= hi:
+        problems.append(f'--line-frequency: got {args.line_frequency:g}, expected {lo:g}..{hi:g} Hz')
     if args.speed is not None:
         if not args.constant_speed:
             problems.append('--speed: only used with --constant-speed')

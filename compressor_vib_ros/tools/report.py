@@ -20,11 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
-from rclpy.serialization import deserialize_message
 from scipy import signal
 
-from ..bag.writer import message_class
+from ..bag.reader import read_messages
 
 START_S, STEADY_S = 2.0, 3.0
 TABLE2_UM = {'x': 3.8, 'y': 2.4, 'z': 2.7}  # paper Table 2, analytic, in our axes
@@ -52,14 +50,9 @@ def _stamp(msg) -> float:
 
 def load_run(path: str | Path) -> Run:
     """Read the topics the report needs from every ``.mcap`` of a file or bag directory."""
-    path = Path(path)
-    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
     rows: dict[str, list] = {k: [] for k in ('kit', 'point', 'imu', 'shaft', 'motor')}
-    for file in files:
-        with open(file, 'rb') as fh:
-            for schema, channel, message in make_reader(fh).iter_messages():
-                _collect(rows, channel.topic, deserialize_message(message.data, message_class(schema.name)),
-                         message.log_time * 1e-9)
+    for topic, msg, log_time in read_messages(path):
+        _collect(rows, topic, msg, log_time * 1e-9)
     arr = {k: np.array(sorted(v, key=lambda r: r[0])) if v else np.zeros((0, 2)) for k, v in rows.items()}
     return Run(arr['kit'][:, 0], arr['kit'][:, 1:], arr['point'][:, 0], arr['point'][:, 1:],
                arr['imu'][:, 0], arr['imu'][:, 1:], arr['shaft'][:, 0], arr['shaft'][:, 1],

@@ -3,20 +3,23 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 from ..bag.process import BagResult, BagWriterProcess
 from ..bag.writer import TopicSpec
 from ..model import params
 from ..model.plant import Plant
-from ..runtime.runner import RunSummary, ScenarioRunner, progress_bar
+from ..ros.interfaces import qos_name
+from ..ros.recording import Recording
+from ..runtime.release import Batch
+from ..runtime.runner import RunSummary, ScenarioRunner
 from ..runtime.scenario import load_scenario
 
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
-QOS = {'motor/enable': 'reliable', 'line/frequency': 'reliable', 'scenario/events': 'reliable',
-       '/diagnostics': 'reliable'}
 
 
 def scenario_path(name: str) -> Path:
@@ -30,18 +33,35 @@ def absolute(topic: str, namespace: str = '') -> str:
     return topic if topic.startswith('/') else f'{namespace.rstrip("/")}/{topic}'
 
 
-def topic_specs(runner: ScenarioRunner) -> list[TopicSpec]:
+def topic_specs(recording: Recording) -> list[TopicSpec]:
     """Bag topics with the QoS the live node offers (sensor data best effort, commands reliable)."""
-    return [TopicSpec(absolute(t), ty, QOS.get(t, 'sensor_data')) for t, ty in runner.topics()]
+    return [TopicSpec(absolute(t), ty, qos_name(t)) for t, ty in recording.topics()]
 
 
-def run_to_bag(runner: ScenarioRunner, out, progress=None) -> tuple[RunSummary, BagResult]:
+def record(runner: ScenarioRunner, recording: Recording, write: Callable[[Batch], None],
+           progress=None) -> tuple[RunSummary, dict[str, int]]:
+    """Run a scenario, handing every recorded batch to ``write``; the summary and the messages
+    per topic."""
+    counts: dict[str, int] = {}
+
+    def emit(batches: list[Batch]) -> None:
+        for b in batches:
+            write(b)
+            counts[b.topic] = counts.get(b.topic, 0) + len(b.payloads)
+    summary = runner.run(lambda pb: emit(recording.block(pb)), lambda c: emit([recording.command(c)]), progress)
+    return summary, counts
+
+
+def run_to_bag(runner: ScenarioRunner, out, progress=None) -> tuple[RunSummary, dict[str, int], BagResult]:
     """Run a scenario into the bag ``out`` (a ``.mcap`` file or a bag directory), simulating in
-    this process while a child process writes the MCAP (:mod:`..bag.process`)."""
-    with BagWriterProcess(out, topic_specs(runner)) as bag:
-        summary = runner.run(lambda topic, times, payloads: bag.write_many(absolute(topic), times, payloads),
-                             progress)
-    return summary, bag.result
+    this process while a child process writes the MCAP (:mod:`..bag.process`): the run's
+    summary, messages per topic and what the writer wrote."""
+    recording = Recording(runner.plant)
+    with BagWriterProcess(out, topic_specs(recording)) as bag:
+        summary, counts = record(runner, recording,
+                                 lambda b: bag.write_many(absolute(b.topic), b.stamps_ns.tolist(), b.payloads),
+                                 progress)
+    return summary, counts, bag.result
 
 
 def simulate_command(args: argparse.Namespace) -> dict:
@@ -53,11 +73,11 @@ def simulate_command(args: argparse.Namespace) -> dict:
         scenario = dataclasses.replace(scenario, duration=float(args.duration))
     runner = ScenarioRunner(Plant(comp, seed=args.seed), scenario, raw)
     start = time.perf_counter()
-    summary, bag = run_to_bag(runner, args.out, None if args.quiet else progress_bar())
+    summary, counts, bag = run_to_bag(runner, args.out, None if args.quiet else progress_bar())
     wall = time.perf_counter() - start   # until the bag is finished
     return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
             'wall_s': wall, 'real_time_factor': summary.simulated_s / max(wall, 1e-9),
-            'messages': summary.messages, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
+            'messages': counts, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
 
 
 def faults_report(args: argparse.Namespace) -> Path:
@@ -75,3 +95,17 @@ def faults_report(args: argparse.Namespace) -> Path:
             bags[name] = Path(run_args.out)
         (out / 'faults.md').write_text(fault_page(bags, out), encoding='utf-8')
     return out / 'faults.md'
+
+
+def progress_bar(stream=sys.stderr, width: int = 30) -> Callable[[float], None]:
+    """A carriage-return progress bar on ``stream`` (stderr), finished with a newline at 100 %."""
+    t0 = time.perf_counter()
+
+    def show(fraction: float) -> None:
+        filled = int(round(fraction * width))
+        elapsed = time.perf_counter() - t0
+        stream.write(f'\r[{"#" * filled}{"." * (width - filled)}] {100 * fraction:5.1f} %  {elapsed:6.2f} s')
+        if fraction >= 1.0:
+            stream.write('\n')
+        stream.flush()
+    return show

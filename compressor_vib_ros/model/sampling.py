@@ -1,0 +1,44 @@
+"""Output rates that divide the model's internal rate (integer decimation), checked in one place.
+
+Every stream (accelerometers, poses, shaft state) is the internal-rate solution kept every
+``k``-th step; a rate that is not ``internal_rate / k`` for a whole ``k >= 1`` is refused with a
+message that names it and the nearest rates that would do.
+"""
+import math
+
+#: relative tolerance of "whole": rates are given in decimal hertz
+RELATIVE_TOLERANCE = 1e-9
+
+
+def decimation(internal_rate: float, rate: float) -> int | None:
+    """The whole ``k = internal_rate / rate`` (>= 1), or None when ``rate`` [Hz] does not divide
+    ``internal_rate`` [Hz]."""
+    ratio = internal_rate / rate
+    if not math.isfinite(ratio) or ratio < 1.0 - RELATIVE_TOLERANCE:
+        return None
+    k = round(ratio)
+    return int(k) if abs(ratio - k) <= RELATIVE_TOLERANCE * ratio else None
+
+
+def rate_problem(what: str, internal_rate: float, rate: float) -> str | None:
+    """Why ``rate`` cannot be an output rate (None when it can), naming the nearest that can."""
+    if decimation(internal_rate, rate) is not None:
+        return None
+    near = nearest_divisors(internal_rate, rate)
+    hint = f'; nearest: {" or ".join(f"{r:g}" for r in near)} Hz' if near else ''
+    return f'{what}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz (an integer divisor{hint})'
+
+
+def require_decimation(what: str, internal_rate: float, rate: float) -> int:
+    """:func:`decimation`, raising ValueError with :func:`rate_problem`'s message when none."""
+    k = decimation(internal_rate, rate)
+    if k is None:
+        raise ValueError(rate_problem(what, internal_rate, rate))
+    return k
+
+
+def nearest_divisors(internal_rate: float, rate: float) -> list[float]:
+    """The whole-hertz rates dividing ``internal_rate`` just below and above ``rate``."""
+    ok = [internal_rate / k for k in range(1, 100_001) if (internal_rate / k).is_integer()]
+    below, above = [r for r in ok if r < rate], [r for r in ok if r > rate]
+    return ([max(below)] if below else []) + ([min(above)] if above else [])

@@ -1,0 +1,41 @@
+"""The node's and the bags' interface conventions: command topics, QoS per topic, and the
+command messages (one place for what the live node subscribes to and what an offline bag logs).
+
+Sensor streams use the sensor-data QoS (best effort, keep last 5); commands, ``/diagnostics``
+and ``scenario/events`` are reliable. A best-effort publisher and a reliable subscriber do not
+connect, so subscribe to the sensor topics best effort.
+"""
+from __future__ import annotations
+
+import yaml
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Bool, Float64, String
+
+from ..runtime.runner import Command
+
+MOTOR = ('motor/enable', 'std_msgs/msg/Bool')
+LINE = ('line/frequency', 'std_msgs/msg/Float64')
+SCENARIO_EVENTS = ('scenario/events', 'std_msgs/msg/String')
+COMMAND_TOPICS = [MOTOR, LINE]
+RELIABLE = {MOTOR[0], LINE[0], SCENARIO_EVENTS[0], '/diagnostics'}
+
+
+def qos_name(topic: str) -> str:
+    """'reliable' or 'sensor_data': the QoS the node offers on ``topic`` (relative name)."""
+    return 'reliable' if topic in RELIABLE else 'sensor_data'
+
+
+def command_message(command: Command) -> tuple[str, object]:
+    """(relative topic, message) of an applied input, as the live node would have received it
+    (a parameter change as YAML text on ``scenario/events``)."""
+    if command.kind == 'motor':
+        return MOTOR[0], Bool(data=bool(command.value))
+    if command.kind == 'line_frequency':
+        return LINE[0], Float64(data=float(command.value))
+    return SCENARIO_EVENTS[0], String(data=yaml.safe_dump({'set': command.value}, sort_keys=False))
+
+
+def command_payload(command: Command) -> tuple[str, bytes]:
+    """:func:`command_message`, serialised (CDR)."""
+    topic, msg = command_message(command)
+    return topic, serialize_message(msg)

@@ -1,0 +1,39 @@
+"""A plant's outputs as the serialised messages a run records: the sensor streams
+(:mod:`.streams`), spectrum and diagnostics (:mod:`.diagnostics`) and the commands that drove it
+(:mod:`.interfaces`), all stamped from the model's step counter."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.plant import Plant, PlantBlock
+from ..runtime.monitoring import Monitor, MonitorSettings
+from ..runtime.release import Batch
+from ..runtime.runner import Command
+from ..runtime.timebase import stamp_ns
+from .diagnostics import DiagnosticsStreams
+from .interfaces import COMMAND_TOPICS, SCENARIO_EVENTS, command_payload
+from .streams import StreamSettings, Streams
+
+
+class Recording:
+    """Turns plant blocks and applied commands into message batches (offline runs)."""
+
+    def __init__(self, plant: Plant, streams: StreamSettings = StreamSettings(),
+                 monitor: MonitorSettings = MonitorSettings(), t0_ns: int = 0):
+        self.plant, self.t0_ns = plant, int(t0_ns)
+        self.streams = Streams(plant, streams, t0_ns)
+        self.diagnostics = DiagnosticsStreams(Monitor(plant, monitor), t0_ns)
+
+    def topics(self) -> list[tuple[str, str]]:
+        """Every (relative topic, type) a run records."""
+        return self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS + [SCENARIO_EVENTS]
+
+    def block(self, pb: PlantBlock) -> list[Batch]:
+        """The messages of one plant block, per topic in stamp order."""
+        return self.streams.batches(pb) + self.diagnostics.batches(pb)
+
+    def command(self, command: Command) -> Batch:
+        """The message of an applied input, stamped at the step it took effect."""
+        topic, payload = command_payload(command)
+        stamp = stamp_ns(self.t0_ns, command.step, self.plant.rate)
+        return Batch(topic, dict(self.topics())[topic], np.array([stamp]), [payload])

@@ -1,0 +1,167 @@
+"""Condition monitoring of a running plant, without ROS: machine state, the spectrum and the
+per-period summary that ``/diagnostics`` and the status line report.
+
+Over each diagnostics period the monitor keeps the first accelerometer's samples with the crank
+angle and shaft speed at their instants. The summary of a period gives the speed as its mean
+over the period (``speed_hz``) and its peak-to-peak ripple (``speed_ripple_hz``), the RMS per
+axis and the 1x/2x/3x order amplitudes per axis, all from the same samples. The spectrum is the
+streaming Welch estimate of :class:`~..model.spectrum.SpectrumAnalyzer`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model.params import SpectrumSettings
+from ..model.plant import Plant, PlantBlock
+from ..model.schema import param
+from ..model.spectrum import Spectrum, SpectrumAnalyzer, order_amplitudes, rms
+
+ORDERS = (1, 2, 3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MonitorSettings:
+    """Periods of the spectrum and diagnostics outputs, and the spectrum's settings."""
+
+    spectrum_period: float = param(0.5, unit='s', lo=0.05, hi=3600.0, desc='period of housing/spectrum')
+    diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
+    spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
+                                       metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
+
+
+def machine_state(plant: Plant) -> str:
+    """tripped / stalled / starting / running / stopping / stopped from the motor and the shaft."""
+    if plant.tripped:
+        return 'tripped'
+    if plant.stalled and plant.motor_on:
+        return 'stalled'
+    sim, motor = plant.sim, plant.comp.motor
+    w = abs(sim.state.w)
+    running = motor.synchronous_speed_at(sim.line_frequency) * (1.0 - 2.0 * motor.rated_slip)
+    if sim.motor_on:
+        return 'running' if w >= running else 'starting'
+    return 'stopping' if w > 0.01 * running else 'stopped'
+
+
+@dataclass(frozen=True)
+class Due:
+    """What came due by the end of a block."""
+
+    spectrum: bool
+    diagnostics: bool
+
+
+class _Period:
+    """A repeating deadline [s of model time]."""
+
+    def __init__(self, period: float):
+        self.period, self.next = period, period
+
+    def pop(self, now: float) -> bool:
+        """Whether the deadline has passed at ``now``; if so the next one is the first after it."""
+        if now + 1e-12 < self.next:
+            return False
+        self.next += self.period * math.floor(1 + (now - self.next) / self.period)
+        return True
+
+    def change(self, period: float, now: float) -> None:
+        """A new period: the next deadline is at most one new period from ``now``."""
+        self.period, self.next = period, min(self.next, now + period)
+
+
+class Monitor:
+    """Spectrum, state and period summary over the plant's first accelerometer."""
+
+    def __init__(self, plant: Plant, settings: MonitorSettings):
+        self.plant, self.settings = plant, settings
+        sensors = list(plant.sensor_models.values())
+        self.sensor = sensors[0] if sensors else None
+        self.analyzer = (SpectrumAnalyzer(settings.spectrum, self.sensor.spec.output_rate)
+                         if self.sensor else None)
+        self._window: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # samples, beta, w
+        self._spectrum = _Period(settings.spectrum_period)
+        self._diagnostics = _Period(settings.diagnostics_period)
+        self.last_summary: dict[str, float | str] = {}   # of the latest completed period
+
+    def set_periods(self, spectrum_period: float, diagnostics_period: float) -> None:
+        """New periods from now on: the next output is due at most one new period from now."""
+        now = self.plant.time
+        self.settings = MonitorSettings(spectrum_period=spectrum_period, diagnostics_period=diagnostics_period,
+                                        spectrum=self.settings.spectrum)
+        self._spectrum.change(spectrum_period, now)
+        self._diagnostics.change(diagnostics_period, now)
+
+    def push(self, pb: PlantBlock) -> Due:
+        """Take one block's samples; what came due by its end."""
+        self._collect(pb)
+        now = self.plant.time
+        spectrum = self._spectrum.pop(now) and self.analyzer is not None and self.analyzer.ready
+        return Due(spectrum=spectrum, diagnostics=self._diagnostics.pop(now))
+
+    def spectrum(self) -> Spectrum:
+        """The current Welch spectrum of the first accelerometer."""
+        return self.analyzer.compute()
+
+    def close_period(self) -> dict[str, float | str]:
+        """The summary of the period that ends now (:attr:`last_summary`); a new period starts."""
+        self.last_summary = self.summary()
+        self._window.clear()
+        return self.last_summary
+
+    def _collect(self, pb: PlantBlock) -> None:
+        if self.sensor is None:
+            return
+        samples = pb.sensors[self.sensor.spec.name]
+        if len(samples.data) == 0:
+            return
+        self.analyzer.push(samples.data)
+        rows = (samples.first + np.arange(len(samples.data))) * self.sensor.decimation - pb.block.index[0]
+        inside = rows >= 0  # sample 0 (the state at t = 0) precedes the first block's steps
+        shaft = pb.block.shaft[rows[inside]]
+        self._window.append((samples.data[inside], shaft[:, 0], shaft[:, 1]))
+
+    def summary(self) -> dict[str, float | str]:
+        """State, speed (mean and ripple), line frequency, RMS and orders over the current period."""
+        plant, sim = self.plant, self.plant.sim
+        out: dict[str, float | str] = {'state': machine_state(plant), 'motor_on': str(plant.motor_on).lower(),
+                                       'motor_energised': str(sim.motor_on).lower(),
+                                       'faults': faults_text(plant.description.faults),
+                                       'suction_pressure_pa': float(sim.pressures[0]),
+                                       'discharge_pressure_pa': float(sim.pressures[1])}
+        if not self._window:
+            return out | {'speed_hz': sim.state.w / (2 * math.pi), 'speed_ripple_hz': 0.0,
+                          'line_frequency_hz': sim.line_frequency}
+        y = np.vstack([w[0] for w in self._window])
+        beta = np.concatenate([w[1] for w in self._window])
+        speed = np.concatenate([w[2] for w in self._window]) / (2 * math.pi)
+        out |= {'speed_hz': float(speed.mean()), 'speed_ripple_hz': float(np.ptp(speed)),
+                'line_frequency_hz': sim.line_frequency}
+        for axis, value in zip('xyz', rms(y)):
+            out[f'rms_{axis}_ms2'] = float(value)
+        turn = np.diff(beta)
+        monotonic = np.all(turn > 0) or np.all(turn < 0)  # orders are undefined while the shaft rocks
+        amps = order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
+        for k, row in zip(ORDERS, amps):
+            for axis, value in zip('xyz', row):
+                out[f'order{k}_{axis}_ms2'] = float(value)
+        return out
+
+
+def faults_text(faults) -> str:
+    """Active faults, e.g. ``spring[0] x0.5; unbalance -30%`` ('none' when healthy)."""
+    def one(f):
+        if f.kind in ('spring', 'foot'):
+            return f'{f.kind}[{f.index}] x{f.factor:g}'
+        if f.kind == 'unbalance':
+            return f'unbalance {100 * f.counterweight_error:+.0f}%'
+        if f.kind == 'bearing':
+            return f'bearing friction x{f.factor:g}' + (f', noise {f.noise_force:g} N' if f.noise_force else '')
+        if f.kind == 'valve_leak':
+            return f'{f.valve} valve leak {f.leak_time:g} s'
+        if f.kind == 'tube_rattle':
+            return f'tube_rattle gap {1e6 * f.gap:g} um, {f.contact_stiffness:g} N/m'
+        return f'tube_contact {f.stiffness:g} N/m'
+    return '; '.join(one(f) for f in faults) or 'none'
