@@ -112,7 +112,13 @@ def test_without_rotation_rows_the_acceleration_is_unchanged(comp):
     assert c.shape == (3, 24) and d.shape == (3, 12)
     full = run(make_sim(comp), [5000], {0: motor_on})
     short = run(integrator.Simulator(comp, fast_outputs=(c, d)), [5000], {0: motor_on})
-    assert np.array_equal(full['fast'][:, :3], short['fast'])
+    # Not bit for bit: the output rows reach the kernel through matrix products of another
+    # shape (3 or 6 rows times the modal basis), which BLAS may sum in another order on another
+    # CPU. Each output is a sum of 24 modal and 12 direct terms, each off by a few ulp: at most
+    # ~36 eps x the sum of the terms' magnitudes; a point's acceleration cancels its modal terms
+    # by well under 1e3, so 36 x 2.2e-16 x 1e3 = 8e-12 of the largest output bounds it.
+    scale = np.abs(full['fast'][:, :3]).max()
+    np.testing.assert_allclose(short['fast'], full['fast'][:, :3], rtol=0, atol=1e-11 * scale)
 
 
 def test_table_shaft_equation_matches_closed_forms(comp):

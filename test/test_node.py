@@ -635,7 +635,11 @@ def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
 def test_real_time_factor_change_does_not_jump_the_clock(context):
     node = CompressorVibNode(context=context, namespace='lockstep', parameter_overrides=[
         Parameter('bag.enabled', value=False), Parameter('publish_clock', value=True),
-        Parameter('status_period', value=0.0)])
+        Parameter('status_period', value=0.0),
+        # at 4x real time the default rates publish 8000 Imu per wall second; a quarter of that
+        # keeps a slow or loaded machine from overrunning (the clock, not the streams, is tested)
+        Parameter('imu_rate', value=500.0), Parameter('motion_rate', value=100.0),
+        Parameter('shaft_rate', value=100.0)])
     listener = Node('clock_listener', context=context, namespace='lockstep')
     ticks = []
     listener.create_subscription(ClockMsg, '/clock', lambda m: ticks.append((time.monotonic(), ns(m.clock))),
