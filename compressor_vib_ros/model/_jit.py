@@ -11,11 +11,10 @@ the first, -> 78 with both):
   equation, the RK4 step). numba links a called kernel as a separate function and LLVM declines
   to inline one that takes arrays (each is a dozen scalar arguments), so every call would pass
   them on the stack; ``inline='always'`` inlines at numba's IR level instead.
-* :data:`loop_kernel` -- loops that allocate nothing, compiled without numba's reference
-  counting (``_nrt=False``). With NRT, every inlined call increfs and decrefs each array it is
-  given (atomic operations through function calls that serialise the loop) wherever the
-  callee branches; without it the loop is plain arithmetic. Such a kernel must not create arrays.
-  ``_nrt`` is a private numba option (present in numba 0.59 to 0.68 at least).
+* :data:`loop_kernel` -- the loops over steps, which allocate nothing. Today the same as
+  :data:`kernel`: numba's public options only. (Until issue 15 they were compiled without
+  numba's reference counting through its private ``_nrt=False`` option, which pinned numba
+  below 0.69; measured side by side, ``benchmarks/RESULTS_model.md``.)
 
 numba's on-disk cache checks only the caller's own source file, and callees are compiled into
 their callers: after editing a helper in another module, clear ``__pycache__`` (this was
@@ -25,4 +24,4 @@ from numba import njit
 
 kernel = njit(cache=True, error_model='numpy')
 inline_kernel = njit(cache=True, error_model='numpy', inline='always')
-loop_kernel = njit(cache=True, error_model='numpy', _nrt=False)
+loop_kernel = kernel

@@ -277,6 +277,12 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step1, noise, key, 
     ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
     """
     beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
+    # The small parameter vectors as tuples: a tuple is a value, an array a reference-counted
+    # object that numba increfs and decrefs around every inlined call that branches (-18 % time)
+    if op.shape[0] != 8 or g.shape[0] != 6:
+        raise ValueError('_shaft_pass: the line point has 8 and the gas vector 6 entries')
+    op = (op[0], op[1], op[2], op[3], op[4], op[5], op[6], op[7])
+    g = (g[0], g[1], g[2], g[3], g[4], g[5])
     for i in range(c):
         if prescribed:
             beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
