@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# One entry point for a fresh machine (Python >= 3.11):
+# One entry point for a fresh machine (Python >= 3.11). The first call creates .venv and installs
+# the package; later calls reinstall only when its install inputs change (see below), so after the
+# first set-up every command runs offline.
 #   ./dev.sh run    -> create .venv, install the package, run the main job: the node, streaming
 #                      and logging to ./bags/ (Ctrl-C stops it and finishes the bag)
 #   ./dev.sh test   -> create .venv, install the package, colcon-build it, run the whole test suite
@@ -13,7 +15,37 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
-.venv/bin/pip install -q -e '.[ros,test,colcon]'
+# Install (editable) only when what determines the install changed, so that after the first set-up
+# run, test and colcon work without a package registry. The stamp is a hash of the install inputs
+# (the Python, the extras, setup.py, setup.cfg, pyproject.toml, package.xml, the ament resource
+# marker), written only after pip succeeded. An editable install maps the package folder, so edits
+# to its modules, new subpackages included, need no reinstall. DEV_REINSTALL=1 (or deleting the
+# stamp) forces one.
+SPEC='.[ros,test,colcon]'
+STAMP=.venv/install-inputs.sha256
+install_hash() {
+    .venv/bin/python - "$SPEC" <<'PYEOF'
+import hashlib
+import sys
+h = hashlib.sha256(f'{sys.version}\n{sys.argv[1]}\n'.encode())
+for name in ('setup.py', 'setup.cfg', 'pyproject.toml', 'package.xml',
+             'resource/compressor_vib_ros'):
+    try:
+        with open(name, 'rb') as f:
+            data = f.read()
+    except FileNotFoundError:
+        data = b'(absent)'
+    h.update(f'{name} {len(data)}\n'.encode() + data)
+print(h.hexdigest())
+PYEOF
+}
+want=$(install_hash)
+if [ "${DEV_REINSTALL:-0}" != 0 ] || [ ! -x .venv/bin/compressor_vib_node ] \
+        || [ ! -x .venv/bin/colcon ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
+    rm -f "$STAMP"
+    .venv/bin/pip install -q -e "$SPEC"
+    echo "$want" >"$STAMP"
+fi
 
 # colcon (from PyPI, GUIDE.md section 4) builds the ament_python package as a ROS workspace would,
 # into .colcon/ (git-ignored); `ros2 run compressor_vib_ros compressor_vib_node` starts
