@@ -1,7 +1,8 @@
 """``compressor-vib``: the model from the command line (no ROS needed).
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
-``simulate``, ``report`` and ``optimize`` (suspension geometry, paper section 6).
+``simulate``, ``report``, ``faults-report``, ``optimize`` (suspension geometry, paper section 6)
+and ``describe`` (the parameter tables; ``describe --write docs/parameters.md`` the whole page).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
@@ -99,7 +100,7 @@ def _print_harmonics(rep: dict) -> None:
 
 
 def paper_markdown(rep: dict) -> str:
-    """The README's model-vs-paper tables (Markdown)."""
+    """The model-vs-paper tables of docs/model.md (Markdown)."""
     lines = ['| mode (our DOF) | model [Hz] | paper analytic [Hz] | paper experimental [Hz] |',
              '|---|---|---|---|']
     lines += [f'| {r["mode"]} ({r["dof"]}) | {r["model_hz"]:.2f} | {r["paper_analytic_hz"]} | '
@@ -112,22 +113,114 @@ def paper_markdown(rep: dict) -> str:
     return '\n'.join(lines)
 
 
+def _bound(value: float, kind: str) -> str:
+    """A range bound as written in the tables: integers in full (2147483647, not 2.14748e+09)."""
+    if kind == 'int' and math.isfinite(value):
+        return str(int(value))
+    return f'{value:g}'
+
+
+def _yaml_value(value) -> str:
+    """A default as it is written in a params file: true/false, '' quoted text, 0.002."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return repr(value)
+
+
 def describe_markdown(what: str) -> str:
-    """Markdown table of every parameter: name, unit, range or choices, default-free description."""
+    """Markdown table of every parameter: name, unit, range or choices, description.
+
+    The node's table also gives each parameter's ROS type, default and whether it may change
+    while the node runs, all taken from the declarations the node itself is built from.
+    """
     if what == 'node':
-        from ..ros.parameters import leaves
+        from ..ros.parameters import NodeSettings, descriptor, leaves
+        from rcl_interfaces.msg import ParameterType
+        type_names = {getattr(ParameterType, a): a[len('PARAMETER_'):].lower()
+                      for a in dir(ParameterType) if a.startswith('PARAMETER_')}
+        defaults = NodeSettings()
         rows = leaves()
+        lines = ['| parameter | type | default | unit | range | runtime | description |',
+                 '|---|---|---|---|---|---|---|']
     else:
         rows = describe(params.Compressor)
-    lines = ['| parameter | unit | range | description |', '|---|---|---|---|']
+        lines = ['| parameter | unit | range | description |', '|---|---|---|---|']
     for key, spec in rows:
         if spec.choices:
             rng = ', '.join(spec.choices)
         elif spec.kind in ('scalar', 'int', 'vector3', 'matrix3'):
-            rng = f'[{spec.lo:g}, {spec.hi:g}]'
+            rng = f'[{_bound(spec.lo, spec.kind)}, {_bound(spec.hi, spec.kind)}]'
         else:
             rng = spec.expected()
-        lines.append(f'| `{key}` | {spec.unit or "-"} | {rng} | {spec.description} |')
+        if what == 'node':
+            d = descriptor(key, spec)
+            value = defaults
+            for part in key.split('.'):
+                value = getattr(value, part)
+            lines.append(f'| `{key}` | {type_names[d.type]} | `{_yaml_value(value)}` | '
+                         f'{spec.unit or "-"} | {rng} | {"" if d.read_only else "yes"} | '
+                         f'{spec.description} |')
+        else:
+            lines.append(f'| `{key}` | {spec.unit or "-"} | {rng} | {spec.description} |')
+    return '\n'.join(lines)
+
+
+def _flat(mapping: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+def parameters_page() -> str:
+    """The whole of ``docs/parameters.md``: ``compressor-vib describe --write docs/parameters.md``.
+
+    Both tables of ``describe``, and the values in which ``config/node.yaml`` (what
+    ``./dev.sh run`` starts the node with) differs from the node's defaults.
+    """
+    import inspect
+    from pathlib import Path
+
+    import yaml
+
+    from ..ros import parameters as node_parameters
+
+    node_yaml = params.default_config_path().parent / 'node.yaml'
+    root = node_yaml.parent.parent
+
+    def link(module) -> str:
+        path = Path(inspect.getsourcefile(module)).resolve()
+        try:
+            rel = path.relative_to(root.resolve()).as_posix()
+        except ValueError:  # an installed package: no source tree to link into
+            return f'`{module.__name__}`'
+        return f'[`{rel}`](../{rel})'
+
+    lines = ['# Parameters', '',
+             'Generated by `compressor-vib describe --write docs/parameters.md` from the '
+             f'declarations in {link(node_parameters)} and {link(params)}; do not edit it by hand '
+             '(`test/tools/test_docs.py` fails when it is stale). The tables alone: '
+             '`compressor-vib describe node`, `compressor-vib describe compressor`.', '',
+             '## Node (`--ros-args --params-file config/node.yaml`)', '',
+             '*runtime*: may change while the node runs (`set_parameters`); every other parameter '
+             'is read-only (restart the node).', '',
+             describe_markdown('node'), '']
+    if node_yaml.exists():
+        given = _flat(yaml.safe_load(node_yaml.read_text())['/**']['ros__parameters'])
+        defaults = node_parameters.NodeSettings()
+        changed = []
+        for key, value in given.items():
+            default = defaults
+            for part in key.split('.'):
+                default = getattr(default, part)
+            if value != default:
+                changed.append(f'`{key}: {_yaml_value(value)}`')
+        lines += ['[`config/node.yaml`](../config/node.yaml), which `./dev.sh run` starts the '
+                  'node with, differs from these defaults in: ' + ', '.join(changed) + '.', '']
+    lines += ['## Compressor (`config/compressor.yaml`)', '', describe_markdown('compressor'), '']
     return '\n'.join(lines)
 
 
@@ -237,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument('--speed', type=float, help='constant speed [Hz] for --constant-speed')
     h.add_argument('--point', type=_point, help='housing point x,y,z [m] (default: first sensor)')
     p = sub.add_parser('paper', parents=[common], help="model vs the paper's Tables 1 and 2")
-    p.add_argument('--markdown', action='store_true', help='Markdown tables (for the README)')
+    p.add_argument('--markdown', action='store_true', help='Markdown tables (for docs/model.md)')
     s = sub.add_parser('simulate', parents=[common], help='run a scenario faster than real time to MCAP')
     s.add_argument('--scenario', required=True, help="scenario YAML, or a name in config/scenarios ('paper')")
     s.add_argument('--out', required=True, help='output: FILE.mcap (one file) or a bag directory')
@@ -245,7 +338,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--seed', type=int, default=0, help="seed of the sensor noise and of a worn bearing's knocking (default 0)")
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     d = sub.add_parser('describe', help='every parameter with unit, range and description (Markdown)')
-    d.add_argument('what', choices=('compressor', 'node'), help='the compressor YAML or the node parameters')
+    d.add_argument('what', nargs='?', choices=('compressor', 'node'),
+                   help='the compressor YAML or the node parameters')
+    d.add_argument('--write', metavar='FILE',
+                   help='(re)write the whole parameters page, both tables, e.g. docs/parameters.md')
     fr = sub.add_parser('faults-report', parents=[common], help='healthy vs faulty spectra of every fault scenario')
     fr.add_argument('--out', required=True, help='output directory (faults.md + figures)')
     o = sub.add_parser('optimize', parents=[common],
@@ -286,7 +382,15 @@ def run(args: argparse.Namespace) -> int:
     if args.command == 'harmonics':
         _check_harmonics_args(args)
     if args.command == 'describe':
-        print(describe_markdown(args.what))
+        if args.write:
+            with open(args.write, 'w', encoding='utf-8') as f:
+                f.write(parameters_page())
+            print(f'parameters page written to {args.write}')
+        elif args.what:
+            print(describe_markdown(args.what))
+        else:
+            print('compressor-vib describe: give node, compressor or --write FILE', file=sys.stderr)
+            return 2
         return 0
     if args.command == 'faults-report':
         from .simulate import faults_report
