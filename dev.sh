@@ -7,7 +7,7 @@
 #   ./dev.sh test   -> create .venv, install the package, colcon-build it, run the whole test suite
 #   ./dev.sh colcon -> create .venv, install the package, colcon-build it and check the install space
 #   ./dev.sh soak [--duration S] -> real-time soak of the node (default 30 min; CI: --duration 120),
-#                      RSS/CPU/lag/gaps to benchmarks/soak.{csv,md} (README "Reliability")
+#                      RSS/CPU/lag/gaps to benchmarks/soak.{csv,md} (docs/reliability.md)
 set -euo pipefail
 cd "$(dirname "$0")"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

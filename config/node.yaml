@@ -1,6 +1,6 @@
 # compressor_vib_node parameters (ros2 run compressor_vib_ros compressor_vib_node
 #   --ros-args --params-file config/node.yaml). Every parameter, its unit and range:
-#   README "Node parameters". Doubles are written with a decimal point (an int is accepted too).
+#   docs/parameters.md. Doubles are written with a decimal point (an int is accepted too).
 /**:
   ros__parameters:
     compressor_config: ""          # "" = the packaged config/compressor.yaml
