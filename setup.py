@@ -17,11 +17,11 @@ setup(
     ],
     python_requires='>=3.11',
     # numba: the fixed-step integrator kernel must run >= 200x real time
-    # (issue 2); a compiled loop is the only way to reach that in Python. Capped below 0.69:
-    # the hot loops use numba's private _nrt=False option (model/_jit.py), checked up to 0.68.
+    # (issue 2); a compiled loop is the only way to reach that in Python. Public options only
+    # (model/_jit.py), so no upper bound.
     # zstandard, lz4: chunk compression of mcap.writer.Writer, which mcap_log writes bags with.
     # matplotlib: the figures of `compressor-vib report` (Agg backend, no display needed).
-    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59,<0.69',
+    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59',
                       'zstandard>=0.21', 'lz4>=4', 'matplotlib>=3.7'],
     extras_require={
         # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().

@@ -556,40 +556,6 @@ def spinning(context: Context, *nodes: Node):
             n.destroy_node()
 
 
-def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time(context):
-    """The loop's timing logic on a simulated clock (the real-time thread stopped): after every
-    wake-up the computed model leads the due stamp by two loop periods to that plus one block,
-    and every message released was due no more than one loop period before."""
-    node = CompressorVibNode(context=context, namespace='lead', parameter_overrides=[
-        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0),
-        Parameter('motor_autostart', value=True)])
-    try:
-        node._halt.set()
-        node._thread.join(timeout=5.0)
-        loop, block = round(node.settings.loop_period * 1e9), round(node.settings.block_period * 1e9)
-        step = round(node.plant.sim.h * 1e9)
-        clock = [node._clock_ns()]
-        node._clock_ns = lambda: clock[0]
-        node._cycle()  # releases what came due since the thread's last wake-up
-        pop_due, released, leads = node.queue.pop_due, [0], []
-
-        def counted(due):
-            out, oldest = pop_due(due)
-            assert oldest is None or due - oldest < loop, (due - oldest) * 1e-6   # not late
-            released[0] += sum(len(p) for _, p in out)
-            return out, oldest
-        node.queue.pop_due = counted
-        for _ in range(1500):  # 3 s of model time
-            clock[0] += loop
-            node._cycle()
-            leads.append(node.stamp_now_ns() - node.due_ns())
-        assert 2 * loop <= min(leads) and max(leads) <= 2 * loop + block + step, (min(leads), max(leads))
-        assert node.counters['overruns'] == 0
-        assert released[0] >= 3 * (2000 + 500 + 500 + 250)  # Imu, pose, point, shaft: 3 s of each
-    finally:
-        node.destroy_node()
-
-
 def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
     """An exception in the real-time thread is kept in ``failure`` (main() then exits 1), logged,
     and ends the thread instead of vanishing with it."""
@@ -658,7 +624,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
     rate = (after[-1][1] - after[0][1]) * 1e-9 / (after[-1][0] - after[0][0])
     assert 3.0 < rate < 5.0, rate                 # simulated seconds per wall second
     assert before[-1] - node.t0_ns < 2.0e9        # ran at 1x before the change
-    assert node.counters['overruns'] == 0
+    assert node.pacer.overruns == 0
 
 
 # --- the console process -----------------------------------------------------------------------

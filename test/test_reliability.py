@@ -197,7 +197,7 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
         sequence()
         print(f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic messages, '
               f'{fz.invalid} invalid), rejected_inputs = {h.node.counters["rejected_inputs"]}, '
-              f'overruns = {h.node.counters["overruns"]}')
+              f'overruns = {h.node.pacer.overruns}')
         assert fz.sequences >= 10
         bag_dir = tmp_path
         t0 = h.node.t0_ns

@@ -76,6 +76,20 @@ def section(cls: type, *, desc: str, optional: bool = False) -> Any:
     return field(default_factory=lambda: None, metadata=meta | {'required': True})
 
 
+def inline_section(cls: type, *, desc: str) -> Any:
+    """Declare a section whose keys stand in the enclosing mapping (no key of its own): a schema
+    composed of sections that its users see as one flat set of names (the node's parameters)."""
+    return field(default_factory=cls, metadata={'section': cls, 'desc': desc, 'inline': True})
+
+
+def keys(cls: type) -> list[str]:
+    """The keys a mapping of ``cls`` holds: its fields, an inline section's keys in its place."""
+    out = []
+    for f in dataclasses.fields(cls):
+        out += keys(f.metadata['section']) if f.metadata.get('inline') else [f.name]
+    return out
+
+
 def section_list(cls: type, *, desc: str, min_len: int = 0, max_len: int = 64) -> Any:
     """Declare a list of sections, e.g. the suspension springs."""
     return field(default=(), metadata={'section_list': cls, 'desc': desc,
@@ -212,7 +226,7 @@ def known(obj: Any, *paths: str) -> bool:
 
 
 def _build(cls: type, raw: Any, path: str, problems: list[str]) -> tuple[Any, bool]:
-    names = [f.name for f in dataclasses.fields(cls)]
+    names = keys(cls)
     if not isinstance(raw, dict):
         what = 'nothing (empty)' if raw is None else f'{type(raw).__name__} {show(raw)}'
         problems.append(f'{path or "<root>"}: expected a mapping with keys {", ".join(names)}; got {what}')
@@ -225,7 +239,11 @@ def _build(cls: type, raw: Any, path: str, problems: list[str]) -> tuple[Any, bo
                             f'({hint}known: {", ".join(sorted(names))})')
     values, ok = {}, True
     for f in dataclasses.fields(cls):
-        value, good = _build_field(f, raw, _join(path, f.name), problems)
+        if f.metadata.get('inline'):
+            inner = f.metadata['section']
+            value, good = _build(inner, {k: raw[k] for k in keys(inner) if k in raw}, path, problems)
+        else:
+            value, good = _build_field(f, raw, _join(path, f.name), problems)
         ok &= good
         values[f.name] = value
     if ok:
@@ -283,7 +301,7 @@ def describe(cls: type, prefix: str = '') -> list[tuple[str, Spec]]:
     """Flatten a schema into ``(dotted.key, Spec)`` rows (lists are described by entry 0)."""
     rows = []
     for f in dataclasses.fields(cls):
-        key = _join(prefix, f.name)
+        key = prefix if f.metadata.get('inline') else _join(prefix, f.name)
         if 'section' in f.metadata:
             rows += describe(f.metadata['section'], key)
         elif 'section_list' in f.metadata:

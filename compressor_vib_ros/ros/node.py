@@ -45,9 +45,7 @@ from pathlib import Path
 import rclpy
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -63,14 +61,14 @@ from ..model.line import line_problem
 from ..model.plant import Plant
 from ..model.sampling import rate_problem
 from ..model.schema import ConfigError, build
-from ..runtime.monitoring import Monitor, MonitorSettings, machine_state
-from ..runtime.release import ReleaseQueue
+from ..runtime.monitoring import Monitor, machine_state
+from ..runtime.pacer import ModelClock, Pacer
 from ..runtime.timebase import stamp_ns
 from . import parameters
 from .diagnostics import DiagnosticsStreams
 from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
 from .parameters import NodeSettings
-from .streams import StreamSettings, Streams
+from .streams import Streams
 
 WARN_THROTTLE_S = 5.0
 #: parameters rclpy declares itself, which a params file may set
@@ -79,8 +77,9 @@ ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
     """Every output rate that does not divide the model's internal rate."""
-    problems = (rate_problem(name, internal_rate, getattr(settings, name))
-                for name in ('imu_rate', 'motion_rate', 'shaft_rate'))
+    rates = {'imu_rate': settings.imu_rate, 'motion_rate': settings.streams.motion_rate,
+             'shaft_rate': settings.streams.shaft_rate}
+    problems = (rate_problem(name, internal_rate, rate) for name, rate in rates.items())
     return [p for p in problems if p]
 
 
@@ -129,7 +128,9 @@ class CompressorVibNode(Node):
     """The virtual compressor node; see the module docstring."""
 
     def __init__(self, **kwargs):
-        super().__init__('compressor_vib', **kwargs)
+        # the overrides (params files, -p, parameter_overrides) become parameters at once, so
+        # that _declare() can read them through the public API and validate them all together
+        super().__init__('compressor_vib', automatically_declare_parameters_from_overrides=True, **kwargs)
         self.settings = self._declare()
         comp = params.load_compressor(self.settings.compressor_config or None)
         problems = rate_problems(comp.simulation.internal_rate, self.settings)
@@ -139,18 +140,20 @@ class CompressorVibNode(Node):
         self.line_frequency = self.settings.line_frequency
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
-        self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
+        self.counters = {'rejected_inputs': 0, 'commands': 0}
         self._last_warn = {}
         self._lock = threading.RLock()      # the real-time thread vs executor callbacks
         self._halt = threading.Event()
         self.failure: BaseException | None = None  # what stopped the real-time thread, if anything
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)  # read-only here
-        self.queue = ReleaseQueue()         # computed, not yet due; survives ~/reset
-        self._release_lag_ns = 0            # worst publish delay since the last diagnostics
+        self.pacer = Pacer(self.settings.pacer, self.comp.simulation.internal_rate)  # survives ~/reset
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.bag = self._open_bag() if self.settings.bag.enabled else None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._staged: tuple[NodeSettings, params.Compressor] | None = None  # validated, to apply
+        self.add_pre_set_parameters_callback(self._count_refusal)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         if self.settings.motor_autostart:
             self.plant.motor_on = True
         self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
@@ -172,11 +175,11 @@ class CompressorVibNode(Node):
         """
         leaves = parameters.leaves()
         names = {name for name, _ in leaves}
-        # rclpy keeps the overrides that apply to this node (params files and parameter_overrides)
-        # in Node._parameter_overrides; there is no public accessor.
-        overrides = {n: p.value for n, p in getattr(self, '_parameter_overrides', {}).items()}
-        unknown = sorted(n for n in overrides if n not in names and n not in ROS_OWN_PARAMETERS
-                         and not n.startswith('qos_overrides.'))
+        declared = [n for n in self.list_parameters([], 0).names if n not in ROS_OWN_PARAMETERS]
+        overrides = {p.name: p.value for p in self.get_parameters(declared)}
+        for name in declared:  # declared again below with descriptors, or ignored
+            self.undeclare_parameter(name)
+        unknown = sorted(n for n in overrides if n not in names and not n.startswith('qos_overrides.'))
         if unknown:
             hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
                      for n in unknown]
@@ -204,11 +207,8 @@ class CompressorVibNode(Node):
                            emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
         self.pipeline_t0_ns = t0
-        self.streams = Streams(self.plant, StreamSettings(motion_rate=s.motion_rate, shaft_rate=s.shaft_rate,
-                                                          frame_prefix=s.frame_prefix), t0)
-        self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
-                                                           diagnostics_period=s.diagnostics_period,
-                                                           spectrum=s.spectrum))
+        self.streams = Streams(self.plant, s.streams, t0)
+        self.monitor = Monitor(self.plant, s.monitor)
         self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
 
     def _start_clock(self) -> None:
@@ -222,14 +222,13 @@ class CompressorVibNode(Node):
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
         self.streams.t0_ns = self.diagnostics.t0_ns = self.t0_ns
-        self._wall_base_ns = time.monotonic_ns()  # the steady clock (CLOCK_MONOTONIC), cheaper than rclpy's
-        self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
-        self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
-        self.behind_ns = 0        # model time skipped by overruns: stamps lag the clock by this
+        # the steady clock (CLOCK_MONOTONIC, cheaper than rclpy's), at the real-time factor
+        self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
+        self.pacer.rtf = self.clock.rtf
 
     def _state_decimation(self) -> int:
         rate = self.comp.simulation.internal_rate
-        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.motion_rate)]
+        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.streams.motion_rate)]
         return math.gcd(*dec)
 
     def _start_interfaces(self) -> None:
@@ -260,30 +259,20 @@ class CompressorVibNode(Node):
 
     # --- the loop -------------------------------------------------------------------------------
 
-    # Time line: model time t [ns since t0] follows the steady clock (times real_time_factor with
-    # publish_clock) or, with use_sim_time, the ROS clock. Samples are stamped from the step
-    # counter, pipeline_t0_ns + step h; ~/reset starts a new plant whose step 0 continues the
-    # stamps on the same grid. The stamp that is due now is t0 + t - behind_ns: an overrun skips
-    # model time, so the stamps stay gap-free and fall behind the clock by behind_ns
-    # (diagnostics: overruns, skipped_steps). The model is computed ahead of the due stamp by
-    # two loop_period to that plus one block_period; the release queue holds what is computed
-    # and not yet due.
+    # Model time t [ns since t0] follows the steady clock (times real_time_factor with
+    # publish_clock) or, with use_sim_time, the ROS clock; the pacer (runtime/pacer.py) turns it
+    # into the due stamp, the lead and the releases. ~/reset starts a new plant whose step 0
+    # continues the stamps on the same grid.
 
     def _clock_ns(self) -> int:
         """Model time [ns since t0] the clock says it is now."""
         if self._use_sim_time:
             return self.get_clock().now().nanoseconds - self.t0_ns
-        return self._clock_base_ns + int((time.monotonic_ns() - self._wall_base_ns) * self._rtf)
-
-    def _set_rate(self, rtf: float) -> None:
-        """Change the real-time factor from now on (model time continues, no jump)."""
-        if rtf != self._rtf:
-            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), time.monotonic_ns()
-            self._rtf = rtf
+        return self.clock.read()
 
     def due_ns(self) -> int:
         """The stamp [ns] that is due now: every message stamped up to it goes out at this wake-up."""
-        return self.t0_ns + self._clock_ns() - self.behind_ns
+        return self.pacer.due_ns(self.t0_ns + self._clock_ns())
 
     def stamp_now_ns(self) -> int:
         """Stamp of the model's current state [ns]: where a command takes effect (and is logged)."""
@@ -291,7 +280,7 @@ class CompressorVibNode(Node):
 
     def _run(self) -> None:
         """The real-time thread: every ``loop_period`` (steady clock), one :meth:`_cycle`."""
-        period, wake = self.settings.loop_period, time.monotonic()
+        period, wake = self.settings.pacer.loop_period, time.monotonic()
         while not self._halt.is_set():
             wake += period
             delay = wake - time.monotonic()
@@ -322,44 +311,22 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
-        self._release(due)
-        if self._compute(due):
-            self._release(due)
+        self._publish(self.pacer.release(due))
+        plan = self.pacer.plan(due, self.stamp_now_ns())
+        if plan.skipped:
+            self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
+                                  f'skipping {plan.skipped / self.plant.rate:.3f} s')
+        if plan.steps:
+            self._emit(self.plant.advance(plan.steps))
+            self._publish(self.pacer.release(due))
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _release(self, due: int) -> None:
-        out, oldest = self.queue.pop_due(due)
-        for topic, payloads in out:
+    def _publish(self, released: list[tuple[str, list[bytes]]]) -> None:
+        for topic, payloads in released:
             publish = self.pubs[topic].publish
             for payload in payloads:
                 publish(payload)
-        if oldest is not None:
-            self._release_lag_ns = max(self._release_lag_ns, due - oldest)
-
-    def _compute(self, due: int) -> bool:
-        """When less than two wake-ups are computed ahead of ``due``, compute one more block
-        (returns whether it did).
-
-        The lead then stays between two ``loop_period`` (the next wake-up finds its messages
-        computed even if this one's block took a while) and that plus one ``block_period``.
-        """
-        low = round(2 * self.settings.loop_period * self._rtf * 1e9)  # two wake-ups of model time
-        lead = self.stamp_now_ns() - due
-        if lead >= low:
-            return False
-        h = self.plant.sim.h
-        if -lead > self.settings.max_catch_up * 1e9:  # fell behind: skip, do not spiral
-            skip = math.floor(-lead * 1e-9 / h)
-            self.counters['overruns'] += 1
-            self.counters['skipped_steps'] += skip
-            self._warn('overrun', f'fell {-lead * 1e-9:.3f} s behind real time; skipping {skip * h:.3f} s')
-            skipped_ns = round(skip * h * 1e9)
-            self.behind_ns += skipped_ns
-            lead += skipped_ns
-        target = low + self.settings.block_period * 1e9
-        self._emit(self.plant.advance(math.floor((target - lead) * 1e-9 / h + 1e-9)))
-        return True
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
@@ -367,7 +334,7 @@ class CompressorVibNode(Node):
         if self.bag is not None:
             for batch in batches:
                 self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
-        self.queue.push(batches)
+        self.pacer.push(batches)
 
     def lag_s(self) -> float:
         """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
@@ -375,12 +342,14 @@ class CompressorVibNode(Node):
 
     def _status(self) -> tuple[dict[str, str], str]:
         """Diagnostics the node adds to the monitor's, and the level (when a message is due)."""
-        extra, self._release_lag_ns = self._extra_diagnostics(), 0
-        return extra, self._diagnostic_level()
+        return self._extra_diagnostics(), self._diagnostic_level()
 
     def _extra_diagnostics(self) -> dict[str, str]:
-        extra = {k: str(v) for k, v in self.counters.items()} | {
-            'real_time_lag_s': f'{self.lag_s():.6f}', 'publish_lag_max_s': f'{self._release_lag_ns * 1e-9:.6f}'}
+        pacer = self.pacer
+        extra = {'rejected_inputs': str(self.counters['rejected_inputs']), 'overruns': str(pacer.overruns),
+                 'skipped_steps': str(pacer.skipped_steps), 'commands': str(self.counters['commands']),
+                 'real_time_lag_s': f'{self.lag_s():.6f}',
+                 'publish_lag_max_s': f'{pacer.take_release_lag() * 1e-9:.6f}'}
         if self.bag is not None:
             extra |= {'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
                       'bag_bytes': str(self.bag.bytes_written), 'bag_messages_lost': str(self.bag.messages_lost)}
@@ -391,7 +360,7 @@ class CompressorVibNode(Node):
     def _diagnostic_level(self) -> str:
         if self.bag is not None and self.bag.error is not None:
             return 'ERROR'
-        return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
+        return 'WARN' if self.pacer.overruns or self.counters['rejected_inputs'] else 'OK'
 
     @_locked
     def _log_status(self) -> None:
@@ -467,25 +436,49 @@ class CompressorVibNode(Node):
         response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
         return response
 
-    @_locked
-    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
-        names = {name for name, _ in parameters.leaves()}
-        foreign = [p.name for p in changes if p.name not in names]
-        if foreign:  # use_sim_time: the model's time line follows one clock from start to end
-            return SetParametersResult(successful=False,
-                                       reason=f'{", ".join(foreign)}: cannot change while the node runs')
-        values = self._values() | {p.name: p.value for p in changes}
+    # --- parameters: counted before rclpy's checks, validated on set, applied after set ---------
+
+    def _check(self, changes: list[Parameter]) -> tuple[str | None, NodeSettings | None, params.Compressor]:
+        """Why a parameter request is refused (None when it is not), and the settings and
+        compressor it would give: the same verdict as rclpy's own checks (declared, read-only,
+        ranges: the descriptors come from the same schema) plus the schema's and the faults'."""
+        declared = {name for name, _ in parameters.leaves()}
+        unknown = [p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS]
+        if unknown:
+            return f'{", ".join(unknown)}: not a parameter of this node', None, self.comp
+        # use_sim_time among them: the model's time line follows one clock from start to end
+        fixed = [p.name for p in changes if p.name not in parameters.RUNTIME]
+        if fixed:
+            return f'{", ".join(fixed)}: cannot change while the node runs', None, self.comp
         try:
-            settings = parameters.from_flat(values)
+            settings = parameters.from_flat(self._values() | {p.name: p.value for p in changes})
+            comp = with_faults(self.comp, settings.faults) if settings.faults != self.settings.faults else self.comp
         except ConfigError as exc:
-            return SetParametersResult(successful=False, reason='; '.join(exc.problems))
-        if settings.faults != self.settings.faults:
-            try:
-                comp = with_faults(self.comp, settings.faults)
-            except ConfigError as exc:
-                self.counters['rejected_inputs'] += 1
-                return SetParametersResult(successful=False, reason='; '.join(exc.problems))
+            return '; '.join(exc.problems), None, self.comp
+        return None, settings, comp
+
+    @_locked
+    def _count_refusal(self, changes: list[Parameter]) -> list[Parameter]:
+        """Pre-set callback: every request that will be refused counts once in
+        ``rejected_inputs``, including those rclpy refuses before any other callback runs."""
+        if self._check(changes)[0] is not None:
+            self.counters['rejected_inputs'] += 1
+        return changes
+
+    @_locked
+    def _validate_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """On-set callback: refuse with the reason, or keep the validated result for post-set."""
+        reason, settings, comp = self._check(changes)
+        if reason is not None:
+            return SetParametersResult(successful=False, reason=reason)
+        self._staged = (settings, comp)
+        return SetParametersResult(successful=True)
+
+    @_locked
+    def _apply_parameters(self, changes: list[Parameter]) -> None:
+        """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
+        (settings, comp), self._staged = self._staged, None
+        if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)
             self.get_logger().info(f'faults now {settings.faults}')
@@ -493,38 +486,14 @@ class CompressorVibNode(Node):
         if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
-        self._apply_runtime(settings)
-        return SetParametersResult(successful=True)
-
-    def _set_parameters_atomically(self, parameter_list):
-        """Count every refused parameter change in ``rejected_inputs``.
-
-        rclpy refuses read-only, out-of-range and undeclared parameters itself, before
-        :meth:`_on_set_parameters` runs; both ``set_parameters`` (the ``~/set_parameters``
-        service) and ``set_parameters_atomically`` go through this one (private) rclpy method,
-        so the count is taken here, once per refused request.
-        """
-        try:
-            result = super()._set_parameters_atomically(parameter_list)
-        except ParameterNotDeclaredException:
-            self._count_rejection()
-            raise
-        if not result.successful:
-            self._count_rejection()
-        return result
-
-    def _count_rejection(self) -> None:
-        if hasattr(self, 'counters'):  # not while declaring (before the counters exist)
-            self.counters['rejected_inputs'] += 1
-
-    def _apply_runtime(self, s: NodeSettings) -> None:
-        """Apply the runtime parameters (parameters.RUNTIME) of new settings."""
-        self.monitor.set_periods(s.spectrum_period, s.diagnostics_period)
-        self._set_rate(s.real_time_factor if s.publish_clock else 1.0)
-        if s.status_period != self._status_period:
+        self.monitor.set_periods(settings.monitor.spectrum_period, settings.monitor.diagnostics_period)
+        rtf = settings.real_time_factor if settings.publish_clock else 1.0
+        self.clock.set_rate(rtf)
+        self.pacer.rtf = rtf
+        if settings.status_period != self._status_period:
             if self._status_timer is not None:
                 self.destroy_timer(self._status_timer)
-            self._start_status_timer(s.status_period)
+            self._start_status_timer(settings.status_period)
 
     def _start_status_timer(self, period: float) -> None:
         self._status_period = period
@@ -563,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:
+    except Exception as exc:  # noqa: BLE001 - rcl's RCLError, whose class rclpy does not export
         print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
         return 2
     stop: list[int] = []

@@ -14,8 +14,11 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 
 from ..model.line import LINE_RANGE
-from ..model.params import SpectrumSettings
-from ..model.schema import BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe, param
+from ..model.schema import (BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe,
+                            inline_section, param)
+from ..runtime.monitoring import MonitorSettings
+from ..runtime.pacer import PacerSettings
+from .streams import StreamSettings
 
 RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor',
            'faults'}
@@ -39,7 +42,14 @@ class BagSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class NodeSettings:
-    """Everything ``compressor_vib_node`` is configured with (``--ros-args --params-file``)."""
+    """Everything ``compressor_vib_node`` is configured with (``--ros-args --params-file``).
+
+    Composed of the sections of the layers it runs (their keys stand at the top level: the
+    parameter names are flat, ``motion_rate``, ``loop_period``, ``spectrum.window``): the message
+    streams' rates (:class:`~.streams.StreamSettings`), the monitor's periods and spectrum
+    (:class:`~..runtime.monitoring.MonitorSettings`) and the real-time loop's
+    (:class:`~..runtime.pacer.PacerSettings`).
+    """
 
     compressor_config: str = param('', kind=TEXT, unit='', desc="compressor YAML ('' : the packaged default)")
     motor_autostart: bool = param(False, kind=BOOL, unit='', desc='start the motor at launch')
@@ -47,20 +57,9 @@ class NodeSettings:
                                   desc='supply line frequency at start')
     imu_rate: float = param(2000.0, unit='Hz', lo=10.0, hi=100000.0,
                             desc='accelerometer output rate, one Imu per sample (divides the internal rate)')
-    motion_rate: float = param(500.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of kit/pose, housing/displacement')
-    shaft_rate: float = param(250.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
-    frame_prefix: str = param('', kind=PREFIX, unit='', desc="prefix of every frame id, e.g. 'c1/'")
-    spectrum_period: float = param(0.5, unit='s', lo=0.05, hi=3600.0, desc='period of housing/spectrum')
-    diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
-    spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
-                                       metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
-    loop_period: float = param(0.002, unit='s', lo=0.0002, hi=0.1,
-                               desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
-    block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
-                                desc='model time computed per block; the model runs up to one block (plus two '
-                                     'loop periods) ahead of the clock, and a command takes effect there')
-    max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
-                                desc='how far the model may fall behind the clock; a larger backlog is skipped')
+    streams: StreamSettings = inline_section(StreamSettings, desc='rates and frames of the sensor streams')
+    monitor: MonitorSettings = inline_section(MonitorSettings, desc='spectrum and diagnostics')
+    pacer: PacerSettings = inline_section(PacerSettings, desc='real-time loop')
     publish_clock: bool = param(False, kind=BOOL, unit='',
                                 desc='publish /clock from the model and run at real_time_factor (lockstep)')
     real_time_factor: float = param(1.0, unit='1', lo=0.01, hi=1000.0,
@@ -76,6 +75,16 @@ class NodeSettings:
 def leaves() -> list[tuple[str, Spec]]:
     """(dotted name, spec) of every node parameter."""
     return describe(NodeSettings)
+
+
+def declarations() -> list[tuple[str, Spec, str, object, bool]]:
+    """(name, spec, ROS type name, default, may change at runtime) of every node parameter,
+    as the node declares them (``compressor-vib describe node`` prints them)."""
+    names = {getattr(ParameterType, a): a[len('PARAMETER_'):].lower()
+             for a in dir(ParameterType) if a.startswith('PARAMETER_')}
+    defaults = default_values()
+    return [(name, spec, names[descriptor(name, spec).type], defaults[name], name in RUNTIME)
+            for name, spec in leaves()]
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
@@ -104,7 +113,7 @@ def to_flat(settings: NodeSettings) -> dict[str, object]:
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
             if dataclasses.is_dataclass(value):
-                walk(value, f'{prefix}{f.name}.')
+                walk(value, prefix if f.metadata.get('inline') else f'{prefix}{f.name}.')
             else:
                 out[prefix + f.name] = value
     walk(settings, '')

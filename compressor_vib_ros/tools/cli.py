@@ -135,12 +135,9 @@ def describe_markdown(what: str) -> str:
     while the node runs, all taken from the declarations the node itself is built from.
     """
     if what == 'node':
-        from ..ros.parameters import NodeSettings, descriptor, leaves
-        from rcl_interfaces.msg import ParameterType
-        type_names = {getattr(ParameterType, a): a[len('PARAMETER_'):].lower()
-                      for a in dir(ParameterType) if a.startswith('PARAMETER_')}
-        defaults = NodeSettings()
-        rows = leaves()
+        from ..ros.parameters import declarations
+        ros = {name: (ros_type, default, runtime) for name, _, ros_type, default, runtime in declarations()}
+        rows = [(name, spec) for name, spec, *_ in declarations()]
         lines = ['| parameter | type | default | unit | range | runtime | description |',
                  '|---|---|---|---|---|---|---|']
     else:
@@ -154,12 +151,9 @@ def describe_markdown(what: str) -> str:
         else:
             rng = spec.expected()
         if what == 'node':
-            d = descriptor(key, spec)
-            value = defaults
-            for part in key.split('.'):
-                value = getattr(value, part)
-            lines.append(f'| `{key}` | {type_names[d.type]} | `{_yaml_value(value)}` | '
-                         f'{spec.unit or "-"} | {rng} | {"" if d.read_only else "yes"} | '
+            ros_type, value, runtime = ros[key]
+            lines.append(f'| `{key}` | {ros_type} | `{_yaml_value(value)}` | '
+                         f'{spec.unit or "-"} | {rng} | {"yes" if runtime else ""} | '
                          f'{spec.description} |')
         else:
             lines.append(f'| `{key}` | {spec.unit or "-"} | {rng} | {spec.description} |')
@@ -211,14 +205,8 @@ def parameters_page() -> str:
              describe_markdown('node'), '']
     if node_yaml.exists():
         given = _flat(yaml.safe_load(node_yaml.read_text())['/**']['ros__parameters'])
-        defaults = node_parameters.NodeSettings()
-        changed = []
-        for key, value in given.items():
-            default = defaults
-            for part in key.split('.'):
-                default = getattr(default, part)
-            if value != default:
-                changed.append(f'`{key}: {_yaml_value(value)}`')
+        defaults = node_parameters.default_values()
+        changed = [f'`{key}: {_yaml_value(value)}`' for key, value in given.items() if value != defaults[key]]
         lines += ['[`config/node.yaml`](../config/node.yaml), which `./dev.sh run` starts the '
                   'node with, differs from these defaults in: ' + ', '.join(changed) + '.', '']
     lines += ['## Compressor (`config/compressor.yaml`)', '', describe_markdown('compressor'), '']
