@@ -220,12 +220,14 @@ class Block:
 
 
 @inline_kernel
-def kit_load(beta, w, alpha, table, out):
-    """Kit load u = A(beta) w^2 + B(beta) alpha (6,) [N, N m] from the crank table."""
+def kit_load(beta, w, alpha, table, out, k):
+    """Kit load u = A(beta) w^2 + B(beta) alpha [N, N m] from the crank table into column ``k``
+    of ``out`` (6, n) (a column index rather than a column view: a view per step is a
+    reference-counted object)."""
     i, dx = tab.locate(beta, table)
     for j in range(6):
-        out[j] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
-                  + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
+        out[j, k] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
+                     + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
 
 
 @inline_kernel
@@ -242,8 +244,9 @@ def noise_key(seed: int) -> int:
 
 
 @inline_kernel
-def bearing_noise(step, w, noise, key, out):
-    """Add the worn bearing's random impact force at global ``step`` to the kit load ``out`` (6,).
+def bearing_noise(step, w, noise, key, out, k):
+    """Add the worn bearing's random impact force at global ``step`` to the kit load in column
+    ``k`` of ``out`` (6, n).
 
     Two independent unit normals (Box-Muller on a counter-based hash of key and step: the same
     numbers whatever the block split) times ``noise[0] |w|`` [N] form the force (Fx, Fy) at the
@@ -254,19 +257,20 @@ def bearing_noise(step, w, noise, key, out):
     u2 = (z & np.uint64(0xFFFFFFFF)) * 2.0 ** -32
     r = noise[0] * abs(w) * math.sqrt(-2.0 * math.log(u1))
     fx, fy = r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)
-    out[0] += fx
-    out[1] += fy
-    out[3] -= noise[3] * fy
-    out[4] += noise[3] * fx
-    out[5] += noise[1] * fy - noise[2] * fx
+    out[0, k] += fx
+    out[1, k] += fy
+    out[3, k] -= noise[3] * fy
+    out[4, k] += noise[3] * fx
+    out[5, k] += noise[1] * fy - noise[2] * fx
 
 
 @inline_kernel
-def load_at(step, beta, w, alpha, table, noise, key, out):
-    """Kit load (6,) [N, N m] at global ``step``: the mechanism's plus a worn bearing's noise."""
-    kit_load(beta, w, alpha, table, out)
+def load_at(step, beta, w, alpha, table, noise, key, out, k):
+    """Kit load [N, N m] at global ``step`` into column ``k`` of ``out`` (6, n): the mechanism's
+    plus a worn bearing's noise."""
+    kit_load(beta, w, alpha, table, out, k)
     if noise[0] != 0.0:
-        bearing_noise(step, w, noise, key, out)
+        bearing_noise(step, w, noise, key, out, k)
 
 
 @loop_kernel
@@ -290,7 +294,7 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step1, noise, key, 
             beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, g)
             num, den = motor.torque_fraction(w, op)
             torque = num / den
-        load_at(step1 + i, beta, w, alpha, table, noise, key, uh[:, i + 1])
+        load_at(step1 + i, beta, w, alpha, table, noise, key, uh, i + 1)
         wh[i + 1] = w
         out_shaft[i, 0], out_shaft[i, 1], out_shaft[i, 2], out_shaft[i, 3] = beta, w, alpha, torque
     st[0], st[1], st[2], st[3] = beta, w, alpha, gas_c
@@ -688,7 +692,7 @@ class Simulator:
         op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
             s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._table, op, self._g)
-            load_at(s.step, s.beta, s.w, s.alpha, self._table, self._noise, self._key, s.u)
+            load_at(s.step, s.beta, s.w, s.alpha, self._table, self._noise, self._key, s.u.reshape(6, 1), 0)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
