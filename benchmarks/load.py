@@ -18,7 +18,10 @@ import threading
 import time
 from pathlib import Path
 
-from _procnode import DOMAIN, bag_stamps, cpu_s, finished, gaps, mcap_files, node_process, rss_mb
+from _procnode import DOMAIN, IMU_NS, node_process
+
+from compressor_vib_ros.bag.inspect import bag_stamps, finished, gaps, mcap_files
+from compressor_vib_ros.ros.process import cpu_s, rss_mb
 
 
 def main() -> None:
@@ -108,7 +111,7 @@ def main() -> None:
         files = mcap_files(roots[n])
         stamps, _ = bag_stamps(files)
         window = [s for s in stamps if t0_wall_ns <= s <= t1_wall_ns]
-        g = gaps(stamps)
+        g = gaps(stamps, IMU_NS)
         skipped = int(d1[n].get('skipped_steps', 0) or 0) - int(d0[n].get('skipped_steps', 0) or 0)
         imu_rate = len(window) / span
         holds = skipped == 0 and g['gaps'] == g['irregular'] == g['duplicates'] == 0

@@ -15,7 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from _procnode import bag_stamps, finished, gaps, mcap_files, node_process
+from _procnode import IMU_NS, node_process
+
+from compressor_vib_ros.bag.inspect import bag_stamps, finished, gaps, mcap_files
 
 
 def one_run(sig: int, after_s: float) -> dict:
@@ -40,7 +42,7 @@ def one_run(sig: int, after_s: float) -> dict:
                'finished': bool(files) and all(finished(f) for f in files)}
         if res['finished']:
             stamps, _ = bag_stamps(files)
-            res |= {'imu': len(stamps)} | gaps(stamps)
+            res |= {'imu': len(stamps)} | gaps(stamps, IMU_NS)
         res['ok'] = (res['code'] == 0 and not res['traceback'] and res['files'] == 1 and res['finished']
                      and res.get('imu', 0) > 0 and res['gaps'] == res['duplicates'] == res['irregular'] == 0)
         if not res['ok']:

@@ -24,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from _procnode import DOMAIN, IMU_NS, bag_stamps, cpu_s, finished, gaps, mcap_files, node_process, rss_mb
+from _procnode import DOMAIN, IMU_NS, node_process
+
+from compressor_vib_ros.bag.inspect import bag_stamps, finished, gaps, mcap_files
+from compressor_vib_ros.ros.process import cpu_s, rss_mb
 
 
 def main() -> None:
@@ -124,7 +127,7 @@ def main() -> None:
 
     files = mcap_files(root)
     stamps, per_file = bag_stamps(files)
-    g = gaps(stamps)
+    g = gaps(stamps, IMU_NS)
     t = np.array([r['t_s'] for r in rows])
     rss = np.array([r['rss_mb'] for r in rows])
     fit = t >= args.warmup

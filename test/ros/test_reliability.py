@@ -1,7 +1,7 @@
 """Reliability (issue 6): fuzzed inputs, hostile scenario files, the bag under signals, kills and a
 full disk, an unwritable bag path.
 
-The helpers and the DDS isolation (LOCALHOST discovery, a random domain) are test_node's. No
+The helpers and the DDS isolation (LOCALHOST discovery, a random domain) are ``helpers``'. No
 assertion depends on timing or throughput: the machine may be loaded; waits are generous and the
 figures (how many sequences, inputs) are printed (``pytest -s``). The long versions live in
 ``benchmarks/`` (signals.py: 20x each signal, soak.py, load.py) and README "Reliability".
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_node import (DOMAIN, IMU_NS, ROOT, Harness, assert_finished, gap_free, mcap_files, node_process,  # noqa: F401
-                       ns, read_bag, wait_for)
+from helpers import (DOMAIN, IMU_NS, ROOT, Harness, assert_finished, gap_free, mcap_files, node_process,  # noqa: F401
+                     ns, read_bag, wait_for)
 
 hypothesis = pytest.importorskip('hypothesis')
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402

@@ -17,7 +17,7 @@ from compressor_vib_ros.model import params, schema, suspension
 from compressor_vib_ros.model.params import Compressor, load_compressor
 from compressor_vib_ros.model.schema import ConfigError
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'compressor.yaml'
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'compressor.yaml'
 NUMERIC = (schema.SCALAR, schema.INTEGER, schema.VECTOR3, schema.MATRIX3)
 
 

@@ -16,7 +16,7 @@ import yaml
 
 from compressor_vib_ros.tools import cli
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = str(ROOT / 'config' / 'compressor.yaml')
 DOFS = {'x', 'y', 'z', 'rx', 'ry', 'rz'}
 TABLE1_ANALYTIC_HZ = {'x': 5.1, 'y': 5.7, 'z': 8.2, 'rx': 13.2, 'ry': 14.0, 'rz': 14.4}

@@ -16,9 +16,9 @@ from rclpy.serialization import serialize_message
 
 from compressor_vib_ros.bag.process import BagWriterProcess
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter
-from test_mcap_log import TOPICS, scenario
+from helpers import TOPICS, scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def batches(items):

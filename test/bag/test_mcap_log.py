@@ -23,22 +23,17 @@ from rosbags.rosbag2 import Reader
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
-from sensor_msgs.msg import Imu, JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_msgs.msg import Bool, Float64  # noqa: E402
 
 from compressor_vib_ros.bag import writer as mcap_log  # noqa: E402
 from compressor_vib_ros.bag.writer import (QOS_PROFILES, BagWriteError, BagWriter,  # noqa: E402
                                          TopicSpec, describe_qos, qos_yaml)
 
-TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
-          TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
-          TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
-          TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
-          TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
-          TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data')]
-T0 = 1_700_000_000 * 10**9                     # log times start here (ns)
+from helpers import T0, TOPICS, stamped, scenario  # noqa: E402
+
 INF = {'sec': 9223372036, 'nsec': 854775807}
 
 # offered_qos_profiles of a best-effort publisher as rosbag2 Jazzy (yaml-cpp) writes it: the layout
@@ -60,42 +55,6 @@ SENSOR_DATA_QOS_TEXT = """\
     sec: 9223372036
     nsec: 854775807
   avoid_ros_namespace_conventions: false"""
-
-
-def _stamped(msg, t):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t - T0 + 10**9 * 5, 10**9)
-    return msg
-
-
-def scenario(seconds: float, imu_hz: int = 2000):
-    """(topic, message, log time, publish time) in global log-time order; values follow n."""
-    items = []
-    for n in range(int(seconds * imu_hz)):
-        t = T0 + n * (10**9 // imu_hz)
-        m = _stamped(Imu(), t)
-        m.header.frame_id = 'housing_top'
-        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = n * 1e-3, -n * 2e-3, 9.81
-        m.angular_velocity.z = n * 1e-6
-        m.orientation_covariance[0] = -1.0
-        items.append(('/imu/housing', m, t, t + 1000))
-        if n % 20 == 0:
-            js = _stamped(JointState(), t)
-            # effort filled: Fast-CDR pads an empty trailing float64[] with 4 bytes, which
-            # rosbags 0.11 rejects as a size mismatch (mcap_ros2 and rclpy accept it)
-            js.name, js.position, js.velocity, js.effort = ['crank'], [n * 0.01], [367.0 + n], [0.3]
-            items.append(('/joint_states', js, t, t))
-            items.append(('/shaft/speed', serialize_message(Float64(data=n * 0.5)), t, t))
-        if n % 200 == 0:
-            spec = Float64MultiArray(data=[float(n + k) for k in range(64)])
-            spec.layout.dim = [MultiArrayDimension(label='frequency_bin_1Hz', size=64, stride=64)]
-            items.append(('/spectrum', spec, t, t))
-        if n % 1000 == 0:
-            d = _stamped(DiagnosticArray(), t)
-            d.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='compressor', message=f'n={n}',
-                                         values=[KeyValue(key='n', value=str(n))])]
-            items.append(('/diagnostics', d, t, t))
-            items.append(('/motor/enabled', Bool(data=n % 2000 == 0), t, t))
-    return items
 
 
 def write_bag(path, items, **kwargs) -> BagWriter:
@@ -583,7 +542,7 @@ def test_describe_qos_table():
 def test_single_file_mode_writes_exactly_that_file(tmp_path):
     path = tmp_path / 'sub' / 'run.mcap'
     with BagWriter(path, TOPICS[:1]) as bag:
-        bag.write(TOPICS[0].name, serialize_message(_stamped(Imu(), 1_000)), 1_000)
+        bag.write(TOPICS[0].name, serialize_message(stamped(Imu(), 1_000)), 1_000)
     assert sorted(p.name for p in path.parent.iterdir()) == ['run.mcap']
     with AnyReader([path]) as reader:
         assert [c.msgcount for c in reader.connections] == [1]
