@@ -32,6 +32,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
+from compressor_vib_ros.ros import parameters as node_parameters  # noqa: E402
 from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 SPECTRUM_SPAN_S = 3072 / IMU_RATE
@@ -484,3 +485,23 @@ def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
     proc = node_process('--params-file', str(broken))
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "Couldn't parse params file" in err and 'Traceback' not in err, err
+
+
+def test_unknown_overrides_are_warned_about_and_not_declared(tmp_path, context):
+    """A misspelt parameter is named with its likely meaning and left undeclared; every known
+    override is declared with the schema's value (read through rclpy's public API only)."""
+    node = CompressorVibNode(context=context, namespace='unknown', parameter_overrides=[
+        Parameter('lop_period', value=0.001), Parameter('loop_period', value=0.004),
+        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
+    try:
+        names = set(node.list_parameters([], 0).names)
+        assert 'lop_period' not in names
+        assert {name for name, _ in node_parameters.leaves()} <= names
+        assert node.get_parameter('loop_period').value == 0.004 == node.settings.pacer.loop_period
+    finally:
+        node.close()
+        node.destroy_node()
+    proc = node_process('-p', 'lop_period:=0.001', '-p', 'imu_rate:=3000.0', '-p', f'bag.path:={tmp_path}')
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, err
+    assert 'ignoring unknown parameter(s): lop_period (did you mean loop_period?)' in err, err
