@@ -18,27 +18,19 @@ from pathlib import Path
 from _procnode import IMU_NS, node_process
 
 from compressor_vib_ros.bag.inspect import bag_stamps, finished, gaps, mcap_files
+from compressor_vib_ros.ros import process
 
 
 def one_run(sig: int, after_s: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        t_start = time.monotonic()
         proc = node_process('-p', f'bag.path:={root}', '-p', 'status_period:=0.0')
         try:
-            while not mcap_files(root) and proc.poll() is None and time.monotonic() - t_start < 120:
-                time.sleep(0.05)
-            if proc.poll() is not None:
-                return {'ok': False, 'why': f'exited early ({proc.returncode}): {proc.communicate()[1][-300:]}'}
-            time.sleep(after_s)
-            proc.send_signal(sig)
-            _, err = proc.communicate(timeout=60)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.communicate()
+            code, err = process.signal_after_first_bag(proc, root, sig, after_s, start_timeout=120.0)
+        except (RuntimeError, TimeoutError) as exc:
+            return {'ok': False, 'why': str(exc)[-300:]}
         files = mcap_files(root)
-        res = {'code': proc.returncode, 'traceback': 'Traceback' in err, 'files': len(files),
+        res = {'code': code, 'traceback': 'Traceback' in err, 'files': len(files),
                'finished': bool(files) and all(finished(f) for f in files)}
         if res['finished']:
             stamps, _ = bag_stamps(files)

@@ -6,7 +6,10 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+from ..bag.inspect import mcap_files
 
 PACKAGE_PARENT = Path(__file__).resolve().parents[2]   # where this copy of the package is imported from
 CLK_TCK = os.sysconf('SC_CLK_TCK')
@@ -41,3 +44,26 @@ def cpu_s(pid: int) -> float:
     """User + system CPU seconds of a process (its threads included)."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def signal_after_first_bag(proc: subprocess.Popen, bag_dir: Path, sig: int, after_s: float,
+                           start_timeout: float = 60.0, stop_timeout: float = 60.0) -> tuple[int, str]:
+    """Wait until the node has created its first bag file under ``bag_dir``, let it run
+    ``after_s`` [s] more, send ``sig``: its (exit code, stderr). Kills it if it does not stop
+    within ``stop_timeout``; raises when it exits early or makes no bag in ``start_timeout``."""
+    deadline = time.monotonic() + start_timeout
+    try:
+        while not mcap_files(bag_dir) and proc.poll() is None:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'no bag file under {bag_dir} after {start_timeout:g} s')
+            time.sleep(0.05)
+        if proc.poll() is not None:
+            raise RuntimeError(f'the node exited early ({proc.returncode}): {proc.communicate()[1][-2000:]}')
+        time.sleep(after_s)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=stop_timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    return proc.returncode, err

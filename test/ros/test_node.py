@@ -33,6 +33,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
 from compressor_vib_ros.ros import parameters as node_parameters  # noqa: E402
+from compressor_vib_ros.ros import process  # noqa: E402
 from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 SPECTRUM_SPAN_S = 3072 / IMU_RATE
@@ -447,17 +448,8 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
 def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
     proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
                         '-p', 'status_period:=0.0')
-    try:
-        wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 20.0, 'the bag file')
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(3.0)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=15)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 0, err
+    code, err = process.signal_after_first_bag(proc, tmp_path, sig, 3.0, start_timeout=20.0, stop_timeout=15.0)
+    assert code == 0, err
     assert 'Traceback' not in err, err
     files = mcap_files(tmp_path)
     assert len(files) == 1

@@ -40,6 +40,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from compressor_vib_ros.tools import cli  # noqa: E402
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.line import LINE_RANGE  # noqa: E402
+from compressor_vib_ros.ros import process  # noqa: E402
 
 import rclpy  # noqa: E402
 
@@ -270,17 +271,7 @@ def test_hostile_scenario_file_in_a_console_process(tmp_path):
 def _run_and_signal(tmp_path: Path, sig: int, after_s: float, *extra: str) -> tuple[int, str]:
     proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
                         '-p', 'status_period:=0.0', *extra)
-    try:
-        wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 60.0, 'the bag file')
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(after_s)
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    return proc.returncode, err
+    return process.signal_after_first_bag(proc, tmp_path, sig, after_s)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM] * 3, ids=['SIGINT', 'SIGTERM'] * 3)
