@@ -60,7 +60,7 @@ def run(tmp_path_factory):
                                      '  - {at: 2.5, line_frequency: 50.0}',
                                      "  - {at: 3.0, set: {'springs[0].axial_stiffness': 3000.0}}"]))
     bag = tmp / 'bag'
-    assert cli.main(['simulate', '--scenario', str(scenario), '--out', str(bag), '--quiet', '--json']) == 0
+    assert cli.main(['simulate', '--scenario', str(scenario), '--out', str(bag), '--quiet', '--json', '--start-time', '0']) == 0
     return bag
 
 

@@ -8,7 +8,7 @@ no re-import): use it from offline tools only, never from a process with a ROS c
 threads must not be forked).
 
 Errors keep the writer's meaning: a bag that cannot be created raises :class:`BagWriteError`
-from the constructor; an I/O error while writing raises it from the next :meth:`write_many` or
+from the constructor; an I/O error while writing raises it from the next :meth:`write_block` or
 from :meth:`close` (the child finishes or cuts back the file as ``BagWriter`` does). SIGINT goes
 to the parent only in effect: the child ignores it and finishes the bag once the parent closes
 the pipe, so Ctrl-C leaves a finished file (and SIGTERM to the child finishes it too).
@@ -104,7 +104,7 @@ def _write_until_closed(conn, bag: BagWriter, writing: list, stop: list) -> None
             return
         writing[0] = True
         try:
-            bag.write_many(*item)
+            bag.write_block(item)
         except BagWriteError as exc:
             if not reported:
                 conn.send(('error', _as_tuple(exc)))
@@ -114,7 +114,7 @@ def _write_until_closed(conn, bag: BagWriter, writing: list, stop: list) -> None
 
 
 class BagWriterProcess:
-    """:class:`BagWriter`'s batch interface (``write_many``, ``close``) over a child process.
+    """:class:`BagWriter`'s batch interface (``write_many``, ``write_block``, ``close``) over a child process.
 
     Takes :class:`BagWriter`'s arguments except ``on_error`` (errors raise here). After
     :meth:`close`, :attr:`files` and :attr:`bytes_written` hold the child's final figures.
@@ -144,13 +144,17 @@ class BagWriterProcess:
 
     def write_many(self, topic: str, log_times_ns: list[int], payloads: list) -> None:
         """Queue messages of one topic (CDR bytes, log times non-decreasing)."""
+        self.write_block([(topic, log_times_ns, payloads)])
+
+    def write_block(self, batches: list[tuple[str, list[int], list]]) -> None:
+        """Queue one block of several topics (:meth:`BagWriter.write_block`), sent as one item."""
         if self.result is not None:
             raise ValueError('BagWriterProcess is closed')
         if self._conn.poll():
             kind, info = self._recv()
             raise BagWriteError(*info)
         try:
-            _send_whole(self._conn, (topic, log_times_ns, payloads))
+            _send_whole(self._conn, batches)
         except (BrokenPipeError, OSError):
             self.close()
 

@@ -6,6 +6,7 @@ possible) and the live node (long runs, rotation, crash safety)::
     topics = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'), ...]
     with BagWriter('bags/run', topics, max_duration=60.0) as bag:
         bag.write('/imu/housing', imu_msg, log_time_ns)      # rclpy message or CDR bytes
+        bag.write_block([('/imu/housing', times_ns, payloads), ('/kit/pose', ...)])  # merged by time
 
 A path ending in ``.mcap`` is written as that one file (no rotation, no ``metadata.yaml``:
 the ``rosbag2`` metadata record inside is all ``ros2 bag`` needs). Otherwise
@@ -52,6 +53,8 @@ import re
 import sys
 from dataclasses import dataclass
 from importlib.metadata import version as dist_version
+from itertools import repeat
+from operator import itemgetter
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -65,7 +68,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 from rclpy.serialization import serialize_message
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
-__all__ = ['BagWriteError', 'BagWriter', 'QOS_PROFILES', 'TopicSpec', 'describe_qos',
+__all__ = ['BagWriteError', 'BagWriter', 'FileFacts', 'QOS_PROFILES', 'TopicSpec', 'bag_metadata',
+           'describe_qos', 'dump_yaml',
            'message_class', 'message_definition', 'offered_qos_profile', 'qos_yaml', 'type_hash']
 
 ROSBAG2_METADATA_VERSION = 9          # rosbag2_storage BagMetadata version written by Jazzy
@@ -218,7 +222,7 @@ def _qos_node(p: QoSProfile) -> dict:
 
 def qos_yaml(profiles: Sequence[QoSProfile]) -> str:
     """``offered_qos_profiles`` channel metadata: the profiles as a YAML sequence of maps."""
-    return _dump_yaml([_qos_node(p) for p in profiles])
+    return dump_yaml([_qos_node(p) for p in profiles])
 
 
 def describe_qos(topics: Sequence[TopicSpec]) -> str:
@@ -236,10 +240,47 @@ def describe_qos(topics: Sequence[TopicSpec]) -> str:
     return '\n'.join(rows)
 
 
-# --- YAML ------------------------------------------------------------------------------------
+# --- rosbag2 bag metadata ---------------------------------------------------------------------
 
-def _dump_yaml(value) -> str:
-    """Block-style YAML of plain dicts/lists/scalars, keys in insertion order."""
+@dataclass(frozen=True)
+class FileFacts:
+    """One file of a bag: name, first and last log time [ns] and message count."""
+
+    name: str
+    start: int
+    end: int
+    count: int
+
+
+def bag_metadata(files: Sequence[FileFacts], topics: Sequence[tuple[dict, int]],
+                 custom_data: Mapping[str, str] | None = None, ros_distro: str = 'jazzy') -> dict:
+    """``rosbag2_storage::BagMetadata`` (version 9) as a plain dict, keys in rosbag2's order.
+
+    :param files: the bag's files in order (empty ones have ``count`` 0).
+    :param topics: ``(topic_metadata, message count)`` per topic, ``topic_metadata`` being
+        rosbag2's map (``name``, ``type``, ``serialization_format``, ``offered_qos_profiles``,
+        ``type_description_hash``).
+    """
+    counted = [f for f in files if f.count]
+    start = min((f.start for f in counted), default=_NS_MAX)
+    end = max((f.end for f in counted), default=start)
+    return {'version': ROSBAG2_METADATA_VERSION, 'storage_identifier': STORAGE_IDENTIFIER,
+            'duration': {'nanoseconds': end - start},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': sum(f.count for f in files),
+            'topics_with_message_count': [{'topic_metadata': meta, 'message_count': count}
+                                          for meta, count in topics],
+            'compression_format': '', 'compression_mode': '',
+            'relative_file_paths': [f.name for f in files],
+            'files': [{'path': f.name,
+                       'starting_time': {'nanoseconds_since_epoch': f.start},
+                       'duration': {'nanoseconds': f.end - f.start if f.count else 0},
+                       'message_count': f.count} for f in files],
+            'custom_data': dict(custom_data) if custom_data else None, 'ros_distro': ros_distro}
+
+
+def dump_yaml(value) -> str:
+    """Block-style YAML of plain dicts/lists/scalars, keys in insertion order (as the bags hold it)."""
     return yaml.safe_dump(value, sort_keys=False, default_flow_style=False)
 
 
@@ -277,6 +318,14 @@ class _Channel:
     first: int = 0
     pending: int = 0
     total_count: int = 0
+
+    def data(self, msg) -> bytes:
+        """The CDR bytes of ``msg`` (this topic's message instance, or bytes as they are)."""
+        if isinstance(msg, (bytes, bytearray)):
+            return msg
+        if type(msg) is self.msg_class:
+            return serialize_message(msg)
+        raise TypeError(f'{self.spec.name} takes {self.spec.msg_type} or bytes, not {type(msg).__name__}')
 
 
 @dataclass(eq=False)
@@ -377,7 +426,11 @@ class BagWriter:
         return schemas, channels
 
     def _make_dir(self) -> None:
-        """Create the bag directory; it must be new or empty (a single file: must not exist)."""
+        """Create the bag directory; it must be new or empty (a single file: must not exist).
+
+        The error names what could not be created: the file, or the directory.
+        """
+        target = self._single or self._dir
         try:
             self._dir.mkdir(parents=True, exist_ok=True)
             if self._single and self._single.exists():
@@ -386,8 +439,10 @@ class BagWriter:
                 raise FileExistsError(errno_codes.EEXIST, 'bag directory exists and is not empty',
                                       str(self._dir))
         except OSError as err:
-            raise BagWriteError(err.errno, f'cannot create bag directory {self._dir}: {err.strerror}',
-                                str(self._dir)) from err
+            what = 'bag file' if self._single else 'bag directory'
+            where = f' ({err.filename})' if err.filename and str(err.filename) != str(target) else ''
+            raise BagWriteError(err.errno, f'cannot create {what} {target}: {err.strerror}{where}',
+                                str(target)) from err
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -409,12 +464,7 @@ class BagWriter:
         if log_time_ns < channel.last_time:
             raise ValueError(f'log_time_ns {log_time_ns} on {topic} is before the previous '
                              f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic')
-        if type(msg) is channel.msg_class:
-            data = serialize_message(msg)
-        elif isinstance(msg, (bytes, bytearray)):
-            data = msg
-        else:
-            raise TypeError(f'{topic} takes {channel.spec.msg_type} or bytes, not {type(msg).__name__}')
+        data = channel.data(msg)
         if log_time_ns >= self._next_check and not self._guard(self._on_time, log_time_ns,
                                                                in_flight=1):
             return
@@ -432,9 +482,59 @@ class BagWriter:
             self._guard(self._flush_chunk)
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
-        """Record several messages of one topic (``write`` for each, in order)."""
-        for t, payload in zip(log_times_ns, payloads):
-            self.write(topic, payload, t)
+        """Record several messages of one topic: ``write_block([(topic, log_times_ns, payloads)])``."""
+        self.write_block([(topic, log_times_ns, payloads)])
+
+    def write_block(self, batches: Sequence[tuple[str, Sequence[int], Sequence]]) -> None:
+        """Record the messages of one block of time, several topics, in log-time order.
+
+        :param batches: ``(topic, log times [ns], payloads)`` per topic; payloads are CDR
+            bytes or the topic's message instances; each topic's times must not precede its
+            previous message.
+        :raises ValueError, TypeError, BagWriteError: as :meth:`write`.
+
+        The messages are merged by log time across the topics (a stable sort: equal times
+        keep the batches' order) and the periodic flush and rotation are decided before the
+        block, by its earliest message. A producer that hands its output over block by block,
+        each block's messages at or after the previous block's (the node and the offline
+        runner do), thus gets files whose ``log_time`` never decreases from one record to the
+        next, across channels and flushes (``mcap doctor``: no out-of-order warnings).
+        """
+        entries = []
+        for topic, times, payloads in batches:
+            channel = self._live.get(topic)
+            if channel is None:
+                return self._refuse(topic)
+            if len(times) != len(payloads):
+                raise ValueError(f'{topic}: {len(times)} log times for {len(payloads)} payloads')
+            if not len(times):
+                continue
+            if min(times) < channel.last_time:
+                raise ValueError(f'log_time_ns {min(times)} on {topic} is before the previous '
+                                 f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic')
+            entries += zip(times, repeat(channel), map(channel.data, payloads))
+        if not entries:
+            return
+        entries.sort(key=itemgetter(0))
+        first = entries[0][0]
+        if first >= self._next_check and not self._guard(self._on_time, first, in_flight=len(entries)):
+            return
+        for topic, times, _ in batches:
+            channel = self._live[topic]
+            if len(times):
+                if not channel.pending:
+                    channel.first = min(times)
+                channel.pending += len(times)
+                channel.last_time = max(channel.last_time, max(times))
+        f = self._file
+        add = f.writer.add_message
+        try:
+            for t, channel, data in entries:
+                add(channel.id, t, data, t)
+        except OSError as err:                   # closing a full chunk failed
+            return self._fail(err, in_flight=0)
+        if f.stream.dirty:                       # the writer closed a chunk at chunk_size
+            self._guard(self._flush_chunk)
 
     def flush(self) -> None:
         """Close the open chunk and write it out now (and fsync if configured)."""
@@ -517,7 +617,7 @@ class BagWriter:
     def _add_rosbag2_metadata(self) -> None:
         """The ``rosbag2`` metadata record of the bag so far (on-disk messages)."""
         self._file.writer.add_metadata(
-            'rosbag2', {'serialized_metadata': _dump_yaml(self._bag_metadata())})
+            'rosbag2', {'serialized_metadata': dump_yaml(self._bag_metadata())})
 
     def _flush_chunk(self) -> None:
         """Close the open chunk, flush (and fsync) the file, count what is now on disk."""
@@ -561,32 +661,18 @@ class BagWriter:
     def _bag_metadata(self) -> dict:
         """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages only."""
         files = self._done + ([self._file] if self._file else [])
-        counted = [f for f in files if f.count]
-        start = min((f.start for f in counted), default=_NS_MAX)
-        end = max((f.end for f in counted), default=start)
-        topics = [{'topic_metadata': {
-                       'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
-                       'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
-                       'type_description_hash': c.metadata['topic_type_hash']},
-                   'message_count': c.total_count} for c in self._channels.values()]
-        return {'version': ROSBAG2_METADATA_VERSION, 'storage_identifier': STORAGE_IDENTIFIER,
-                'duration': {'nanoseconds': end - start},
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'message_count': sum(f.count for f in files),
-                'topics_with_message_count': topics,
-                'compression_format': '', 'compression_mode': '',
-                'relative_file_paths': [f.path.name for f in files],
-                'files': [{'path': f.path.name,
-                           'starting_time': {'nanoseconds_since_epoch': f.start},
-                           'duration': {'nanoseconds': f.end - f.start if f.count else 0},
-                           'message_count': f.count} for f in files],
-                'custom_data': self._custom_data or None, 'ros_distro': self._ros_distro}
+        topics = [({'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
+                    'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
+                    'type_description_hash': c.metadata['topic_type_hash']}, c.total_count)
+                  for c in self._channels.values()]
+        return bag_metadata([FileFacts(f.path.name, f.start, f.end, f.count) for f in files], topics,
+                            self._custom_data, self._ros_distro)
 
     def _write_metadata_yaml(self) -> None:
         """``metadata.yaml`` of the finished files, replaced atomically (bag directories only)."""
         if self._single:
             return
-        text = _dump_yaml({'rosbag2_bagfile_information': self._bag_metadata()})
+        text = dump_yaml({'rosbag2_bagfile_information': self._bag_metadata()})
         tmp = self._dir / 'metadata.yaml.tmp'
         try:
             tmp.write_text(text, encoding='utf-8')

@@ -378,9 +378,8 @@ class CompressorVibNode(Node):
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
         batches = self.streams.batches(pb) + self.monitor.batches(pb, self._status)
-        if self.bag is not None:
-            for batch in batches:
-                self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
+        if self.bag is not None:  # one block: the bag merges it by log time across topics
+            self.bag.write_block([(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in batches])
         self.queue.push(batches)
 
     def lag_s(self) -> float:

@@ -1,7 +1,8 @@
 """``compressor-vib``: the model from the command line (no ROS needed).
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
-``simulate``, ``report`` and ``optimize`` (suspension geometry, paper section 6).
+``simulate``, ``report``, ``export`` (tables for pandas, MATLAB, Excel), ``repair`` (finish a
+killed bag) and ``optimize`` (suspension geometry, paper section 6).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
@@ -243,7 +244,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--out', required=True, help='output: FILE.mcap (one file) or a bag directory')
     s.add_argument('--duration', type=float, help='override the scenario duration [s]')
     s.add_argument('--seed', type=int, default=0, help="seed of the sensor noise and of a worn bearing's knocking (default 0)")
-    s.add_argument('--quiet', action='store_true', help='no progress bar')
+    s.add_argument('--quiet', action='store_true', help='no progress bar (there is none when stderr is not a terminal)')
+    s.add_argument('--start-time', default='now', metavar='now|0|ISO-8601',
+                   help="the run's time 0: the wall clock (default now), the epoch (0), or e.g. "
+                        "2026-12-16T17:00:00Z; stamps, log times and metadata.yaml count from it")
+    s.add_argument('--overwrite', action='store_true', help='replace an existing output file or bag directory')
     d = sub.add_parser('describe', help='every parameter with unit, range and description (Markdown)')
     d.add_argument('what', choices=('compressor', 'node'), help='the compressor YAML or the node parameters')
     fr = sub.add_parser('faults-report', parents=[common], help='healthy vs faulty spectra of every fault scenario')
@@ -275,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
     o.add_argument('--no-verify', action='store_true', help='skip the time-domain check of the paper scenario')
+    rp = sub.add_parser('repair', help='finish a bag cut short by a kill (as `mcap recover`), update metadata.yaml')
+    rp.add_argument('path', help='an .mcap file, or a bag directory (every file in it)')
+    rp.add_argument('--json', action='store_true', help='machine-readable output')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -291,6 +299,11 @@ def run(args: argparse.Namespace) -> int:
     if args.command == 'faults-report':
         from .simulate import faults_report
         print(f'fault page written to {faults_report(args)}')
+        return 0
+    if args.command == 'repair':
+        from .repair import describe as describe_repair, repair_command
+        rep = repair_command(args)
+        print(json.dumps(rep, indent=2) if args.json else describe_repair(rep))
         return 0
     if args.command == 'report':
         from .report import make_report
@@ -315,7 +328,11 @@ def run(args: argparse.Namespace) -> int:
         markdown = rep.pop('markdown')
         print(json.dumps(rep, indent=2) if args.json else markdown)
     elif args.command == 'simulate':
-        from .simulate import simulate_command  # ROS message packages only needed here
+        from .simulate import simulate_command, start_time_ns  # ROS message packages only needed here
+        try:
+            args.start_time = start_time_ns(args.start_time)
+        except argparse.ArgumentTypeError as exc:
+            raise ConfigError([f'--start-time: {exc}'], 'command line') from None
         rep = simulate_command(args)
         print(json.dumps(rep, indent=2) if args.json else
               f'{rep["out"]}: {rep["simulated_s"]:g} s simulated in {rep["wall_s"]:.2f} s '

@@ -46,41 +46,51 @@ class Run:
     motor: list[tuple[float, bool]]
 
 
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def load_run(path: str | Path) -> Run:
-    """Read the topics the report needs from every ``.mcap`` of a file or bag directory."""
+    """Read the topics the report needs from every ``.mcap`` of a file or bag directory.
+
+    Times are seconds since the bag's first message (``simulate --start-time`` and the live
+    node start at the wall clock).
+    """
     path = Path(path)
     files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
     rows: dict[str, list] = {k: [] for k in ('kit', 'point', 'imu', 'shaft', 'motor')}
+    t0_ns = None
     for file in files:
         with open(file, 'rb') as fh:
             for schema, channel, message in make_reader(fh).iter_messages():
+                t0_ns = message.log_time if t0_ns is None else min(t0_ns, message.log_time)
                 _collect(rows, channel.topic, deserialize_message(message.data, message_class(schema.name)),
-                         message.log_time * 1e-9)
-    arr = {k: np.array(sorted(v, key=lambda r: r[0])) if v else np.zeros((0, 2)) for k, v in rows.items()}
+                         message.log_time)
+
+    def table(v: list) -> np.ndarray:   # integer ns -> seconds since t0, exactly, then floats
+        return np.array(sorted(((t - t0_ns) * 1e-9, *rest) for t, *rest in v)) if v else np.zeros((0, 2))
+    arr = {k: table(v) for k, v in rows.items()}
     return Run(arr['kit'][:, 0], arr['kit'][:, 1:], arr['point'][:, 0], arr['point'][:, 1:],
                arr['imu'][:, 0], arr['imu'][:, 1:], arr['shaft'][:, 0], arr['shaft'][:, 1],
                [(float(t), bool(v)) for t, v in arr['motor']])
 
 
-def _collect(rows, topic: str, msg, log_time: float) -> None:
+def _collect(rows, topic: str, msg, log_time_ns: int) -> None:
+    """Append the fields of one message the report uses, time first [ns]."""
     name = topic.rsplit('/', 2)
     leaf = '/'.join(name[-2:])
     if leaf == 'kit/pose':
         p, o = msg.pose.position, msg.pose.orientation
-        rows['kit'].append((_stamp(msg), p.x, p.y, p.z, 2 * o.x, 2 * o.y, 2 * o.z))
+        rows['kit'].append((_stamp_ns(msg), p.x, p.y, p.z, 2 * o.x, 2 * o.y, 2 * o.z))
     elif leaf == 'housing/displacement':
-        rows['point'].append((_stamp(msg), msg.point.x, msg.point.y, msg.point.z))
+        rows['point'].append((_stamp_ns(msg), msg.point.x, msg.point.y, msg.point.z))
     elif leaf == 'housing/imu':
         a = msg.linear_acceleration
-        rows['imu'].append((_stamp(msg), a.x, a.y, a.z))
+        rows['imu'].append((_stamp_ns(msg), a.x, a.y, a.z))
     elif leaf == 'shaft/state':
-        rows['shaft'].append((_stamp(msg), msg.velocity[0]))
+        rows['shaft'].append((_stamp_ns(msg), msg.velocity[0]))
     elif leaf == 'motor/enable':
-        rows['motor'].append((log_time, msg.data))
+        rows['motor'].append((log_time_ns, msg.data))
 
 
 @dataclass(frozen=True)

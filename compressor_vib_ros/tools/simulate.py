@@ -3,15 +3,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import shutil
 import tempfile
 import time
+from contextlib import contextmanager
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable, Iterator
+
+from tqdm import tqdm
 
 from ..bag.process import BagResult, BagWriterProcess
 from ..bag.writer import TopicSpec
 from ..model import params
 from ..model.plant import Plant
-from ..runtime.runner import RunSummary, ScenarioRunner, progress_bar
+from ..runtime.runner import RunSummary, ScenarioRunner
 from ..runtime.scenario import load_scenario
 
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
@@ -35,27 +41,106 @@ def topic_specs(runner: ScenarioRunner) -> list[TopicSpec]:
     return [TopicSpec(absolute(t), ty, QOS.get(t, 'sensor_data')) for t, ty in runner.topics()]
 
 
-def run_to_bag(runner: ScenarioRunner, out, progress=None) -> tuple[RunSummary, BagResult]:
+def start_time_ns(text: str) -> int:
+    """The run's time 0 [ns since the Unix epoch] from ``--start-time``.
+
+    ``now`` (the wall clock, UTC), ``0`` (the epoch) or an ISO-8601 date and time
+    (``2026-12-16T17:00:00Z``; without a zone it is UTC).
+    """
+    if text == 'now':
+        return time.time_ns()
+    if text == '0':
+        return 0
+    try:
+        when = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected now, 0 or an ISO-8601 time such as "
+                                         f"2026-12-16T17:00:00Z, got {text!r}") from None
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=timezone.utc)
+    since = when - datetime(1970, 1, 1, tzinfo=timezone.utc)
+    ns = (since.days * 86_400 + since.seconds) * 10**9 + since.microseconds * 1000
+    if ns < 0:
+        raise argparse.ArgumentTypeError(f'{text!r} is before 1970-01-01T00:00:00Z (ROS time starts there)')
+    return ns
+
+
+def prepare_output(out: Path, overwrite: bool) -> None:
+    """Refuse an existing output (a file, or a non-empty directory) unless ``overwrite``.
+
+    ``overwrite`` removes a file, or a directory holding nothing but ``.mcap`` files and
+    ``metadata.yaml`` (a bag directory); any other directory is refused, never removed.
+    """
+    if not out.exists() or (out.is_dir() and not any(out.iterdir())):
+        return
+    if not overwrite:
+        raise FileExistsError(f'{out} exists; pass --overwrite to replace it')
+    if not out.is_dir():
+        out.unlink()
+        return
+    foreign = sorted(p.name for p in out.iterdir()
+                     if not (p.is_file() and (p.suffix == '.mcap' or p.name == 'metadata.yaml')))
+    if foreign:
+        raise FileExistsError(f'{out} is not a bag directory (it holds {", ".join(foreign[:3])}): '
+                              f'not removed, even with --overwrite')
+    shutil.rmtree(out)
+
+
+@contextmanager
+def progress_bar(simulated_s: float, quiet: bool) -> Iterator[Callable[[float], None]]:
+    """A tqdm bar over the simulated seconds on stderr, as a ``progress(fraction)`` callable.
+
+    Off under ``quiet``, and off when stderr is not a terminal (tqdm's ``disable=None``), so a
+    log file gets no carriage returns.
+    """
+    with tqdm(total=simulated_s, unit='s', desc='simulating', disable=True if quiet else None,
+              bar_format='{desc} {percentage:5.1f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]',
+              leave=True) as bar:
+        yield lambda fraction: bar.update(fraction * simulated_s - bar.n)
+
+
+def run_to_bag(runner: ScenarioRunner, out, progress: Callable[[float], None] | None = None
+               ) -> tuple[RunSummary, BagResult]:
     """Run a scenario into the bag ``out`` (a ``.mcap`` file or a bag directory), simulating in
-    this process while a child process writes the MCAP (:mod:`..bag.process`)."""
+    this process while a child process writes the MCAP (:mod:`..bag.process`).
+
+    The runner's messages are handed to the writer one block at a time (all topics of a plant
+    block together, :meth:`~..bag.process.BagWriterProcess.write_block`), so the file is in
+    log-time order across topics. The runner calls ``progress`` once after each block: that
+    call closes the block.
+    """
+    block: list[tuple[str, list[int], list]] = []
     with BagWriterProcess(out, topic_specs(runner)) as bag:
-        summary = runner.run(lambda topic, times, payloads: bag.write_many(absolute(topic), times, payloads),
-                             progress)
+        def end_block(fraction: float) -> None:
+            if block:
+                bag.write_block(block.copy())
+                block.clear()
+            if progress:
+                progress(fraction)
+        summary = runner.run(lambda topic, times, payloads: block.append((absolute(topic), times, payloads)),
+                             end_block)
+        end_block(1.0)
     return summary, bag.result
 
 
 def simulate_command(args: argparse.Namespace) -> dict:
-    """Run ``args.scenario`` with ``args.config`` into ``args.out``; returns a JSON-ready summary."""
+    """Run ``args.scenario`` with ``args.config`` into ``args.out`` starting at ``args.start_time``
+    (ns since the epoch; stamps, log times and the bag metadata all count from it); returns a
+    JSON-ready summary."""
     raw, source, _ = params.load_raw(args.config)
     comp = params.load_compressor(args.config)
     scenario = load_scenario(scenario_path(args.scenario), raw)
     if args.duration is not None:
         scenario = dataclasses.replace(scenario, duration=float(args.duration))
-    runner = ScenarioRunner(Plant(comp, seed=args.seed), scenario, raw)
+    out = Path(args.out)
+    prepare_output(out, args.overwrite)
+    runner = ScenarioRunner(Plant(comp, seed=args.seed), scenario, raw, t0_ns=args.start_time)
     start = time.perf_counter()
-    summary, bag = run_to_bag(runner, args.out, None if args.quiet else progress_bar())
+    with progress_bar(scenario.duration, args.quiet) as progress:
+        summary, bag = run_to_bag(runner, out, progress)
     wall = time.perf_counter() - start   # until the bag is finished
     return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
+            'start_time_ns': args.start_time,
             'wall_s': wall, 'real_time_factor': summary.simulated_s / max(wall, 1e-9),
             'messages': summary.messages, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
 
@@ -70,7 +155,8 @@ def faults_report(args: argparse.Namespace) -> Path:
         for path in sorted(SCENARIO_DIR.glob('fault_*.yaml')):
             name = path.stem.removeprefix('fault_')
             run_args = argparse.Namespace(config=args.config, scenario=str(path), out=str(Path(tmp) / f'{name}.mcap'),
-                                          duration=None, seed=0, quiet=True)
+                                          duration=None, seed=0, quiet=True, start_time=0,
+                                          overwrite=False)
             simulate_command(run_args)
             bags[name] = Path(run_args.out)
         (out / 'faults.md').write_text(fault_page(bags, out), encoding='utf-8')
