@@ -280,6 +280,12 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
     o.add_argument('--no-verify', action='store_true', help='skip the time-domain check of the paper scenario')
+    ex = sub.add_parser('export', help='one table per topic (Parquet or CSV) for pandas, MATLAB, Excel')
+    ex.add_argument('bag', help='an .mcap file or a bag directory')
+    ex.add_argument('--format', choices=('parquet', 'csv'), default='parquet', help='table format (default parquet)')
+    ex.add_argument('--out', required=True, help='output directory, one <topic>.<format> per topic')
+    ex.add_argument('--overwrite', action='store_true', help='replace existing tables')
+    ex.add_argument('--json', action='store_true', help='machine-readable output')
     rp = sub.add_parser('repair', help='finish a bag cut short by a kill (as `mcap recover`), update metadata.yaml')
     rp.add_argument('path', help='an .mcap file, or a bag directory (every file in it)')
     rp.add_argument('--json', action='store_true', help='machine-readable output')
@@ -299,6 +305,11 @@ def run(args: argparse.Namespace) -> int:
     if args.command == 'faults-report':
         from .simulate import faults_report
         print(f'fault page written to {faults_report(args)}')
+        return 0
+    if args.command == 'export':
+        from .export import describe as describe_export, export_command
+        rep = export_command(args)
+        print(json.dumps(rep, indent=2) if args.json else describe_export(rep))
         return 0
     if args.command == 'repair':
         from .repair import describe as describe_repair, repair_command
