@@ -69,6 +69,7 @@ from .streams import StreamSettings, Streams
 from ..runtime.scenario import LINE_RANGE
 
 RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
+COMMANDS = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
 WARN_THROTTLE_S = 5.0
 #: parameters rclpy declares itself, which a params file may set
 ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
@@ -160,6 +161,7 @@ class CompressorVibNode(Node):
         self._release_lag_ns = 0            # worst publish delay since the last diagnostics
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
+        self.foxglove = self._open_foxglove() if self.settings.foxglove.enabled else None
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.motor_autostart:
@@ -262,15 +264,25 @@ class CompressorVibNode(Node):
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
         name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
-        streams = self.streams.topics() + self.monitor.topics()
-        commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
         topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
-                  for t, ty in streams + commands]
+                  for t, ty in self.streams.topics() + self.monitor.topics() + COMMANDS]
         try:
             return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
                              max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
+
+    def _open_foxglove(self):
+        """The live Foxglove view of every published and received topic (:mod:`.foxglove_view`)."""
+        from .foxglove_view import FoxgloveView
+        f = self.settings.foxglove
+        topics = [(self.full_names[t], ty) for t, ty in self.streams.topics() + self.monitor.topics() + COMMANDS]
+        try:
+            view = FoxgloveView(f, topics, self.get_fully_qualified_name())
+        except OSError as exc:
+            raise ConfigError([f'foxglove.host/port: {exc}'], 'node parameters') from exc
+        self.get_logger().info(f'Foxglove WebSocket server on ws://{f.host}:{view.port}')
+        return view
 
     # --- the loop -------------------------------------------------------------------------------
 
@@ -348,6 +360,8 @@ class CompressorVibNode(Node):
             publish = self.pubs[topic].publish
             for payload in payloads:
                 publish(payload)
+            if self.foxglove is not None:
+                self.foxglove.publish(self.full_names[topic], payloads, due)
         if oldest is not None:
             self._release_lag_ns = max(self._release_lag_ns, due - oldest)
 
@@ -425,9 +439,13 @@ class CompressorVibNode(Node):
 
     def _log_command(self, topic: str, msg) -> None:
         self.counters['commands'] += 1
+        if self.bag is None and self.foxglove is None:
+            return
+        data, stamp = serialize_message(msg), self.stamp_now_ns()
         if self.bag is not None:
-            stamp = self.stamp_now_ns()
-            self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
+            self.bag.write(self.full_names[topic], data, stamp)
+        if self.foxglove is not None:
+            self.foxglove.publish(self.full_names[topic], [data], stamp)
 
     @_locked
     def _on_motor(self, msg: Bool) -> None:
@@ -553,6 +571,8 @@ class CompressorVibNode(Node):
         with self._lock:
             if self.bag is not None:
                 self.bag.close()
+            if getattr(self, 'foxglove', None) is not None:
+                self.foxglove.close()
 
     def destroy_node(self) -> None:
         self.close()

@@ -37,6 +37,20 @@ class BagSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FoxgloveSettings:
+    """The node's Foxglove WebSocket server (live view)."""
+
+    enabled: bool = param(False, kind=BOOL, unit='', desc='serve the topics to Foxglove over a WebSocket')
+    host: str = param('127.0.0.1', kind=TEXT, unit='',
+                      desc="address the WebSocket server binds ('0.0.0.0': every interface)")
+    port: int = param(8765, kind=INTEGER, unit='', lo=0, hi=65535,
+                      desc='TCP port of the WebSocket server (0: any free port, logged at start)')
+    imu_decimation: int = param(1, kind=INTEGER, unit='1', lo=1, hi=1000,
+                                desc='the view forwards every n-th message of each Imu topic (ROS topics '
+                                     'and the bag keep every sample)')
+
+
+@dataclass(frozen=True, kw_only=True)
 class NodeSettings:
     """Everything ``compressor_vib_node`` is configured with (``--ros-args --params-file``)."""
 
@@ -69,6 +83,8 @@ class NodeSettings:
     faults: str = param('[]', kind=TEXT, unit='',
                         desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'")
     bag: BagSettings = field(default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'})
+    foxglove: FoxgloveSettings = field(default_factory=FoxgloveSettings,
+                                       metadata={'section': FoxgloveSettings, 'desc': 'live Foxglove view'})
 
 
 def leaves() -> list[tuple[str, Spec]]:
