@@ -29,6 +29,8 @@ colcon_build() {
     for f in lib/compressor_vib_ros/compressor_vib_node lib/compressor_vib_ros/compressor-vib \
              share/compressor_vib_ros/package.xml share/compressor_vib_ros/config/node.yaml \
              share/compressor_vib_ros/config/compressor.yaml \
+             share/compressor_vib_ros/layouts/compressor_vib.foxglove.json \
+             share/compressor_vib_ros/layouts/compressor_vib.plotjuggler.xml \
              share/ament_index/resource_index/packages/compressor_vib_ros; do
         [ -e "$prefix/$f" ] || { echo "colcon: $prefix/$f missing" >&2; missing=1; }
     done

@@ -14,6 +14,8 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
+        # Foxglove and PlotJuggler layouts for the node's topics (README "Live view and layouts")
+        (f'share/{PACKAGE}/layouts', glob('layouts/*.json') + glob('layouts/*.xml')),
     ],
     python_requires='>=3.11',
     # numba: the fixed-step integrator kernel must run >= 200x real time
