@@ -5,7 +5,8 @@ a 512-bin Float64MultiArray spectrum at 10 Hz, DiagnosticArray at 1 Hz and a few
 Prints, best of ``--repeat``: the writer on pre-serialised CDR bytes (ms, messages/s, MB/s of
 CDR payload, file size), the writer serialising rclpy messages itself, and serialize_message
 alone. ``--compare FILE`` times another ``mcap_log.py`` (e.g. the previous version) on the
-same bytes in the same run::
+same bytes in the same run. ``--blocks MS`` times the block-wise hand-over instead (per-topic
+``write_many`` against the time-ordering ``write_block``) and counts out-of-order records::
 
     git show HEAD~1:compressor_vib_ros/mcap_log.py > /tmp/old_mcap_log.py
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \\
@@ -105,13 +106,62 @@ def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[
     return _time(write, repeat), write().bytes_written
 
 
+def blocks(items, block_ns: int) -> list[list[tuple[str, list[int], list]]]:
+    """``items`` cut into blocks of ``block_ns`` of log time, each a list of per-topic batches
+    ``(topic, times, payloads)`` in topic order: how the node and the offline runner hand over
+    their output."""
+    out: dict[int, dict[str, tuple[str, list, list]]] = {}
+    for topic, m, t in items:
+        batch = out.setdefault(t // block_ns, {}).setdefault(topic, (topic, [], []))
+        batch[1].append(t)
+        batch[2].append(m)
+    return [list(out[k].values()) for k in sorted(out)]
+
+
+def _bench_blocks(writer_cls, block_list, tmp: str, compression: str, repeat: int, merged: bool):
+    """Best time (s) to write the blocks, per-topic ``write_many`` (the old way) or ``write_block``
+    (``merged``); the file size and how many records step back in log time."""
+    def write():
+        path = Path(tempfile.mkdtemp(dir=tmp), 'run')
+        with writer_cls(path, TOPICS, compression=compression) as bag:
+            for block in block_list:
+                if merged:
+                    bag.write_block(block)
+                else:
+                    for batch in block:
+                        bag.write_many(*batch)
+        return bag
+
+    dt = _time(write, repeat)
+    bag = write()
+    return dt, bag.bytes_written, _steps_back(bag.files)
+
+
+def _steps_back(files) -> int:
+    """Records whose log time is before the previous record's, across channels, in file order."""
+    from mcap.reader import make_reader
+    back, last = 0, -1
+    for file in files:
+        with open(file, 'rb') as f:
+            for _, _, m in make_reader(f).iter_messages(log_time_order=False):
+                back += m.log_time < last
+                last = m.log_time
+    return back
+
+
 def main() -> None:
     """Time the writer(s) and print a Markdown table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=5)
     parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'])
     parser.add_argument('--compare', metavar='FILE', help='another mcap_log.py to time on the same bytes')
+    parser.add_argument('--blocks', type=float, metavar='MS',
+                        help='instead: hand the messages over in blocks of MS ms of log time (the node: 10, '
+                             'simulate: 250), per-topic write_many against write_block, and count the '
+                             'records that step back in log time')
     args = parser.parse_args()
+    if args.blocks:
+        return main_blocks(args)
     msgs = scenario()
     raw = [(topic, serialize_message(m), t) for topic, m, t in msgs]
     n, payload = len(msgs), sum(len(b) for _, b, _ in raw)
@@ -132,6 +182,26 @@ def main() -> None:
         print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | '
               f'{size / 1e6:.2f} |' if size else
               f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | |')
+
+
+def main_blocks(args) -> None:
+    """``--blocks``: the writer's cost of the time ordering, side by side in one run."""
+    raw = [(topic, serialize_message(m), t) for topic, m, t in scenario()]
+    block_list = blocks(raw, int(args.blocks * 1e6))
+    cases = [('write_many per topic and block', BagWriter, False), ('write_block per block', BagWriter, True)]
+    if args.compare:
+        cases.insert(0, (f'{args.compare}: write_many per topic and block', _load(args.compare).BagWriter, False))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(2):       # two passes, interleaved, so load changes hit every case alike
+            for label, cls, merged in cases:
+                rows.append((label, *_bench_blocks(cls, block_list, tmp, args.compression, args.repeat, merged)))
+    n = len(raw)
+    print(f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression {args.compression}, '
+          f'best of {args.repeat}, two interleaved passes')
+    print('| case | ms | kmsg/s | file MB | records stepping back in log time |\n|---|---:|---:|---:|---:|')
+    for label, dt, size, back in rows:
+        print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {size / 1e6:.2f} | {back} |')
 
 
 if __name__ == '__main__':

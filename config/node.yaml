@@ -29,3 +29,8 @@
       max_bytes: 0                 # B, 0: no size rotation
       max_duration: 600.0          # s, a new file every 10 minutes
       flush_period: 1.0            # s, the most a hard kill can lose
+    foxglove:
+      enabled: false               # true: live view in Foxglove (Open connection -> ws://127.0.0.1:8765)
+      host: 127.0.0.1              # the loopback only; 0.0.0.0 serves every interface
+      port: 8765
+      imu_decimation: 1            # the view shows every n-th Imu sample (ROS topics and bag keep all)
