@@ -33,6 +33,7 @@ import pyarrow.parquet as pq
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
+from ..bag.repair import is_finished
 from ..bag.writer import message_class
 
 FORMATS = ('parquet', 'csv')
@@ -161,6 +162,9 @@ def read_tables(path: Path) -> dict[str, tuple[str, _Table]]:
     tables: dict[str, tuple[str, _Table]] = {}
     classes: dict[str, type] = {}
     for file in bag_files(path):
+        if not is_finished(file):
+            raise ValueError(f'{file} ends without a summary (cut short by a kill?): '
+                             f'`compressor-vib repair {file}` finishes it')
         with file.open('rb') as f:
             for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
                 msg_type = schema.name

@@ -136,3 +136,11 @@ def test_missing_bag_is_a_clear_error(tmp_path, capsys):
     assert cli.main(['export', str(tmp_path / 'nope.mcap'), '--out', str(tmp_path / 'o')]) == 1
     assert 'nope.mcap does not exist' in capsys.readouterr().err
     assert not (tmp_path / 'o').exists()
+
+
+def test_a_killed_bag_is_refused_with_the_way_out(killed_node_bag, tmp_path, capsys):
+    file, = killed_node_bag.glob('*.mcap')
+    assert cli.main(['export', str(killed_node_bag), '--out', str(tmp_path / 'o')]) == 1
+    err = capsys.readouterr().err
+    assert f'{file} ends without a summary' in err and f'compressor-vib repair {file}' in err
+    assert not (tmp_path / 'o').exists()
