@@ -498,7 +498,7 @@ class BagWriter:
         block, by its earliest message. A producer that hands its output over block by block,
         each block's messages at or after the previous block's (the node and the offline
         runner do), thus gets files whose ``log_time`` never decreases from one record to the
-        next, across channels and flushes (``mcap doctor``: no out-of-order warnings).
+        next, across channels and flushes (what ``mcap doctor`` warns about when it does).
         """
         entries = []
         for topic, times, payloads in batches:
