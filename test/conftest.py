@@ -56,7 +56,8 @@ def killed_node_bag(tmp_path_factory) -> Path:
     """The bag directory of a console node SIGKILLed after about 4 s of logging (flush 0.5 s),
     on a random ROS domain; the file ends without summary, as the kill left it."""
     bags = tmp_path_factory.mktemp('killed')
-    env = os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(random.SystemRandom().randint(101, 200)),
+    domain = random.SystemRandom().randint(101, 200)     # test_node.py draws from 1..100
+    env = os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain),
                         'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
     proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', '--params-file',
                              str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={bags}', '-p', 'status_period:=0.0',
