@@ -149,6 +149,7 @@ class CompressorVibNode(Node):
         self.pacer = Pacer(self.settings.pacer, self.comp.simulation.internal_rate)  # survives ~/reset
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
+        self.foxglove = self._open_foxglove() if self.settings.foxglove.enabled else None
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self._staged: tuple[NodeSettings, params.Compressor] | None = None  # validated, to apply
         self.add_pre_set_parameters_callback(self._count_refusal)
@@ -257,6 +258,18 @@ class CompressorVibNode(Node):
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
 
+    def _open_foxglove(self):
+        """The live Foxglove view of every published and received topic (:mod:`.foxglove_view`)."""
+        from .foxglove_view import FoxgloveView
+        f = self.settings.foxglove
+        topics = [(self.full_names[t], ty) for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
+        try:
+            view = FoxgloveView(f, topics, self.get_fully_qualified_name())
+        except OSError as exc:
+            raise ConfigError([f'foxglove.host/port: {exc}'], 'node parameters') from exc
+        self.get_logger().info(f'Foxglove WebSocket server on ws://{f.host}:{view.port}')
+        return view
+
     # --- the loop -------------------------------------------------------------------------------
 
     # Model time t [ns since t0] follows the steady clock (times real_time_factor with
@@ -311,29 +324,31 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
-        self._publish(self.pacer.release(due))
+        self._publish(self.pacer.release(due), due)
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
             self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
                                   f'skipping {plan.skipped / self.plant.rate:.3f} s')
         if plan.steps:
             self._emit(self.plant.advance(plan.steps))
-            self._publish(self.pacer.release(due))
+            self._publish(self.pacer.release(due), due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _publish(self, released: list[tuple[str, list[bytes]]]) -> None:
+    def _publish(self, released: list[tuple[str, list[bytes]]], due: int) -> None:
+        """Publish released messages (and mirror them to the Foxglove view, logged at ``due``)."""
         for topic, payloads in released:
             publish = self.pubs[topic].publish
             for payload in payloads:
                 publish(payload)
+            if self.foxglove is not None:
+                self.foxglove.publish(self.full_names[topic], payloads, due)
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
         batches = self.streams.batches(pb) + self.diagnostics.batches(pb, self._status)
-        if self.bag is not None:
-            for batch in batches:
-                self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
+        if self.bag is not None:  # one block: the bag merges it by log time across topics
+            self.bag.write_block([(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in batches])
         self.pacer.push(batches)
 
     def lag_s(self) -> float:
@@ -383,9 +398,13 @@ class CompressorVibNode(Node):
 
     def _log_command(self, topic: str, msg) -> None:
         self.counters['commands'] += 1
+        if self.bag is None and self.foxglove is None:
+            return
+        data, stamp = serialize_message(msg), self.stamp_now_ns()
         if self.bag is not None:
-            stamp = self.stamp_now_ns()
-            self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
+            self.bag.write(self.full_names[topic], data, stamp)
+        if self.foxglove is not None:
+            self.foxglove.publish(self.full_names[topic], [data], stamp)
 
     @_locked
     def _on_motor(self, msg: Bool) -> None:
@@ -511,6 +530,8 @@ class CompressorVibNode(Node):
         with self._lock:
             if self.bag is not None:
                 self.bag.close()
+            if getattr(self, 'foxglove', None) is not None:
+                self.foxglove.close()
 
     def destroy_node(self) -> None:
         self.close()
