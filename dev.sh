@@ -13,7 +13,7 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
-.venv/bin/pip install -q -e '.[ros,test,colcon]'
+.venv/bin/pip install -q -e '.[ros,test,colcon,sweep]'
 
 # colcon (from PyPI, GUIDE.md section 4) builds the ament_python package as a ROS workspace would,
 # into .colcon/ (git-ignored); `ros2 run compressor_vib_ros compressor_vib_node` starts

@@ -31,6 +31,10 @@ setup(
         # hypothesis: the fuzz test of test_reliability.py.
         # import-linter: the layer contracts in setup.cfg (test/test_layers.py).
         'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6', 'import-linter>=2.1'],
+        # compressor-vib sweep (issue 13): dask.distributed runs a sweep on an existing cluster
+        # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow writes
+        # index.parquet; tqdm shows progress (runs done, failed, ETA) on a terminal.
+        'sweep': ['dask[distributed]>=2024.1', 'pyarrow>=14', 'tqdm>=4.60'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
         'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
                    'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],

@@ -1,7 +1,8 @@
 """``compressor-vib``: the model from the command line (no ROS needed).
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
-``simulate``, ``report`` and ``optimize`` (suspension geometry, paper section 6).
+``simulate``, ``report``, ``optimize`` (suspension geometry, paper section 6) and ``sweep``
+(labelled fault datasets, :mod:`.sweep`).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
@@ -169,6 +170,13 @@ def _check_harmonics_args(args: argparse.Namespace) -> None:
         raise ConfigError(problems, 'command line')
 
 
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
+    return value
+
+
 def _names(text: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in text.split(',') if v.strip())
 
@@ -277,6 +285,12 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
     o.add_argument('--no-verify', action='store_true', help='skip the time-domain check of the paper scenario')
+    w = sub.add_parser('sweep', help='labelled fault sweeps (index.parquet + MCAPs), local pool or Dask')
+    w.add_argument('spec', help='sweep specification YAML (docs/sweep.md)')
+    w.add_argument('--out', required=True, help='output directory (index.parquet, bags/)')
+    w.add_argument('--workers', type=_positive, help='local worker processes (default: all cores)')
+    w.add_argument('--scheduler', help='address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786')
+    w.add_argument('--retry-errors', action='store_true', help='recompute runs recorded as error')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -294,6 +308,9 @@ def run(args: argparse.Namespace) -> int:
         from .simulate import faults_report
         print(f'fault page written to {faults_report(args)}')
         return 0
+    if args.command == 'sweep':
+        from .sweep import sweep_command  # dask, pyarrow, tqdm only needed here
+        return sweep_command(args)
     if args.command == 'report':
         from .report import make_report
         rep = make_report(args.bag, args.out)

@@ -1,0 +1,365 @@
+"""A rosbag2-compatible single-file MCAP writer that builds whole chunks vectorised (offline runs).
+
+:class:`~.writer.BagWriter` hands every message to mcap-python's ``Writer.add_message``, which
+builds a record object, updates statistics and packs six fields in Python: 4-12 us a message,
+several times what the model takes to compute it. Offline runs deliver messages in batches of
+one topic (``write_many``), so :class:`ChunkWriter` packs a batch's Message records with NumPy
+(one structured header array, one byte matrix when the payloads share a size, which the
+fixed-layout streams do) and its MessageIndex entries as one array; the other records (header,
+schemas, channels, metadata, chunk, chunk index, statistics, summary offsets, footer) are
+mcap-python's own ``mcap.records`` classes. Same content as ``BagWriter`` writes for a
+``.mcap`` path: profile ``ros2``, the same schemas, channel metadata (``offered_qos_profiles``,
+``topic_type_hash``) and ``rosbag2`` metadata record (opening and closing), reused from
+:mod:`.writer`; chunks zstd (level 3, as ``Writer``), lz4 or uncompressed, each followed by its
+message indexes; summary with schemas, channels, statistics, chunk and metadata indexes and
+summary offsets; summary CRC.
+
+Interface: ``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one ``.mcap``
+file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
+``chunk_size``). Failure semantics as ``BagWriter``: the path must not exist; any I/O error
+(disk full, EIO) raises :class:`~.writer.BagWriteError`, the file is cut back to its last
+complete chunk (readable by a streaming reader, ``mcap recover`` finishes it) and later writes
+raise again.
+"""
+from __future__ import annotations
+
+import dataclasses
+import errno as errno_codes
+import functools
+import os
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import lz4.frame
+import numpy as np
+import yaml
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex,
+                          Schema, Statistics, SummaryOffset)
+from mcap.writer import MCAP0_MAGIC
+
+from .writer import LIBRARY, BagWriteError, BagWriter, TopicSpec
+
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)   # libyaml: the same text, ~20x faster
+
+_HEADER = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'), ('sequence', '<u4'),
+                    ('log_time', '<u8'), ('publish_time', '<u8')])     # a Message record's fixed part
+_INDEX_ENTRY = np.dtype([('time', '<u8'), ('offset', '<u8')])
+_COMPRESS = {'zstd': zstandard.compress, 'lz4': lz4.frame.compress, 'none': None}
+
+
+def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[bytes]) -> bytes:
+    """The MCAP Message records of one channel's messages (sequence 0, publish time = log time)."""
+    n = len(payloads)
+    sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
+    head = np.zeros(n, _HEADER)
+    head['opcode'] = Opcode.MESSAGE
+    head['length'] = _HEADER.itemsize - 9 + sizes
+    head['channel'] = channel_id
+    head['log_time'] = head['publish_time'] = log_times
+    if n and (sizes == sizes[0]).all():      # fixed layout: one (n, header + size) byte matrix
+        body = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, int(sizes[0]))
+        return np.hstack([head.view(np.uint8).reshape(n, _HEADER.itemsize), body]).tobytes()
+    raw = head.tobytes()
+    step = _HEADER.itemsize
+    return b''.join(part for i, p in enumerate(payloads) for part in (raw[i * step:(i + 1) * step], p))
+
+
+def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:
+    """A MessageIndex record: (log time, offset in the uncompressed chunk) per message."""
+    entries = np.empty(len(times), _INDEX_ENTRY)
+    entries['time'], entries['offset'] = times, offsets
+    body = entries.tobytes()
+    return struct.pack('<BQHI', Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+
+
+@functools.lru_cache(maxsize=8)
+def _resolved(topics: tuple[TopicSpec, ...]):
+    """``BagWriter``'s schemas and channels of ``topics``, computed once per process (it reads
+    ``.msg``/``.json`` files and dumps QoS YAML: tens of milliseconds)."""
+    return BagWriter._resolve(topics)
+
+
+def _yaml(value) -> str:
+    """``writer._dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
+    return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+
+
+@dataclass
+class _Pending:
+    """The open chunk: record bytes, and per channel the log times and offsets of its messages."""
+
+    parts: list = field(default_factory=list)
+    size: int = 0
+    times: dict = field(default_factory=dict)
+    offsets: dict = field(default_factory=dict)
+
+    def add(self, channel_id: int, times: np.ndarray, data: bytes, offsets: np.ndarray) -> None:
+        self.times.setdefault(channel_id, []).append(times)
+        self.offsets.setdefault(channel_id, []).append(offsets + self.size)
+        self.parts.append(data)
+        self.size += len(data)
+
+    def count(self, channel_id: int) -> int:
+        return sum(len(t) for t in self.times.get(channel_id, ()))
+
+
+@dataclass
+class _OnDisk:
+    """What the file holds up to its last complete chunk (the fields ``BagWriter`` reports)."""
+
+    path: Path
+    start: int = 2**63 - 1
+    end: int = 0
+    count: int = 0
+
+
+class ChunkWriter:
+    """Write one rosbag2-compatible ``.mcap`` file; see the module docstring.
+
+    :param path: the ``.mcap`` file to create (it must not exist; its directory is created).
+    :param topics: the topics, as for ``BagWriter``.
+    :param compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
+    :param chunk_size: uncompressed bytes after which the open chunk is written.
+    :raises BagWriteError: the file cannot be created.
+    """
+
+    def __init__(self, path, topics: Sequence[TopicSpec], *, compression: str = 'zstd',
+                 chunk_size: int = 4 << 20, custom_data: dict | None = None):
+        path = Path(path)
+        if path.suffix != '.mcap':
+            raise ValueError(f'{path}: ChunkWriter writes one .mcap file')
+        if compression not in _COMPRESS or chunk_size <= 0:
+            raise ValueError(f"compression must be 'zstd', 'lz4' or 'none' (got {compression!r}), chunk_size > 0")
+        self._compression, self._chunk_size = compression, chunk_size
+        self._schemas, channels = _resolved(tuple(topics))
+        self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
+        self._custom_data, self._ros_distro = dict(custom_data or {}), os.environ.get('ROS_DISTRO', 'jazzy')
+        self._file, self._done = _OnDisk(path), []
+        self._last = {name: 0 for name in self._channels}
+        self._pending, self._chunk_indexes, self._metadata_indexes = _Pending(), [], []
+        self._error: BagWriteError | None = None
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream = open(path, 'xb', buffering=0)     # never overwrite
+        except OSError as err:
+            raise BagWriteError(err.errno, f'cannot create bag file {path}: {err.strerror}', str(path)) from err
+        self._offset = 0
+        self._guarded(self._start)
+
+    # --- public API ---------------------------------------------------------------------------
+
+    def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence[bytes]) -> None:
+        """Record messages of one topic (CDR bytes; log times [ns] non-decreasing per topic)."""
+        channel = self._channels.get(topic)
+        if channel is None:
+            raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
+        self._refuse_if_stopped()
+        times = np.asarray(log_times_ns, dtype=np.int64)
+        if len(times) != len(payloads) or (len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())):
+            raise ValueError(f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic')
+        if not len(times):
+            return
+        records = message_records(channel.id, times, payloads)
+        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads)) + _HEADER.itemsize
+        self._pending.add(channel.id, times, records, np.concatenate([[0], np.cumsum(sizes[:-1])]))
+        self._last[topic] = int(times[-1])
+        if self._pending.size >= self._chunk_size:
+            self._guarded(self._write_chunk)
+
+    def close(self) -> None:
+        """Write the open chunk, the closing ``rosbag2`` metadata and the summary; idempotent."""
+        if self._stream is None:
+            return
+        self._refuse_if_stopped()
+        self._guarded(self._finish)
+
+    def __enter__(self) -> ChunkWriter:
+        return self
+
+    def __exit__(self, exc_type, *_exc) -> None:
+        if exc_type is None:
+            self.close()
+        elif self._stream is not None:       # an exception is on its way out: keep what is complete
+            self._stream.close()
+            self._stream = None
+
+    @property
+    def files(self) -> list[Path]:
+        return [self._file.path]
+
+    @property
+    def bytes_written(self) -> int:
+        return self._offset
+
+    @property
+    def messages_written(self) -> int:
+        """Messages in complete chunks on disk."""
+        return self._file.count
+
+    @property
+    def error(self) -> BagWriteError | None:
+        return self._error
+
+    # --- records --------------------------------------------------------------------------------
+
+    def _emit(self, *records) -> None:
+        """Write records (bytes or mcap record objects) to the file and count its size."""
+        builder = RecordBuilder()
+        for r in records:
+            builder.write(r) if isinstance(r, (bytes, bytearray)) else r.write(builder)
+        data = builder.end()
+        view = memoryview(data)
+        while view:                                  # raw files may write short
+            view = view[self._stream.write(view):]
+        self._offset += len(data)
+
+    def _metadata(self) -> Metadata:
+        """The ``rosbag2`` metadata record of what is on disk (BagWriter's bag metadata)."""
+        text = _yaml(BagWriter._bag_metadata(self))
+        return Metadata(name='rosbag2', metadata={'serialized_metadata': text})
+
+    def _add_metadata(self) -> None:
+        record = self._metadata()
+        start = self._offset
+        self._emit(record)
+        self._metadata_indexes.append(MetadataIndex(offset=start, length=self._offset - start, name=record.name))
+
+    def _start(self) -> None:
+        self._emit(MCAP0_MAGIC, Header(profile='ros2', library=LIBRARY))
+        self._add_metadata()
+        builder = RecordBuilder()                    # schemas and channels open the first chunk
+        for r in self._definitions():
+            r.write(builder)
+        self._pending.parts.append(builder.end())
+        self._pending.size = len(self._pending.parts[0])
+
+    def _definitions(self) -> list:
+        ids = {t: i + 1 for i, t in enumerate(self._schemas)}
+        out = [Schema(id=ids[t], name=t, encoding='ros2msg', data=d) for t, d in self._schemas.items()]
+        for i, c in enumerate(self._channels.values()):
+            c.id = i + 1
+            out.append(Channel(id=c.id, topic=c.spec.name, message_encoding='cdr',
+                               schema_id=ids[c.spec.msg_type], metadata=c.metadata))
+        return out
+
+    def _write_chunk(self) -> None:
+        """The open chunk, compressed, then its message indexes; counted as on disk."""
+        p = self._pending
+        if not p.times:
+            return
+        data = b''.join(p.parts)
+        times = {ch: np.concatenate(t) for ch, t in p.times.items()}
+        start, end = min(int(t.min()) for t in times.values()), max(int(t.max()) for t in times.values())
+        compress = _COMPRESS[self._compression]
+        packed = compress(data) if compress else data
+        chunk = Chunk(compression=self._compression if compress else '', data=packed, message_start_time=start,
+                      message_end_time=end, uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data))
+        chunk_start = self._offset
+        self._emit(chunk)
+        index_start, offsets = self._offset, {}
+        for ch, t in times.items():
+            offsets[ch] = self._offset
+            self._emit(message_index(ch, t, np.concatenate(p.offsets[ch])))
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
+            chunk_length=index_start - chunk_start, message_index_offsets=offsets,
+            message_index_length=self._offset - index_start, compression=chunk.compression,
+            compressed_size=len(packed), uncompressed_size=len(data)))
+        self._count_on_disk(times, start, end)
+        self._pending = _Pending()
+
+    def _count_on_disk(self, times: dict, start: int, end: int) -> None:
+        f = self._file
+        f.start, f.end = min(f.start, start), max(f.end, end)
+        for c in self._channels.values():
+            n = len(times.get(c.id, ()))
+            c.total_count += n
+            f.count += n
+
+    def _finish(self) -> None:
+        self._write_chunk()
+        self._add_metadata()
+        self._emit(DataEnd(data_section_crc=0))
+        summary_start = self._offset
+        builder, offsets = RecordBuilder(), []
+        for opcode, records in self._summary_groups():
+            group_start = builder.count
+            for r in records:
+                r.write(builder)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + group_start,
+                                         group_length=builder.count - group_start))
+        offset_start = summary_start + builder.count
+        for o in offsets:
+            o.write(builder)
+        summary = builder.end()
+        crc = zlib.crc32(struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(summary))
+        self._emit(summary, Footer(summary_start=summary_start, summary_offset_start=offset_start,
+                                   summary_crc=crc), MCAP0_MAGIC)
+        self._stream.close()
+        self._stream = None
+
+    def _summary_groups(self) -> list[tuple[int, list]]:
+        definitions = self._definitions()
+        counts = {c.id: c.total_count for c in self._channels.values()}
+        f = self._file
+        stats = Statistics(message_count=f.count, schema_count=len(self._schemas), channel_count=len(counts),
+                           attachment_count=0, metadata_count=len(self._metadata_indexes),
+                           chunk_count=len(self._chunk_indexes), message_start_time=f.start if f.count else 0,
+                           message_end_time=f.end, channel_message_counts=counts)
+        return [(Opcode.SCHEMA, [r for r in definitions if isinstance(r, Schema)]),
+                (Opcode.CHANNEL, [r for r in definitions if isinstance(r, Channel)]),
+                (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, self._chunk_indexes),
+                (Opcode.METADATA_INDEX, self._metadata_indexes)]
+
+    # --- errors ---------------------------------------------------------------------------------
+
+    def _guarded(self, action, *args):
+        """Run an I/O action; an OSError stops the writer (see :meth:`_fail`)."""
+        try:
+            return action(*args)
+        except OSError as err:
+            self._fail(err)
+
+    def _fail(self, err: OSError) -> None:
+        """Cut the file back to its last complete chunk, stop, raise BagWriteError."""
+        lost = sum(self._pending.count(c.id) for c in self._channels.values())
+        path, end = self._file.path, self._complete_end()
+        if self._stream is not None:
+            try:
+                self._stream.close()
+            except OSError:
+                pass
+            self._stream = None
+        note = ''
+        try:
+            if end:
+                os.truncate(path, end)
+                note = f'; {path.name} ends at its last complete chunk (byte {end}), without a summary'
+            else:
+                path.unlink()
+                note = f'; {path.name} held nothing and was removed'
+        except OSError as cut:
+            note = f'; {path.name} could not be cut back ({cut.strerror}): it may end in a torn record'
+        self._error = BagWriteError(err.errno or errno_codes.EIO, f'writing {path} failed: '
+                                    f'{err.strerror or err}; {lost} messages lost{note}', str(path))
+        raise self._error from err
+
+    def _complete_end(self) -> int:
+        """File size after the last complete chunk and its indexes (or after the opening records)."""
+        last = self._chunk_indexes[-1] if self._chunk_indexes else None
+        if last is None:
+            return self._metadata_indexes[0].offset + self._metadata_indexes[0].length if self._metadata_indexes else 0
+        return last.chunk_start_offset + last.chunk_length + last.message_index_length
+
+    def _refuse_if_stopped(self) -> None:
+        if self._error is not None:
+            raise BagWriteError(self._error.errno, f'bag writer stopped earlier: {self._error.strerror}',
+                                self._error.filename)
+        if self._stream is None:
+            raise ValueError('ChunkWriter is closed')

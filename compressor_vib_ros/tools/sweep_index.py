@@ -1,0 +1,80 @@
+"""``DIR/index.parquet`` of a sweep: one row per finished run, rewritten atomically.
+
+Columns, in order (the feature columns are :data:`~..runtime.features.FEATURES`):
+
+==============================  =====  ===================================================================
+column                          unit   definition
+==============================  =====  ===================================================================
+``run_id``                      text   16 hex digits hashing everything the run depends on (spec inputs, grid point, seed)
+``seed``                        1      the run's seed: sensor noise, bearing knocking and the scatter draws
+``line_frequency``              Hz     supply frequency (``simulation.line_frequency``)
+``faults``                      JSON   the run's fault list as canonical JSON text, ``[]`` when healthy
+*grid key*                      key's  every other grid key's value (non-scalars as JSON text)
+*scatter key* (``springs[2].axial_stiffness``)  key's  the drawn value (base x (1 + sigma z))
+``status``                      text   ``ok`` or ``error``
+``error``                       text   ``Type: message`` of a failed run, empty when ok
+``bag``                         text   the run's MCAP relative to ``DIR`` (``bags/<run_id>.mcap``), empty without bags
+*features*                      ...    see :mod:`..runtime.features`; NaN for a failed run
+==============================  =====  ===================================================================
+
+Rows follow the spec's run order. The file is written to a temporary file in ``DIR``, fsync'ed
+and moved over the old one (``os.replace``), then the directory is fsync'ed: a reader or a kill
+sees the old index or the new one, never half of one.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..runtime.features import FEATURES, NAMES
+
+FIXED = (('run_id', 'text', 'hash of everything the run depends on'),
+         ('seed', '1', 'noise, knocking and scatter seed'),
+         ('line_frequency', 'Hz', 'supply frequency'),
+         ('faults', 'JSON', "fault list, '[]' when healthy"))
+OUTCOME = (('status', 'text', 'ok or error'), ('error', 'text', 'Type: message of a failed run'),
+           ('bag', 'text', 'MCAP path relative to the sweep directory, empty without bags'))
+INDEX = 'index.parquet'
+
+
+def columns(label_keys) -> list[str]:
+    """Column order: fixed labels, the other labels (grid, then scatter keys), outcome, features."""
+    fixed = [name for name, _, _ in FIXED]
+    return fixed + [k for k in label_keys if k not in fixed] + [n for n, _, _ in OUTCOME] + list(NAMES)
+
+
+def read_rows(directory: Path) -> dict[str, dict]:
+    """The rows of an existing index by ``run_id`` (empty if there is none)."""
+    path = Path(directory) / INDEX
+    if not path.exists():
+        return {}
+    return {row['run_id']: row for row in pq.read_table(path).to_pylist()}
+
+
+def write_rows(directory: Path, rows: list[dict], order: list[str]) -> Path:
+    """Write ``rows`` (columns in ``order``) as the index, atomically; its path."""
+    directory = Path(directory)
+    table = pa.Table.from_pylist([{k: row.get(k) for k in order} for row in rows])
+    final, tmp = directory / INDEX, directory / f'.{INDEX}.{os.getpid()}.tmp'
+    try:
+        with open(tmp, 'wb') as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    finally:
+        tmp.unlink(missing_ok=True)
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return final
+
+
+def describe() -> list[tuple[str, str, str]]:
+    """(column, unit, definition) of the fixed, outcome and feature columns (for docs and tests)."""
+    return list(FIXED) + list(OUTCOME) + list(FEATURES)
