@@ -40,7 +40,7 @@ def execute(spec: SweepSpec, run: Run, out_dir: str) -> dict:
 
 def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     """(relative bag path or '', features) of one run; raises whatever the run raises."""
-    raw, comp = apply_changes(spec.raw, run.changes, f'{spec.source} run {run.run_id}')
+    raw, comp = apply_changes(spec.raw, run.changes, f'sweep {spec.name} run {run.run_id}')
     plant = Plant(comp, seed=run.seed)
     runner = ScenarioRunner(plant, spec.scenario, raw)
     collect = WindowCollector(plant, *spec.window)
