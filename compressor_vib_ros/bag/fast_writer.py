@@ -306,9 +306,9 @@ class ChunkWriter:
 
     def _summary_groups(self) -> list[tuple[int, list]]:
         definitions = self._definitions()
-        counts = {c.id: c.total_count for c in self._channels.values()}
+        counts = {c.id: c.total_count for c in self._channels.values() if c.total_count}   # as mcap.Writer
         f = self._file
-        stats = Statistics(message_count=f.count, schema_count=len(self._schemas), channel_count=len(counts),
+        stats = Statistics(message_count=f.count, schema_count=len(self._schemas), channel_count=len(self._channels),
                            attachment_count=0, metadata_count=len(self._metadata_indexes),
                            chunk_count=len(self._chunk_indexes), message_start_time=f.start if f.count else 0,
                            message_end_time=f.end, channel_message_counts=counts)
