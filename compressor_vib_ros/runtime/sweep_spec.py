@@ -53,6 +53,20 @@ MAX_SEED = 2**31 - 1
 MAX_RUNS = 1_000_000
 
 
+class _KeyLineLoader(_LineLoader):
+    """The scenario loader, also noting each key's line: ``key_lines[mapping's line, key]``."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self.key_lines: dict[tuple[int, Any], int] = {}
+
+    def construct_mapping(self, node, deep=False):
+        mapping = super().construct_mapping(node, deep=deep)
+        for key_node, _ in node.value:
+            self.key_lines[mapping['__line__'], self.construct_object(key_node)] = key_node.start_mark.line + 1
+        return mapping
+
+
 @dataclass(frozen=True)
 class Run:
     """One run: ``labels`` are its index columns (grid and scatter values by key, faults as JSON
@@ -129,41 +143,52 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Load and validate a sweep file; ConfigError lists every problem with its line."""
     path = Path(path)
     text = params.read_text(path, 'a sweep specification')
-    doc, problems = params.parse_yaml(text, str(path), loader_class=_LineLoader)
+    lines: dict = {}
+
+    class Loader(_KeyLineLoader):
+        def __init__(self, stream):
+            super().__init__(stream)
+            self.key_lines = lines
+    doc, problems = params.parse_yaml(text, str(path), loader_class=Loader)
     if problems:
         raise ConfigError(problems, str(path))
-    return parse_sweep(doc, path)
+    return parse_sweep(doc, path, lambda at, key: lines.get((at, key), at))
 
 
-def parse_sweep(doc: Any, path: Path) -> SweepSpec:
-    """Validate a parsed sweep document (see the module docstring); raise ConfigError."""
+def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
+    """Validate a parsed sweep document (see the module docstring); raise ConfigError.
+
+    ``line_of(line, key)``: the line of ``key`` in the mapping that starts at ``line``.
+    """
     source = str(path)
     if not isinstance(doc, dict):
         raise ConfigError(['expected a mapping with name, scenario, features_window, seeds'], source)
-    line, problems = doc.pop('__line__', 1), []
+    at = doc.pop('__line__', 1)
+    problems = []
     for key in doc.keys() - set(KEYS):
-        problems.append(f'line {line}: unknown key {key!r} (known: {", ".join(KEYS)})')
-    raw, scenario = _inputs(doc, path, line, problems)
-    window = _window(doc.get('features_window'), scenario, line, problems)
-    seeds = _seeds(doc.get('seeds'), line, problems)
-    grid = _grid(doc.get('grid', {}), raw, line, problems)
-    scatter = _scatter(doc.get('scatter', {}), raw, {k for k, _ in grid}, line, problems)
+        problems.append(f'line {line_of(at, key)}: unknown key {key!r} (known: {", ".join(KEYS)})')
+    raw, scenario = _inputs(doc, path, lambda key: line_of(at, key), problems)
+    window = _window(doc.get('features_window'), scenario, line_of(at, 'features_window'), problems)
+    seeds = _seeds(doc.get('seeds'), line_of(at, 'seeds'), problems)
+    grid = _grid(doc.get('grid', {}), raw, line_of, line_of(at, 'grid'), problems)
+    scatter = _scatter(doc.get('scatter', {}), raw, {k for k, _ in grid}, line_of, line_of(at, 'scatter'),
+                       problems)
     bags = doc.get('bags', True)
     if not isinstance(bags, bool):
-        problems.append(f'line {line}: bags: got {bags!r}, expected true or false')
+        problems.append(f'line {line_of(at, "bags")}: bags: got {bags!r}, expected true or false')
     if not isinstance(doc.get('name'), str) or not doc.get('name'):
-        problems.append(f'line {line}: name: expected a non-empty string')
+        problems.append(f'line {line_of(at, "name")}: name: expected a non-empty string')
     count = math.prod(len(v) for _, v in grid) * len(seeds)
     if count > MAX_RUNS:
-        problems.append(f'line {line}: the grid has {count} runs, more than {MAX_RUNS}')
+        problems.append(f'line {line_of(at, "grid")}: the grid has {count} runs, more than {MAX_RUNS}')
     if problems:
         raise ConfigError(problems, source)
     return SweepSpec(doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source)
 
 
-def _inputs(doc: dict, path: Path, line: int, problems: list) -> tuple[dict, Scenario]:
+def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scenario]:
     """The base compressor mapping (validated) and the scenario, with the duration override."""
-    base = doc.get('base', 'default')
+    base, line = doc.get('base', 'default'), line_of('base')
     raw = {}
     try:
         raw, _, dup = params.load_raw(None if base == 'default' else path.parent / str(base))
@@ -171,7 +196,7 @@ def _inputs(doc: dict, path: Path, line: int, problems: list) -> tuple[dict, Sce
         problems += [f'base: {p}' for p in dup]
     except ConfigError as exc:
         problems += [f'line {line}: base {base!r}: {p}' for p in exc.problems]
-    name = str(doc.get('scenario', ''))
+    name, line = str(doc.get('scenario', '')), line_of('scenario')
     file = path.parent / name if name.endswith(('.yaml', '.yml')) else SCENARIO_DIR / f'{name}.yaml'
     try:
         scenario = load_scenario(file, raw or None)
@@ -179,7 +204,7 @@ def _inputs(doc: dict, path: Path, line: int, problems: list) -> tuple[dict, Sce
         problems += [f'line {line}: scenario {name!r}: {p}' for p in exc.problems]
         return raw, Scenario(name, '', math.nan, (), str(file))
     if 'duration' in doc:
-        duration = _number(doc['duration'], 'duration', line, problems, lo=1e-3, hi=1e6)
+        duration = _number(doc['duration'], 'duration', line_of('duration'), problems, lo=1e-3, hi=1e6)
         scenario = Scenario(scenario.name, scenario.description, duration, scenario.events, scenario.source)
     return raw, scenario
 
@@ -205,13 +230,14 @@ def _seeds(value, line: int, problems: list) -> tuple[int, ...]:
     return tuple(value)
 
 
-def _grid(value, raw: dict, line: int, problems: list) -> tuple[tuple[str, tuple], ...]:
+def _grid(value, raw: dict, line_of, line: int, problems: list) -> tuple[tuple[str, tuple], ...]:
     if not isinstance(value, dict):
         problems.append(f'line {line}: grid: expected a mapping of keys to lists of values')
         return ()
-    line = value.pop('__line__', line)
+    at = value.pop('__line__', line)
     out = []
     for key, values in value.items():
+        line = line_of(at, key)
         if not (isinstance(values, list) and values):
             problems.append(f'line {line}: grid.{key}: expected a non-empty list of values')
             continue
@@ -239,13 +265,14 @@ def _grid_problems(key: str, values: list, raw: dict, line: int, problems: list)
             problems += [f'line {line}: grid.{key} = {v!r}: {p}' for p in exc.problems]
 
 
-def _scatter(value, raw: dict, grid_keys: set, line: int, problems: list) -> tuple:
+def _scatter(value, raw: dict, grid_keys: set, line_of, line: int, problems: list) -> tuple:
     if not isinstance(value, dict):
         problems.append(f'line {line}: scatter: expected a mapping of dotted keys to relative sigmas')
         return ()
-    line = value.pop('__line__', line)
+    at = value.pop('__line__', line)
     out = []
     for key, sigma in value.items():
+        line = line_of(at, key)
         sigma = _number(sigma, f'scatter.{key}', line, problems, lo=0.0, hi=MAX_SIGMA)
         leaves = _leaves(raw, str(key))
         if not leaves:

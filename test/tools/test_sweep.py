@@ -156,5 +156,5 @@ def test_cli_exit_status_and_summary(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(SPEC.replace('BAGS', 'false').replace('seeds: [1, 2]', 'seeds: [1, 1]'))
     assert cli.main(['sweep', str(bad), '--out', str(tmp_path / 'b')]) == 2
-    assert 'line 1: seeds' in capsys.readouterr().err
+    assert 'line 5: seeds' in capsys.readouterr().err
     assert not os.path.exists(tmp_path / 'b')        # nothing is created for a bad spec
