@@ -53,18 +53,23 @@ _INDEX_ENTRY = np.dtype([('time', '<u8'), ('offset', '<u8')])
 _COMPRESS = {'zstd': zstandard.compress, 'lz4': lz4.frame.compress, 'none': None}
 
 
-def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[bytes]) -> bytes:
-    """The MCAP Message records of one channel's messages (sequence 0, publish time = log time)."""
+def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[bytes],
+                    sizes: np.ndarray | None = None):
+    """The MCAP Message records of one channel's messages (sequence 0, publish time = log time),
+    as one bytes-like object (a uint8 array when the payloads share a size); ``sizes`` are the
+    payloads' lengths if known."""
     n = len(payloads)
-    sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
+    sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n) if sizes is None else sizes
     head = np.zeros(n, _HEADER)
     head['opcode'] = Opcode.MESSAGE
     head['length'] = _HEADER.itemsize - 9 + sizes
     head['channel'] = channel_id
     head['log_time'] = head['publish_time'] = log_times
     if n and (sizes == sizes[0]).all():      # fixed layout: one (n, header + size) byte matrix
-        body = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, int(sizes[0]))
-        return np.hstack([head.view(np.uint8).reshape(n, _HEADER.itemsize), body]).tobytes()
+        out = np.empty((n, _HEADER.itemsize + int(sizes[0])), np.uint8)
+        out[:, :_HEADER.itemsize] = head.view(np.uint8).reshape(n, _HEADER.itemsize)
+        out[:, _HEADER.itemsize:] = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, -1)
+        return out.reshape(-1)
     raw = head.tobytes()
     step = _HEADER.itemsize
     return b''.join(part for i, p in enumerate(payloads) for part in (raw[i * step:(i + 1) * step], p))
@@ -99,11 +104,11 @@ class _Pending:
     times: dict = field(default_factory=dict)
     offsets: dict = field(default_factory=dict)
 
-    def add(self, channel_id: int, times: np.ndarray, data: bytes, offsets: np.ndarray) -> None:
+    def add(self, channel_id: int, times: np.ndarray, data, offsets: np.ndarray) -> None:
         self.times.setdefault(channel_id, []).append(times)
         self.offsets.setdefault(channel_id, []).append(offsets + self.size)
         self.parts.append(data)
-        self.size += len(data)
+        self.size += memoryview(data).nbytes
 
     def count(self, channel_id: int) -> int:
         return sum(len(t) for t in self.times.get(channel_id, ()))
@@ -165,9 +170,10 @@ class ChunkWriter:
             raise ValueError(f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic')
         if not len(times):
             return
-        records = message_records(channel.id, times, payloads)
-        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads)) + _HEADER.itemsize
-        self._pending.add(channel.id, times, records, np.concatenate([[0], np.cumsum(sizes[:-1])]))
+        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
+        records = message_records(channel.id, times, payloads, sizes)
+        starts = np.concatenate([[0], np.cumsum(sizes[:-1] + _HEADER.itemsize)])
+        self._pending.add(channel.id, times, records, starts)
         self._last[topic] = int(times[-1])
         if self._pending.size >= self._chunk_size:
             self._guarded(self._write_chunk)

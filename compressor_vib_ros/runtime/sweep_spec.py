@@ -18,6 +18,7 @@ Format (every problem is reported with the file, line and key, like scenario fil
       springs.axial_stiffness: 0.05   # a list section without [i]: each entry gets its own draw
       feet.axial_stiffness: 0.10
     bags: true                    # write each run's MCAP (false: features only)
+    bag_compression: zstd         # optional: zstd (default, as simulate), lz4 (faster, ~20 % larger), none
 
 Scatter: each concrete key (``springs[2].axial_stiffness``) is the base value times
 ``1 + sigma z``, ``z`` a standard normal drawn from ``SeedSequence([seed, crc32(key)])``: the same
@@ -45,7 +46,9 @@ from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
 from .scenario import _PATH_TOKEN, Scenario, _LineLoader, _number, _strip_lines, apply_changes, load_scenario
 
-KEYS = ('name', 'base', 'scenario', 'duration', 'features_window', 'seeds', 'grid', 'scatter', 'bags')
+KEYS = ('name', 'base', 'scenario', 'duration', 'features_window', 'seeds', 'grid', 'scatter', 'bags',
+        'bag_compression')
+COMPRESSIONS = ('zstd', 'lz4', 'none')
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
 LINE_KEY = 'simulation.line_frequency'
 MAX_SIGMA = 0.5          # relative 1-sigma of a scatter key
@@ -91,6 +94,7 @@ class SweepSpec:
     scatter: tuple[tuple[str, float, float], ...]   # (concrete key, sigma, base value)
     bags: bool
     source: str
+    bag_compression: str = 'zstd'
 
     def runs(self) -> list[Run]:
         """Every grid point x seed, in index order."""
@@ -119,7 +123,8 @@ class SweepSpec:
     def digest(self) -> str:
         """Hash of the inputs shared by every run."""
         shared = {'raw': self.raw, 'scenario': repr(self.scenario.events), 'duration': self.scenario.duration,
-                  'window': self.window, 'scatter': self.scatter, 'bags': self.bags}
+                  'window': self.window, 'scatter': self.scatter, 'bags': self.bags,
+                  'bag_compression': self.bag_compression}
         return hashlib.sha256(_json(shared).encode()).hexdigest()
 
 
@@ -176,6 +181,10 @@ def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
     bags = doc.get('bags', True)
     if not isinstance(bags, bool):
         problems.append(f'line {line_of(at, "bags")}: bags: got {bags!r}, expected true or false')
+    compression = doc.get('bag_compression', 'zstd')
+    if compression not in COMPRESSIONS:
+        problems.append(f'line {line_of(at, "bag_compression")}: bag_compression: got {compression!r}, '
+                        f'expected one of {", ".join(COMPRESSIONS)}')
     if not isinstance(doc.get('name'), str) or not doc.get('name'):
         problems.append(f'line {line_of(at, "name")}: name: expected a non-empty string')
     count = math.prod(len(v) for _, v in grid) * len(seeds)
@@ -183,7 +192,7 @@ def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
         problems.append(f'line {line_of(at, "grid")}: the grid has {count} runs, more than {MAX_RUNS}')
     if problems:
         raise ConfigError(problems, source)
-    return SweepSpec(doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source)
+    return SweepSpec(doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source, compression)
 
 
 def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scenario]:

@@ -51,7 +51,7 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     part = out_dir / BAG_DIR / f'.{run.run_id}.part.mcap'
     part.unlink(missing_ok=True)                 # left by a run that was killed
     recording = Recording(plant)
-    with ChunkWriter(part, topic_specs(recording)) as bag:
+    with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
         def write(batch):
             bag.write_many(absolute(batch.topic), batch.stamps_ns, batch.payloads)
         record(_Tee(runner, collect), recording, write)

@@ -185,7 +185,7 @@ def test_no_space_for_the_header_removes_the_file(tmp_path, batches, monkeypatch
 
 def test_message_records_pack_fixed_and_variable_sizes():
     times = np.array([1, 2, 3])
-    fixed = fast_writer.message_records(7, times, [b'abcd', b'efgh', b'ijkl'])
+    fixed = bytes(fast_writer.message_records(7, times, [b'abcd', b'efgh', b'ijkl']))
     mixed = fast_writer.message_records(7, times, [b'a', b'', b'xyz'])
     assert len(fixed) == 3 * (31 + 4) and len(mixed) == 3 * 31 + 4
     assert fixed[:1] == b'\x05' and int.from_bytes(fixed[1:9], 'little') == 22 + 4
