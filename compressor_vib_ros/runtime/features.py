@@ -38,15 +38,15 @@ def _catalogue() -> list[tuple[str, str, str]]:
     """(column, unit, definition) of every feature, in row order."""
     out = [('speed_hz', 'Hz', 'mean shaft speed over the window, from the integrator at the sample instants')]
     out += [(f'rms_{a}_ms2', 'm/s^2', f'RMS of the {a} specific force about its mean') for a in AXES]
-    out += [(f'order{k}_{a}_ms2', 'm/s^2', f'peak amplitude of running-speed order {k} on {a}, synchronous '
-             f'demodulation in crank angle over the whole revolutions (model.spectrum.order_amplitudes); '
-             f'NaN if the shaft rocks or turns less than once') for k in ORDERS for a in AXES]
+    out += [(f'order{k}_{a}_ms2', 'm/s^2', f'peak amplitude of order {k} x running speed on {a}: crank-angle '
+             f'demodulation over whole revolutions (model.spectrum.order_amplitudes); NaN while the shaft rocks')
+            for k in ORDERS for a in AXES]
     out += [(f'crest_{a}', '1', f'crest factor on {a}: max |x - mean| / RMS') for a in AXES]
     out += [(f'kurtosis_{a}', '1', f'Pearson kurtosis on {a} (scipy.stats.kurtosis, fisher=False): '
              f'3 for Gaussian noise, 1.5 for a sine') for a in AXES]
-    out += [(_band_name(lo, hi, a), 'm/s^2', f'RMS on {a} in {lo:g}-{hi:g} Hz: sqrt(sum of the Welch PSD '
-             f'x bin width) over the bins in the band (Hann, 50 % overlap, segments of '
-             f'{BAND_SEGMENT} samples or the largest power of two that fits)') for lo, hi in BANDS for a in AXES]
+    out += [(_band_name(lo, hi, a), 'm/s^2', f'RMS on {a} in {lo:g}-{hi:g} Hz: sqrt(sum of the Welch PSD x bin '
+             f'width) over the band (Hann, 50 % overlap, {BAND_SEGMENT}-sample segments)')
+            for lo, hi in BANDS for a in AXES]
     return out
 
 

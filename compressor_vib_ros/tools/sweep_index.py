@@ -1,21 +1,19 @@
 """``DIR/index.parquet`` of a sweep: one row per finished run, rewritten atomically.
 
-Columns, in order (the feature columns are :data:`~..runtime.features.FEATURES`):
+Columns, in order (every one with its unit and definition in ``docs/sweep.md``, from
+:func:`describe`):
 
-==============================  =====  ===================================================================
-column                          unit   definition
-==============================  =====  ===================================================================
-``run_id``                      text   16 hex digits hashing everything the run depends on (spec inputs, grid point, seed)
-``seed``                        1      the run's seed: sensor noise, bearing knocking and the scatter draws
-``line_frequency``              Hz     supply frequency (``simulation.line_frequency``)
-``faults``                      JSON   the run's fault list as canonical JSON text, ``[]`` when healthy
-*grid key*                      key's  every other grid key's value (non-scalars as JSON text)
-*scatter key* (``springs[2].axial_stiffness``)  key's  the drawn value (base x (1 + sigma z))
-``status``                      text   ``ok`` or ``error``
-``error``                       text   ``Type: message`` of a failed run, empty when ok
-``bag``                         text   the run's MCAP relative to ``DIR`` (``bags/<run_id>.mcap``), empty without bags
-*features*                      ...    see :mod:`..runtime.features`; NaN for a failed run
-==============================  =====  ===================================================================
+* ``run_id`` (text): 16 hex digits hashing everything the run depends on (shared spec inputs,
+  grid point, seed); ``seed`` (1): sensor noise, bearing knocking and the scatter draws;
+* ``line_frequency`` [Hz]: ``simulation.line_frequency``; ``faults`` (JSON text): the run's
+  fault list, ``[]`` when healthy;
+* every other grid key by its key (non-scalar values as JSON text), then every concrete scatter
+  key (``springs[2].axial_stiffness``) with its drawn value, in the key's unit;
+* ``status`` (``ok`` / ``error``), ``error`` (``Type: message``, empty when ok), ``bag`` (the
+  run's MCAP relative to ``DIR``, ``bags/<run_id>.mcap``; empty without bags or on error);
+* the features of :data:`~..runtime.features.FEATURES` (NaN for a failed run): ``speed_hz``
+  [Hz], ``rms_{x,y,z}_ms2``, ``order{1..5}_{x,y,z}_ms2``, ``band_3_50hz_rms_{x,y,z}_ms2``,
+  ``band_150_900hz_rms_{x,y,z}_ms2`` [m/s^2], ``crest_{x,y,z}``, ``kurtosis_{x,y,z}`` [1].
 
 Rows follow the spec's run order. The file is written to a temporary file in ``DIR``, fsync'ed
 and moved over the old one (``os.replace``), then the directory is fsync'ed: a reader or a kill
@@ -31,12 +29,12 @@ import pyarrow.parquet as pq
 
 from ..runtime.features import FEATURES, NAMES
 
-FIXED = (('run_id', 'text', 'hash of everything the run depends on'),
-         ('seed', '1', 'noise, knocking and scatter seed'),
-         ('line_frequency', 'Hz', 'supply frequency'),
-         ('faults', 'JSON', "fault list, '[]' when healthy"))
-OUTCOME = (('status', 'text', 'ok or error'), ('error', 'text', 'Type: message of a failed run'),
-           ('bag', 'text', 'MCAP path relative to the sweep directory, empty without bags'))
+FIXED = (('run_id', 'text', '16 hex digits hashing everything the run depends on (spec inputs, grid point, seed)'),
+         ('seed', '1', 'seed of the sensor noise, the bearing knocking and the scatter draws'),
+         ('line_frequency', 'Hz', 'supply frequency (simulation.line_frequency)'),
+         ('faults', 'JSON', "the run's fault list as canonical JSON text, [] when healthy"))
+OUTCOME = (('status', 'text', 'ok or error'), ('error', 'text', "'Type: message' of a failed run, empty when ok"),
+           ('bag', 'text', "the run's MCAP relative to the sweep directory, empty without bags or on error"))
 INDEX = 'index.parquet'
 
 

@@ -158,3 +158,11 @@ def test_cli_exit_status_and_summary(tmp_path, capsys):
     assert cli.main(['sweep', str(bad), '--out', str(tmp_path / 'b')]) == 2
     assert 'line 5: seeds' in capsys.readouterr().err
     assert not os.path.exists(tmp_path / 'b')        # nothing is created for a bad spec
+
+
+def test_docs_list_every_index_column():
+    from pathlib import Path
+    text = (Path(__file__).parents[2] / 'docs' / 'sweep.md').read_text()
+    for name, unit, _ in sweep_index.describe():
+        assert f'| `{name}` | {unit} |' in text
+    assert 'dask scheduler --host 127.0.0.1' in text and 'dask worker tcp://127.0.0.1:8786' in text
