@@ -94,8 +94,13 @@ class WindowCollector:
 
 
 def features(win: Window) -> dict[str, float]:
-    """Every :data:`FEATURES` column of one window (floats, NaN where undefined)."""
+    """Every :data:`FEATURES` column of one window (floats, NaN where undefined).
+
+    :raises ValueError: fewer than ``MIN_SEGMENT`` samples (the band RMS needs one segment).
+    """
     y = win.samples
+    if len(y) < MIN_SEGMENT:
+        raise ValueError(f'features window holds {len(y)} samples; band RMS needs at least {MIN_SEGMENT}')
     centred = y - y.mean(axis=0)
     level = rms(y)
     out = {'speed_hz': float(win.speed.mean() / (2 * math.pi))}
@@ -116,8 +121,6 @@ def _orders(y: np.ndarray, beta: np.ndarray) -> dict[str, float]:
 
 def _bands(y: np.ndarray, rate: float) -> dict[str, float]:
     """Band RMS from a Welch ASD of the whole window (model.spectrum.SpectrumAnalyzer)."""
-    if len(y) < MIN_SEGMENT:
-        raise ValueError(f'features window holds {len(y)} samples; band RMS needs at least {MIN_SEGMENT}')
     length = min(BAND_SEGMENT, 1 << (len(y).bit_length() - 1))
     hop = length - length // 2
     averages = max(1, min(MAX_AVERAGES, (len(y) - length) // hop + 1))

@@ -30,6 +30,7 @@ point, seed, scatter, bags), so a rerun of the same spec finds its finished runs
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -56,18 +57,15 @@ MAX_SEED = 2**31 - 1
 MAX_RUNS = 1_000_000
 
 
-class _KeyLineLoader(_LineLoader):
-    """The scenario loader, also noting each key's line: ``key_lines[mapping's line, key]``."""
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self.key_lines: dict[tuple[int, Any], int] = {}
-
-    def construct_mapping(self, node, deep=False):
-        mapping = super().construct_mapping(node, deep=deep)
-        for key_node, _ in node.value:
-            self.key_lines[mapping['__line__'], self.construct_object(key_node)] = key_node.start_mark.line + 1
-        return mapping
+def _key_line_loader(lines: dict) -> type:
+    """The scenario files' loader, also noting each key's line in ``lines[mapping's line, key]``."""
+    class Loader(_LineLoader):
+        def construct_mapping(self, node, deep=False):
+            mapping = super().construct_mapping(node, deep=deep)
+            for key_node, _ in node.value:
+                lines[mapping['__line__'], self.construct_object(key_node)] = key_node.start_mark.line + 1
+            return mapping
+    return Loader
 
 
 @dataclass(frozen=True)
@@ -119,7 +117,7 @@ class SweepSpec:
         run_id = hashlib.sha256(_json(ident).encode()).hexdigest()[:16]
         return Run(run_id, seed, labels, changes)
 
-    @property
+    @functools.cached_property
     def digest(self) -> str:
         """Hash of the inputs shared by every run."""
         shared = {'raw': self.raw, 'scenario': repr(self.scenario.events), 'duration': self.scenario.duration,
@@ -149,12 +147,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     path = Path(path)
     text = params.read_text(path, 'a sweep specification')
     lines: dict = {}
-
-    class Loader(_KeyLineLoader):
-        def __init__(self, stream):
-            super().__init__(stream)
-            self.key_lines = lines
-    doc, problems = params.parse_yaml(text, str(path), loader_class=Loader)
+    doc, problems = params.parse_yaml(text, str(path), loader_class=_key_line_loader(lines))
     if problems:
         raise ConfigError(problems, str(path))
     return parse_sweep(doc, path, lambda at, key: lines.get((at, key), at))
@@ -262,6 +255,10 @@ def _grid_problems(key: str, values: list, raw: dict, line: int, problems: list)
         for v in values:
             if not (isinstance(v, list) and all(isinstance(f, dict) for f in v)):
                 problems.append(f'line {line}: grid.faults: expected lists of fault mappings, got {v!r}')
+        return
+    if key == LINE_KEY or key.startswith('faults'):
+        problems.append(f'line {line}: grid.{key}: vary it through the grid key '
+                        f'{"line_frequency" if key == LINE_KEY else "faults"}, which labels the runs')
         return
     if key == 'line_frequency':
         for v in values:

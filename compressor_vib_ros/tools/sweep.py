@@ -135,7 +135,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int | None = None, client=Non
     print(f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
           + (f' ({sweep.dropped} index rows of runs no longer in the spec dropped)' if sweep.dropped else ''),
           file=stream)
-    if sweep.dropped or not (out / sweep_index.INDEX).exists():
+    if sweep.dropped:
         sweep.save()
     if not todo:
         return sweep

@@ -51,10 +51,14 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     part = out_dir / BAG_DIR / f'.{run.run_id}.part.mcap'
     part.unlink(missing_ok=True)                 # left by a run that was killed
     recording = Recording(plant)
-    with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
-        def write(batch):
-            bag.write_many(absolute(batch.topic), batch.stamps_ns, batch.payloads)
-        record(_Tee(runner, collect), recording, write)
+    try:
+        with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
+            def write(batch):
+                bag.write_many(absolute(batch.topic), batch.stamps_ns, batch.payloads)
+            record(_Tee(runner, collect), recording, write)
+    except BaseException:
+        part.unlink(missing_ok=True)             # bags/ holds finished bags only
+        raise
     os.replace(part, out_dir / relative)
     return relative, features(collect.window())
 
@@ -63,7 +67,7 @@ class _Tee:
     """A runner whose blocks also reach ``collect`` (``simulate.record`` takes a runner)."""
 
     def __init__(self, runner: ScenarioRunner, collect: WindowCollector):
-        self.runner, self.collect, self.plant = runner, collect, runner.plant
+        self.runner, self.collect = runner, collect
 
     def run(self, on_block, on_command=None, progress=None):
         def both(pb):

@@ -46,11 +46,14 @@ def _write(cls, path, topics, items, **kw):
 
 def _summary(path):
     with open(path, 'rb') as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
         summary = reader.get_summary()
         messages = [(ch.topic, m.log_time, m.publish_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
         metadata = {r.name: r.metadata for r in reader.iter_metadata()}
         decoded = sum(1 for _ in reader.iter_decoded_messages())
+    with open(path, 'rb') as fh:                       # the whole file, end to end, CRCs checked
+        records = list(StreamReader(fh, validate_crcs=True).records)
+    assert type(records[-1]).__name__ == 'Footer'
     return summary, messages, metadata, decoded
 
 

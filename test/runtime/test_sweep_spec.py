@@ -84,6 +84,7 @@ def test_a_changed_input_changes_every_run_id(tmp_path):
     (('springs.axial_stiffness: 0.05', 'springs.axial_stiffness: 0.9'), 'expected a number in [0, 0.5]'),
     (('springs.axial_stiffness: 0.05', 'kit.mass: 0.05'), 'scatter.kit.mass: also a grid key'),
     (('name: study', 'nam: study'), "line 1: unknown key 'nam'"),
+    (("'kit.mass'", "'simulation.line_frequency'"), 'vary it through the grid key line_frequency'),
     (('bags: false', 'bag_compression: gzip'), "line 15: bag_compression: got 'gzip'"),
     (('duration: 3.0', 'duration: 0'), 'line 3: duration: got 0'),
 ])
