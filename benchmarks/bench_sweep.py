@@ -1,6 +1,7 @@
 """Benchmark of ``compressor-vib sweep`` (issue 13): cost of a run, throughput, scaling.
 
-Part 1, one process, variants interleaved (one of each per repetition, best of N), the paper
+Part 1, one process, variants interleaved (one of each per repetition, best of N; CPU time of
+the process, which another user's load changes little, and wall time), the paper
 scenario (18 s simulated, features over 6-10 s), each from the compressor mapping to its result:
 
 * model alone: ``apply_changes`` + ``Plant`` + ``ScenarioRunner`` with no sink;
@@ -10,7 +11,9 @@ scenario (18 s simulated, features over 6-10 s), each from the compressor mappin
 * the previous path for comparison: the same recording into ``bag.writer.BagWriter`` in this
   process (what ``simulate``'s child process does, on one core).
 
-Part 2, ``run_sweep`` with a local pool of 1 and 2 workers, with and without bags: wall time
+Part 2, where a bag run's CPU goes: the same run with each stage's CPU time added up.
+
+Part 3, ``sweep.local_outcomes`` with a local pool of 1 and 2 workers, with and without bags: wall time
 including the pool's start, and the steady rate between the first and the last finished run;
 runs per minute per core = rate / workers.
 
@@ -30,9 +33,11 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from bench_offline import machine  # noqa: E402
 
+from compressor_vib_ros.bag.fast_writer import ChunkWriter  # noqa: E402
 from compressor_vib_ros.bag.writer import BagWriter  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
 from compressor_vib_ros.ros.recording import Recording  # noqa: E402
+from compressor_vib_ros.runtime.features import WindowCollector, features  # noqa: E402
 from compressor_vib_ros.runtime.runner import ScenarioRunner  # noqa: E402
 from compressor_vib_ros.runtime.scenario import apply_changes  # noqa: E402
 from compressor_vib_ros.runtime.sweep_spec import load_sweep  # noqa: E402
@@ -51,32 +56,33 @@ bags: true
 """
 
 
-def model_alone(spec, run) -> float:
-    t0 = time.perf_counter()
+def model_alone(spec, run) -> None:
     raw, comp = apply_changes(spec.raw, run.changes, 'bench')
     ScenarioRunner(Plant(comp, seed=run.seed), spec.scenario, raw).run(lambda pb: None)
-    return time.perf_counter() - t0
 
 
-def sweep_run(spec, run, out: Path) -> float:
-    t0 = time.perf_counter()
+def sweep_run(spec, run, out: Path) -> None:
     row = execute(spec, run, str(out))
     assert row['status'] == 'ok', row['error']
-    return time.perf_counter() - t0
 
 
-def bag_writer_run(spec, run, path: Path) -> float:
-    t0 = time.perf_counter()
+def bag_writer_run(spec, run, path: Path) -> None:
     raw, comp = apply_changes(spec.raw, run.changes, 'bench')
     runner = ScenarioRunner(Plant(comp, seed=run.seed), spec.scenario, raw)
     recording = Recording(runner.plant)
     with BagWriter(path, topic_specs(recording)) as bag:
         record(runner, recording, lambda b: bag.write_many(absolute(b.topic), b.stamps_ns.tolist(), b.payloads))
-    return time.perf_counter() - t0
 
 
-def per_run(spec, tmp: Path, repeat: int) -> dict[str, float]:
-    """Best wall time [s] of each variant over ``repeat`` interleaved repetitions."""
+def _timed(fn, k: int) -> tuple[float, float]:
+    """(CPU seconds of this process, wall seconds) of ``fn(k)``."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    fn(k)
+    return time.process_time() - c0, time.perf_counter() - w0
+
+
+def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
+    """Best (CPU, wall) time [s] of each variant over ``repeat`` interleaved repetitions."""
     run = spec.runs()[0]
     variants = {'model alone': lambda k: model_alone(spec, run),
                 'sweep run, no bags': lambda k: sweep_run(dataclasses.replace(spec, bags=False), run, tmp / f'n{k}'),
@@ -87,11 +93,48 @@ def per_run(spec, tmp: Path, repeat: int) -> dict[str, float]:
                     lambda k: bag_writer_run(spec, run, tmp / f'b{k}.mcap')}
     for fn in variants.values():          # warm-up: JIT caches, imports, cached topic resolution
         fn(-1)
-    best = {name: float('inf') for name in variants}
+    times = {name: [] for name in variants}
     for k in range(repeat):
         for name, fn in variants.items():
-            best[name] = min(best[name], fn(k))
-    return best
+            times[name].append(_timed(fn, k))
+    return {name: (min(c for c, _ in t), min(w for _, w in t)) for name, t in times.items()}
+
+
+def _accumulate(spent: dict, stage: str, fn):
+    """``fn`` that adds its CPU time to ``spent[stage]``."""
+    def timed(*args):
+        c0 = time.process_time()
+        try:
+            return fn(*args)
+        finally:
+            spent[stage] += time.process_time() - c0
+    return timed
+
+
+def breakdown(spec, run, path: Path) -> dict[str, float]:
+    """CPU seconds per stage of one run with a zstd bag (the work of ``sweep_run.execute``)."""
+    spent = dict.fromkeys(('build', 'model', 'recording', 'writer', 'features'), 0.0)
+    c0 = time.process_time()
+    raw, comp = apply_changes(spec.raw, run.changes, 'bench')
+    plant = Plant(comp, seed=run.seed)
+    runner, recording = ScenarioRunner(plant, spec.scenario, raw), Recording(plant)
+    collector = WindowCollector(plant, *spec.window)
+    bag = ChunkWriter(path, topic_specs(recording))
+    spent['build'] = time.process_time() - c0
+    plant.advance = _accumulate(spent, 'model', plant.advance)
+    recording.block = _accumulate(spent, 'recording', recording.block)
+    recording.command = _accumulate(spent, 'recording', recording.command)
+    collect = _accumulate(spent, 'features', collector)
+    write = _accumulate(spent, 'writer', lambda b: bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads))
+
+    def on_block(pb):
+        collect(pb)
+        for b in recording.block(pb):
+            write(b)
+    runner.run(on_block, lambda c: write(recording.command(c)))
+    _accumulate(spent, 'writer', bag.close)()
+    _accumulate(spent, 'features', lambda: features(collector.window()))()
+    return spent
 
 
 def throughput(spec, tmp: Path, workers: int, bags: bool) -> tuple[float, float, int]:
@@ -119,25 +162,35 @@ def main() -> None:
         (tmp / 'spec.yaml').write_text(SPEC.format(seeds=list(range(1, args.runs // 2 + 1))))
         spec = load_sweep(tmp / 'spec.yaml')
         best = per_run(spec, tmp, args.repeat)
+        stages = [breakdown(spec, spec.runs()[0], tmp / f'stages_{k}.mcap') for k in range(args.repeat)]
+        stages = {name: min(s[name] for s in stages) for name in stages[0]}
         zstd_mb, lz4_mb = (next((tmp / d / 'bags').glob('*.mcap')).stat().st_size / 1e6 for d in ('z0', 'l0'))
         scaling = {(w, b): throughput(spec, tmp, w, b) for b in (False, True) for w in (1, 2)}
-    text = report(best, scaling, zstd_mb, lz4_mb, load0, args)
+    text = report(best, stages, scaling, zstd_mb, lz4_mb, load0, args)
     print(text)
     if args.out:
         args.out.write_text(text, encoding='utf-8')
 
 
-def report(best, scaling, zstd_mb, lz4_mb, load0, args) -> str:
-    model = best['model alone']
+def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
+    cpu0, wall0 = best['model alone']
     lines = [f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})', '',
              f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute load average '
              f'{load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is shared: compare rows, '
              f'not runs).', '',
              '## One run, one process (paper scenario, 18 s simulated; best of '
              f'{args.repeat}, variants interleaved)', '',
-             '| what | wall [ms] | / model alone |', '|---|---|---|']
-    lines += [f'| {name} | {t * 1e3:.1f} | {t / model:.2f} |' for name, t in best.items()]
+             '| what | CPU [ms] | CPU / model alone | wall [ms] | wall / model alone |', '|---|---|---|---|---|']
+    lines += [f'| {name} | {c * 1e3:.1f} | {c / cpu0:.2f} | {w * 1e3:.1f} | {w / wall0:.2f} |'
+              for name, (c, w) in best.items()]
+    model = stages['build'] + stages['model']
     lines += ['', f'Bag sizes: {zstd_mb:.2f} MB (zstd), {lz4_mb:.2f} MB (lz4).', '',
+              '## Where a bag run\'s CPU goes (zstd; each stage\'s best of the repetitions)', '',
+              '| stage | CPU [ms] | / (build + model) |', '|---|---|---|']
+    lines += [f'| {name} | {t * 1e3:.1f} | {t / model:.2f} |' for name, t in stages.items()]
+    lines += ['', 'build: compressor edits, Plant and Recording construction; model: Plant.advance (integrator '
+              '+ sensors); recording: streams, spectra, diagnostics and commands as CDR (ros/recording.py); '
+              'writer: ChunkWriter.write_many and close; features: the window collector and the features.', '',
               f'## Local pool, {args.runs} runs (paper scenario, healthy and unbalance)', '',
               '| bags | workers | wall incl. pool start [s] | steady runs/min | runs/min per core | '
               'speed-up 1 -> 2 |', '|---|---|---|---|---|---|']
