@@ -29,6 +29,8 @@ Progress on a terminal (tqdm: runs done, failed, ETA) and a summary table per gr
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import multiprocessing
 import os
 import sys
@@ -77,7 +79,6 @@ class Sweep:
 
     def __init__(self, spec: SweepSpec, out: Path, retry_errors: bool = False):
         self.spec, self.out = spec, Path(out)
-        self.out.mkdir(parents=True, exist_ok=True)
         self.runs = spec.runs()
         wanted = {r.run_id for r in self.runs}
         old = sweep_index.read_rows(self.out)
@@ -130,20 +131,36 @@ def summary_table(sweep: Sweep) -> str:
 def run_sweep(spec: SweepSpec, out: Path, workers: int | None = None, client=None,
               retry_errors: bool = False, stream=sys.stderr) -> Sweep:
     """Run what is left of ``spec`` into ``out`` (locally, or on ``client``'s Dask cluster)."""
-    sweep = Sweep(spec, out, retry_errors)
-    todo = sweep.todo
-    print(f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
-          + (f' ({sweep.dropped} index rows of runs no longer in the spec dropped)' if sweep.dropped else ''),
-          file=stream)
-    if sweep.dropped:
-        sweep.save()
-    if not todo:
+    with _exclusive(Path(out)):
+        sweep = Sweep(spec, out, retry_errors)
+        todo = sweep.todo
+        print(f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
+              + (f' ({sweep.dropped} index rows of runs no longer in the spec dropped)' if sweep.dropped else ''),
+              file=stream)
+        if sweep.dropped:
+            sweep.save()
+        if not todo:
+            return sweep
+        outcomes = (dask_outcomes(client, spec, todo, out) if client is not None else
+                    local_outcomes(spec, todo, out, workers or os.cpu_count() or 1))
+        with tqdm(total=len(todo), unit='run', file=stream, disable=None, dynamic_ncols=True) as bar:
+            sweep.record(outcomes, bar)
         return sweep
-    outcomes = (dask_outcomes(client, spec, todo, out) if client is not None else
-                local_outcomes(spec, todo, out, workers or os.cpu_count() or 1))
-    with tqdm(total=len(todo), unit='run', file=stream, disable=None, dynamic_ncols=True) as bar:
-        sweep.record(outcomes, bar)
-    return sweep
+
+
+@contextlib.contextmanager
+def _exclusive(out: Path):
+    """Hold ``DIR/.lock`` (flock) while a sweep runs there; a second sweep on it is refused.
+    Index temporaries a killed sweep left behind are removed once the lock is held."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / '.lock', 'w') as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RuntimeError(f'another sweep is running in {out}') from None
+        for stale in out.glob(f'.{sweep_index.INDEX}.*.tmp'):
+            stale.unlink()
+        yield
 
 
 def sweep_command(args: argparse.Namespace) -> int:

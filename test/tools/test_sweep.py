@@ -9,7 +9,11 @@ from __future__ import annotations
 import io
 import math
 import os
+import signal
+import subprocess
+import sys
 import textwrap
+import time
 
 import pyarrow.parquet as pq
 import pytest
@@ -144,6 +148,39 @@ def test_a_killed_sweep_resumes_with_the_runs_it_lost(tmp_path):
     assert '6 runs, 2 done, 4 left' in log.getvalue()
     assert repr(_rows(out)) == repr(full)
     assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(r['bag'][5:] for r in full if r['bag'])
+
+
+def test_sigkill_loses_only_the_runs_in_flight(tmp_path):
+    path = tmp_path / 'kill.yaml'
+    path.write_text(SPEC.replace('BAGS', 'true').replace('seeds: [1, 2]', 'seeds: [1, 2, 3, 4, 5, 6, 7, 8]'))
+    out = tmp_path / 'out'
+    proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'sweep', str(path), '--out', str(out),
+                             '--workers', '1'], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:                                      # kill the CLI, its forkserver and worker mid-sweep
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and time.monotonic() < deadline:
+            if (out / 'index.parquet').exists() and len(_rows(out)) >= 3:
+                break
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    kept = {r['run_id']: r for r in _rows(out)}
+    assert 3 <= len(kept) < 24, 'the sweep ended before it was killed'
+    log = io.StringIO()
+    run_sweep(load_sweep(path), out, workers=2, stream=log)
+    assert f'24 runs, {len(kept)} done, {24 - len(kept)} left' in log.getvalue()
+    final = {r['run_id']: r for r in _rows(out)}
+    assert len(final) == 24 and all(repr(final[k]) == repr(row) for k, row in kept.items())
+    assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(r['bag'][5:] for r in final.values() if r['bag'])
+    assert not list(out.glob('.index.parquet*'))
+
+
+def test_a_second_sweep_on_the_same_directory_is_refused(tmp_path):
+    from compressor_vib_ros.tools.sweep import _exclusive
+    with _exclusive(tmp_path), pytest.raises(RuntimeError, match='another sweep is running'):
+        run_sweep(_spec(tmp_path), tmp_path, workers=1, stream=io.StringIO())
 
 
 def test_cli_exit_status_and_summary(tmp_path, capsys):
