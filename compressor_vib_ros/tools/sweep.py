@@ -17,7 +17,8 @@ need this package installed (``pip install 'compressor_vib_ros[ros,sweep]'``), o
 the client: workers write the bags, the client writes the index. A run is a pure function of its
 spec entry and seed, so the rows do not depend on where or with how many workers it ran.
 
-Resumable and safe: the index is rewritten atomically after every finished run, so a killed
+Resumable and safe: one sweep per directory at a time (``DIR/.lock``); the index is rewritten
+atomically after every finished run, so a killed
 sweep loses only the runs in flight; the same command again skips every run in the index (it
 prints how many are done and left; ``--retry-errors`` recomputes failed ones). A run that raises
 is recorded as ``error`` with its message and the others go on; a run lost with its worker (a
