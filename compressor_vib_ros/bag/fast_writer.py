@@ -135,7 +135,7 @@ class ChunkWriter:
     """
 
     def __init__(self, path, topics: Sequence[TopicSpec], *, compression: str = 'zstd',
-                 chunk_size: int = 4 << 20, custom_data: dict | None = None):
+                 chunk_size: int = 4 << 20):
         path = Path(path)
         if path.suffix != '.mcap':
             raise ValueError(f'{path}: ChunkWriter writes one .mcap file')
@@ -144,7 +144,8 @@ class ChunkWriter:
         self._compression, self._chunk_size = compression, chunk_size
         self._schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
-        self._custom_data, self._ros_distro = dict(custom_data or {}), os.environ.get('ROS_DISTRO', 'jazzy')
+        # _channels, _custom_data, _ros_distro, _file, _done: what BagWriter._bag_metadata reads
+        self._custom_data, self._ros_distro = {}, os.environ.get('ROS_DISTRO', 'jazzy')
         self._file, self._done = _OnDisk(path), []
         self._last = {name: 0 for name in self._channels}
         self._pending, self._chunk_indexes, self._metadata_indexes = _Pending(), [], []

@@ -30,6 +30,7 @@ point, seed, scatter, bags), so a rerun of the same spec finds its finished runs
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import itertools
@@ -207,7 +208,7 @@ def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scena
         return raw, Scenario(name, '', math.nan, (), str(file))
     if 'duration' in doc:
         duration = _number(doc['duration'], 'duration', line_of('duration'), problems, lo=1e-3, hi=1e6)
-        scenario = Scenario(scenario.name, scenario.description, duration, scenario.events, scenario.source)
+        scenario = dataclasses.replace(scenario, duration=duration)
     return raw, scenario
 
 
