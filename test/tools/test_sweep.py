@@ -15,6 +15,7 @@ import sys
 import textwrap
 import time
 
+import distributed
 import pyarrow.parquet as pq
 import pytest
 from mcap.reader import make_reader
@@ -71,7 +72,6 @@ def local_sweep(tmp_path_factory):
 
 
 def test_local_and_dask_give_identical_rows(local_sweep, tmp_path):
-    distributed = pytest.importorskip('distributed')
     out, _, _ = local_sweep
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
                                   dashboard_address=None, worker_dashboard_address=None) as cluster, \
