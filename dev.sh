@@ -21,7 +21,7 @@ fi
 # marker), written only after pip succeeded. An editable install maps the package folder, so edits
 # to its modules, new subpackages included, need no reinstall. DEV_REINSTALL=1 (or deleting the
 # stamp) forces one.
-SPEC='.[ros,test,colcon]'
+SPEC='.[ros,test,colcon,sweep]'
 STAMP=.venv/install-inputs.sha256
 install_hash() {
     .venv/bin/python - "$SPEC" <<'PYEOF'

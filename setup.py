@@ -42,6 +42,10 @@ setup(
         # websockets: the Foxglove test is a real WebSocket client speaking the Foxglove protocol.
         'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6',
                  'import-linter>=2.1', 'pandas>=2', 'websockets>=12'],
+        # compressor-vib sweep (issue 13): dask.distributed runs a sweep on an existing cluster
+        # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow (index.parquet)
+        # and tqdm (runs done, failed, ETA) are installed with the package anyway.
+        'sweep': ['dask[distributed]>=2024.1'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
         'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
                    'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],

@@ -56,7 +56,7 @@ from importlib.metadata import version as dist_version
 from itertools import repeat
 from operator import itemgetter
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -284,6 +284,29 @@ def dump_yaml(value) -> str:
     return yaml.safe_dump(value, sort_keys=False, default_flow_style=False)
 
 
+def resolve_topics(topics: Sequence[TopicSpec]) -> tuple[dict[str, bytes], dict[str, _Channel]]:
+    """Schema data by type (one per type) and channels (in topic order) for the topics: what a
+    bag of them holds besides its messages (shared by :class:`BagWriter` and the sweep's
+    ``fast_writer``)."""
+    schemas: dict[str, bytes] = {}
+    channels = {}
+    for spec in topics:
+        if spec.msg_type not in schemas:
+            schemas[spec.msg_type] = message_definition(spec.msg_type).encode()
+        meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
+                'topic_type_hash': type_hash(spec.msg_type)}
+        channels[spec.name] = _Channel(0, spec, message_class(spec.msg_type), meta)
+    return schemas, channels
+
+
+def topics_metadata(channels: Iterable[_Channel]) -> list[tuple[dict, int]]:
+    """``(topic_metadata, message count)`` of each channel, as :func:`bag_metadata` takes them."""
+    return [({'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
+              'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
+              'type_description_hash': c.metadata['topic_type_hash']}, c.total_count)
+            for c in channels]
+
+
 # --- the writer -------------------------------------------------------------------------------
 
 def _create(path: Path):
@@ -393,7 +416,7 @@ class BagWriter:
         self._fsync = fsync
         self._custom_data = dict(custom_data or {})
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
-        self._schemas, self._channels = self._resolve(topics)
+        self._schemas, self._channels = resolve_topics(topics)
         self._live = dict(self._channels)        # emptied when closed or failed
         self._chunk_t0: int | None = None
         self._file_t0: int | None = None
@@ -411,19 +434,6 @@ class BagWriter:
                 self._close_stream(self._file)
             raise BagWriteError(err.errno, f'cannot create bag file in {self._dir}: {err.strerror}',
                                 str(err.filename or self._dir)) from err
-
-    @staticmethod
-    def _resolve(topics: Sequence[TopicSpec]) -> tuple[dict[str, bytes], dict[str, _Channel]]:
-        """Schema data by type (one per type) and channels (in topic order) for the topics."""
-        schemas: dict[str, bytes] = {}
-        channels = {}
-        for spec in topics:
-            if spec.msg_type not in schemas:
-                schemas[spec.msg_type] = message_definition(spec.msg_type).encode()
-            meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
-                    'topic_type_hash': type_hash(spec.msg_type)}
-            channels[spec.name] = _Channel(0, spec, message_class(spec.msg_type), meta)
-        return schemas, channels
 
     def _make_dir(self) -> None:
         """Create the bag directory; it must be new or empty (a single file: must not exist).
@@ -661,12 +671,8 @@ class BagWriter:
     def _bag_metadata(self) -> dict:
         """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages only."""
         files = self._done + ([self._file] if self._file else [])
-        topics = [({'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
-                    'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
-                    'type_description_hash': c.metadata['topic_type_hash']}, c.total_count)
-                  for c in self._channels.values()]
-        return bag_metadata([FileFacts(f.path.name, f.start, f.end, f.count) for f in files], topics,
-                            self._custom_data, self._ros_distro)
+        return bag_metadata([FileFacts(f.path.name, f.start, f.end, f.count) for f in files],
+                            topics_metadata(self._channels.values()), self._custom_data, self._ros_distro)
 
     def _write_metadata_yaml(self) -> None:
         """``metadata.yaml`` of the finished files, replaced atomically (bag directories only)."""

@@ -2,8 +2,9 @@
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
 ``simulate``, ``report``, ``export`` (tables for pandas, MATLAB, Excel), ``repair`` (finish a
-killed bag), ``faults-report``, ``optimize`` (suspension geometry, paper section 6) and
-``describe`` (the parameter tables; ``describe --write docs/parameters.md`` the whole page).
+killed bag), ``faults-report``, ``optimize`` (suspension geometry, paper section 6), ``sweep``
+(labelled fault datasets, :mod:`.sweep`) and ``describe`` (the parameter tables;
+``describe --write docs/parameters.md`` the whole page).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
@@ -251,6 +252,13 @@ def _check_harmonics_args(args: argparse.Namespace) -> None:
         raise ConfigError(problems, 'command line')
 
 
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
+    return value
+
+
 def _names(text: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in text.split(',') if v.strip())
 
@@ -375,6 +383,12 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser('repair', help='finish a bag cut short by a kill (as `mcap recover`), update metadata.yaml')
     rp.add_argument('path', help='an .mcap file, or a bag directory (every file in it)')
     rp.add_argument('--json', action='store_true', help='machine-readable output')
+    w = sub.add_parser('sweep', help='labelled fault sweeps (index.parquet + MCAPs), local pool or Dask')
+    w.add_argument('spec', help='sweep specification YAML (docs/sweep.md)')
+    w.add_argument('--out', required=True, help='output directory (index.parquet, bags/)')
+    w.add_argument('--workers', type=_positive, help='local worker processes (default: all cores)')
+    w.add_argument('--scheduler', help='address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786')
+    w.add_argument('--retry-errors', action='store_true', help='recompute runs recorded as error')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -410,6 +424,9 @@ def run(args: argparse.Namespace) -> int:
         rep = repair_command(args)
         print(json.dumps(rep, indent=2) if args.json else describe_repair(rep))
         return 0
+    if args.command == 'sweep':
+        from .sweep import sweep_command  # dask, pyarrow, tqdm only needed here
+        return sweep_command(args)
     if args.command == 'report':
         from .report import make_report
         rep = make_report(args.bag, args.out)
