@@ -137,7 +137,7 @@ def test_all_problems_reported_together_with_path_value_range_and_file(base, tmp
         'tubes[0].lateral_stiffness: got inf: not finite, expected a number in [0, 1e+08] N/m',
         "feet[0].axial_stiffness: got 'stiff', expected a number in [0, 1e+08] N/m",
         'springs[1].position: got [0.05, 0.05], expected a list of 3 numbers in [-1, 1] m',
-        'springs[2].loss_factor: got True, expected a number in [0, 2] 1',
+        'springs[2].loss_factor: got True, expected a number in [0, 0.3] 1',
         'motor.poles: pole count must be even, got 3',
         'sensors[0].output_rate: 3000 Hz must divide the internal rate 20000 Hz',
         "sensors: sensor names must be unique, got ['housing_top', 'housing_top']",
@@ -225,7 +225,7 @@ def test_quoted_number_hint(base):
     ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
     ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
     ('- mechanism\n- gas\n', "<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, "
-                             "tubes, feet, sensors, simulation, contacts, faults, circuit, protector; got list ['mechanism', 'gas']"),
+                             "tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; got list ['mechanism', 'gas']"),
 ])
 def test_unusable_files_are_config_errors(tmp_path, content, message):
     path = tmp_path / 'f.yaml'
@@ -394,7 +394,7 @@ def test_tilted_link_axis_is_normalised(base):
     n = math.hypot(0.6, 0.4)
     assert link.axis == pytest.approx((0.6 / n, 0.0, 0.4 / n), abs=1e-15)
     assert np.linalg.norm(link.axis) == pytest.approx(1.0, abs=1e-15)
-    k, _ = suspension.link_matrices(link)
+    k = suspension.link_stiffness(link)
     a = np.array([0.6, 0.0, 0.4]) / n
     perp = np.array([-0.4, 0.0, 0.6]) / n
     assert k @ a == pytest.approx(3163.0 * a, abs=1e-9)           # axial stiffness along the axis

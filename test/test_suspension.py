@@ -6,6 +6,7 @@ import pytest
 from conftest import link, replace
 
 from compressor_vib_ros.model import harmonic, modal, suspension
+from compressor_vib_ros.model.params import OilDrag
 
 
 def kit_on(comp, springs, inertia=(0.013, 0.0115, 0.0095)):
@@ -14,7 +15,8 @@ def kit_on(comp, springs, inertia=(0.013, 0.0115, 0.0095)):
 
 
 def rigid_freqs(comp):
-    modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(comp)))
+    """Undamped rigid-base modes of the nominal stiffness (every link at its reference frequency)."""
+    modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(comp)), damping=False)
     return {m.dof: m.frequency_hz for m in modes}
 
 
@@ -54,19 +56,21 @@ def test_four_symmetric_springs_at_cm_height_decouple(comp):
 
 def test_tilted_spring_stiffness_has_axial_eigenvector_along_axis():
     axis = np.array([math.sin(0.4), 0.0, math.cos(0.4)])
-    k, c = suspension.link_matrices(link((0, 0, 0), 5000.0, 1200.0, axis=tuple(axis), loss=0.1, f_ref=20.0))
+    k = suspension.link_stiffness(link((0, 0, 0), 5000.0, 1200.0, axis=tuple(axis), loss=0.1, f_ref=20.0))
     w, v = np.linalg.eigh(k)
     np.testing.assert_allclose(w, [1200.0, 1200.0, 5000.0], rtol=1e-12)
     assert abs(abs(v[:, 2] @ axis) - 1) < 1e-12
-    np.testing.assert_allclose(c, k * 0.1 / (2 * math.pi * 20.0), rtol=1e-12)
 
 
 def test_damping_ratio_of_a_single_link(comp):
-    """Equivalent viscous c = eta k / (2 pi f_ref) gives zeta = eta f / (2 f_ref)."""
-    c = kit_on(comp, [link((0, 0, 0), 4000.0, 4000.0, loss=0.06, f_ref=5.0)])
-    modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(c)))
-    z = next(m for m in modes if m.dof == 'z')
-    assert z.damping_ratio == pytest.approx(0.06 * z.frequency_hz / (2 * 5.0), rel=1e-6)
+    """Hysteretic eta: the single-link mode has zeta = eta / 2 (to O(eta^2) and the 3.6 %
+    realisation band) at every frequency, not eta f / (2 f_ref) as a viscous c would give."""
+    for f_ref in (5.0, 50.0):
+        c = replace(kit_on(comp, [link((0, 0, 0), 4000.0, 4000.0, loss=0.06, f_ref=f_ref)]), oil_drag=OilDrag(
+            translational=0.0, rotational=0.0))
+        modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(c)))
+        z = next(m for m in modes if m.dof == 'z')
+        assert z.damping_ratio == pytest.approx(0.03, rel=0.04)
 
 
 def test_free_mass_limit_kit_moves_as_force_over_mass_omega_squared(comp):

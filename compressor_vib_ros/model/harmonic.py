@@ -14,7 +14,8 @@ Two assumptions are offered:
 
 The load's Fourier coefficients over one revolution of period T are computed on a uniform crank
 angle grid, ``c_k = (1/T) sum_j f_j exp(-i k w0 t_j) dbeta / w_j`` (trapezoid rule on a periodic
-integrand), and each order solves ``[K - W^2 M + i W (C + w0 G)] X_k = S F_k`` with W = k w0.
+integrand), and each order solves ``[K(W) - W^2 M + i W (C + w0 G)] X_k = S F_k`` with W = k w0,
+``K(W)`` the links' complex dynamic stiffness (:mod:`damping`, the same the time domain has).
 Amplitudes are single-sided peak values: ``x(t) = Re sum_k X_k exp(i k w0 t)``.
 """
 from __future__ import annotations
@@ -159,8 +160,9 @@ class HarmonicResponse:
 
 def solve_harmonics(structure: Structure, loads: np.ndarray, speed: float) -> np.ndarray:
     """Eq. 17 per order: complex DOF amplitudes (orders x 12) for kit loads (orders x 6)."""
-    big_w = speed * np.arange(1, loads.shape[0] + 1)[:, None, None]
-    z = (structure.stiffness - big_w ** 2 * structure.mass
+    w = speed * np.arange(1, loads.shape[0] + 1)
+    big_w = w[:, None, None]
+    z = (structure.dynamic_stiffness(w) - big_w ** 2 * structure.mass
          + 1j * big_w * (structure.damping + speed * structure.gyro))
     rhs = np.zeros((loads.shape[0], 12, 1), dtype=complex)
     rhs[:, KIT, 0] = loads

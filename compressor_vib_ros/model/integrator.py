@@ -1,7 +1,8 @@
 """Fixed-step time-domain simulation of shaft + kit + housing (paper section 4.2).
 
 Explicit state (Drake-style): ``SimState`` holds the step counter, the shaft's (beta, w, alpha),
-the 24-element structural state ``x = [q; q']`` and the current kit load ``u``. Inputs (motor
+the structural state ``x = [q; q'; xi]`` (q, q' the 12 DOFs, xi the hysteretic links'
+internal variables, :mod:`damping`) and the current kit load ``u``. Inputs (motor
 on/off, line frequency) are plain attributes of :class:`Simulator` and take effect at the next
 step. :meth:`Simulator.step` advances any number of whole steps and returns a :class:`Block`;
 stepping in blocks of any size gives bit-identical results to one long run.
@@ -12,8 +13,8 @@ Per step of ``h = 1 / internal_rate``:
    not feed back into it (linear-vibration assumption);
 2. the kit load ``u = A(beta) w^2 + B(beta) alpha`` is evaluated at the new step, plus a worn
    bearing's random force if there is one (a function of the seed and the step number);
-3. the linear 12-DOF structure (eq. 8) advances *exactly* for a load that is linear over the
-   step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with ``Phi = expm(A_c h)``;
+3. the linear 12-DOF structure (eq. 8) with its internal variables advances *exactly* for a
+   load that is linear over the step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with ``Phi = expm(A_c h)``;
    the gyroscopic moment ``-Omega x I_R w z`` and an intermittent contact's force (kit <->
    housing, if there is one) are added to the load, held over the step from the state at its
    start (see :class:`Simulator` for the contact's accuracy).
@@ -43,7 +44,7 @@ from .params import Compressor
 from .shaft import line_point, shaft_step, table_acceleration
 from .suspension import KIT, Structure, assemble
 
-N_STATE = 24
+N_STATE = 24  # the physical structural state [q; q'] outputs and recorded states refer to
 LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
 # Segments of the structure pass's work vector, K values each (K = padded number of modes):
 # the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
@@ -62,16 +63,9 @@ SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
 
 def state_space(structure: Structure) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous first-order matrices: x' = A x + B u, x = [q; q'] (24), u = kit load (6)."""
-    n = structure.mass.shape[0]
-    minv = np.linalg.inv(structure.mass)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -minv @ structure.stiffness
-    a[n:, n:] = -minv @ structure.damping
-    b = np.zeros((2 * n, 6))
-    b[n:, :] = minv[:, KIT]
-    return a, b
+    """Continuous first-order matrices: x' = A x + B u, x = [q; q'; internal variables of the
+    hysteretic links] (:func:`damping.state_space`), u = kit load (6)."""
+    return structure.state_space()
 
 
 def foh_discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -554,8 +548,8 @@ def point_rows(structure: Structure, r, body: str = 'housing',
     """
     a_cont, _ = state_space(structure)
     p = structure.housing_point(r) if body == 'housing' else structure.kit_point(r)
-    c, d = np.zeros((6 if rotation else 3, N_STATE)), np.zeros((6 if rotation else 3, 12))
-    c[:3], d[:3] = p @ a_cont[12:, :], p @ np.linalg.inv(structure.mass)
+    c, d = np.zeros((6 if rotation else 3, a_cont.shape[0])), np.zeros((6 if rotation else 3, 12))
+    c[:3], d[:3] = p @ a_cont[12:24, :], p @ np.linalg.inv(structure.mass)
     if rotation:
         first = 9 if body == 'housing' else 3   # rotation DOFs of the body in q
         c[3:, first:first + 3] = np.eye(3)
@@ -565,7 +559,8 @@ def point_rows(structure: Structure, r, body: str = 'housing',
 class Simulator:
     """Fixed-step simulator of one compressor; see the module docstring for the scheme.
 
-    ``fast_outputs`` is an (n_fast x 24) matrix C and optional (n_fast x 12) D giving
+    ``fast_outputs`` is an (n_fast x 24) matrix C on [q; q'] (or on the whole state with the
+    internal variables, as :meth:`point_outputs` gives) and optional (n_fast x 12) D giving
     ``y = C x + D Q`` at every internal step, Q the generalised force on the 12 DOFs (the kit load
     u and a contact's force; e.g. a sensor's acceleration, see :meth:`point_outputs`);
     ``state_decimation`` sets how often x is recorded; ``seed`` seeds a worn bearing's noise.
@@ -593,6 +588,7 @@ class Simulator:
         self.state = SimState()
         self._key = noise_key(seed)
         self._configure(comp, structure or assemble(comp), fast_outputs)
+        self.state.zt = np.zeros(self.modal.d.shape[0], dtype=complex)
         self.state.gas_c = self._suction_gas_constant(0.0)
 
     def _configure(self, comp: Compressor, structure: Structure, fast_outputs) -> None:
@@ -602,13 +598,17 @@ class Simulator:
         self._table = crank_tables.build(self._p, self._g)
         self.a_cont, self.b_cont = state_space(structure)
         self.modal = ModalPropagator.build(self.a_cont, self.b_cont, self.h)
+        n_full = self.a_cont.shape[0]
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
         c = np.asarray(c, dtype=float)
+        if c.shape[1] not in (N_STATE, n_full):
+            raise ValueError(f'fast-output C must have {N_STATE} or {n_full} columns, got {c.shape[1]}')
+        c = np.hstack([c, np.zeros((c.shape[0], n_full - c.shape[1]))])
         d = np.zeros((c.shape[0], 12)) if d is None else np.asarray(d, dtype=float)
         if d.shape != (c.shape[0], 12):
             raise ValueError(f'fast-output D must be {c.shape[0]} x 12 (generalised forces), got {d.shape}')
         self.fast_outputs = (c, d)
-        omega_rows = np.zeros((2, N_STATE))
+        omega_rows = np.zeros((2, n_full))
         omega_rows[0, 15], omega_rows[1, 16] = 1.0, 1.0
         contact_rows, e_contact, self._contact = self._contact_terms(comp, structure, d)
         self._work = self.modal.work_vector(omega_rows, contact_rows, e_contact)
@@ -617,19 +617,19 @@ class Simulator:
         self._fast = self.modal.real_output(c, d[:, KIT])
         dg = d[:, 3:5].copy()  # the kit's rotation columns: where the gyroscopic moment enters
         self._gyro_d = (bool(np.any(dg)), dg)
-        self._states = self.modal.real_output(np.eye(N_STATE))
+        self._states = self.modal.real_output(np.eye(n_full)[:N_STATE])
 
     def _contact_terms(self, comp: Compressor, structure: Structure, d: np.ndarray):
-        """Output rows (2 x 24) of the contact's closure predicted h / 2 ahead [m] and its speed
+        """Output rows (2 x state size) of the contact's closure predicted h / 2 ahead [m] and its speed
         [m/s], the held force's modal input, and the kernel's (contact array, cd, dc)."""
         arr, g = np.zeros(5), np.zeros(12)
         if comp.contacts:
             ct = comp.contacts[0]
             g = np.asarray(ct.normal) @ (structure.kit_point(ct.position) - structure.housing_point(ct.position))
             arr[:] = 1.0, ct.gap, ct.stiffness, ct.damping, float(ct.sides == 'both')
-        rows, b = np.zeros((2, N_STATE)), np.zeros(N_STATE)
-        rows[0, :12], rows[0, 12:], rows[1, 12:] = g, 0.5 * self.h * g, g
-        b[12:] = np.linalg.solve(structure.mass, g)
+        rows, b = np.zeros((2, self.a_cont.shape[0])), np.zeros(self.a_cont.shape[0])
+        rows[0, :12], rows[0, 12:24], rows[1, 12:24] = g, 0.5 * self.h * g, g
+        b[12:24] = np.linalg.solve(structure.mass, g)
         cd = self.modal.output(rows)[1]
         return rows, self.modal.held_input(self.a_cont, b, self.h), (arr, cd, d @ g)
 
@@ -653,7 +653,7 @@ class Simulator:
     @property
     def x(self) -> np.ndarray:
         """Physical structural state [q; q'] (24) [m, rad, m/s, rad/s]."""
-        return self.modal.to_physical(self.state.zt, self.state.u)
+        return self.modal.to_physical(self.state.zt, self.state.u)[:N_STATE]
 
     @property
     def time(self) -> float:
@@ -668,7 +668,7 @@ class Simulator:
         """
         if comp.simulation.internal_rate != self.comp.simulation.internal_rate:
             raise ValueError('the internal rate cannot change during a run')
-        x = self.x
+        x = self.modal.to_physical(self.state.zt, self.state.u)  # with the internal variables
         self._configure(comp, structure or assemble(comp), fast_outputs or self.fast_outputs)
         self.state.zt = self.modal.to_modal(x, self.state.u)
 

@@ -4,8 +4,14 @@ Undamped modes solve ``K phi = w^2 M phi`` (``scipy.linalg.eigh``). Each mode is
 DOF from its kinetic-energy distribution ``phi_i (M phi)_i`` (unit-consistent for mixed
 translations and rotations); labels are assigned one DOF per mode so that the summed energy
 share is largest (``scipy.optimize.linear_sum_assignment``), which keeps two strongly coupled
-modes (e.g. a 50/50 pitch-yaw pair) from both taking the same name. Damping ratios come from the complex eigenvalues of the
-damped first-order system at zero shaft speed, matched to the undamped modes by frequency.
+modes (e.g. a 50/50 pitch-yaw pair) from both taking the same name.
+
+With ``damping`` (the default) the frequencies and damping ratios are those of the damped
+system at zero shaft speed, hysteretic links with their internal variables included
+(:func:`damped_eigenvalues`): ``f = |lambda| / 2 pi``, ``zeta = -Re lambda / |lambda|``, each assigned
+to the undamped mode (nominal stiffness) nearest in frequency, which gives shape and label; for a
+link-dominated mode zeta is about eta / 2 of its links (modal strain energy). Without it they are
+the undamped modes of the nominal stiffness (every link at its reference frequency).
 """
 from __future__ import annotations
 
@@ -30,26 +36,39 @@ class Mode:
     shape: np.ndarray
 
 
-def _damping_ratios(s: Structure, freqs_hz: np.ndarray) -> np.ndarray:
-    n = s.mass.shape[0]
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    minv = np.linalg.inv(s.mass)
-    a[n:, :n], a[n:, n:] = -minv @ s.stiffness, -minv @ s.damping
-    lam = eig(a, right=False)
-    lam = lam[lam.imag > 0]
-    zeta = np.empty_like(freqs_hz)
-    for i, f in enumerate(freqs_hz):
-        j = np.argmin(np.abs(np.abs(lam) - 2 * np.pi * f))
-        zeta[i] = -lam[j].real / abs(lam[j])
-    return zeta
+def damped_eigenvalues(s: Structure) -> np.ndarray:
+    """The n oscillatory eigenvalues lambda (Im > 0) [1/s] of the damped structure with its
+    hysteretic links' internal variables (:meth:`Structure.state_space`), lowest |lambda| first.
+
+    The internal variables add only real (relaxation) eigenvalues.
+    """
+    lam = eig(s.state_space()[0], right=False)
+    lam = lam[lam.imag > 1e-9 * np.abs(lam).max()]
+    return lam[np.argsort(np.abs(lam))]
+
+
+def _damped(s: Structure, undamped_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(frequency [Hz], zeta) of the damped eigenvalues assigned one to one to the undamped
+    modes by the smallest summed |log| frequency distance; a mode with none (a zero-frequency
+    rigid-body mode) keeps its undamped frequency and zeta 0."""
+    lam = damped_eigenvalues(s)
+    freqs, zeta = undamped_hz.copy(), np.zeros_like(undamped_hz)
+    moving = np.flatnonzero(undamped_hz > 1e-6 * max(undamped_hz.max(), 1e-300))
+    if lam.size and moving.size:
+        cost = np.abs(np.log(undamped_hz[moving, None] * 2 * np.pi / np.abs(lam)[None, :]))
+        rows, cols = linear_sum_assignment(cost)
+        freqs[moving[rows]] = np.abs(lam[cols]) / (2 * np.pi)
+        zeta[moving[rows]] = -lam[cols].real / np.abs(lam[cols])
+    return freqs, zeta
 
 
 def natural_modes(s: Structure, damping: bool = True) -> list[Mode]:
     """Natural modes of a structure (6-DOF rigid base or 12-DOF coupled), lowest first."""
     w2, phi = eigh(s.stiffness, s.mass)
     freqs = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
-    zeta = _damping_ratios(s, freqs) if damping else np.zeros_like(freqs)
+    zeta = np.zeros_like(freqs)
+    if damping:
+        freqs, zeta = _damped(s, freqs)
     energy = phi * (s.mass @ phi)
     energy = energy / energy.sum(axis=0)
     dof_of_mode = linear_sum_assignment(energy.T, maximize=True)[1]

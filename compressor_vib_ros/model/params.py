@@ -232,8 +232,10 @@ class Link:
     """A massless visco-elastic link at one point (its elastic centre).
 
     Stiffness is ``axial`` along ``axis`` and ``lateral`` in the two perpendicular directions
-    (a coil spring, a rubber foot). Damping is equivalent viscous: ``c = eta k / (2 pi f_ref)``,
-    i.e. loss factor ``eta`` matched at the link's reference frequency ``f_ref``.
+    (a coil spring, a rubber foot), each the *storage* stiffness at ``reference_frequency``.
+    Damping is hysteretic with loss factor ``eta`` at every frequency (causal constant-Q law,
+    :mod:`~compressor_vib_ros.model.damping`): the dynamic stiffness is ``k (1 + i eta)`` at
+    f_ref and its storage part rises as ``(f / f_ref)^((2 / pi) arctan eta)`` around it.
     """
 
     position: tuple = _pos('elastic centre of the link in O_ref')
@@ -241,9 +243,12 @@ class Link:
                         desc='axial direction (normalised on load)')
     axial_stiffness: float = param(unit='N/m', lo=0.0, hi=1e8, desc='stiffness along the axis')
     lateral_stiffness: float = param(unit='N/m', lo=0.0, hi=1e8, desc='stiffness across the axis')
-    loss_factor: float = param(0.03, unit='1', lo=0.0, hi=2.0, desc='loss factor eta')
-    reference_frequency: float = param(10.0, unit='Hz', lo=0.1, hi=1e4,
-                                       desc='frequency at which the viscous damping matches eta')
+    loss_factor: float = param(0.03, unit='1', lo=0.0, hi=0.3,
+                               desc='hysteretic loss factor eta, frequency independent from 2 Hz to 1 kHz '
+                                    '(realised within 3.6 % up to 0.3)')
+    reference_frequency: float = param(10.0, unit='Hz', lo=1.0, hi=1e3,
+                                       desc='frequency at which the stiffnesses are the storage stiffness '
+                                            '(dynamic stiffness k (1 + i eta) there)')
 
     def __post_init__(self):
         _normalised(self, 'axis')
@@ -394,6 +399,18 @@ class Protector:
                                  desc='cooling rate relative to the heating rate when not stalled')
 
 
+@dataclass(frozen=True, kw_only=True)
+class OilDrag:
+    """Viscous drag of the kit moving in the shell's oil and oil mist, its own term besides the
+    links' hysteresis: a force ``-c_t v`` and moment ``-c_r Omega`` on the kit's velocity relative
+    to the housing at the kit CoM (equal and opposite on the housing)."""
+
+    translational: float = param(0.5, unit='N s/m', lo=0.0, hi=100.0,
+                                 desc='drag per unit relative velocity of the kit CoM')
+    rotational: float = param(0.001, unit='N m s/rad', lo=0.0, hi=1.0,
+                              desc='drag moment per unit relative angular velocity of the kit')
+
+
 def _point_mobility(body: RigidBody, r, n) -> float:
     """Translational mobility 1 / m + (r x n)^T I^-1 (r x n) [1/kg] of a body at r from its CoM along n."""
     a = np.cross(r, n)
@@ -497,6 +514,8 @@ class Compressor:
     contacts: tuple = section_list(Contact, max_len=1, desc='intermittent kit <-> housing contact, at most one '
                                                             '(empty: none); time domain only')
     faults: tuple = section_list(Fault, desc='active machine faults (empty: healthy)')
+    oil_drag: OilDrag = field(default_factory=OilDrag,
+                              metadata={'section': OilDrag, 'desc': 'viscous kit-in-oil drag'})
     circuit: Circuit = field(default_factory=Circuit, metadata={'section': Circuit, 'desc': 'suction/discharge pressures'})
     protector: Protector = field(default_factory=Protector,
                                  metadata={'section': Protector, 'desc': 'thermal overload protector'})
