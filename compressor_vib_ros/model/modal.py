@@ -73,5 +73,6 @@ def natural_modes(s: Structure, damping: bool = True) -> list[Mode]:
     energy = energy / energy.sum(axis=0)
     dof_of_mode = linear_sum_assignment(energy.T, maximize=True)[1]
     bodies = ('kit', 'housing')
-    return [Mode(float(freqs[i]), float(zeta[i]), bodies[j // 6], DOF_NAMES[j % 6],
-                 float(energy[j, i]), phi[:, i]) for i, j in enumerate(dof_of_mode)]
+    modes = [Mode(float(freqs[i]), float(zeta[i]), bodies[j // 6], DOF_NAMES[j % 6],
+                  float(energy[j, i]), phi[:, i]) for i, j in enumerate(dof_of_mode)]
+    return sorted(modes, key=lambda m: m.frequency_hz)
