@@ -24,6 +24,10 @@ mechanism:
   boundary_friction: 0.05        # N m, dry (mixed-lubrication) part: with the viscous part ~0.06 N m
                                  # at speed (GUIDE ~1e-4 N m s x 367 rad/s = 0.04); stops a rocking shaft
   boundary_speed: 1.0            # rad/s over which the dry friction builds up
+  static_friction: 0.065         # N m breakaway torque at rest (Karnopp stick-slip): 1.3x the dry
+                                 # torque (boundary-lubricated journals: static 1.2-1.5x kinetic)
+  stick_speed: 0.01              # rad/s: a slowing shaft below this (or reversing) that is not driven
+                                 # past the breakaway torque sticks
   main_bearing_height: 0.020     # main journal bearing centre on the crank axis, between crank plane and rotor
   bearing_noise_force: 0.0       # N RMS at rated speed: a worn bearing's knocking (fault 'bearing', noise_force)
 gas:

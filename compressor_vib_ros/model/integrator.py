@@ -41,7 +41,7 @@ from scipy.linalg import eig, expm
 from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
 from .params import Compressor
-from .shaft import line_point, shaft_step, table_acceleration
+from .shaft import line_point, shaft_step, slope
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24  # the physical structural state [q; q'] outputs and recorded states refer to
@@ -681,7 +681,7 @@ class Simulator:
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
         op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
-            s.alpha = table_acceleration(s.beta, s.w, s.gas_c, self._table, op, self._g)
+            s.alpha = slope(s.beta, s.w, s.gas_c, self._table, op, self._g)
             load_at(s.step, s.beta, s.w, s.alpha, self._table, self._noise, self._key, s.u)
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))

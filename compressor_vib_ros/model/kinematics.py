@@ -33,8 +33,8 @@ from .params import Mechanism
 
 # Indices into the packed mechanism vector.
 (R, LAM, XC, YC, ZP, ZCW, M_PIST, M_ROD, MU, I_ROD, M_PIN, M_CW, R_CW, I_ROT, AREA, VC,
- C_PIST, C_BEAR, T_DRY, W_DRY) = range(20)
-N_PACKED = 20
+ C_PIST, C_BEAR, T_DRY, W_DRY, T_STATIC, W_STICK) = range(22)
+N_PACKED = 22
 
 
 def pack(mech: Mechanism) -> np.ndarray:
@@ -49,6 +49,7 @@ def pack(mech: Mechanism) -> np.ndarray:
     p[I_ROT], p[AREA], p[VC] = mech.rotor_inertia, mech.piston_area, mech.clearance_volume
     p[C_PIST], p[C_BEAR] = mech.piston_damping, mech.bearing_friction
     p[T_DRY], p[W_DRY] = mech.boundary_friction, mech.boundary_speed
+    p[T_STATIC], p[W_STICK] = mech.static_friction, mech.stick_speed
     return p
 
 

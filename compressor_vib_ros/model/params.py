@@ -106,6 +106,11 @@ class Mechanism:
                                      desc='dry (boundary-lubrication) friction torque T_c of the shaft line')
     boundary_speed: float = param(1.0, unit='rad/s', lo=0.01, hi=100.0,
                                   desc='speed over which dry friction builds up: T_c tanh(w / w_c)')
+    static_friction: float = param(0.0, unit='N m', lo=0.0, hi=5.0,
+                                   desc='breakaway torque of the shaft line at rest (Karnopp stick-slip; 0: none): '
+                                        'a shaft at rest stays at rest while the torque on it is smaller')
+    stick_speed: float = param(0.01, unit='rad/s', lo=1e-6, hi=10.0,
+                               desc='speed below which a shaft that is not driven past static_friction sticks')
     bearing_noise_force: float = param(0.0, **BEARING_NOISE)
     main_bearing_height: float = param(0.02, unit='m', lo=-0.5, hi=0.5,
                                        desc='height z in O_ref of the main journal bearing on the crank axis, '

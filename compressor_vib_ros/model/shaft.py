@@ -8,7 +8,13 @@
 ``C_p k1^2 w`` (the paper's ``C_p k1 w`` is dimensionally a force, GUIDE.md section 1);
 ``c_b`` is the bearings' viscous friction. Dry (boundary-lubrication) friction adds
 ``T_c tanh(w / w_c)`` to the load: a nearly constant torque at speed, and what brings a rocking
-shaft to rest after a stop. It travels with the motor's operating point (:func:`line_point`).
+shaft to rest after a stop. Stiction is Karnopp's stick-slip law (Karnopp 1985, J. Dyn. Syst.
+Meas. Control 107(1) 100, "Computer simulation of stick-slip friction in mechanical dynamic
+systems"): a shaft whose speed falls into the window ``|w| < w_s`` or through zero within a step,
+while the torque that drives it at rest (motor plus gas, eq. 10 at ``w = 0``) is at most the
+breakaway torque ``T_s``, sticks (``w = alpha = 0``, beta held); it stays stuck until that torque
+exceeds ``T_s`` (the friction then takes whatever torque keeps it at rest). Both travel with the
+motor's operating point (:func:`line_point`).
 
 Two evaluations of the same equation live here:
 
@@ -35,16 +41,18 @@ from ._jit import inline_kernel, kernel
 
 from . import crank_tables as tab
 from .gas_cycle import ENABLED, LEAK_D, LEAK_S, PD, PS, gas_force
-from .kinematics import C_BEAR, C_PIST, T_DRY, W_DRY, generalised_inertia, slider_crank
+from .kinematics import C_BEAR, C_PIST, T_DRY, T_STATIC, W_DRY, W_STICK, generalised_inertia, slider_crank
 from .motor import N_OP, motor_torque, operating_point, torque_fraction
 
-OP_DRY_T, OP_DRY_INV_W = N_OP, N_OP + 1  # dry friction, appended to the motor's operating point
+# dry friction and stiction, appended to the motor's operating point
+OP_DRY_T, OP_DRY_INV_W, OP_STATIC_T, OP_STICK_W = N_OP, N_OP + 1, N_OP + 2, N_OP + 3
 
 
 def line_point(line_hz: float, on: bool, m: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The shaft line's constants at a line frequency: the motor's operating point
-    (:func:`motor.operating_point`) followed by the dry friction ``T_c`` [N m] and ``1 / w_c``."""
-    return np.concatenate([operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY]]])
+    (:func:`motor.operating_point`) followed by the dry friction ``T_c`` [N m], ``1 / w_c``
+    [s/rad], the breakaway torque ``T_s`` [N m] and the stick window ``w_s`` [rad/s]."""
+    return np.concatenate([operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY], p[T_STATIC], p[W_STICK]]])
 
 
 @inline_kernel
@@ -139,11 +147,35 @@ def rk4_step(beta, w, alpha0, gas_c, h, table, op, g):
 
 
 @inline_kernel
-def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
-    """One time step of the shaft: RK4, then the trapped gas, then the slope at the new state.
+def holds(beta, gas_c, table, op, g):
+    """True if the torque driving the shaft at rest at ``beta`` (motor at zero speed plus gas,
+    ``J alpha(w = 0)``) is within the breakaway torque T_s: a shaft at rest there stays at rest."""
+    i, dx = tab.locate(beta, table)
+    driving = _acceleration(table, i, dx, 0.0, gas_c, op, g) * tab.value(table, i, dx, tab.J)
+    return abs(driving) <= op[OP_STATIC_T]
 
-    Returns (beta, w, alpha, gas_c) at the end of the step [rad, rad/s, rad/s^2, Pa m^(3n)].
+
+@inline_kernel
+def slope(beta, w, gas_c, table, op, g):
+    """alpha [rad/s^2]: zero for a stuck shaft (``w == 0`` and :func:`holds`), else eq. 10."""
+    if w == 0.0 and holds(beta, gas_c, table, op, g):
+        return 0.0
+    return table_acceleration(beta, w, gas_c, table, op, g)
+
+
+@inline_kernel
+def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
+    """One time step of the shaft: RK4, then the trapped gas, then stick-slip, then the slope.
+
+    A stuck shaft (``w == 0`` and :func:`holds`) keeps its angle (the trapped gas still leaks);
+    a shaft whose speed ends the step within the stick window or reversed sticks if it
+    :func:`holds` there (Karnopp, see the module docstring). Returns (beta, w, alpha, gas_c)
+    at the end of the step [rad, rad/s, rad/s^2, Pa m^(3n)].
     """
+    if w == 0.0 and holds(beta, gas_c, table, op, g):
+        return beta, 0.0, 0.0, update_trapped_gas(gas_c, beta, beta, h, table, g)
     beta1, w1 = rk4_step(beta, w, alpha, gas_c, h, table, op, g)
     gas_c = update_trapped_gas(gas_c, beta, beta1, h, table, g)
+    if (abs(w1) < op[OP_STICK_W] or w1 * w < 0.0) and holds(beta1, gas_c, table, op, g):
+        return beta1, 0.0, 0.0, gas_c
     return beta1, w1, table_acceleration(beta1, w1, gas_c, table, op, g), gas_c
