@@ -7,13 +7,13 @@ excluded and reported separately):
     t = 10 s, 18 s at the internal rate (20 kHz), one housing-point accelerometer's fast
     outputs and the state recorded every 10 steps. Also with the 3 acceleration rows only and
     in 10 ms blocks (the per-call overhead a node stepping at 100 Hz pays).
-(b) ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-8) on the same ODE written out in 26 states
-    (beta, w, q, q'): closed-form shaft equation with the ideal cycle P(beta), closed-form kit
+(b) ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-8) on the same ODE written out in 2 + n states
+    (beta, w, q, q', the hysteretic links' internal variables; n = 72): closed-form shaft equation with the ideal cycle P(beta), closed-form kit
     loads, dense A_c, the gyroscopic moment from the state; right-hand side compiled with numba.
     Only the first ``--ivp-seconds`` are integrated and the time is extrapolated per simulated
     second (the start-up is the most demanding part, so this is if anything pessimistic for
     the later steady running and optimistic for nothing).
-(c) classical RK4 at the internal step over the same 26-state ODE in plain Python/numpy (the
+(c) classical RK4 at the internal step over the same (2 + n)-state ODE in plain Python/numpy (the
     paper's method; the closed forms are the model's compiled scalar functions, called per
     stage): the first 0.5 s, extrapolated.
 (d) the same RK4 loop compiled with numba, full 18 s.
@@ -138,10 +138,11 @@ def cold_compile_seconds() -> float:
     return float(out.split()[-1])
 
 
-# ------------------------------------------------------- the 26-state ODE for (b), (c), (d)
+# -------------------------------------------- the (2 + n)-state ODE for (b), (c), (d)
 
 class Ode:
-    """x' for y = [beta, w, q (12), q' (12)]: eq. 10 (closed forms) and eq. 8 with the kit load."""
+    """x' for y = [beta, w, q (12), q' (12), internal variables]: eq. 10 (closed forms) and
+    eq. 8 with the kit load and the hysteretic links' internal variables (n structural states)."""
 
     def __init__(self, comp):
         self.p, self.g = kinematics.pack(comp.mechanism), gas_cycle.pack(comp.gas)
@@ -149,12 +150,13 @@ class Ode:
         self.a_c, self.b_c = integrator.state_space(assemble(comp))
         self.i_rot, self.line_hz = float(self.p[I_ROT]), float(comp.simulation.line_frequency)
         self.rate = comp.simulation.internal_rate
-        self.scale = np.r_[1.0, 1.0, np.full(12, 1e-5), np.full(12, 1e-3)]
+        self.size = 2 + self.a_c.shape[0]
+        self.scale = np.r_[1.0, 1.0, np.full(12, 1e-5), np.full(12, 1e-3), np.full(self.size - 26, 1e-5)]
 
 
 @njit(cache=True, error_model='numpy')
 def _rhs(y, on, p, g, m, a_c, b_c, i_rot, line_hz, work, dy):
-    """The 26-state right-hand side into ``dy``; the motor is on when ``on``; work (3, 6) scratch."""
+    """The (2 + n)-state right-hand side into ``dy``; the motor is on when ``on``; work (3, 6) scratch."""
     beta, w = y[0], y[1]
     alpha = angular_acceleration(beta, w, line_hz, on, p, g, m)
     a, b, u = work[0], work[1], work[2]
@@ -164,9 +166,9 @@ def _rhs(y, on, p, g, m, a_c, b_c, i_rot, line_hz, work, dy):
     u[3] -= i_rot * w * y[2 + 16]  # gyroscopic moment -Omega x I_R w z, Omega = (q'_rx, q'_ry)
     u[4] += i_rot * w * y[2 + 15]
     dy[0], dy[1] = w, alpha
-    for r in range(24):
+    for r in range(a_c.shape[0]):
         acc = 0.0
-        for k in range(24):
+        for k in range(a_c.shape[0]):
             acc += a_c[r, k] * y[2 + k]
         for j in range(6):
             acc += b_c[r, j] * u[j]
@@ -178,12 +180,12 @@ def ivp_run(ode: Ode, seconds: float, n_eval: int):
     args = (True, ode.p, ode.g, ode.m, ode.a_c, ode.b_c, ode.i_rot, ode.line_hz, np.empty((3, 6)))
 
     def fun(_t, y):
-        dy = np.empty(26)
+        dy = np.empty(ode.size)
         _rhs(y, *args, dy)
         return dy
 
     t_eval = np.arange(1, n_eval + 1) * (seconds / n_eval)
-    sol = solve_ivp(fun, (0.0, seconds), np.zeros(26), method='RK45', rtol=1e-8,
+    sol = solve_ivp(fun, (0.0, seconds), np.zeros(ode.size), method='RK45', rtol=1e-8,
                     atol=1e-8 * ode.scale * 1e-4, t_eval=t_eval)
     return sol.y.T, sol.nfev
 
@@ -203,7 +205,7 @@ def rk4_numpy(ode: Ode, seconds: float):
         u[4] += i_rot * w * y[17]
         return np.concatenate(([w, alpha], a_c @ y[2:] + b_c @ u))
 
-    y, out = np.zeros(26), []
+    y, out = np.zeros(ode.size), []
     for k in range(n):
         k1 = f(y)
         k2 = f(y + 0.5 * h * k1)
@@ -218,21 +220,22 @@ def rk4_numpy(ode: Ode, seconds: float):
 @njit(cache=True, error_model='numpy')
 def _rk4_loop(n, n_on, h, p, g, m, a_c, b_c, i_rot, line_hz, dec, out):
     """Classical RK4 over n steps of h from rest, motor on for the first n_on; no allocation inside."""
-    y, y2, k = np.zeros(26), np.empty(26), np.empty((4, 26))
+    size = 2 + a_c.shape[0]
+    y, y2, k = np.zeros(size), np.empty(size), np.empty((4, size))
     work = np.empty((3, 6))
     for step in range(n):
         on = step < n_on
         _rhs(y, on, p, g, m, a_c, b_c, i_rot, line_hz, work, k[0])
-        for i in range(26):
+        for i in range(size):
             y2[i] = y[i] + 0.5 * h * k[0, i]
         _rhs(y2, on, p, g, m, a_c, b_c, i_rot, line_hz, work, k[1])
-        for i in range(26):
+        for i in range(size):
             y2[i] = y[i] + 0.5 * h * k[1, i]
         _rhs(y2, on, p, g, m, a_c, b_c, i_rot, line_hz, work, k[2])
-        for i in range(26):
+        for i in range(size):
             y2[i] = y[i] + h * k[2, i]
         _rhs(y2, on, p, g, m, a_c, b_c, i_rot, line_hz, work, k[3])
-        for i in range(26):
+        for i in range(size):
             y[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
         if (step + 1) % dec == 0:
             out[(step + 1) // dec - 1] = y
@@ -240,7 +243,7 @@ def _rk4_loop(n, n_on, h, p, g, m, a_c, b_c, i_rot, line_hz, dec, out):
 
 def rk4_numba(ode: Ode, seconds: float, t_off: float = T_OFF):
     n, n_on = int(round(seconds * ode.rate)), int(round(t_off * ode.rate))
-    out = np.empty((n // DECIMATION, 26))
+    out = np.empty((n // DECIMATION, ode.size))
     _rk4_loop(n, n_on, 1.0 / ode.rate, ode.p, ode.g, ode.m, ode.a_c, ode.b_c, ode.i_rot,
               ode.line_hz, DECIMATION, out)
     return out
@@ -299,10 +302,10 @@ def time_baselines(ode: Ode, repeat: int, numpy_seconds: float, ref: np.ndarray,
     scale = T_TOTAL / numpy_seconds
     out['RK4 20 kHz, Python loop + numpy'] = (
         c_np * scale, w_np * scale, f'first {numpy_seconds:g} s x {scale:g}',
-        f'{deviation(np_states[:, 2:], ref[:len(np_states)]):.1e} (first {numpy_seconds:g} s)')
+        f'{deviation(np_states[:, 2:26], ref[:len(np_states)]):.1e} (first {numpy_seconds:g} s)')
     c_nb, w_nb, nb_states = best_of(lambda: rk4_numba(ode, T_TOTAL), repeat)
     out['RK4 20 kHz, numba loop'] = (c_nb, w_nb, f'best of {repeat}, full 18 s',
-                                     f'{deviation(nb_states[:len(ref), 2:], ref):.1e}')
+                                     f'{deviation(nb_states[:len(ref), 2:26], ref):.1e}')
     return out
 
 
@@ -337,10 +340,10 @@ def main(argv=None) -> None:
     t_ref = min(args.ivp_seconds, T_OFF)
     c_ivp, w_ivp, (ref, nfev) = best_of(
         lambda: ivp_run(ode, t_ref, int(round(t_ref * rate)) // DECIMATION), max(1, args.repeat // 3))
-    sims = time_simulators(comp, args.repeat, args.baseline, ref[:, 2:], t_ref)
+    sims = time_simulators(comp, args.repeat, args.baseline, ref[:, 2:26], t_ref)
     rows = {label: (c, w, f'best of {args.repeat} interleaved rounds, full 18 s',
                     '' if dev is None else f'{dev:.1e}') for label, (c, w, dev) in sims.items()}
-    rows |= time_baselines(ode, max(1, args.repeat // 3), args.numpy_seconds, ref[:, 2:],
+    rows |= time_baselines(ode, max(1, args.repeat // 3), args.numpy_seconds, ref[:, 2:26],
                            (c_ivp, w_ivp), nfev, t_ref)
     freq = time_frequency_domain(comp)
     t_ctor = best_of(lambda: integrator.Simulator(comp), args.repeat)[0]

@@ -36,24 +36,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from ._jit import inline_kernel, kernel, loop_kernel
-from scipy.linalg import eig, expm
 
 from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
 from .params import Compressor
+from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
+                         RSEG_QP, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
+                         SEG_QP, SEG_ZI, ModalPropagator, foh_discretise)
 from .shaft import line_point, shaft_step, slope
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24  # the physical structural state [q; q'] outputs and recorded states refer to
-LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of the structure pass)
-# Segments of the structure pass's work vector, K values each (K = padded number of modes):
-# the state zt (Re, Im), d (Re, Im), Eg (Re x, Re y, Im x, Im y), the Omega rows of Cm
-# (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5), scratch for the per-mode
-# terms of Omega_x, Omega_y; the contact's rows of Cm (closure, closing speed: Re, Im, Re, Im),
-# its held input Ec (Re, Im) and scratch for their per-mode terms.
-SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = 0, 1, 2, 3, 4, 8, 12, 24, 25
-SEG_CONTACT, SEG_EC, SEG_QP = 26, 30, 32
-N_SEGMENTS = 34
 # The contact array: [on, gap [m], stiffness [N/m], damping [N s/m], both sides]; the bearing-noise
 # array: [gain [N s/rad], bearing x, y, z [m]].
 C_ON, C_GAP, C_K, C_C, C_BOTH = range(5)
@@ -66,108 +59,6 @@ def state_space(structure: Structure) -> tuple[np.ndarray, np.ndarray]:
     """Continuous first-order matrices: x' = A x + B u, x = [q; q'; internal variables of the
     hysteretic links] (:func:`damping.state_space`), u = kit load (6)."""
     return structure.state_space()
-
-
-def foh_discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact discretisation for an input linear over each step (first-order hold).
-
-    Returns (Phi, Ga, Gb) with ``x+ = Phi x + Ga u_n + Gb u_n+1``, from the matrix exponential of
-    the augmented system ``[[A h, B h, 0], [0, 0, I], [0, 0, 0]]``.
-    """
-    n, m = b.shape
-    big = np.zeros((n + 2 * m, n + 2 * m))
-    big[:n, :n], big[:n, n:n + m], big[n:n + m, n + m:] = a * h, b * h, np.eye(m)
-    e = expm(big)
-    phi, g0, g1 = e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
-    return phi, g0 - g1, g1
-
-
-@dataclass(frozen=True)
-class ModalPropagator:
-    """The FOH recurrence in complex modal coordinates of A_c (one mode per conjugate pair).
-
-    With ``x = sum_j w_j Re(v_j z_j)`` (w_j = 2 for a pair, 1 for a real mode) the recurrence is
-    diagonal. The kernel carries ``zt = z - Gb_m u`` so that each step needs one input product:
-    ``zt+ = d zt + E u_n + Eg g_n`` with ``d = exp(lambda h)``, ``E = d Gb_m + Ga_m`` and the
-    gyroscopic moment g (Mx, My) held over the step. Any linear output ``C x + D u`` becomes
-    ``Re(Cm zt) + Dm u`` (see :meth:`output`).
-    """
-
-    d: np.ndarray
-    e: np.ndarray
-    e_gyro: np.ndarray
-    vw: np.ndarray
-    vinv: np.ndarray
-    gb: np.ndarray
-
-    @classmethod
-    def build(cls, a: np.ndarray, b: np.ndarray, h: float) -> 'ModalPropagator':
-        phi, ga, gb = foh_discretise(a, b, h)
-        lam, v = eig(a)
-        keep = np.flatnonzero(lam.imag >= -1e-9 * np.abs(lam).max())
-        keep = keep[np.argsort(np.abs(lam[keep]))]
-        weight = np.where(np.abs(lam[keep].imag) > 1e-9 * np.abs(lam).max(), 2.0, 1.0)
-        if weight.sum() != a.shape[0]:
-            raise ValueError('state matrix eigenvalues do not pair up; cannot build modal form')
-        vinv = np.linalg.inv(v)
-        d_all = np.exp(lam * h)
-        rebuilt = (v * d_all) @ vinv
-        if np.abs(rebuilt - phi).max() > 1e-8 * np.abs(phi).max():
-            raise ValueError('structure has (nearly) defective modes: modal propagation is inaccurate')
-        ga_m, gb_m = vinv[keep] @ ga, vinv[keep] @ gb
-        d = d_all[keep]
-        return cls(d, d[:, None] * gb_m + ga_m, (ga_m + gb_m)[:, 3:5], v[:, keep] * weight,
-                   vinv[keep], gb_m)
-
-    def output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(Cm, Dm) so that ``C x + D u = Re(Cm zt) + Dm u``."""
-        cm = c @ self.vw
-        dm = (cm @ self.gb).real + (0.0 if dmat is None else dmat)
-        return np.ascontiguousarray(cm), np.ascontiguousarray(dm)
-
-    def padded_modes(self) -> int:
-        """K: the number of modes padded to a multiple of LANES (the padding modes stay zero)."""
-        return self.d.shape[0] + (-self.d.shape[0] % LANES)
-
-    def work_vector(self, omega: np.ndarray, contact: np.ndarray, e_contact: np.ndarray) -> np.ndarray:
-        """The structure pass's work vector: N_SEGMENTS segments of K values (see SEG_*).
-
-        ``omega`` (2 x 24) selects the kit's angular velocity (Omega_x, Omega_y) from x,
-        ``contact`` (2 x 24) the contact's closure and closing speed, ``e_contact`` (modes) is
-        the modal input of the held contact force; the state segments are left zero.
-        """
-        k, nk = self.padded_modes(), self.d.shape[0]
-        wk = np.zeros((N_SEGMENTS, k))
-        wk[SEG_DR, :nk], wk[SEG_DI, :nk] = self.d.real, self.d.imag
-        wk[SEG_EG:SEG_EG + 2, :nk], wk[SEG_EG + 2:SEG_EG + 4, :nk] = self.e_gyro.T.real, self.e_gyro.T.imag
-        for seg, rows in ((SEG_OMEGA, omega), (SEG_CONTACT, contact)):
-            cm = rows @ self.vw
-            wk[seg:seg + 4:2, :nk], wk[seg + 1:seg + 4:2, :nk] = cm.real, cm.imag
-        wk[SEG_E:SEG_E + 6, :nk], wk[SEG_E + 6:SEG_E + 12, :nk] = self.e.T.real, self.e.T.imag
-        wk[SEG_EC, :nk], wk[SEG_EC + 1, :nk] = e_contact.real, e_contact.imag
-        return wk.ravel()
-
-    def held_input(self, a: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
-        """Modal input (modes) of a load with state-space column ``b`` (24) held over each step."""
-        _, ga, gb = foh_discretise(a, b[:, None], h)
-        return self.vinv @ (ga + gb)[:, 0]
-
-    def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(Cr, Dm) with ``C x + D u = Cr [Re zt; Im zt] + Dm u``, Cr (rows x 2K) zero-padded."""
-        k, nk = self.padded_modes(), self.d.shape[0]
-        cm, dm = self.output(c, dmat)
-        cr = np.zeros((cm.shape[0], 2 * k))
-        cr[:, :nk], cr[:, k:k + nk] = cm.real, -cm.imag
-        return cr, np.ascontiguousarray(dm)
-
-    def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """zt from the physical state x and current load u."""
-        return self.vinv @ x - self.gb @ u
-
-    def to_physical(self, zt: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Physical state x (24) from zt and u."""
-        cm, dm = self.output(np.eye(self.vw.shape[0]))
-        return (cm @ zt).real + dm @ u
 
 
 @dataclass
@@ -299,15 +190,26 @@ def _row_pair_terms(wk, k, rows, terms):
 
 
 @inline_kernel
-def _segment_sum(wk, seg, k):
-    """Sum of segment ``seg`` of the work vector in LANES = 4 interleaved partial sums.
+def _real_row_pair_terms(wk, rb, k, rows, terms):
+    """Per-mode terms of the two rows of Cm in real segments ``rows``, ``rows + 1`` times the real
+    modes' state (the real block starts at ``rb``) into real segments ``terms``, ``terms + 1``."""
+    px, py, cx, cy = rb + terms * k, rb + (terms + 1) * k, rb + rows * k, rb + (rows + 1) * k
+    for j in range(k):
+        wk[px + j] = wk[cx + j] * wk[rb + j]
+        wk[py + j] = wk[cy + j] * wk[rb + j]
+
+
+@inline_kernel
+def _segment_sum(wk, start, k):
+    """Sum of the ``k`` values from ``start`` of the work vector in LANES = 4 interleaved
+    partial sums.
 
     The partial sums shorten the structure pass's dependency chain from one add per mode to
     one per four.
     """
     a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
     for q in range(k // 4):
-        j = seg * k + 4 * q
+        j = start + 4 * q
         a0 += wk[j]
         a1 += wk[j + 1]
         a2 += wk[j + 2]
@@ -316,10 +218,24 @@ def _segment_sum(wk, seg, k):
 
 
 @inline_kernel
-def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
-    """Row j of the 6-column matrix in segments seg..seg+5 of the work vector, times u."""
-    return (wk[seg * k + j] * u0 + wk[(seg + 1) * k + j] * u1 + wk[(seg + 2) * k + j] * u2
-            + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
+def _load_product(wk, base, k, seg, j, u0, u1, u2, u3, u4, u5):
+    """Row j of the 6-column matrix in segments seg..seg+5 (of k values, from ``base``) of the
+    work vector, times u."""
+    s0 = base + seg * k + j
+    return (wk[s0] * u0 + wk[s0 + k] * u1 + wk[s0 + 2 * k] * u2
+            + wk[s0 + 3 * k] * u3 + wk[s0 + 4 * k] * u4 + wk[s0 + 5 * k] * u5)
+
+
+@inline_kernel
+def _modal_rows(wk, kc, kr, seg, scratch, rseg, rscratch):
+    """The two rows ``Re(Cm zt)`` whose Cm sits in complex segments ``seg``.. and real segments
+    ``rseg``.. (scratch segments for the per-mode terms), complex modes then real ones."""
+    rb = N_SEGMENTS * kc
+    _row_pair_terms(wk, kc, seg, scratch)
+    _real_row_pair_terms(wk, rb, kr, rseg, rscratch)
+    a = _segment_sum(wk, scratch * kc, kc) + _segment_sum(wk, rb + rscratch * kr, kr)
+    b = _segment_sum(wk, (scratch + 1) * kc, kc) + _segment_sum(wk, rb + (rscratch + 1) * kr, kr)
+    return a, b
 
 
 @inline_kernel
@@ -345,39 +261,44 @@ def contact_law(closure, speed, contact):
 
 
 @inline_kernel
-def _contact_force(wk, k, cd, contact, uh, i):
+def _contact_force(wk, kc, kr, cd, contact, uh, i):
     """Contact force [N] from zt in ``wk`` and the load u_i: closure and speed are
     ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`)."""
-    _row_pair_terms(wk, k, SEG_CONTACT, SEG_QP)
+    closure, speed = _modal_rows(wk, kc, kr, SEG_CONTACT, SEG_QP, RSEG_CONTACT, RSEG_QP)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-    closure = _segment_sum(wk, SEG_QP, k) + _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
-    speed = _segment_sum(wk, SEG_QP + 1, k) + _row_dot6(cd, 1, u0, u1, u2, u3, u4, u5)
+    closure += _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
+    speed += _row_dot6(cd, 1, u0, u1, u2, u3, u4, u5)
     return contact_law(closure, speed, contact)
 
 
 @inline_kernel
-def _add_held(wk, k, f):
+def _add_held(wk, kc, kr, f):
     """zt += Ec f: the contact force f [N] held over the step."""
-    zi, er, ei = SEG_ZI * k, SEG_EC * k, (SEG_EC + 1) * k
-    for j in range(k):
+    zi, er, ei = SEG_ZI * kc, SEG_EC * kc, (SEG_EC + 1) * kc
+    for j in range(kc):
         wk[j] += wk[er + j] * f
         wk[zi + j] += wk[ei + j] * f
+    rb = N_SEGMENTS * kc
+    rec = rb + RSEG_EC * kr
+    for j in range(kr):
+        wk[rb + j] += wk[rec + j] * f
 
 
 @inline_kernel
-def _gyro(wk, k, om_d, uh, i, spin_i):
+def _gyro(wk, kc, kr, om_d, uh, i, spin_i):
     """Gyroscopic moment (x, y) [N m] on the kit, ``I_R w (-Omega_y, Omega_x)``, from the modal
     state in ``wk``, the load u_i and ``spin_i = I_R w_i``."""
+    om_x, om_y = _modal_rows(wk, kc, kr, SEG_OMEGA, SEG_PX, RSEG_OMEGA, RSEG_PX)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-    _row_pair_terms(wk, k, SEG_OMEGA, SEG_PX)
-    om_x = _segment_sum(wk, SEG_PX, k) + _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
-    om_y = _segment_sum(wk, SEG_PY, k) + _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
+    om_x += _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
+    om_y += _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
     return -spin_i * om_y, spin_i * om_x
 
 
 @loop_kernel
-def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hist):
-    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n + Ec f_n`` in ``wk``.
+def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hist):
+    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n + Ec f_n`` in ``wk``
+    (``kc`` complex modes, then ``kr`` real ones, both padded).
 
     The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
     kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
@@ -387,33 +308,40 @@ def _structure_pass(c, k, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hi
     run-time alias checks. With a contact
     (``contact[C_ON]``) the force ``f_n`` [N] of :func:`_contact_force` at the step start is
     held over the step and written to ``fh[i]`` (``fh[i + 1]`` after step i); without one
-    nothing of it runs. Writes [Re zt; Im zt] after step i to ``hist[:, i]``.
+    nothing of it runs. Writes [Re zt_c; Im zt_c; zt_r] after step i to ``hist[:, i]``.
     """
-    zi, dr, di, egx, egy = SEG_ZI * k, SEG_DR * k, SEG_DI * k, SEG_EG * k, (SEG_EG + 1) * k
-    egxi, egyi = (SEG_EG + 2) * k, (SEG_EG + 3) * k
+    zi, dr, di, egx, egy = SEG_ZI * kc, SEG_DR * kc, SEG_DI * kc, SEG_EG * kc, (SEG_EG + 1) * kc
+    egxi, egyi = (SEG_EG + 2) * kc, (SEG_EG + 3) * kc
+    rb = N_SEGMENTS * kc
+    rd, regx, regy = rb + RSEG_D * kr, rb + RSEG_EG * kr, rb + (RSEG_EG + 1) * kr
     on = contact[C_ON] != 0.0
     if on:
-        fh[0] = _contact_force(wk, k, cd, contact, uh, 0)
-    gyro_x, gyro_y = _gyro(wk, k, om_d, uh, 0, spin[0])
+        fh[0] = _contact_force(wk, kc, kr, cd, contact, uh, 0)
+    gyro_x, gyro_y = _gyro(wk, kc, kr, om_d, uh, 0, spin[0])
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
-        for j in range(k):
-            fr = _load_product(wk, k, SEG_E, j, u0, u1, u2, u3, u4, u5)
-            fi = _load_product(wk, k, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
+        for j in range(kc):
+            fr = _load_product(wk, 0, kc, SEG_E, j, u0, u1, u2, u3, u4, u5)
+            fi = _load_product(wk, 0, kc, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
             zr_j, zi_j = wk[j], wk[zi + j]
             wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
                      + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
             wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
                           + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
+        for j in range(kr):
+            f = _load_product(wk, rb, kr, RSEG_E, j, u0, u1, u2, u3, u4, u5)
+            wk[rb + j] = (wk[rd + j] * wk[rb + j] + f) + (wk[regx + j] * gyro_x + wk[regy + j] * gyro_y)
         if on:
             if fh[i] != 0.0:
-                _add_held(wk, k, fh[i])
-            fh[i + 1] = _contact_force(wk, k, cd, contact, uh, i + 1)
-        gyro_x, gyro_y = _gyro(wk, k, om_d, uh, i + 1, spin[i + 1])  # for the next step
+                _add_held(wk, kc, kr, fh[i])
+            fh[i + 1] = _contact_force(wk, kc, kr, cd, contact, uh, i + 1)
+        gyro_x, gyro_y = _gyro(wk, kc, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
         if keep_gyro:
             gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
-        for j in range(2 * k):
+        for j in range(2 * kc):
             hist[j, i] = wk[j]
+        for j in range(kr):
+            hist[2 * kc + j, i] = wk[rb + j]
 
 
 @inline_kernel
@@ -488,7 +416,7 @@ def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
 
 
 @kernel
-def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise, key,
+def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise, key,
              om_d, contact, gyro_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
@@ -501,11 +429,11 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise,
     identity output at the recorded steps, gathered first. The per-step scratch rows are
     CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
     """
-    k, width = wk.shape[0] // N_SEGMENTS, CHUNK + 8
+    width = CHUNK + 8
     wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
     gh = np.empty((2, width))
-    hist, acc = np.empty((2 * k, width)), np.empty((3, width))
-    sel_hist, sel_uh = np.empty((2 * k, width)), np.empty((6, width))
+    hist, acc = np.empty((2 * kc + kr, width)), np.empty((3, width))
+    sel_hist, sel_uh = np.empty((2 * kc + kr, width)), np.empty((6, width))
     k_state = 0
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
@@ -514,7 +442,7 @@ def _advance(n, h, st, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise,
                     out_shaft[i0:])
         for i in range(c + 1):
             spin[i] = i_rotor * wh[i]
-        _structure_pass(c, k, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist)
+        _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist)
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
         if contact[0][C_ON] != 0.0:
             _add_feedthrough(c, contact[2], fh, out_fast, i0)
@@ -687,14 +615,14 @@ class Simulator:
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
         st = np.array([s.beta, s.w, s.alpha, s.gas_c])
-        wk, k, nk = self._work, self.modal.padded_modes(), s.zt.shape[0]
-        wk[SEG_ZR * k:SEG_ZR * k + nk], wk[SEG_ZI * k:SEG_ZI * k + nk] = s.zt.real, s.zt.imag
-        _advance(n, self.h, st, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
+        wk, (kc, kr) = self._work, self.modal.padded_modes()
+        self.modal.pack(s.zt, wk)
+        _advance(n, self.h, st, kc, kr, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
                  float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
                  self._omega_d, self._contact, self._gyro_d, self._fast, self._states, dec, s.step, out_shaft, out_fast,
                  out_states)
         s.beta, s.w, s.alpha, s.gas_c = st.tolist()
-        s.zt = wk[SEG_ZR * k:SEG_ZR * k + nk] + 1j * wk[SEG_ZI * k:SEG_ZI * k + nk]
+        s.zt = self.modal.unpack(wk)
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
         return Block(np.arange(first, first + n), out_shaft, out_fast, st_idx, out_states)
