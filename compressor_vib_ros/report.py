@@ -270,11 +270,11 @@ closed the run is bit for bit the healthy one).
 
 Signatures: the worn bearing's random force is transmitted by the soft suspension mainly below
 the running speed, so it lifts the floor at the kit modes (5-15 Hz) and the housing modes
-(~50 Hz), horizontally (x, y; the force is normal to the vertical shaft); above ~100 Hz the housing
+(16-44 Hz), horizontally (x, y; the force is normal to the vertical shaft); above ~100 Hz the housing
 does not see it. The rattling tube strikes about once per revolution: the running-speed
 harmonics and the floor above 150 Hz rise along the contact normal (y); the impacts are not
 periodic, so the floor below 1x (the kit and housing modes) rises too. With a gap larger than the
-steady excursion (~75 um at the tube) it rattles only during the start and stop transients."""
+steady excursion (~50 um at the tube) it rattles only during the start and stop transients."""
 
 FLOOR_BANDS = ((3.0, 50.0), (150.0, 900.0))  # below 1x (kit and housing modes); impacts [Hz]
 

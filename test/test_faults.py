@@ -208,11 +208,11 @@ def test_tube_rattle_with_a_gap_never_closed_is_the_healthy_run(comp):
 
 
 def test_tube_rattle_adds_harmonics_and_broadband(comp):
-    """A gap smaller than the tube's steady excursion (~75 um): impacts every revolution, the
+    """A gap smaller than the tube's steady excursion (~50 um): impacts every revolution, the
     running-speed harmonics and the broadband floor of the housing rise, most along the
     contact normal (y)."""
     y0, speed, _ = housing_run(comp)
-    y1, _, _ = housing_run(comp, dict(kind='tube_rattle', gap=5e-5))
+    y1, _, _ = housing_run(comp, dict(kind='tube_rattle', gap=3e-5))
     orders = range(2, 7)
     a0, a1 = order_amplitudes(y0, speed, orders), order_amplitudes(y1, speed, orders)
     floor0, floor1 = band_floor(y0, (150.0, 900.0)), band_floor(y1, (150.0, 900.0))

@@ -41,7 +41,7 @@ from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
 from .params import Compressor
 from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
-                         RSEG_QP, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
+                         RSEG_QP, RSEG_Z, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
                          SEG_QP, SEG_ZI, ModalPropagator, foh_discretise)
 from .shaft import line_point, shaft_step, slope
 from .suspension import KIT, Structure, assemble
@@ -190,13 +190,30 @@ def _row_pair_terms(wk, k, rows, terms):
 
 
 @inline_kernel
-def _real_row_pair_terms(wk, rb, k, rows, terms):
-    """Per-mode terms of the two rows of Cm in real segments ``rows``, ``rows + 1`` times the real
-    modes' state (the real block starts at ``rb``) into real segments ``terms``, ``terms + 1``."""
-    px, py, cx, cy = rb + terms * k, rb + (terms + 1) * k, rb + rows * k, rb + (rows + 1) * k
+def _real_views(wk, kc, kr):
+    """The real block's segments (RSEG_*) as N_RSEGMENTS separate 1-D views of ``wk``.
+
+    Loops over views vectorise; the same loops over offsets into ``wk`` do not (LLVM cannot
+    prove that offsets rb + s kr do not overlap), measured 225 vs 35 ns per step for 48 modes.
+    """
+    rb = N_SEGMENTS * kc
+    return (wk[rb:rb + kr], wk[rb + kr:rb + 2 * kr], wk[rb + 2 * kr:rb + 3 * kr], wk[rb + 3 * kr:rb + 4 * kr],
+            wk[rb + 4 * kr:rb + 5 * kr], wk[rb + 5 * kr:rb + 6 * kr], wk[rb + 6 * kr:rb + 7 * kr],
+            wk[rb + 7 * kr:rb + 8 * kr], wk[rb + 8 * kr:rb + 9 * kr], wk[rb + 9 * kr:rb + 10 * kr],
+            wk[rb + 10 * kr:rb + 11 * kr], wk[rb + 11 * kr:rb + 12 * kr], wk[rb + 12 * kr:rb + 13 * kr],
+            wk[rb + 13 * kr:rb + 14 * kr], wk[rb + 14 * kr:rb + 15 * kr], wk[rb + 15 * kr:rb + 16 * kr],
+            wk[rb + 16 * kr:rb + 17 * kr], wk[rb + 17 * kr:rb + 18 * kr], wk[rb + 18 * kr:rb + 19 * kr])
+
+
+@inline_kernel
+def _real_rows(rv, rows, terms, k):
+    """The two rows ``Cm zt`` over the real modes whose Cm sits in real segments ``rows``,
+    ``rows + 1`` (views ``rv``), with scratch segments ``terms``, ``terms + 1``."""
+    z, cx, cy, px, py = rv[RSEG_Z], rv[rows], rv[rows + 1], rv[terms], rv[terms + 1]
     for j in range(k):
-        wk[px + j] = wk[cx + j] * wk[rb + j]
-        wk[py + j] = wk[cy + j] * wk[rb + j]
+        px[j] = cx[j] * z[j]
+        py[j] = cy[j] * z[j]
+    return _segment_sum(px, 0, k), _segment_sum(py, 0, k)
 
 
 @inline_kernel
@@ -218,24 +235,19 @@ def _segment_sum(wk, start, k):
 
 
 @inline_kernel
-def _load_product(wk, base, k, seg, j, u0, u1, u2, u3, u4, u5):
-    """Row j of the 6-column matrix in segments seg..seg+5 (of k values, from ``base``) of the
-    work vector, times u."""
-    s0 = base + seg * k + j
-    return (wk[s0] * u0 + wk[s0 + k] * u1 + wk[s0 + 2 * k] * u2
-            + wk[s0 + 3 * k] * u3 + wk[s0 + 4 * k] * u4 + wk[s0 + 5 * k] * u5)
+def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
+    """Row j of the 6-column matrix in segments seg..seg+5 of the work vector, times u."""
+    return (wk[seg * k + j] * u0 + wk[(seg + 1) * k + j] * u1 + wk[(seg + 2) * k + j] * u2
+            + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
 
 
 @inline_kernel
-def _modal_rows(wk, kc, kr, seg, scratch, rseg, rscratch):
+def _modal_rows(wk, kc, rv, kr, seg, scratch, rseg, rscratch):
     """The two rows ``Re(Cm zt)`` whose Cm sits in complex segments ``seg``.. and real segments
     ``rseg``.. (scratch segments for the per-mode terms), complex modes then real ones."""
-    rb = N_SEGMENTS * kc
     _row_pair_terms(wk, kc, seg, scratch)
-    _real_row_pair_terms(wk, rb, kr, rseg, rscratch)
-    a = _segment_sum(wk, scratch * kc, kc) + _segment_sum(wk, rb + rscratch * kr, kr)
-    b = _segment_sum(wk, (scratch + 1) * kc, kc) + _segment_sum(wk, rb + (rscratch + 1) * kr, kr)
-    return a, b
+    ra, rb = _real_rows(rv, rseg, rscratch, kr)
+    return _segment_sum(wk, scratch * kc, kc) + ra, _segment_sum(wk, (scratch + 1) * kc, kc) + rb
 
 
 @inline_kernel
@@ -261,10 +273,10 @@ def contact_law(closure, speed, contact):
 
 
 @inline_kernel
-def _contact_force(wk, kc, kr, cd, contact, uh, i):
+def _contact_force(wk, kc, rv, kr, cd, contact, uh, i):
     """Contact force [N] from zt in ``wk`` and the load u_i: closure and speed are
     ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`)."""
-    closure, speed = _modal_rows(wk, kc, kr, SEG_CONTACT, SEG_QP, RSEG_CONTACT, RSEG_QP)
+    closure, speed = _modal_rows(wk, kc, rv, kr, SEG_CONTACT, SEG_QP, RSEG_CONTACT, RSEG_QP)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     closure += _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
     speed += _row_dot6(cd, 1, u0, u1, u2, u3, u4, u5)
@@ -272,23 +284,22 @@ def _contact_force(wk, kc, kr, cd, contact, uh, i):
 
 
 @inline_kernel
-def _add_held(wk, kc, kr, f):
+def _add_held(wk, kc, rv, kr, f):
     """zt += Ec f: the contact force f [N] held over the step."""
     zi, er, ei = SEG_ZI * kc, SEG_EC * kc, (SEG_EC + 1) * kc
     for j in range(kc):
         wk[j] += wk[er + j] * f
         wk[zi + j] += wk[ei + j] * f
-    rb = N_SEGMENTS * kc
-    rec = rb + RSEG_EC * kr
+    z, ec = rv[RSEG_Z], rv[RSEG_EC]
     for j in range(kr):
-        wk[rb + j] += wk[rec + j] * f
+        z[j] += ec[j] * f
 
 
 @inline_kernel
-def _gyro(wk, kc, kr, om_d, uh, i, spin_i):
+def _gyro(wk, kc, rv, kr, om_d, uh, i, spin_i):
     """Gyroscopic moment (x, y) [N m] on the kit, ``I_R w (-Omega_y, Omega_x)``, from the modal
     state in ``wk``, the load u_i and ``spin_i = I_R w_i``."""
-    om_x, om_y = _modal_rows(wk, kc, kr, SEG_OMEGA, SEG_PX, RSEG_OMEGA, RSEG_PX)
+    om_x, om_y = _modal_rows(wk, kc, rv, kr, SEG_OMEGA, SEG_PX, RSEG_OMEGA, RSEG_PX)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     om_x += _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
     om_y += _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
@@ -312,36 +323,38 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
     """
     zi, dr, di, egx, egy = SEG_ZI * kc, SEG_DR * kc, SEG_DI * kc, SEG_EG * kc, (SEG_EG + 1) * kc
     egxi, egyi = (SEG_EG + 2) * kc, (SEG_EG + 3) * kc
-    rb = N_SEGMENTS * kc
-    rd, regx, regy = rb + RSEG_D * kr, rb + RSEG_EG * kr, rb + (RSEG_EG + 1) * kr
+    rv = _real_views(wk, kc, kr)
+    rz, rd, regx, regy = rv[RSEG_Z], rv[RSEG_D], rv[RSEG_EG], rv[RSEG_EG + 1]
+    re0, re1, re2, re3, re4, re5 = (rv[RSEG_E], rv[RSEG_E + 1], rv[RSEG_E + 2], rv[RSEG_E + 3],
+                                    rv[RSEG_E + 4], rv[RSEG_E + 5])
     on = contact[C_ON] != 0.0
     if on:
-        fh[0] = _contact_force(wk, kc, kr, cd, contact, uh, 0)
-    gyro_x, gyro_y = _gyro(wk, kc, kr, om_d, uh, 0, spin[0])
+        fh[0] = _contact_force(wk, kc, rv, kr, cd, contact, uh, 0)
+    gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, 0, spin[0])
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
         for j in range(kc):
-            fr = _load_product(wk, 0, kc, SEG_E, j, u0, u1, u2, u3, u4, u5)
-            fi = _load_product(wk, 0, kc, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
+            fr = _load_product(wk, kc, SEG_E, j, u0, u1, u2, u3, u4, u5)
+            fi = _load_product(wk, kc, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
             zr_j, zi_j = wk[j], wk[zi + j]
             wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
                      + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
             wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
                           + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
         for j in range(kr):
-            f = _load_product(wk, rb, kr, RSEG_E, j, u0, u1, u2, u3, u4, u5)
-            wk[rb + j] = (wk[rd + j] * wk[rb + j] + f) + (wk[regx + j] * gyro_x + wk[regy + j] * gyro_y)
+            f = re0[j] * u0 + re1[j] * u1 + re2[j] * u2 + re3[j] * u3 + re4[j] * u4 + re5[j] * u5
+            rz[j] = (rd[j] * rz[j] + f) + (regx[j] * gyro_x + regy[j] * gyro_y)
         if on:
             if fh[i] != 0.0:
-                _add_held(wk, kc, kr, fh[i])
-            fh[i + 1] = _contact_force(wk, kc, kr, cd, contact, uh, i + 1)
-        gyro_x, gyro_y = _gyro(wk, kc, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
+                _add_held(wk, kc, rv, kr, fh[i])
+            fh[i + 1] = _contact_force(wk, kc, rv, kr, cd, contact, uh, i + 1)
+        gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
         if keep_gyro:
             gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
         for j in range(2 * kc):
             hist[j, i] = wk[j]
         for j in range(kr):
-            hist[2 * kc + j, i] = wk[rb + j]
+            hist[2 * kc + j, i] = rz[j]
 
 
 @inline_kernel
