@@ -7,7 +7,7 @@ from conftest import replace
 
 from compressor_vib_ros.model import harmonic, integrator, suspension
 
-SETTLE_S = 40.0  # kit modes near 5 Hz with zeta ~ 0.007 need ~ 30 s to forget the start
+SETTLE_S = 15.0  # kit modes near 5 Hz with zeta ~ 0.036: the start is down to e^-15 by then
 REVS = 100
 
 
