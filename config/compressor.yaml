@@ -48,8 +48,9 @@ motor:
 # scripts/calibrate.py (bounded least squares under the plausibility rules stated there: sensor
 # on the housing's top centre from the geometry, CoM offsets within tolerance, no value within
 # 5 % of a bound, every coupled mode >= 10 % from 1x/2x/3x at the 50 and 60 Hz lines, start
-# transient settled by 7 s) so that the damped rigid-base modes reproduce Table 1 (<= 2.3 %)
-# and the housing top-centre amplitudes at the running speed reproduce Table 2 (-3 / +9 / -11 %).
+# transient settled by 7 s, kit static tilt <= 1 deg) so that the damped rigid-base modes
+# reproduce Table 1 (<= 2.1 %) and the housing top-centre amplitudes at the running speed
+# reproduce Table 2 (-1 / +8 / -14 %).
 # Agreement with those columns is by calibration; the experimental columns are the independent
 # comparison. Link damping is not fitted: each link's loss factor eta is hysteretic (frequency
 # independent, model/damping.py) with the source given per link; stiffnesses are storage
@@ -57,42 +58,42 @@ motor:
 kit:
   mass: 5.5                      # block + stator + rotor + mechanism (GUIDE)
   # fitted; GUIDE start 0.0130/0.0115/0.0095 kg m^2. Ixx > Iyy puts "longitudinal rotation"
-  # (rx) below "transverse rotation" (ry) as in Table 1. Radii of gyration 45/39/34 mm.
-  inertia: [[0.01114, 0.0, 0.0], [0.0, 0.00816, 0.0], [0.0, 0.0, 0.00638]]
+  # (rx) below "transverse rotation" (ry) as in Table 1. Radii of gyration 46/39/35 mm.
+  inertia: [[0.01167, 0.0, 0.0], [0.0, 0.00822, 0.0], [0.0, 0.0, 0.00671]]
   cm: [0.0, 0.0, 0.0]            # O_ref is the kit CoM by definition
 housing:
   mass: 3.0                      # shell + base plate + oil (GUIDE)
   inertia: [[0.022, 0.0, 0.0], [0.0, 0.028, 0.0], [0.0, 0.0, 0.023]]
-  # shell axis (grommet-pattern centre) fitted at (-7.9, -1.7) mm from the kit CoM; the shell CoM
-  # (-4.2, +4.4) mm off that axis (terminal box, brackets; tolerance +-5 mm): the realistic
+  # shell axis (grommet-pattern centre) fitted at (-11.2, -5.3) mm from the kit CoM; the shell
+  # CoM (-4.3, +4.1) mm off that axis (terminal box, brackets; tolerance +-5 mm): the realistic
   # asymmetry that couples rocking into the vertical response (GUIDE.md section 1)
-  cm: [-0.01208, 0.00268, -0.015]
-# Four vertical coil springs kit -> housing. Fitted 3320 N/m axial, 1788 N/m lateral (GUIDE start
-# 3500/2800); rectangle 95 x 108 mm, 57.0 mm below the kit CoM, its centre (+6.8, -5.2) mm from
-# the kit CoM. eta 0.06: a steel spring seated on pins in the oil-mist shell, the material's
+  cm: [-0.01547, -0.00117, -0.015]
+# Four vertical coil springs kit -> housing. Fitted 3363 N/m axial, 1779 N/m lateral (GUIDE start
+# 3500/2800); rectangle 98 x 115 mm, 56.3 mm below the kit CoM, its centre (+6.8, -5.1) mm from
+# the kit CoM (with the tube: static tilt 0.95 deg). eta 0.06: a steel spring seated on pins in the oil-mist shell, the material's
 # 0.001-0.005 plus seat friction (GUIDE 0.02-0.06); the top of that range, because the paper's
 # kit "converges after a few seconds" (calibration rule 6: at 0.04 the housing's 7-10 s peak is
 # 12 % above its steady state). Reference 10 Hz: the kit modes' band.
 springs:
-  - {position: [0.0545, 0.0489, -0.0570], axial_stiffness: 3320.0, lateral_stiffness: 1788.0, loss_factor: 0.06, reference_frequency: 10.0}
-  - {position: [-0.0409, 0.0489, -0.0570], axial_stiffness: 3320.0, lateral_stiffness: 1788.0, loss_factor: 0.06, reference_frequency: 10.0}
-  - {position: [-0.0409, -0.0593, -0.0570], axial_stiffness: 3320.0, lateral_stiffness: 1788.0, loss_factor: 0.06, reference_frequency: 10.0}
-  - {position: [0.0545, -0.0593, -0.0570], axial_stiffness: 3320.0, lateral_stiffness: 1788.0, loss_factor: 0.06, reference_frequency: 10.0}
-# Discharge tube kit -> housing, on one side (GUIDE position); fitted 2520 N/m per direction
+  - {position: [0.05597, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
+  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
+  - {position: [-0.04227, -0.06252, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
+  - {position: [0.05597, -0.06252, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
+# Discharge tube kit -> housing, on one side (GUIDE position); fitted 2316 N/m per direction
 # (GUIDE range 300-3000). A bent copper-plated steel tube without a damping coil: eta 0.01
 # (GUIDE 0.005-0.02).
 tubes:
-  - {position: [0.03, -0.06, 0.02], axial_stiffness: 2520.0, lateral_stiffness: 2520.0, loss_factor: 0.01, reference_frequency: 10.0}
+  - {position: [0.03, -0.06, 0.02], axial_stiffness: 2316.0, lateral_stiffness: 2316.0, loss_factor: 0.01, reference_frequency: 10.0}
 # Rubber grommets housing -> ground, 150 x 110 mm pattern centred on the shell axis, 95 mm below
-# the shell CoM. Fitted 49.8 kN/m vertical, 12.3 kN/m horizontal (GUIDE start 60/30), storage
+# the shell CoM. Fitted 50.2 kN/m vertical, 11.2 kN/m horizontal (GUIDE start 60/30), storage
 # stiffness at 50 Hz; the housing modes then lie at 16-44 Hz, below 0.9 x the 50 Hz line's
 # 48.7 Hz running speed. EPDM/NBR eta 0.15 (GUIDE 0.1-0.3); with the causal constant-eta law the
 # 50 Hz stiffness is 1.5x the static one (rubber: 1.2-2x).
 feet:
-  - {position: [0.06712, 0.05332, -0.110], axial_stiffness: 49800.0, lateral_stiffness: 12260.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [-0.08288, 0.05332, -0.110], axial_stiffness: 49800.0, lateral_stiffness: 12260.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [-0.08288, -0.05668, -0.110], axial_stiffness: 49800.0, lateral_stiffness: 12260.0, loss_factor: 0.15, reference_frequency: 50.0}
-  - {position: [0.06712, -0.05668, -0.110], axial_stiffness: 49800.0, lateral_stiffness: 12260.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [0.06383, 0.04973, -0.110], axial_stiffness: 50170.0, lateral_stiffness: 11240.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [-0.08617, 0.04973, -0.110], axial_stiffness: 50170.0, lateral_stiffness: 11240.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [-0.08617, -0.06027, -0.110], axial_stiffness: 50170.0, lateral_stiffness: 11240.0, loss_factor: 0.15, reference_frequency: 50.0}
+  - {position: [0.06383, -0.06027, -0.110], axial_stiffness: 50170.0, lateral_stiffness: 11240.0, loss_factor: 0.15, reference_frequency: 50.0}
 # Kit moving in the shell's oil and oil mist, its own viscous term: the sump-immersed lower end
 # (~0.01 m^2 in a 10 cSt oil's 0.8 mm Stokes layer at 5 Hz: ~0.1 N s/m) plus oil-mist and splash
 # drag; an estimate, 0.5 N s/m (adds ~0.15 % to the kit modes' zeta).
@@ -103,7 +104,7 @@ oil_drag:
 # the grommet plane (calibration rule 1; 5-8 cm3 household compressors stand 180-210 mm).
 # Noise: a MEMS-class part, 120 ug/sqrt(Hz).
 sensors:
-  - {name: housing_top, position: [-0.00788, -0.00168, 0.090], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
+  - {name: housing_top, position: [-0.01117, -0.00527, 0.090], rpy: [0.0, 0.0, 0.0], output_rate: 2000.0,
      noise_density: 0.0012, range: 160.0, resolution: 0.0}
 simulation:
   internal_rate: 20000.0
