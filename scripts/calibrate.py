@@ -22,6 +22,11 @@ matches Table 2 (analytic columns; our axes x 3.8, y 2.4, z 2.7 um, GUIDE.md sec
 6. The start transient settles: the 7-10 s window's peak of the kit CoM and of the housing top
    centre is within 5 % of the periodic steady state's peak (``--transient``; set by the links'
    damping, which is sourced, not fitted).
+7. The kit hangs level: its static tilt under its own weight is at most ``TILT_MAX`` = 1 deg (a
+   suspension is laid out with its centre of vertical stiffness under the kit CoM; the optimiser
+   holds its designs to the same 1 deg, on the same nominal stiffness: a steel spring's static
+   rate is its rate at the kit modes, the hysteretic model's relaxation below 2 Hz stands for
+   seat friction, which does not carry a static load differently).
 
 The links' loss factors and reference frequencies and the kit-in-oil drag are *not* fitted:
 they are the sourced values in ``config/compressor.yaml`` (GUIDE.md section 1). Prints the
@@ -48,6 +53,7 @@ TABLE1_TOL, TABLE2_TOL = 0.03, 0.15
 SEPARATION, LINES, ORDERS = 0.10, (50.0, 60.0), (1, 2, 3)
 BOUND_MARGIN, FIT_MARGIN = 0.05, 0.06
 SETTLE_TOL, WINDOW = 0.05, (7.0, 10.0)
+TILT_MAX, G0 = 1.0, 9.80665  # deg, m/s^2
 # shell top above the grommet plane [m]: 5-8 cm3 household compressors stand 180-210 mm
 SHELL_HEIGHT = 0.200
 # name: (low, high, why)
@@ -146,17 +152,27 @@ def figures(comp: params.Compressor, op: Operating) -> tuple[dict, np.ndarray, n
     return modes, np.abs(q @ st.housing_point(comp.sensors[0].position).T)[0] * 1e6, coupled
 
 
+def static_tilt_deg(comp: params.Compressor) -> float:
+    """Rule 7: the kit's static tilt [deg] under its weight on the nominal stiffness (housing held)."""
+    st = suspension.assemble(comp)
+    kit = suspension.KIT
+    s = np.linalg.solve(st.stiffness[kit, kit], [0.0, 0.0, -comp.kit.mass * G0, 0.0, 0.0, 0.0])
+    return math.degrees(math.hypot(s[3], s[4]))
+
+
 def separation(coupled: np.ndarray, op: Operating) -> np.ndarray:
     """Each coupled mode's smallest relative distance to 1x-3x at both lines [1]."""
     return np.abs(coupled[:, None] / op.forbidden_hz()[None, :] - 1.0).min(axis=1)
 
 
 def residuals(v, comp, op, separate=True):
-    modes, amp, coupled = figures(apply(comp, v), op)
+    trial = apply(comp, v)
+    modes, amp, coupled = figures(trial, op)
+    r_tilt = max(0.0, static_tilt_deg(trial) - 0.95 * TILT_MAX) / 0.005
     r_modes = [np.log(modes.get(d, 1e-3) / f) / 0.01 for d, f in TABLE1.items()]
     r_amp = list(np.log(amp / TABLE2) / 0.05)
     r_sep = np.clip(SEPARATION + 0.005 - separation(coupled, op), 0.0, None) / 0.001 if separate else []
-    return np.array(r_modes + r_amp + list(r_sep))
+    return np.array(r_modes + r_amp + list(r_sep) + [r_tilt])
 
 
 def fit_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -205,6 +221,7 @@ def report(comp: params.Compressor, op: Operating) -> None:
     print('1x-3x at 50/60 Hz lines [Hz]', np.round(op.forbidden_hz(), 2))
     print('separation %', np.round(100 * separation(coupled, op), 1))
     print('sensor', sensor_position(comp), 'configured', comp.sensors[0].position)
+    print(f'static tilt {static_tilt_deg(comp):.3f} deg (rule 7: <= {TILT_MAX})')
 
 
 def sensitivity(comp: params.Compressor, op: Operating) -> None:

@@ -21,7 +21,7 @@ CONFIG = str(ROOT / 'config' / 'compressor.yaml')
 DOFS = {'x', 'y', 'z', 'rx', 'ry', 'rz'}
 TABLE1_ANALYTIC_HZ = {'x': 5.1, 'y': 5.7, 'z': 8.2, 'rx': 13.2, 'ry': 14.0, 'rz': 14.4}
 TABLE2_ANALYTIC_UM = {'x': 3.8, 'y': 2.4, 'z': 2.7}  # housing top centre, order 1, our axes
-TOP_CENTRE = [-0.00788, -0.00168, 0.09]  # config/compressor.yaml's first sensor
+TOP_CENTRE = [-0.01117, -0.00527, 0.09]  # config/compressor.yaml's first sensor
 
 
 def run(capsys, *argv):
@@ -87,7 +87,7 @@ def test_constant_speed_is_reported_exactly(capsys):
 
 def test_point_option(capsys):
     top = run_json(capsys, 'harmonics', '--orders', '1')
-    same = run_json(capsys, 'harmonics', '--orders', '1', '--point=-0.00788,-0.00168,0.09')
+    same = run_json(capsys, 'harmonics', '--orders', '1', '--point=-0.01117,-0.00527,0.09')
     low = run_json(capsys, 'harmonics', '--orders', '1', '--point', '0.0,0.0,-0.11')
     assert same == top and low['housing_point_m'] == [0.0, 0.0, -0.11]
     assert low['harmonics'][0]['kit_cm_displacement_um'] == top['harmonics'][0]['kit_cm_displacement_um']
@@ -104,7 +104,7 @@ def test_rigid_base_modes_match_table1(capsys):
 
 
 def test_housing_top_amplitude_matches_table2(capsys):
-    rep = run_json(capsys, 'harmonics', '--orders', '1', '--point=-0.00788,-0.00168,0.09')
+    rep = run_json(capsys, 'harmonics', '--orders', '1', '--point=-0.01117,-0.00527,0.09')
     amp = rep['harmonics'][0]['housing_point_displacement_um']
     for ax, paper in TABLE2_ANALYTIC_UM.items():
         assert amp[ax] == pytest.approx(paper, rel=0.15), ax
@@ -174,7 +174,7 @@ def test_no_sensors_needs_a_point(capsys, tmp_path):
     path.write_text(yaml.safe_dump(raw), encoding='utf-8')
     code, _, err = run(capsys, 'harmonics', '--config', str(path))
     assert code == 2 and '--point: the configuration has no sensors' in err
-    code, out, _ = run(capsys, 'harmonics', '--config', str(path), '--json', '--point=-0.00788,-0.00168,0.09')
+    code, out, _ = run(capsys, 'harmonics', '--config', str(path), '--json', '--point=-0.01117,-0.00527,0.09')
     assert code == 0 and json.loads(out)['housing_point_m'] == TOP_CENTRE
 
 

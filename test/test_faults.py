@@ -241,7 +241,7 @@ def test_a_contact_too_stiff_for_the_step_is_a_config_error():
     raw, _, _ = params.load_raw()
     raw['simulation']['internal_rate'] = 4000.0
     raw['faults'] = [{'kind': 'tube_rattle', 'contact_stiffness': 1e7}]
-    with pytest.raises(ConfigError, match=r'faults\[0\]: stiffness 1e\+07 N/m .* omega h = 0\.718'):
+    with pytest.raises(ConfigError, match=r'faults\[0\]: stiffness 1e\+07 N/m .* omega h = 0\.72,'):
         params.from_mapping(raw)
     raw['faults'] = [{'kind': 'tube_rattle'}, {'kind': 'tube_rattle', 'gap': 1e-3}]
     raw['simulation']['internal_rate'] = 20000.0

@@ -63,7 +63,7 @@ def test_default_config_loads(base):
     assert comp == load_compressor()  # the packaged default is this file
     assert comp.mechanism.bore == 0.022 and comp.mechanism.lam == pytest.approx(0.0085 / 0.040)
     assert comp.motor.poles == 2 and comp.motor.model == 'induction'
-    assert comp.kit.inertia[0] == (0.01114, 0.0, 0.0)
+    assert comp.kit.inertia[0] == (0.01167, 0.0, 0.0)
     assert len(comp.springs) == 4 and len(comp.tubes) == 1 and len(comp.feet) == 4
     assert [s.name for s in comp.sensors] == ['housing_top']
     assert comp.sensors[0].gravity is True  # a default filled in
@@ -341,11 +341,11 @@ def test_validator_stays_fast_on_shared_structures_from_code(base):
 
 def test_aliases_and_merge_keys_still_work(tmp_path):
     text = CONFIG.read_text(encoding='utf-8')
-    first = '  - {position: [0.0545, 0.0489, -0.0570], '
+    first = '  - {position: [0.05597, 0.05222, -0.05631], '
     assert first in text
-    merged = text.replace(first, '  - &spring {position: [0.0545, 0.0489, -0.0570], ').replace(
-        '  - {position: [-0.0409, 0.0489, -0.0570], axial_stiffness: 3320.0, lateral_stiffness: 1788.0, '
-        'loss_factor: 0.06, reference_frequency: 10.0}', '  - {<<: *spring, position: [-0.0409, 0.0489, -0.0570]}')
+    merged = text.replace(first, '  - &spring {position: [0.05597, 0.05222, -0.05631], ').replace(
+        '  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, '
+        'loss_factor: 0.06, reference_frequency: 10.0}', '  - {<<: *spring, position: [-0.04227, 0.05222, -0.05631]}')
     assert merged.count('<<: *spring') == 1
     assert load_compressor(write(tmp_path, text=merged)) == load_compressor(CONFIG)
 
@@ -397,9 +397,9 @@ def test_tilted_link_axis_is_normalised(base):
     k = suspension.link_stiffness(link)
     a = np.array([0.6, 0.0, 0.4]) / n
     perp = np.array([-0.4, 0.0, 0.6]) / n
-    assert k @ a == pytest.approx(3320.0 * a, abs=1e-9)           # axial stiffness along the axis
-    assert k @ perp == pytest.approx(1788.0 * perp, abs=1e-9)     # lateral across it
-    assert k @ [0, 1, 0] == pytest.approx([0, 1788.0, 0], abs=1e-9)
+    assert k @ a == pytest.approx(3363.0 * a, abs=1e-9)           # axial stiffness along the axis
+    assert k @ perp == pytest.approx(1779.0 * perp, abs=1e-9)     # lateral across it
+    assert k @ [0, 1, 0] == pytest.approx([0, 1779.0, 0], abs=1e-9)
     direct = params.Link(position=(0, 0, 0), axis=(0.0, 0.0, 0.5), axial_stiffness=1.0, lateral_stiffness=1.0)
     assert direct.axis == (0.0, 0.0, 1.0)
 

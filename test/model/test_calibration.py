@@ -48,6 +48,16 @@ def test_no_fitted_value_within_5_percent_of_its_bound(comp, rules):
         assert min(v - lo, hi - v) >= rules.BOUND_MARGIN * (hi - lo), name
 
 
+def test_kit_hangs_level_within_1_degree(comp):
+    """Static tilt of the kit under its weight on its springs and tube (housing held), nominal
+    stiffness, the optimiser's 1 deg."""
+    st = suspension.assemble(comp)
+    weight = np.array([0.0, 0.0, -comp.kit.mass * 9.80665, 0.0, 0.0, 0.0])
+    static = np.linalg.solve(st.stiffness[:6, :6], weight)
+    assert math.degrees(math.hypot(static[3], static[4])) <= 1.0
+    assert static[2] < 0.0  # it sags
+
+
 def running_speeds_hz(comp):
     return {f: harmonic.periodic_orbit(comp, f).mean_speed / (2 * math.pi) for f in (50.0, 60.0)}
 
