@@ -73,7 +73,7 @@ housing:
 # the kit CoM (with the tube: static tilt 0.95 deg). eta 0.06: a steel spring seated on pins in the oil-mist shell, the material's
 # 0.001-0.005 plus seat friction (GUIDE 0.02-0.06); the top of that range, because the paper's
 # kit "converges after a few seconds" (calibration rule 6: at 0.04 the housing's 7-10 s peak is
-# 12 % above its steady state). Reference 10 Hz: the kit modes' band.
+# 6.9 % above its steady state, at 0.05 3.6 %). Reference 10 Hz: the kit modes' band.
 springs:
   - {position: [0.05597, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
   - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}
