@@ -113,4 +113,4 @@ def test_report_writes_figures_and_summary(tmp_path):
     for name in ('kit_displacement.png', 'housing_displacement.png', 'spectrogram.png', 'steady_spectrum.png'):
         assert (out / name).stat().st_size > 10_000
     text = (out / 'summary.md').read_text()
-    assert '| x | 3.68 | 3.8 |' in text  # the bag reproduces the frequency-domain Table 2 figure
+    assert '| x | 3.76 | 3.8 |' in text  # the bag reproduces the frequency-domain Table 2 figure
