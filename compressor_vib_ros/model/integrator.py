@@ -16,8 +16,11 @@ Per step of ``h = 1 / internal_rate``:
 3. the linear 12-DOF structure (eq. 8) with its internal variables advances *exactly* for a
    load that is linear over the step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with ``Phi = expm(A_c h)``;
    the gyroscopic moment ``-Omega x I_R w z`` and an intermittent contact's force (kit <->
-   housing, if there is one) are added to the load, held over the step from the state at its
-   start (see :class:`Simulator` for the contact's accuracy).
+   housing, if there is one) are added to the load, held over the step: the contact's from the
+   state at the step start (see :class:`Simulator` for its accuracy), the gyroscopic moment at
+   its mid-step value extrapolated from this and the previous step, ``1.5 g_n - 0.5 g_n-1``
+   (second order; ``g_n`` alone is first order and moved the 2x amplitude of a small axis by
+   0.13 % when the step was halved).
 
 The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in passes that
 give the same numbers as one fused loop would: the shaft and kit load for the whole chunk (a
@@ -76,10 +79,11 @@ class SimState:
     gas_c: float = 0.0
     zt: np.ndarray = field(default_factory=lambda: np.zeros(12, dtype=complex))
     u: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    gyro: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the previous step's g [N m]
 
     def copy(self) -> 'SimState':
         return SimState(self.step, self.beta, self.w, self.alpha, self.gas_c, self.zt.copy(),
-                        self.u.copy())
+                        self.u.copy(), self.gyro.copy())
 
 
 @dataclass(frozen=True)
@@ -307,14 +311,15 @@ def _gyro(wk, kc, rv, kr, om_d, uh, i, spin_i):
 
 
 @loop_kernel
-def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hist):
-    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg g_n + Ec f_n`` in ``wk``
-    (``kc`` complex modes, then ``kr`` real ones, both padded).
+def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, gh, hist, st):
+    """Modal structure over ``c`` steps: ``zt+ = d zt + E u_n + Eg (1.5 g_n - 0.5 g_n-1) + Ec f_n``
+    in ``wk`` (``kc`` complex modes, then ``kr`` real ones, both padded).
 
     The gyroscopic moment ``g = -Omega x I_R w z = I_R w (-Omega_y, Omega_x)`` [N m] uses the
     kit's angular velocity ``Omega = Re(Cm_omega zt) + om_d u_n`` [rad/s] and ``spin[i] = I_R w_n``
-    at the step start (``spin`` has c + 1 values); with ``keep_gyro`` it is written to
-    ``gh[:, i + 1]`` after step i, for the outputs' direct term. All modal data live in the one
+    at the step start (``spin`` has c + 1 values); ``g_n-1`` comes in and goes out in
+    ``st[4:6]``; with ``keep_gyro`` g is written to ``gh[:, i + 1]`` after step i, for the
+    outputs' direct term. All modal data live in the one
     array ``wk`` (segments SEG_*), which lets LLVM vectorise the update over the modes without
     run-time alias checks. With a contact
     (``contact[C_ON]``) the force ``f_n`` [N] of :func:`_contact_force` at the step start is
@@ -331,23 +336,26 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
     if on:
         fh[0] = _contact_force(wk, kc, rv, kr, cd, contact, uh, 0)
     gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, 0, spin[0])
+    prev_x, prev_y = st[4], st[5]
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
+        held_x, held_y = 1.5 * gyro_x - 0.5 * prev_x, 1.5 * gyro_y - 0.5 * prev_y
         for j in range(kc):
             fr = _load_product(wk, kc, SEG_E, j, u0, u1, u2, u3, u4, u5)
             fi = _load_product(wk, kc, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
             zr_j, zi_j = wk[j], wk[zi + j]
             wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
-                     + (wk[egx + j] * gyro_x + wk[egy + j] * gyro_y))
+                     + (wk[egx + j] * held_x + wk[egy + j] * held_y))
             wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
-                          + (wk[egxi + j] * gyro_x + wk[egyi + j] * gyro_y))
+                          + (wk[egxi + j] * held_x + wk[egyi + j] * held_y))
         for j in range(kr):
             f = re0[j] * u0 + re1[j] * u1 + re2[j] * u2 + re3[j] * u3 + re4[j] * u4 + re5[j] * u5
-            rz[j] = (rd[j] * rz[j] + f) + (regx[j] * gyro_x + regy[j] * gyro_y)
+            rz[j] = (rd[j] * rz[j] + f) + (regx[j] * held_x + regy[j] * held_y)
         if on:
             if fh[i] != 0.0:
                 _add_held(wk, kc, rv, kr, fh[i])
             fh[i + 1] = _contact_force(wk, kc, rv, kr, cd, contact, uh, i + 1)
+        prev_x, prev_y = gyro_x, gyro_y
         gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
         if keep_gyro:
             gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
@@ -355,6 +363,7 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
             hist[j, i] = wk[j]
         for j in range(kr):
             hist[2 * kc + j, i] = rz[j]
+    st[4], st[5] = prev_x, prev_y
 
 
 @inline_kernel
@@ -433,7 +442,7 @@ def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g
              om_d, contact, gyro_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
-    st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
+    st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and the load
     u are updated in place; ``noise`` and ``key`` drive the bearing noise (see
     :func:`bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
     :func:`_structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
@@ -455,7 +464,7 @@ def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g
                     out_shaft[i0:])
         for i in range(c + 1):
             spin[i] = i_rotor * wh[i]
-        _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist)
+        _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist, st)
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
         if contact[0][C_ON] != 0.0:
             _add_feedthrough(c, contact[2], fh, out_fast, i0)
@@ -627,14 +636,15 @@ class Simulator:
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
-        st = np.array([s.beta, s.w, s.alpha, s.gas_c])
+        st = np.array([s.beta, s.w, s.alpha, s.gas_c, s.gyro[0], s.gyro[1]])
         wk, (kc, kr) = self._work, self.modal.padded_modes()
         self.modal.pack(s.zt, wk)
         _advance(n, self.h, st, kc, kr, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
                  float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
                  self._omega_d, self._contact, self._gyro_d, self._fast, self._states, dec, s.step, out_shaft, out_fast,
                  out_states)
-        s.beta, s.w, s.alpha, s.gas_c = st.tolist()
+        s.beta, s.w, s.alpha, s.gas_c = st[:4].tolist()
+        s.gyro = st[4:6].copy()
         s.zt = self.modal.unpack(wk)
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
