@@ -42,6 +42,7 @@ from ._jit import inline_kernel, kernel, loop_kernel
 
 from . import crank_tables, gas_cycle, kinematics, motor
 from . import crank_tables as tab
+from .bearing_noise import bearing_noise, bearing_noise_terms, noise_key
 from .params import Compressor
 from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
                          RSEG_QP, RSEG_Z, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
@@ -53,7 +54,6 @@ N_STATE = 24  # the physical structural state [q; q'] outputs and recorded state
 # The contact array: [on, gap [m], stiffness [N/m], damping [N s/m], both sides]; the bearing-noise
 # array: [gain [N s/rad], bearing x, y, z [m]].
 C_ON, C_GAP, C_K, C_C, C_BOTH = range(5)
-GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment
 CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
 SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
@@ -115,39 +115,6 @@ def kit_load(beta, w, alpha, table, out):
     for j in range(6):
         out[j] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
                   + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
-
-
-@inline_kernel
-def _mix64(z):
-    """splitmix64's finaliser: a bijective hash of a uint64."""
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-def noise_key(seed: int) -> int:
-    """The bearing noise's stream key for a run's ``seed`` (63 bits, an int64 for the kernel)."""
-    return int(_mix64(np.uint64(seed) ^ np.uint64(0x5EED0B1A5EED0B1A))) >> 1
-
-
-@inline_kernel
-def bearing_noise(step, w, noise, key, out):
-    """Add the worn bearing's random impact force at global ``step`` to the kit load ``out`` (6,).
-
-    Two independent unit normals (Box-Muller on a counter-based hash of key and step: the same
-    numbers whatever the block split) times ``noise[0] |w|`` [N] form the force (Fx, Fy) at the
-    bearing point b = noise[1:4] [m]; ``out`` gets F [N] and its moment b x F [N m].
-    """
-    z = _mix64(np.uint64(key) + np.uint64(step) * GOLDEN)
-    u1 = ((z >> np.uint64(32)) + np.uint64(1)) * 2.0 ** -32
-    u2 = (z & np.uint64(0xFFFFFFFF)) * 2.0 ** -32
-    r = noise[0] * abs(w) * math.sqrt(-2.0 * math.log(u1))
-    fx, fy = r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)
-    out[0] += fx
-    out[1] += fy
-    out[3] -= noise[3] * fy
-    out[4] += noise[3] * fx
-    out[5] += noise[1] * fy - noise[2] * fx
 
 
 @inline_kernel
@@ -475,15 +442,6 @@ def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g
         _output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
         k_state += count
         u[:] = uh[:, c]
-
-
-def bearing_noise_terms(comp: Compressor) -> np.ndarray:
-    """The kernel's bearing-noise array [gain, x, y, z]: per-axis RMS force per unit shaft speed
-    [N s/rad] (``bearing_noise_force`` is the RMS of the in-plane force vector at the rated
-    speed) and the main-bearing point on the crank axis [m]."""
-    m = comp.mechanism
-    gain = m.bearing_noise_force / (math.sqrt(2.0) * 2.0 * math.pi * comp.motor.rated_speed)
-    return np.array([gain, m.crank_axis[0], m.crank_axis[1], m.main_bearing_height])
 
 
 def point_rows(structure: Structure, r, body: str = 'housing',
