@@ -63,7 +63,7 @@ def test_default_config_loads(base):
     assert comp == load_compressor()  # the packaged default is this file
     assert comp.mechanism.bore == 0.022 and comp.mechanism.lam == pytest.approx(0.0085 / 0.040)
     assert comp.motor.poles == 2 and comp.motor.model == 'induction'
-    assert comp.kit.inertia[0] == (0.01334, 0.0, 0.0)
+    assert comp.kit.inertia[0] == (0.01167, 0.0, 0.0)
     assert len(comp.springs) == 4 and len(comp.tubes) == 1 and len(comp.feet) == 4
     assert [s.name for s in comp.sensors] == ['housing_top']
     assert comp.sensors[0].gravity is True  # a default filled in
@@ -137,7 +137,7 @@ def test_all_problems_reported_together_with_path_value_range_and_file(base, tmp
         'tubes[0].lateral_stiffness: got inf: not finite, expected a number in [0, 1e+08] N/m',
         "feet[0].axial_stiffness: got 'stiff', expected a number in [0, 1e+08] N/m",
         'springs[1].position: got [0.05, 0.05], expected a list of 3 numbers in [-1, 1] m',
-        'springs[2].loss_factor: got True, expected a number in [0, 2] 1',
+        'springs[2].loss_factor: got True, expected a number in [0, 0.3] 1',
         'motor.poles: pole count must be even, got 3',
         'sensors[0].output_rate: 3000 Hz must divide the internal rate 20000 Hz',
         "sensors: sensor names must be unique, got ['housing_top', 'housing_top']",
@@ -225,7 +225,7 @@ def test_quoted_number_hint(base):
     ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
     ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
     ('- mechanism\n- gas\n', "<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, "
-                             "tubes, feet, sensors, simulation, contacts, faults, circuit, protector; got list ['mechanism', 'gas']"),
+                             "tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; got list ['mechanism', 'gas']"),
 ])
 def test_unusable_files_are_config_errors(tmp_path, content, message):
     path = tmp_path / 'f.yaml'
@@ -341,11 +341,11 @@ def test_validator_stays_fast_on_shared_structures_from_code(base):
 
 def test_aliases_and_merge_keys_still_work(tmp_path):
     text = CONFIG.read_text(encoding='utf-8')
-    first = '  - {position: [0.0504, 0.0556, -0.0608], '
+    first = '  - {position: [0.05597, 0.05222, -0.05631], '
     assert first in text
-    merged = text.replace(first, '  - &spring {position: [0.0504, 0.0556, -0.0608], ').replace(
-        '  - {position: [-0.0405, 0.0556, -0.0608], axial_stiffness: 3163.0, lateral_stiffness: 2484.0, '
-        'loss_factor: 0.03, reference_frequency: 10.0}', '  - {<<: *spring, position: [-0.0405, 0.0556, -0.0608]}')
+    merged = text.replace(first, '  - &spring {position: [0.05597, 0.05222, -0.05631], ').replace(
+        '  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, '
+        'loss_factor: 0.06, reference_frequency: 10.0}', '  - {<<: *spring, position: [-0.04227, 0.05222, -0.05631]}')
     assert merged.count('<<: *spring') == 1
     assert load_compressor(write(tmp_path, text=merged)) == load_compressor(CONFIG)
 
@@ -394,12 +394,12 @@ def test_tilted_link_axis_is_normalised(base):
     n = math.hypot(0.6, 0.4)
     assert link.axis == pytest.approx((0.6 / n, 0.0, 0.4 / n), abs=1e-15)
     assert np.linalg.norm(link.axis) == pytest.approx(1.0, abs=1e-15)
-    k, _ = suspension.link_matrices(link)
+    k = suspension.link_stiffness(link)
     a = np.array([0.6, 0.0, 0.4]) / n
     perp = np.array([-0.4, 0.0, 0.6]) / n
-    assert k @ a == pytest.approx(3163.0 * a, abs=1e-9)           # axial stiffness along the axis
-    assert k @ perp == pytest.approx(2484.0 * perp, abs=1e-9)     # lateral across it
-    assert k @ [0, 1, 0] == pytest.approx([0, 2484.0, 0], abs=1e-9)
+    assert k @ a == pytest.approx(3363.0 * a, abs=1e-9)           # axial stiffness along the axis
+    assert k @ perp == pytest.approx(1779.0 * perp, abs=1e-9)     # lateral across it
+    assert k @ [0, 1, 0] == pytest.approx([0, 1779.0, 0], abs=1e-9)
     direct = params.Link(position=(0, 0, 0), axis=(0.0, 0.0, 0.5), axial_stiffness=1.0, lateral_stiffness=1.0)
     assert direct.axis == (0.0, 0.0, 1.0)
 
