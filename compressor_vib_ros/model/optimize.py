@@ -652,7 +652,7 @@ class SuspensionProblem:
         feet = tuple(dataclasses.replace(f, axial_stiffness=float(f.axial_stiffness * fs[0]),
                                          lateral_stiffness=float(f.lateral_stiffness * fs[1])) for f in self.comp.feet)
         comp = dataclasses.replace(self.comp, springs=self.evaluate(x).springs, feet=feet)
-        return params.from_mapping(to_mapping(comp), '<optimised design>')
+        return params.from_mapping(params.to_mapping(comp), '<optimised design>')
 
 
 # --- optimisation ------------------------------------------------------------------------------
@@ -884,22 +884,9 @@ def _window_spectrum(yw: np.ndarray, h: float, n_pts: int) -> dict:
 
 # --- output ------------------------------------------------------------------------------------
 
-def to_mapping(obj):
-    """A validated dataclass tree as plain YAML-safe data (tuples -> lists, numpy -> Python)."""
-    if dataclasses.is_dataclass(obj):
-        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, (tuple, list)):
-        return [to_mapping(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    return obj
-
-
 def dump_compressor(comp: params.Compressor, path, header: str = '') -> None:
     """Write a complete compressor YAML that :func:`params.load_compressor` accepts."""
-    text = yaml.safe_dump(to_mapping(comp), sort_keys=False, default_flow_style=None, width=110)
+    text = yaml.safe_dump(params.to_mapping(comp), sort_keys=False, default_flow_style=None, width=110)
     lines = ''.join(f'# {ln}\n' if ln else '#\n' for ln in header.splitlines())
     Path(path).write_text(lines + text, encoding='utf-8')
     params.load_compressor(path)  # what we write must load

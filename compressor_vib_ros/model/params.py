@@ -565,6 +565,20 @@ def from_mapping(raw, source: str = '<config>') -> Compressor:
     return comp
 
 
+def to_mapping(obj):
+    """A validated dataclass tree (e.g. a :class:`Compressor`) as plain YAML-safe data, the
+    inverse of :func:`from_mapping`: tuples -> lists, numpy scalars -> Python numbers."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (tuple, list)):
+        return [to_mapping(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    return obj
+
+
 MAX_FILE_BYTES = 1 << 20  # a compressor file is a few kB
 MAX_ALIASES = 1000
 MAX_NODES = 100_000  # YAML nodes after expanding aliases (the default file has ~300)
