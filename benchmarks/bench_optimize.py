@@ -1,4 +1,4 @@
-"""Speed and results of ``compressor-vib optimize`` (compressor_vib_ros.model.optimize).
+"""Speed and results of ``compressor-vib optimize`` (``model/optimize/``, ``tools/optimize_*``).
 
 Measures, on the default compressor:
 
@@ -29,6 +29,7 @@ import numba
 import scipy
 
 from compressor_vib_ros.model import optimize, params
+from compressor_vib_ros.tools import optimize_check, optimize_report
 
 VARIANTS = [
     ('paper: length + tilt, no_worse (default)', {}),
@@ -162,7 +163,7 @@ def main() -> None:
         'change [%] | static + transient horizontal offset at the springs [mm] (clearance 5) | feasible | '
         'wall [s] | evaluations | active limits at the optimum |')
     say('|---|---:|---:|---:|---:|---:|---|---:|---:|---|')
-    td_base = optimize.time_domain_check(comp)
+    td_base = optimize_check.time_domain_check(comp)
     kept = {}
     for label, kw in VARIANTS:
         settings = optimize.Settings(workers=2, maxiter=args.maxiter, **kw)
@@ -170,7 +171,7 @@ def main() -> None:
         ev = res.optimum
         by_line = res.reduction_by_line()
         if res.reduction_percent > 0:
-            td_opt = optimize.time_domain_check(res.problem.compressor(ev.x))
+            td_opt = optimize_check.time_domain_check(res.problem.compressor(ev.x))
             td = 100 * (1 - td_opt['steady_rms_m'] / td_base['steady_rms_m'])
             stop = 100 * (td_opt['stop_peak_m'] / td_base['stop_peak_m'] - 1)
             td_text, stop_text = f'{td:.1f} ({by_line[60.0]:.1f})', f'{stop:+.0f}'
@@ -200,10 +201,10 @@ def main() -> None:
         tmp = Path(tmp)
         opt_path = tmp / 'optimized.yaml'
         optimised = res.problem.compressor(res.optimum.x)
-        optimize.dump_compressor(optimised, opt_path, 'benchmark')
-        res = dataclasses.replace(res, time_domain=optimize.verify_time_domain(res, optimised))
-        rep = optimize.summary(res)
-        md = optimize.report_markdown(rep)
+        optimize_report.dump_compressor(optimised, opt_path, 'benchmark')
+        res = dataclasses.replace(res, time_domain=optimize_check.verify_time_domain(res, optimised))
+        rep = optimize_report.summary(res)
+        md = optimize_report.report_markdown(rep)
         say(md.split('\n', 2)[2].rstrip())
         say()
         t = time.perf_counter()

@@ -197,6 +197,7 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
     from pathlib import Path
 
     from .model import optimize
+    from .tools import optimize_check, optimize_report
     settings = optimize_settings(args)
     result = optimize.optimize(comp, settings)
     out = Path(args.out)
@@ -209,15 +210,15 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
               f'{result.optimum.objective * 1e6:.4f} {unit} ({result.reduction_percent:.1f} % lower, '
               f'frequency domain).\n'
               f'Only the springs (and with the feet variable the grommet rates) differ from the source file;\n'
-              f'its comments are not carried over. Spring model and conventions: compressor_vib_ros/model/optimize.py.')
-    optimize.dump_compressor(optimised, out, header)
+              f'its comments are not carried over. Spring model and conventions: compressor_vib_ros/model/optimize/.')
+    optimize_report.dump_compressor(optimised, out, header)
     if not args.no_verify:
-        result = dataclasses.replace(result, time_domain=optimize.verify_time_domain(result, optimised))
-    rep = optimize.summary(result)
+        result = dataclasses.replace(result, time_domain=optimize_check.verify_time_domain(result, optimised))
+    rep = optimize_report.summary(result)
     figure, report = Path(f'{stem}_spectrum.png'), Path(f'{stem}_report.md')
-    optimize.spectrum_figure(result, figure)
+    optimize_report.spectrum_figure(result, figure)
     rep['files'] = {'compressor': str(out), 'report': str(report), 'figure': str(figure)}
-    md = optimize.report_markdown(rep)
+    md = optimize_report.report_markdown(rep)
     report.write_text(md, encoding='utf-8')
     rep['markdown'] = md
     return rep

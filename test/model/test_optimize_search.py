@@ -15,6 +15,7 @@ from scipy.optimize import brentq
 
 from compressor_vib_ros import cli
 from compressor_vib_ros.model import harmonic, modal, optimize, params, suspension
+from compressor_vib_ros.tools import optimize_check, optimize_report
 from compressor_vib_ros.model.suspension import KIT
 
 FAST = dict(popsize=8, maxiter=40)  # small searches: the tests check behaviour, not the optimum
@@ -94,7 +95,7 @@ def test_written_design_is_the_evaluated_design(comp, problem, tmp_path):
     x = lo + (hi - lo) * rng.random(len(lo))
     ev = problem.evaluate(x)
     path = tmp_path / 'design.yaml'
-    optimize.dump_compressor(problem.compressor(x), path, 'test design')
+    optimize_report.dump_compressor(problem.compressor(x), path, 'test design')
     loaded = params.load_compressor(path)
     for line in (60.0, 50.0):
         assert ev.rms[line] == pytest.approx(rms_of(loaded, line), rel=1e-9)
@@ -216,7 +217,7 @@ def test_symmetric_toy_finds_the_analytic_tilt(comp):
 
 
 def test_time_domain_agrees_with_the_frequency_domain(comp, problem):
-    td = optimize.time_domain_check(comp, orders=3)
+    td = optimize_check.time_domain_check(comp, orders=3)
     assert td['window_s'] == [6.0, 10.0] and td['speed_hz'] == pytest.approx(58.5, abs=0.01)
     assert td['steady_rms_m'] == pytest.approx(problem.baseline.rms[60.0], rel=0.005)
     assert td['stop_peak_m'] > td['steady_rms_m']

@@ -1,0 +1,1 @@
+"""The command line and what it writes for people: simulate, report, optimise and faults reports."""
