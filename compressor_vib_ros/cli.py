@@ -8,7 +8,6 @@ of problems on stderr.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -185,7 +184,9 @@ def optimize_settings(args: argparse.Namespace):
         combine=args.combine, quantity=args.quantity, sag_limit=args.sag_limit_mm * 1e-3,
         lateral_clearance=args.lateral_clearance_mm * 1e-3, static_tilt_limit_deg=args.static_tilt_limit_deg,
         frequency_margin=args.frequency_margin, inherited_modes=args.inherited_modes, seed=args.seed,
-        workers=args.workers, maxiter=args.maxiter, popsize=args.popsize)
+        workers=args.workers, maxiter=args.maxiter, popsize=args.popsize,
+        transient_limit=float('inf') if args.no_transients else args.transient_limit,
+        transient_clearance=not args.no_transients)
     problems += [p for p in settings.problems() if not (lines == () and p.startswith('line_frequencies'))]
     if problems:
         raise ConfigError(problems, 'command line')
@@ -199,7 +200,10 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
     from .model import optimize
     from .tools import optimize_check, optimize_report
     settings = optimize_settings(args)
-    result = optimize.optimize(comp, settings)
+    if args.no_verify:
+        result, rounds = optimize.optimize(comp, settings), None
+    else:  # confirmed in the time domain, the transient limits tightened if it disagrees
+        result, rounds = optimize_check.optimize_confirmed(comp, settings)
     out = Path(args.out)
     stem = out.with_suffix('') if out.suffix in ('.yaml', '.yml') else out
     optimised = result.problem.compressor(result.optimum.x)
@@ -212,9 +216,9 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
               f'Only the springs (and with the feet variable the grommet rates) differ from the source file;\n'
               f'its comments are not carried over. Spring model and conventions: compressor_vib_ros/model/optimize/.')
     optimize_report.dump_compressor(optimised, out, header)
-    if not args.no_verify:
-        result = dataclasses.replace(result, time_domain=optimize_check.verify_time_domain(result, optimised))
     rep = optimize_report.summary(result)
+    if rounds is not None:
+        rep['confirmation'] = rounds
     figure, report = Path(f'{stem}_spectrum.png'), Path(f'{stem}_report.md')
     optimize_report.spectrum_figure(result, figure)
     rep['files'] = {'compressor': str(out), 'report': str(report), 'figure': str(figure)}
@@ -275,7 +279,13 @@ def build_parser() -> argparse.ArgumentParser:
                         'must meet the margin anyway, or are exempt')
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
-    o.add_argument('--no-verify', action='store_true', help='skip the time-domain check of the paper scenario')
+    o.add_argument('--transient-limit', type=float, default=1.0,
+                   help='start and stop peak of the housing displacement at most this times the baseline\'s '
+                        '(default 1)')
+    o.add_argument('--no-transients', action='store_true',
+                   help='no transient constraints (start/stop peaks, transient clearance at the springs)')
+    o.add_argument('--no-verify', action='store_true',
+                   help='skip the time-domain check of the paper scenario (and its confirmation of the transients)')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')

@@ -30,31 +30,56 @@ def design_table(ev: Evaluation) -> list[dict]:
              'position_m': list(sp.position), 'axis': list(sp.axis)} for i, sp in enumerate(ev.springs)]
 
 
+def _constraints(result: Result, ev: Evaluation) -> dict:
+    """The constraint figures of one evaluation, in mm, um and degrees."""
+    s, p = result.settings, result.problem
+    out = {'sag_mm': 1e3 * ev.sag, 'sag_limit_mm': 1e3 * s.sag_limit,
+           'lateral_offset_mm': 1e3 * ev.lateral, 'lateral_clearance_mm': 1e3 * s.lateral_clearance,
+           'static_tilt_deg': math.degrees(ev.static_tilt), 'static_tilt_limit_deg': s.static_tilt_limit_deg,
+           'min_travel_to_solid_mm': 1e3 * float(ev.travel.min()), 'solid_clearance_mm': 1e3 * s.solid_clearance,
+           'lowest_mode_hz': float(min(ev.frequencies.min(), ev.rigid_base.min())),
+           'frequency_margin_slack': {str(f): v for f, v in ev.frequency_margin.items()},
+           'ground_force_rms_n': {str(f): float(g) for f, g in zip(p.lines, ev.ground_force)},
+           'ground_force_limit_ratio': s.ground_force_limit, 'violations': ev.violations, 'feasible': ev.feasible}
+    if ev.transient is not None:
+        tr = ev.transient
+        out['transient_model'] = {
+            'start_peak_um': 1e6 * tr['start_peak'], 'stop_peak_um': 1e6 * tr['stop_peak'],
+            'largest_seat_excursion_mm': 1e3 * float(tr['excursion'].max()),
+            'min_travel_left_mm': 1e3 * float((ev.travel - tr['compression']).min()),
+            'transient_limit_ratio': s.transient_limit, 'transient_tightening': s.transient_tightening}
+    return out
+
+
+def _block(result: Result, ev: Evaluation, unit_scale: float) -> dict:
+    return {'objective_rms': ev.objective * unit_scale,
+            'rms_by_line': {str(f): v * unit_scale for f, v in ev.rms.items()},
+            'order1_amplitude_by_line': {str(f): (ev.amplitudes[f][0] * unit_scale).tolist() for f in ev.amplitudes},
+            'coupled_frequencies_hz': ev.frequencies.tolist(), 'rigid_base_frequencies_hz': ev.rigid_base.tolist(),
+            'constraints': _constraints(result, ev)}
+
+
+def _time_domain(td: dict) -> dict:
+    """The time-domain check of baseline and optimum (:func:`..optimize_check.verify_time_domain`), in um / mm."""
+    b, o = td['baseline'], td['optimized']
+    out = {'scenario': b['scenario'], 'window_s': b['window_s'], 'line_frequency_hz': td['line_frequency_hz'],
+           'rms_reduction_percent': 100 * (1 - o['steady_rms_m'] / b['steady_rms_m']),
+           'fd_reduction_percent_same_line': td['fd_reduction_percent']}
+    for tag, run in (('baseline', b), ('optimized', o)):
+        for key in ('steady_rms', 'window_raw_rms', 'start_peak', 'stop_peak'):
+            out[f'{tag}_{key}_um'] = run[f'{key}_m'] * 1e6
+        for key in ('spring_excursion_horizontal', 'spring_excursion_vertical'):
+            out[f'{tag}_{key}_mm'] = run[f'{key}_m'] * 1e3
+    if 'transients' in td:
+        out['transient_constraints'] = {k: {'value_mm': 1e3 * v['value_m'], 'limit_mm': 1e3 * v['limit_m'],
+                                            'ok': v['ok']} for k, v in td['transients'].items()}
+    return out
+
+
 def summary(result: Result, unit_scale: float = 1e6) -> dict:
     """JSON-ready summary of a run (lengths in mm / um, angles in degrees)."""
-    p, b, o = result.problem, result.baseline, result.optimum
-    s = result.settings
+    p, b, o, s = result.problem, result.baseline, result.optimum, result.settings
     unit = 'um' if s.quantity == 'displacement' else 'um/s^2'
-
-    def constraints(ev):
-        return {'sag_mm': 1e3 * ev.sag, 'sag_limit_mm': 1e3 * s.sag_limit,
-                'lateral_offset_mm': 1e3 * ev.lateral, 'lateral_clearance_mm': 1e3 * s.lateral_clearance,
-                'static_tilt_deg': math.degrees(ev.static_tilt), 'static_tilt_limit_deg': s.static_tilt_limit_deg,
-                'min_travel_to_solid_mm': 1e3 * float(ev.travel.min()),
-                'solid_clearance_mm': 1e3 * s.solid_clearance,
-                'lowest_mode_hz': float(min(ev.frequencies.min(), ev.rigid_base.min())),
-                'frequency_margin_slack': {str(f): v for f, v in ev.frequency_margin.items()},
-                'ground_force_rms_n': {str(f): float(g) for f, g in zip(p.lines, ev.ground_force)},
-                'ground_force_limit_ratio': s.ground_force_limit,
-                'violations': ev.violations, 'feasible': ev.feasible}
-
-    def block(ev):
-        return {'objective_rms': ev.objective * unit_scale,
-                'rms_by_line': {str(f): v * unit_scale for f, v in ev.rms.items()},
-                'order1_amplitude_by_line': {str(f): (ev.amplitudes[f][0] * unit_scale).tolist()
-                                             for f in ev.amplitudes},
-                'coupled_frequencies_hz': ev.frequencies.tolist(), 'rigid_base_frequencies_hz': ev.rigid_base.tolist(),
-                'constraints': constraints(ev)}
     out = {'rms_reduction_percent': result.reduction_percent,
            'rms_reduction_by_line_percent': {str(f): v for f, v in result.reduction_by_line().items()},
            'baseline_rms': b.objective * unit_scale, 'optimized_rms': o.objective * unit_scale,
@@ -63,7 +88,7 @@ def summary(result: Result, unit_scale: float = 1e6) -> dict:
            'running_speed_hz': {str(f): w / (2 * math.pi) for f, w in p.speed.items()},
            'design_variables': dict(zip(p.names, o.x.tolist())),
            'design': design_table(o), 'baseline_design': design_table(b),
-           'baseline': block(b), 'optimized': block(o),
+           'baseline': _block(result, b, unit_scale), 'optimized': _block(result, o, unit_scale),
            'active_limits': active_limits(p, o), 'baseline_modes_inside_margin': baseline_band_modes(p),
            'inherited_modes': s.inherited_modes, 'frequency_margin': s.frequency_margin,
            'search': {'method': 'scipy.optimize.differential_evolution', 'seed': s.seed, 'workers': s.workers,
@@ -73,38 +98,14 @@ def summary(result: Result, unit_scale: float = 1e6) -> dict:
            'spring_model': [dataclasses.asdict(m) | {'baseline_free_length_m': float(l0)}
                             for m, l0 in zip(p.models, p.base_free)]}
     if result.time_domain:
-        td = result.time_domain
-        out['time_domain'] = {
-            'scenario': td['baseline']['scenario'], 'window_s': td['baseline']['window_s'],
-            'baseline_steady_rms_um': td['baseline']['steady_rms_m'] * 1e6,
-            'optimized_steady_rms_um': td['optimized']['steady_rms_m'] * 1e6,
-            'rms_reduction_percent': 100 * (1 - td['optimized']['steady_rms_m'] / td['baseline']['steady_rms_m']),
-            'fd_reduction_percent_same_line': td['fd_reduction_percent'],
-            'line_frequency_hz': td['line_frequency_hz'],
-            'baseline_window_raw_rms_um': td['baseline']['window_raw_rms_m'] * 1e6,
-            'optimized_window_raw_rms_um': td['optimized']['window_raw_rms_m'] * 1e6,
-            'baseline_start_peak_um': td['baseline']['start_peak_m'] * 1e6,
-            'optimized_start_peak_um': td['optimized']['start_peak_m'] * 1e6,
-            'baseline_stop_peak_um': td['baseline']['stop_peak_m'] * 1e6,
-            'optimized_stop_peak_um': td['optimized']['stop_peak_m'] * 1e6}
-        for key in ('spring_excursion_horizontal_m', 'spring_excursion_vertical_m'):
-            for tag in ('baseline', 'optimized'):
-                out['time_domain'][f'{tag}_{key[:-2]}_mm'] = td[tag][key] * 1e3
-        o_td = out['time_domain']
-        o_td['clearance_with_transients_ok'] = bool(
-            o.lateral + td['optimized']['spring_excursion_horizontal_m'] <= s.lateral_clearance)
+        out['time_domain'] = _time_domain(result.time_domain)
     return out
 
 
-def report_markdown(rep: dict) -> str:
-    """Before/after tables (RMS, per-axis order-1 amplitudes, natural frequencies, statics, limits)."""
-    b, o = rep['baseline'], rep['optimized']
-    u = rep['rms_unit']
-    lines = [f'# Suspension optimisation: {rep["rms_reduction_percent"]:.1f} % lower housing RMS', '',
-             f'Objective: {rep["objective"]}. Variables: {", ".join(rep["search"]["variables"])}; '
-             f'modes the baseline has inside the {100 * rep["frequency_margin"]:g} % margin: '
-             f'`{rep["inherited_modes"]}`.', '',
-             '| quantity | baseline | optimised | change |', '|---|---:|---:|---:|']
+def _table_rows(rep: dict) -> list[str]:
+    """The before/after table: RMS, 1x amplitudes, statics, limits, transients, time domain."""
+    b, o, u = rep['baseline'], rep['optimized'], rep['rms_unit']
+    lines = ['| quantity | baseline | optimised | change |', '|---|---:|---:|---:|']
 
     def row(name, vb, vo, fmt='{:.3f}'):
         ch = f'{100 * (vo / vb - 1):+.1f} %' if vb else ''
@@ -130,6 +131,14 @@ def report_markdown(rep: dict) -> str:
     for f in cb['frequency_margin_slack']:
         row(f'frequency-margin slack at {f} Hz line [1] (>= 0 holds)', cb['frequency_margin_slack'][f],
             co['frequency_margin_slack'][f], '{:.4f}')
+    if 'transient_model' in cb:
+        tb, to = cb['transient_model'], co['transient_model']
+        row('modal transient model: start peak [um] (limit: baseline)', tb['start_peak_um'], to['start_peak_um'])
+        row('modal transient model: stop peak [um] (limit: baseline)', tb['stop_peak_um'], to['stop_peak_um'])
+        row('modal transient model: largest horizontal excursion at a kit seat [mm]',
+            tb['largest_seat_excursion_mm'], to['largest_seat_excursion_mm'])
+        row('modal transient model: least travel to solid left [mm]', tb['min_travel_left_mm'],
+            to['min_travel_left_mm'])
     if 'time_domain' in rep:
         td = rep['time_domain']
         row(f'time domain ({td["scenario"]}, {td["window_s"][0]:g}-{td["window_s"][1]:g} s) steady RMS [um]',
@@ -138,50 +147,90 @@ def report_markdown(rep: dict) -> str:
             td['optimized_window_raw_rms_um'])
         row('time domain start peak [um]', td['baseline_start_peak_um'], td['optimized_start_peak_um'])
         row('time domain stop peak [um]', td['baseline_stop_peak_um'], td['optimized_stop_peak_um'])
-        row('largest dynamic horizontal excursion across a spring, whole run [mm]',
+        row('time domain largest horizontal excursion at a kit seat, whole run [mm]',
             td['baseline_spring_excursion_horizontal_mm'], td['optimized_spring_excursion_horizontal_mm'])
-        row('largest dynamic vertical excursion across a spring, whole run [mm]',
+        row('time domain largest vertical excursion at a kit seat, whole run [mm]',
             td['baseline_spring_excursion_vertical_mm'], td['optimized_spring_excursion_vertical_mm'])
-    lines += ['', f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]}.']
-    if 'time_domain' in rep:
-        ok = rep['time_domain']['clearance_with_transients_ok']
-        lines += ['', f'Static lateral offset + largest start/stop excursion within the lateral clearance: '
-                      f'{"yes" if ok else "NO (transients are not constrained by the search)"}.']
+    return lines
+
+
+def _transient_lines(rep: dict) -> list[str]:
+    """The transient constraints as the time domain judges the optimum."""
+    tc = rep.get('time_domain', {}).get('transient_constraints')
+    if not tc:
+        return []
+    names = {'start_peak': 'start peak of the housing displacement [mm] <= baseline',
+             'stop_peak': 'stop peak of the housing displacement [mm] <= baseline',
+             'clearance': 'static + transient horizontal offset at the worst kit seat [mm] <= clearance',
+             'travel_to_solid': 'least travel to solid left during the run [mm] >= 0'}
+    out = ['', 'Transient constraints of the optimum in the time domain:', '',
+           '| constraint | value | limit | holds |', '|---|---:|---:|---|']
+    for key, v in tc.items():
+        out.append(f'| {names[key]} | {v["value_mm"]:.4f} | {v["limit_mm"]:.4f} | {"yes" if v["ok"] else "NO"} |')
+    return out
+
+
+def _limit_lines(rep: dict) -> list[str]:
+    """Baseline modes inside the margin and what holds the optimum back."""
+    out = []
     if rep['baseline_modes_inside_margin']:
-        lines += ['', 'Baseline modes already inside the frequency margin (no spring design can clear them):', '']
-        lines += [f'- mode {m["mode"]} at {m["mode_hz"]:.2f} Hz is {100 * m["separation"]:.2f} % from '
-                  f'{m["order"]}x = {m["band_hz"]:.2f} Hz at the {m["line_hz"]:g} Hz line'
-                  for m in rep['baseline_modes_inside_margin']]
+        out += ['', 'Baseline modes already inside the frequency margin (no spring design can clear them):', '']
+        out += [f'- mode {m["mode"]} at {m["mode_hz"]:.2f} Hz is {100 * m["separation"]:.2f} % from '
+                f'{m["order"]}x = {m["band_hz"]:.2f} Hz at the {m["line_hz"]:g} Hz line'
+                for m in rep['baseline_modes_inside_margin']]
     if rep['active_limits']:
-        lines += ['', 'Active limits at the optimum:', '']
+        out += ['', 'Active limits at the optimum:', '']
         for lim in rep['active_limits']:
             if 'variable' in lim:
-                lines.append(f'- variable {lim["variable"]} = {lim["value"]:.4g} at its bound {lim["bound"]:g}')
+                out.append(f'- variable {lim["variable"]} = {lim["value"]:.4g} at its bound {lim["bound"]:g}')
             elif lim['constraint'] == 'frequency_margin':
-                lines.append(f'- mode {lim["mode"]} at {lim["mode_hz"]:.3f} Hz: {100 * lim["separation"]:.3f} % from '
-                             f'{lim["order"]}x = {lim["band_hz"]:.2f} Hz at the {lim["line_hz"]:g} Hz line, '
-                             f'required {100 * lim["required"]:.3f} %')
+                out.append(f'- mode {lim["mode"]} at {lim["mode_hz"]:.3f} Hz: {100 * lim["separation"]:.3f} % from '
+                           f'{lim["order"]}x = {lim["band_hz"]:.2f} Hz at the {lim["line_hz"]:g} Hz line, '
+                           f'required {100 * lim["required"]:.3f} %')
             else:
-                lines.append(f'- {lim["constraint"]}: {lim["value"]:.4g} of limit {lim["limit"]:.4g}'
-                             + (f' ({lim["line_hz"]:g} Hz line)' if 'line_hz' in lim else ''))
-    lines += ['', '| mode | baseline coupled [Hz] | optimised coupled [Hz] | baseline rigid base [Hz] | '
-              'optimised rigid base [Hz] |', '|---:|---:|---:|---:|---:|']
+                out.append(f'- {lim["constraint"]}: {lim["value"]:.4g} of limit {lim["limit"]:.4g}'
+                           + (f' ({lim["line_hz"]:g} Hz line)' if 'line_hz' in lim else ''))
+    return out
+
+
+def _mode_and_spring_tables(rep: dict) -> list[str]:
+    b, o = rep['baseline'], rep['optimized']
+    out = ['', '| mode | baseline coupled [Hz] | optimised coupled [Hz] | baseline rigid base [Hz] | '
+           'optimised rigid base [Hz] |', '|---:|---:|---:|---:|---:|']
     rb, ro = b['rigid_base_frequencies_hz'], o['rigid_base_frequencies_hz']
     for i, (fb, fo) in enumerate(zip(b['coupled_frequencies_hz'], o['coupled_frequencies_hz'])):
         extra = f'{rb[i]:.2f} | {ro[i]:.2f}' if i < len(rb) else ' | '
-        lines.append(f'| {i + 1} | {fb:.2f} | {fo:.2f} | {extra} |')
-    lines += ['', '| spring | free length [mm] | loaded [mm] | tilt [deg] | azimuth [deg] | k_ax [N/m] | '
-              'k_lat [N/m] | elastic centre [mm] |', '|---|---:|---:|---:|---:|---:|---:|---|']
+        out.append(f'| {i + 1} | {fb:.2f} | {fo:.2f} | {extra} |')
+    out += ['', '| spring | free length [mm] | loaded [mm] | tilt [deg] | azimuth [deg] | k_ax [N/m] | '
+            'k_lat [N/m] | elastic centre [mm] |', '|---|---:|---:|---:|---:|---:|---:|---|']
     for tag, rows in (('baseline', rep['baseline_design']), ('optimised', rep['design'])):
         for r in rows:
-            lines.append(f'| {r["spring"]} {tag} | {r["free_length_mm"]:.2f} | {r["loaded_length_mm"]:.2f} | '
-                         f'{r["tilt_deg"]:.2f} | {r["azimuth_deg"]:.2f} | {r["axial_stiffness_n_per_m"]:.0f} | '
-                         f'{r["lateral_stiffness_n_per_m"]:.0f} | '
-                         + ', '.join(f'{1e3 * v:.1f}' for v in r['position_m']) + ' |')
+            out.append(f'| {r["spring"]} {tag} | {r["free_length_mm"]:.2f} | {r["loaded_length_mm"]:.2f} | '
+                       f'{r["tilt_deg"]:.2f} | {r["azimuth_deg"]:.2f} | {r["axial_stiffness_n_per_m"]:.0f} | '
+                       f'{r["lateral_stiffness_n_per_m"]:.0f} | '
+                       + ', '.join(f'{1e3 * v:.1f}' for v in r['position_m']) + ' |')
+    return out
+
+
+def report_markdown(rep: dict) -> str:
+    """Before/after tables (RMS, per-axis order-1 amplitudes, natural frequencies, statics, limits,
+    transients and their time-domain check)."""
+    lines = [f'# Suspension optimisation: {rep["rms_reduction_percent"]:.1f} % lower housing RMS', '',
+             f'Objective: {rep["objective"]}. Variables: {", ".join(rep["search"]["variables"])}; '
+             f'modes the baseline has inside the {100 * rep["frequency_margin"]:g} % margin: '
+             f'`{rep["inherited_modes"]}`.', '']
+    lines += _table_rows(rep)
+    cb, co = rep['baseline']['constraints'], rep['optimized']['constraints']
+    lines += ['', f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]}.']
+    lines += _transient_lines(rep) + _limit_lines(rep) + _mode_and_spring_tables(rep)
     s = rep['search']
     lines += ['', f'Search: {s["method"]}, seed {s["seed"]}, workers {s["workers"]}, {s["nfev"]} evaluations, '
               f'{s["nit"]} generations, {s["wall_s"]:.1f} s ({s["evaluations_per_s"]:.0f} evaluations/s); '
               f'{s["message"]}.']
+    if 'confirmation' in rep:
+        lines += ['', 'Time-domain confirmation: ' + '; '.join(
+            f'round {i + 1}: tightening {r["transient_tightening"]:.4f}, {r["rms_reduction_percent"]:.1f} %'
+            for i, r in enumerate(rep['confirmation'])) + '.']
     return '\n'.join(lines) + '\n'
 
 

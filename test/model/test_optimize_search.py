@@ -5,28 +5,17 @@ Every figure the optimiser reports is re-derived here by an independent path: th
 closed forms (spring rates from wire properties, the analytic tilt of a symmetric layout).
 """
 import dataclasses as dc
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from compressor_vib_ros import cli
-from compressor_vib_ros.model import harmonic, modal, optimize, params, suspension
-from compressor_vib_ros.tools import optimize_check, optimize_report
+from compressor_vib_ros.model import modal, optimize, params, suspension
+from compressor_vib_ros.tools import optimize_report
 from compressor_vib_ros.model.suspension import KIT
 
 FAST = dict(popsize=8, maxiter=40)  # small searches: the tests check behaviour, not the optimum
-
-
-def rms_of(comp, line_hz, orders=10):
-    """Housing RMS at the sensors from the model's own harmonic solution (the objective's definition)."""
-    st = suspension.assemble(comp)
-    hr = harmonic.harmonic_response(comp, orders, line_hz, structure=st)
-    amp2 = [np.abs(hr.point(st.housing_point(s.position))) ** 2 for s in comp.sensors]
-    return math.sqrt(sum(a.sum() for a in amp2) / (2 * len(amp2)))
 
 
 @pytest.fixture(scope='module')
@@ -73,11 +62,11 @@ def test_impossible_spring_is_refused():
 
 # --- evaluation --------------------------------------------------------------------------------
 
-def test_baseline_evaluation_is_the_model(comp, problem):
+def test_baseline_evaluation_is_the_model(comp, problem, housing_rms):
     b = problem.baseline
     assert b.feasible
     for line in (60.0, 50.0):
-        assert b.rms[line] == pytest.approx(rms_of(comp, line), rel=1e-10)
+        assert b.rms[line] == pytest.approx(housing_rms(comp, line), rel=1e-10)
     st = suspension.assemble(comp)
     np.testing.assert_allclose(b.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
                                rtol=1e-9)
@@ -89,7 +78,7 @@ def test_baseline_evaluation_is_the_model(comp, problem):
         np.testing.assert_allclose(s.position, s0.position, atol=1e-12)
 
 
-def test_written_design_is_the_evaluated_design(comp, problem, tmp_path):
+def test_written_design_is_the_evaluated_design(comp, problem, tmp_path, housing_rms):
     rng = np.random.default_rng(7)
     lo, hi = np.array(problem.bounds).T
     x = lo + (hi - lo) * rng.random(len(lo))
@@ -98,7 +87,7 @@ def test_written_design_is_the_evaluated_design(comp, problem, tmp_path):
     optimize_report.dump_compressor(problem.compressor(x), path, 'test design')
     loaded = params.load_compressor(path)
     for line in (60.0, 50.0):
-        assert ev.rms[line] == pytest.approx(rms_of(loaded, line), rel=1e-9)
+        assert ev.rms[line] == pytest.approx(housing_rms(loaded, line), rel=1e-9)
     st = suspension.assemble(loaded)
     np.testing.assert_allclose(ev.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
                                rtol=1e-9)
@@ -135,7 +124,8 @@ def test_optimiser_improves_a_deliberately_poor_geometry(comp):
 def test_returned_design_satisfies_every_constraint(comp):
     """Tight limits so that the constraints bind; each is re-checked on the written compressor."""
     s = optimize.Settings(**FAST, seed=4, sag_limit=0.0042, static_tilt_limit_deg=0.8, lateral_clearance=0.0003,
-                          variables=('length', 'tilt', 'position'), inherited_modes='exempt')
+                          variables=('length', 'tilt', 'position'), inherited_modes='exempt',
+                          transient_clearance=False)  # 0.3 mm: a static clearance, the transients are 4 mm
     res = optimize.optimize(comp, s)
     opt, ev, p = res.problem.compressor(res.optimum.x), res.optimum, res.problem
     assert res.reduction_percent > 5.0 and ev.feasible
@@ -201,7 +191,8 @@ def test_symmetric_toy_finds_the_analytic_tilt(comp):
     w0 = 2 * math.pi * 58.5
     loads = {60.0: (w0, np.array([[0, 0, 10.0, 0, 0, 0]], dtype=complex))}
     s = optimize.Settings(variables=('tilt',), shared=('tilt',), orders=1, line_frequencies=(60.0,),
-                          frequency_margin=0.0, sag_limit=0.0046, popsize=10, maxiter=100)
+                          frequency_margin=0.0, sag_limit=0.0046, popsize=10, maxiter=100,
+                          transient_limit=math.inf, transient_clearance=False)
     p = optimize.SuspensionProblem(toy, s, loads=loads)
     assert p.baseline.sag < s.sag_limit
     m, l0, mg = p.models[0], p.base_free[0], toy.kit.mass * optimize.G0
@@ -216,57 +207,12 @@ def test_symmetric_toy_finds_the_analytic_tilt(comp):
     np.testing.assert_allclose(res.optimum.static[[0, 1, 3, 4, 5]], 0.0, atol=1e-12)  # symmetry held
 
 
-def test_time_domain_agrees_with_the_frequency_domain(comp, problem):
-    td = optimize_check.time_domain_check(comp, orders=3)
-    assert td['window_s'] == [6.0, 10.0] and td['speed_hz'] == pytest.approx(58.5, abs=0.01)
-    assert td['steady_rms_m'] == pytest.approx(problem.baseline.rms[60.0], rel=0.005)
-    assert td['stop_peak_m'] > td['steady_rms_m']
-
-
 def test_settings_are_validated():
     with pytest.raises(ValueError) as err:
         optimize.SuspensionProblem(params.load_compressor(), optimize.Settings(variables=('length', 'spin'),
                                                                                  combine='median', orders=0))
     text = str(err.value)
     assert 'variables' in text and 'combine' in text and 'orders' in text
-
-
-# --- command line ------------------------------------------------------------------------------
-
-def test_cli_optimize_writes_a_loadable_compressor_report_and_figure(capsys, tmp_path):
-    out = tmp_path / 'opt.yaml'
-    code = cli.main(['optimize', '--json', '--out', str(out), '--maxiter', '15', '--popsize', '6'])
-    text, err = capsys.readouterr()
-    assert code == 0, err
-    rep = json.loads(text)
-    for key in ('rms_reduction_percent', 'baseline_rms', 'optimized_rms', 'design_variables', 'design',
-                'active_limits', 'search'):
-        assert key in rep
-    assert rep['optimized_rms'] < rep['baseline_rms']
-    assert rep['rms_reduction_percent'] == pytest.approx(100 * (1 - rep['optimized_rms'] / rep['baseline_rms']))
-    assert len(rep['design_variables']) == 8 and rep['search']['nfev'] > 0
-    td = rep['time_domain']  # the paper scenario with the new geometry, against the fd figure
-    assert td['scenario'] == 'paper' and td['rms_reduction_percent'] > 0
-    assert td['rms_reduction_percent'] == pytest.approx(td['fd_reduction_percent_same_line'], abs=2.0)
-    assert td['optimized_spring_excursion_horizontal_mm'] > 0 and 'clearance_with_transients_ok' in td
-    assert Path(rep['files']['figure']).stat().st_size > 10_000
-    assert Path(rep['files']['report']).read_text().startswith('# Suspension')
-    assert out.read_text().startswith('# Generated by `compressor-vib optimize`')
-    for command in ('modes', 'harmonics', 'paper'):
-        assert cli.main([command, '--config', str(out), '--json']) == 0
-        capsys.readouterr()
-    loaded = params.load_compressor(out)
-    assert rms_of(loaded, 60.0) * 1e6 == pytest.approx(rep['optimized']['rms_by_line']['60.0'], rel=1e-9)
-    pytest.importorskip('rclpy')
-    assert cli.main(['simulate', '--config', str(out), '--scenario', 'paper', '--duration', '0.2', '--quiet',
-                     '--out', str(tmp_path / 'run.mcap')]) == 0
-
-
-def test_cli_optimize_rejects_bad_settings(capsys, tmp_path):
-    code = cli.main(['optimize', '--variables', 'length,twist', '--line-frequencies', '60,x', '--out',
-                     str(tmp_path / 'o.yaml')])
-    _, err = capsys.readouterr()
-    assert code == 2 and 'variables' in err and '--line-frequencies' in err and "'60,x'" in err
 
 
 def test_a_reused_problem_takes_only_search_settings(comp, problem):

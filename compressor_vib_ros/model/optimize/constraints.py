@@ -16,7 +16,13 @@ add up into the search's penalty (:mod:`.search`):
   ``'no_worse'`` -- it must not move closer than it was; ``'exempt'`` -- it is free (every other
   mode still needs the margin); ``'strict'`` -- the margin applies regardless;
 * positive-definite stiffness: the lowest coupled and kit-on-rigid-base frequencies
-  ``>= min_frequency``.
+  ``>= min_frequency``;
+* transients (the paper's start and stop, :mod:`.transient`): the start and the stop peak of the
+  housing displacement at most ``transient_limit`` times the baseline's; with
+  ``transient_clearance``, at every kit-side seat the static horizontal offset plus the largest
+  transient horizontal excursion ``<= lateral_clearance``, and every spring's largest transient
+  compression ``<=`` its static travel to solid. ``transient_tightening`` scales these limits
+  down when the time-domain confirmation finds the modal transients optimistic.
 """
 from __future__ import annotations
 
@@ -45,6 +51,21 @@ def static_violations(r: dict, s: Settings, base_ground: np.ndarray | None) -> d
                              _excess(r['ground'], s.ground_force_limit * base_ground).sum(axis=1))}
 
 
+def transient_violations(r: dict, s: Settings, base_peaks: np.ndarray | None) -> dict:
+    """Violations (S,) of the transient constraints for designs with transient extremes
+    ``r['transient']`` (S, 2 + 2 n) (:func:`.transient.peaks`); ``base_peaks`` the baseline's (or None)."""
+    tr, n, f = r['transient'], r['travel'].shape[1], s.transient_tightening
+    zero = np.zeros(len(tr))
+    out = {'start_peak': zero, 'stop_peak': zero}
+    if base_peaks is not None and math.isfinite(s.transient_limit):
+        out = {'start_peak': _excess(tr[:, 0], f * s.transient_limit * base_peaks[0]),
+               'stop_peak': _excess(tr[:, 1], f * s.transient_limit * base_peaks[1])}
+    if s.transient_clearance:
+        out['transient_clearance'] = _excess(r['lateral_seats'] + tr[:, 2:2 + n], f * s.lateral_clearance).max(axis=1)
+        out['transient_solid'] = _excess(tr[:, 2 + n:], f * r['travel']).max(axis=1)
+    return out
+
+
 def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict | None):
     """(violation (S,), separation, required) of the frequency margin for coupled frequencies
     ``freqs`` (S, 12) [Hz] against ``bands`` {line Hz: (k f_run) [Hz]}; separations and required
@@ -65,13 +86,29 @@ def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict |
     return worst, sep, req
 
 
+def _bounded(problem, ev) -> list[tuple[str, float, float]]:
+    """(name, value, upper limit) of the constraints of evaluation ``ev`` that have one limit."""
+    s = problem.settings
+    out = [('sag', ev.sag, s.sag_limit), ('lateral_clearance', ev.lateral, s.lateral_clearance),
+           ('static_tilt', ev.static_tilt, math.radians(s.static_tilt_limit_deg)),
+           ('solid_clearance', s.solid_clearance, float(ev.travel.min()))]
+    tr, base = ev.transient, problem.baseline
+    if tr is None or base is None:
+        return out
+    f = s.transient_tightening
+    if math.isfinite(s.transient_limit):
+        out += [(key, tr[key], f * s.transient_limit * base.transient[key]) for key in ('start_peak', 'stop_peak')]
+    if s.transient_clearance:
+        out += [('transient_clearance', float((ev.seat_lateral + tr['excursion']).max()), f * s.lateral_clearance),
+                ('transient_solid', float((tr['compression'] / ev.travel).max()), f)]
+    return out
+
+
 def active_limits(problem, ev, tol: float = 0.02) -> list[dict]:
     """What holds a design back: constraints within ``tol`` of their limit, variables at a bound
     (within ``tol`` of the range) and modes within 0.2 % of their required band distance."""
     s, out = problem.settings, []
-    for name, value, limit in (('sag', ev.sag, s.sag_limit), ('lateral_clearance', ev.lateral, s.lateral_clearance),
-                               ('static_tilt', ev.static_tilt, math.radians(s.static_tilt_limit_deg)),
-                               ('solid_clearance', s.solid_clearance, float(ev.travel.min()))):
+    for name, value, limit in _bounded(problem, ev):
         if value >= (1 - tol) * limit:
             out.append({'constraint': name, 'value': value, 'limit': limit})
     if problem.baseline is not None and math.isfinite(s.ground_force_limit):

@@ -10,8 +10,9 @@ combined as their mean (``combine='mean'``) or the worse of the two (``'max'``);
 ``quantity='acceleration'`` weights each order by ``(k w0)^2``.
 
 A design is scored as ``RMS / RMS_baseline`` when it meets every constraint
-(:mod:`.constraints`), else ``PENALTY + sum of normalised violations``, so any feasible design
-beats any infeasible one.
+(:mod:`.constraints`), else ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations``, so any feasible design
+beats any infeasible one. The transients (:mod:`.transient`, the costliest part) are computed
+only for designs that meet every other constraint: the others score on those violations alone.
 """
 from __future__ import annotations
 
@@ -23,13 +24,15 @@ import numpy as np
 
 from .. import harmonic, params, suspension
 from ..suspension import KIT
-from . import constraints
+from . import constraints, transient
 from .design import Layout, Suspension, statics, transforms
 from .kernel import harmonic_batch
 from .settings import Settings
 
 G0 = 9.80665
 PENALTY = 10.0  # score floor of infeasible candidates (feasible scores are RMS / RMS_baseline)
+VIOLATION_WEIGHT = 1000.0  # infeasible score = PENALTY + weight * violations: order unchanged, and an
+# all-infeasible population keeps a spread that DE's relative tolerance does not mistake for convergence
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,7 @@ class Evaluation:
     static: np.ndarray               # kit static displacement under gravity (6) [m, rad]
     sag: float                       # downward static displacement of the kit CoM [m]
     lateral: float                   # max horizontal static displacement of the kit seats [m]
+    seat_lateral: np.ndarray         # horizontal static displacement of each kit seat (n) [m]
     static_tilt: float               # static tilt of the kit [rad]
     travel: np.ndarray               # loaded length - solid length, per spring [m]
     ground_force: np.ndarray         # per line: RMS force into the ground through the feet [N]
@@ -58,6 +62,7 @@ class Evaluation:
     azimuth: np.ndarray              # rad
     offset: np.ndarray               # (n, 2) housing-seat offsets [m]
     kit_seats: np.ndarray            # (n, 3) kit-side seats (spring tops) [m]
+    transient: dict | None           # start/stop peaks [m], per-spring excursion and compression [m]
 
     @property
     def feasible(self) -> bool:
@@ -143,6 +148,8 @@ class SuspensionProblem:
         self.layout = Layout.of(settings, self.n)
         self.names, self.bounds = list(self.layout.names), list(self.layout.bounds)
         self.x0 = self.layout.baseline()
+        self.transients = math.isfinite(settings.transient_limit) or settings.transient_clearance
+        self.history = transient.load_history(comp, settings) if self.transients else None
         self.baseline = None
         self.baseline = self.evaluate(self.x0)
 
@@ -187,33 +194,60 @@ class SuspensionProblem:
         tops = sp['seat'] + sp['loaded'][..., None] * sp['axis']
         d_tops = (transforms(tops) @ static[:, None, :, None])[..., 0]
         k, c, rows = self._matrices(sp, v['feet'])
-        w2 = np.linalg.eigvalsh(self.minv_chol @ k @ self.minv_chol.T)
+        w2, phi, zeta = transient.modes(k, c, self.minv_chol)
         w2k = np.linalg.eigvalsh(self.kit_chol @ sp['k_kk'] @ self.kit_chol.T)
         amp, rms, ground = self._harmonics(k, c, rows)
+        lateral = np.hypot(d_tops[..., 0], d_tops[..., 1])
         return sp | {'x': x, 'tilt': np.radians(v['tilt']), 'azimuth': np.radians(v['azimuth']), 'tops': tops,
-                     'travel': sp['loaded'] - sp['solid'], 'sag': -static[:, 2],
-                     'lateral': np.hypot(d_tops[..., 0], d_tops[..., 1]).max(axis=1),
+                     'travel': sp['loaded'] - sp['solid'], 'sag': -static[:, 2], 'phi': phi, 'zeta': zeta,
+                     'lateral_seats': lateral, 'lateral': lateral.max(axis=1),
                      'static_tilt': np.hypot(static[:, 3], static[:, 4]),
-                     'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
+                     'freqs_w2': w2, 'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
                      'f_kit': np.sqrt(np.clip(w2k, 0.0, None)) / (2 * math.pi), 'amp': amp, 'rms': rms,
                      'ground': ground, 'objective': rms.mean(axis=1) if self.settings.combine == 'mean'
                      else rms.max(axis=1)}
 
+    def _transient(self, r: dict, sel: np.ndarray) -> np.ndarray:
+        """Transient extremes (len(sel), 2 + 2 n) of the designs ``sel`` of ``r`` (:func:`.transient.peaks`)."""
+        kit = transforms(r['tops'][sel])
+        rel = np.concatenate([kit, -transforms(r["tops"][sel] - self.hcm)], axis=-1)  # kit - housing (s, n, 3, 12)
+        comp = -np.einsum('sna,snai->sni', r['axis'][sel], rel)                             # compression rows
+        rows = np.concatenate([np.broadcast_to(self.gather, (len(sel),) + self.gather.shape),
+                               np.concatenate([rel[:, :, :2], comp[:, :, None]], axis=2).reshape(len(sel), -1, 12)],
+                              axis=1)
+        return transient.peaks(self.history, r['freqs_w2'][sel], r['phi'][sel], r['zeta'][sel], rows,
+                               len(self.points), self.n)
+
     def violations(self, r: dict) -> tuple[dict, dict, dict]:
-        """Normalised violations (S,) per constraint (0 = holds), band separations and requirements."""
+        """Normalised violations (S,) per constraint (0 = holds), band separations and requirements.
+
+        With transients on, ``r['transient']`` (S, 2 + 2 n) must be set for the designs to be judged
+        on them (rows of NaN: not computed, no transient violation counted)."""
         base = self.baseline
         viol = constraints.static_violations(r, self.settings, None if base is None else base.ground_force)
         freq, sep, req = constraints.frequency_rule(r['freqs'], self.bands, self.settings,
                                                     None if base is None else base.separation)
-        return viol | {'frequency_margin': freq}, sep, req
+        viol['frequency_margin'] = freq
+        if self.transients:
+            base_peaks = None if base is None else np.array([base.transient['start_peak'], base.transient['stop_peak']])
+            tv = constraints.transient_violations(r, self.settings, base_peaks)
+            viol |= {key: np.nan_to_num(v, nan=0.0) for key, v in tv.items()}
+        return viol, sep, req
 
     def scores(self, x) -> np.ndarray:
-        """Search scores of designs x (S, n_var): RMS / RMS_baseline if feasible, else PENALTY + violations."""
+        """Search scores of designs x (S, n_var): RMS / RMS_baseline if feasible, else PENALTY + weighted violations.
+
+        The transients are computed only for the designs that meet every other constraint."""
         r = self.core(x)
+        if self.transients:
+            r['transient'] = np.full((len(r['x']), 2 + 2 * self.n), np.nan)
+            ok = np.flatnonzero(sum(self.violations(r)[0].values()) == 0.0)
+            if len(ok):
+                r['transient'][ok] = self._transient(r, ok)
         total = sum(self.violations(r)[0].values())
         obj = r['objective'] / self.baseline.objective
         bad = (total > 0.0) | ~np.isfinite(obj)
-        return np.where(bad, PENALTY + np.where(np.isfinite(total), total, 1e6), obj)
+        return np.where(bad, PENALTY + VIOLATION_WEIGHT * np.where(np.isfinite(total), total, 1e6), obj)
 
     def __call__(self, x) -> float:
         """Search score of one design (see :meth:`scores`)."""
@@ -222,8 +256,13 @@ class SuspensionProblem:
     def evaluate(self, x) -> Evaluation:
         """Full evaluation of design ``x`` (see :class:`Evaluation`)."""
         r = self.core(np.asarray(x, dtype=float)[None])
+        if self.transients:
+            r['transient'] = self._transient(r, np.array([0]))
         viol, sep, req = self.violations(r)
         r = {key: v[0] for key, v in r.items()}
+        tr = None if not self.transients else {
+            'start_peak': float(r['transient'][0]), 'stop_peak': float(r['transient'][1]),
+            'excursion': r['transient'][2:2 + self.n], 'compression': r['transient'][2 + self.n:]}
         springs = tuple(dataclasses.replace(
             base, position=tuple(float(v) for v in p), axis=tuple(float(v) for v in a),
             axial_stiffness=float(ka), lateral_stiffness=float(kl))
@@ -232,10 +271,10 @@ class SuspensionProblem:
         amplitudes = {f: r['amp'][i * n_ord:(i + 1) * n_ord].reshape(n_ord, len(self.points), 3)
                       for i, f in enumerate(self.lines)}
         return Evaluation(r['x'].copy(), float(r['objective']), {f: float(v) for f, v in zip(self.lines, r['rms'])},
-                          amplitudes, r['freqs'], r['f_kit'], r['static'], float(r['sag']), float(r['lateral']),
+                          amplitudes, r['freqs'], r['f_kit'], r['static'], float(r['sag']), float(r['lateral']), r['lateral_seats'],
                           float(r['static_tilt']), r['travel'], r['ground'], {f: v[0] for f, v in sep.items()},
                           {f: v[0] for f, v in req.items()}, {key: float(v[0]) for key, v in viol.items()},
-                          springs, r['free'], r['loaded'], r['tilt'], r['azimuth'], r['offset'], r['tops'])
+                          springs, r['free'], r['loaded'], r['tilt'], r['azimuth'], r['offset'], r['tops'], tr)
 
     def compressor(self, x) -> params.Compressor:
         """The compressor with design ``x``'s springs (and feet), revalidated through the schema."""

@@ -1,6 +1,6 @@
 """The search over suspension designs (paper section 6's genetic algorithm, here differential evolution).
 
-Infeasible candidates score ``PENALTY + sum of normalised violations`` (feasible ones score
+Infeasible candidates score ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations`` (feasible ones score
 ``RMS / RMS_baseline < PENALTY``), so any feasible design beats any infeasible one and the
 local polish cannot return an infeasible point; the baseline seeds the population, so the
 result is never worse than the baseline. Each generation is scored as one batch
@@ -130,11 +130,11 @@ def polish(problem: SuspensionProblem, x0: np.ndarray, maxiter: int = 200) -> tu
 
 
 def optimize(comp: params.Compressor, settings: Settings = Settings(),
-             problem: SuspensionProblem | None = None) -> Result:
+             problem: SuspensionProblem | None = None, start: np.ndarray | None = None) -> Result:
     """Minimise the housing RMS over the suspension geometry (module doc) with DE.
 
-    ``scipy.optimize.differential_evolution`` with a fixed ``seed``, the baseline in the initial
-    population (``x0``), ``updating='deferred'`` and :class:`BatchMap` as its ``workers``;
+    ``scipy.optimize.differential_evolution`` with a fixed ``seed``, the baseline (or ``start``, a
+    design to search from) in the initial population (``x0``), ``updating='deferred'`` and :class:`BatchMap` as its ``workers``;
     L-BFGS-B polishing when ``settings.polish``. The returned optimum is re-evaluated and checked:
     it satisfies every constraint the baseline satisfies and is never worse than the baseline.
     A prebuilt ``problem`` may be reused; ``settings`` may then differ from its own only in the
@@ -150,7 +150,8 @@ def optimize(comp: params.Compressor, settings: Settings = Settings(),
     with BatchMap(problem, s.workers) as pool:
         res = differential_evolution(problem, problem.bounds, seed=s.seed, workers=pool, updating='deferred',
                                      popsize=s.popsize, maxiter=s.maxiter, tol=s.tol, mutation=s.mutation,
-                                     recombination=s.recombination, polish=False, x0=problem.x0,
+                                     recombination=s.recombination, polish=False,
+                                     x0=problem.x0 if start is None else np.asarray(start, dtype=float),
                                      init='latinhypercube')
     x, nfev, message = res.x, int(res.nfev), str(res.message)
     if s.polish:

@@ -6,7 +6,8 @@ per spring [deg], ``|phi| <= tilt_limit_deg`` (the paper's 45 deg); ``azimuth`` 
 about z [deg]; ``position`` offsets each housing seat by dx, dy [mm]; ``feet`` scales the
 grommets' axial and lateral rates (not a suspension variable). A kind in ``shared`` has one
 value for all springs (one spring part number). The geometry is in :mod:`.design`, the
-constraints in :mod:`.constraints`, the search in :mod:`.search`.
+constraints in :mod:`.constraints`, the transients in :mod:`.transient`, the search in
+:mod:`.search`.
 """
 from __future__ import annotations
 
@@ -40,6 +41,16 @@ class Settings:
     inherited_modes: str = 'no_worse'                   # 'no_worse' | 'strict' | 'exempt'
     min_frequency: float = 1.0                          # Hz, positive-definiteness margin
     ground_force_limit: float = 1.0                     # grommet force RMS / baseline's, each line
+    transient_limit: float = 1.0                        # start / stop peak of the housing displacement
+                                                        # / the baseline's (inf: not constrained)
+    transient_clearance: bool = True                    # static + transient excursion within the
+                                                        # lateral clearance and the travel to solid
+    transient_tightening: float = 1.0                   # (0, 1]: scales the transient limits down
+                                                        # (set by the time-domain confirmation)
+    transient_rate: float = 200.0                       # Hz, grid of the modal transient model
+    start_window_s: float = 6.0                         # the start peak is the largest before this
+    stop_at_s: float = 10.0                             # motor off (the paper's cycle)
+    transient_duration_s: float = 18.0                  # end of the start-stop run
     coil_diameter: float = 0.020                        # spring model calibration [m]
     spring_index: float = 9.0                           # D / d
     # differential evolution
@@ -76,6 +87,15 @@ class Settings:
             out.append(f'feet_range: got {self.feet_range}, expected 0.1 <= lo <= 1 <= hi <= 10')
         if not self.ground_force_limit > 0:
             out.append(f'ground_force_limit: got {self.ground_force_limit}, expected > 0 (inf: none)')
+        if not self.transient_limit > 0:
+            out.append(f'transient_limit: got {self.transient_limit}, expected > 0 (inf: none)')
+        if not 0.0 < self.transient_tightening <= 1.0:
+            out.append(f'transient_tightening: got {self.transient_tightening}, expected (0, 1]')
+        if not 20.0 <= self.transient_rate <= 2000.0:
+            out.append(f'transient_rate: got {self.transient_rate}, expected 20..2000 Hz')
+        if not 0.0 < self.start_window_s <= self.stop_at_s < self.transient_duration_s <= 120.0:
+            out.append(f'start_window_s, stop_at_s, transient_duration_s: got {self.start_window_s}, '
+                       f'{self.stop_at_s}, {self.transient_duration_s}, expected 0 < start <= stop < end <= 120 s')
         if not 1 <= self.harmonic_bands <= 20:
             out.append(f'harmonic_bands: got {self.harmonic_bands}, expected 1..20')
         if not 1 <= self.orders <= 200:
