@@ -125,9 +125,11 @@ def _window_spectrum(yw: np.ndarray, h: float, n_pts: int) -> dict:
 
 def transient_margins(result: Result, td: dict) -> dict:
     """The transient constraints judged in the time domain: for each, the value, its limit and
-    ``ok`` (start/stop peak against the baseline's time-domain peak times ``transient_limit``;
-    static offset + excursion at the worst seat against ``lateral_clearance``; compression against
-    the travel to solid). Limits are the settings' own, without ``transient_tightening``."""
+    ``ok``: start/stop peak against the baseline's time-domain peak times ``transient_limit``;
+    static offset + excursion at the worst kit seat against ``lateral_clearance`` (or, with
+    ``inherited_limits='no_worse'``, the baseline's own time-domain value where that is larger);
+    the least travel to solid left during the run against 0. Limits are without
+    ``transient_tightening``."""
     s, o, b = result.settings, result.optimum, td['baseline']
     opt = td['optimized']
     out = {}
@@ -135,10 +137,12 @@ def transient_margins(result: Result, td: dict) -> dict:
         for key in ('start_peak_m', 'stop_peak_m'):
             out[key[:-2]] = {'value_m': opt[key], 'limit_m': s.transient_limit * b[key]}
     if s.transient_clearance:
-        out['clearance'] = {'value_m': float((o.seat_lateral + opt['seat_excursion_m']).max()),
-                            'limit_m': s.lateral_clearance}
-        slack = np.asarray(o.travel) - opt['seat_compression_m']
-        out['travel_to_solid'] = {'value_m': float(slack.min()), 'limit_m': 0.0}
+        clearance = s.lateral_clearance
+        if s.inherited_limits == 'no_worse':
+            clearance = max(clearance, float((result.baseline.seat_lateral + b['seat_excursion_m']).max()))
+        out['clearance'] = {'value_m': float((o.seat_lateral + opt['seat_excursion_m']).max()), 'limit_m': clearance}
+        out['travel_to_solid'] = {'value_m': float((np.asarray(o.travel) - opt['seat_compression_m']).min()),
+                                  'limit_m': 0.0}
     for key, v in out.items():  # equal within rounding holds (the baseline against itself)
         tol = 1e-9 * abs(v['limit_m'])
         v['ok'] = bool(v['value_m'] >= v['limit_m'] - tol if key == 'travel_to_solid' else

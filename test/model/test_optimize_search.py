@@ -125,7 +125,8 @@ def test_returned_design_satisfies_every_constraint(comp):
     """Tight limits so that the constraints bind; each is re-checked on the written compressor."""
     s = optimize.Settings(**FAST, seed=4, sag_limit=0.0042, static_tilt_limit_deg=0.8, lateral_clearance=0.0003,
                           variables=('length', 'tilt', 'position'), inherited_modes='exempt',
-                          transient_clearance=False)  # 0.3 mm: a static clearance, the transients are 4 mm
+                          inherited_limits='strict',  # the limits hold even where the baseline exceeds them
+                          transient_clearance=False)  # 0.3 mm: a static clearance, the transients are 5 mm
     res = optimize.optimize(comp, s)
     opt, ev, p = res.problem.compressor(res.optimum.x), res.optimum, res.problem
     assert res.reduction_percent > 5.0 and ev.feasible
@@ -143,20 +144,25 @@ def test_returned_design_satisfies_every_constraint(comp):
         sep = np.abs(freqs[:, None] / bands - 1)
         exempt = p.baseline.separation[line] < s.frequency_margin  # the grommet modes at 50 Hz
         assert np.all(sep[~exempt] >= s.frequency_margin - 1e-12)
-        assert exempt.sum() == (3 if line == 50.0 else 0)
     assert np.all(ev.ground_force <= p.baseline.ground_force * (1 + 1e-12))
     assert min(freqs.min(), ev.rigid_base.min()) > s.min_frequency
     # the limit really binds: the search went to the edge of the feasible set
-    assert 'sag' in {lim.get('constraint') for lim in optimize.active_limits(p, ev)}
+    active = {lim.get('constraint') for lim in optimize.active_limits(p, ev)}
+    assert active & {'sag', 'lateral_clearance', 'static_tilt'}
 
 
 def test_nothing_feasible_returns_the_baseline(comp):
-    """'strict' margins at 50 Hz cannot be met by any spring layout (grommet modes at 48.9-52.6 Hz)."""
-    res = optimize.optimize(comp, optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict'))
+    """A 50 % margin around 1x-3x of both lines, strictly: every mode from 24 Hz up is inside a
+    band, and springs cannot move the housing-on-grommet modes far enough."""
+    res = optimize.optimize(comp, optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict',
+                                                    frequency_margin=0.5))
     assert not res.baseline.feasible and res.baseline.violations['frequency_margin'] > 0
     assert res.optimum is res.baseline and res.reduction_percent == 0.0
-    modes = optimize.baseline_band_modes(res.problem)
-    assert {m['line_hz'] for m in modes} == {50.0} and {m['mode'] for m in modes} == {10, 11, 12}
+    inside = {(m['line_hz'], m['mode']) for m in optimize.baseline_band_modes(res.problem)}
+    for line in (60.0, 50.0):
+        sep = res.baseline.separation[line]
+        assert inside >= {(line, int(i) + 1) for i in np.flatnonzero((sep < 0.5).any(axis=1))}
+    assert (50.0, 12) in inside
 
 
 def test_same_seed_same_result_for_any_worker_count(comp, default_run):

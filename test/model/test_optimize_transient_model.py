@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from compressor_vib_ros.model import optimize, params
+from compressor_vib_ros.model import modal, optimize, params, suspension
 from compressor_vib_ros.model.optimize import transient
 
 FAST = dict(popsize=8, maxiter=40)
@@ -47,16 +47,19 @@ def test_load_history_is_the_shaft_run_low_passed(comp):
     assert f[np.argmax(spec)] == pytest.approx(58.5, abs=0.6)  # the 1x line survives the low-pass
 
 
-def test_modal_damping_ratios_from_the_damping_matrix(comp):
-    """zeta_i = phi_i^T C phi_i / (2 w_i) with mass-normalised modes: phi^T M phi = I, phi^T K phi = w^2."""
-    p = optimize.SuspensionProblem(comp, optimize.Settings(transient_limit=math.inf, transient_clearance=False))
+def test_modes_at_their_own_frequency_match_the_damped_eigenvalues(comp):
+    """The transient model's modes (nominal shapes, storage stiffness and loss at each mode's own
+    frequency) against the exact damped eigenvalues of the structure with its Maxwell internal
+    variables (modal.natural_modes): frequencies within 1 %, damping ratios within 35 % (the
+    modal coupling of the hysteretic and drag terms is left out; measured 3-30 % low)."""
+    p = optimize.SuspensionProblem(comp)
     r = p.core(p.x0[None])
-    k, c, _ = p._matrices({key: r[key] for key in ('t_kit', 'pos', 'kg')}, np.ones((1, 2)))
-    w2, phi, zeta = transient.modes(k, c, p.minv_chol)
+    w2, phi, zeta = transient.modes(r['w2'], r['phi'], r['split'], p.viscous)
     np.testing.assert_allclose(phi[0].T @ p.mass @ phi[0], np.eye(12), atol=1e-10)
-    np.testing.assert_allclose(phi[0].T @ k[0] @ phi[0], np.diag(w2[0]), rtol=1e-9, atol=1e-6 * w2[0].max())
-    i = 0
-    assert zeta[0, i] == pytest.approx(phi[0, :, i] @ c[0] @ phi[0, :, i] / (2 * math.sqrt(w2[0, i])), rel=1e-12)
+    exact = modal.natural_modes(suspension.assemble(comp))
+    np.testing.assert_allclose(np.sqrt(w2[0]) / (2 * math.pi), [m.frequency_hz for m in exact], rtol=0.01)
+    np.testing.assert_allclose(zeta[0], [m.damping_ratio for m in exact], rtol=0.35)
+    assert np.all(zeta[0] > 0.02)
 
 
 def test_search_keeps_the_transients_within_the_baseline(comp):

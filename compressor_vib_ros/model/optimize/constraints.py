@@ -3,6 +3,9 @@
 Each constraint gives a violation >= 0 per design (0 = holds), scaled by its limit so that they
 add up into the search's penalty (:mod:`.search`):
 
+Limits the baseline already exceeds are, by default (``inherited_limits='no_worse'``), its own
+values (:func:`limits`): the baseline is the shipped design and must stay feasible.
+
 * static sag: vertical displacement of the kit CoM under the kit's weight, housing held (the
   kit's stiffness block; exact for the kit-to-housing motion), ``<= sag_limit``;
 * kit clearance: horizontal static displacement of every kit-side seat ``<= lateral_clearance``,
@@ -38,22 +41,43 @@ def _excess(value, limit):
     return np.clip(value / limit - 1.0, 0.0, None)
 
 
-def static_violations(r: dict, s: Settings, base_ground: np.ndarray | None) -> dict:
+def limits(s: Settings, base) -> dict:
+    """The limits designs are held to [m, rad, 1]: the settings', except that with
+    ``inherited_limits='no_worse'`` a limit the baseline evaluation ``base`` already exceeds becomes
+    the baseline's own value (it must not get worse), as ``inherited_modes`` does for the modes."""
+    lim = {'sag': s.sag_limit, 'lateral_clearance': s.lateral_clearance,
+           'static_tilt': math.radians(s.static_tilt_limit_deg), 'solid_clearance': s.solid_clearance,
+           'transient_clearance': s.lateral_clearance, 'transient_solid': 1.0}
+    if base is None or s.inherited_limits != 'no_worse':
+        return lim
+    lim.update(sag=max(lim['sag'], base.sag), lateral_clearance=max(lim['lateral_clearance'], base.lateral),
+               static_tilt=max(lim['static_tilt'], base.static_tilt),
+               solid_clearance=min(lim['solid_clearance'], float(base.travel.min())))
+    if base.transient is not None:
+        tr = base.transient
+        lim['transient_clearance'] = max(lim['transient_clearance'], float((base.seat_lateral + tr['excursion']).max()))
+        lim['transient_solid'] = max(1.0, float((tr['compression'] / base.travel).max()))
+    return lim
+
+
+def static_violations(r: dict, lim: dict, s: Settings, base_ground: np.ndarray | None) -> dict:
     """Statics, travel, stiffness and ground-force violations (S,) of evaluated designs ``r``
-    (:meth:`~.problem.SuspensionProblem.core`); ``base_ground`` (lines,) [N] the baseline's."""
+    (:meth:`~.problem.SuspensionProblem.core`) against ``lim`` (:func:`limits`); ``base_ground``
+    (lines,) [N] the baseline's ground force."""
     lowest = np.minimum(r['freqs'].min(axis=1), r['f_kit'].min(axis=1))
-    return {'sag': _excess(r['sag'], s.sag_limit),
-            'lateral_clearance': _excess(r['lateral'], s.lateral_clearance),
-            'static_tilt': _excess(r['static_tilt'], math.radians(s.static_tilt_limit_deg)),
-            'solid_clearance': np.clip(1.0 - r['travel'] / s.solid_clearance, 0.0, None).max(axis=1),
+    return {'sag': _excess(r['sag'], lim['sag']),
+            'lateral_clearance': _excess(r['lateral'], lim['lateral_clearance']),
+            'static_tilt': _excess(r['static_tilt'], lim['static_tilt']),
+            'solid_clearance': np.clip(1.0 - r['travel'] / lim['solid_clearance'], 0.0, None).max(axis=1),
             'positive_definite': np.clip(1.0 - lowest / s.min_frequency, 0.0, None),
             'ground_force': (np.zeros(len(r['x'])) if base_ground is None else
                              _excess(r['ground'], s.ground_force_limit * base_ground).sum(axis=1))}
 
 
-def transient_violations(r: dict, s: Settings, base_peaks: np.ndarray | None) -> dict:
+def transient_violations(r: dict, lim: dict, s: Settings, base_peaks: np.ndarray | None) -> dict:
     """Violations (S,) of the transient constraints for designs with transient extremes
-    ``r['transient']`` (S, 2 + 2 n) (:func:`.transient.peaks`); ``base_peaks`` the baseline's (or None)."""
+    ``r['transient']`` (S, 2 + 2 n) (:func:`.transient.peaks`) against ``lim`` (:func:`limits`);
+    ``base_peaks`` the baseline's start and stop peak (or None)."""
     tr, n, f = r['transient'], r['travel'].shape[1], s.transient_tightening
     zero = np.zeros(len(tr))
     out = {'start_peak': zero, 'stop_peak': zero}
@@ -61,8 +85,9 @@ def transient_violations(r: dict, s: Settings, base_peaks: np.ndarray | None) ->
         out = {'start_peak': _excess(tr[:, 0], f * s.transient_limit * base_peaks[0]),
                'stop_peak': _excess(tr[:, 1], f * s.transient_limit * base_peaks[1])}
     if s.transient_clearance:
-        out['transient_clearance'] = _excess(r['lateral_seats'] + tr[:, 2:2 + n], f * s.lateral_clearance).max(axis=1)
-        out['transient_solid'] = _excess(tr[:, 2 + n:], f * r['travel']).max(axis=1)
+        out['transient_clearance'] = _excess(r['lateral_seats'] + tr[:, 2:2 + n],
+                                             f * lim['transient_clearance']).max(axis=1)
+        out['transient_solid'] = _excess(tr[:, 2 + n:], f * lim['transient_solid'] * r['travel']).max(axis=1)
     return out
 
 
@@ -88,10 +113,10 @@ def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict |
 
 def _bounded(problem, ev) -> list[tuple[str, float, float]]:
     """(name, value, upper limit) of the constraints of evaluation ``ev`` that have one limit."""
-    s = problem.settings
-    out = [('sag', ev.sag, s.sag_limit), ('lateral_clearance', ev.lateral, s.lateral_clearance),
-           ('static_tilt', ev.static_tilt, math.radians(s.static_tilt_limit_deg)),
-           ('solid_clearance', s.solid_clearance, float(ev.travel.min()))]
+    s, lim = problem.settings, problem.limits
+    out = [('sag', ev.sag, lim['sag']), ('lateral_clearance', ev.lateral, lim['lateral_clearance']),
+           ('static_tilt', ev.static_tilt, lim['static_tilt']),
+           ('solid_clearance', lim['solid_clearance'], float(ev.travel.min()))]
     tr, base = ev.transient, problem.baseline
     if tr is None or base is None:
         return out
@@ -99,8 +124,9 @@ def _bounded(problem, ev) -> list[tuple[str, float, float]]:
     if math.isfinite(s.transient_limit):
         out += [(key, tr[key], f * s.transient_limit * base.transient[key]) for key in ('start_peak', 'stop_peak')]
     if s.transient_clearance:
-        out += [('transient_clearance', float((ev.seat_lateral + tr['excursion']).max()), f * s.lateral_clearance),
-                ('transient_solid', float((tr['compression'] / ev.travel).max()), f)]
+        out += [('transient_clearance', float((ev.seat_lateral + tr['excursion']).max()),
+                 f * lim['transient_clearance']),
+                ('transient_solid', float((tr['compression'] / ev.travel).max()), f * lim['transient_solid'])]
     return out
 
 

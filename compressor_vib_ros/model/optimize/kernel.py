@@ -1,8 +1,10 @@
 """The objective's compiled kernel: eq. 17 for a batch of designs at every order of every line.
 
-One call solves ``[K_s - W_j^2 M + i W_j (C_s + w0_j G)] q = rhs_j`` (paper section 4.1, eq. 17,
-with the rotor's gyroscopic matrix G at the running speed w0_j) for every design s and every
-(line, order) j, without temporaries: complex 12x12 Gaussian elimination with partial pivoting.
+One call solves ``[K_s(W_j) - W_j^2 M + i W_j (C + w0_j G)] q = rhs_j`` (paper section 4.1,
+eq. 17, with the links' hysteretic dynamic stiffness ``K_s(W) = K_e + sum_b K_b i W / (i W + b_b)``
+of :mod:`..damping`, the viscous kit-in-oil drag C and the rotor's gyroscopic matrix G at the
+running speed w0_j) for every design s and every (line, order) j, without temporaries: complex
+12x12 Gaussian elimination with partial pivoting.
 """
 import numpy as np
 
@@ -38,22 +40,27 @@ def _solve(a, q):
 
 
 @kernel
-def harmonic_batch(k, c, mass, gyro, big_w, w0, rhs, gather, foot_rows, foot_loss, amp, ground):
-    """Eq. 17 for every design s (k, c, foot_rows: (S, 12, 12), (S, 12, 12), (S, 3F, 12)) and every
-    (line, order) j (big_w = W_j [rad/s], w0 = running speed [rad/s], rhs (J, 12) [N, N m]).
+def harmonic_batch(split, factors, viscous, mass, gyro, big_w, w0, rhs, gather, foot_rows, foot_factor, amp, ground):
+    """Eq. 17 for every design s and every (line, order) j.
 
-    Writes the housing-point amplitudes ``amp[s, j] = |gather q|`` [m] and the grommet forces'
-    squared magnitude ``ground[s, j] = sum |(1 + i W_j c_f / k_f) rows_s q|^2`` [N^2].
+    split (S, 1 + N, 12, 12): each design's relaxed stiffness and Maxwell parts [N/m]; factors
+    (J, 1 + N): 1 and ``i W / (i W + b_b)``; big_w = W_j [rad/s], w0 = running speed [rad/s], rhs
+    (J, 12) [N, N m]; foot_rows (S, 3F, 12) the feet's nominal force rows and foot_factor (J, 3F)
+    their relative dynamic stiffness. Writes the housing-point amplitudes ``amp[s, j] = |gather q|``
+    [m] and the grommet forces' squared magnitude ``ground[s, j]`` [N^2].
     """
-    n = k.shape[1]
+    n = mass.shape[0]
     a = np.empty((n, n), dtype=np.complex128)
     q = np.empty(n, dtype=np.complex128)
-    for s in range(k.shape[0]):
+    for s in range(split.shape[0]):
         for j in range(big_w.shape[0]):
             w = big_w[j]
             for r in range(n):
                 for col in range(n):
-                    a[r, col] = complex(k[s, r, col] - w * w * mass[r, col], w * (c[s, r, col] + w0[j] * gyro[r, col]))
+                    acc = complex(-w * w * mass[r, col], w * (viscous[r, col] + w0[j] * gyro[r, col]))
+                    for b in range(split.shape[1]):
+                        acc += factors[j, b] * split[s, b, r, col]
+                    a[r, col] = acc
                 q[r] = rhs[j, r]
             _solve(a, q)
             for r in range(gather.shape[0]):
@@ -66,6 +73,6 @@ def harmonic_batch(k, c, mass, gyro, big_w, w0, rhs, gather, foot_rows, foot_los
                 acc = 0j
                 for col in range(n):
                     acc += foot_rows[s, r, col] * q[col]
-                acc *= complex(1.0, w * foot_loss[r])
+                acc *= foot_factor[j, r]
                 tot += acc.real * acc.real + acc.imag * acc.imag
             ground[s, j] = tot

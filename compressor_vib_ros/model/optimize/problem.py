@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import damping as hysteresis
 from .. import harmonic, params, suspension
 from ..suspension import KIT
 from . import constraints, transient
@@ -75,22 +76,23 @@ class Evaluation:
 
 
 def _split_feet(comp: params.Compressor, hcm: np.ndarray):
-    """Grommet stiffness and damping split into axial and lateral parts (2, 12, 12) each (the
-    'feet' variables scale them), the rows (2, 3F, 12) of the feet's forces on the ground per
-    unit q and each row's c / k [s]."""
-    feet_k, feet_c = np.zeros((2, 12, 12)), np.zeros((2, 12, 12))
-    rows, loss = np.zeros((2, 3 * len(comp.feet), 12)), []
+    """The grommets split into their axial and lateral parts (the 'feet' variables scale each):
+    nominal stiffness (2, 12, 12), its relaxed and Maxwell parts (2, 1 + N, 12, 12) (:mod:`..damping`),
+    the rows (2, 3F, 12) of the feet's forces on the ground per unit q (nominal stiffness) and
+    each foot's (loss factor, reference frequency) per row."""
+    feet_k, feet_split = np.zeros((2, 12, 12)), np.zeros((2, 1 + len(hysteresis.RELAXATION_HZ), 12, 12))
+    rows, links = np.zeros((2, 3 * len(comp.feet), 12)), []
     for i, foot in enumerate(comp.feet):
         gf = suspension._link_gather(foot, hcm, grounded=True)
         a = foot.unit_axis
-        ce = foot.loss_factor / (2 * math.pi * foot.reference_frequency)
-        loss += [ce] * 3
+        w = hysteresis.weights(foot.loss_factor, foot.reference_frequency)
+        links += [(foot.loss_factor, foot.reference_frequency)] * 3
         for j, kg in enumerate((foot.axial_stiffness * np.outer(a, a),
                                 foot.lateral_stiffness * (np.eye(3) - np.outer(a, a)))):
             feet_k[j] += gf.T @ kg @ gf
-            feet_c[j] += ce * gf.T @ kg @ gf
+            feet_split[j] += w[:, None, None] * (gf.T @ kg @ gf)
             rows[j, 3 * i:3 * i + 3] = kg @ gf
-    return feet_k, feet_c, rows, np.array(loss)
+    return feet_k, feet_split, rows, links
 
 
 def _line_loads(comp: params.Compressor, s: Settings, loads: dict | None) -> tuple[dict, list]:
@@ -127,10 +129,11 @@ class SuspensionProblem:
         self.comp, self.settings, self.n = comp, settings, len(comp.springs)
         base = suspension.assemble(comp)
         fixed = suspension.assemble(comp, {'springs': (), 'feet': ()})
-        self.mass, self.gyro = base.mass, base.gyro
-        self.k_fixed, self.c_fixed = fixed.stiffness, fixed.damping
+        self.mass, self.gyro, self.viscous = base.mass, base.gyro, base.damping
+        self.k_fixed = fixed.stiffness
+        self.split_fixed = np.concatenate([fixed.relaxed[None], fixed.branches])      # (1 + N, 12, 12)
         self.hcm = np.asarray(comp.housing.cm, dtype=float)
-        self.feet_k, self.feet_c, self.foot_rows, self.foot_loss = _split_feet(comp, self.hcm)
+        self.feet_k, self.feet_split, self.foot_rows, foot_links = _split_feet(comp, self.hcm)
         self.minv_chol = np.linalg.inv(np.linalg.cholesky(self.mass))
         self.kit_chol = np.linalg.inv(np.linalg.cholesky(self.mass[KIT, KIT]))
         self.weight = np.array([0.0, 0.0, -comp.kit.mass * G0, 0.0, 0.0, 0.0])
@@ -139,7 +142,12 @@ class SuspensionProblem:
             raise ValueError('the configuration has no sensors: no housing points to evaluate')
         self.gather = np.vstack([base.housing_point(p) for p in self.points])  # (3P, 12)
         self._set_loads(comp, settings, loads)
-        self.loss = np.array([s.loss_factor / (2 * math.pi * s.reference_frequency) for s in comp.springs])
+        self.branch_factors = np.column_stack([np.ones(len(self.big_w)), hysteresis.dynamic_stiffness(
+            np.zeros((1, 1)), np.eye(len(hysteresis.RELAXATION_HZ))[:, None, :], self.big_w)[:, 0, :]])
+        self.foot_factor = np.column_stack([hysteresis.relative_stiffness(eta, f_ref, self.big_w / (2 * math.pi))
+                                            for eta, f_ref in foot_links]) if foot_links else np.ones((len(self.big_w), 0))
+        self.spring_weights = np.array([hysteresis.weights(s.loss_factor, s.reference_frequency)
+                                        for s in comp.springs])                       # (n, 1 + N)
         base_static = np.linalg.solve(base.stiffness[KIT, KIT], self.weight)
         pos = np.array([s.position for s in comp.springs], dtype=float)
         delta = -np.array([(suspension.point_transform(r) @ base_static)[2] for r in pos])
@@ -150,8 +158,10 @@ class SuspensionProblem:
         self.x0 = self.layout.baseline()
         self.transients = math.isfinite(settings.transient_limit) or settings.transient_clearance
         self.history = transient.load_history(comp, settings) if self.transients else None
-        self.baseline = None
+        self.baseline, self.limits = None, constraints.limits(settings, None)
         self.baseline = self.evaluate(self.x0)
+        self.limits = constraints.limits(settings, self.baseline)
+        self.baseline = self.evaluate(self.x0)  # judged against the limits it set
 
     def _set_loads(self, comp: params.Compressor, s: Settings, loads: dict | None) -> None:
         """Line frequencies, running speeds, per-(line, order) frequencies, loads, weights, bands."""
@@ -166,21 +176,22 @@ class SuspensionProblem:
         self.bands = {f: np.arange(1, s.harmonic_bands + 1) * self.speed[f] / (2 * math.pi) for f in self.lines}
 
     def _matrices(self, sp: dict, feet: np.ndarray):
-        """12x12 stiffness and damping (S, 12, 12) of designs with springs ``sp`` (:func:`statics`)
-        and grommet scales ``feet`` (S, 2), and the feet's ground-force rows (S, 3F, 12)."""
+        """Designs with springs ``sp`` (:func:`statics`) and grommet scales ``feet`` (S, 2): nominal
+        stiffness (S, 12, 12) [N/m] (every link at its reference frequency), its relaxed and
+        Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows (S, 3F, 12)."""
         g = np.concatenate([sp['t_kit'], -transforms(sp['pos'] - self.hcm)], axis=-1)   # (S, n, 3, 12)
-        gt_k = np.swapaxes(g, -1, -2) @ sp['kg']
-        k = self.k_fixed + (gt_k @ g).sum(axis=1) + np.einsum('sj,jab->sab', feet, self.feet_k)
-        c = (self.c_fixed + ((gt_k * self.loss[:, None, None]) @ g).sum(axis=1)
-             + np.einsum('sj,jab->sab', feet, self.feet_c))
-        return k, c, np.ascontiguousarray(np.einsum('sj,jab->sab', feet, self.foot_rows))
+        pattern = np.swapaxes(g, -1, -2) @ sp['kg'] @ g                                  # (S, n, 12, 12)
+        k = self.k_fixed + pattern.sum(axis=1) + np.einsum('sj,jab->sab', feet, self.feet_k)
+        split = (self.split_fixed + np.einsum('nb,snac->sbac', self.spring_weights, pattern)
+                 + np.einsum('sj,jbac->sbac', feet, self.feet_split))
+        return k, split, np.ascontiguousarray(np.einsum('sj,jab->sab', feet, self.foot_rows))
 
-    def _harmonics(self, k, c, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _harmonics(self, split, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Housing-point amplitudes (S, L N, 3P) [m], RMS (S, L) and ground-force RMS (S, L) [N]."""
-        n_s, n_j = len(k), len(self.big_w)
+        n_s, n_j = len(split), len(self.big_w)
         amp, g2 = np.empty((n_s, n_j, self.gather.shape[0])), np.empty((n_s, n_j))
-        harmonic_batch(np.ascontiguousarray(k), np.ascontiguousarray(c), self.mass, self.gyro, self.big_w, self.w0,
-                       self.rhs, self.gather, rows, self.foot_loss, amp, g2)
+        harmonic_batch(np.ascontiguousarray(split), self.branch_factors, self.viscous, self.mass, self.gyro,
+                       self.big_w, self.w0, self.rhs, self.gather, rows, self.foot_factor, amp, g2)
         energy = (amp ** 2).sum(axis=-1) * self.weights / (2.0 * len(self.points))
         shape = (n_s, len(self.lines), self.settings.orders)
         return amp, np.sqrt(energy.reshape(shape).sum(axis=-1)), np.sqrt(g2.reshape(shape).sum(axis=-1) / 2)
@@ -193,16 +204,17 @@ class SuspensionProblem:
         static = sp['static']
         tops = sp['seat'] + sp['loaded'][..., None] * sp['axis']
         d_tops = (transforms(tops) @ static[:, None, :, None])[..., 0]
-        k, c, rows = self._matrices(sp, v['feet'])
-        w2, phi, zeta = transient.modes(k, c, self.minv_chol)
+        k, split, rows = self._matrices(sp, v['feet'])
+        w2, v_modes = np.linalg.eigh(self.minv_chol @ k @ self.minv_chol.T)
         w2k = np.linalg.eigvalsh(self.kit_chol @ sp['k_kk'] @ self.kit_chol.T)
-        amp, rms, ground = self._harmonics(k, c, rows)
+        amp, rms, ground = self._harmonics(split, rows)
         lateral = np.hypot(d_tops[..., 0], d_tops[..., 1])
         return sp | {'x': x, 'tilt': np.radians(v['tilt']), 'azimuth': np.radians(v['azimuth']), 'tops': tops,
-                     'travel': sp['loaded'] - sp['solid'], 'sag': -static[:, 2], 'phi': phi, 'zeta': zeta,
+                     'travel': sp['loaded'] - sp['solid'], 'sag': -static[:, 2], 'w2': w2, 'split': split,
+                     'phi': self.minv_chol.T @ v_modes,
                      'lateral_seats': lateral, 'lateral': lateral.max(axis=1),
                      'static_tilt': np.hypot(static[:, 3], static[:, 4]),
-                     'freqs_w2': w2, 'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
+                     'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
                      'f_kit': np.sqrt(np.clip(w2k, 0.0, None)) / (2 * math.pi), 'amp': amp, 'rms': rms,
                      'ground': ground, 'objective': rms.mean(axis=1) if self.settings.combine == 'mean'
                      else rms.max(axis=1)}
@@ -215,8 +227,8 @@ class SuspensionProblem:
         rows = np.concatenate([np.broadcast_to(self.gather, (len(sel),) + self.gather.shape),
                                np.concatenate([rel[:, :, :2], comp[:, :, None]], axis=2).reshape(len(sel), -1, 12)],
                               axis=1)
-        return transient.peaks(self.history, r['freqs_w2'][sel], r['phi'][sel], r['zeta'][sel], rows,
-                               len(self.points), self.n)
+        w2, phi, zeta = transient.modes(r['w2'][sel], r['phi'][sel], r['split'][sel], self.viscous)
+        return transient.peaks(self.history, w2, phi, zeta, rows, len(self.points), self.n)
 
     def violations(self, r: dict) -> tuple[dict, dict, dict]:
         """Normalised violations (S,) per constraint (0 = holds), band separations and requirements.
@@ -224,13 +236,13 @@ class SuspensionProblem:
         With transients on, ``r['transient']`` (S, 2 + 2 n) must be set for the designs to be judged
         on them (rows of NaN: not computed, no transient violation counted)."""
         base = self.baseline
-        viol = constraints.static_violations(r, self.settings, None if base is None else base.ground_force)
+        viol = constraints.static_violations(r, self.limits, self.settings, None if base is None else base.ground_force)
         freq, sep, req = constraints.frequency_rule(r['freqs'], self.bands, self.settings,
                                                     None if base is None else base.separation)
         viol['frequency_margin'] = freq
         if self.transients:
             base_peaks = None if base is None else np.array([base.transient['start_peak'], base.transient['stop_peak']])
-            tv = constraints.transient_violations(r, self.settings, base_peaks)
+            tv = constraints.transient_violations(r, self.limits, self.settings, base_peaks)
             viol |= {key: np.nan_to_num(v, nan=0.0) for key, v in tv.items()}
         return viol, sep, req
 

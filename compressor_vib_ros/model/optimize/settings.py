@@ -39,6 +39,7 @@ class Settings:
     frequency_margin: float = 0.10                      # relative distance to k f_run
     harmonic_bands: int = 3                             # k = 1..harmonic_bands
     inherited_modes: str = 'no_worse'                   # 'no_worse' | 'strict' | 'exempt'
+    inherited_limits: str = 'no_worse'                  # 'no_worse' | 'strict': limits the baseline exceeds
     min_frequency: float = 1.0                          # Hz, positive-definiteness margin
     ground_force_limit: float = 1.0                     # grommet force RMS / baseline's, each line
     transient_limit: float = 1.0                        # start / stop peak of the housing displacement
@@ -106,6 +107,8 @@ class Settings:
             out.append(f"combine: got {self.combine!r}, expected 'mean' or 'max'")
         if self.quantity not in ('displacement', 'acceleration'):
             out.append(f"quantity: got {self.quantity!r}, expected 'displacement' or 'acceleration'")
+        if self.inherited_limits not in ('no_worse', 'strict'):
+            out.append(f"inherited_limits: got {self.inherited_limits!r}, expected 'no_worse' or 'strict'")
         if self.inherited_modes not in ('no_worse', 'strict', 'exempt'):
             out.append(f"inherited_modes: got {self.inherited_modes!r}, expected 'no_worse', 'strict' or 'exempt'")
         for name in ('sag_limit', 'lateral_clearance', 'static_tilt_limit_deg', 'solid_clearance'):

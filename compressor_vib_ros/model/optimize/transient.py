@@ -10,9 +10,11 @@ The search needs them for every candidate, so they are computed from a reduced m
   from the time-domain integrator's shaft (:class:`~..integrator.Simulator`, motor on, then off),
   low-passed (8th-order Butterworth at 0.4 ``transient_rate``, forward and backward: zero phase)
   and sampled at ``transient_rate`` (default 200 Hz: the kit modes, the housing modes and 1x).
-* **Modal superposition per design.** Undamped modes of the design's (K, M), mass-normalised, with
-  modal damping ``zeta_i = phi_i^T C phi_i / (2 w_i)`` (off-diagonal modal damping and the rotor's
-  gyroscopic coupling are left out). Each mode ``x'' + 2 zeta w x' + w^2 x = p`` is integrated
+* **Modal superposition per design.** Undamped modes of the design's nominal (K, M),
+  mass-normalised, each taken at its own frequency through the links' hysteretic dynamic
+  stiffness (:func:`modes`: frequency from the storage part, damping ratio from the loss part
+  and the kit-in-oil drag; the off-diagonal modal terms and the rotor's gyroscopic coupling are
+  left out). Each mode ``x'' + 2 zeta w x' + w^2 x = p`` is integrated
   exactly for a piecewise-linear load (first-order hold) in the complex form ``y = x' - conj(lam) x``,
   ``y' = lam y + p``, ``x = Im(y) / Im(lam)``, from rest, as the integrator starts.
 
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from .. import damping as hysteresis
 from .. import kinematics, params
 from .._jit import kernel
 from ..integrator import Simulator
@@ -64,14 +67,25 @@ def load_history(comp: params.Compressor, s: Settings) -> LoadHistory:
     return LoadHistory(h, coarse, int(np.ceil(s.start_window_s / h - 1e-9)), int(np.ceil(s.stop_at_s / h - 1e-9)))
 
 
-def modes(k: np.ndarray, c: np.ndarray, minv_chol: np.ndarray):
-    """Undamped modes of designs: squared frequencies w^2 (S, 12) [rad^2/s^2], mass-normalised
-    shapes phi (S, 12, 12) (columns) and modal damping ratios (S, 12) (module doc)."""
-    w2, v = np.linalg.eigh(minv_chol @ k @ minv_chol.T)
-    phi = minv_chol.T @ v
+def modes(w2: np.ndarray, phi: np.ndarray, split: np.ndarray, viscous: np.ndarray, passes: int = 2):
+    """Each nominal mode at its own frequency: (w^2 (S, 12) [rad^2/s^2], phi, zeta (S, 12)).
+
+    ``w2``, ``phi`` (S, 12, 12) are the undamped modes of the nominal stiffness, mass-normalised;
+    ``split`` (S, 1 + N, 12, 12) the designs' relaxed and Maxwell stiffness parts, ``viscous`` the
+    kit-in-oil drag. The mode's complex stiffness ``kappa(w) = phi^T K(w) phi`` (:mod:`..damping`)
+    gives, in ``passes`` fixed-point passes, ``w^2 = Re kappa(w)`` (the storage stiffness at the
+    mode's frequency, not at the links' reference frequency) and
+    ``zeta = Im kappa(w) / (2 w^2) + phi^T C phi / (2 w)``; the modal coupling is left out.
+    """
+    diag = np.sum(phi[:, None] * (split @ phi[:, None]), axis=-2)                    # (S, 1 + N, 12)
+    drag = np.sum(phi * (viscous @ phi), axis=-2)                                    # (S, 12)
     w = np.sqrt(np.clip(w2, 1e-12, None))
-    zeta = np.einsum('sji,sjk,ski->si', phi, c, phi) / (2.0 * w)
-    return w2, phi, zeta
+    b = hysteresis.rates()
+    for _ in range(passes):
+        factor = 1j * w[..., None] / (1j * w[..., None] + b)                         # (S, 12, N)
+        kappa = diag[:, 0] + np.einsum('sin,sni->si', factor, diag[:, 1:])
+        w = np.sqrt(np.clip(kappa.real, 1e-12, None))
+    return w * w, phi, kappa.imag / (2.0 * w * w) + drag / (2.0 * w)
 
 
 @kernel
