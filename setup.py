@@ -17,11 +17,11 @@ setup(
     ],
     python_requires='>=3.11',
     # numba: the fixed-step integrator kernel must run >= 200x real time
-    # (issue 2); a compiled loop is the only way to reach that in Python. Capped below 0.69:
-    # the hot loops use numba's private _nrt=False option (model/_jit.py), checked up to 0.68.
+    # (issue 2); a compiled loop is the only way to reach that in Python. Public options only
+    # (model/_jit.py), so no upper bound.
     # zstandard, lz4: chunk compression of mcap.writer.Writer, which mcap_log writes bags with.
     # matplotlib: the figures of `compressor-vib report` (Agg backend, no display needed).
-    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59,<0.69',
+    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59',
                       'zstandard>=0.21', 'lz4>=4', 'matplotlib>=3.7'],
     extras_require={
         # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().
@@ -29,7 +29,8 @@ setup(
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
         # hypothesis: the fuzz test of test_reliability.py.
-        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6'],
+        # import-linter: the layer contracts in setup.cfg (test/test_layers.py).
+        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6', 'import-linter>=2.1'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
         'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
                    'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],
@@ -41,8 +42,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'compressor-vib = compressor_vib_ros.cli:console',
-            'compressor_vib_node = compressor_vib_ros.node:console',
+            'compressor-vib = compressor_vib_ros.tools.cli:console',
+            'compressor_vib_node = compressor_vib_ros.ros.node:console',
         ],
     },
 )

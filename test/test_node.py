@@ -5,7 +5,7 @@ own executor thread, and a probe node on another with the subscribers, publisher
 clients a user would have. Every DDS participant stays on this machine
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a domain picked at random per session, so
 parallel sessions do not hear each other. The console part runs ``python -m
-compressor_vib_ros.node --ros-args --params-file config/node.yaml`` and stops it with SIGINT /
+compressor_vib_ros.ros.node --ros-args --params-file config/node.yaml`` and stops it with SIGINT /
 SIGTERM, and checks a bad params file exits 2.
 """
 from __future__ import annotations
@@ -44,9 +44,9 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from compressor_vib_ros.mcap_log import QOS_PROFILES  # noqa: E402
+from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
-from compressor_vib_ros.node import CompressorVibNode  # noqa: E402
+from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 IMU_RATE = 2000.0
@@ -556,40 +556,6 @@ def spinning(context: Context, *nodes: Node):
             n.destroy_node()
 
 
-def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time(context):
-    """The loop's timing logic on a simulated clock (the real-time thread stopped): after every
-    wake-up the computed model leads the due stamp by two loop periods to that plus one block,
-    and every message released was due no more than one loop period before."""
-    node = CompressorVibNode(context=context, namespace='lead', parameter_overrides=[
-        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0),
-        Parameter('motor_autostart', value=True)])
-    try:
-        node._halt.set()
-        node._thread.join(timeout=5.0)
-        loop, block = round(node.settings.loop_period * 1e9), round(node.settings.block_period * 1e9)
-        step = round(node.plant.sim.h * 1e9)
-        clock = [node._clock_ns()]
-        node._clock_ns = lambda: clock[0]
-        node._cycle()  # releases what came due since the thread's last wake-up
-        pop_due, released, leads = node.queue.pop_due, [0], []
-
-        def counted(due):
-            out, oldest = pop_due(due)
-            assert oldest is None or due - oldest < loop, (due - oldest) * 1e-6   # not late
-            released[0] += sum(len(p) for _, p in out)
-            return out, oldest
-        node.queue.pop_due = counted
-        for _ in range(1500):  # 3 s of model time
-            clock[0] += loop
-            node._cycle()
-            leads.append(node.stamp_now_ns() - node.due_ns())
-        assert 2 * loop <= min(leads) and max(leads) <= 2 * loop + block + step, (min(leads), max(leads))
-        assert node.counters['overruns'] == 0
-        assert released[0] >= 3 * (2000 + 500 + 500 + 250)  # Imu, pose, point, shaft: 3 s of each
-    finally:
-        node.destroy_node()
-
-
 def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
     """An exception in the real-time thread is kept in ``failure`` (main() then exits 1), logged,
     and ends the thread instead of vanishing with it."""
@@ -635,7 +601,11 @@ def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
 def test_real_time_factor_change_does_not_jump_the_clock(context):
     node = CompressorVibNode(context=context, namespace='lockstep', parameter_overrides=[
         Parameter('bag.enabled', value=False), Parameter('publish_clock', value=True),
-        Parameter('status_period', value=0.0)])
+        Parameter('status_period', value=0.0),
+        # at 4x real time the default rates publish 8000 Imu per wall second; a quarter of that
+        # keeps a slow or loaded machine from overrunning (the clock, not the streams, is tested)
+        Parameter('imu_rate', value=500.0), Parameter('motion_rate', value=100.0),
+        Parameter('shaft_rate', value=100.0)])
     listener = Node('clock_listener', context=context, namespace='lockstep')
     ticks = []
     listener.create_subscription(ClockMsg, '/clock', lambda m: ticks.append((time.monotonic(), ns(m.clock))),
@@ -654,7 +624,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
     rate = (after[-1][1] - after[0][1]) * 1e-9 / (after[-1][0] - after[0][0])
     assert 3.0 < rate < 5.0, rate                 # simulated seconds per wall second
     assert before[-1] - node.t0_ns < 2.0e9        # ran at 1x before the change
-    assert node.counters['overruns'] == 0
+    assert node.pacer.overruns == 0
 
 
 # --- the console process -----------------------------------------------------------------------
@@ -662,7 +632,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
 def node_process(*args: str) -> subprocess.Popen:
     env = os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(DOMAIN),
                         'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
-    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.node', '--ros-args', *args],
+    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

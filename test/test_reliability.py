@@ -37,9 +37,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from compressor_vib_ros import cli  # noqa: E402
-from compressor_vib_ros.mcap_log import QOS_PROFILES  # noqa: E402
-from compressor_vib_ros.scenario import LINE_RANGE  # noqa: E402
+from compressor_vib_ros.tools import cli  # noqa: E402
+from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
+from compressor_vib_ros.model.line import LINE_RANGE  # noqa: E402
 
 import rclpy  # noqa: E402
 
@@ -197,7 +197,7 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
         sequence()
         print(f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic messages, '
               f'{fz.invalid} invalid), rejected_inputs = {h.node.counters["rejected_inputs"]}, '
-              f'overruns = {h.node.counters["overruns"]}')
+              f'overruns = {h.node.pacer.overruns}')
         assert fz.sequences >= 10
         bag_dir = tmp_path
         t0 = h.node.t0_ns

@@ -17,48 +17,33 @@ from pathlib import Path
 import numpy as np
 
 from ..model import params, suspension
-from ..model.integrator import N_STATE, Simulator
 from ..model.optimize import Result, Settings, SuspensionProblem, optimize
-from ..scenario import load_scenario
+from ..model.plant import Plant
+from ..runtime.runner import ScenarioRunner
+from ..runtime.scenario import load_scenario
 
 CONFIRM_ROUNDS = 3     # searches at most, the first included
 TIGHTEN_MARGIN = 0.995  # a tightened limit sits this far inside what the time domain allowed
 
 
 def _output_rows(comp: params.Compressor, st: suspension.Structure, seats) -> np.ndarray:
-    """Fast-output rows: displacement of each sensor point, then kit minus housing at each seat."""
-    c = np.zeros((3 * (len(comp.sensors) + len(seats)), N_STATE))
-    n = 3 * len(comp.sensors)
-    c[:n, :12] = np.vstack([st.housing_point(s.position) for s in comp.sensors])
-    c[n:, :12] = np.vstack([st.kit_point(r) - st.housing_point(r) for r in seats])
-    return c
+    """Rows (on q, 12 columns): displacement of each sensor point, then kit minus housing at each seat."""
+    return np.vstack([st.housing_point(s.position) for s in comp.sensors]
+                     + [st.kit_point(r) - st.housing_point(r) for r in seats])
 
 
 def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(outputs (N, rows), shaft [beta, w] (N, 2), step h [s]) of scenario ``sc`` at steps 1..N."""
-    sim = Simulator(comp, fast_outputs=(rows, None), state_decimation=10 ** 9)
-    h, end = sim.h, int(round(sc.duration / sim.h))
-    events = sorted((int(math.ceil(e.at / h - 1e-9)), e) for e in sc.events)
-    fast, shaft, step, ramp0 = [], [], 0, {}
-    while step < end:
-        while events and events[0][0] <= step:
-            e = events.pop(0)[1]
-            if e.kind == 'motor':
-                sim.motor_on = bool(e.value)
-            elif e.kind == 'line_frequency':
-                sim.line_frequency = float(e.value)
-            elif e.kind == 'line_frequency_ramp':
-                r, frac, target = e.value
-                start = ramp0.setdefault(r, sim.line_frequency)
-                sim.line_frequency = start + frac * (target - start)
-            else:
-                raise ValueError(f'time-domain check: scenario event {e.kind!r} not supported')
-        stop = min(end, events[0][0] if events else end)
-        block = sim.step(stop - step)
-        fast.append(block.fast)
-        shaft.append(block.shaft[:, :2])
-        step = stop
-    return np.vstack(fast), np.vstack(shaft), h
+    """(outputs (N, rows), shaft [beta, w] (N, 2), step h [s]) of scenario ``sc`` at steps 1..N,
+    through the one scenario runner (:class:`~compressor_vib_ros.runtime.runner.ScenarioRunner`)
+    on the plant ``simulate`` runs, its structural state recorded at every step."""
+    plant = Plant(comp, state_decimation=1)
+    out, shaft = [], []
+
+    def keep(pb) -> None:
+        out.append(pb.block.states[:, :12] @ rows.T)
+        shaft.append(pb.block.shaft[:, :2])
+    ScenarioRunner(plant, sc, params.to_mapping(comp)).run(keep)
+    return np.vstack(out), np.vstack(shaft), 1.0 / plant.rate
 
 
 def _steady_orders(t, y, beta, window, orders: int) -> tuple[np.ndarray, float]:
@@ -76,8 +61,8 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, seats=None,
                       window: tuple[float, float] | None = None, orders: int = 10, window_s: float = 4.0) -> dict:
     """The paper scenario (start, run, stop at 10 s, 18 s) in the time domain, housing displacement.
 
-    Drives :class:`~compressor_vib_ros.model.integrator.Simulator` (the plant of ``compressor-vib
-    simulate``) through the scenario's motor and line-frequency events. Returns the steady-state
+    Runs the plant of ``compressor-vib simulate`` through the scenario with the runtime's scenario
+    runner (every event kind it knows). Returns the steady-state
     RMS over orders 1..``orders`` fitted by least squares in ``window`` (default the last
     ``window_s`` seconds before the first motor-off event: 6-10 s), the raw RMS of the window
     (mean removed, includes what is left of the start transient), the peak housing displacement
@@ -150,13 +135,15 @@ def transient_margins(result: Result, td: dict) -> dict:
     return out
 
 
-def verify_time_domain(result: Result, optimized: params.Compressor) -> dict:
-    """Run :func:`time_domain_check` for baseline and optimum (excursions at their kit-side seats);
-    attach the fd reduction at the same line and the transient constraints in the time domain."""
+def verify_time_domain(result: Result, optimized: params.Compressor, baseline: dict | None = None) -> dict:
+    """Run :func:`time_domain_check` for baseline (unless given) and optimum (excursions at their
+    kit-side seats); attach the fd reduction at the same line and the transient constraints in
+    the time domain."""
     line, orders = result.problem.comp.simulation.line_frequency, result.settings.orders
-    td = {'baseline': time_domain_check(result.problem.comp, seats=result.baseline.kit_seats, orders=orders),
-          'optimized': time_domain_check(optimized, seats=result.optimum.kit_seats, orders=orders),
-          'line_frequency_hz': line}
+    if baseline is None:
+        baseline = time_domain_check(result.problem.comp, seats=result.baseline.kit_seats, orders=orders)
+    td = {'baseline': baseline, 'optimized': time_domain_check(optimized, seats=result.optimum.kit_seats,
+                                                               orders=orders), 'line_frequency_hz': line}
     if line in result.baseline.rms and result.settings.quantity == 'displacement':
         td['fd_reduction_percent'] = 100 * (1 - result.optimum.rms[line] / result.baseline.rms[line])
     else:
@@ -180,11 +167,12 @@ def optimize_confirmed(comp: params.Compressor, settings: Settings = Settings())
     there, search again from that design with ``transient_tightening`` lowered by the shortfall
     (at most ``CONFIRM_ROUNDS`` searches). Returns the last result (with ``time_domain``) and one record
     per round (tightening, reduction, time-domain margins)."""
-    rounds, start = [], None
+    rounds, start, base_td = [], None, None
     for _ in range(CONFIRM_ROUNDS):
         result = optimize(comp, settings, SuspensionProblem(comp, settings), start)
         result = dataclasses.replace(result, time_domain=verify_time_domain(result, result.problem.compressor(
-            result.optimum.x)))
+            result.optimum.x), base_td))
+        base_td = result.time_domain['baseline']  # the baseline does not change between rounds
         margins = result.time_domain.get('transients', {})
         rounds.append({'transient_tightening': settings.transient_tightening,
                        'rms_reduction_percent': result.reduction_percent, 'time_domain': margins})

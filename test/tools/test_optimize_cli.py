@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from compressor_vib_ros import cli
+from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import optimize, params
 from compressor_vib_ros.tools import optimize_check
 

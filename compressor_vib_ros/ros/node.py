@@ -1,7 +1,7 @@
 """``compressor_vib_node``: the virtual compressor as a real-time ROS 2 node.
 
 A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
-:class:`~.monitor.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
+:class:`~..runtime.monitoring.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
 ``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
 ``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
 drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
@@ -21,7 +21,7 @@ Interfaces (relative names: a namespace gives another virtual compressor):
 ``~/set_motor``            std_srvs/SetBool         service: motor on/off
 ``~/reset``                std_srvs/Trigger         service: restart the model from rest (time runs on)
 ``housing/imu`` ...        see :mod:`.streams`       sensor-data QoS (best effort, keep last 5)
-``housing/spectrum``       std_msgs/Float64MultiArray sensor-data QoS, see :mod:`.monitor`
+``housing/spectrum``       std_msgs/Float64MultiArray sensor-data QoS, see :mod:`.diagnostics`
 ``/diagnostics``           diagnostic_msgs/DiagnosticArray reliable
 ``/clock``                 rosgraph_msgs/Clock      with ``publish_clock``
 =========================  =======================  ================================================
@@ -45,9 +45,7 @@ from pathlib import Path
 import rclpy
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -57,18 +55,21 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from . import node_settings
-from .mcap_log import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
-from .model import params
-from .model.plant import Plant
-from .model.schema import ConfigError, build
-from .monitor import Monitor, MonitorSettings, machine_state
-from .node_settings import NodeSettings
-from .release import ReleaseQueue
-from .streams import StreamSettings, Streams
-from .scenario import LINE_RANGE
+from ..bag.writer import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
+from ..model import params
+from ..model.line import line_problem
+from ..model.plant import Plant
+from ..model.sampling import rate_problem
+from ..model.schema import ConfigError, build
+from ..runtime.monitoring import Monitor, machine_state
+from ..runtime.pacer import ModelClock, Pacer
+from ..runtime.timebase import stamp_ns
+from . import parameters
+from .diagnostics import DiagnosticsStreams
+from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
+from .parameters import NodeSettings
+from .streams import Streams
 
-RELIABLE = {'motor/enable', 'line/frequency', '/diagnostics'}
 WARN_THROTTLE_S = 5.0
 #: parameters rclpy declares itself, which a params file may set
 ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
@@ -76,22 +77,10 @@ ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
     """Every output rate that does not divide the model's internal rate."""
-    out = []
-    for name in ('imu_rate', 'motion_rate', 'shaft_rate'):
-        rate = getattr(settings, name)
-        ratio = internal_rate / rate
-        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            near = _whole_divisors(internal_rate, rate)
-            hint = f' (nearest: {" or ".join(f"{r:g}" for r in near)} Hz)' if near else ''
-            out.append(f'{name}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz{hint}')
-    return out
-
-
-def _whole_divisors(internal_rate: float, rate: float) -> list[float]:
-    """The whole-hertz rates dividing ``internal_rate`` just below and above ``rate``."""
-    ok = [internal_rate / k for k in range(1, 100_001) if (internal_rate / k).is_integer()]
-    below, above = [r for r in ok if r < rate], [r for r in ok if r > rate]
-    return ([max(below)] if below else []) + ([min(above)] if above else [])
+    rates = {'imu_rate': settings.imu_rate, 'motion_rate': settings.streams.motion_rate,
+             'shaft_rate': settings.streams.shaft_rate}
+    problems = (rate_problem(name, internal_rate, rate) for name, rate in rates.items())
+    return [p for p in problems if p]
 
 
 def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
@@ -114,10 +103,9 @@ def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
 
 def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
-    ratio = comp.simulation.internal_rate / rate
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ConfigError([f'imu_rate: {rate:g} Hz must divide the internal rate '
-                           f'{comp.simulation.internal_rate:g} Hz'], 'node parameters')
+    problem = rate_problem('imu_rate', comp.simulation.internal_rate, rate)
+    if problem:
+        raise ConfigError([problem], 'node parameters')
     return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
 
 
@@ -140,7 +128,9 @@ class CompressorVibNode(Node):
     """The virtual compressor node; see the module docstring."""
 
     def __init__(self, **kwargs):
-        super().__init__('compressor_vib', **kwargs)
+        # the overrides (params files, -p, parameter_overrides) become parameters at once, so
+        # that _declare() can read them through the public API and validate them all together
+        super().__init__('compressor_vib', automatically_declare_parameters_from_overrides=True, **kwargs)
         self.settings = self._declare()
         comp = params.load_compressor(self.settings.compressor_config or None)
         problems = rate_problems(comp.simulation.internal_rate, self.settings)
@@ -150,18 +140,20 @@ class CompressorVibNode(Node):
         self.line_frequency = self.settings.line_frequency
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
-        self.counters = {'rejected_inputs': 0, 'overruns': 0, 'skipped_steps': 0, 'commands': 0}
+        self.counters = {'rejected_inputs': 0, 'commands': 0}
         self._last_warn = {}
         self._lock = threading.RLock()      # the real-time thread vs executor callbacks
         self._halt = threading.Event()
         self.failure: BaseException | None = None  # what stopped the real-time thread, if anything
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)  # read-only here
-        self.queue = ReleaseQueue()         # computed, not yet due; survives ~/reset
-        self._release_lag_ns = 0            # worst publish delay since the last diagnostics
+        self.pacer = Pacer(self.settings.pacer, self.comp.simulation.internal_rate)  # survives ~/reset
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.bag = self._open_bag() if self.settings.bag.enabled else None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._staged: tuple[NodeSettings, params.Compressor] | None = None  # validated, to apply
+        self.add_pre_set_parameters_callback(self._count_refusal)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         if self.settings.motor_autostart:
             self.plant.motor_on = True
         self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
@@ -181,28 +173,28 @@ class CompressorVibNode(Node):
         (``line_frequency: 60``). Each parameter is then declared with its validated value, so its
         ROS type is the schema's (a double stays a double).
         """
-        leaves = node_settings.leaves()
+        leaves = parameters.leaves()
         names = {name for name, _ in leaves}
-        # rclpy keeps the overrides that apply to this node (params files and parameter_overrides)
-        # in Node._parameter_overrides; there is no public accessor.
-        overrides = {n: p.value for n, p in getattr(self, '_parameter_overrides', {}).items()}
-        unknown = sorted(n for n in overrides if n not in names and n not in ROS_OWN_PARAMETERS
-                         and not n.startswith('qos_overrides.'))
+        declared = [n for n in self.list_parameters([], 0).names if n not in ROS_OWN_PARAMETERS]
+        overrides = {p.name: p.value for p in self.get_parameters(declared)}
+        for name in declared:  # declared again below with descriptors, or ignored
+            self.undeclare_parameter(name)
+        unknown = sorted(n for n in overrides if n not in names and not n.startswith('qos_overrides.'))
         if unknown:
             hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
                      for n in unknown]
             self.get_logger().warning(f'ignoring unknown parameter(s): {", ".join(hints)}')
-        values = node_settings.default_values() | {n: v for n, v in overrides.items() if n in names}
-        settings = node_settings.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
-        flat = node_settings.to_flat(settings)
+        values = parameters.default_values() | {n: v for n, v in overrides.items() if n in names}
+        settings = parameters.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
+        flat = parameters.to_flat(settings)
         for name, spec in leaves:
-            d = node_settings.descriptor(name, spec)
+            d = parameters.descriptor(name, spec)
             d.dynamic_typing = True  # the on-set callback checks types with the schema (ints for doubles too)
             self.declare_parameter(name, flat[name], d, ignore_override=True)
         return settings
 
     def _values(self) -> dict[str, object]:
-        return {name: self.get_parameter(name).value for name, _ in node_settings.leaves()}
+        return {name: self.get_parameter(name).value for name, _ in parameters.leaves()}
 
     def _start_pipeline(self, t0: int, emit_initial: bool = True) -> None:
         """(Re)build plant, streams and monitor; the plant's step 0 is stamped ``t0`` [ns].
@@ -215,12 +207,9 @@ class CompressorVibNode(Node):
                            emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
         self.pipeline_t0_ns = t0
-        self.streams = Streams(self.plant, StreamSettings(motion_rate=s.motion_rate, shaft_rate=s.shaft_rate,
-                                                          frame_prefix=s.frame_prefix), t0)
-        self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=s.spectrum_period,
-                                                           diagnostics_period=s.diagnostics_period,
-                                                           spectrum=s.spectrum), t0,
-                               name=self.get_fully_qualified_name())
+        self.streams = Streams(self.plant, s.streams, t0)
+        self.monitor = Monitor(self.plant, s.monitor)
+        self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
 
     def _start_clock(self) -> None:
         """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
@@ -232,40 +221,36 @@ class CompressorVibNode(Node):
         self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
-        self.streams.t0_ns = self.monitor.t0_ns = self.t0_ns
-        self._wall_base_ns = time.monotonic_ns()  # the steady clock (CLOCK_MONOTONIC), cheaper than rclpy's
-        self._clock_base_ns = 0   # model time [ns since t0] at _wall_base_ns
-        self._rtf = self.settings.real_time_factor if self.settings.publish_clock else 1.0
-        self.behind_ns = 0        # model time skipped by overruns: stamps lag the clock by this
+        self.streams.t0_ns = self.diagnostics.t0_ns = self.t0_ns
+        # the steady clock (CLOCK_MONOTONIC, cheaper than rclpy's), at the real-time factor
+        self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
+        self.pacer.rtf = self.clock.rtf
 
     def _state_decimation(self) -> int:
         rate = self.comp.simulation.internal_rate
-        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.motion_rate)]
+        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.streams.motion_rate)]
         return math.gcd(*dec)
 
     def _start_interfaces(self) -> None:
         self.pubs, self.full_names = {}, {}
-        for topic, msg_type in self.streams.topics() + self.monitor.topics():
-            qos = QOS_PROFILES['reliable' if topic in RELIABLE else 'sensor_data']
-            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, qos)
+        for topic, msg_type in self.streams.topics() + self.diagnostics.topics():
+            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, QOS_PROFILES[qos_name(topic)])
             self.full_names[topic] = self.pubs[topic].topic_name
-        for topic in ('motor/enable', 'line/frequency'):
+        for topic, _ in COMMAND_TOPICS:
             self.full_names[topic] = self.resolve_topic_name(topic)
         if self.settings.publish_clock:
             self.pubs['/clock'] = self.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
         reliable = QOS_PROFILES['reliable']
-        self.create_subscription(Bool, 'motor/enable', self._on_motor, reliable)
-        self.create_subscription(Float64, 'line/frequency', self._on_line, reliable)
+        self.create_subscription(Bool, MOTOR[0], self._on_motor, reliable)
+        self.create_subscription(Float64, LINE[0], self._on_line, reliable)
         self.create_service(SetBool, '~/set_motor', self._srv_set_motor)
         self.create_service(Trigger, '~/reset', self._srv_reset)
 
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
         name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
-        streams = self.streams.topics() + self.monitor.topics()
-        commands = [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
-        topics = [TopicSpec(self.full_names[t], ty, 'reliable' if t in RELIABLE else 'sensor_data')
-                  for t, ty in streams + commands]
+        topics = [TopicSpec(self.full_names[t], ty, qos_name(t))
+                  for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
         try:
             return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
                              max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
@@ -274,38 +259,28 @@ class CompressorVibNode(Node):
 
     # --- the loop -------------------------------------------------------------------------------
 
-    # Time line: model time t [ns since t0] follows the steady clock (times real_time_factor with
-    # publish_clock) or, with use_sim_time, the ROS clock. Samples are stamped from the step
-    # counter, pipeline_t0_ns + step h; ~/reset starts a new plant whose step 0 continues the
-    # stamps on the same grid. The stamp that is due now is t0 + t - behind_ns: an overrun skips
-    # model time, so the stamps stay gap-free and fall behind the clock by behind_ns
-    # (diagnostics: overruns, skipped_steps). The model is computed ahead of the due stamp by
-    # two loop_period to that plus one block_period; the release queue holds what is computed
-    # and not yet due.
+    # Model time t [ns since t0] follows the steady clock (times real_time_factor with
+    # publish_clock) or, with use_sim_time, the ROS clock; the pacer (runtime/pacer.py) turns it
+    # into the due stamp, the lead and the releases. ~/reset starts a new plant whose step 0
+    # continues the stamps on the same grid.
 
     def _clock_ns(self) -> int:
         """Model time [ns since t0] the clock says it is now."""
         if self._use_sim_time:
             return self.get_clock().now().nanoseconds - self.t0_ns
-        return self._clock_base_ns + int((time.monotonic_ns() - self._wall_base_ns) * self._rtf)
-
-    def _set_rate(self, rtf: float) -> None:
-        """Change the real-time factor from now on (model time continues, no jump)."""
-        if rtf != self._rtf:
-            self._clock_base_ns, self._wall_base_ns = self._clock_ns(), time.monotonic_ns()
-            self._rtf = rtf
+        return self.clock.read()
 
     def due_ns(self) -> int:
         """The stamp [ns] that is due now: every message stamped up to it goes out at this wake-up."""
-        return self.t0_ns + self._clock_ns() - self.behind_ns
+        return self.pacer.due_ns(self.t0_ns + self._clock_ns())
 
     def stamp_now_ns(self) -> int:
         """Stamp of the model's current state [ns]: where a command takes effect (and is logged)."""
-        return self.pipeline_t0_ns + round(self.plant.sim.state.step * 1e9 * self.plant.sim.h)
+        return stamp_ns(self.pipeline_t0_ns, self.plant.step, self.plant.rate)
 
     def _run(self) -> None:
         """The real-time thread: every ``loop_period`` (steady clock), one :meth:`_cycle`."""
-        period, wake = self.settings.loop_period, time.monotonic()
+        period, wake = self.settings.pacer.loop_period, time.monotonic()
         while not self._halt.is_set():
             wake += period
             delay = wake - time.monotonic()
@@ -336,52 +311,30 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
-        self._release(due)
-        if self._compute(due):
-            self._release(due)
+        self._publish(self.pacer.release(due))
+        plan = self.pacer.plan(due, self.stamp_now_ns())
+        if plan.skipped:
+            self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
+                                  f'skipping {plan.skipped / self.plant.rate:.3f} s')
+        if plan.steps:
+            self._emit(self.plant.advance(plan.steps))
+            self._publish(self.pacer.release(due))
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _release(self, due: int) -> None:
-        out, oldest = self.queue.pop_due(due)
-        for topic, payloads in out:
+    def _publish(self, released: list[tuple[str, list[bytes]]]) -> None:
+        for topic, payloads in released:
             publish = self.pubs[topic].publish
             for payload in payloads:
                 publish(payload)
-        if oldest is not None:
-            self._release_lag_ns = max(self._release_lag_ns, due - oldest)
-
-    def _compute(self, due: int) -> bool:
-        """When less than two wake-ups are computed ahead of ``due``, compute one more block
-        (returns whether it did).
-
-        The lead then stays between two ``loop_period`` (the next wake-up finds its messages
-        computed even if this one's block took a while) and that plus one ``block_period``.
-        """
-        low = round(2 * self.settings.loop_period * self._rtf * 1e9)  # two wake-ups of model time
-        lead = self.stamp_now_ns() - due
-        if lead >= low:
-            return False
-        h = self.plant.sim.h
-        if -lead > self.settings.max_catch_up * 1e9:  # fell behind: skip, do not spiral
-            skip = math.floor(-lead * 1e-9 / h)
-            self.counters['overruns'] += 1
-            self.counters['skipped_steps'] += skip
-            self._warn('overrun', f'fell {-lead * 1e-9:.3f} s behind real time; skipping {skip * h:.3f} s')
-            skipped_ns = round(skip * h * 1e9)
-            self.behind_ns += skipped_ns
-            lead += skipped_ns
-        target = low + self.settings.block_period * 1e9
-        self._emit(self.plant.advance(math.floor((target - lead) * 1e-9 / h + 1e-9)))
-        return True
 
     def _emit(self, pb) -> None:
         """Log every message of one plant block and queue it for its release."""
-        batches = self.streams.batches(pb) + self.monitor.batches(pb, self._status)
+        batches = self.streams.batches(pb) + self.diagnostics.batches(pb, self._status)
         if self.bag is not None:
             for batch in batches:
                 self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
-        self.queue.push(batches)
+        self.pacer.push(batches)
 
     def lag_s(self) -> float:
         """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
@@ -389,12 +342,14 @@ class CompressorVibNode(Node):
 
     def _status(self) -> tuple[dict[str, str], str]:
         """Diagnostics the node adds to the monitor's, and the level (when a message is due)."""
-        extra, self._release_lag_ns = self._extra_diagnostics(), 0
-        return extra, self._diagnostic_level()
+        return self._extra_diagnostics(), self._diagnostic_level()
 
     def _extra_diagnostics(self) -> dict[str, str]:
-        extra = {k: str(v) for k, v in self.counters.items()} | {
-            'real_time_lag_s': f'{self.lag_s():.6f}', 'publish_lag_max_s': f'{self._release_lag_ns * 1e-9:.6f}'}
+        pacer = self.pacer
+        extra = {'rejected_inputs': str(self.counters['rejected_inputs']), 'overruns': str(pacer.overruns),
+                 'skipped_steps': str(pacer.skipped_steps), 'commands': str(self.counters['commands']),
+                 'real_time_lag_s': f'{self.lag_s():.6f}',
+                 'publish_lag_max_s': f'{pacer.take_release_lag() * 1e-9:.6f}'}
         if self.bag is not None:
             extra |= {'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
                       'bag_bytes': str(self.bag.bytes_written), 'bag_messages_lost': str(self.bag.messages_lost)}
@@ -405,15 +360,17 @@ class CompressorVibNode(Node):
     def _diagnostic_level(self) -> str:
         if self.bag is not None and self.bag.error is not None:
             return 'ERROR'
-        return 'WARN' if self.counters['overruns'] or self.counters['rejected_inputs'] else 'OK'
+        return 'WARN' if self.pacer.overruns or self.counters['rejected_inputs'] else 'OK'
 
     @_locked
     def _log_status(self) -> None:
-        summary = self.monitor.last_summary | self.monitor.summary()  # RMS over the last full period
-        rms = [summary.get(f'rms_{a}_ms2', float('nan')) for a in 'xyz']
+        summary = self.monitor.last_summary  # the period /diagnostics reported last
+        nan = float('nan')
+        rms = [summary.get(f'rms_{a}_ms2', nan) for a in 'xyz']
         bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
-        self.get_logger().info(f'{machine_state(self.plant)} speed {self.plant.sim.state.w / (2 * math.pi):6.2f} Hz '
-                               f'line {self.line_frequency:g} Hz rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
+        self.get_logger().info(f'{machine_state(self.plant)} speed {summary.get("speed_hz", nan):6.2f} Hz '
+                               f'(ripple {summary.get("speed_ripple_hz", nan):.2f}) line {self.line_frequency:g} Hz '
+                               f'rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
                                f'lag {self.lag_s() * 1e3:.1f} ms bag {bag}')
 
     # --- inputs ---------------------------------------------------------------------------------
@@ -445,9 +402,9 @@ class CompressorVibNode(Node):
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""
-        lo, hi = LINE_RANGE
-        if not (isinstance(hz, float) and math.isfinite(hz) and lo <= hz <= hi):
-            return f'{hz!r} Hz is not a finite frequency in [{lo:g}, {hi:g}] Hz'
+        problem = line_problem(hz)
+        if problem:
+            return problem
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 
@@ -479,25 +436,49 @@ class CompressorVibNode(Node):
         response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
         return response
 
-    @_locked
-    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        """Validate a change with the schema (rclpy has checked read-only and ranges), apply it."""
-        names = {name for name, _ in node_settings.leaves()}
-        foreign = [p.name for p in changes if p.name not in names]
-        if foreign:  # use_sim_time: the model's time line follows one clock from start to end
-            return SetParametersResult(successful=False,
-                                       reason=f'{", ".join(foreign)}: cannot change while the node runs')
-        values = self._values() | {p.name: p.value for p in changes}
+    # --- parameters: counted before rclpy's checks, validated on set, applied after set ---------
+
+    def _check(self, changes: list[Parameter]) -> tuple[str | None, NodeSettings | None, params.Compressor]:
+        """Why a parameter request is refused (None when it is not), and the settings and
+        compressor it would give: the same verdict as rclpy's own checks (declared, read-only,
+        ranges: the descriptors come from the same schema) plus the schema's and the faults'."""
+        declared = {name for name, _ in parameters.leaves()}
+        unknown = [p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS]
+        if unknown:
+            return f'{", ".join(unknown)}: not a parameter of this node', None, self.comp
+        # use_sim_time among them: the model's time line follows one clock from start to end
+        fixed = [p.name for p in changes if p.name not in parameters.RUNTIME]
+        if fixed:
+            return f'{", ".join(fixed)}: cannot change while the node runs', None, self.comp
         try:
-            settings = node_settings.from_flat(values)
+            settings = parameters.from_flat(self._values() | {p.name: p.value for p in changes})
+            comp = with_faults(self.comp, settings.faults) if settings.faults != self.settings.faults else self.comp
         except ConfigError as exc:
-            return SetParametersResult(successful=False, reason='; '.join(exc.problems))
-        if settings.faults != self.settings.faults:
-            try:
-                comp = with_faults(self.comp, settings.faults)
-            except ConfigError as exc:
-                self.counters['rejected_inputs'] += 1
-                return SetParametersResult(successful=False, reason='; '.join(exc.problems))
+            return '; '.join(exc.problems), None, self.comp
+        return None, settings, comp
+
+    @_locked
+    def _count_refusal(self, changes: list[Parameter]) -> list[Parameter]:
+        """Pre-set callback: every request that will be refused counts once in
+        ``rejected_inputs``, including those rclpy refuses before any other callback runs."""
+        if self._check(changes)[0] is not None:
+            self.counters['rejected_inputs'] += 1
+        return changes
+
+    @_locked
+    def _validate_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """On-set callback: refuse with the reason, or keep the validated result for post-set."""
+        reason, settings, comp = self._check(changes)
+        if reason is not None:
+            return SetParametersResult(successful=False, reason=reason)
+        self._staged = (settings, comp)
+        return SetParametersResult(successful=True)
+
+    @_locked
+    def _apply_parameters(self, changes: list[Parameter]) -> None:
+        """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
+        (settings, comp), self._staged = self._staged, None
+        if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)
             self.get_logger().info(f'faults now {settings.faults}')
@@ -505,38 +486,14 @@ class CompressorVibNode(Node):
         if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
-        self._apply_runtime(settings)
-        return SetParametersResult(successful=True)
-
-    def _set_parameters_atomically(self, parameter_list):
-        """Count every refused parameter change in ``rejected_inputs``.
-
-        rclpy refuses read-only, out-of-range and undeclared parameters itself, before
-        :meth:`_on_set_parameters` runs; both ``set_parameters`` (the ``~/set_parameters``
-        service) and ``set_parameters_atomically`` go through this one (private) rclpy method,
-        so the count is taken here, once per refused request.
-        """
-        try:
-            result = super()._set_parameters_atomically(parameter_list)
-        except ParameterNotDeclaredException:
-            self._count_rejection()
-            raise
-        if not result.successful:
-            self._count_rejection()
-        return result
-
-    def _count_rejection(self) -> None:
-        if hasattr(self, 'counters'):  # not while declaring (before the counters exist)
-            self.counters['rejected_inputs'] += 1
-
-    def _apply_runtime(self, s: NodeSettings) -> None:
-        """Apply the runtime parameters (node_settings.RUNTIME) of new settings."""
-        self.monitor.set_periods(s.spectrum_period, s.diagnostics_period)
-        self._set_rate(s.real_time_factor if s.publish_clock else 1.0)
-        if s.status_period != self._status_period:
+        self.monitor.set_periods(settings.monitor.spectrum_period, settings.monitor.diagnostics_period)
+        rtf = settings.real_time_factor if settings.publish_clock else 1.0
+        self.clock.set_rate(rtf)
+        self.pacer.rtf = rtf
+        if settings.status_period != self._status_period:
             if self._status_timer is not None:
                 self.destroy_timer(self._status_timer)
-            self._start_status_timer(s.status_period)
+            self._start_status_timer(settings.status_period)
 
     def _start_status_timer(self, period: float) -> None:
         self._status_period = period
@@ -575,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:
+    except Exception as exc:  # noqa: BLE001 - rcl's RCLError, whose class rclpy does not export
         print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
         return 2
     stop: list[int] = []
