@@ -1,22 +1,21 @@
 """Speed and results of ``compressor-vib optimize`` (``model/optimize/``, ``tools/optimize_*``).
 
-Measures, on the default compressor:
+Measures, on the default compressor (``config/compressor.yaml``):
 
-* the cost of one evaluation (single call and per candidate in a batched generation), wall and
-  CPU time, and the problem set-up (shaft orbits and loads at 60 and 50 Hz);
-* the full default optimisation (the paper's variables: spring lengths and tilts) with 1 and 2
+* the cost of one evaluation (single call and per candidate in a batched generation, with and
+  without the transient model), wall and CPU time, and the problem set-up;
+* the full default search (the paper's variables: spring lengths and tilts) with 1 and 2
   workers: wall time, evaluations, evaluations/s, and that both give the same design;
-* the time-domain check of each optimum (paper scenario, in-process integrator) and, with ROS
-  installed, a real ``simulate`` run of the default optimum read back with ``report``;
-* variants of the variable set and of the frequency-margin rule, to show what limits the
-  reduction.
+* what ``compressor-vib optimize`` reports: the search confirmed in the time domain (the paper
+  scenario through the runtime's scenario runner), round by round;
+* variants of the variable set and of the rules, each optimum checked in the time domain;
+* with ROS installed, a real ``simulate`` run of baseline and optimum read back with ``report``.
 
     PYTHONPATH=. python benchmarks/bench_optimize.py --markdown benchmarks/RESULTS_optimize.md
 """
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import os
 import platform
@@ -32,19 +31,13 @@ from compressor_vib_ros.model import optimize, params
 from compressor_vib_ros.tools import optimize_check, optimize_report
 
 VARIANTS = [
-    ('paper: length + tilt, no_worse (default)', {}),
+    ('paper: length + tilt, every constraint (default)', {}),
     ('+ azimuth', {'variables': ('length', 'tilt', 'azimuth')}),
     ('+ seat position +-10 mm', {'variables': ('length', 'tilt', 'position')}),
-    ('+ azimuth + seat position +-10 mm', {'variables': ('length', 'tilt', 'azimuth', 'position')}),
-    ('+ seat position +-20 mm', {'variables': ('length', 'tilt', 'position'), 'position_limit': 0.020}),
-    ('+ azimuth + seat position +-20 mm', {'variables': ('length', 'tilt', 'azimuth', 'position'),
-                                          'position_limit': 0.020}),
     ('one spring part (shared length) + tilts', {'shared': ('length',)}),
-    ('paper variables, inherited modes exempt', {'inherited_modes': 'exempt'}),
+    ('paper variables, no transient constraints', {'transient_limit': math.inf, 'transient_clearance': False}),
+    ('paper variables, inherited limits strict', {'inherited_limits': 'strict'}),
     ('paper variables, no frequency rule', {'frequency_margin': 0.0}),
-    ('paper variables, strict margins', {'inherited_modes': 'strict'}),
-    ('length + tilt + grommet rates, strict margins', {'variables': ('length', 'tilt', 'feet'),
-                                                       'inherited_modes': 'strict'}),
 ]
 
 
@@ -87,55 +80,39 @@ def bag_check(comp_path: Path, tmp: Path) -> dict | None:
     return summarise(run, regions(run))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--markdown', help='write the results here')
-    ap.add_argument('--maxiter', type=int, default=1000, help='generations for the variants (default 1000)')
-    args = ap.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    out: list[str] = []
-
-    def say(line: str = '') -> None:
-        print(line, flush=True)
-        out.append(line)
-
-    comp = params.load_compressor()
-    load0 = os.getloadavg()
+def cost_section(say, comp) -> optimize.SuspensionProblem:
+    """Set-up and per-evaluation cost, with and without the transient model."""
     optimize.SuspensionProblem(comp, optimize.Settings(orders=1))  # compile / load the numba kernels
     t = time.perf_counter()
     problem = optimize.SuspensionProblem(comp)
     setup = time.perf_counter() - t
+    plain = optimize.SuspensionProblem(comp, optimize.Settings(transient_limit=math.inf, transient_clearance=False))
     rng = np.random.default_rng(0)
     lo, hi = np.array(problem.bounds).T
     pop = lo + (hi - lo) * rng.random((12 * len(lo), len(lo)))
-    single = best_of(lambda: [problem(x) for x in pop[:50]], 5)
-    batch = best_of(lambda: problem.scores(pop), 20)
-    cpu_name = next((ln.split(':', 1)[1].strip() for ln in open('/proc/cpuinfo') if ln.startswith('model name')),
-                    platform.processor())
-    say('# Benchmark: `compressor-vib optimize` (suspension geometry, paper section 6)')
-    say()
-    say(f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: {os.cpu_count()} cores, '
-        f'{cpu_name}, Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, '
-        f'numba {numba.__version__}. Load average at start {load0[0]:.1f} (other jobs share these cores: wall '
-        f'times are upper bounds, CPU times are given where they differ).')
-    say()
+    core = problem.core(pop)
+    feasible = int((problem.scores(pop) < optimize.PENALTY).sum())
     say('## Cost of one evaluation')
     say()
     say('| what | wall | CPU |')
     say('|---|---:|---:|')
-    say(f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, baseline) | {setup * 1e3:.0f} ms | |')
-    say(f'| one design, single call | {single[0] / 50 * 1e6:.0f} us | {single[1] / 50 * 1e6:.0f} us |')
-    say(f'| one design in a batched generation of {len(pop)} | {batch[0] / len(pop) * 1e6:.0f} us | '
-        f'{batch[1] / len(pop) * 1e6:.0f} us |')
-    say(f'| evaluations/s, one process, batched | {len(pop) / batch[0]:.0f} | {len(pop) / batch[1]:.0f} |')
+    say(f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, start-stop load history, baseline) | '
+        f'{setup * 1e3:.0f} ms | |')
+    for label, p in (('without transients', plain), ('with the transient constraints', problem)):
+        single = best_of(lambda: [p(x) for x in pop[:30]], 3)
+        batch = best_of(lambda: p.scores(pop), 5)
+        say(f'| one design, single call, {label} | {single[0] / 30 * 1e6:.0f} us | {single[1] / 30 * 1e6:.0f} us |')
+        say(f'| one design in a batched generation of {len(pop)} ({feasible} reach the transient model), '
+            f'{label} | {batch[0] / len(pop) * 1e6:.0f} us | {batch[1] / len(pop) * 1e6:.0f} us |')
+    tr = best_of(lambda: problem._transient(core, np.arange(len(pop))), 3)
+    say(f'| transient model alone, per design (3600 steps of 12 modes, 200 Hz) | {tr[0] / len(pop) * 1e6:.0f} us | '
+        f'{tr[1] / len(pop) * 1e6:.0f} us |')
     say()
-    say('An evaluation: springs -> 4x(3x12) gathers and rates (vectorised over springs and designs), three '
-        'static fixed-point passes (6x6 solves), 12x12 and 6x6 eigenvalues, and 20 complex 12x12 solves '
-        '(10 orders x 2 lines) in one compiled loop without temporaries. DE gets the whole generation at once '
-        '(`BatchMap` as `workers`).')
-    say()
+    return problem
 
-    say('## Full default optimisation (paper variables, seed 0, popsize 12, maxiter 300, tol 1e-3)')
+
+def workers_section(say, comp, problem) -> None:
+    say('## Full default search (paper variables, every constraint, seed 0, popsize 12, maxiter 300, tol 1e-3)')
     say()
     say('| workers | wall [s] | CPU of the main process [s] | evaluations | generations | evaluations/s | '
         'reduction [%] |')
@@ -147,88 +124,138 @@ def main() -> None:
         runs[workers] = res
         say(f'| {workers} | {res.wall_s:.2f} | {time.process_time() - c:.2f} | {res.nfev} | {res.nit} | '
             f'{res.evaluations_per_s:.0f} | {res.reduction_percent:.2f} |')
-    same = np.array_equal(runs[1].optimum.x, runs[2].optimum.x)
     say()
-    say(f'Same design with 1 and 2 workers: {same}.')
+    say(f'Same design with 1 and 2 workers: {np.array_equal(runs[1].optimum.x, runs[2].optimum.x)}.')
     say()
 
-    say(f'## Variants (workers 2, seed 0, popsize 12, maxiter {args.maxiter}) and what limits them')
+
+def td_figures(res, td_base: dict) -> tuple[str, str, str, str]:
+    """(td reduction at 60 Hz (fd), start and stop peak change, static + transient offset) of a result."""
+    if res.optimum is res.baseline:
+        return '-', '-', '-', '-'
+    ev = res.optimum
+    td = optimize_check.time_domain_check(res.problem.compressor(ev.x), seats=ev.kit_seats)
+    red = 100 * (1 - td['steady_rms_m'] / td_base['steady_rms_m'])
+    offset = float((ev.seat_lateral + td['seat_excursion_m']).max())
+    return (f'{red:.1f} ({res.reduction_by_line()[60.0]:.1f})',
+            f'{100 * (td["start_peak_m"] / td_base["start_peak_m"] - 1):+.1f}',
+            f'{100 * (td["stop_peak_m"] / td_base["stop_peak_m"] - 1):+.1f}', f'{1e3 * offset:.2f}')
+
+
+def variants_section(say, comp, maxiter: int) -> None:
+    say(f'## Variants (workers 1, seed 0, popsize 12, maxiter {maxiter}), each optimum in the time domain')
     say()
     say('fd = frequency domain (the objective: mean of the 60 and 50 Hz lines); td = the paper scenario '
-        'integrated in the time domain, orders 1..10 fitted over 6-10 s at the 60 Hz line, against the fd '
-        'reduction at that line. "Stop peak" = largest housing displacement after the motor stops (not in '
-        'the objective).')
+        'in the time domain, orders 1..10 fitted over 6-10 s at the 60 Hz line, against the fd reduction at '
+        'that line; peaks and the offset at the kit seats (static + largest transient excursion) from the same '
+        'run. These are single searches, not confirmed: a td peak above 0 shows where the modal transient '
+        'model was optimistic (the command line then searches again, see above).')
     say()
-    say('| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | stop peak '
-        'change [%] | static + transient horizontal offset at the springs [mm] (clearance 5) | feasible | '
-        'wall [s] | evaluations | active limits at the optimum |')
-    say('|---|---:|---:|---:|---:|---:|---|---:|---:|---|')
-    td_base = optimize_check.time_domain_check(comp)
-    kept = {}
+    say('| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | td start peak change [%] | '
+        'td stop peak change [%] | static + transient offset at the kit seats [mm] | feasible | wall [s] | '
+        'evaluations | active limits at the optimum |')
+    say('|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|')
+    base = optimize.SuspensionProblem(comp).baseline
+    td_base = optimize_check.time_domain_check(comp, seats=base.kit_seats)
     for label, kw in VARIANTS:
-        settings = optimize.Settings(workers=2, maxiter=args.maxiter, **kw)
-        res = optimize.optimize(comp, settings)
-        ev = res.optimum
+        res = optimize.optimize(comp, optimize.Settings(workers=1, maxiter=maxiter, **kw))
         by_line = res.reduction_by_line()
-        if res.reduction_percent > 0:
-            td_opt = optimize_check.time_domain_check(res.problem.compressor(ev.x))
-            td = 100 * (1 - td_opt['steady_rms_m'] / td_base['steady_rms_m'])
-            stop = 100 * (td_opt['stop_peak_m'] / td_base['stop_peak_m'] - 1)
-            td_text, stop_text = f'{td:.1f} ({by_line[60.0]:.1f})', f'{stop:+.0f}'
-            offset = f'{1e3 * (ev.lateral + td_opt["spring_excursion_horizontal_m"]):.2f}'
-        else:
-            td_text = stop_text = '-'
-            offset = f'{1e3 * (ev.lateral + td_base["spring_excursion_horizontal_m"]):.2f}'
+        red, start, stop, offset = td_figures(res, td_base)
+        ev = res.optimum
         feasible = 'yes' if ev.feasible else 'no: ' + ', '.join(k for k, v in ev.violations.items() if v > 0)
-        say(f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} | {td_text} | '
-            f'{stop_text} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} | {limits_text(res.problem, ev)} |')
-        kept[label] = res
+        say(f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} | {red} | {start} | '
+            f'{stop} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} | {limits_text(res.problem, ev)} |')
     say()
-    say(f'Baseline: static + transient horizontal offset at the springs '
-        f'{1e3 * (problem.baseline.lateral + td_base["spring_excursion_horizontal_m"]):.2f} mm; stop peak of the '
-        f'housing displacement {1e6 * td_base["stop_peak_m"]:.0f} um.')
-    say()
-    base_modes = optimize.baseline_band_modes(problem)
-    say('Baseline modes inside the 10 % margin: ' + '; '.join(
-        f'mode {m["mode"]} {m["mode_hz"]:.2f} Hz, {100 * m["separation"]:.2f} % from {m["order"]}x = '
-        f'{m["band_hz"]:.2f} Hz ({m["line_hz"]:g} Hz line)' for m in base_modes) + '.')
+    say(f'Baseline in the time domain: start peak {1e6 * td_base["start_peak_m"]:.0f} um, stop peak '
+        f'{1e6 * td_base["stop_peak_m"]:.0f} um, static + transient offset at the kit seats '
+        f'{1e3 * float((base.seat_lateral + td_base["seat_excursion_m"]).max()):.2f} mm; static tilt '
+        f'{math.degrees(base.static_tilt):.2f} deg.')
     say()
 
-    say('## Default optimum in detail')
+
+def confirmed_section(say, comp, tmp: Path):
+    """`compressor-vib optimize` as the command line runs it: search, time-domain confirmation, rounds."""
+    say('## `compressor-vib optimize` (default settings): search confirmed in the time domain')
     say()
-    res = runs[2]
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        opt_path = tmp / 'optimized.yaml'
-        optimised = res.problem.compressor(res.optimum.x)
-        optimize_report.dump_compressor(optimised, opt_path, 'benchmark')
-        res = dataclasses.replace(res, time_domain=optimize_check.verify_time_domain(res, optimised))
-        rep = optimize_report.summary(res)
-        md = optimize_report.report_markdown(rep)
-        say(md.split('\n', 2)[2].rstrip())
+    t = time.perf_counter()
+    res, rounds = optimize_check.optimize_confirmed(comp, optimize.Settings())
+    wall = time.perf_counter() - t
+    say('| round | transient tightening | fd reduction [%] | start peak td / limit [um] | stop peak td / limit [um] | '
+        'offset at the kit seats td / limit [mm] | all hold in td |')
+    say('|---:|---:|---:|---:|---:|---:|---|')
+    for i, r in enumerate(rounds):
+        m = r['time_domain']
+        say(f'| {i + 1} | {r["transient_tightening"]:.4f} | {r["rms_reduction_percent"]:.2f} | '
+            f'{1e6 * m["start_peak"]["value_m"]:.1f} / {1e6 * m["start_peak"]["limit_m"]:.1f} | '
+            f'{1e6 * m["stop_peak"]["value_m"]:.1f} / {1e6 * m["stop_peak"]["limit_m"]:.1f} | '
+            f'{1e3 * m["clearance"]["value_m"]:.3f} / {1e3 * m["clearance"]["limit_m"]:.3f} | '
+            f'{"yes" if all(v["ok"] for v in m.values()) else "no"} |')
+    say()
+    say(f'Wall time of the whole command (searches, time-domain checks): {wall:.1f} s.')
+    say()
+    opt_path = tmp / 'optimized.yaml'
+    optimize_report.dump_compressor(res.problem.compressor(res.optimum.x), opt_path, 'benchmark')
+    rep = optimize_report.summary(res) | {'confirmation': rounds}
+    say('### The confirmed optimum in detail')
+    say()
+    say(optimize_report.report_markdown(rep).split('\n', 2)[2].rstrip())
+    say()
+    return opt_path
+
+
+def bag_section(say, opt_path: Path, tmp: Path) -> None:
+    t = time.perf_counter()
+    base_bag = bag_check(params.default_config_path(), tmp)
+    opt_bag = bag_check(opt_path, tmp)
+    if not (base_bag and opt_bag):
+        say('(ROS not installed: no `simulate` bag run.)')
         say()
-        t = time.perf_counter()
-        base_bag = bag_check(params.default_config_path(), tmp)
-        opt_bag = bag_check(opt_path, tmp)
-        if base_bag and opt_bag:
-            say(f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` module '
-                f'(1x housing top-centre displacement over its steady window, peak um; {time.perf_counter() - t:.0f} s '
-                f'for both runs):')
-            say()
-            say('| axis | baseline | optimised | change |')
-            say('|---|---:|---:|---:|')
-            for ax in 'xyz':
-                b, o = base_bag['housing_steady_um'][ax], opt_bag['housing_steady_um'][ax]
-                say(f'| {ax} | {b:.3f} | {o:.3f} | {100 * (o / b - 1):+.1f} % |')
-            nb = math.sqrt(sum(v ** 2 for v in base_bag['housing_steady_um'].values()) / 2)
-            no = math.sqrt(sum(v ** 2 for v in opt_bag['housing_steady_um'].values()) / 2)
-            say(f'| 1x RMS (3 axes) | {nb:.3f} | {no:.3f} | {100 * (no / nb - 1):+.1f} % |')
-            say()
-        else:
-            say('(ROS not installed: no `simulate` bag run.)')
-            say()
-    load1 = os.getloadavg()
-    say(f'Load average at the end: {load1[0]:.1f}.')
+        return
+    say(f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` module '
+        f'(1x housing top-centre displacement over its steady window, peak um; {time.perf_counter() - t:.0f} s '
+        f'for both runs):')
+    say()
+    say('| axis | baseline | optimised | change |')
+    say('|---|---:|---:|---:|')
+    for ax in 'xyz':
+        b, o = base_bag['housing_steady_um'][ax], opt_bag['housing_steady_um'][ax]
+        say(f'| {ax} | {b:.3f} | {o:.3f} | {100 * (o / b - 1):+.1f} % |')
+    nb = math.sqrt(sum(v ** 2 for v in base_bag['housing_steady_um'].values()) / 2)
+    no = math.sqrt(sum(v ** 2 for v in opt_bag['housing_steady_um'].values()) / 2)
+    say(f'| 1x RMS (3 axes) | {nb:.3f} | {no:.3f} | {100 * (no / nb - 1):+.1f} % |')
+    say()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--markdown', help='write the results here')
+    ap.add_argument('--maxiter', type=int, default=300, help='generations for the variants (default 300)')
+    args = ap.parse_args()
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    out: list[str] = []
+
+    def say(line: str = '') -> None:
+        print(line, flush=True)
+        out.append(line)
+
+    comp = params.load_compressor()
+    load0 = os.getloadavg()
+    cpu_name = next((ln.split(':', 1)[1].strip() for ln in open('/proc/cpuinfo') if ln.startswith('model name')),
+                    platform.processor())
+    say('# Benchmark: `compressor-vib optimize` (suspension geometry, paper section 6)')
+    say()
+    say(f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: {os.cpu_count()} cores, '
+        f'{cpu_name}, Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, '
+        f'numba {numba.__version__}. Load average at start {load0[0]:.1f} (other jobs share these cores: wall '
+        f'times are upper bounds, CPU times are given where they differ).')
+    say()
+    problem = cost_section(say, comp)
+    workers_section(say, comp, problem)
+    with tempfile.TemporaryDirectory() as tmp:
+        opt_path = confirmed_section(say, comp, Path(tmp))
+        variants_section(say, comp, args.maxiter)
+        bag_section(say, opt_path, Path(tmp))
+    say(f'Load average at the end: {os.getloadavg()[0]:.1f}.')
     if args.markdown:
         Path(args.markdown).write_text('\n'.join(out) + '\n', encoding='utf-8')
 

@@ -32,11 +32,11 @@ def design_table(ev: Evaluation) -> list[dict]:
 
 def _constraints(result: Result, ev: Evaluation) -> dict:
     """The constraint figures of one evaluation, in mm, um and degrees."""
-    s, p = result.settings, result.problem
-    out = {'sag_mm': 1e3 * ev.sag, 'sag_limit_mm': 1e3 * s.sag_limit,
-           'lateral_offset_mm': 1e3 * ev.lateral, 'lateral_clearance_mm': 1e3 * s.lateral_clearance,
-           'static_tilt_deg': math.degrees(ev.static_tilt), 'static_tilt_limit_deg': s.static_tilt_limit_deg,
-           'min_travel_to_solid_mm': 1e3 * float(ev.travel.min()), 'solid_clearance_mm': 1e3 * s.solid_clearance,
+    s, p, lim = result.settings, result.problem, result.problem.limits   # limits as applied (inherited ones)
+    out = {'sag_mm': 1e3 * ev.sag, 'sag_limit_mm': 1e3 * lim['sag'],
+           'lateral_offset_mm': 1e3 * ev.lateral, 'lateral_clearance_mm': 1e3 * lim['lateral_clearance'],
+           'static_tilt_deg': math.degrees(ev.static_tilt), 'static_tilt_limit_deg': math.degrees(lim['static_tilt']),
+           'min_travel_to_solid_mm': 1e3 * float(ev.travel.min()), 'solid_clearance_mm': 1e3 * lim['solid_clearance'],
            'lowest_mode_hz': float(min(ev.frequencies.min(), ev.rigid_base.min())),
            'frequency_margin_slack': {str(f): v for f, v in ev.frequency_margin.items()},
            'ground_force_rms_n': {str(f): float(g) for f, g in zip(p.lines, ev.ground_force)},
@@ -47,6 +47,8 @@ def _constraints(result: Result, ev: Evaluation) -> dict:
             'start_peak_um': 1e6 * tr['start_peak'], 'stop_peak_um': 1e6 * tr['stop_peak'],
             'largest_seat_excursion_mm': 1e3 * float(tr['excursion'].max()),
             'min_travel_left_mm': 1e3 * float((ev.travel - tr['compression']).min()),
+            'largest_seat_offset_mm': 1e3 * float((ev.seat_lateral + tr['excursion']).max()),
+            'seat_offset_limit_mm': 1e3 * lim['transient_clearance'],
             'transient_limit_ratio': s.transient_limit, 'transient_tightening': s.transient_tightening}
     return out
 
@@ -121,7 +123,7 @@ def _table_rows(rep: dict) -> list[str]:
     row('static sag [mm] (limit {:g})'.format(cb['sag_limit_mm']), cb['sag_mm'], co['sag_mm'])
     row('lateral static offset at seats [mm] (limit {:g})'.format(cb['lateral_clearance_mm']),
         cb['lateral_offset_mm'], co['lateral_offset_mm'])
-    row('static tilt [deg] (limit {:g})'.format(cb['static_tilt_limit_deg']), cb['static_tilt_deg'],
+    row('static tilt [deg] (limit {:.3g})'.format(cb['static_tilt_limit_deg']), cb['static_tilt_deg'],
         co['static_tilt_deg'])
     row('min travel to solid [mm] (limit {:g})'.format(cb['solid_clearance_mm']), cb['min_travel_to_solid_mm'],
         co['min_travel_to_solid_mm'])
@@ -137,6 +139,8 @@ def _table_rows(rep: dict) -> list[str]:
         row('modal transient model: stop peak [um] (limit: baseline)', tb['stop_peak_um'], to['stop_peak_um'])
         row('modal transient model: largest horizontal excursion at a kit seat [mm]',
             tb['largest_seat_excursion_mm'], to['largest_seat_excursion_mm'])
+        row('modal transient model: static + transient offset at the worst kit seat [mm] (limit {:.3f})'.format(
+            tb['seat_offset_limit_mm']), tb['largest_seat_offset_mm'], to['largest_seat_offset_mm'])
         row('modal transient model: least travel to solid left [mm]', tb['min_travel_left_mm'],
             to['min_travel_left_mm'])
     if 'time_domain' in rep:
@@ -221,7 +225,10 @@ def report_markdown(rep: dict) -> str:
              f'`{rep["inherited_modes"]}`.', '']
     lines += _table_rows(rep)
     cb, co = rep['baseline']['constraints'], rep['optimized']['constraints']
-    lines += ['', f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]}.']
+    lines += ['', f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]} (limits as applied: a limit '
+                  f'the baseline exceeds is its own value; the transient ones scaled by the tightening '
+                  f'{co.get("transient_model", {}).get("transient_tightening", 1.0):.4f}, which can leave the '
+                  f'baseline outside them).']
     lines += _transient_lines(rep) + _limit_lines(rep) + _mode_and_spring_tables(rep)
     s = rep['search']
     lines += ['', f'Search: {s["method"]}, seed {s["seed"]}, workers {s["workers"]}, {s["nfev"]} evaluations, '
