@@ -151,7 +151,7 @@ def test_bearing_noise_force_is_the_rms_at_rated_speed_and_scales_with_speed(com
     def loads(w, n=40000):
         out = np.zeros((n, 6))
         for step in range(n):
-            integrator.bearing_noise(step, w, noise, key, out[step])
+            integrator.bearing_noise(step, w, noise, key, out.T, step)
         return out
     u = loads(w_rated)
     assert np.sqrt(np.mean(u[:, 0] ** 2 + u[:, 1] ** 2)) == pytest.approx(20.0, rel=0.02)
