@@ -187,10 +187,10 @@ def _real_views(wk, kc, kr):
 
 
 @inline_kernel
-def _real_rows(rv, rows, terms, k):
-    """The two rows ``Cm zt`` over the real modes whose Cm sits in real segments ``rows``,
-    ``rows + 1`` (views ``rv``), with scratch segments ``terms``, ``terms + 1``."""
-    z, cx, cy, px, py = rv[RSEG_Z], rv[rows], rv[rows + 1], rv[terms], rv[terms + 1]
+def _real_rows(rows, k):
+    """The two rows ``Cm zt`` over the ``k`` real modes, ``rows`` = (zt, Cm row x, Cm row y,
+    scratch x, scratch y) as views (:func:`_row_views`)."""
+    z, cx, cy, px, py = rows
     for j in range(k):
         px[j] = cx[j] * z[j]
         py[j] = cy[j] * z[j]
@@ -223,11 +223,20 @@ def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
 
 
 @inline_kernel
-def _modal_rows(wk, kc, rv, kr, seg, scratch, rseg, rscratch):
-    """The two rows ``Re(Cm zt)`` whose Cm sits in complex segments ``seg``.. and real segments
-    ``rseg``.. (scratch segments for the per-mode terms), complex modes then real ones."""
+def _row_views(rv, rseg, rscratch):
+    """The five real-block views :func:`_real_rows` reads for the rows in real segments ``rseg``:
+    a tuple of five rather than all of ``rv``, since numba reference-counts every array an
+    inlined call is given (per step, per array)."""
+    return rv[RSEG_Z], rv[rseg], rv[rseg + 1], rv[rscratch], rv[rscratch + 1]
+
+
+@inline_kernel
+def _modal_rows(wk, kc, seg, scratch, rows, kr):
+    """The two rows ``Re(Cm zt)`` whose Cm sits in complex segments ``seg``.. and, for the real
+    modes, in the views ``rows`` (:func:`_row_views`; scratch segments for the per-mode terms),
+    complex modes then real ones."""
     _row_pair_terms(wk, kc, seg, scratch)
-    ra, rb = _real_rows(rv, rseg, rscratch, kr)
+    ra, rb = _real_rows(rows, kr)
     return _segment_sum(wk, scratch * kc, kc) + ra, _segment_sum(wk, (scratch + 1) * kc, kc) + rb
 
 
@@ -254,10 +263,11 @@ def contact_law(closure, speed, contact):
 
 
 @inline_kernel
-def _contact_force(wk, kc, rv, kr, cd, contact, uh, i):
+def _contact_force(wk, kc, rows, kr, cd, contact, uh, i):
     """Contact force [N] from zt in ``wk`` and the load u_i: closure and speed are
-    ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`)."""
-    closure, speed = _modal_rows(wk, kc, rv, kr, SEG_CONTACT, SEG_QP, RSEG_CONTACT, RSEG_QP)
+    ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`);
+    ``rows``: the contact rows' real views."""
+    closure, speed = _modal_rows(wk, kc, SEG_CONTACT, SEG_QP, rows, kr)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     closure += _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
     speed += _row_dot6(cd, 1, u0, u1, u2, u3, u4, u5)
@@ -265,22 +275,22 @@ def _contact_force(wk, kc, rv, kr, cd, contact, uh, i):
 
 
 @inline_kernel
-def _add_held(wk, kc, rv, kr, f):
-    """zt += Ec f: the contact force f [N] held over the step."""
+def _add_held(wk, kc, z, ec, kr, f):
+    """zt += Ec f: the contact force f [N] held over the step (``z``, ``ec``: the real block's
+    zt and Ec views)."""
     zi, er, ei = SEG_ZI * kc, SEG_EC * kc, (SEG_EC + 1) * kc
     for j in range(kc):
         wk[j] += wk[er + j] * f
         wk[zi + j] += wk[ei + j] * f
-    z, ec = rv[RSEG_Z], rv[RSEG_EC]
     for j in range(kr):
         z[j] += ec[j] * f
 
 
 @inline_kernel
-def _gyro(wk, kc, rv, kr, om_d, uh, i, spin_i):
+def _gyro(wk, kc, rows, kr, om_d, uh, i, spin_i):
     """Gyroscopic moment (x, y) [N m] on the kit, ``I_R w (-Omega_y, Omega_x)``, from the modal
-    state in ``wk``, the load u_i and ``spin_i = I_R w_i``."""
-    om_x, om_y = _modal_rows(wk, kc, rv, kr, SEG_OMEGA, SEG_PX, RSEG_OMEGA, RSEG_PX)
+    state in ``wk`` (``rows``: the omega rows' real views), the load u_i and ``spin_i = I_R w_i``."""
+    om_x, om_y = _modal_rows(wk, kc, SEG_OMEGA, SEG_PX, rows, kr)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     om_x += _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
     om_y += _row_dot6(om_d, 1, u0, u1, u2, u3, u4, u5)
@@ -309,10 +319,12 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
     rz, rd, regx, regy = rv[RSEG_Z], rv[RSEG_D], rv[RSEG_EG], rv[RSEG_EG + 1]
     re0, re1, re2, re3, re4, re5 = (rv[RSEG_E], rv[RSEG_E + 1], rv[RSEG_E + 2], rv[RSEG_E + 3],
                                     rv[RSEG_E + 4], rv[RSEG_E + 5])
+    omega_rows, contact_rows = _row_views(rv, RSEG_OMEGA, RSEG_PX), _row_views(rv, RSEG_CONTACT, RSEG_QP)
+    rec = rv[RSEG_EC]
     on = contact[C_ON] != 0.0
     if on:
-        fh[0] = _contact_force(wk, kc, rv, kr, cd, contact, uh, 0)
-    gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, 0, spin[0])
+        fh[0] = _contact_force(wk, kc, contact_rows, kr, cd, contact, uh, 0)
+    gyro_x, gyro_y = _gyro(wk, kc, omega_rows, kr, om_d, uh, 0, spin[0])
     prev_x, prev_y = st[4], st[5]
     for i in range(c):
         u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
@@ -330,10 +342,10 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
             rz[j] = (rd[j] * rz[j] + f) + (regx[j] * held_x + regy[j] * held_y)
         if on:
             if fh[i] != 0.0:
-                _add_held(wk, kc, rv, kr, fh[i])
-            fh[i + 1] = _contact_force(wk, kc, rv, kr, cd, contact, uh, i + 1)
+                _add_held(wk, kc, rz, rec, kr, fh[i])
+            fh[i + 1] = _contact_force(wk, kc, contact_rows, kr, cd, contact, uh, i + 1)
         prev_x, prev_y = gyro_x, gyro_y
-        gyro_x, gyro_y = _gyro(wk, kc, rv, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
+        gyro_x, gyro_y = _gyro(wk, kc, omega_rows, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
         if keep_gyro:
             gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
         for j in range(2 * kc):
