@@ -3,8 +3,9 @@
 Explicit state (Drake-style): ``SimState`` holds the step counter, the shaft's (beta, w, alpha),
 the structural state ``x = [q; q'; xi]`` (q, q' the 12 DOFs, xi the hysteretic links'
 internal variables, :mod:`damping`) and the current kit load ``u``. Inputs (motor
-on/off, line frequency) are plain attributes of :class:`Simulator` and take effect at the next
-step. :meth:`Simulator.step` advances any number of whole steps and returns a :class:`Block`;
+on/off, the drive frequency) are attributes of :class:`Simulator` and take effect at the next
+step; the drive frequency may also be a linear ramp (:meth:`Simulator.ramp_line`), which the
+kernel follows per step (no block restart). :meth:`Simulator.step` advances any number of whole steps and returns a :class:`Block`;
 stepping in blocks of any size gives bit-identical results to one long run.
 
 Per step of ``h = 1 / internal_rate``:
@@ -37,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from ._jit import inline_kernel, kernel, loop_kernel
 
-from . import crank_tables, gas_cycle, kinematics, motor
+from . import crank_tables, gas_cycle, kinematics, line, motor
 from . import crank_tables as tab
 from .params import Compressor
 from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
@@ -158,25 +159,46 @@ def load_at(step, beta, w, alpha, table, noise, key, out, k):
         bearing_noise(step, w, noise, key, out, k)
 
 
+@inline_kernel
+def _retuned(op, line_hz, poles):
+    """The line point ``op`` (10-tuple, :func:`shaft.line_point`) at the drive frequency
+    ``line_hz`` [Hz]: the synchronous speed and its inverse follow, the curve's other constants
+    stay (the drive model, :mod:`.line`); the same operations as :func:`motor.operating_point`."""
+    w_s = line.synchronous_speed(line_hz, poles)
+    return (op[0], w_s, 1.0 / w_s, op[3], op[4], op[5], op[6], op[7], op[8], op[9])
+
+
 @loop_kernel
-def _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step1, noise, key, wh, uh, out_shaft):
+def _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise, key, wh, uh, out_shaft):
     """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
-    Writes w and u at the end of step i (global step ``step1 + i``) to ``wh[i + 1]``,
-    ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
+    ``op`` is the line point at the first step's start, ``drive`` = [ramp start step, start
+    frequency [Hz], slope [Hz per step], end frequency [Hz], poles] the drive frequency
+    (:func:`line.ramp_value`): with a nonzero slope the line point follows it at every step's
+    middle and end. Writes w and u at the end of step i (global step ``step1 + i``) to
+    ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
     """
     beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
     # The small parameter vectors as tuples: a tuple is a value, an array a reference-counted
     # object that numba increfs and decrefs around every inlined call that branches (-18 % time)
-    if op.shape[0] != 10 or g.shape[0] != 6:
-        raise ValueError('_shaft_pass: the line point has 10 and the gas vector 6 entries')
+    if op.shape[0] != 10 or g.shape[0] != 6 or drive.shape[0] != 5:
+        raise ValueError('_shaft_pass: the line point has 10, the gas vector 6, the drive 5 entries')
     op = (op[0], op[1], op[2], op[3], op[4], op[5], op[6], op[7], op[8], op[9])
     g = (g[0], g[1], g[2], g[3], g[4], g[5])
+    anchor, f0, slope, f1, poles = drive[0], drive[1], drive[2], drive[3], drive[4]
+    if slope != 0.0:  # at the chunk's start (a later chunk of the block: not the block's op)
+        op = _retuned(op, line.ramp_value(f0, slope, f1, float(step1 - 1) - anchor), poles)
+    op_mid, op_end = op, op
     for i in range(c):
         if prescribed:
             beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
         else:
-            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, g)
+            if slope != 0.0:
+                j = float(step1 + i - 1) - anchor  # steps since the ramp's start, at this step's start
+                op_mid = _retuned(op, line.ramp_value(f0, slope, f1, j + 0.5), poles)
+                op_end = _retuned(op, line.ramp_value(f0, slope, f1, j + 1.0), poles)
+            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, op_mid, op_end, g)
+            op = op_end
             num, den = motor.torque_fraction(w, op)
             torque = num / den
         load_at(step1 + i, beta, w, alpha, table, noise, key, uh, i + 1)
@@ -439,12 +461,13 @@ def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
 
 
 @kernel
-def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g, noise, key,
+def _advance(n, h, st, kc, kr, wk, u, op, drive, prescribed, w_fixed, i_rotor, table, g, noise, key,
              om_d, contact, gyro_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
     st = [beta, w, alpha, gas_c], the work vector ``wk`` (with the modal state) and the load
-    u are updated in place; ``noise`` and ``key`` drive the bearing noise (see
+    u are updated in place; ``op`` and ``drive`` the line point and drive frequency (see
+    :func:`_shaft_pass`); ``noise`` and ``key`` drive the bearing noise (see
     :func:`bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
     :func:`_structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
     gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states``
@@ -461,7 +484,7 @@ def _advance(n, h, st, kc, kr, wk, u, op, prescribed, w_fixed, i_rotor, table, g
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
         wh[0], uh[:, 0] = st[1], u
-        _shaft_pass(c, h, st, prescribed, w_fixed, op, table, g, step0 + i0 + 1, noise, key, wh, uh,
+        _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step0 + i0 + 1, noise, key, wh, uh,
                     out_shaft[i0:])
         for i in range(c + 1):
             spin[i] = i_rotor * wh[i]
@@ -532,11 +555,11 @@ class Simulator:
         if state_decimation < 1:
             raise ValueError(f'state_decimation must be >= 1, got {state_decimation}')
         self.h = 1.0 / comp.simulation.internal_rate
-        self.line_frequency = comp.simulation.line_frequency
         self.motor_on = False
         self.prescribed_speed = prescribed_speed
         self.state_decimation = int(state_decimation)
         self.state = SimState()
+        self.drive = (0.0, comp.simulation.line_frequency, 0.0, comp.simulation.line_frequency)
         self._key = noise_key(seed)
         self._configure(comp, structure or assemble(comp), fast_outputs)
         self.state.zt = np.zeros(self.modal.d.shape[0], dtype=complex)
@@ -623,6 +646,29 @@ class Simulator:
         self._configure(comp, structure or assemble(comp), fast_outputs or self.fast_outputs)
         self.state.zt = self.modal.to_modal(x, self.state.u)
 
+    @property
+    def line_frequency(self) -> float:
+        """Drive (line) frequency [Hz] at the current step: a value, or where a ramp has got to."""
+        anchor, start, slope_, end = self.drive
+        return float(line.ramp_value(start, slope_, end, float(self.state.step) - anchor))
+
+    @line_frequency.setter
+    def line_frequency(self, hz: float) -> None:
+        """A constant drive frequency [Hz] from the next step on (ends a ramp)."""
+        self.drive = (float(self.state.step), float(hz), 0.0, float(hz))
+
+    def ramp_line(self, to_hz: float, duration: float) -> None:
+        """A linear drive-frequency ramp from the current frequency to ``to_hz`` [Hz] over
+        ``duration`` [s], then held there (0 s: a step): a per-step input of the kernel, not a
+        block restart. ``drive`` = (start step, start [Hz], slope [Hz per step], end [Hz])."""
+        if not (math.isfinite(duration) and duration >= 0.0):
+            raise ValueError(f'ramp duration must be finite and >= 0 s, got {duration}')
+        start, to_hz = self.line_frequency, float(to_hz)
+        if duration == 0.0 or to_hz == start:
+            self.line_frequency = to_hz
+            return
+        self.drive = (float(self.state.step), start, (to_hz - start) * self.h / duration, to_hz)
+
     def step(self, n: int) -> Block:
         """Advance ``n`` whole steps; inputs set before the call apply from its first step."""
         if n < 0:
@@ -640,7 +686,8 @@ class Simulator:
         st = np.array([s.beta, s.w, s.alpha, s.gas_c])
         wk, (kc, kr) = self._work, self.modal.padded_modes()
         self.modal.pack(s.zt, wk)
-        _advance(n, self.h, st, kc, kr, wk, s.u, op, prescribed, float(self.prescribed_speed or 0.0),
+        drive = np.array([*self.drive, self._m[motor.POLES]])
+        _advance(n, self.h, st, kc, kr, wk, s.u, op, drive, prescribed, float(self.prescribed_speed or 0.0),
                  float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
                  self._omega_d, self._contact, self._gyro_d, self._fast, self._states, dec, s.step, out_shaft, out_fast,
                  out_states)

@@ -831,7 +831,7 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
     events = sorted((int(math.ceil(e.at / h - 1e-9)), e) for e in sc.events)
     stop_t = next((e.at for e in sc.events if e.kind == 'motor' and not e.value), sc.duration)
     window = tuple(window) if window is not None else (max(0.0, stop_t - window_s), stop_t)
-    fast, shaft, step, ramp0 = [], [], 0, {}
+    fast, shaft, step = [], [], 0
     while step < end:
         while events and events[0][0] <= step:
             e = events.pop(0)[1]
@@ -840,9 +840,7 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, window: tuple
             elif e.kind == 'line_frequency':
                 sim.line_frequency = float(e.value)
             elif e.kind == 'line_frequency_ramp':
-                r, frac, target = e.value
-                start = ramp0.setdefault(r, sim.line_frequency)
-                sim.line_frequency = start + frac * (target - start)
+                sim.ramp_line(*e.value)
             else:
                 raise ValueError(f'time-domain check: scenario event {e.kind!r} not supported')
         stop = min(end, events[0][0] if events else end)

@@ -130,17 +130,19 @@ def update_trapped_gas(gas_c, beta0, beta1, h, table, g):
 
 
 @inline_kernel
-def rk4_step(beta, w, alpha0, gas_c, h, table, op, g):
+def rk4_step(beta, w, alpha0, gas_c, h, table, op_mid, op_end, g):
     """One classical RK4 step of (beta, w) over ``h`` [s]; ``alpha0`` is the slope at the start.
 
-    The trapped-gas constant is held over the step. Returns (beta, w) at the end of the step.
+    The line point may change over the step (a drive-frequency ramp): the midpoint stages use
+    ``op_mid``, the last stage ``op_end`` (both the same for a constant line). The trapped-gas
+    constant is held over the step. Returns (beta, w) at the end of the step.
     """
     k2b = w + 0.5 * h * alpha0
-    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, table, op, g)
+    k2w = table_acceleration(beta + 0.5 * h * w, k2b, gas_c, table, op_mid, g)
     k3b = w + 0.5 * h * k2w
-    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, table, op, g)
+    k3w = table_acceleration(beta + 0.5 * h * k2b, k3b, gas_c, table, op_mid, g)
     k4b = w + h * k3w
-    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, table, op, g)
+    k4w = table_acceleration(beta + h * k3b, k4b, gas_c, table, op_end, g)
     beta1 = beta + h / 6.0 * (w + 2.0 * k2b + 2.0 * k3b + k4b)
     w1 = w + h / 6.0 * (alpha0 + 2.0 * k2w + 2.0 * k3w + k4w)
     return beta1, w1
@@ -164,8 +166,11 @@ def slope(beta, w, gas_c, table, op, g):
 
 
 @inline_kernel
-def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
+def shaft_step(beta, w, alpha, gas_c, h, table, op, op_mid, op_end, g):
     """One time step of the shaft: RK4, then the trapped gas, then stick-slip, then the slope.
+
+    ``op``, ``op_mid``, ``op_end``: the line point at the step's start, middle and end (the same
+    for a constant line, see :func:`rk4_step`); the end's gives the slope for the next step.
 
     A stuck shaft (``w == 0`` and :func:`holds`) keeps its angle (the trapped gas still leaks);
     a shaft whose speed ends the step within the stick window or reversed sticks if it
@@ -174,8 +179,8 @@ def shaft_step(beta, w, alpha, gas_c, h, table, op, g):
     """
     if w == 0.0 and holds(beta, gas_c, table, op, g):
         return beta, 0.0, 0.0, update_trapped_gas(gas_c, beta, beta, h, table, g)
-    beta1, w1 = rk4_step(beta, w, alpha, gas_c, h, table, op, g)
+    beta1, w1 = rk4_step(beta, w, alpha, gas_c, h, table, op_mid, op_end, g)
     gas_c = update_trapped_gas(gas_c, beta, beta1, h, table, g)
-    if (abs(w1) < op[OP_STICK_W] or w1 * w < 0.0) and holds(beta1, gas_c, table, op, g):
+    if (abs(w1) < op_end[OP_STICK_W] or w1 * w < 0.0) and holds(beta1, gas_c, table, op_end, g):
         return beta1, 0.0, 0.0, gas_c
-    return beta1, w1, table_acceleration(beta1, w1, gas_c, table, op, g), gas_c
+    return beta1, w1, table_acceleration(beta1, w1, gas_c, table, op_end, g), gas_c

@@ -27,12 +27,17 @@ def qos_name(topic: str) -> str:
 
 def command_message(command: Command) -> tuple[str, object]:
     """(relative topic, message) of an applied input, as the live node would have received it
-    (a parameter change as YAML text on ``scenario/events``)."""
+    (a parameter change or a drive-frequency ramp as YAML text on ``scenario/events``)."""
     if command.kind == 'motor':
         return MOTOR[0], Bool(data=bool(command.value))
     if command.kind == 'line_frequency':
         return LINE[0], Float64(data=float(command.value))
-    return SCENARIO_EVENTS[0], String(data=yaml.safe_dump({'set': command.value}, sort_keys=False))
+    if command.kind == 'line_frequency_ramp':
+        to, duration = command.value
+        event = {'line_frequency_ramp': {'to': float(to), 'duration': float(duration)}}
+    else:
+        event = {'set': command.value}
+    return SCENARIO_EVENTS[0], String(data=yaml.safe_dump(event, sort_keys=False))
 
 
 def command_payload(command: Command) -> tuple[str, bytes]:

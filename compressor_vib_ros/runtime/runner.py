@@ -22,8 +22,8 @@ CHUNK_S = 0.25  # simulated seconds per plant advance
 @dataclass(frozen=True)
 class Command:
     """An input applied at the plant's integrator ``step``: ``kind`` 'motor' (``value`` on/off),
-    'line_frequency' (``value`` [Hz]; a ramp is a command per ramp step) or 'set' (``value``
-    the mapping of parameter changes)."""
+    'line_frequency' (``value`` [Hz]), 'line_frequency_ramp' (``value`` (to [Hz], duration [s]))
+    or 'set' (``value`` the mapping of parameter changes)."""
 
     step: int
     kind: str
@@ -43,7 +43,6 @@ class ScenarioRunner:
 
     def __init__(self, plant: Plant, scenario: Scenario, raw_config: dict | None):
         self.plant, self.scenario, self.raw_config = plant, scenario, raw_config
-        self._ramp_start: dict[int, float] = {}
 
     def run(self, on_block: Callable[[PlantBlock], None], on_command: Callable[[Command], None] | None = None,
             progress: Callable[[float], None] | None = None) -> RunSummary:
@@ -70,17 +69,13 @@ class ScenarioRunner:
         if event.kind == 'motor':
             plant.motor_on = event.value
             return Command(plant.step, 'motor', bool(event.value))
-        if event.kind in ('line_frequency', 'line_frequency_ramp'):
-            plant.sim.line_frequency = self._line_value(event)
+        if event.kind == 'line_frequency':
+            plant.sim.line_frequency = event.value
             return Command(plant.step, 'line_frequency', plant.sim.line_frequency)
+        if event.kind == 'line_frequency_ramp':
+            plant.sim.ramp_line(*event.value)
+            return Command(plant.step, 'line_frequency_ramp', event.value)
         self.raw_config, comp = apply_changes(self.raw_config, event.value,
                                               f'{self.scenario.source} line {event.line}')
         plant.set_compressor(comp)
         return Command(plant.step, 'set', event.value)
-
-    def _line_value(self, event: Event) -> float:
-        if event.kind == 'line_frequency':
-            return event.value
-        ramp, fraction, target = event.value
-        start = self._ramp_start.setdefault(ramp, self.plant.sim.line_frequency)
-        return start + fraction * (target - start)

@@ -13,7 +13,7 @@ Format::
 
 Each event has ``at`` [s] and exactly one action. A parameter change edits the compressor's
 configuration by key path and re-validates it. Every problem is reported with the file, line
-and key. Ramps are applied as steps every ``RAMP_STEP`` seconds.
+and key. A ramp is one event: the kernel follows it per step (``Simulator.ramp_line``).
 """
 from __future__ import annotations
 
@@ -30,7 +30,6 @@ from ..model import params
 from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
 
-RAMP_STEP = 1e-3  # s between the line-frequency steps of a ramp
 ACTIONS = ('motor', 'line_frequency', 'line_frequency_ramp', 'set')
 _PATH_TOKEN = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
 
@@ -134,8 +133,8 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
 
 
 def _ramp(at, value, line, problems) -> list[Event]:
-    """A ramp as steps every RAMP_STEP; value (ramp id, fraction, target): it starts from the
-    frequency in force at ``at``."""
+    """A ramp as one event, value (to [Hz], duration [s]): it starts from the frequency in force
+    at ``at``."""
     if not isinstance(value, dict) or value.keys() - {'__line__'} != {'to', 'duration'}:
         problems.append(f'line {line}: line_frequency_ramp: expected {{to: Hz, duration: s}}, got {value!r}')
         return []
@@ -143,8 +142,7 @@ def _ramp(at, value, line, problems) -> list[Event]:
     span = _number(value['duration'], 'line_frequency_ramp.duration', line, problems, 0.0, 1e5)
     if not (math.isfinite(to) and math.isfinite(span)):
         return []
-    n = max(1, int(round(span / RAMP_STEP)))
-    return [Event(at + span * i / n, 'line_frequency_ramp', (line, i / n, to), line) for i in range(1, n + 1)]
+    return [Event(at, 'line_frequency_ramp', (to, span), line)]
 
 
 def _parse_set(value, line, raw_config, problems) -> dict:

@@ -45,12 +45,10 @@ def test_bad_scenario_reports_every_problem_with_its_line(tmp_path):
     assert str(tmp_path / 's.yaml') in str(err.value)
 
 
-def test_ramp_becomes_millisecond_steps_ending_on_target():
+def test_ramp_is_one_event_the_kernel_follows():
     sc = parse_scenario({'duration': 3.0, 'events': [{'at': 1.0, 'line_frequency_ramp': {'to': 50.0, 'duration': 0.5},
                                                       '__line__': 3}], '__line__': 1}, 'mem')
-    assert len(sc.events) == 500
-    assert sc.events[0].at == pytest.approx(1.001) and sc.events[-1].at == pytest.approx(1.5)
-    assert sc.events[-1].value[1:] == (1.0, 50.0)
+    assert [(e.at, e.kind, e.value) for e in sc.events] == [(1.0, 'line_frequency_ramp', (50.0, 0.5))]
 
 
 @pytest.fixture(scope='module')
