@@ -271,6 +271,13 @@ def commit() -> str:
     return r.stdout.strip() + (' (with uncommitted changes)' if dirty else '')
 
 
+def write_results(text: str, out: Path | None) -> None:
+    """Print the results and, with ``--out``, write them (Markdown) there."""
+    print(text)
+    if out:
+        out.write_text(text + '\n', encoding='utf-8')
+
+
 def fmt_window(w: Window, label: str) -> str:
     return (f'| {label} | {w.rate:g} | {w.seconds:.1f} | {w.received} | {w.missing} | {w.disorder} | '
             f'{w.lag(50):.2f} | {w.lag(99):.2f} | {w.lag(100):.2f} | {w.lag(99, "pub_ms"):.2f} | '
@@ -360,10 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, values in lat.items():
             v = np.array(values)
             lines.append(f'| {name} | {np.sum(np.isfinite(v))}/{len(v)} | {np.nanmedian(v):.2f} | {np.nanmax(v):.2f} |')
-    text = '\n'.join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text + '\n', encoding='utf-8')
+    write_results('\n'.join(lines), args.out)
     return 0
 
 

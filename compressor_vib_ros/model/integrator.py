@@ -40,6 +40,7 @@ from ._jit import inline_kernel, kernel, loop_kernel
 
 from . import crank_tables, gas_cycle, kinematics, line, motor
 from . import crank_tables as tab
+from . import snapshot
 from .params import Compressor
 from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
                          RSEG_QP, RSEG_Z, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
@@ -645,6 +646,16 @@ class Simulator:
         x = self.modal.to_physical(self.state.zt, self.state.u)  # with the internal variables
         self._configure(comp, structure or assemble(comp), fast_outputs or self.fast_outputs)
         self.state.zt = self.modal.to_modal(x, self.state.u)
+
+    SNAPSHOT_FIELDS = ('state', 'drive', 'motor_on', '_g')  # what evolves: state, inputs, pressures
+
+    def snapshot(self) -> dict:
+        """The state and inputs at the current step (:mod:`.snapshot`)."""
+        return snapshot.capture(self, self.SNAPSHOT_FIELDS)
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot` (same parameters): the next steps recompute bit for bit."""
+        snapshot.restore(self, saved)
 
     @property
     def line_frequency(self) -> float:

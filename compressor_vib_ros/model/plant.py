@@ -18,6 +18,7 @@ from .circuit import CircuitState, ProtectorState
 from .faults import effective
 from .integrator import Block, Simulator, point_rows
 from .params import Compressor
+from . import snapshot
 from .sensor import AccelerometerModel
 from .suspension import Structure, assemble
 
@@ -82,6 +83,21 @@ class Plant:
         self.protector_state = ProtectorState()
         self._grid = max(1, int(round(comp.circuit.update_period / self.sim.h)))
         self.sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
+
+    SNAPSHOT_FIELDS = ('motor_command', 'stalled', 'circuit_state', 'protector_state', '_initial')
+
+    def snapshot(self) -> dict:
+        """Everything that evolves, at the current step: simulator, sensors, circuit, protector."""
+        return {'plant': snapshot.capture(self, self.SNAPSHOT_FIELDS), 'sim': self.sim.snapshot(),
+                'sensors': {name: m.snapshot() for name, m in self.sensor_models.items()}}
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot` taken with the same parameters (no ``set_compressor``
+        since): stepping on gives the same blocks and samples bit for bit."""
+        snapshot.restore(self, saved['plant'])
+        self.sim.restore(saved['sim'])
+        for name, model in self.sensor_models.items():
+            model.restore(saved['sensors'][name])
 
     def _feed(self, fast: np.ndarray) -> dict[str, SensorSamples]:
         out = {}

@@ -49,7 +49,7 @@ import numpy as np
 from scipy import signal
 from scipy.spatial.transform import Rotation
 
-from . import params
+from . import params, snapshot
 from .sampling import require_decimation
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
@@ -104,6 +104,16 @@ class AccelerometerModel:
         self._sigma = spec.noise_density * math.sqrt(spec.output_rate / 2.0)
         self._sigma_walk = spec.bias_random_walk / math.sqrt(2.0 * spec.output_rate)
         self.reset()
+
+    SNAPSHOT_FIELDS = ('_zi', '_offset', '_walk', '_rng', '_fed', '_emitted')  # filter, noise, counters
+
+    def snapshot(self) -> dict:
+        """Filter, noise generator and sample counters now (:mod:`.snapshot`)."""
+        return snapshot.capture(self, self.SNAPSHOT_FIELDS)
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot`: the same input gives the same samples again."""
+        snapshot.restore(self, saved)
 
     @property
     def spec(self) -> params.Accelerometer:

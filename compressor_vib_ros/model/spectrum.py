@@ -66,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft, signal
 
-from . import params, schema
+from . import params, schema, snapshot
 
 #: Window name in :class:`~compressor_vib_ros.model.params.SpectrumSettings` -> scipy name.
 SCIPY_WINDOWS = {'hann': 'hann', 'flattop': 'flattop', 'rectangular': 'boxcar'}
@@ -154,6 +154,16 @@ class SpectrumAnalyzer:
         self._acc = np.empty((self._channels, bins))
         self._tmp = np.empty((self._channels, bins))
         self.reset()
+
+    SNAPSHOT_FIELDS = ('_ring', '_count')  # the samples pushed (the rest is scratch or settings)
+
+    def snapshot(self) -> dict:
+        """The samples pushed so far (:mod:`.snapshot`)."""
+        return snapshot.capture(self, self.SNAPSHOT_FIELDS)
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot`."""
+        snapshot.restore(self, saved)
 
     def reset(self):
         """Forget all samples (the ring buffer's content becomes irrelevant, not zeroed)."""

@@ -68,6 +68,7 @@ from . import parameters
 from .diagnostics import DiagnosticsStreams
 from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
 from .parameters import NodeSettings
+from .pipeline import ModelPipeline
 from .streams import Streams
 
 WARN_THROTTLE_S = 5.0
@@ -210,6 +211,8 @@ class CompressorVibNode(Node):
         self.streams = Streams(self.plant, s.streams, t0)
         self.monitor = Monitor(self.plant, s.monitor)
         self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
+        self.pipe = ModelPipeline(self.plant, self.streams, self.monitor, self.diagnostics, t0, self._status)
+        self.pacer.barrier()  # nothing before the new plant's step 0 can be recomputed
 
     def _start_clock(self) -> None:
         """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
@@ -221,7 +224,7 @@ class CompressorVibNode(Node):
         self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
-        self.streams.t0_ns = self.diagnostics.t0_ns = self.t0_ns
+        self.streams.t0_ns = self.diagnostics.t0_ns = self.pipe.t0_ns = self.t0_ns
         # the steady clock (CLOCK_MONOTONIC, cheaper than rclpy's), at the real-time factor
         self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
         self.pacer.rtf = self.clock.rtf
@@ -311,30 +314,27 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
+        self.pacer.apply_commands(self.pipe)  # before releasing: they may change what is due now
         self._publish(self.pacer.release(due))
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
             self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
                                   f'skipping {plan.skipped / self.plant.rate:.3f} s')
         if plan.steps:
-            self._emit(self.plant.advance(plan.steps))
+            self.pacer.compute(self.pipe, plan.steps)
             self._publish(self.pacer.release(due))
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _publish(self, released: list[tuple[str, list[bytes]]]) -> None:
-        for topic, payloads in released:
-            publish = self.pubs[topic].publish
-            for payload in payloads:
+    def _publish(self, released) -> None:
+        """Publish released batches and log them: the bag holds what went out, never a
+        provisional message that a command's rollback replaced."""
+        for batch in released:
+            publish = self.pubs[batch.topic].publish
+            for payload in batch.payloads:
                 publish(payload)
-
-    def _emit(self, pb) -> None:
-        """Log every message of one plant block and queue it for its release."""
-        batches = self.streams.batches(pb) + self.diagnostics.batches(pb, self._status)
-        if self.bag is not None:
-            for batch in batches:
+            if self.bag is not None:
                 self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
-        self.pacer.push(batches)
 
     def lag_s(self) -> float:
         """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
@@ -381,21 +381,30 @@ class CompressorVibNode(Node):
             self._last_warn[key] = now
             self.get_logger().warning(text)
 
+    # --- commands: submitted with their arrival, applied by the pacer at that step ------------
+
+    def _submit(self, arrival_ns: int, topic: str, msg, apply) -> None:
+        """Hand a command to the pacer (:meth:`Pacer.submit`): at the next wake-up it is applied
+        at the step of its arrival and logged at the model time it takes effect."""
+        with self._lock:
+            self.counters['commands'] += 1
+            self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
+
     def _log_command(self, topic: str, msg) -> None:
-        self.counters['commands'] += 1
+        """Log a command at the model time it takes effect (the pipeline's step while applying)."""
         if self.bag is not None:
-            stamp = self.stamp_now_ns()
-            self.bag.write(self.full_names[topic], serialize_message(msg), stamp)
+            self.bag.write(self.full_names[topic], serialize_message(msg), self.stamp_now_ns())
 
-    @_locked
     def _on_motor(self, msg: Bool) -> None:
-        self.plant.motor_on = bool(msg.data)
-        self._log_command('motor/enable', msg)
+        arrival = self.due_ns()  # before waiting for the lock: the instant it arrived
+        self._submit(arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data)))
 
-    @_locked
     def _on_line(self, msg: Float64) -> None:
-        self._log_command('line/frequency', msg)
-        problem = self.set_line_frequency(msg.data)
+        arrival = self.due_ns()
+        self._submit(arrival, 'line/frequency', msg, lambda: self._line_command(msg.data))
+
+    def _line_command(self, hz) -> None:
+        problem = self.set_line_frequency(hz)
         if problem:
             self.counters['rejected_inputs'] += 1
             self._warn('line', f'line/frequency rejected: {problem}')
@@ -408,10 +417,9 @@ class CompressorVibNode(Node):
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 
-    @_locked
     def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.plant.motor_on = bool(request.data)
-        self._log_command('motor/enable', Bool(data=bool(request.data)))
+        arrival, on = self.due_ns(), bool(request.data)
+        self._submit(arrival, 'motor/enable', Bool(data=on), lambda: setattr(self.plant, 'motor_on', on))
         response.success, response.message = True, f'motor {"on" if request.data else "off"}'
         return response
 
@@ -422,12 +430,13 @@ class CompressorVibNode(Node):
         The old plant runs on to the next step on which every stream has a sample (a few ms at
         most); the new plant's step 0 is that instant, and its sample 0 is not published again.
         """
+        self.pacer.apply_commands(self.pipe)  # what arrived before the reset, on the old plant
         sim = self.plant.sim
         grid = math.lcm(self.streams.motion_dec, self.streams.shaft_dec,
                         *(m.decimation for m in self.plant.sensor_models.values()))
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
-            self._emit(self.plant.advance(end - sim.state.step))
+            self.pacer.compute(self.pipe, end - sim.state.step)
         t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
         motor = self.plant.motor_on
         self._start_pipeline(t0, emit_initial=end == 0)
@@ -478,6 +487,8 @@ class CompressorVibNode(Node):
     def _apply_parameters(self, changes: list[Parameter]) -> None:
         """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
         (settings, comp), self._staged = self._staged, None
+        self.pacer.apply_commands(self.pipe)  # commands that arrived before, then the change
+        self.pacer.barrier()                  # which applies where the model is computed, for good
         if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)

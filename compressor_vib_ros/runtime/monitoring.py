@@ -16,6 +16,7 @@ import numpy as np
 
 from ..model.params import SpectrumSettings
 from ..model.plant import Plant, PlantBlock
+from ..model import snapshot
 from ..model.schema import param
 from ..model.spectrum import Spectrum, SpectrumAnalyzer, order_amplitudes, rms
 
@@ -85,6 +86,21 @@ class Monitor:
         self._spectrum = _Period(settings.spectrum_period)
         self._diagnostics = _Period(settings.diagnostics_period)
         self.last_summary: dict[str, float | str] = {}   # of the latest completed period
+
+    SNAPSHOT_FIELDS = ('_spectrum', '_diagnostics', 'last_summary')
+
+    def snapshot(self) -> dict:
+        """The period's samples, the next deadlines and the spectrum's samples, now (the
+        period's sample arrays are never changed once collected: the list is copied, not them)."""
+        return {'monitor': snapshot.capture(self, self.SNAPSHOT_FIELDS), 'window': list(self._window),
+                'analyzer': self.analyzer.snapshot() if self.analyzer else None}
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot` (together with the plant's)."""
+        snapshot.restore(self, saved['monitor'])
+        self._window = list(saved['window'])
+        if self.analyzer:
+            self.analyzer.restore(saved['analyzer'])
 
     def set_periods(self, spectrum_period: float, diagnostics_period: float) -> None:
         """New periods from now on: the next output is due at most one new period from now."""

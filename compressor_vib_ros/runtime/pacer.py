@@ -13,6 +13,18 @@ two wake-ups (the next wake-up finds its messages computed even if this one's bl
 while) and that plus one block. A model more than ``max_catch_up`` behind skips the backlog
 (an overrun): stamps fall behind by the skipped, whole steps.
 
+Commands. What is computed and not released is provisional. A command is submitted with the
+stamp that was due when it arrived (:meth:`Pacer.submit`); at the next wake-up
+(:meth:`Pacer.apply_commands`) the pacer restores the pipeline's snapshot at or before the
+command's step, recomputes to that step (the identical computation: the same samples), applies
+it there and recomputes to where the model had been computed: the lead stays, and a command
+takes effect at the first step stamped at or after its arrival (never before the last released
+message, never before it arrived), at most one ``loop_period`` after the wake-up that follows its
+arrival. Released messages are never changed or sent again. The cost of a rollback is the lead
+it recomputes: ``block_period`` sets the lead, ``loop_period`` the latency bound. A snapshot is
+taken at the start of every computed block and kept while anything after it is provisional;
+a parameter change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
+
 The pacer is the Drake-style "clock + policy" half of the node; the node turns its decisions
 into plant steps and publishes (:mod:`..ros.node`). It is tested on a simulated clock.
 """
@@ -21,10 +33,10 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Protocol
 
 from ..model.schema import param
-from .release import Batch, ReleaseQueue
+from .release import Batch, ReleaseQueue, after
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,8 +85,38 @@ class Plan:
     late_ns: int = 0
 
 
+class Pipeline(Protocol):
+    """What the pacer computes ahead: a plant and the messages built from it (the node's)."""
+
+    @property
+    def step(self) -> int:
+        """Integrator steps computed."""
+
+    def stamp_ns(self, step: int) -> int:
+        """The stamp [ns] of ``step``."""
+
+    def step_at(self, stamp_ns: int) -> int:
+        """The first step stamped at or after ``stamp_ns``."""
+
+    def advance(self, n: int) -> list[Batch]:
+        """Compute ``n`` more steps; their messages."""
+
+    def snapshot(self) -> object:
+        """Everything that evolves, at the current step."""
+
+    def restore(self, saved: object) -> None:
+        """Back to a :meth:`snapshot`: advancing again gives the same messages bit for bit."""
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    step: int
+    stamp_ns: int
+    saved: object
+
+
 class Pacer:
-    """Lead, catch-up and release policy for a plant stepped at ``rate`` [Hz]."""
+    """Lead, catch-up, release and rollback policy for a plant stepped at ``rate`` [Hz]."""
 
     def __init__(self, settings: PacerSettings, rate: float):
         self.settings, self.h = settings, 1.0 / rate
@@ -83,6 +125,10 @@ class Pacer:
         self.overruns = self.skipped_steps = 0
         self.rtf = 1.0                # model seconds per loop-period second (the lead scales with it)
         self._release_lag_ns = 0      # worst publish delay since the last take_release_lag()
+        self.released_ns = -(1 << 62)  # the latest stamp released: all at or before it are out [ns]
+        self._snapshots: list[_Snapshot] = []   # at the start of each block still provisional
+        self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
+        self.rollbacks = 0
 
     def due_ns(self, clock_ns: int) -> int:
         """The stamp due at clock time ``clock_ns`` (``t0 +`` model time) [ns]."""
@@ -92,11 +138,15 @@ class Pacer:
         """Queue computed messages for their release."""
         self.queue.push(batches)
 
-    def release(self, due_ns: int) -> list[tuple[str, list[bytes]]]:
-        """(topic, payloads) of everything stamped at or before ``due_ns``, in stamp order per topic."""
+    def release(self, due_ns: int) -> list[Batch]:
+        """Everything stamped at or before ``due_ns``, in stamp order per topic: from now on final."""
         out, oldest = self.queue.pop_due(due_ns)
         if oldest is not None:
             self._release_lag_ns = max(self._release_lag_ns, due_ns - oldest)
+        if out:
+            self.released_ns = max(self.released_ns, *(int(b.stamps_ns[-1]) for b in out))
+        while len(self._snapshots) > 1 and self._snapshots[1].stamp_ns <= self.released_ns:
+            self._snapshots.pop(0)  # the latest at or before the released stamp stays
         return out
 
     def take_release_lag(self) -> int:
@@ -122,3 +172,55 @@ class Pacer:
             lead += skipped_ns
         target = low + s.block_period * 1e9
         return Plan(math.floor((target - lead) * 1e-9 / h + 1e-9), skip, computed_ns - due_ns)
+
+    # --- provisional computation and commands --------------------------------------------------
+
+    def compute(self, pipe: Pipeline, n: int) -> None:
+        """Compute ``n`` more steps of ``pipe`` (snapshot first) and queue their messages."""
+        self._snapshots.append(_Snapshot(pipe.step, pipe.stamp_ns(pipe.step), pipe.snapshot()))
+        self.push(after(pipe.advance(n), self.released_ns))
+
+    def barrier(self) -> None:
+        """No rollback before the pipeline's current step (a parameter change, a new pipeline)."""
+        self._snapshots.clear()
+
+    def submit(self, arrival_ns: int, apply: Callable[[], None]) -> None:
+        """A command that arrived when the stamp ``arrival_ns`` was due; ``apply`` sets it on the
+        pipeline (and may log it: the pipeline is then at the step it takes effect).
+        :meth:`apply_commands` applies it."""
+        self._commands.append((arrival_ns, apply))
+
+    def effect_step(self, pipe: Pipeline, arrival_ns: int) -> int:
+        """Where a command that arrived at ``arrival_ns`` takes effect: the first step stamped at
+        or after both its arrival and the last release, but not beyond the computed model, nor
+        before the earliest snapshot (a barrier)."""
+        step = min(pipe.step_at(max(arrival_ns, self.released_ns)), pipe.step)
+        return max(step, self._snapshots[0].step) if self._snapshots else pipe.step
+
+    def apply_commands(self, pipe: Pipeline) -> list[int]:
+        """Apply the submitted commands, each at its :meth:`effect_step` (in arrival order),
+        rolling the provisional model back once and recomputing to where it was computed; the
+        steps they took effect at."""
+        if not self._commands:
+            return []
+        commands, self._commands = sorted(self._commands, key=lambda c: c[0]), []
+        steps = [self.effect_step(pipe, arrival) for arrival, _ in commands]
+        end = pipe.step
+        if steps[0] < end:
+            self._rewind(pipe, steps[0])
+        for step, (_, apply) in zip(steps, commands):
+            if step > pipe.step:
+                self.compute(pipe, step - pipe.step)
+            apply()
+        if end > pipe.step:
+            self.compute(pipe, end - pipe.step)
+        return steps
+
+    def _rewind(self, pipe: Pipeline, step: int) -> None:
+        """Restore the latest snapshot at or before ``step``; drop the queued messages after it."""
+        i = max(i for i, snap in enumerate(self._snapshots) if snap.step <= step)
+        snap = self._snapshots[i]
+        del self._snapshots[i:]  # compute() takes it again, with what follows
+        pipe.restore(snap.saved)
+        self.queue.drop_after(snap.stamp_ns)
+        self.rollbacks += 1

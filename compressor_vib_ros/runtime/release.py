@@ -26,9 +26,8 @@ class Batch:
 
 @dataclass
 class _Pending:
-    topic: str
+    batch: Batch
     stamps_ns: list[int]
-    payloads: list[bytes]
     pos: int = field(default=0)
 
 
@@ -44,16 +43,28 @@ class ReleaseQueue:
 
     def push(self, batches: list[Batch]) -> None:
         """Queue batches (each in stamp order; a topic's batches pushed in stamp order)."""
-        self._pending.extend(_Pending(b.topic, b.stamps_ns.tolist(), b.payloads) for b in batches)
+        self._pending.extend(_Pending(b, b.stamps_ns.tolist()) for b in batches)
 
-    def pop_due(self, now_ns: int) -> tuple[list[tuple[str, list[bytes]]], int | None]:
-        """``[(topic, payloads)]`` of every message stamped at or before ``now_ns``, and the
-        earliest of their stamps [ns] (None when nothing is due)."""
+    def drop_after(self, stamp_ns: int) -> None:
+        """Drop every message stamped after ``stamp_ns`` (provisional ones being recomputed)."""
+        keep = deque()
+        for p in self._pending:
+            k = bisect_right(p.stamps_ns, stamp_ns, p.pos)
+            if k > p.pos:
+                b = p.batch
+                keep.append(_Pending(Batch(b.topic, b.msg_type, b.stamps_ns[:k], b.payloads[:k]),
+                                     p.stamps_ns[:k], p.pos))
+        self._pending = keep
+
+    def pop_due(self, now_ns: int) -> tuple[list[Batch], int | None]:
+        """Every message stamped at or before ``now_ns``, as batches (per topic in stamp order),
+        and the earliest of their stamps [ns] (None when nothing is due)."""
         out, oldest, keep = [], None, deque()
         for p in self._pending:
             k = bisect_right(p.stamps_ns, now_ns, p.pos)
             if k > p.pos:
-                out.append((p.topic, p.payloads[p.pos:k]))
+                b = p.batch
+                out.append(Batch(b.topic, b.msg_type, b.stamps_ns[p.pos:k], b.payloads[p.pos:k]))
                 first = p.stamps_ns[p.pos]
                 oldest = first if oldest is None else min(oldest, first)
                 p.pos = k
@@ -61,3 +72,13 @@ class ReleaseQueue:
                 keep.append(p)
         self._pending = keep
         return out, oldest
+
+
+def after(batches: list[Batch], stamp_ns: int) -> list[Batch]:
+    """The messages of ``batches`` stamped after ``stamp_ns`` (those at or before it are out)."""
+    out = []
+    for b in batches:
+        k = int(np.searchsorted(b.stamps_ns, stamp_ns, side='right'))
+        if k < len(b.payloads):
+            out.append(Batch(b.topic, b.msg_type, b.stamps_ns[k:], b.payloads[k:]))
+    return out

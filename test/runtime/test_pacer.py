@@ -34,7 +34,7 @@ def wake(pacer: Pacer, plant: FakePlant, clock_ns: int) -> tuple[int, list[int]]
     if plan.steps:
         pacer.push(plant.advance(plan.steps))
         out += pacer.release(due)
-    return due, [int(p) for _, payloads in out for p in payloads]
+    return due, [int(p) for b in out for p in b.payloads]
 
 
 def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time():
@@ -85,7 +85,7 @@ def test_a_backlog_beyond_max_catch_up_is_skipped_and_the_stamps_stay_gap_free()
 def test_the_release_lag_is_the_worst_delay_since_it_was_last_taken():
     pacer = Pacer(PacerSettings(), RATE)
     pacer.push([Batch('a', 'x/msg/Y', np.array([100, 200, 300]), [b'1', b'2', b'3'])])
-    assert [p for _, ps in pacer.release(250) for p in ps] == [b'1', b'2']
+    assert [p for b in pacer.release(250) for p in b.payloads] == [b'1', b'2']
     assert pacer.take_release_lag() == 150 and pacer.take_release_lag() == 0
 
 

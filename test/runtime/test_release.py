@@ -17,13 +17,14 @@ def test_each_message_is_released_once_at_its_stamp_in_stamp_order_per_topic():
     released = {}
     for now in range(-5, 40):  # one wake-up per ns step of the clock
         out, oldest = q.pop_due(now)
-        for topic, payloads in out:
-            for p in payloads:
+        for b in out:
+            topic = b.topic
+            for p in b.payloads:
                 stamp = int(p.decode().split('@')[1])
                 assert stamp == now  # a wake-up every ns: out at its stamp, never early or late
                 released.setdefault(topic, []).append(stamp)
         if out:
-            assert oldest == min(int(p.decode().split('@')[1]) for _, ps in out for p in ps)
+            assert oldest == min(int(p.decode().split('@')[1]) for b in out for p in b.payloads)
         else:
             assert oldest is None
     assert released == {'imu': [0, 5, 10, 15, 20, 25], 'pose': [0, 20]}
@@ -34,8 +35,9 @@ def test_a_late_wake_up_releases_the_backlog_and_reports_the_oldest():
     q = ReleaseQueue()
     q.push([batch('imu', [0, 5, 10]), batch('pose', [3, 30])])
     out, oldest = q.pop_due(12)
-    assert [(t, len(p)) for t, p in out] == [('imu', 3), ('pose', 1)] and oldest == 0
+    assert [(b.topic, len(b.payloads)) for b in out] == [('imu', 3), ('pose', 1)] and oldest == 0
+    assert out[0].stamps_ns.tolist() == [0, 5, 10] and out[0].msg_type == 'x/msg/Y'
     assert len(q) == 1
     assert q.pop_due(29) == ([], None)
     out, oldest = q.pop_due(30)
-    assert out == [('pose', [b'pose@30'])] and oldest == 30
+    assert [(b.topic, b.payloads) for b in out] == [('pose', [b'pose@30'])] and oldest == 30

@@ -1,0 +1,229 @@
+"""HIL inputs (issue 14): node CPU with a drive-frequency stream, command-to-effect latency in
+model time, and an offline ramp vs a constant line.
+
+1. The node (subprocess, ``config/node.yaml``, MCAP on, as :mod:`bench_node` runs it) for
+   ``--duration`` s without commands, then as long with a client streaming ``line/frequency`` at
+   ~``--stream-rate`` Hz (60 +- 10 Hz, a 0.5 Hz sine): the node's CPU (utime + stime, % of one core).
+2. ``--trials`` times ``motor/enable`` false then true, without and with the stream: the latency in
+   model time = stamp of the first ``shaft/state`` showing the effect (torque 0, torque > 0) minus
+   the instant the command was published (system clock; the stamps are t0 + model time on the
+   node's ROS clock, the same clock), and the count of effects stamped before the command was sent.
+   ``shaft/state`` comes at ``shaft_rate`` (250 Hz at the defaults: 4 ms between samples), so the
+   measured figure includes up to one shaft period of sampling; ``--shaft-rate`` changes it.
+3. Offline (no DDS): a 12 s scenario with a 4 s ramp 60 -> 120 Hz vs the same at a constant 60 Hz,
+   plant only (``ScenarioRunner``), best of ``--repeats``.
+
+Usage::
+
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_hil.py [--out benchmarks/RESULTS_hil.md]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import random
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_node import DOMAIN, NodeProcess, Subscriber, commit, cpu_seconds, machine, write_results  # noqa: E402
+
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64  # noqa: E402
+
+
+class StampedSubscriber(Subscriber):
+    """bench_node's subscriber, also keeping each shaft/state's stamp [ns]."""
+
+    def _on_shaft(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.shaft.append((time.time_ns(), msg.velocity[0] / (2 * math.pi), msg.effort[0], stamp))
+
+
+class Stream:
+    """A client streaming line/frequency at ``rate`` [Hz]: 60 + 10 sin(2 pi 0.5 t) Hz."""
+
+    def __init__(self, sub: StampedSubscriber, rate: float):
+        self.sub, self.period, self.sent = sub, 1.0 / rate, 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> 'Stream':
+        self.t0 = time.monotonic()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.seconds = time.monotonic() - self.t0
+
+    def _run(self) -> None:
+        wake = time.monotonic()
+        while not self._stop.is_set():
+            wake += self.period
+            delay = wake - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            t = time.monotonic() - self.t0
+            self.sub.line.publish(Float64(data=60.0 + 10.0 * math.sin(math.pi * t)))
+            self.sent += 1
+
+
+def first_effect(sub: StampedSubscriber, since_ns: int, predicate, timeout: float = 5.0):
+    """(stamp, receive time) [ns] of the first shaft/state received after ``since_ns`` whose
+    (speed, torque) satisfies ``predicate``; None on timeout."""
+    end, i = time.monotonic() + timeout, 0
+    while time.monotonic() < end:
+        rows = sub.shaft
+        while i < len(rows):
+            received, speed, torque, stamp = rows[i]
+            i += 1
+            if received > since_ns and predicate(speed, torque):
+                return stamp, received
+        time.sleep(0.0005)
+    return None
+
+
+def latency_trials(sub: StampedSubscriber, trials: int) -> dict[str, list[tuple[float, float]]]:
+    """(model-time latency, wall latency to reception) [ms] of motor off and motor on."""
+    out = {'motor/enable false -> torque 0': [], 'motor/enable true -> torque > 0': []}
+    spinning = lambda s, tq: s > 40.0 and tq > 0.0  # noqa: E731
+    for _ in range(trials):
+        if first_effect(sub, time.time_ns(), spinning, 10.0) is None:
+            raise RuntimeError('the compressor is not running')
+        time.sleep(0.2 + random.random() * 0.1)      # random phase against the node's loop
+        for name, on, effect in (('motor/enable false -> torque 0', False, lambda s, tq: tq == 0.0),
+                                 ('motor/enable true -> torque > 0', True, lambda s, tq: tq > 0.0)):
+            sent = time.time_ns()
+            sub.motor.publish(Bool(data=on))
+            hit = first_effect(sub, sent, effect)
+            out[name].append(((hit[0] - sent) * 1e-6, (hit[1] - sent) * 1e-6) if hit else (math.nan, math.nan))
+        time.sleep(0.5)
+    return out
+
+
+def cpu_window(node: NodeProcess, seconds: float) -> float:
+    """The node's CPU [% of one core] over the next ``seconds``."""
+    c0, w0 = cpu_seconds(node.proc.pid), time.monotonic()
+    time.sleep(seconds)
+    return 100.0 * (cpu_seconds(node.proc.pid) - c0) / (time.monotonic() - w0)
+
+
+def node_runs(args) -> tuple[dict, dict]:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    sub = StampedSubscriber(ctx, 5)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(sub)
+    threading.Thread(target=ex.spin, daemon=True).start()
+    cpu, lat = {}, {}
+    try:
+        node = NodeProcess(*([f'shaft_rate:={args.shaft_rate}'] if args.shaft_rate else []))
+        try:
+            node.wait_started()
+            end = time.monotonic() + 10.0
+            while sub.line.get_subscription_count() == 0 and time.monotonic() < end:
+                time.sleep(0.05)
+            time.sleep(args.warmup)
+            cpu['no commands'] = cpu_window(node, args.duration)
+            with Stream(sub, args.stream_rate) as stream:
+                time.sleep(1.0)
+                cpu['line/frequency stream'] = cpu_window(node, args.duration)
+                lat['with the stream'] = latency_trials(sub, args.trials)
+            cpu['stream rate [Hz]'] = stream.sent / stream.seconds
+            sub.line.publish(Float64(data=60.0))
+            time.sleep(2.0)
+            lat['without the stream'] = latency_trials(sub, args.trials)
+        finally:
+            node.stop()
+    finally:
+        ex.shutdown()
+        sub.destroy_node()
+        ctx.try_shutdown()
+    return cpu, lat
+
+
+def offline_ramp(repeats: int) -> dict[str, float]:
+    """Wall seconds (best of ``repeats``) of a 12 s scenario: a 4 s ramp 60 -> 120 Hz from 4 s,
+    and the same at a constant line."""
+    from compressor_vib_ros.model import params
+    from compressor_vib_ros.model.plant import Plant
+    from compressor_vib_ros.runtime.runner import ScenarioRunner
+    from compressor_vib_ros.runtime.scenario import parse_scenario
+
+    comp = params.load_compressor()
+    events = {'constant line': [{'at': 0.0, 'motor': True, '__line__': 2}],
+              '4 s ramp 60 -> 120 Hz': [{'at': 0.0, 'motor': True, '__line__': 2},
+                                        {'at': 4.0, 'line_frequency_ramp': {'to': 120.0, 'duration': 4.0},
+                                         '__line__': 3}]}
+    out = {}
+    for name, ev in events.items():
+        scenario = parse_scenario({'duration': 12.0, 'events': ev, '__line__': 1}, 'bench')
+        best = math.inf
+        for _ in range(repeats):
+            plant = Plant(comp, seed=0)
+            best = min(best, ScenarioRunner(plant, scenario, None).run(lambda pb: None).wall_s)
+        out[name] = best
+    return out
+
+
+def fmt_latency(lat: dict) -> list[str]:
+    lines = ['| command -> effect | stream | trials | model time p50 [ms] | model time max [ms] | '
+             'effects stamped before the command was sent | reception p50 [ms] | reception max [ms] |',
+             '|---|---|---|---|---|---|---|---|']
+    for stream, rows in lat.items():
+        for name, values in rows.items():
+            v = np.array(values)
+            model, wall = v[:, 0], v[:, 1]
+            lines.append(f'| {name} | {stream} | {np.sum(np.isfinite(model))}/{len(model)} | '
+                         f'{np.nanmedian(model):.2f} | {np.nanmax(model):.2f} | {int(np.sum(model < 0))} | '
+                         f'{np.nanmedian(wall):.2f} | {np.nanmax(wall):.2f} |')
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--duration', type=float, default=20.0, help='each CPU window [s]')
+    ap.add_argument('--stream-rate', type=float, default=1000.0, help='line/frequency messages per second')
+    ap.add_argument('--trials', type=int, default=20, help='latency trials per case')
+    ap.add_argument('--warmup', type=float, default=3.0, help='seconds after start before measuring')
+    ap.add_argument('--shaft-rate', type=float, default=0.0, help='shaft_rate for the node (0: config/node.yaml)')
+    ap.add_argument('--repeats', type=int, default=3, help='offline runs per case (best counts)')
+    ap.add_argument('--skip-node', action='store_true', help='offline part only')
+    ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
+    args = ap.parse_args(argv)
+    started, load0 = time.strftime('%Y-%m-%d %H:%M:%S %Z'), os.getloadavg()
+    lines = []
+    if not args.skip_node:
+        cpu, lat = node_runs(args)
+        more = cpu['line/frequency stream'] - cpu['no commands']
+        lines += ['| node CPU [% of one core] | measured |', '|---|---|',
+                  f'| defaults, no commands, {args.duration:g} s | {cpu["no commands"]:.1f} |',
+                  f'| with line/frequency at {cpu["stream rate [Hz]"]:.0f} Hz, {args.duration:g} s | '
+                  f'{cpu["line/frequency stream"]:.1f} |',
+                  f'| difference (target <= 3 points) | {more:+.1f} ({"met" if more <= 3.0 else "**not met**"}) |',
+                  '', *fmt_latency(lat), '']
+    off = offline_ramp(args.repeats)
+    ratio = off['4 s ramp 60 -> 120 Hz'] / off['constant line']
+    lines += ['| offline 12 s scenario, plant only | wall [s] (best of %d) |' % args.repeats, '|---|---|',
+              *[f'| {k} | {v:.3f} |' for k, v in off.items()],
+              f'| ratio (target <= 1.5) | {ratio:.2f} ({"met" if ratio <= 1.5 else "**not met**"}) |']
+    load1 = os.getloadavg()
+    head = (f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
+            f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
+            f'at the end; config/node.yaml' + (f', shaft_rate {args.shaft_rate:g} Hz' if args.shaft_rate else '') + '.')
+    write_results('\n'.join([head, '', *lines]), args.out)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Commands on a simulated clock (runtime/pacer.py): a command rolls the provisional model back to
+the step of its arrival; the samples are those of a run in which it had arrived on time, bit for
+bit, and no released message is sent again or changed (issue 14)."""
+import numpy as np
+import pytest
+
+from compressor_vib_ros.model import params
+from compressor_vib_ros.model.plant import Plant
+from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
+from compressor_vib_ros.runtime.pacer import Pacer, PacerSettings
+from compressor_vib_ros.runtime.release import Batch
+
+STEP_NS, T0 = 50_000, 1_000_000_000
+LOOP_NS = 2_000_000
+SHAFT_DEC = 20         # shaft rows at 1 kHz
+WAKE_OFFSET_NS = 370_000  # the wake-ups are not on the samples' grid
+WAKES = 250            # 0.5 s of model time
+# The command arrives 1.95 ms after wake-up 180's due stamp (just before the next wake-up), or as
+# much after one of the next four: the latest snapshot before its step is then before the last
+# release, or (later = 2) after it with a message in between (which a rollback must keep).
+COMMAND_WAKE, LATER = 180, [0, 1, 2, 3, 4]
+ARRIVAL_NS = T0 + COMMAND_WAKE * LOOP_NS + WAKE_OFFSET_NS + 1_950_000
+
+
+@pytest.fixture(scope='module')
+def comp():
+    return params.load_compressor()
+
+
+class SamplePipeline:
+    """A plant (sensors, noise) and a monitor; messages: every sensor sample, every SHAFT_DEC-th
+    shaft row, and the monitor's spectrum and summary when due: enough to see any state not
+    restored."""
+
+    def __init__(self, comp):
+        self.plant = Plant(comp, seed=5)
+        self.plant.motor_on = True
+        self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05))
+
+    @property
+    def step(self) -> int:
+        return self.plant.step
+
+    def stamp_ns(self, step: int) -> int:
+        return T0 + step * STEP_NS
+
+    def step_at(self, stamp: int) -> int:
+        return max(0, -(-(stamp - T0) // STEP_NS))
+
+    def advance(self, n: int) -> list[Batch]:
+        pb = self.plant.advance(n)
+        s = next(iter(pb.sensors.values()))
+        imu_st = T0 + (s.first + np.arange(len(s.data))) * (STEP_NS * round(20_000 / s.rate))
+        keep = pb.block.index % SHAFT_DEC == 0  # as the node's shaft/state: the latest release trails the due stamp
+        out = [Batch('imu', 't', imu_st, [row.tobytes() for row in s.data]),
+               Batch('shaft', 't', self.stamp_ns(pb.block.index[keep]), [row.tobytes() for row in pb.block.shaft[keep]])]
+        due = self.monitor.push(pb)
+        if due.spectrum:
+            out.append(Batch('spectrum', 't', np.array([self.stamp_ns(self.step)]),
+                             [self.monitor.spectrum().amplitude.tobytes()]))
+        if due.diagnostics:
+            summary = self.monitor.close_period()
+            out.append(Batch('summary', 't', np.array([self.stamp_ns(self.step)]), [repr(summary).encode()]))
+        return out
+
+    def snapshot(self):
+        return self.plant.snapshot(), self.monitor.snapshot()
+
+    def restore(self, saved) -> None:
+        self.plant.restore(saved[0])
+        self.monitor.restore(saved[1])
+
+
+def paced_run(comp, command: bool, later: int = 0):
+    """WAKES wake-ups as the node does them; with ``command``, motor off arrives ``later`` wake-ups
+    after ARRIVAL_NS. Returns the released messages per topic [(stamp, payload)], the effect
+    step, the pacer."""
+    pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
+    released: dict[str, list[tuple[int, bytes]]] = {}
+    effect = []
+    for w in range(1, WAKES + 1):
+        if command and w == COMMAND_WAKE + 1 + later:
+            pacer.submit(ARRIVAL_NS + later * LOOP_NS,
+                         lambda: (effect.append(pipe.step), setattr(pipe.plant, 'motor_on', False)))
+        due = T0 + w * LOOP_NS + WAKE_OFFSET_NS
+        pacer.apply_commands(pipe)
+        out = pacer.release(due)
+        plan = pacer.plan(due, pipe.stamp_ns(pipe.step))
+        if plan.steps:
+            pacer.compute(pipe, plan.steps)
+            out += pacer.release(due)
+        for b in out:
+            released.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
+    return released, effect, pacer
+
+
+def on_time_run(comp, effect_step: int, end_step: int):
+    """The same plant stepped offline with motor off applied at ``effect_step`` before the model
+    got there (the command on time): its imu and shaft messages."""
+    pipe = SamplePipeline(comp)
+    batches = pipe.advance(effect_step) if effect_step else []
+    pipe.plant.motor_on = False
+    batches += pipe.advance(end_step - effect_step)
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    for b in batches:
+        out.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
+    return out
+
+
+@pytest.mark.parametrize('later', LATER)
+def test_a_rollback_gives_the_samples_of_a_run_in_which_the_command_was_on_time(comp, later):
+    released, effect, pacer = paced_run(comp, command=True, later=later)
+    k, arrival = effect[0], ARRIVAL_NS + later * LOOP_NS
+    assert T0 + k * STEP_NS >= arrival > T0 + (k - 1) * STEP_NS  # the step of its arrival
+    assert pacer.rollbacks == 1
+    ref = on_time_run(comp, k, k + 4000)
+    for topic in ('imu', 'shaft'):
+        got = released[topic]
+        n = len(got)
+        assert n > 0 and got == ref[topic][:n], topic  # bit for bit, stamps and payloads
+    torque = [np.frombuffer(p)[3] for s, p in released['shaft']]
+    stamps = [s for s, _ in released['shaft']]
+    first_off = next(i for i, t in enumerate(torque) if t == 0.0)
+    assert stamps[first_off] == T0 + (k // SHAFT_DEC + 1) * SHAFT_DEC * STEP_NS  # the first row after it
+    assert torque[first_off - 1] > 0.0
+
+
+def test_released_messages_are_never_sent_again_or_changed(comp):
+    with_cmd, _, _ = paced_run(comp, command=True)
+    without, _, _ = paced_run(comp, command=False)
+    for topic, msgs in with_cmd.items():
+        stamps = [s for s, _ in msgs]
+        assert np.all(np.diff(stamps) > 0), topic  # each stamp once, in order: nothing re-sent
+        before = [m for m in msgs if m[0] <= T0 + COMMAND_WAKE * LOOP_NS]
+        assert before == [m for m in without[topic] if m[0] <= T0 + COMMAND_WAKE * LOOP_NS], topic
+    assert with_cmd['imu'][-1] != without['imu'][-1]  # the command did change what came after
+
+
+def test_a_command_never_acts_before_the_last_release_nor_beyond_the_computed_model(comp):
+    pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
+    pacer.compute(pipe, 400)
+    pacer.release(T0 + 100 * STEP_NS + 1)
+    assert pacer.effect_step(pipe, T0 + 50 * STEP_NS) == 100     # arrived before the release: at it
+    assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 250
+    assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 400     # not computed that far: the end
+    pacer.barrier()
+    assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 400     # nothing before a barrier
