@@ -45,7 +45,8 @@ from pathlib import Path
 import rclpy
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -555,7 +556,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'compressor_vib_node: configuration error\n{exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    # rclpy's events executor (C++): a command stream of 1 kHz costs about a third of what the
+    # SingleThreadedExecutor's wait set per message does (benchmarks/RESULTS_hil.md)
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop and rclpy.ok() and node.failure is None:

@@ -20,7 +20,7 @@ command's step, recomputes to that step (the identical computation: the same sam
 it there and recomputes to where the model had been computed: the lead stays, and a command
 takes effect at the first step stamped at or after its arrival (never before the last released
 message, never before it arrived), at most one ``loop_period`` after the wake-up that follows its
-arrival. Released messages are never changed or sent again. The cost of a rollback is the lead
+arrival. A model that lags the clock applies it when it gets there (:meth:`Pacer.compute`). Released messages are never changed or sent again. The cost of a rollback is the lead
 it recomputes: ``block_period`` sets the lead, ``loop_period`` the latency bound. A snapshot is
 taken at the start of every computed block and kept while anything after it is provisional;
 a parameter change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
@@ -176,9 +176,19 @@ class Pacer:
     # --- provisional computation and commands --------------------------------------------------
 
     def compute(self, pipe: Pipeline, n: int) -> None:
-        """Compute ``n`` more steps of ``pipe`` (snapshot first) and queue their messages."""
-        self._snapshots.append(_Snapshot(pipe.step, pipe.stamp_ns(pipe.step), pipe.snapshot()))
-        self.push(after(pipe.advance(n), self.released_ns))
+        """Compute ``n`` more steps of ``pipe`` and queue their messages, applying on the way the
+        commands whose arrival step lies ahead of the computed model (it lagged the clock)."""
+        end = pipe.step + n
+        while self._commands and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end:
+            self._advance(pipe, step - pipe.step)
+            self._commands.pop(0)[1]()
+        self._advance(pipe, end - pipe.step)
+
+    def _advance(self, pipe: Pipeline, n: int) -> None:
+        """Snapshot, ``n`` steps, queue what they make (except what is already out)."""
+        if n > 0:
+            self._snapshots.append(_Snapshot(pipe.step, pipe.stamp_ns(pipe.step), pipe.snapshot()))
+            self.push(after(pipe.advance(n), self.released_ns))
 
     def barrier(self) -> None:
         """No rollback before the pipeline's current step (a parameter change, a new pipeline)."""
@@ -187,33 +197,40 @@ class Pacer:
     def submit(self, arrival_ns: int, apply: Callable[[], None]) -> None:
         """A command that arrived when the stamp ``arrival_ns`` was due; ``apply`` sets it on the
         pipeline (and may log it: the pipeline is then at the step it takes effect).
-        :meth:`apply_commands` applies it."""
+        :meth:`apply_commands` applies it, or :meth:`compute` when the model has not got there."""
         self._commands.append((arrival_ns, apply))
+        self._commands.sort(key=lambda c: c[0])
+
+    def _arrival_step(self, pipe: Pipeline, arrival_ns: int) -> int:
+        """The first step stamped at or after both ``arrival_ns`` and the last release."""
+        return pipe.step_at(max(arrival_ns, self.released_ns))
 
     def effect_step(self, pipe: Pipeline, arrival_ns: int) -> int:
-        """Where a command that arrived at ``arrival_ns`` takes effect: the first step stamped at
-        or after both its arrival and the last release, but not beyond the computed model, nor
-        before the earliest snapshot (a barrier)."""
-        step = min(pipe.step_at(max(arrival_ns, self.released_ns)), pipe.step)
-        return max(step, self._snapshots[0].step) if self._snapshots else pipe.step
+        """Where a command that arrived at ``arrival_ns`` takes effect: its arrival step (the
+        first stamped at or after both its arrival and the last release), but not before the
+        earliest snapshot (a barrier: then where the model is computed, or its arrival step if
+        that is later)."""
+        step = self._arrival_step(pipe, arrival_ns)
+        floor = self._snapshots[0].step if self._snapshots else pipe.step
+        return max(step, floor)
 
     def apply_commands(self, pipe: Pipeline) -> list[int]:
-        """Apply the submitted commands, each at its :meth:`effect_step` (in arrival order),
-        rolling the provisional model back once and recomputing to where it was computed; the
-        steps they took effect at."""
-        if not self._commands:
+        """Apply the submitted commands whose step the model has computed, each at its
+        :meth:`effect_step` (in arrival order), rolling the provisional model back once and
+        recomputing to where it was computed; the steps they took effect at. The others wait
+        for :meth:`compute` to get there."""
+        ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
+        if not ready:
             return []
-        commands, self._commands = sorted(self._commands, key=lambda c: c[0]), []
-        steps = [self.effect_step(pipe, arrival) for arrival, _ in commands]
+        self._commands = self._commands[len(ready):]
+        steps = [self.effect_step(pipe, arrival) for arrival, _ in ready]
         end = pipe.step
         if steps[0] < end:
             self._rewind(pipe, steps[0])
-        for step, (_, apply) in zip(steps, commands):
-            if step > pipe.step:
-                self.compute(pipe, step - pipe.step)
+        for step, (_, apply) in zip(steps, ready):
+            self._advance(pipe, step - pipe.step)
             apply()
-        if end > pipe.step:
-            self.compute(pipe, end - pipe.step)
+        self._advance(pipe, end - pipe.step)
         return steps
 
     def _rewind(self, pipe: Pipeline, step: int) -> None:

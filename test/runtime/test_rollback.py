@@ -142,6 +142,17 @@ def test_a_command_never_acts_before_the_last_release_nor_beyond_the_computed_mo
     pacer.release(T0 + 100 * STEP_NS + 1)
     assert pacer.effect_step(pipe, T0 + 50 * STEP_NS) == 100     # arrived before the release: at it
     assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 250
-    assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 400     # not computed that far: the end
+    assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 900     # not computed that far: waits
     pacer.barrier()
     assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 400     # nothing before a barrier
+
+
+def test_a_command_ahead_of_a_lagging_model_waits_for_its_step(comp):
+    """A model behind the clock does not stamp a command's effect before its arrival."""
+    pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
+    pacer.compute(pipe, 400)
+    at = []
+    pacer.submit(T0 + 600 * STEP_NS, lambda: at.append(pipe.step))
+    assert pacer.apply_commands(pipe) == [] and at == []
+    pacer.compute(pipe, 400)
+    assert at == [600] and pipe.step == 800 and pacer.rollbacks == 0
