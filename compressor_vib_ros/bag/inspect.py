@@ -2,9 +2,11 @@
 is finished (has a summary), one topic's log times, and the gaps in a stamp sequence."""
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 
@@ -32,11 +34,12 @@ def bag_stamps(files: list[Path], topic_suffix: str = 'housing/imu') -> tuple[li
 
 
 def finished(path: Path) -> bool:
-    """Whether the file was finished (summary and indexes written)."""
+    """Whether the file was finished: it ends with a summary and footer (an indexed reader opens
+    it); a file torn anywhere reads as not finished."""
     try:
-        with path.open('rb') as f:
+        with Path(path).open('rb') as f:
             return make_reader(f).get_summary() is not None
-    except Exception:  # noqa: BLE001 - any failure to read the summary: not finished
+    except (McapError, ValueError, EOFError, OSError, IndexError, KeyError, struct.error):
         return False
 
 

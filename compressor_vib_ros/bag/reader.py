@@ -1,5 +1,5 @@
 """Reading our bags back: every message of a ``.mcap`` file or bag directory, deserialised with
-rclpy into its ROS message class, with its channel's topic and its ``log_time``."""
+rclpy into its ROS message class, with its channel's topic, its type and its ``log_time``."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,18 +8,33 @@ from typing import Iterator
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
+from .inspect import finished
 from .writer import message_class
 
 
 def bag_files(path: str | Path) -> list[Path]:
-    """The ``.mcap`` files of a bag: the file itself, or every one in a bag directory, in order."""
+    """The ``.mcap`` files of a file or bag directory, in rosbag2 order (``_<i>`` index)."""
     path = Path(path)
-    return sorted(path.glob('*.mcap')) if path.is_dir() else [path]
+    if path.is_dir():
+        files = sorted(path.glob('*.mcap'), key=lambda p: (len(p.stem), p.stem))
+        if not files:
+            raise ValueError(f'{path}: no .mcap files in this directory')
+        return files
+    if not path.exists():
+        raise FileNotFoundError(f'{path} does not exist')
+    return [path]
 
 
-def read_messages(path: str | Path) -> Iterator[tuple[str, object, int]]:
-    """(topic, message, log_time [ns]) of every message, file by file in the order written."""
+def read_messages(path: str | Path) -> Iterator[tuple[str, str, object, int]]:
+    """(topic, type, message, log_time [ns]) of every message, file by file, each file's
+    messages in the order written. A file cut short by a kill (no summary) raises ValueError
+    naming the ``repair`` command that finishes it."""
+    classes: dict[str, type] = {}
     for file in bag_files(path):
-        with open(file, 'rb') as fh:
-            for schema, channel, message in make_reader(fh).iter_messages():
-                yield channel.topic, deserialize_message(message.data, message_class(schema.name)), message.log_time
+        if not finished(file):
+            raise ValueError(f'{file} ends without a summary (cut short by a kill?): '
+                             f'`compressor-vib repair {file}` finishes it')
+        with file.open('rb') as f:
+            for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+                cls = classes.get(schema.name) or classes.setdefault(schema.name, message_class(schema.name))
+                yield channel.topic, schema.name, deserialize_message(message.data, cls), message.log_time

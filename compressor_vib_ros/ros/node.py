@@ -143,6 +143,7 @@ class CompressorVibNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'commands': 0}
+        self._command_log: list[tuple[int, str, bytes]] = []  # (stamp, topic, CDR): to the bag when released
         self._last_warn = {}
         self._lock = threading.RLock()      # the real-time thread vs executor callbacks
         self._halt = threading.Event()
@@ -151,6 +152,7 @@ class CompressorVibNode(Node):
         self.pacer = Pacer(self.settings.pacer, self.comp.simulation.internal_rate)  # survives ~/reset
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
+        self.foxglove = self._open_foxglove() if self.settings.foxglove.enabled else None
         self.bag = self._open_bag() if self.settings.bag.enabled else None
         self._staged: tuple[NodeSettings, params.Compressor] | None = None  # validated, to apply
         self.add_pre_set_parameters_callback(self._count_refusal)
@@ -261,6 +263,18 @@ class CompressorVibNode(Node):
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
 
+    def _open_foxglove(self):
+        """The live Foxglove view of every published and received topic (:mod:`.foxglove_view`)."""
+        from .foxglove_view import FoxgloveView
+        f = self.settings.foxglove
+        topics = [(self.full_names[t], ty) for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
+        try:
+            view = FoxgloveView(f, topics, self.get_fully_qualified_name())
+        except OSError as exc:
+            raise ConfigError([f'foxglove.host/port: {exc}'], 'node parameters') from exc
+        self.get_logger().info(f'Foxglove WebSocket server on ws://{f.host}:{view.port}')
+        return view
+
     # --- the loop -------------------------------------------------------------------------------
 
     # Model time t [ns since t0] follows the steady clock (times real_time_factor with
@@ -316,26 +330,39 @@ class CompressorVibNode(Node):
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
         self.pacer.apply_commands(self.pipe)  # before releasing: they may change what is due now
-        self._publish(self.pacer.release(due))
+        self._publish(self.pacer.release(due), due)
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
             self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
                                   f'skipping {plan.skipped / self.plant.rate:.3f} s')
         if plan.steps:
             self.pacer.compute(self.pipe, plan.steps)
-            self._publish(self.pacer.release(due))
+            self._publish(self.pacer.release(due), due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _publish(self, released) -> None:
-        """Publish released batches and log them: the bag holds what went out, never a
-        provisional message that a command's rollback replaced."""
+    def _publish(self, released, due: int) -> None:
+        """Publish released batches (and mirror them to the Foxglove view, logged at ``due``),
+        then log them: the bag holds what went out, never a provisional message that a command's
+        rollback replaced."""
         for batch in released:
             publish = self.pubs[batch.topic].publish
             for payload in batch.payloads:
                 publish(payload)
-            if self.bag is not None:
-                self.bag.write_many(self.full_names[batch.topic], batch.stamps_ns.tolist(), batch.payloads)
+            if self.foxglove is not None:
+                self.foxglove.publish(self.full_names[batch.topic], batch.payloads, due)
+        if self.bag is not None and released:
+            self._log_released(released)
+
+    def _log_released(self, released) -> None:
+        """One block of the bag: the released batches and the commands that took effect up to
+        their latest stamp, merged by log time (the bag stays in log-time order)."""
+        last = max(int(b.stamps_ns[-1]) for b in released)
+        block = [(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in released]
+        while self._command_log and self._command_log[0][0] <= last:
+            stamp, topic, data = self._command_log.pop(0)
+            block.append((topic, [stamp], [data]))
+        self.bag.write_block(block)
 
     def lag_s(self) -> float:
         """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
@@ -392,9 +419,15 @@ class CompressorVibNode(Node):
             self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
 
     def _log_command(self, topic: str, msg) -> None:
-        """Log a command at the model time it takes effect (the pipeline's step while applying)."""
+        """Log a command at the model time it takes effect (the pipeline's step while applying):
+        into the bag with the release that reaches that stamp, to the Foxglove view at once."""
+        if self.bag is None and self.foxglove is None:
+            return
+        data, stamp = serialize_message(msg), self.stamp_now_ns()
         if self.bag is not None:
-            self.bag.write(self.full_names[topic], serialize_message(msg), self.stamp_now_ns())
+            self._command_log.append((stamp, self.full_names[topic], data))
+        if self.foxglove is not None:
+            self.foxglove.publish(self.full_names[topic], [data], stamp)
 
     def _on_motor(self, msg: Bool) -> None:
         arrival = self.due_ns()  # before waiting for the lock: the instant it arrived
@@ -522,7 +555,12 @@ class CompressorVibNode(Node):
             thread.join()
         with self._lock:
             if self.bag is not None:
+                if self._command_log:  # received, applied, and nothing released after them
+                    self.bag.write_block([(topic, [stamp], [data]) for stamp, topic, data in self._command_log])
+                    self._command_log.clear()
                 self.bag.close()
+            if getattr(self, 'foxglove', None) is not None:
+                self.foxglove.close()
 
     def destroy_node(self) -> None:
         self.close()

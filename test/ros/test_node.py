@@ -32,6 +32,8 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.schema import ConfigError  # noqa: E402
+from compressor_vib_ros.ros import parameters as node_parameters  # noqa: E402
+from compressor_vib_ros.ros import process  # noqa: E402
 from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 SPECTRUM_SPAN_S = 3072 / IMU_RATE
@@ -446,17 +448,8 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
 def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
     proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
                         '-p', 'status_period:=0.0')
-    try:
-        wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 20.0, 'the bag file')
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(3.0)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=15)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 0, err
+    code, err = process.signal_after_first_bag(proc, tmp_path, sig, 3.0, start_timeout=20.0, stop_timeout=15.0)
+    assert code == 0, err
     assert 'Traceback' not in err, err
     files = mcap_files(tmp_path)
     assert len(files) == 1
@@ -484,3 +477,23 @@ def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
     proc = node_process('--params-file', str(broken))
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "Couldn't parse params file" in err and 'Traceback' not in err, err
+
+
+def test_unknown_overrides_are_warned_about_and_not_declared(tmp_path, context):
+    """A misspelt parameter is named with its likely meaning and left undeclared; every known
+    override is declared with the schema's value (read through rclpy's public API only)."""
+    node = CompressorVibNode(context=context, namespace='unknown', parameter_overrides=[
+        Parameter('lop_period', value=0.001), Parameter('loop_period', value=0.004),
+        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
+    try:
+        names = set(node.list_parameters([], 0).names)
+        assert 'lop_period' not in names
+        assert {name for name, _ in node_parameters.leaves()} <= names
+        assert node.get_parameter('loop_period').value == 0.004 == node.settings.pacer.loop_period
+    finally:
+        node.close()
+        node.destroy_node()
+    proc = node_process('-p', 'lop_period:=0.001', '-p', 'imu_rate:=3000.0', '-p', f'bag.path:={tmp_path}')
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, err
+    assert 'ignoring unknown parameter(s): lop_period (did you mean loop_period?)' in err, err
