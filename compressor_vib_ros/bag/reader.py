@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterator
 
+import yaml
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
@@ -38,3 +39,13 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, object, int]]:
             for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
                 cls = classes.get(schema.name) or classes.setdefault(schema.name, message_class(schema.name))
                 yield channel.topic, schema.name, deserialize_message(message.data, cls), message.log_time
+
+
+def custom_data(path: str | Path) -> dict[str, str]:
+    """``custom_data`` of the ``rosbag2`` metadata record of a bag's first file ({} without one)."""
+    with bag_files(path)[0].open('rb') as f:
+        for record in make_reader(f).iter_metadata():
+            if record.name == 'rosbag2':
+                info = yaml.safe_load(record.metadata.get('serialized_metadata', '')) or {}
+                return dict(info.get('custom_data') or {})
+    return {}

@@ -11,6 +11,8 @@ import yaml
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool, Float64, String
 
+from ..model.line import line_problem
+from ..model.plant import Plant
 from ..runtime.runner import Command
 
 MOTOR = ('motor/enable', 'std_msgs/msg/Bool')
@@ -44,3 +46,16 @@ def command_payload(command: Command) -> tuple[str, bytes]:
     """:func:`command_message`, serialised (CDR)."""
     topic, msg = command_message(command)
     return topic, serialize_message(msg)
+
+
+def apply_received(plant: Plant, msg) -> str | None:
+    """A received command applied to ``plant`` as the node applies it: a ``Bool``
+    (``motor/enable``) switches the motor, a ``Float64`` (``line/frequency``) sets the drive
+    frequency; returns why a line frequency was refused (:func:`line_problem`), else None."""
+    if isinstance(msg, Bool):
+        plant.motor_on = bool(msg.data)
+        return None
+    problem = line_problem(msg.data)
+    if problem is None:
+        plant.sim.line_frequency = msg.data
+    return problem

@@ -111,6 +111,12 @@ def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
 
 
+def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
+    """Steps between recorded structural states: every Imu and every motion sample's step."""
+    dec = [round(internal_rate / r) for r in (settings.imu_rate, settings.streams.motion_rate)]
+    return math.gcd(*dec)
+
+
 def _locked(callback):
     """Run an executor callback under the node's lock (the real-time thread holds it per cycle)."""
     @functools.wraps(callback)
@@ -207,7 +213,7 @@ class CompressorVibNode(Node):
         that instant).
         """
         s = self.settings
-        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation(),
+        self.plant = Plant(self.comp, seed=s.seed, state_decimation=state_decimation(self.comp.simulation.internal_rate, s),
                            emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
         self.pipeline_t0_ns = t0
@@ -232,10 +238,6 @@ class CompressorVibNode(Node):
         self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
         self.pacer.rtf = self.clock.rtf
 
-    def _state_decimation(self) -> int:
-        rate = self.comp.simulation.internal_rate
-        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.streams.motion_rate)]
-        return math.gcd(*dec)
 
     def _start_interfaces(self) -> None:
         self.pubs, self.full_names = {}, {}
@@ -259,7 +261,8 @@ class CompressorVibNode(Node):
                   for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
         try:
             return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
-                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
+                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error,
+                             custom_data={parameters.BAG_SETTINGS_KEY: yaml.safe_dump(parameters.to_flat(self.settings))})
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
 

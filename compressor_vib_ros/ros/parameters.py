@@ -121,6 +121,10 @@ def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
     return d
 
 
+#: key of the live bag's ``custom_data`` holding the node's parameters (YAML), for ``replay``
+BAG_SETTINGS_KEY = 'compressor_vib.node_parameters'
+
+
 def to_flat(settings: NodeSettings) -> dict[str, object]:
     """Flat {dotted name: value} of validated settings (floats for every scalar)."""
     out = {}

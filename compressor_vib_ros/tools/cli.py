@@ -2,7 +2,7 @@
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
 ``simulate``, ``report``, ``export`` (tables for pandas, MATLAB, Excel), ``repair`` (finish a
-killed bag), ``faults-report``, ``optimize`` (suspension geometry, paper section 6) and
+killed bag), ``replay`` (a live bag's run again from its commands and seed), ``faults-report``, ``optimize`` (suspension geometry, paper section 6) and
 ``describe`` (the parameter tables; ``describe --write docs/parameters.md`` the whole page).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
@@ -375,6 +375,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser('repair', help='finish a bag cut short by a kill (as `mcap recover`), update metadata.yaml')
     rp.add_argument('path', help='an .mcap file, or a bag directory (every file in it)')
     rp.add_argument('--json', action='store_true', help='machine-readable output')
+    rb = sub.add_parser('replay', help="re-run a live bag's model offline from its commands and seed")
+    rb.add_argument('bag', help="the node's live bag (an .mcap file or a bag directory)")
+    rb.add_argument('--out', required=True, help='the re-run, an .mcap file')
+    rb.add_argument('--overwrite', action='store_true', help='replace an existing output')
+    rb.add_argument('--json', action='store_true', help='machine-readable output')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -409,6 +414,12 @@ def run(args: argparse.Namespace) -> int:
         from .repair import describe as describe_repair, repair_command
         rep = repair_command(args)
         print(json.dumps(rep, indent=2) if args.json else describe_repair(rep))
+        return 0
+    if args.command == 'replay':
+        from .replay import replay_command
+        rep = replay_command(args)
+        print(json.dumps(rep, indent=2) if args.json else
+              f'{rep["out"]}: {rep["simulated_s"]:g} s re-run from {rep["commands"]} commands of {rep["bag"]}')
         return 0
     if args.command == 'report':
         from .report import make_report
