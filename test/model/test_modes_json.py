@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 
-from compressor_vib_ros import cli
+from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import modal, suspension
 
 
