@@ -437,14 +437,14 @@ class CompressorVibNode(Node):
         self._submit(arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data)))
 
     def _on_line(self, msg: Float64) -> None:
-        arrival = self.due_ns()
-        self._submit(arrival, 'line/frequency', msg, lambda: self._line_command(msg.data))
-
-    def _line_command(self, hz) -> None:
-        problem = self.set_line_frequency(hz)
+        """A bad value is refused, counted and warned about at once (and logged where it arrived)."""
+        arrival, problem = self.due_ns(), line_problem(msg.data)
         if problem:
-            self.counters['rejected_inputs'] += 1
-            self._warn('line', f'line/frequency rejected: {problem}')
+            with self._lock:
+                self.counters['rejected_inputs'] += 1
+                self._warn('line', f'line/frequency rejected: {problem}')
+        self._submit(arrival, 'line/frequency', msg, (lambda: None) if problem else
+                     (lambda: self.set_line_frequency(msg.data)))
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""
