@@ -6,9 +6,9 @@ A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.
 ``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
 drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
 goes out within one ``loop_period`` of its instant, stamped ``t0 + n / fs`` from the model's own
-step counter. Commands are applied to the model at the end of what is already computed: they
-take effect within two loop periods plus one block (4-14 ms at the defaults) after they arrive,
-as a contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now"
+step counter. What is computed and not released is provisional: a command takes effect at the
+first step after its arrival, the pacer rolling the provisional model back to it at the next
+wake-up and recomputing the lead (:mod:`..runtime.pacer`, :mod:`.pipeline`). With ``use_sim_time`` "now"
 is the ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
 ``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
 the node and share one lock with the real-time thread.

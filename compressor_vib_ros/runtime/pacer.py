@@ -47,7 +47,7 @@ class PacerSettings:
                                desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
     block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
                                 desc='model time computed per block; the model runs up to one block (plus two '
-                                     'loop periods) ahead of the clock, and a command takes effect there')
+                                     'loop periods) ahead of the clock: what a command\'s rollback recomputes')
     max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
                                 desc='how far the model may fall behind the clock; a larger backlog is skipped')
 
