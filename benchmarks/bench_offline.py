@@ -69,10 +69,10 @@ def in_process(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, list]:
     recorded = []
     t0 = time.perf_counter()
     with BagWriter(tmp / f'inproc_{k}.mcap', topic_specs(recording)) as bag:
-        def write(batch):
-            times = batch.stamps_ns.tolist()
-            bag.write_many(absolute(batch.topic), times, batch.payloads)
-            recorded.extend((absolute(batch.topic), p, t) for t, p in zip(times, batch.payloads))
+        def write(batches):
+            block = [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]
+            bag.write_block(block)
+            recorded.extend((topic, p, t) for topic, times, payloads in block for t, p in zip(times, payloads))
         record(runner, recording, write)
     return time.perf_counter() - t0, recorded
 

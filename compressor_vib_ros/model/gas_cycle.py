@@ -20,6 +20,7 @@ from .kinematics import AREA, R, VC, slider_crank
 from .params import GasCycle
 
 PS, PD, N_POLY, ENABLED, LEAK_S, LEAK_D = range(6)
+N_GAS = 6  # entries of pack()
 
 
 def pack(gas: GasCycle) -> np.ndarray:

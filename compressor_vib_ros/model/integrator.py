@@ -49,7 +49,8 @@ from .params import Compressor
 from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
                          RSEG_QP, RSEG_Z, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
                          SEG_QP, SEG_ZI, ModalPropagator, foh_discretise)
-from .shaft import line_point, shaft_step, slope
+from .gas_cycle import N_GAS
+from .shaft import N_LINE, line_point, shaft_step, slope
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24  # the physical structural state [q; q'] outputs and recorded states refer to
@@ -152,8 +153,8 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise
     beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
     # The small parameter vectors as tuples: a tuple is a value, an array a reference-counted
     # object that numba increfs and decrefs around every inlined call that branches (-18 % time)
-    if op.shape[0] != 10 or g.shape[0] != 6 or drive.shape[0] != 5:
-        raise ValueError('_shaft_pass: the line point has 10, the gas vector 6, the drive 5 entries')
+    if op.shape[0] != N_LINE or g.shape[0] != N_GAS or drive.shape[0] != 5:
+        raise ValueError('_shaft_pass: the line point, gas vector or drive changed length; update the tuples')
     op = (op[0], op[1], op[2], op[3], op[4], op[5], op[6], op[7], op[8], op[9])
     g = (g[0], g[1], g[2], g[3], g[4], g[5])
     anchor, f0, slope, f1, poles = drive[0], drive[1], drive[2], drive[3], drive[4]

@@ -46,6 +46,7 @@ from .motor import N_OP, motor_torque, operating_point, torque_fraction
 
 # dry friction and stiction, appended to the motor's operating point
 OP_DRY_T, OP_DRY_INV_W, OP_STATIC_T, OP_STICK_W = N_OP, N_OP + 1, N_OP + 2, N_OP + 3
+N_LINE = N_OP + 4  # entries of line_point()
 
 
 def line_point(line_hz: float, on: bool, m: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -2,15 +2,16 @@
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
 ``simulate``, ``report``, ``export`` (tables for pandas, MATLAB, Excel), ``repair`` (finish a
-killed bag), ``replay`` (a live bag's run again from its commands and seed), ``faults-report``, ``optimize`` (suspension geometry, paper section 6) and
-``describe`` (the parameter tables; ``describe --write docs/parameters.md`` the whole page).
+killed bag), ``replay`` (a live bag's run again from its commands and seed), ``faults-report``,
+``optimize`` (suspension geometry, paper section 6), ``sweep`` (labelled fault datasets,
+:mod:`.sweep`) and ``describe`` (the parameter tables; ``describe --write docs/parameters.md``
+the whole page).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -251,6 +252,13 @@ def _check_harmonics_args(args: argparse.Namespace) -> None:
         raise ConfigError(problems, 'command line')
 
 
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
+    return value
+
+
 def _names(text: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in text.split(',') if v.strip())
 
@@ -269,7 +277,9 @@ def optimize_settings(args: argparse.Namespace):
         combine=args.combine, quantity=args.quantity, sag_limit=args.sag_limit_mm * 1e-3,
         lateral_clearance=args.lateral_clearance_mm * 1e-3, static_tilt_limit_deg=args.static_tilt_limit_deg,
         frequency_margin=args.frequency_margin, inherited_modes=args.inherited_modes, seed=args.seed,
-        workers=args.workers, maxiter=args.maxiter, popsize=args.popsize)
+        workers=args.workers, maxiter=args.maxiter, popsize=args.popsize,
+        transient_limit=float('inf') if args.no_transients else args.transient_limit,
+        transient_clearance=not args.no_transients)
     problems += [p for p in settings.problems() if not (lines == () and p.startswith('line_frequencies'))]
     if problems:
         raise ConfigError(problems, 'command line')
@@ -281,8 +291,12 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
     from pathlib import Path
 
     from ..model import optimize
+    from . import optimize_check, optimize_report
     settings = optimize_settings(args)
-    result = optimize.optimize(comp, settings)
+    if args.no_verify:
+        result, rounds = optimize.optimize(comp, settings), None
+    else:  # confirmed in the time domain, the transient limits tightened if it disagrees
+        result, rounds = optimize_check.optimize_confirmed(comp, settings)
     out = Path(args.out)
     stem = out.with_suffix('') if out.suffix in ('.yaml', '.yml') else out
     optimised = result.problem.compressor(result.optimum.x)
@@ -293,15 +307,15 @@ def optimize_command(comp: params.Compressor, args: argparse.Namespace) -> dict:
               f'{result.optimum.objective * 1e6:.4f} {unit} ({result.reduction_percent:.1f} % lower, '
               f'frequency domain).\n'
               f'Only the springs (and with the feet variable the grommet rates) differ from the source file;\n'
-              f'its comments are not carried over. Spring model and conventions: compressor_vib_ros/model/optimize.py.')
-    optimize.dump_compressor(optimised, out, header)
-    if not args.no_verify:
-        result = dataclasses.replace(result, time_domain=optimize.verify_time_domain(result, optimised))
-    rep = optimize.summary(result)
+              f'its comments are not carried over. Spring model and conventions: compressor_vib_ros/model/optimize/.')
+    optimize_report.dump_compressor(optimised, out, header)
+    rep = optimize_report.summary(result)
+    if rounds is not None:
+        rep['confirmation'] = rounds
     figure, report = Path(f'{stem}_spectrum.png'), Path(f'{stem}_report.md')
-    optimize.spectrum_figure(result, figure)
+    optimize_report.spectrum_figure(result, figure)
     rep['files'] = {'compressor': str(out), 'report': str(report), 'figure': str(figure)}
-    md = optimize.report_markdown(rep)
+    md = optimize_report.report_markdown(rep)
     report.write_text(md, encoding='utf-8')
     rep['markdown'] = md
     return rep
@@ -365,7 +379,13 @@ def build_parser() -> argparse.ArgumentParser:
                         'must meet the margin anyway, or are exempt')
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
-    o.add_argument('--no-verify', action='store_true', help='skip the time-domain check of the paper scenario')
+    o.add_argument('--transient-limit', type=float, default=1.0,
+                   help='start and stop peak of the housing displacement at most this times the baseline\'s '
+                        '(default 1)')
+    o.add_argument('--no-transients', action='store_true',
+                   help='no transient constraints (start/stop peaks, transient clearance at the springs)')
+    o.add_argument('--no-verify', action='store_true',
+                   help='skip the time-domain check of the paper scenario (and its confirmation of the transients)')
     ex = sub.add_parser('export', help='one table per topic (Parquet or CSV) for pandas, MATLAB, Excel')
     ex.add_argument('bag', help='an .mcap file or a bag directory')
     ex.add_argument('--format', choices=('parquet', 'csv'), default='parquet', help='table format (default parquet)')
@@ -380,6 +400,12 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument('--out', required=True, help='the re-run, an .mcap file')
     rb.add_argument('--overwrite', action='store_true', help='replace an existing output')
     rb.add_argument('--json', action='store_true', help='machine-readable output')
+    w = sub.add_parser('sweep', help='labelled fault sweeps (index.parquet + MCAPs), local pool or Dask')
+    w.add_argument('spec', help='sweep specification YAML (docs/sweep.md)')
+    w.add_argument('--out', required=True, help='output directory (index.parquet, bags/)')
+    w.add_argument('--workers', type=_positive, help='local worker processes (default: all cores)')
+    w.add_argument('--scheduler', help='address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786')
+    w.add_argument('--retry-errors', action='store_true', help='recompute runs recorded as error')
     r = sub.add_parser('report', help='figures and summary.md of a logged run')
     r.add_argument('bag', help='an .mcap file or a bag directory')
     r.add_argument('--out', required=True, help='output directory')
@@ -421,6 +447,9 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rep, indent=2) if args.json else
               f'{rep["out"]}: {rep["simulated_s"]:g} s re-run from {rep["commands"]} commands of {rep["bag"]}')
         return 0
+    if args.command == 'sweep':
+        from .sweep import sweep_command  # dask, pyarrow, tqdm only needed here
+        return sweep_command(args)
     if args.command == 'report':
         from .report import make_report
         rep = make_report(args.bag, args.out)
