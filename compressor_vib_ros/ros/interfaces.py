@@ -11,6 +11,8 @@ import yaml
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool, Float64, String
 
+from ..model.line import line_problem
+from ..model.plant import Plant
 from ..runtime.runner import Command
 
 MOTOR = ('motor/enable', 'std_msgs/msg/Bool')
@@ -27,15 +29,33 @@ def qos_name(topic: str) -> str:
 
 def command_message(command: Command) -> tuple[str, object]:
     """(relative topic, message) of an applied input, as the live node would have received it
-    (a parameter change as YAML text on ``scenario/events``)."""
+    (a parameter change or a drive-frequency ramp as YAML text on ``scenario/events``)."""
     if command.kind == 'motor':
         return MOTOR[0], Bool(data=bool(command.value))
     if command.kind == 'line_frequency':
         return LINE[0], Float64(data=float(command.value))
-    return SCENARIO_EVENTS[0], String(data=yaml.safe_dump({'set': command.value}, sort_keys=False))
+    if command.kind == 'line_frequency_ramp':
+        to, duration = command.value
+        event = {'line_frequency_ramp': {'to': float(to), 'duration': float(duration)}}
+    else:
+        event = {'set': command.value}
+    return SCENARIO_EVENTS[0], String(data=yaml.safe_dump(event, sort_keys=False))
 
 
 def command_payload(command: Command) -> tuple[str, bytes]:
     """:func:`command_message`, serialised (CDR)."""
     topic, msg = command_message(command)
     return topic, serialize_message(msg)
+
+
+def apply_received(plant: Plant, msg) -> str | None:
+    """A received command applied to ``plant`` as the node applies it: a ``Bool``
+    (``motor/enable``) switches the motor, a ``Float64`` (``line/frequency``) sets the drive
+    frequency; returns why a line frequency was refused (:func:`line_problem`), else None."""
+    if isinstance(msg, Bool):
+        plant.motor_on = bool(msg.data)
+        return None
+    problem = line_problem(msg.data)
+    if problem is None:
+        plant.sim.line_frequency = msg.data
+    return problem

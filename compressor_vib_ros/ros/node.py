@@ -6,9 +6,9 @@ A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.
 ``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
 drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
 goes out within one ``loop_period`` of its instant, stamped ``t0 + n / fs`` from the model's own
-step counter. Commands are applied to the model at the end of what is already computed: they
-take effect within two loop periods plus one block (4-14 ms at the defaults) after they arrive,
-as a contactor closes some milliseconds after its coil is energised. With ``use_sim_time`` "now"
+step counter. What is computed and not released is provisional: a command takes effect at the
+first step after its arrival, the pacer rolling the provisional model back to it at the next
+wake-up and recomputing the lead (:mod:`..runtime.pacer`, :mod:`.pipeline`). With ``use_sim_time`` "now"
 is the ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
 ``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
 the node and share one lock with the real-time thread.
@@ -45,7 +45,8 @@ from pathlib import Path
 import rclpy
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -68,6 +69,7 @@ from . import parameters
 from .diagnostics import DiagnosticsStreams
 from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
 from .parameters import NodeSettings
+from .pipeline import ModelPipeline
 from .streams import Streams
 
 WARN_THROTTLE_S = 5.0
@@ -109,6 +111,12 @@ def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
 
 
+def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
+    """Steps between recorded structural states: every Imu and every motion sample's step."""
+    dec = [round(internal_rate / r) for r in (settings.imu_rate, settings.streams.motion_rate)]
+    return math.gcd(*dec)
+
+
 def _locked(callback):
     """Run an executor callback under the node's lock (the real-time thread holds it per cycle)."""
     @functools.wraps(callback)
@@ -141,6 +149,7 @@ class CompressorVibNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'commands': 0}
+        self._command_log: list[tuple[int, str, bytes]] = []  # (stamp, topic, CDR): to the bag when released
         self._last_warn = {}
         self._lock = threading.RLock()      # the real-time thread vs executor callbacks
         self._halt = threading.Event()
@@ -204,13 +213,15 @@ class CompressorVibNode(Node):
         that instant).
         """
         s = self.settings
-        self.plant = Plant(self.comp, seed=s.seed, state_decimation=self._state_decimation(),
+        self.plant = Plant(self.comp, seed=s.seed, state_decimation=state_decimation(self.comp.simulation.internal_rate, s),
                            emit_initial=emit_initial)
         self.plant.sim.line_frequency = self.line_frequency
         self.pipeline_t0_ns = t0
         self.streams = Streams(self.plant, s.streams, t0)
         self.monitor = Monitor(self.plant, s.monitor)
         self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
+        self.pipe = ModelPipeline(self.plant, self.streams, self.monitor, self.diagnostics, t0, self._status)
+        self.pacer.barrier()  # nothing before the new plant's step 0 can be recomputed
 
     def _start_clock(self) -> None:
         """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
@@ -222,15 +233,11 @@ class CompressorVibNode(Node):
         self.t0_ns = self.pipeline_t0_ns = self.get_clock().now().nanoseconds
         # with use_sim_time the ROS clock reads 0 until the first /clock message
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
-        self.streams.t0_ns = self.diagnostics.t0_ns = self.t0_ns
+        self.streams.t0_ns = self.diagnostics.t0_ns = self.pipe.t0_ns = self.t0_ns
         # the steady clock (CLOCK_MONOTONIC, cheaper than rclpy's), at the real-time factor
         self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
         self.pacer.rtf = self.clock.rtf
 
-    def _state_decimation(self) -> int:
-        rate = self.comp.simulation.internal_rate
-        dec = [round(rate / r) for r in (self.settings.imu_rate, self.settings.streams.motion_rate)]
-        return math.gcd(*dec)
 
     def _start_interfaces(self) -> None:
         self.pubs, self.full_names = {}, {}
@@ -254,7 +261,8 @@ class CompressorVibNode(Node):
                   for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
         try:
             return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
-                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error)
+                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error,
+                             custom_data={parameters.BAG_SETTINGS_KEY: yaml.safe_dump(parameters.to_flat(self.settings))})
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
 
@@ -324,32 +332,40 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
+        self.pacer.apply_commands(self.pipe)  # before releasing: they may change what is due now
         self._publish(self.pacer.release(due), due)
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
             self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
                                   f'skipping {plan.skipped / self.plant.rate:.3f} s')
         if plan.steps:
-            self._emit(self.plant.advance(plan.steps))
+            self.pacer.compute(self.pipe, plan.steps)
             self._publish(self.pacer.release(due), due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
-    def _publish(self, released: list[tuple[str, list[bytes]]], due: int) -> None:
-        """Publish released messages (and mirror them to the Foxglove view, logged at ``due``)."""
-        for topic, payloads in released:
-            publish = self.pubs[topic].publish
-            for payload in payloads:
+    def _publish(self, released, due: int) -> None:
+        """Publish released batches (and mirror them to the Foxglove view, logged at ``due``),
+        then log them: the bag holds what went out, never a provisional message that a command's
+        rollback replaced."""
+        for batch in released:
+            publish = self.pubs[batch.topic].publish
+            for payload in batch.payloads:
                 publish(payload)
             if self.foxglove is not None:
-                self.foxglove.publish(self.full_names[topic], payloads, due)
+                self.foxglove.publish(self.full_names[batch.topic], batch.payloads, due)
+        if self.bag is not None and released:
+            self._log_released(released)
 
-    def _emit(self, pb) -> None:
-        """Log every message of one plant block and queue it for its release."""
-        batches = self.streams.batches(pb) + self.diagnostics.batches(pb, self._status)
-        if self.bag is not None:  # one block: the bag merges it by log time across topics
-            self.bag.write_block([(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in batches])
-        self.pacer.push(batches)
+    def _log_released(self, released) -> None:
+        """One block of the bag: the released batches and the commands that took effect up to
+        their latest stamp, merged by log time (the bag stays in log-time order)."""
+        last = max(int(b.stamps_ns[-1]) for b in released)
+        block = [(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in released]
+        while self._command_log and self._command_log[0][0] <= last:
+            stamp, topic, data = self._command_log.pop(0)
+            block.append((topic, [stamp], [data]))
+        self.bag.write_block(block)
 
     def lag_s(self) -> float:
         """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
@@ -396,28 +412,39 @@ class CompressorVibNode(Node):
             self._last_warn[key] = now
             self.get_logger().warning(text)
 
+    # --- commands: submitted with their arrival, applied by the pacer at that step ------------
+
+    def _submit(self, arrival_ns: int, topic: str, msg, apply) -> None:
+        """Hand a command to the pacer (:meth:`Pacer.submit`): at the next wake-up it is applied
+        at the step of its arrival and logged at the model time it takes effect."""
+        with self._lock:
+            self.counters['commands'] += 1
+            self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
+
     def _log_command(self, topic: str, msg) -> None:
-        self.counters['commands'] += 1
+        """Log a command at the model time it takes effect (the pipeline's step while applying):
+        into the bag with the release that reaches that stamp, to the Foxglove view at once."""
         if self.bag is None and self.foxglove is None:
             return
         data, stamp = serialize_message(msg), self.stamp_now_ns()
         if self.bag is not None:
-            self.bag.write(self.full_names[topic], data, stamp)
+            self._command_log.append((stamp, self.full_names[topic], data))
         if self.foxglove is not None:
             self.foxglove.publish(self.full_names[topic], [data], stamp)
 
-    @_locked
     def _on_motor(self, msg: Bool) -> None:
-        self.plant.motor_on = bool(msg.data)
-        self._log_command('motor/enable', msg)
+        arrival = self.due_ns()  # before waiting for the lock: the instant it arrived
+        self._submit(arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data)))
 
-    @_locked
     def _on_line(self, msg: Float64) -> None:
-        self._log_command('line/frequency', msg)
-        problem = self.set_line_frequency(msg.data)
+        """A bad value is refused, counted and warned about at once (and logged where it arrived)."""
+        arrival, problem = self.due_ns(), line_problem(msg.data)
         if problem:
-            self.counters['rejected_inputs'] += 1
-            self._warn('line', f'line/frequency rejected: {problem}')
+            with self._lock:
+                self.counters['rejected_inputs'] += 1
+                self._warn('line', f'line/frequency rejected: {problem}')
+        self._submit(arrival, 'line/frequency', msg, (lambda: None) if problem else
+                     (lambda: self.set_line_frequency(msg.data)))
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""
@@ -427,10 +454,9 @@ class CompressorVibNode(Node):
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 
-    @_locked
     def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.plant.motor_on = bool(request.data)
-        self._log_command('motor/enable', Bool(data=bool(request.data)))
+        arrival, on = self.due_ns(), bool(request.data)
+        self._submit(arrival, 'motor/enable', Bool(data=on), lambda: setattr(self.plant, 'motor_on', on))
         response.success, response.message = True, f'motor {"on" if request.data else "off"}'
         return response
 
@@ -441,12 +467,13 @@ class CompressorVibNode(Node):
         The old plant runs on to the next step on which every stream has a sample (a few ms at
         most); the new plant's step 0 is that instant, and its sample 0 is not published again.
         """
+        self.pacer.apply_commands(self.pipe)  # what arrived before the reset, on the old plant
         sim = self.plant.sim
         grid = math.lcm(self.streams.motion_dec, self.streams.shaft_dec,
                         *(m.decimation for m in self.plant.sensor_models.values()))
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
-            self._emit(self.plant.advance(end - sim.state.step))
+            self.pacer.compute(self.pipe, end - sim.state.step)
         t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
         motor = self.plant.motor_on
         self._start_pipeline(t0, emit_initial=end == 0)
@@ -497,6 +524,8 @@ class CompressorVibNode(Node):
     def _apply_parameters(self, changes: list[Parameter]) -> None:
         """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
         (settings, comp), self._staged = self._staged, None
+        self.pacer.apply_commands(self.pipe)  # commands that arrived before, then the change
+        self.pacer.barrier()                  # which applies where the model is computed, for good
         if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)
@@ -529,6 +558,9 @@ class CompressorVibNode(Node):
             thread.join()
         with self._lock:
             if self.bag is not None:
+                if self._command_log:  # received, applied, and nothing released after them
+                    self.bag.write_block([(topic, [stamp], [data]) for stamp, topic, data in self._command_log])
+                    self._command_log.clear()
                 self.bag.close()
             if getattr(self, 'foxglove', None) is not None:
                 self.foxglove.close()
@@ -565,7 +597,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'compressor_vib_node: configuration error\n{exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    # rclpy's events executor (C++): a command stream of 1 kHz costs about a third of what the
+    # SingleThreadedExecutor's wait set per message does (benchmarks/RESULTS_hil.md)
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop and rclpy.ok() and node.failure is None:

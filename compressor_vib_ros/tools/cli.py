@@ -2,9 +2,10 @@
 
 Subcommands: ``modes``, ``harmonics``, ``paper`` (model vs the paper's Tables 1 and 2),
 ``simulate``, ``report``, ``export`` (tables for pandas, MATLAB, Excel), ``repair`` (finish a
-killed bag), ``faults-report``, ``optimize`` (suspension geometry, paper section 6), ``sweep``
-(labelled fault datasets, :mod:`.sweep`) and ``describe`` (the parameter tables;
-``describe --write docs/parameters.md`` the whole page).
+killed bag), ``replay`` (a live bag's run again from its commands and seed), ``faults-report``,
+``optimize`` (suspension geometry, paper section 6), ``sweep`` (labelled fault datasets,
+:mod:`.sweep`) and ``describe`` (the parameter tables; ``describe --write docs/parameters.md``
+the whole page).
 Each takes ``--config FILE`` and ``--json``. A bad configuration exits with code 2 and the list
 of problems on stderr.
 """
@@ -394,6 +395,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser('repair', help='finish a bag cut short by a kill (as `mcap recover`), update metadata.yaml')
     rp.add_argument('path', help='an .mcap file, or a bag directory (every file in it)')
     rp.add_argument('--json', action='store_true', help='machine-readable output')
+    rb = sub.add_parser('replay', help="re-run a live bag's model offline from its commands and seed")
+    rb.add_argument('bag', help="the node's live bag (an .mcap file or a bag directory)")
+    rb.add_argument('--out', required=True, help='the re-run, an .mcap file')
+    rb.add_argument('--overwrite', action='store_true', help='replace an existing output')
+    rb.add_argument('--json', action='store_true', help='machine-readable output')
     w = sub.add_parser('sweep', help='labelled fault sweeps (index.parquet + MCAPs), local pool or Dask')
     w.add_argument('spec', help='sweep specification YAML (docs/sweep.md)')
     w.add_argument('--out', required=True, help='output directory (index.parquet, bags/)')
@@ -434,6 +440,12 @@ def run(args: argparse.Namespace) -> int:
         from .repair import describe as describe_repair, repair_command
         rep = repair_command(args)
         print(json.dumps(rep, indent=2) if args.json else describe_repair(rep))
+        return 0
+    if args.command == 'replay':
+        from .replay import replay_command
+        rep = replay_command(args)
+        print(json.dumps(rep, indent=2) if args.json else
+              f'{rep["out"]}: {rep["simulated_s"]:g} s re-run from {rep["commands"]} commands of {rep["bag"]}')
         return 0
     if args.command == 'sweep':
         from .sweep import sweep_command  # dask, pyarrow, tqdm only needed here
