@@ -474,7 +474,7 @@ class CompressorVibNode(Node):
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
             self.pacer.compute(self.pipe, end - sim.state.step)
-        t0 = self.pipeline_t0_ns + round(end * 1e9 * sim.h)
+        t0 = stamp_ns(self.pipeline_t0_ns, end, self.plant.rate)
         motor = self.plant.motor_on
         self._start_pipeline(t0, emit_initial=end == 0)
         self.plant.motor_on = motor

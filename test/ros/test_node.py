@@ -112,12 +112,14 @@ def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
     assert 0.0 < lag_ms.min(), np.percentile(lag_ms, [0, 50, 100])
 
 
-def test_motor_on_from_rest_ramps_to_58_5_hz_at_a_60_hz_line(running):
+def test_motor_on_from_rest_ramps_to_58_5_hz_at_a_60_hz_line(running, harness):
     p = running
     assert p.call(p.set_motor, SetBool.Request(data=False)).success
     response = p.call(p.reset, Trigger.Request())
     assert response.success and 'restarted from rest' in response.message
-    after_reset = p.last_stamp()
+    # the new plant's step 0: the reset takes effect where the model was computed, a few ms
+    # after what the probe had received when the service answered
+    after_reset = harness.node.pipeline_t0_ns
     wait_for(lambda: p.speed(since_ns=after_reset + 1) is not None, 15.0, 'shaft/state after the reset')
     assert abs(p.speed(since_ns=after_reset + 1)) < 0.01  # at rest, motor off
     p.motor.publish(Bool(data=True))
