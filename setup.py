@@ -40,8 +40,9 @@ setup(
         # import-linter: the layer contracts in setup.cfg (test/test_layers.py).
         # pandas: the export tests read the Parquet and CSV tables back with it.
         # websockets: the Foxglove test is a real WebSocket client speaking the Foxglove protocol.
+        # ruff: the ament-style lint of ruff.toml (test/test_lint.py).
         'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6',
-                 'import-linter>=2.1', 'pandas>=2', 'websockets>=12'],
+                 'import-linter>=2.1', 'pandas>=2', 'websockets>=12', 'ruff>=0.5'],
         # compressor-vib sweep (issue 13): dask.distributed runs a sweep on an existing cluster
         # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow (index.parquet)
         # and tqdm (runs done, failed, ETA) are installed with the package anyway.

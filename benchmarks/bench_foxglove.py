@@ -1,4 +1,4 @@
-"""CPU of ``compressor_vib_node`` with the Foxglove view off, on without a client, and on with a
+r"""CPU of ``compressor_vib_node`` with the Foxglove view off, on without a client, and on with a
 client subscribed to every channel (issue 12, item 1).
 
 Each case starts the console node (``config/node.yaml``: 2 kHz Imu, MCAP on, bag in a temp dir)
@@ -8,7 +8,7 @@ protocol (subprotocol ``foxglove.sdk.v1``): it subscribes to every advertised ch
 counts the message-data frames and bytes it receives. The cases run ``--rounds`` times in turn,
 so a change in the machine's load hits each of them alike::
 
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_foxglove.py \\
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_foxglove.py \
         [--duration 30] [--rounds 2] [--imu-decimation 1]
 """
 from __future__ import annotations

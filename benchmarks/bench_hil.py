@@ -31,9 +31,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_node import DOMAIN, NodeProcess, Subscriber, commit, cpu_seconds, machine, write_results  # noqa: E402
-
 import rclpy  # noqa: E402
+from bench_node import DOMAIN, NodeProcess, Subscriber, commit, cpu_seconds, machine, write_results  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -80,7 +79,8 @@ class Stream:
 
 def first_effect(sub: StampedSubscriber, since_ns: int, predicate, timeout: float = 5.0):
     """(stamp, receive time) [ns] of the first shaft/state received after ``since_ns`` whose
-    (speed, torque) satisfies ``predicate``; None on timeout."""
+    (speed, torque) satisfies ``predicate``; None on timeout.
+    """
     end, i = time.monotonic() + timeout, 0
     while time.monotonic() < end:
         rows = sub.shaft
@@ -154,7 +154,8 @@ def node_runs(args) -> tuple[dict, dict]:
 
 def offline_ramp(repeats: int) -> dict[str, float]:
     """Wall seconds (best of ``repeats``) of a 12 s scenario: a 4 s ramp 60 -> 120 Hz from 4 s,
-    and the same at a constant line."""
+    and the same at a constant line.
+    """
     from compressor_vib_ros.model import params
     from compressor_vib_ros.model.plant import Plant
     from compressor_vib_ros.runtime.runner import ScenarioRunner

@@ -1,4 +1,4 @@
-"""Throughput of compressor_vib_ros.bag.writer.BagWriter for the 18 s offline scenario.
+r"""Throughput of compressor_vib_ros.bag.writer.BagWriter for the 18 s offline scenario.
 
 18 s of sensor_msgs/Imu at 2 kHz (36 000 messages) plus JointState and Float64 at 100 Hz,
 a 512-bin Float64MultiArray spectrum at 10 Hz, DiagnosticArray at 1 Hz and a few Bools.
@@ -9,7 +9,7 @@ same bytes in the same run. ``--blocks MS`` times the block-wise hand-over inste
 ``write_many`` against the time-ordering ``write_block``) and counts out-of-order records::
 
     git show HEAD~1:compressor_vib_ros/mcap_log.py > /tmp/old_mcap_log.py
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \\
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \
         python benchmarks/bench_mcap_log.py --compare /tmp/old_mcap_log.py
 """
 from __future__ import annotations
@@ -109,7 +109,8 @@ def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[
 def blocks(items, block_ns: int) -> list[list[tuple[str, list[int], list]]]:
     """``items`` cut into blocks of ``block_ns`` of log time, each a list of per-topic batches
     ``(topic, times, payloads)`` in topic order: how the node and the offline runner hand over
-    their output."""
+    their output.
+    """
     out: dict[int, dict[str, tuple[str, list, list]]] = {}
     for topic, m, t in items:
         batch = out.setdefault(t // block_ns, {}).setdefault(topic, (topic, [], []))
@@ -120,7 +121,8 @@ def blocks(items, block_ns: int) -> list[list[tuple[str, list[int], list]]]:
 
 def _bench_blocks(writer_cls, block_list, tmp: str, compression: str, repeat: int, merged: bool):
     """Best time (s) to write the blocks, per-topic ``write_many`` (the old way) or ``write_block``
-    (``merged``); the file size and how many records step back in log time."""
+    (``merged``); the file size and how many records step back in log time.
+    """
     def write():
         path = Path(tempfile.mkdtemp(dir=tmp), 'run')
         with writer_cls(path, TOPICS, compression=compression) as bag:

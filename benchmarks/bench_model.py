@@ -45,7 +45,15 @@ import scipy
 from numba import njit
 from scipy.integrate import solve_ivp
 
-from compressor_vib_ros.model import gas_cycle, harmonic, integrator, kinematics, modal, motor, params
+from compressor_vib_ros.model import (
+    gas_cycle,
+    harmonic,
+    integrator,
+    kinematics,
+    modal,
+    motor,
+    params,
+)
 from compressor_vib_ros.model.kinematics import I_ROT, load_coefficients
 from compressor_vib_ros.model.shaft import angular_acceleration
 from compressor_vib_ros.model.suspension import assemble, rigid_base
@@ -67,7 +75,8 @@ def timed(fn) -> tuple[float, float, object]:
 
 def best_of(fn, repeat: int) -> tuple[float, float, object]:
     """(minimum CPU time [s], minimum wall time [s], last result) of ``repeat`` calls after a
-    warm-up call."""
+    warm-up call.
+    """
     result, cpu, wall = fn(), math.inf, math.inf
     for _ in range(repeat):
         c, w, result = timed(fn)
@@ -79,7 +88,8 @@ def best_of(fn, repeat: int) -> tuple[float, float, object]:
 
 def paper_scenario(module, comp, rows: int = 6, block_s: float | None = None):
     """A fresh ``module.Simulator`` and a function running the 18 s scenario on it (motor off at
-    10 s; returns the recorded states): construction stays out of the timed call."""
+    10 s; returns the recorded states): construction stays out of the timed call.
+    """
     probe = module.Simulator(comp)
     rows_of = getattr(probe, 'point_outputs', None) or probe.housing_point_outputs  # its name before 2026-12-15
     c, d = rows_of(comp.sensors[0].position)
@@ -114,7 +124,8 @@ def ideal_start_states(module, comp, seconds: float):
 
 def load_revision(rev: str, tmp: Path):
     """The ``integrator`` and ``params`` modules of git revision ``rev``, as package cvr_<rev>
-    (its ``config/`` is extracted beside it, so the baseline runs with its own compressor.yaml)."""
+    (its ``config/`` is extracted beside it, so the baseline runs with its own compressor.yaml).
+    """
     name = f'cvr_{rev}'
     archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros', 'config'],
                              check=True, capture_output=True).stdout
@@ -142,7 +153,8 @@ def cold_compile_seconds() -> float:
 
 class Ode:
     """x' for y = [beta, w, q (12), q' (12), internal variables]: eq. 10 (closed forms) and
-    eq. 8 with the kit load and the hysteretic links' internal variables (n structural states)."""
+    eq. 8 with the kit load and the hysteretic links' internal variables (n structural states).
+    """
 
     def __init__(self, comp):
         self.p, self.g = kinematics.pack(comp.mechanism), gas_cycle.pack(comp.gas)
@@ -250,7 +262,7 @@ def rk4_numba(ode: Ode, seconds: float, t_off: float = T_OFF):
 
 
 def deviation(x: np.ndarray, ref: np.ndarray) -> float:
-    """max over the 24 structural states of max |x - ref| / max |ref|."""
+    """Max over the 24 structural states of max |x - ref| / max |ref|."""
     return float((np.abs(x - ref).max(axis=0) / np.abs(ref).max(axis=0)).max())
 
 
@@ -269,7 +281,8 @@ def machine() -> str:
 
 def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_ref: float):
     """{label: (CPU, wall time of the 18 s scenario [s], deviation vs ref or None)}, best of
-    ``repeat`` interleaved rounds."""
+    ``repeat`` interleaved rounds.
+    """
     variants = {'Simulator (this version), 6 fast rows': (integrator, comp, {}),
                 'Simulator, 3 fast rows (acceleration only)': (integrator, comp, {'rows': 3}),
                 'Simulator, 6 fast rows, 10 ms blocks (1800 step() calls)':
@@ -294,7 +307,8 @@ def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_
 def time_baselines(ode: Ode, repeat: int, numpy_seconds: float, ref: np.ndarray, t_ivp: float,
                    nfev: int, t_ref: float):
     """{label: (CPU, wall time for 18 s [s], how, deviation text)} of (b), (c), (d); ``t_ivp``
-    is (CPU, wall) of the solve_ivp run over ``t_ref``."""
+    is (CPU, wall) of the solve_ivp run over ``t_ref``.
+    """
     scale = T_TOTAL / t_ref
     out = {f'solve_ivp RK45 rtol 1e-8 ({nfev} RHS calls)':
            (t_ivp[0] * scale, t_ivp[1] * scale, f'first {t_ref:g} s x {scale:g}', 'reference')}

@@ -1,4 +1,4 @@
-"""Real-time behaviour of ``compressor_vib_node``, measured from another process.
+r"""Real-time behaviour of ``compressor_vib_node``, measured from another process.
 
 The node runs as a subprocess (``python -m compressor_vib_ros.ros.node --ros-args --params-file
 config/node.yaml``, MCAP on, bag in a temp dir); this script is the subscriber. DDS stays on this
@@ -23,7 +23,7 @@ mean), ``publish`` = the node's publish call (``source_timestamp``), ``taken`` =
 callback had it. ``node real_time_lag`` and ``overruns`` are the node's own view from
 ``/diagnostics`` (how far its model was behind its clock). Usage::
 
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_node.py \\
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_node.py \
         [--duration 60] [--sweep-duration 20] [--rates 2000,5000,10000,20000] [--out benchmarks/RESULTS_node.md]
 """
 from __future__ import annotations
@@ -47,11 +47,11 @@ os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
@@ -64,7 +64,7 @@ LAG_TARGET_MS, CPU_TARGET = 5.0, 15.0
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process (all its threads) [s]."""
+    """Utime + stime of a process (all its threads) [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
@@ -127,7 +127,8 @@ class Subscriber(Node):
 
     def _on_imu(self, raw: bytes, info: dict) -> None:
         """Record this message and take every other one already queued (one executor wake-up
-        per burst instead of per message: rclpy's executor costs ~0.1-0.2 ms a wake-up here)."""
+        per burst instead of per message: rclpy's executor costs ~0.1-0.2 ms a wake-up here).
+        """
         sub, out = self.imu_sub, self.imu
         while True:
             if self.recording:

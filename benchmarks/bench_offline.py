@@ -34,10 +34,16 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 from compressor_vib_ros.bag.writer import BagWriter  # noqa: E402
 from compressor_vib_ros.model import params  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
+from compressor_vib_ros.ros.recording import Recording  # noqa: E402
 from compressor_vib_ros.runtime.runner import ScenarioRunner  # noqa: E402
 from compressor_vib_ros.runtime.scenario import load_scenario  # noqa: E402
-from compressor_vib_ros.ros.recording import Recording  # noqa: E402
-from compressor_vib_ros.tools.simulate import SCENARIO_DIR, absolute, record, run_to_bag, topic_specs  # noqa: E402
+from compressor_vib_ros.tools.simulate import (  # noqa: E402
+    SCENARIO_DIR,
+    absolute,
+    record,
+    run_to_bag,
+    topic_specs,
+)
 
 SIMULATED_S = 18.0
 
@@ -54,7 +60,8 @@ def model_only(comp) -> float:
 
 def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int]:
     """``compressor-vib simulate``'s pipeline (model here, MCAP in a child process) until the
-    bag is finished: wall time, message counts, bytes."""
+    bag is finished: wall time, message counts, bytes.
+    """
     runner = ScenarioRunner(Plant(comp), scenario, raw)
     t0 = time.perf_counter()
     _, counts, bag = run_to_bag(runner, tmp / f'e2e_{k}.mcap')
@@ -63,7 +70,8 @@ def end_to_end(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, dict, int
 
 def in_process(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, list]:
     """The same run with the BagWriter in this process (one core): wall time and the recorded
-    (topic, payload, t) list."""
+    (topic, payload, t) list.
+    """
     runner = ScenarioRunner(Plant(comp), scenario, raw)
     recording = Recording(runner.plant)
     recorded = []

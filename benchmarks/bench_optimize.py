@@ -23,8 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import numba
+import numpy as np
 import scipy
 
 from compressor_vib_ros.model import optimize, params

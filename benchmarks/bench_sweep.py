@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import io
 import os
 import tempfile
 import time
@@ -186,7 +185,7 @@ def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
               for name, (c, w) in best.items()]
     model = stages['build'] + stages['model']
     lines += ['', f'Bag sizes: {zstd_mb:.2f} MB (zstd), {lz4_mb:.2f} MB (lz4).', '',
-              '## Where a bag run\'s CPU goes (zstd; each stage\'s best of the repetitions)', '',
+              "## Where a bag run's CPU goes (zstd; each stage's best of the repetitions)", '',
               '| stage | CPU [ms] | / (build + model) |', '|---|---|---|']
     lines += [f'| {name} | {t * 1e3:.1f} | {t / model:.2f} |' for name, t in stages.items()]
     lines += ['', 'build: compressor edits, Plant and Recording construction; model: Plant.advance (integrator '

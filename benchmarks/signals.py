@@ -1,4 +1,4 @@
-"""SIGINT / SIGTERM mid-write, N times each: is the bag always finished and valid?
+"""SIGINT / SIGTERM mid-write, N times each: whether the bag is always finished and valid.
 
 Each run starts ``compressor_vib_node`` (config/node.yaml, bag in a temp dir), waits for its bag
 file, sleeps a random 1.5-3 s, sends the signal and checks: exit code 0, no traceback, one MCAP

@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from _procnode import DOMAIN, IMU_NS, node_process
 
 from compressor_vib_ros.bag.inspect import bag_stamps, finished, gaps, mcap_files

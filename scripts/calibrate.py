@@ -104,7 +104,8 @@ def current(comp: params.Compressor) -> np.ndarray:
 
 def apply(comp: params.Compressor, v: np.ndarray) -> params.Compressor:
     """A compressor with the fitted parameters ``v`` (order of NAMES) written in, the sensor on
-    the housing's top centre (rule 1)."""
+    the housing's top centre (rule 1).
+    """
     p = dict(zip(NAMES, v))
     springs = tuple(dc.replace(s, position=(p['spring_dx'] + np.sign(s.position[0]) * p['spring_half_x'],
                                             p['spring_dy'] + np.sign(s.position[1]) * p['spring_half_y'],
@@ -195,7 +196,8 @@ def fit(comp: params.Compressor, op: Operating, starts, separate=True):
 
 def starts(comp: params.Compressor) -> list[np.ndarray]:
     """The current values, and with the grommets softened so that the housing modes start below
-    the 50 Hz line's 0.9 x 1x (the fit cannot cross the forbidden band on its own)."""
+    the 50 Hz line's 0.9 x 1x (the fit cannot cross the forbidden band on its own).
+    """
     v = current(comp)
     out = [v]
     for scale in (0.55, 0.7):
@@ -243,7 +245,8 @@ def sensitivity(comp: params.Compressor, op: Operating) -> None:
 def transient(comp: params.Compressor) -> dict:
     """Rule 6: peak |x - mean| per axis in WINDOW after a start from rest over the periodic steady
     state's peak (orders 1-20, 60 Hz line; the mean is the static deflection under the mean
-    load), kit CoM and housing top centre: {point: ratios (3,)}."""
+    load), kit CoM and housing top centre: {point: ratios (3,)}.
+    """
     from compressor_vib_ros.model.integrator import Simulator
     st = suspension.assemble(comp)
     gathers = {'kit': st.kit_point((0.0, 0.0, 0.0)), 'housing': st.housing_point(comp.sensors[0].position)}

@@ -22,7 +22,8 @@ def comp() -> params.Compressor:
 
 def _housing_rms(comp: params.Compressor, line_hz: float, orders: int = 10) -> float:
     """Housing RMS displacement at the sensors [m] from the model's own harmonic solution (the
-    suspension optimiser's objective, re-derived)."""
+    suspension optimiser's objective, re-derived).
+    """
     from compressor_vib_ros.model import harmonic, suspension
     st = suspension.assemble(comp)
     hr = harmonic.harmonic_response(comp, orders, line_hz, structure=st)
@@ -62,7 +63,8 @@ def offline_bag(tmp_path_factory) -> Path:
 @pytest.fixture(scope='session')
 def killed_node_bag(tmp_path_factory) -> Path:
     """The bag directory of a console node SIGKILLed after about 4 s of logging (flush 0.5 s),
-    on a random ROS domain; the file ends without summary, as the kill left it."""
+    on a random ROS domain; the file ends without summary, as the kill left it.
+    """
     from helpers import wait_for
 
     from compressor_vib_ros.ros import process

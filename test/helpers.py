@@ -30,9 +30,9 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
 from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
@@ -87,7 +87,8 @@ class Probe(Node):
     @contextlib.contextmanager
     def imu_listening(self):
         """Subscribe to housing/imu for the duration (2 kHz of Python callbacks in the test
-        process would otherwise compete with the node for the GIL in every test)."""
+        process would otherwise compete with the node for the GIL in every test).
+        """
         sub = self.create_subscription(Imu, 'housing/imu', self._on_imu, BIG_QUEUE)
         try:
             start = len(self.imu)
@@ -138,7 +139,8 @@ class Probe(Node):
 
     def spectrum_peak(self, after_ns: int) -> float | None:
         """Frequency [Hz] of the largest bin (x + y + z, above 5 Hz) of the first spectrum
-        received after ``after_ns`` (wall)."""
+        received after ``after_ns`` (wall).
+        """
         msgs = [m for t, m in self.spectra if t > after_ns]
         return dominant_frequency(msgs[0]) if msgs else None
 

@@ -39,11 +39,30 @@ import yaml
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex,
-                          Schema, Statistics, SummaryOffset)
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 from mcap.writer import MCAP0_MAGIC
 
-from .writer import LIBRARY, BagWriteError, FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
+from .writer import (
+    LIBRARY,
+    BagWriteError,
+    FileFacts,
+    TopicSpec,
+    bag_metadata,
+    resolve_topics,
+    topics_metadata,
+)
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)   # libyaml: the same text, ~20x faster
 
@@ -57,7 +76,8 @@ def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[b
                     sizes: np.ndarray | None = None):
     """The MCAP Message records of one channel's messages (sequence 0, publish time = log time),
     as one bytes-like object (a uint8 array when the payloads share a size); ``sizes`` are the
-    payloads' lengths if known."""
+    payloads' lengths if known.
+    """
     n = len(payloads)
     sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n) if sizes is None else sizes
     head = np.zeros(n, _HEADER)
@@ -86,7 +106,8 @@ def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> by
 @functools.lru_cache(maxsize=8)
 def _resolved(topics: tuple[TopicSpec, ...]):
     """``BagWriter``'s schemas and channels of ``topics``, computed once per process (it reads
-    ``.msg``/``.json`` files and dumps QoS YAML: tens of milliseconds)."""
+    ``.msg``/``.json`` files and dumps QoS YAML: tens of milliseconds).
+    """
     return resolve_topics(topics)
 
 

@@ -1,5 +1,6 @@
 """Checks of a bag on disk without deserialising it: its files in rotation order, whether each
-is finished (has a summary), one topic's log times, and the gaps in a stamp sequence."""
+is finished (has a summary), one topic's log times, and the gaps in a stamp sequence.
+"""
 from __future__ import annotations
 
 import struct
@@ -20,7 +21,8 @@ def mcap_files(root: Path) -> list[Path]:
 
 def bag_stamps(files: list[Path], topic_suffix: str = 'housing/imu') -> tuple[list[int], list[int]]:
     """(log times [ns] of the topic ending in ``topic_suffix`` over every file in order, messages
-    per file); our bags log each message at its stamp."""
+    per file); our bags log each message at its stamp.
+    """
     stamps, per_file = [], []
     for path in files:
         n = 0
@@ -35,7 +37,8 @@ def bag_stamps(files: list[Path], topic_suffix: str = 'housing/imu') -> tuple[li
 
 def finished(path: Path) -> bool:
     """Whether the file was finished: it ends with a summary and footer (an indexed reader opens
-    it); a file torn anywhere reads as not finished."""
+    it); a file torn anywhere reads as not finished.
+    """
     try:
         with Path(path).open('rb') as f:
             return make_reader(f).get_summary() is not None
@@ -45,7 +48,8 @@ def finished(path: Path) -> bool:
 
 def gaps(stamps: list[int], step: int) -> dict[str, int]:
     """Counts of gaps, duplicates, reversals and irregular steps in a stamp sequence [ns] that
-    should advance by ``step`` [ns]."""
+    should advance by ``step`` [ns].
+    """
     d = np.diff(np.asarray(stamps, dtype=np.int64))
     return {'gaps': int(np.sum(d > step)), 'duplicates': int(np.sum(d == 0)), 'reversals': int(np.sum(d < 0)),
             'irregular': int(np.sum((d > 0) & (d != step)))}

@@ -48,7 +48,8 @@ def _as_tuple(err: OSError) -> tuple:
 
 def _send_whole(conn, item) -> None:
     """Send one item with SIGINT held until it is out: a Ctrl-C in the middle of a send would
-    leave half a message in the pipe, and the child would wait for the rest of it for ever."""
+    leave half a message in the pipe, and the child would wait for the rest of it for ever.
+    """
     held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         conn.send(item)

@@ -1,5 +1,6 @@
 """Reading our bags back: every message of a ``.mcap`` file or bag directory, deserialised with
-rclpy into its ROS message class, with its channel's topic, its type and its ``log_time``."""
+rclpy into its ROS message class, with its channel's topic, its type and its ``log_time``.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,7 +30,8 @@ def bag_files(path: str | Path) -> list[Path]:
 def read_messages(path: str | Path) -> Iterator[tuple[str, str, object, int]]:
     """(topic, type, message, log_time [ns]) of every message, file by file, each file's
     messages in the order written. A file cut short by a kill (no summary) raises ValueError
-    naming the ``repair`` command that finishes it."""
+    naming the ``repair`` command that finishes it.
+    """
     classes: dict[str, type] = {}
     for file in bag_files(path):
         if not finished(file):

@@ -63,8 +63,14 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from mcap.writer import CompressionType, Writer
 from rclpy.duration import Infinite
 from rclpy.exceptions import InvalidTopicNameException
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy, qos_profile_sensor_data)
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from rclpy.serialization import serialize_message
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
@@ -287,7 +293,8 @@ def dump_yaml(value) -> str:
 def resolve_topics(topics: Sequence[TopicSpec]) -> tuple[dict[str, bytes], dict[str, _Channel]]:
     """Schema data by type (one per type) and channels (in topic order) for the topics: what a
     bag of them holds besides its messages (shared by :class:`BagWriter` and the sweep's
-    ``fast_writer``)."""
+    ``fast_writer``).
+    """
     schemas: dict[str, bytes] = {}
     channels = {}
     for spec in topics:
@@ -607,7 +614,8 @@ class BagWriter:
 
     def _open_file(self) -> None:
         """Start ``<name>_<i>.mcap``: header and opening rosbag2 metadata (flushed), schemas
-        and channels (they open the first chunk)."""
+        and channels (they open the first chunk).
+        """
         path = self._single or self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
         stream = _Stream(_create(path))
         writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression)
@@ -652,7 +660,8 @@ class BagWriter:
 
     def _finish_file(self) -> None:
         """Flush, write the closing rosbag2 metadata and the summary, close, update
-        ``metadata.yaml``."""
+        ``metadata.yaml``.
+        """
         self._flush_chunk()
         self._add_rosbag2_metadata()
         f = self._file
@@ -719,7 +728,8 @@ class BagWriter:
 
     def _abandon_file(self) -> str:
         """Close the failed file, cut it back to ``offset`` (remove it if that is 0), update
-        ``metadata.yaml`` if there is room; say how the file now ends."""
+        ``metadata.yaml`` if there is room; say how the file now ends.
+        """
         f, self._file = self._file, None
         self._close_stream(f)
         try:

@@ -54,7 +54,8 @@ def bearing_noise(step, w, noise, key, out, k):
 def bearing_noise_terms(comp: Compressor) -> np.ndarray:
     """The kernel's bearing-noise array [gain, x, y, z]: per-axis RMS force per unit shaft speed
     [N s/rad] (``bearing_noise_force`` is the RMS of the in-plane force vector at the rated
-    speed) and the main-bearing point on the crank axis [m]."""
+    speed) and the main-bearing point on the crank axis [m].
+    """
     m = comp.mechanism
     gain = m.bearing_noise_force / (math.sqrt(2.0) * 2.0 * math.pi * comp.motor.rated_speed)
     return np.array([gain, m.crank_axis[0], m.crank_axis[1], m.main_bearing_height])

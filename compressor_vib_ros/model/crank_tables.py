@@ -19,11 +19,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._jit import inline_kernel, kernel
 from scipy.interpolate import CubicSpline
 
 from . import gas_cycle
-from .kinematics import AREA, C_BEAR, C_PIST, VC, generalised_inertia, load_coefficient_table, slider_crank
+from ._jit import inline_kernel, kernel
+from .kinematics import (
+    AREA,
+    C_BEAR,
+    C_PIST,
+    VC,
+    generalised_inertia,
+    load_coefficient_table,
+    slider_crank,
+)
 
 N_TABLE = 4096
 J, HDJ, FRICTION, GAS_LEVER, V_NEG_N, V_POS_N, LOAD_A, LOAD_B = 0, 1, 2, 3, 4, 5, 6, 12

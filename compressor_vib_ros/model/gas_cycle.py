@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._jit import kernel
 
-from .kinematics import AREA, R, VC, slider_crank
+from ._jit import kernel
+from .kinematics import AREA, VC, R, slider_crank
 from .params import GasCycle
 
 PS, PD, N_POLY, ENABLED, LEAK_S, LEAK_D = range(6)

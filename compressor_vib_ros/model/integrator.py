@@ -39,17 +39,36 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from ._jit import inline_kernel, kernel, loop_kernel
 
-from . import crank_tables, gas_cycle, kinematics, line, motor
+from . import crank_tables, gas_cycle, kinematics, line, motor, snapshot
 from . import crank_tables as tab
-from . import snapshot
+from ._jit import inline_kernel, kernel, loop_kernel
 from .bearing_noise import bearing_noise, bearing_noise_terms, noise_key
-from .params import Compressor
-from .propagator import (N_SEGMENTS, RSEG_CONTACT, RSEG_D, RSEG_E, RSEG_EC, RSEG_EG, RSEG_OMEGA, RSEG_PX,
-                         RSEG_QP, RSEG_Z, SEG_CONTACT, SEG_DI, SEG_DR, SEG_E, SEG_EC, SEG_EG, SEG_OMEGA, SEG_PX,
-                         SEG_QP, SEG_ZI, ModalPropagator, foh_discretise)
 from .gas_cycle import N_GAS
+from .params import Compressor
+from .propagator import (
+    N_SEGMENTS,
+    RSEG_CONTACT,
+    RSEG_D,
+    RSEG_E,
+    RSEG_EC,
+    RSEG_EG,
+    RSEG_OMEGA,
+    RSEG_PX,
+    RSEG_QP,
+    RSEG_Z,
+    SEG_CONTACT,
+    SEG_DI,
+    SEG_DR,
+    SEG_E,
+    SEG_EC,
+    SEG_EG,
+    SEG_OMEGA,
+    SEG_PX,
+    SEG_QP,
+    SEG_ZI,
+    ModalPropagator,
+)
 from .shaft import N_LINE, line_point, shaft_step, slope
 from .suspension import KIT, Structure, assemble
 
@@ -63,7 +82,8 @@ SHAFT_FIELDS = ('beta', 'w', 'alpha', 'motor_torque')
 
 def state_space(structure: Structure) -> tuple[np.ndarray, np.ndarray]:
     """Continuous first-order matrices: x' = A x + B u, x = [q; q'; internal variables of the
-    hysteretic links] (:func:`damping.state_space`), u = kit load (6)."""
+    hysteretic links] (:func:`damping.state_space`), u = kit load (6).
+    """
     return structure.state_space()
 
 
@@ -115,7 +135,8 @@ class Block:
 def kit_load(beta, w, alpha, table, out, k):
     """Kit load u = A(beta) w^2 + B(beta) alpha [N, N m] from the crank table into column ``k``
     of ``out`` (6, n) (a column index rather than a column view: a view per step is a
-    reference-counted object)."""
+    reference-counted object).
+    """
     i, dx = tab.locate(beta, table)
     for j in range(6):
         out[j, k] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
@@ -125,7 +146,8 @@ def kit_load(beta, w, alpha, table, out, k):
 @inline_kernel
 def load_at(step, beta, w, alpha, table, noise, key, out, k):
     """Kit load [N, N m] at global ``step`` into column ``k`` of ``out`` (6, n): the mechanism's
-    plus a worn bearing's noise."""
+    plus a worn bearing's noise.
+    """
     kit_load(beta, w, alpha, table, out, k)
     if noise[0] != 0.0:
         bearing_noise(step, w, noise, key, out, k)
@@ -135,7 +157,8 @@ def load_at(step, beta, w, alpha, table, noise, key, out, k):
 def _retuned(op, line_hz, poles):
     """The line point ``op`` (10-tuple, :func:`shaft.line_point`) at the drive frequency
     ``line_hz`` [Hz]: the synchronous speed and its inverse follow, the curve's other constants
-    stay (the drive model, :mod:`.line`); the same operations as :func:`motor.operating_point`."""
+    stay (the drive model, :mod:`.line`); the same operations as :func:`motor.operating_point`.
+    """
     w_s = line.synchronous_speed(line_hz, poles)
     return (op[0], w_s, 1.0 / w_s, op[3], op[4], op[5], op[6], op[7], op[8], op[9])
 
@@ -212,7 +235,8 @@ def _real_views(wk, kc, kr):
 @inline_kernel
 def _real_rows(rows, k):
     """The two rows ``Cm zt`` over the ``k`` real modes, ``rows`` = (zt, Cm row x, Cm row y,
-    scratch x, scratch y) as views (:func:`_row_views`)."""
+    scratch x, scratch y) as views (:func:`_row_views`).
+    """
     z, cx, cy, px, py = rows
     for j in range(k):
         px[j] = cx[j] * z[j]
@@ -249,7 +273,8 @@ def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
 def _row_views(rv, rseg, rscratch):
     """The five real-block views :func:`_real_rows` reads for the rows in real segments ``rseg``:
     a tuple of five rather than all of ``rv``, since numba reference-counts every array an
-    inlined call is given (per step, per array)."""
+    inlined call is given (per step, per array).
+    """
     return rv[RSEG_Z], rv[rseg], rv[rseg + 1], rv[rscratch], rv[rscratch + 1]
 
 
@@ -257,7 +282,8 @@ def _row_views(rv, rseg, rscratch):
 def _modal_rows(wk, kc, seg, scratch, rows, kr):
     """The two rows ``Re(Cm zt)`` whose Cm sits in complex segments ``seg``.. and, for the real
     modes, in the views ``rows`` (:func:`_row_views`; scratch segments for the per-mode terms),
-    complex modes then real ones."""
+    complex modes then real ones.
+    """
     _row_pair_terms(wk, kc, seg, scratch)
     ra, rb = _real_rows(rows, kr)
     return _segment_sum(wk, scratch * kc, kc) + ra, _segment_sum(wk, (scratch + 1) * kc, kc) + rb
@@ -289,7 +315,8 @@ def contact_law(closure, speed, contact):
 def _contact_force(wk, kc, rows, kr, cd, contact, uh, i):
     """Contact force [N] from zt in ``wk`` and the load u_i: closure and speed are
     ``Re(Cm_c zt) + cd u_i``, the closure predicted half a step ahead (see :class:`Simulator`);
-    ``rows``: the contact rows' real views."""
+    ``rows``: the contact rows' real views.
+    """
     closure, speed = _modal_rows(wk, kc, SEG_CONTACT, SEG_QP, rows, kr)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     closure += _row_dot6(cd, 0, u0, u1, u2, u3, u4, u5)
@@ -299,8 +326,9 @@ def _contact_force(wk, kc, rows, kr, cd, contact, uh, i):
 
 @inline_kernel
 def _add_held(wk, kc, z, ec, kr, f):
-    """zt += Ec f: the contact force f [N] held over the step (``z``, ``ec``: the real block's
-    zt and Ec views)."""
+    """Zt += Ec f: the contact force f [N] held over the step (``z``, ``ec``: the real block's
+    zt and Ec views).
+    """
     zi, er, ei = SEG_ZI * kc, SEG_EC * kc, (SEG_EC + 1) * kc
     for j in range(kc):
         wk[j] += wk[er + j] * f
@@ -312,7 +340,8 @@ def _add_held(wk, kc, z, ec, kr, f):
 @inline_kernel
 def _gyro(wk, kc, rows, kr, om_d, uh, i, spin_i):
     """Gyroscopic moment (x, y) [N m] on the kit, ``I_R w (-Omega_y, Omega_x)``, from the modal
-    state in ``wk`` (``rows``: the omega rows' real views), the load u_i and ``spin_i = I_R w_i``."""
+    state in ``wk`` (``rows``: the omega rows' real views), the load u_i and ``spin_i = I_R w_i``.
+    """
     om_x, om_y = _modal_rows(wk, kc, SEG_OMEGA, SEG_PX, rows, kr)
     u0, u1, u2, u3, u4, u5 = uh[0, i], uh[1, i], uh[2, i], uh[3, i], uh[4, i], uh[5, i]
     om_x += _row_dot6(om_d, 0, u0, u1, u2, u3, u4, u5)
@@ -428,7 +457,8 @@ def _add_feedthrough(c, dc, fh, out, i0):
 @loop_kernel
 def _add_gyro_feedthrough(c, dg, gh, out, i0):
     """``out[i0 + i, r] += dg[r] . g_i+1``: the gyroscopic moment's direct term in each output
-    row (nonzero for kit points only)."""
+    row (nonzero for kit points only).
+    """
     for i in range(c):
         for r in range(dg.shape[0]):
             out[i0 + i, r] += dg[r, 0] * gh[0, i + 1] + dg[r, 1] * gh[1, i + 1]
@@ -438,7 +468,8 @@ def _add_gyro_feedthrough(c, dg, gh, out, i0):
 def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
     """Copy the chunk's steps ``first, first + dec, ...`` (< c) from ``hist``, ``uh`` to the
     front of ``sel_hist``, ``sel_uh`` in the layout :func:`_output_pass` reads; returns their
-    number."""
+    number.
+    """
     count = 0
     for i in range(first, c, dec):
         for m in range(hist.shape[0]):
@@ -575,7 +606,8 @@ class Simulator:
 
     def _contact_terms(self, comp: Compressor, structure: Structure, d: np.ndarray):
         """Output rows (2 x state size) of the contact's closure predicted h / 2 ahead [m] and its speed
-        [m/s], the held force's modal input, and the kernel's (contact array, cd, dc)."""
+        [m/s], the held force's modal input, and the kernel's (contact array, cd, dc).
+        """
         arr, g = np.zeros(5), np.zeros(12)
         if comp.contacts:
             ct = comp.contacts[0]
@@ -650,7 +682,8 @@ class Simulator:
     def ramp_line(self, to_hz: float, duration: float) -> None:
         """A linear drive-frequency ramp from the current frequency to ``to_hz`` [Hz] over
         ``duration`` [s], then held there (0 s: a step): a per-step input of the kernel, not a
-        block restart. ``drive`` = (start step, start [Hz], slope [Hz per step], end [Hz])."""
+        block restart. ``drive`` = (start step, start [Hz], slope [Hz per step], end [Hz]).
+        """
         if not (math.isfinite(duration) and duration >= 0.0):
             raise ValueError(f'ramp duration must be finite and >= 0 s, got {duration}')
         start, to_hz = self.line_frequency, float(to_hz)

@@ -27,8 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._jit import kernel
 
+from ._jit import kernel
 from .params import Mechanism
 
 # Indices into the packed mechanism vector.

@@ -22,13 +22,15 @@ LINE_RANGE = (1.0, 400.0)  # [Hz] accepted supply (drive) frequencies
 @inline_kernel
 def synchronous_speed(line_hz, poles):
     """Synchronous shaft speed ``w_s = 4 pi f / poles`` [rad/s] of a ``poles``-pole motor on a
-    line of ``line_hz`` [Hz] (a 2-pole motor turns once per line cycle)."""
+    line of ``line_hz`` [Hz] (a 2-pole motor turns once per line cycle).
+    """
     return 4.0 * math.pi * line_hz / poles
 
 
 def line_problem(hz) -> str | None:
     """Why ``hz`` is not an accepted line frequency (None when it is): NaN, infinite, not a
-    float, or outside :data:`LINE_RANGE`."""
+    float, or outside :data:`LINE_RANGE`.
+    """
     lo, hi = LINE_RANGE
     if isinstance(hz, float) and math.isfinite(hz) and lo <= hz <= hi:
         return None
@@ -39,7 +41,8 @@ def line_problem(hz) -> str | None:
 def ramp_value(start_hz, slope, to_hz, steps):
     """Drive frequency [Hz] ``steps`` integrator steps after a ramp's start: ``start_hz`` plus
     ``slope`` [Hz per step] times ``steps``, held at ``to_hz`` once reached (``slope`` 0: a
-    constant line). The one formula of a ramp's value, in the kernel and outside it."""
+    constant line). The one formula of a ramp's value, in the kernel and outside it.
+    """
     hz = start_hz + steps * slope
     if (slope > 0.0 and hz > to_hz) or (slope < 0.0 and hz < to_hz):
         return to_hz

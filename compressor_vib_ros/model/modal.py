@@ -50,7 +50,8 @@ def damped_eigenvalues(s: Structure) -> np.ndarray:
 def _damped(s: Structure, undamped_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(frequency [Hz], zeta) of the damped eigenvalues assigned one to one to the undamped
     modes by the smallest summed |log| frequency distance; a mode with none (a zero-frequency
-    rigid-body mode) keeps its undamped frequency and zeta 0."""
+    rigid-body mode) keeps its undamped frequency and zeta 0.
+    """
     lam = damped_eigenvalues(s)
     freqs, zeta = undamped_hz.copy(), np.zeros_like(undamped_hz)
     moving = np.flatnonzero(undamped_hz > 1e-6 * max(undamped_hz.max(), 1e-300))

@@ -21,8 +21,20 @@ import yaml
 from .kloss import kloss_fit
 from .line import LINE_RANGE, synchronous_speed
 from .sampling import rate_problem
-from .schema import (BOOL, CHOICE, INTEGER, MATRIX3, NAME, VECTOR3, ConfigError, build, known, param,
-                     section, section_list)
+from .schema import (
+    BOOL,
+    CHOICE,
+    INTEGER,
+    MATRIX3,
+    NAME,
+    VECTOR3,
+    ConfigError,
+    build,
+    known,
+    param,
+    section,
+    section_list,
+)
 
 INF = math.inf
 
@@ -415,7 +427,8 @@ class Protector:
 class OilDrag:
     """Viscous drag of the kit moving in the shell's oil and oil mist, its own term besides the
     links' hysteresis: a force ``-c_t v`` and moment ``-c_r Omega`` on the kit's velocity relative
-    to the housing at the kit CoM (equal and opposite on the housing)."""
+    to the housing at the kit CoM (equal and opposite on the housing).
+    """
 
     translational: float = param(0.5, unit='N s/m', lo=0.0, hi=100.0,
                                  desc='drag per unit relative velocity of the kit CoM')
@@ -597,7 +610,8 @@ def from_mapping(raw, source: str = '<config>') -> Compressor:
 
 def to_mapping(obj):
     """A validated dataclass tree (e.g. a :class:`Compressor`) as plain YAML-safe data, the
-    inverse of :func:`from_mapping`: tuples -> lists, numpy scalars -> Python numbers."""
+    inverse of :func:`from_mapping`: tuples -> lists, numpy scalars -> Python numbers.
+    """
     if dataclasses.is_dataclass(obj):
         return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, (tuple, list)):

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import snapshot
 from .circuit import CircuitState, ProtectorState
 from .faults import effective
 from .integrator import Block, Simulator, point_rows
 from .params import Compressor
-from . import snapshot
 from .sensor import AccelerometerModel
 from .suspension import Structure, assemble
 
@@ -48,7 +48,8 @@ class PlantBlock:
 
 def sensor_rows(comp: Compressor, structure: Structure) -> tuple[np.ndarray, np.ndarray]:
     """Stacked fast-output rows of all sensors: per sensor 3 acceleration + 3 tilt rows (of the
-    body it is fixed to)."""
+    body it is fixed to).
+    """
     rows = [point_rows(structure, s.position, s.body) for s in comp.sensors]
     if not rows:
         return np.zeros((0, 24)), np.zeros((0, 12))
@@ -93,7 +94,8 @@ class Plant:
 
     def restore(self, saved: dict) -> None:
         """Back to a :meth:`snapshot` taken with the same parameters (no ``set_compressor``
-        since): stepping on gives the same blocks and samples bit for bit."""
+        since): stepping on gives the same blocks and samples bit for bit.
+        """
         snapshot.restore(self, saved['plant'])
         self.sim.restore(saved['sim'])
         for name, model in self.sensor_models.items():

@@ -50,7 +50,7 @@ def foh_discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, 
 
 
 def padded(n: int) -> int:
-    """n rounded up to a multiple of LANES."""
+    """N rounded up to a multiple of LANES."""
     return n + (-n % LANES)
 
 
@@ -106,7 +106,8 @@ class ModalPropagator:
 
     def padded_modes(self) -> tuple[int, int]:
         """(KC, KR): the numbers of complex and real modes, each padded to a multiple of LANES (the
-        padding modes stay zero)."""
+        padding modes stay zero).
+        """
         return padded(self.n_complex), padded(self.d.shape[0] - self.n_complex)
 
     def work_vector(self, omega: np.ndarray, contact: np.ndarray, e_contact: np.ndarray) -> np.ndarray:
@@ -142,7 +143,8 @@ class ModalPropagator:
 
     def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(Cr, Dm) with ``C x + D u = Cr [Re zt_c; Im zt_c; zt_r] + Dm u`` (the kernel's history
-        rows), Cr (rows x (2 KC + KR)) zero-padded."""
+        rows), Cr (rows x (2 KC + KR)) zero-padded.
+        """
         (kc, kr), nc = self.padded_modes(), self.n_complex
         cm, dm = self.output(c, dmat)
         nr = cm.shape[1] - nc
@@ -165,7 +167,7 @@ class ModalPropagator:
         return np.concatenate([zc, wk[rb:rb + nr].astype(complex)])
 
     def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """zt from the physical state x and current load u (real modes: real part)."""
+        """Zt from the physical state x and current load u (real modes: real part)."""
         zt = self.vinv @ x - self.gb @ u
         zt[self.n_complex:] = zt[self.n_complex:].real
         return zt

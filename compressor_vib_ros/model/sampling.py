@@ -12,7 +12,8 @@ RELATIVE_TOLERANCE = 1e-9
 
 def decimation(internal_rate: float, rate: float) -> int | None:
     """The whole ``k = internal_rate / rate`` (>= 1), or None when ``rate`` [Hz] does not divide
-    ``internal_rate`` [Hz]."""
+    ``internal_rate`` [Hz].
+    """
     ratio = internal_rate / rate
     if not math.isfinite(ratio) or ratio < 1.0 - RELATIVE_TOLERANCE:
         return None

@@ -78,7 +78,8 @@ def section(cls: type, *, desc: str, optional: bool = False) -> Any:
 
 def inline_section(cls: type, *, desc: str) -> Any:
     """Declare a section whose keys stand in the enclosing mapping (no key of its own): a schema
-    composed of sections that its users see as one flat set of names (the node's parameters)."""
+    composed of sections that its users see as one flat set of names (the node's parameters).
+    """
     return field(default_factory=cls, metadata={'section': cls, 'desc': desc, 'inline': True})
 
 

@@ -37,11 +37,19 @@ import math
 
 import numpy as np
 
-from ._jit import inline_kernel, kernel
-
 from . import crank_tables as tab
+from ._jit import inline_kernel, kernel
 from .gas_cycle import ENABLED, LEAK_D, LEAK_S, PD, PS, gas_force
-from .kinematics import C_BEAR, C_PIST, T_DRY, T_STATIC, W_DRY, W_STICK, generalised_inertia, slider_crank
+from .kinematics import (
+    C_BEAR,
+    C_PIST,
+    T_DRY,
+    T_STATIC,
+    W_DRY,
+    W_STICK,
+    generalised_inertia,
+    slider_crank,
+)
 from .motor import N_OP, motor_torque, operating_point, torque_fraction
 
 # dry friction and stiction, appended to the motor's operating point
@@ -52,7 +60,8 @@ N_LINE = N_OP + 4  # entries of line_point()
 def line_point(line_hz: float, on: bool, m: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The shaft line's constants at a line frequency: the motor's operating point
     (:func:`motor.operating_point`) followed by the dry friction ``T_c`` [N m], ``1 / w_c``
-    [s/rad], the breakaway torque ``T_s`` [N m] and the stick window ``w_s`` [rad/s]."""
+    [s/rad], the breakaway torque ``T_s`` [N m] and the stick window ``w_s`` [rad/s].
+    """
     return np.concatenate([operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY], p[T_STATIC], p[W_STICK]]])
 
 
@@ -76,7 +85,7 @@ def shaft_terms(beta, p, g):
 
 @kernel
 def angular_acceleration(beta, w, line_hz, on, p, g, m):
-    """alpha = d2beta/dt2 [rad/s^2] from eq. 10 with the ideal cycle (closed forms)."""
+    """Alpha = d2beta/dt2 [rad/s^2] from eq. 10 with the ideal cycle (closed forms)."""
     j, hdj, friction, gas = shaft_terms(beta, p, g)
     dry = p[T_DRY] * math.tanh(w / p[W_DRY])
     return (motor_torque(w, line_hz, on, m) - (hdj * w * w + friction * w + dry - gas)) / j
@@ -84,7 +93,7 @@ def angular_acceleration(beta, w, line_hz, on, p, g, m):
 
 @inline_kernel
 def _acceleration(table, i, dx, w, gas_c, op, g):
-    """alpha [rad/s^2] from eq. 10 with the crank table at (interval i, offset dx)."""
+    """Alpha [rad/s^2] from eq. 10 with the crank table at (interval i, offset dx)."""
     num, den = torque_fraction(w, op)
     torque = num - den * (tab.value(table, i, dx, tab.HDJ) * w * w
                           + tab.value(table, i, dx, tab.FRICTION) * w + dry_friction(w, op))
@@ -96,7 +105,7 @@ def _acceleration(table, i, dx, w, gas_c, op, g):
 
 @inline_kernel
 def table_acceleration(beta, w, gas_c, table, op, g):
-    """alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``.
+    """Alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``.
 
     ``table`` is the crank table (:func:`crank_tables.build`), ``op`` the line point (:func:`line_point`).
     """
@@ -152,7 +161,8 @@ def rk4_step(beta, w, alpha0, gas_c, h, table, op_mid, op_end, g):
 @inline_kernel
 def holds(beta, gas_c, table, op, g):
     """True if the torque driving the shaft at rest at ``beta`` (motor at zero speed plus gas,
-    ``J alpha(w = 0)``) is within the breakaway torque T_s: a shaft at rest there stays at rest."""
+    ``J alpha(w = 0)``) is within the breakaway torque T_s: a shaft at rest there stays at rest.
+    """
     i, dx = tab.locate(beta, table)
     driving = _acceleration(table, i, dx, 0.0, gas_c, op, g) * tab.value(table, i, dx, tab.J)
     return abs(driving) <= op[OP_STATIC_T]
@@ -160,7 +170,7 @@ def holds(beta, gas_c, table, op, g):
 
 @inline_kernel
 def slope(beta, w, gas_c, table, op, g):
-    """alpha [rad/s^2]: zero for a stuck shaft (``w == 0`` and :func:`holds`), else eq. 10."""
+    """Alpha [rad/s^2]: zero for a stuck shaft (``w == 0`` and :func:`holds`), else eq. 10."""
     if w == 0.0 and holds(beta, gas_c, table, op, g):
         return 0.0
     return table_acceleration(beta, w, gas_c, table, op, g)

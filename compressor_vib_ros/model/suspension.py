@@ -78,7 +78,7 @@ class Structure:
         return hysteresis.dynamic_stiffness(self.relaxed, self.branches, w)
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray]:
-        """x' = A x + B u with x = [q; q'; internal variables], u the kit load (6)."""
+        """X' = A x + B u with x = [q; q'; internal variables], u the kit load (6)."""
         return hysteresis.state_space(self.mass, self.damping, self.relaxed, self.branches, KIT)
 
     def housing_point(self, r) -> np.ndarray:
@@ -133,7 +133,8 @@ def assemble(comp: Compressor, links: dict[str, tuple[Link, ...]] | None = None)
 
 def oil_drag_matrix(comp: Compressor) -> np.ndarray:
     """Viscous kit-in-oil drag (12x12) [N s/m, N m s/rad] on the kit's velocity relative to the
-    housing at the kit CoM (translations, then rotations)."""
+    housing at the kit CoM (translations, then rotations).
+    """
     d = comp.oil_drag
     g = np.zeros((6, 12))
     g[:, KIT] = np.eye(6)

@@ -29,7 +29,8 @@ def qos_name(topic: str) -> str:
 
 def command_message(command: Command) -> tuple[str, object]:
     """(relative topic, message) of an applied input, as the live node would have received it
-    (a parameter change or a drive-frequency ramp as YAML text on ``scenario/events``)."""
+    (a parameter change or a drive-frequency ramp as YAML text on ``scenario/events``).
+    """
     if command.kind == 'motor':
         return MOTOR[0], Bool(data=bool(command.value))
     if command.kind == 'line_frequency':
@@ -51,7 +52,8 @@ def command_payload(command: Command) -> tuple[str, bytes]:
 def apply_received(plant: Plant, msg) -> str | None:
     """A received command applied to ``plant`` as the node applies it: a ``Bool``
     (``motor/enable``) switches the motor, a ``Float64`` (``line/frequency``) sets the drive
-    frequency; returns why a line frequency was refused (:func:`line_problem`), else None."""
+    frequency; returns why a line frequency was refused (:func:`line_problem`), else None.
+    """
     if isinstance(msg, Bool):
         plant.motor_on = bool(msg.data)
         return None

@@ -44,12 +44,12 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -326,7 +326,8 @@ class CompressorVibNode(Node):
 
     def _cycle(self) -> None:
         """Publish what has come due, then top up the model's lead over the clock (and publish
-        what that block made due at once: after a start or a stall the lead can be short)."""
+        what that block made due at once: after a start or a stall the lead can be short).
+        """
         if self._awaiting_clock:
             if self.get_clock().now().nanoseconds == 0:
                 return  # use_sim_time and no /clock yet
@@ -347,7 +348,8 @@ class CompressorVibNode(Node):
     def _publish(self, released, due: int) -> None:
         """Publish released batches (and mirror them to the Foxglove view, logged at ``due``),
         then log them: the bag holds what went out, never a provisional message that a command's
-        rollback replaced."""
+        rollback replaced.
+        """
         for batch in released:
             publish = self.pubs[batch.topic].publish
             for payload in batch.payloads:
@@ -359,7 +361,8 @@ class CompressorVibNode(Node):
 
     def _log_released(self, released) -> None:
         """One block of the bag: the released batches and the commands that took effect up to
-        their latest stamp, merged by log time (the bag stays in log-time order)."""
+        their latest stamp, merged by log time (the bag stays in log-time order).
+        """
         last = max(int(b.stamps_ns[-1]) for b in released)
         block = [(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in released]
         while self._command_log and self._command_log[0][0] <= last:
@@ -416,14 +419,16 @@ class CompressorVibNode(Node):
 
     def _submit(self, arrival_ns: int, topic: str, msg, apply) -> None:
         """Hand a command to the pacer (:meth:`Pacer.submit`): at the next wake-up it is applied
-        at the step of its arrival and logged at the model time it takes effect."""
+        at the step of its arrival and logged at the model time it takes effect.
+        """
         with self._lock:
             self.counters['commands'] += 1
             self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
 
     def _log_command(self, topic: str, msg) -> None:
         """Log a command at the model time it takes effect (the pipeline's step while applying):
-        into the bag with the release that reaches that stamp, to the Foxglove view at once."""
+        into the bag with the release that reaches that stamp, to the Foxglove view at once.
+        """
         if self.bag is None and self.foxglove is None:
             return
         data, stamp = serialize_message(msg), self.stamp_now_ns()
@@ -487,7 +492,8 @@ class CompressorVibNode(Node):
     def _check(self, changes: list[Parameter]) -> tuple[str | None, NodeSettings | None, params.Compressor]:
         """Why a parameter request is refused (None when it is not), and the settings and
         compressor it would give: the same verdict as rclpy's own checks (declared, read-only,
-        ranges: the descriptors come from the same schema) plus the schema's and the faults'."""
+        ranges: the descriptors come from the same schema) plus the schema's and the faults'.
+        """
         declared = {name for name, _ in parameters.leaves()}
         unknown = [p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS]
         if unknown:
@@ -506,7 +512,8 @@ class CompressorVibNode(Node):
     @_locked
     def _count_refusal(self, changes: list[Parameter]) -> list[Parameter]:
         """Pre-set callback: every request that will be refused counts once in
-        ``rejected_inputs``, including those rclpy refuses before any other callback runs."""
+        ``rejected_inputs``, including those rclpy refuses before any other callback runs.
+        """
         if self._check(changes)[0] is not None:
             self.counters['rejected_inputs'] += 1
         return changes

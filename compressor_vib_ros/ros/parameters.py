@@ -10,12 +10,24 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..model.line import LINE_RANGE
-from ..model.schema import (BOOL, CHOICE, INTEGER, NAME, PREFIX, SCALAR, TEXT, ConfigError, Spec, build, describe,
-                            inline_section, param)
+from ..model.schema import (
+    BOOL,
+    CHOICE,
+    INTEGER,
+    NAME,
+    PREFIX,
+    SCALAR,
+    TEXT,
+    ConfigError,
+    Spec,
+    build,
+    describe,
+    inline_section,
+    param,
+)
 from ..runtime.monitoring import MonitorSettings
 from ..runtime.pacer import PacerSettings
 from .streams import StreamSettings
@@ -95,7 +107,8 @@ def leaves() -> list[tuple[str, Spec]]:
 
 def declarations() -> list[tuple[str, Spec, str, object, bool]]:
     """(name, spec, ROS type name, default, may change at runtime) of every node parameter,
-    as the node declares them (``compressor-vib describe node`` prints them)."""
+    as the node declares them (``compressor-vib describe node`` prints them).
+    """
     names = {getattr(ParameterType, a): a[len('PARAMETER_'):].lower()
              for a in dir(ParameterType) if a.startswith('PARAMETER_')}
     defaults = default_values()

@@ -1,6 +1,7 @@
 """``compressor_vib_node`` as a console process, for the tests, benchmarks and soaks that start
 it, signal it and measure it: DDS discovery on this machine only, on a given ROS domain, with its
-CPU time and memory read from ``/proc``."""
+CPU time and memory read from ``/proc``.
+"""
 from __future__ import annotations
 
 import os
@@ -17,7 +18,8 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 def node_env(domain: int) -> dict[str, str]:
     """This process's environment for a node on ``domain``, discovering on localhost only and
-    importing this copy of the package."""
+    importing this copy of the package.
+    """
     path = os.pathsep.join(filter(None, [str(PACKAGE_PARENT), os.environ.get('PYTHONPATH')]))
     return os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain),
                          'PYTHONPATH': path}
@@ -26,7 +28,8 @@ def node_env(domain: int) -> dict[str, str]:
 def node_process(*ros_args: str, domain: int, params_file: Path | None = None, cwd: Path | None = None,
                  stdout=subprocess.PIPE) -> subprocess.Popen:
     """Start ``python -m compressor_vib_ros.ros.node --ros-args [--params-file F] ARGS``
-    (text pipes; stderr always piped)."""
+    (text pipes; stderr always piped).
+    """
     args = ['--params-file', str(params_file), *ros_args] if params_file else list(ros_args)
     return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
                             cwd=cwd, env=node_env(domain), stdout=stdout, stderr=subprocess.PIPE, text=True)
@@ -50,7 +53,8 @@ def signal_after_first_bag(proc: subprocess.Popen, bag_dir: Path, sig: int, afte
                            start_timeout: float = 60.0, stop_timeout: float = 60.0) -> tuple[int, str]:
     """Wait until the node has created its first bag file under ``bag_dir``, let it run
     ``after_s`` [s] more, send ``sig``: its (exit code, stderr). Kills it if it does not stop
-    within ``stop_timeout``; raises when it exits early or makes no bag in ``start_timeout``."""
+    within ``stop_timeout``; raises when it exits early or makes no bag in ``start_timeout``.
+    """
     deadline = time.monotonic() + start_timeout
     try:
         while not mcap_files(bag_dir) and proc.poll() is None:

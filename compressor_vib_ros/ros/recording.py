@@ -1,6 +1,7 @@
 """A plant's outputs as the serialised messages a run records: the sensor streams
 (:mod:`.streams`), spectrum and diagnostics (:mod:`.diagnostics`) and the commands that drove it
-(:mod:`.interfaces`), all stamped from the model's step counter."""
+(:mod:`.interfaces`), all stamped from the model's step counter.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -12,7 +13,7 @@ from ..runtime.runner import Command
 from ..runtime.timebase import stamp_ns
 from .diagnostics import DiagnosticsStreams
 from .interfaces import COMMAND_TOPICS, SCENARIO_EVENTS, command_payload
-from .streams import StreamSettings, Streams
+from .streams import Streams, StreamSettings
 
 
 class Recording:

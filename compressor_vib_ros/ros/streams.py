@@ -49,7 +49,8 @@ class StreamSettings:
 
 def imu_topics(sensors) -> list[str]:
     """Each accelerometer's topic: ``<body>/imu`` for the first on its body (housing or kit),
-    ``<body>/<name>/imu`` for the others."""
+    ``<body>/<name>/imu`` for the others.
+    """
     out, seen = [], set()
     for s in sensors:
         out.append(f'{s.body}/{s.name}/imu' if s.body in seen else f'{s.body}/imu')

@@ -58,7 +58,8 @@ NAMES: tuple[str, ...] = tuple(name for name, _, _ in FEATURES)
 @dataclass
 class Window:
     """The samples of one window: specific force (n, 3) [m/s^2], crank angle (n,) [rad,
-    unwrapped], shaft speed (n,) [rad/s] at the sensor's ``rate`` [Hz]."""
+    unwrapped], shaft speed (n,) [rad/s] at the sensor's ``rate`` [Hz].
+    """
 
     samples: np.ndarray
     angle: np.ndarray

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model import snapshot
 from ..model.params import SpectrumSettings
 from ..model.plant import Plant, PlantBlock
-from ..model import snapshot
 from ..model.schema import param
 from ..model.spectrum import Spectrum, SpectrumAnalyzer, order_amplitudes, rms
 
@@ -34,7 +34,7 @@ class MonitorSettings:
 
 
 def machine_state(plant: Plant) -> str:
-    """tripped / stalled / starting / running / stopping / stopped from the motor and the shaft."""
+    """Tripped / stalled / starting / running / stopping / stopped from the motor and the shaft."""
     if plant.tripped:
         return 'tripped'
     if plant.stalled and plant.motor_on:
@@ -91,7 +91,8 @@ class Monitor:
 
     def snapshot(self) -> dict:
         """The period's samples, the next deadlines and the spectrum's samples, now (the
-        period's sample arrays are never changed once collected: the list is copied, not them)."""
+        period's sample arrays are never changed once collected: the list is copied, not them).
+        """
         return {'monitor': snapshot.capture(self, self.SNAPSHOT_FIELDS), 'window': list(self._window),
                 'analyzer': self.analyzer.snapshot() if self.analyzer else None}
 

@@ -47,14 +47,15 @@ class PacerSettings:
                                desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
     block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
                                 desc='model time computed per block; the model runs up to one block (plus two '
-                                     'loop periods) ahead of the clock: what a command\'s rollback recomputes')
+                                     "loop periods) ahead of the clock: what a command's rollback recomputes")
     max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
                                 desc='how far the model may fall behind the clock; a larger backlog is skipped')
 
 
 class ModelClock:
     """Model time [ns since t0] from a steady clock at a real-time factor; changing the factor
-    continues from the current time (no jump). ``now`` is the steady clock [ns]."""
+    continues from the current time (no jump). ``now`` is the steady clock [ns].
+    """
 
     def __init__(self, rtf: float = 1.0, now: Callable[[], int] = time.monotonic_ns):
         self._now, self.rtf = now, rtf
@@ -78,7 +79,8 @@ class ModelClock:
 @dataclass(frozen=True)
 class Plan:
     """What a wake-up must compute: ``steps`` more integrator steps; ``skipped`` steps of model
-    time given up as an overrun, when the model was ``late_ns`` behind the due stamp."""
+    time given up as an overrun, when the model was ``late_ns`` behind the due stamp.
+    """
 
     steps: int
     skipped: int = 0
@@ -156,7 +158,8 @@ class Pacer:
 
     def plan(self, due_ns: int, computed_ns: int) -> Plan:
         """How many steps to compute now, the model being computed up to the stamp
-        ``computed_ns`` and ``due_ns`` being due (see the module docstring)."""
+        ``computed_ns`` and ``due_ns`` being due (see the module docstring).
+        """
         s, h = self.settings, self.h
         low = round(2 * s.loop_period * self.rtf * 1e9)  # two wake-ups of model time
         lead = computed_ns - due_ns
@@ -177,7 +180,8 @@ class Pacer:
 
     def compute(self, pipe: Pipeline, n: int) -> None:
         """Compute ``n`` more steps of ``pipe`` and queue their messages, applying on the way the
-        commands whose arrival step lies ahead of the computed model (it lagged the clock)."""
+        commands whose arrival step lies ahead of the computed model (it lagged the clock).
+        """
         end = pipe.step + n
         while self._commands and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end:
             self._advance(pipe, step - pipe.step)
@@ -197,7 +201,8 @@ class Pacer:
     def submit(self, arrival_ns: int, apply: Callable[[], None]) -> None:
         """A command that arrived when the stamp ``arrival_ns`` was due; ``apply`` sets it on the
         pipeline (and may log it: the pipeline is then at the step it takes effect).
-        :meth:`apply_commands` applies it, or :meth:`compute` when the model has not got there."""
+        :meth:`apply_commands` applies it, or :meth:`compute` when the model has not got there.
+        """
         self._commands.append((arrival_ns, apply))
         self._commands.sort(key=lambda c: c[0])
 
@@ -209,7 +214,8 @@ class Pacer:
         """Where a command that arrived at ``arrival_ns`` takes effect: its arrival step (the
         first stamped at or after both its arrival and the last release), but not before the
         earliest snapshot (a barrier: then where the model is computed, or its arrival step if
-        that is later)."""
+        that is later).
+        """
         step = self._arrival_step(pipe, arrival_ns)
         floor = self._snapshots[0].step if self._snapshots else pipe.step
         return max(step, floor)
@@ -218,7 +224,8 @@ class Pacer:
         """Apply the submitted commands whose step the model has computed, each at its
         :meth:`effect_step` (in arrival order), rolling the provisional model back once and
         recomputing to where it was computed; the steps they took effect at. The others wait
-        for :meth:`compute` to get there."""
+        for :meth:`compute` to get there.
+        """
         ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
         if not ready:
             return []

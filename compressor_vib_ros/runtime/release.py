@@ -58,7 +58,8 @@ class ReleaseQueue:
 
     def pop_due(self, now_ns: int) -> tuple[list[Batch], int | None]:
         """Every message stamped at or before ``now_ns``, as batches (per topic in stamp order),
-        and the earliest of their stamps [ns] (None when nothing is due)."""
+        and the earliest of their stamps [ns] (None when nothing is due).
+        """
         out, oldest, keep = [], None, deque()
         for p in self._pending:
             k = bisect_right(p.stamps_ns, now_ns, p.pos)

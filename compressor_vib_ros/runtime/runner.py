@@ -23,7 +23,8 @@ CHUNK_S = 0.25  # simulated seconds per plant advance
 class Command:
     """An input applied at the plant's integrator ``step``: ``kind`` 'motor' (``value`` on/off),
     'line_frequency' (``value`` [Hz]), 'line_frequency_ramp' (``value`` (to [Hz], duration [s]))
-    or 'set' (``value`` the mapping of parameter changes)."""
+    or 'set' (``value`` the mapping of parameter changes).
+    """
 
     step: int
     kind: str

@@ -134,7 +134,8 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
 
 def _ramp(at, value, line, problems) -> list[Event]:
     """A ramp as one event, value (to [Hz], duration [s]): it starts from the frequency in force
-    at ``at``."""
+    at ``at``.
+    """
     if not isinstance(value, dict) or value.keys() - {'__line__'} != {'to', 'duration'}:
         problems.append(f'line {line}: line_frequency_ramp: expected {{to: Hz, duration: s}}, got {value!r}')
         return []

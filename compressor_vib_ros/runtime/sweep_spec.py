@@ -46,7 +46,15 @@ import numpy as np
 from ..model import params
 from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
-from .scenario import _PATH_TOKEN, Scenario, _LineLoader, _number, _strip_lines, apply_changes, load_scenario
+from .scenario import (
+    _PATH_TOKEN,
+    Scenario,
+    _LineLoader,
+    _number,
+    _strip_lines,
+    apply_changes,
+    load_scenario,
+)
 
 KEYS = ('name', 'base', 'scenario', 'duration', 'features_window', 'seeds', 'grid', 'scatter', 'bags',
         'bag_compression')
@@ -72,7 +80,8 @@ def _key_line_loader(lines: dict) -> type:
 @dataclass(frozen=True)
 class Run:
     """One run: ``labels`` are its index columns (grid and scatter values by key, faults as JSON
-    text), ``changes`` the dotted compressor edits that make it (``apply_changes``)."""
+    text), ``changes`` the dotted compressor edits that make it (``apply_changes``).
+    """
 
     run_id: str
     seed: int

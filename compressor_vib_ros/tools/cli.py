@@ -380,7 +380,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument('--maxiter', type=int, default=300, help='DE generations (default 300)')
     o.add_argument('--popsize', type=int, default=12, help='DE population per variable (default 12)')
     o.add_argument('--transient-limit', type=float, default=1.0,
-                   help='start and stop peak of the housing displacement at most this times the baseline\'s '
+                   help="start and stop peak of the housing displacement at most this times the baseline's "
                         '(default 1)')
     o.add_argument('--no-transients', action='store_true',
                    help='no transient constraints (start/stop peaks, transient clearance at the springs)')
@@ -432,12 +432,14 @@ def run(args: argparse.Namespace) -> int:
         print(f'fault page written to {faults_report(args)}')
         return 0
     if args.command == 'export':
-        from .export import describe as describe_export, export_command
+        from .export import describe as describe_export
+        from .export import export_command
         rep = export_command(args)
         print(json.dumps(rep, indent=2) if args.json else describe_export(rep))
         return 0
     if args.command == 'repair':
-        from .repair import describe as describe_repair, repair_command
+        from .repair import describe as describe_repair
+        from .repair import repair_command
         rep = repair_command(args)
         print(json.dumps(rep, indent=2) if args.json else describe_repair(rep))
         return 0
@@ -473,7 +475,10 @@ def run(args: argparse.Namespace) -> int:
         markdown = rep.pop('markdown')
         print(json.dumps(rep, indent=2) if args.json else markdown)
     elif args.command == 'simulate':
-        from .simulate import simulate_command, start_time_ns  # ROS message packages only needed here
+        from .simulate import (  # ROS message packages only needed here
+            simulate_command,
+            start_time_ns,
+        )
         try:
             args.start_time = start_time_ns(args.start_time)
         except argparse.ArgumentTypeError as exc:

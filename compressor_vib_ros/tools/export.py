@@ -30,6 +30,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
+
 from ..bag.reader import read_messages
 
 FORMATS = ('parquet', 'csv')
@@ -130,7 +131,8 @@ def _diagnostics_rows(msg, stamp: int) -> list[dict]:
 
 def _typed_where_possible(table: _Table) -> None:
     """Diagnostics values are text: a key whose every value is a number becomes a float column,
-    one whose every value is ``true`` or ``false`` a boolean column."""
+    one whose every value is ``true`` or ``false`` a boolean column.
+    """
     for key, column in table.padded().items():
         if key in ('name', 'message', 'hardware_id'):
             continue

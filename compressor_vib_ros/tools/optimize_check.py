@@ -35,7 +35,8 @@ def _output_rows(comp: params.Compressor, st: suspension.Structure, seats) -> np
 def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(outputs (N, rows), shaft [beta, w] (N, 2), step h [s]) of scenario ``sc`` at steps 1..N,
     through the one scenario runner (:class:`~compressor_vib_ros.runtime.runner.ScenarioRunner`)
-    on the plant ``simulate`` runs, its structural state recorded at every step."""
+    on the plant ``simulate`` runs, its structural state recorded at every step.
+    """
     plant = Plant(comp, state_decimation=1)
     out, shaft = [], []
 
@@ -48,7 +49,8 @@ def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.
 
 def _steady_orders(t, y, beta, window, orders: int) -> tuple[np.ndarray, float]:
     """Order amplitudes (orders, cols) fitted by least squares over ``window`` [s] and the mean speed
-    [rad/s] there (from the crank angle)."""
+    [rad/s] there (from the crank angle).
+    """
     sel = (t >= window[0]) & (t <= window[1])
     tw, yw = t[sel], y[sel]
     w0 = (beta[sel][-1] - beta[sel][0]) / (tw[-1] - tw[0])
@@ -114,7 +116,8 @@ def transient_margins(result: Result, td: dict) -> dict:
     static offset + excursion at the worst kit seat against ``lateral_clearance`` (or, with
     ``inherited_limits='no_worse'``, the baseline's own time-domain value where that is larger);
     the least travel to solid left during the run against 0. Limits are without
-    ``transient_tightening``."""
+    ``transient_tightening``.
+    """
     s, o, b = result.settings, result.optimum, td['baseline']
     opt = td['optimized']
     out = {}
@@ -138,7 +141,8 @@ def transient_margins(result: Result, td: dict) -> dict:
 def verify_time_domain(result: Result, optimized: params.Compressor, baseline: dict | None = None) -> dict:
     """Run :func:`time_domain_check` for baseline (unless given) and optimum (excursions at their
     kit-side seats); attach the fd reduction at the same line and the transient constraints in
-    the time domain."""
+    the time domain.
+    """
     line, orders = result.problem.comp.simulation.line_frequency, result.settings.orders
     if baseline is None:
         baseline = time_domain_check(result.problem.comp, seats=result.baseline.kit_seats, orders=orders)
@@ -166,7 +170,8 @@ def optimize_confirmed(comp: params.Compressor, settings: Settings = Settings())
     """Search, confirm the optimum in the time domain and, while a transient constraint fails
     there, search again from that design with ``transient_tightening`` lowered by the shortfall
     (at most ``CONFIRM_ROUNDS`` searches). Returns the last result (with ``time_domain``) and one record
-    per round (tightening, reduction, time-domain margins)."""
+    per round (tightening, reduction, time-domain margins).
+    """
     rounds, start, base_td = [], None, None
     for _ in range(CONFIRM_ROUNDS):
         result = optimize(comp, settings, SuspensionProblem(comp, settings), start)

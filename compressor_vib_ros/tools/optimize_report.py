@@ -1,5 +1,6 @@
 """What ``compressor-vib optimize`` writes for people: the compressor YAML, the JSON summary, the
-Markdown before/after report and the spectrum figure (paper section 6)."""
+Markdown before/after report and the spectrum figure (paper section 6).
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -218,7 +219,8 @@ def _mode_and_spring_tables(rep: dict) -> list[str]:
 
 def report_markdown(rep: dict) -> str:
     """Before/after tables (RMS, per-axis order-1 amplitudes, natural frequencies, statics, limits,
-    transients and their time-domain check)."""
+    transients and their time-domain check).
+    """
     lines = [f'# Suspension optimisation: {rep["rms_reduction_percent"]:.1f} % lower housing RMS', '',
              f'Objective: {rep["objective"]}. Variables: {", ".join(rep["search"]["variables"])}; '
              f'modes the baseline has inside the {100 * rep["frequency_margin"]:g} % margin: '

@@ -31,7 +31,8 @@ CHUNK_S = 0.25  # simulated seconds per plant advance between commands
 
 def live_run(bag) -> tuple[parameters.NodeSettings, int, int, list[tuple[int, object]]]:
     """The node's settings, t0 and last Imu stamp [ns], and the commands [(log time, message)]
-    of a live bag."""
+    of a live bag.
+    """
     text = custom_data(bag).get(parameters.BAG_SETTINGS_KEY)
     if text is None:
         raise ValueError(f'{bag}: no node parameters in the bag (not a live bag of compressor_vib_node?)')

@@ -284,7 +284,8 @@ FLOOR_BANDS = ((3.0, 50.0), (150.0, 900.0))  # below 1x (kit and housing modes);
 
 def _floors(run: Run, span) -> list[np.ndarray]:
     """Broadband floor per FLOOR_BANDS: median housing amplitude spectral density per axis
-    [m/s^2/sqrt(Hz)] in a window (Welch, 1 s Hann segments)."""
+    [m/s^2/sqrt(Hz)] in a window (Welch, 1 s Hann segments).
+    """
     win = _window(run.t_imu, span)
     fs = 1.0 / np.median(np.diff(run.t_imu))
     f, psd = signal.welch(run.imu[win], fs, nperseg=int(fs), axis=0)
@@ -318,7 +319,7 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
              'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
              'Housing top-centre acceleration order amplitudes [m/s^2, peak] and broadband floors '
              '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
-             'no vibration there it is the sensor\'s own noise) (x / y / z):', '',
+             "no vibration there it is the sensor's own noise) (x / y / z):", '',
              '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
              + ' | '.join(f'floor {lo:g}-{hi:g} Hz {state}' for lo, hi in FLOOR_BANDS
                           for state in ('healthy', 'faulty')) + ' |',

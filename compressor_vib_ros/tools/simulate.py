@@ -55,8 +55,8 @@ def start_time_ns(text: str) -> int:
     try:
         when = datetime.fromisoformat(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected now, 0 or an ISO-8601 time such as "
-                                         f"2026-12-16T17:00:00Z, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f'expected now, 0 or an ISO-8601 time such as '
+                                         f'2026-12-16T17:00:00Z, got {text!r}') from None
     if when.tzinfo is None:
         when = when.replace(tzinfo=timezone.utc)
     since = when - datetime(1970, 1, 1, tzinfo=timezone.utc)
@@ -103,7 +103,8 @@ def progress_bar(simulated_s: float, quiet: bool) -> Iterator[Callable[[float], 
 def record(runner: ScenarioRunner, recording: Recording, write: Callable[[list[Batch]], None],
            progress=None) -> tuple[RunSummary, dict[str, int]]:
     """Run a scenario, handing ``write`` the recorded batches of each plant block (and of each
-    applied command) together; the run's summary and the messages per topic."""
+    applied command) together; the run's summary and the messages per topic.
+    """
     counts: dict[str, int] = {}
 
     def emit(batches: list[Batch]) -> None:
@@ -134,7 +135,8 @@ def run_to_bag(runner: ScenarioRunner, out, progress: Callable[[float], None] | 
 def simulate_command(args: argparse.Namespace) -> dict:
     """Run ``args.scenario`` with ``args.config`` into ``args.out`` starting at ``args.start_time``
     (ns since the epoch; stamps, log times and the bag metadata all count from it); returns a
-    JSON-ready summary."""
+    JSON-ready summary.
+    """
     raw, source, _ = params.load_raw(args.config)
     comp = params.load_compressor(args.config)
     scenario = load_scenario(scenario_path(args.scenario), raw)

@@ -152,7 +152,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int | None = None, client=Non
 @contextlib.contextmanager
 def _exclusive(out: Path):
     """Hold ``DIR/.lock`` (flock) while a sweep runs there; a second sweep on it is refused.
-    Index temporaries a killed sweep left behind are removed once the lock is held."""
+    Index temporaries a killed sweep left behind are removed once the lock is held.
+    """
     out.mkdir(parents=True, exist_ok=True)
     with open(out / '.lock', 'w') as lock:
         try:

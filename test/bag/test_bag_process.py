@@ -11,12 +11,12 @@ from itertools import groupby
 from pathlib import Path
 
 import pytest
+from helpers import TOPICS, scenario
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 
 from compressor_vib_ros.bag.process import BagWriterProcess
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter
-from helpers import TOPICS, scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -65,7 +65,8 @@ def test_a_bag_that_cannot_be_created_raises_from_the_constructor(tmp_path):
 def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) mid-run, at four points: exit
     130, the child writer finishes the file (summary) with everything simulated up to then. The
-    parent spends much of its time sending batches: a SIGINT there must not cut one in half."""
+    parent spends much of its time sending batches: a SIGINT there must not cut one in half.
+    """
     out = tmp_path / 'long.mcap'
     env = os.environ | {'PYTHONPATH': str(ROOT)}
     proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',

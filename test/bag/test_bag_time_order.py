@@ -45,7 +45,8 @@ def _f64(value: float) -> bytes:
 
 def test_write_block_merges_topics_by_log_time_across_flushes_and_chunks(tmp_path):
     """Blocks of three topics at different rates, flushed every 30 ms and closing chunks at 2 kB:
-    every record follows the previous one in log time, and every message is there."""
+    every record follows the previous one in log time, and every message is there.
+    """
     path = tmp_path / 'blocks.mcap'
     written = {}
     with BagWriter(path, TOPICS, chunk_size=2048, flush_period=0.03) as bag:

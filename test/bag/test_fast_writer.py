@@ -1,5 +1,6 @@
 """bag.fast_writer.ChunkWriter: the same bag as BagWriter, read back by mcap, rosbags and
-mcap-ros2-support; I/O errors raise and leave a file that ends on a complete chunk."""
+mcap-ros2-support; I/O errors raise and leave a file that ends on a complete chunk.
+"""
 from __future__ import annotations
 
 import errno
@@ -11,14 +12,14 @@ import pytest
 import yaml
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Message
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from compressor_vib_ros.bag import fast_writer
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
-from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, TopicSpec, dump_yaml
+from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.ros.recording import Recording
 from compressor_vib_ros.runtime.runner import ScenarioRunner
@@ -170,8 +171,8 @@ def _messages_streamed(data: bytes) -> int:
     """Messages a streaming reader gets from a file without a summary."""
     count = 0
     try:
-        for record in StreamReader(io.BytesIO(data)).records:
-            count += isinstance(record, Message)
+        for rec in StreamReader(io.BytesIO(data)).records:
+            count += isinstance(rec, Message)
     except EndOfFile:
         pass
     return count

@@ -24,15 +24,20 @@ from rosbags.rosbag2 import Reader
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from helpers import T0, TOPICS, scenario, stamped  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 
 from compressor_vib_ros.bag import writer as mcap_log  # noqa: E402
-from compressor_vib_ros.bag.writer import (QOS_PROFILES, BagWriteError, BagWriter,  # noqa: E402
-                                         TopicSpec, describe_qos, qos_yaml)
-
-from helpers import T0, TOPICS, stamped, scenario  # noqa: E402
+from compressor_vib_ros.bag.writer import (  # noqa: E402
+    QOS_PROFILES,
+    BagWriteError,
+    BagWriter,
+    TopicSpec,
+    describe_qos,
+    qos_yaml,
+)
 
 INF = {'sec': 9223372036, 'nsec': 854775807}
 

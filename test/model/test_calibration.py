@@ -50,7 +50,8 @@ def test_no_fitted_value_within_5_percent_of_its_bound(comp, rules):
 
 def test_kit_hangs_level_within_1_degree(comp):
     """Static tilt of the kit under its weight on its springs and tube (housing held), nominal
-    stiffness, the optimiser's 1 deg."""
+    stiffness, the optimiser's 1 deg.
+    """
     st = suspension.assemble(comp)
     weight = np.array([0.0, 0.0, -comp.kit.mass * 9.80665, 0.0, 0.0, 0.0])
     static = np.linalg.solve(st.stiffness[:6, :6], weight)
@@ -89,7 +90,8 @@ def test_table2_within_15_percent_per_axis(comp):
 def test_start_transient_settles_by_the_7_to_10_s_window(comp):
     """Peak |x - mean| per axis over 7-10 s after a start from rest within 5 % of the periodic
     steady state's peak (orders 1-20), kit CoM and housing top centre, every axis (the mean is
-    the static deflection under the mean load)."""
+    the static deflection under the mean load).
+    """
     st = suspension.assemble(comp)
     sim = Simulator(comp, structure=st, state_decimation=10)
     sim.motor_on = True

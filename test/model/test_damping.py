@@ -27,7 +27,7 @@ def single_link(comp, group, link):
 
 
 def forced_loss_factor(comp, group, link, f_hz, amplitude=1e-4):
-    """eta of a link from the time response: its displacement X sin(w t) along the link axis.
+    """Eta of a link from the time response: its displacement X sin(w t) along the link axis.
 
     The generalised link force is ``F = -M (A_vq q + A_vxi xi)`` from the state-space rows the
     Simulator integrates; xi advances with integrator.foh_discretise (exact for a piecewise
@@ -108,7 +108,8 @@ def test_zero_loss_factor_is_purely_elastic():
 
 def test_grommets_stiffen_dynamically_as_rubber_does(comp):
     """Rubber grommets: dynamic stiffness at the reference frequency 1.2-2x the static one
-    (GUIDE.md section 1); the springs (seat friction modelled as hysteresis) within 15 %."""
+    (GUIDE.md section 1); the springs (seat friction modelled as hysteresis) within 15 %.
+    """
     for foot in comp.feet:
         ratio = 1.0 / damping.weights(foot.loss_factor, foot.reference_frequency)[0]
         assert 1.2 <= ratio <= 2.0
@@ -134,7 +135,8 @@ def test_modes_report_hysteretic_damping_ratios(comp):
     """Kit modes on springs + tube: zeta = sum eta_l E_l / (2 sum E_l) (modal strain energy, a
     first-order estimate: the close ry/rz pair, 0.4 % apart, exchange energy through the damping
     and differ from it by 6 %), independent of the mode's frequency (a viscous law would give
-    eta f / (2 f_ref): half of it at 5 Hz)."""
+    eta f / (2 f_ref): half of it at 5 Hz).
+    """
     rb = suspension.rigid_base(suspension.assemble(dc.replace(comp, oil_drag=NO_DRAG)))
     modes = modal.natural_modes(rb)
     for m in modes:

@@ -1,5 +1,6 @@
 """The drive frequency as a per-step input of the kernel: a ramp in the kernel, block splits,
-the same ramp given step by step, and where the ramp goes (issue 14)."""
+the same ramp given step by step, and where the ramp goes (issue 14).
+"""
 import math
 
 import numpy as np
@@ -55,7 +56,8 @@ def test_ramp_goes_linearly_to_its_end_and_holds_there(comp):
 
 def step_by_step(comp, steps):
     """The same ramp given as per-step inputs: before every step, a one-step ramp from where the
-    kernel's ramp is to where it will be a step later (re-anchored at every step)."""
+    kernel's ramp is to where it will be a step later (re-anchored at every step).
+    """
     sim = make_sim(comp)
     sim.step(START)
     per_step = 30.0 / RAMP
@@ -73,7 +75,8 @@ def test_kernel_ramp_equals_the_ramp_as_per_step_inputs(comp):
     ``f_k + slope / 2`` differs from the kernel's ``f_0 + (k + 1/2) slope`` by rounding, a few
     ulp of f (~1e-14 Hz; in this run the two came out identical). Through the stable shaft such
     differences would move w by ~1e-13 rad/s; the tolerances allow 1000x that, and the ramp
-    itself moves w by ~19 rad/s over these steps."""
+    itself moves w by ~19 rad/s over these steps.
+    """
     steps = 3000
     sim_k, shaft_k, fast_k = ramped(comp, [steps])
     sim_s, shaft_s, fast_s = step_by_step(comp, steps)

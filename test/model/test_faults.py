@@ -92,7 +92,8 @@ def test_shipped_fault_scenarios_validate():
 
 def test_discharge_valve_leak_changes_the_gas_torque_pulsation(comp):
     """A leaking discharge valve (appearing while running) lets gas back during expansion: the load
-    rises, the shaft slows and the gas-torque pulsation (speed ripple) grows."""
+    rises, the shaft slows and the gas-torque pulsation (speed ripple) grows.
+    """
     from compressor_vib_ros.model.plant import Plant
 
     def steady(fault):
@@ -114,7 +115,8 @@ FS_IMU = 2000.0  # the default sensor's output rate [Hz]
 
 def housing_run(comp, fault=None, settle=3.0, seconds=4.0, seed=0):
     """Healthy start, the fault (if any) after ``settle`` s, then ``seconds`` s of steady state:
-    (sensor samples (n x 3) [m/s^2] of the steady part, mean speed [Hz], the plant)."""
+    (sensor samples (n x 3) [m/s^2] of the steady part, mean speed [Hz], the plant).
+    """
     from compressor_vib_ros.model.plant import Plant
     p = Plant(comp, seed=seed)
     p.motor_on = True
@@ -147,7 +149,8 @@ WORN = dict(kind='bearing', factor=3.0, noise_force=20.0)
 
 def test_bearing_noise_force_is_the_rms_at_rated_speed_and_scales_with_speed(comp):
     """The parameter's meaning: RMS of the in-plane force vector at the rated speed, proportional
-    to the speed, zero at rest; the moment is that of a force at the main bearing."""
+    to the speed, zero at rest; the moment is that of a force at the main bearing.
+    """
     from compressor_vib_ros.model import integrator
     worn = faults.effective(with_fault(comp, **WORN))
     noise, key = integrator.bearing_noise_terms(worn), integrator.noise_key(0)
@@ -170,7 +173,8 @@ def test_worn_bearing_raises_the_broadband_floor_below_1x(comp):
     """Below the running speed (no harmonics there) the random bearing force lifts the housing
     floor well above the sensor's own noise at the kit and housing modes (3-50 Hz), horizontally
     (the force is normal to the vertical shaft); far above them the soft suspension no longer
-    transmits it."""
+    transmits it.
+    """
     y0, s0, _ = housing_run(comp)
     y1, s1, _ = housing_run(comp, WORN)
     modes = band_floor(y1, (3.0, 50.0)) / band_floor(y0, (3.0, 50.0))
@@ -210,7 +214,8 @@ def test_tube_rattle_with_a_gap_never_closed_is_the_healthy_run(comp):
 def test_tube_rattle_adds_harmonics_and_broadband(comp):
     """A gap smaller than the tube's steady excursion (~50 um): impacts every revolution, the
     running-speed harmonics and the broadband floor of the housing rise, most along the
-    contact normal (y)."""
+    contact normal (y).
+    """
     y0, speed, _ = housing_run(comp)
     y1, _, _ = housing_run(comp, dict(kind='tube_rattle', gap=3e-5))
     orders = range(2, 7)
@@ -222,7 +227,8 @@ def test_tube_rattle_adds_harmonics_and_broadband(comp):
 
 def test_tube_rattle_only_above_a_threshold_of_amplitude(comp):
     """A gap (0.2 mm) above the steady excursion but below the start-up transient's: the tube
-    rattles while the motor starts, then the housing vibrates as a healthy one."""
+    rattles while the motor starts, then the housing vibrates as a healthy one.
+    """
     from compressor_vib_ros.model.plant import Plant
     def windows(c):
         p = Plant(c)

@@ -8,8 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from compressor_vib_ros.model import (crank_tables, faults, gas_cycle, harmonic, integrator, kinematics, motor, params,
-                                      shaft)
+from compressor_vib_ros.model import (
+    crank_tables,
+    faults,
+    gas_cycle,
+    harmonic,
+    integrator,
+    kinematics,
+    motor,
+    params,
+    shaft,
+)
 
 H_STEPS = 20000  # steps per simulated second at the default internal rate
 
@@ -21,7 +30,8 @@ def comp():
 
 def make_sim(comp, **kw):
     """A Simulator with the rows of the first sensor's housing point and of a kit point (whose
-    acceleration has direct terms: the kit load and the gyroscopic moment)."""
+    acceleration has direct terms: the kit load and the gyroscopic moment).
+    """
     sim = integrator.Simulator(comp)
     housing = sim.point_outputs(comp.sensors[0].position)
     kit = sim.point_outputs((0.02, 0.0, 0.03), body='kit')
@@ -182,7 +192,8 @@ def test_steady_state_matches_the_harmonic_response(comp):
 
 def test_full_model_steady_state_matches_the_periodic_orbit(comp):
     """40 s with the motor on, then mean speed and 1x housing-point amplitude vs the shooting
-    solution of harmonic_response (crank-angle domain, closed forms): two independent schemes."""
+    solution of harmonic_response (crank-angle domain, closed forms): two independent schemes.
+    """
     ref = harmonic.harmonic_response(comp, orders=12)
     sim = integrator.Simulator(comp, state_decimation=4)
     sim.motor_on = True

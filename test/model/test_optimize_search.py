@@ -12,8 +12,8 @@ import pytest
 from scipy.optimize import brentq
 
 from compressor_vib_ros.model import modal, optimize, params, suspension
-from compressor_vib_ros.tools import optimize_report
 from compressor_vib_ros.model.suspension import KIT
+from compressor_vib_ros.tools import optimize_report
 
 FAST = dict(popsize=8, maxiter=40)  # small searches: the tests check behaviour, not the optimum
 
@@ -155,7 +155,8 @@ def test_returned_design_satisfies_every_constraint(comp):
 
 def test_nothing_feasible_returns_the_baseline(comp):
     """A 50 % margin around 1x-3x of both lines, strictly: every mode from 24 Hz up is inside a
-    band, and springs cannot move the housing-on-grommet modes far enough."""
+    band, and springs cannot move the housing-on-grommet modes far enough.
+    """
     res = optimize.optimize(comp, optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict',
                                                     frequency_margin=0.5))
     assert not res.baseline.feasible and res.baseline.violations['frequency_margin'] > 0
@@ -194,7 +195,8 @@ def test_symmetric_toy_finds_the_analytic_tilt(comp):
     """Vertical load on a symmetric layout: the kit only moves vertically, so the housing response
     grows with the vertical rate ``4 k_zz(phi) = 4 (k_ax cos^2 + k_lat sin^2)``; the best common tilt
     is the one where the sag limit becomes active: ``4 k_zz(phi*) = m g / sag_limit``, with k_lat at
-    the loaded length ``L0 - sag cos(phi*)``."""
+    the loaded length ``L0 - sag cos(phi*)``.
+    """
     toy = toy_compressor(comp)
     w0 = 2 * math.pi * 58.5
     loads = {60.0: (w0, np.array([[0, 0, 10.0, 0, 0, 0]], dtype=complex))}

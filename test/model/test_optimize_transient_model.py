@@ -1,5 +1,6 @@
 """The optimiser's modal transient model (model/optimize/transient.py): exact modal integration,
-the load history of the start-stop run, and the transient constraints in the search."""
+the load history of the start-stop run, and the transient constraints in the search.
+"""
 import math
 
 import numpy as np
@@ -14,7 +15,8 @@ FAST = dict(popsize=8, maxiter=40)
 
 def test_modal_integration_is_exact_for_a_piecewise_linear_load():
     """One damped mode under a load sampled every h and linear in between: the kernel's peak equals
-    scipy's lsim of x'' + 2 zeta w x' + w^2 x = p (which also interpolates linearly)."""
+    scipy's lsim of x'' + 2 zeta w x' + w^2 x = p (which also interpolates linearly).
+    """
     w, zeta, h = 2 * math.pi * 7.0, 0.03, 0.004
     t = np.arange(0, 3.0, h)
     p = np.where(t < 0.5, 40.0 * t, 20.0) * np.cos(2 * math.pi * 1.3 * t)
@@ -51,7 +53,8 @@ def test_modes_at_their_own_frequency_match_the_damped_eigenvalues(comp):
     """The transient model's modes (nominal shapes, storage stiffness and loss at each mode's own
     frequency) against the exact damped eigenvalues of the structure with its Maxwell internal
     variables (modal.natural_modes): frequencies within 1 %, damping ratios within 35 % (the
-    modal coupling of the hysteretic and drag terms is left out; measured 3-30 % low)."""
+    modal coupling of the hysteretic and drag terms is left out; measured 3-30 % low).
+    """
     p = optimize.SuspensionProblem(comp)
     r = p.core(p.x0[None])
     w2, phi, zeta = transient.modes(r['w2'], r['phi'], r['split'], p.viscous)
@@ -64,7 +67,8 @@ def test_modes_at_their_own_frequency_match_the_damped_eigenvalues(comp):
 
 def test_search_keeps_the_transients_within_the_baseline(comp):
     """Without the transient constraints the optimum stops with a larger housing peak; with them
-    the modal start and stop peaks stay at or below the baseline's and the clearance holds."""
+    the modal start and stop peaks stay at or below the baseline's and the clearance holds.
+    """
     free = optimize.optimize(comp, optimize.Settings(**FAST, seed=2, transient_limit=math.inf,
                                                      transient_clearance=False))
     judged = optimize.SuspensionProblem(comp).evaluate(free.optimum.x)

@@ -220,7 +220,7 @@ def test_quoted_number_hint(base):
     ('a: 1\n---\nb: 2\n', 'malformed YAML: expected a single document'),
     ('mechanism: {bore: 2001-02-30}\n', 'malformed YAML: cannot construct a value: day is out of range'),
     ('a: !!timestamp soon\n', 'malformed YAML: cannot construct a value'),
-    ('a: !!python/object/apply:os.system [ls]\n', "malformed YAML: could not determine a constructor for the tag"),
+    ('a: !!python/object/apply:os.system [ls]\n', 'malformed YAML: could not determine a constructor for the tag'),
     (b'mechanism: {bore: \xb5m}\n', 'not UTF-8 text'),
     ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
     ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
@@ -252,14 +252,15 @@ def test_duplicate_keys_are_reported_with_the_schema_problems(tmp_path):
     problems = problems_of(write(tmp_path, text=text))
     assert problems == [f"line {line}: duplicate key 'rod_mass' (first on line {line - 1}); YAML keeps only "
                         f'the last', 'kit.mass: got -5.5: out of range, expected a number in [0.001, 1000] kg '
-                        f'(mass)']
+                        '(mass)']
 
 
 @contextlib.contextmanager
 def no_hang(seconds: int = 60):
     """Fail instead of hanging: expanding an alias bomb would take hours, not seconds.
 
-    A liveness guard, not a speed target (those live in benchmarks/)."""
+    A liveness guard, not a speed target (those live in benchmarks/).
+    """
     def timeout(*_):
         raise AssertionError(f'still running after {seconds} s: the input is being expanded')
     old = signal.signal(signal.SIGALRM, timeout)

@@ -54,10 +54,12 @@ def test_parameter_change_mid_run_keeps_streaming(comp):
 
 def test_bench_accelerometers_on_housing_and_kit_each_in_its_own_frame():
     """Each sensor's 1x specific force (time domain) equals the frequency-domain acceleration of its
-    mount point on its own body, rotated into its frame; gravity shows in the sensor frame."""
-    from compressor_vib_ros.model import params
-    from compressor_vib_ros.ros.streams import StreamSettings, Streams
+    mount point on its own body, rotated into its frame; gravity shows in the sensor frame.
+    """
     from scipy.spatial.transform import Rotation
+
+    from compressor_vib_ros.model import params
+    from compressor_vib_ros.ros.streams import Streams, StreamSettings
     bench = params.load_compressor(params.default_config_path().parent / 'compressor_bench.yaml')
     c = replace(bench, sensors=tuple(replace(s, noise_density=0.0) for s in bench.sensors))
     hr = harmonic.harmonic_response(c, orders=1)

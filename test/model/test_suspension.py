@@ -64,7 +64,8 @@ def test_tilted_spring_stiffness_has_axial_eigenvector_along_axis():
 
 def test_damping_ratio_of_a_single_link(comp):
     """Hysteretic eta: the single-link mode has zeta = eta / 2 (to O(eta^2) and the 3.6 %
-    realisation band) at every frequency, not eta f / (2 f_ref) as a viscous c would give."""
+    realisation band) at every frequency, not eta f / (2 f_ref) as a viscous c would give.
+    """
     for f_ref in (5.0, 50.0):
         c = replace(kit_on(comp, [link((0, 0, 0), 4000.0, 4000.0, loss=0.06, f_ref=f_ref)]), oil_drag=OilDrag(
             translational=0.0, rotational=0.0))

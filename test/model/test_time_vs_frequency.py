@@ -92,7 +92,7 @@ def test_start_run_stop_is_physical(comp):
 
 
 def test_foh_discretisation_is_exact_for_a_ramp_input():
-    """x' = a x + b u with u = t: exact x(h) from the closed form."""
+    """X' = a x + b u with u = t: exact x(h) from the closed form."""
     a, b, h = np.array([[-3.0]]), np.array([[2.0]]), 0.1
     phi, ga, gb = integrator.foh_discretise(a, b, h)
     x1 = phi[0, 0] * 1.0 + ga[0, 0] * 0.0 + gb[0, 0] * h

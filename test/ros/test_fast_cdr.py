@@ -8,7 +8,6 @@ from sensor_msgs.msg import Imu, JointState
 
 from compressor_vib_ros.ros.fast_cdr import PatchEncoder, stamp_columns
 
-
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 

@@ -1,6 +1,7 @@
 """The node's Foxglove WebSocket view, through a real WebSocket client speaking the Foxglove
 protocol (issue 12, item 1): advertise, subscribe, binary message data decoded with the
-advertised schema to the same values as the ROS messages."""
+advertised schema to the same values as the ROS messages.
+"""
 from __future__ import annotations
 
 import asyncio
@@ -36,7 +37,8 @@ DECIMATION = 4
 @pytest.fixture(scope='module')
 def live(tmp_path_factory):
     """The node with the view on (any free port, every 4th Imu), a probe subscribed to housing/imu
-    keeping every sample, both spun; yields (node, probe)."""
+    keeping every sample, both spun; yields (node, probe).
+    """
     ctx = Context()
     rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(101, 200))
     params = {'bag.path': str(tmp_path_factory.mktemp('bag')), 'motor_autostart': True, 'status_period': 0.0,
@@ -68,7 +70,8 @@ def live(tmp_path_factory):
 
 async def session(port: int, topics: list[str], until, probe=None, timeout: float = 30.0):
     """Connect, collect the advertisements, subscribe to ``topics``, gather message data until
-    ``until(messages)``; returns (server info, {topic: channel}, {topic: [(log time, payload)]})."""
+    ``until(messages)``; returns (server info, {topic: channel}, {topic: [(log time, payload)]}).
+    """
     async with connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL], max_size=None) as ws:
         assert ws.subprotocol == SUBPROTOCOL
         info, channels = None, {}

@@ -15,8 +15,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import (BIG_QUEUE, DOMAIN, IMU_NS, IMU_RATE, ROOT, SHAFT_RATE, Harness, Probe, assert_finished,
-                     gap_free, mcap_files, node_process, ns, read_bag, spectrum_rows, spinning, wait_for)
+from helpers import (
+    BIG_QUEUE,
+    DOMAIN,
+    IMU_NS,
+    IMU_RATE,
+    ROOT,
+    SHAFT_RATE,
+    Harness,
+    Probe,
+    assert_finished,
+    gap_free,
+    mcap_files,
+    node_process,
+    ns,
+    read_bag,
+    spectrum_rows,
+    spinning,
+    wait_for,
+)
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -88,7 +105,8 @@ def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
 
     Best effort over DDS into a subscriber that shares the GIL with the node: on a loaded machine
     some messages are dropped here, so the gap-free check of every stamp is on the node's side
-    (its bag, test_bag_of_the_run_is_finished_and_gap_free) and here half must arrive."""
+    (its bag, test_bag_of_the_run_is_finished_and_gap_free) and here half must arrive.
+    """
     p = harness.probe
     with p.imu_listening():
         time.sleep(0.2)
@@ -211,7 +229,7 @@ def test_set_motor_service_switches_the_motor(running):
                    'through a compression from where it comes to rest (~163 deg); it starts only from '
                    'crank angles within ~330..60 deg, so the node needs ~/reset before a restart')
 def test_motor_restarts_after_a_stop():
-    """Offline (no ROS): run, stop, wait, motor on again -> running again?"""
+    """Offline (no ROS): run, stop, wait, and switch the motor on again: it should run again."""
     from compressor_vib_ros.model import params
     from compressor_vib_ros.model.plant import Plant
     plant = Plant(params.load_compressor())
@@ -374,7 +392,8 @@ def test_bag_of_the_run_is_finished_and_gap_free(harness):
 
 def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
     """An exception in the real-time thread is kept in ``failure`` (main() then exits 1), logged,
-    and ends the thread instead of vanishing with it."""
+    and ends the thread instead of vanishing with it.
+    """
     node = CompressorVibNode(context=context, namespace='failing', parameter_overrides=[
         Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
     try:
@@ -484,7 +503,8 @@ def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
 
 def test_unknown_overrides_are_warned_about_and_not_declared(tmp_path, context):
     """A misspelt parameter is named with its likely meaning and left undeclared; every known
-    override is declared with the schema's value (read through rclpy's public API only)."""
+    override is declared with the schema's value (read through rclpy's public API only).
+    """
     node = CompressorVibNode(context=context, namespace='unknown', parameter_overrides=[
         Parameter('lop_period', value=0.001), Parameter('loop_period', value=0.004),
         Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])

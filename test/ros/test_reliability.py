@@ -22,27 +22,37 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from helpers import (DOMAIN, IMU_NS, ROOT, Harness, assert_finished, gap_free, mcap_files, node_process,  # noqa: F401
-                     ns, read_bag, wait_for)
+from helpers import (  # noqa: F401
+    DOMAIN,
+    IMU_NS,
+    ROOT,
+    Harness,
+    assert_finished,
+    gap_free,
+    mcap_files,
+    node_process,
+    ns,
+    read_bag,
+    wait_for,
+)
 
 hypothesis = pytest.importorskip('hypothesis')
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from compressor_vib_ros.tools import cli  # noqa: E402
 from compressor_vib_ros.bag.writer import QOS_PROFILES  # noqa: E402
 from compressor_vib_ros.model.line import LINE_RANGE  # noqa: E402
 from compressor_vib_ros.ros import process  # noqa: E402
-
-import rclpy  # noqa: E402
+from compressor_vib_ros.tools import cli  # noqa: E402
 
 SENSOR = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: the node's command subscriptions are reliable, keep last 10: a burst longer than that may
@@ -169,7 +179,8 @@ class Fuzzer:
 
 def test_fuzz_commands_parameters_and_services(tmp_path):
     """Random interleavings; after each sequence: alive, finite state, every rejection counted;
-    at the end: the bag's Imu stamps are gap-free across everything (resets included)."""
+    at the end: the bag's Imu stamps are gap-free across everything (resets included).
+    """
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     h = Harness(ctx, tmp_path, {'loop_period': 0.005})
@@ -315,8 +326,9 @@ def listener():
     node.create_subscription(Imu, 'housing/imu', lambda m: node.imu.__setitem__(0, node.imu[0] + 1), SENSOR)
     node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: node.diags.append(
         (m.status[0].level, {kv.key: kv.value for kv in m.status[0].values})), QOS_PROFILES['reliable'])
-    from rclpy.executors import SingleThreadedExecutor
     import threading
+
+    from rclpy.executors import SingleThreadedExecutor
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     thread = threading.Thread(target=ex.spin, daemon=True)
@@ -413,7 +425,8 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
 
 def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_file():
     """The offline writer (a child process) hits ENOSPC: one 'error:' line naming it, exit 1, no
-    traceback, and the file keeps every complete chunk (gap-free Imu up to where it ends)."""
+    traceback, and the file keeps every complete chunk (gap-free Imu up to where it ends).
+    """
     mnt = _tmpfs('1m')
     if mnt is None:
         pytest.skip('cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run')

@@ -12,7 +12,8 @@ def test_speed_is_the_period_mean_with_its_ripple_beside_it(comp):
     torque); the summary's ``speed_hz`` is the mean over the period and ``speed_ripple_hz`` the
     swing, as the shaft record of the same blocks gives them. The monitor's window starts and
     ends a sample or two from the blocks' (sample 0 of a block precedes it): the means differ by
-    at most ~2 samples / 2000 x the ~2 Hz swing = 2e-3 Hz."""
+    at most ~2 samples / 2000 x the ~2 Hz swing = 2e-3 Hz.
+    """
     plant = Plant(comp)
     plant.motor_on = True
     plant.advance(int(6.0 * plant.rate))
@@ -33,7 +34,8 @@ def test_speed_is_the_period_mean_with_its_ripple_beside_it(comp):
 
 def test_the_last_summary_is_of_a_whole_period(comp):
     """After a period closes, ``last_summary`` keeps its RMS while the next period fills: the
-    status line reports the same window as the last /diagnostics message."""
+    status line reports the same window as the last /diagnostics message.
+    """
     plant = Plant(comp)
     plant.motor_on = True
     monitor = Monitor(plant, MonitorSettings(diagnostics_period=0.5))

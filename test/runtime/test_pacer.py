@@ -40,7 +40,8 @@ def wake(pacer: Pacer, plant: FakePlant, clock_ns: int) -> tuple[int, list[int]]
 def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time():
     """After every wake-up the computed model leads the due stamp by two loop periods to that
     plus one block (and a step), every message released was due no more than one loop period
-    before, none early, all in order and none lost."""
+    before, none early, all in order and none lost.
+    """
     settings = PacerSettings()
     loop, block = round(settings.loop_period * 1e9), round(settings.block_period * 1e9)
     pacer, plant = Pacer(settings, RATE), FakePlant(t0_ns=1_700_000_000_000_000_000)
@@ -59,7 +60,8 @@ def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time():
 def test_a_backlog_beyond_max_catch_up_is_skipped_and_the_stamps_stay_gap_free():
     """A 2 s stall (more than max_catch_up = 0.5 s): one overrun, the backlog's whole steps given
     up (behind_ns), the next wake-up computes one lead's worth again, and the released stamps
-    continue gap-free instead of bunching 2 s of messages into one wake-up."""
+    continue gap-free instead of bunching 2 s of messages into one wake-up.
+    """
     settings = PacerSettings()
     loop = round(settings.loop_period * 1e9)
     pacer, plant = Pacer(settings, RATE), FakePlant(t0_ns=0)

@@ -1,8 +1,7 @@
 """The release queue: computed-ahead messages go out exactly when their stamps come due."""
 import numpy as np
 
-from compressor_vib_ros.runtime.release import ReleaseQueue
-from compressor_vib_ros.runtime.release import Batch
+from compressor_vib_ros.runtime.release import Batch, ReleaseQueue
 
 
 def batch(topic: str, stamps: list[int]) -> Batch:

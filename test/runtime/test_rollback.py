@@ -1,6 +1,7 @@
 """Commands on a simulated clock (runtime/pacer.py): a command rolls the provisional model back to
 the step of its arrival; the samples are those of a run in which it had arrived on time, bit for
-bit, and no released message is sent again or changed (issue 14)."""
+bit, and no released message is sent again or changed (issue 14).
+"""
 import numpy as np
 import pytest
 
@@ -30,7 +31,8 @@ def comp():
 class SamplePipeline:
     """A plant (sensors, noise) and a monitor; messages: every sensor sample, every SHAFT_DEC-th
     shaft row, and the monitor's spectrum and summary when due: enough to see any state not
-    restored."""
+    restored.
+    """
 
     def __init__(self, comp):
         self.plant = Plant(comp, seed=5)
@@ -74,7 +76,8 @@ class SamplePipeline:
 def paced_run(comp, command: bool, later: int = 0):
     """WAKES wake-ups as the node does them; with ``command``, motor off arrives ``later`` wake-ups
     after ARRIVAL_NS. Returns the released messages per topic [(stamp, payload)], the effect
-    step, the pacer."""
+    step, the pacer.
+    """
     pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
     released: dict[str, list[tuple[int, bytes]]] = {}
     effect = []
@@ -96,7 +99,8 @@ def paced_run(comp, command: bool, later: int = 0):
 
 def on_time_run(comp, effect_step: int, end_step: int):
     """The same plant stepped offline with motor off applied at ``effect_step`` before the model
-    got there (the command on time): its imu and shaft messages."""
+    got there (the command on time): its imu and shaft messages.
+    """
     pipe = SamplePipeline(comp)
     batches = pipe.advance(effect_step) if effect_step else []
     pipe.plant.motor_on = False

@@ -21,7 +21,8 @@ _STEP = re.compile(r'\.?([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)(?::(\d+))?\]')
 @pytest.fixture(scope='module')
 def last_messages(tmp_path_factory):
     """{topic: last message} of a 6 s run with a motor start and a line-frequency step (so
-    every topic has messages, spectra from 5.5 s on)."""
+    every topic has messages, spectra from 5.5 s on).
+    """
     tmp = tmp_path_factory.mktemp('layouts')
     scenario = tmp / 'bench.yaml'
     scenario.write_text('name: bench\nduration: 6.0\nevents:\n  - {at: 0.0, motor: true}\n'
@@ -37,7 +38,8 @@ def last_messages(tmp_path_factory):
 
 def resolve(msg, path: str):
     """The value at a Foxglove message path's field part (``.a.b[0]``, slices ``[i:j]`` with j
-    inclusive); AssertionError if a field is missing or an index out of range."""
+    inclusive); AssertionError if a field is missing or an index out of range.
+    """
     value, pos = msg, 0
     while pos < len(path):
         m = _STEP.match(path, pos)
@@ -92,7 +94,8 @@ def test_every_foxglove_path_exists_in_a_real_bag(last_messages):
 
 def plotjuggler_value(messages: dict, curve: str):
     """A PlotJuggler curve name resolved: the longest bag topic prefixing it, then its fields
-    separated by '/'; JointState fields sit under the joint's name (``.../crankshaft/velocity``)."""
+    separated by '/'; JointState fields sit under the joint's name (``.../crankshaft/velocity``).
+    """
     topic = max((t for t in messages if curve.startswith(t + '/')), key=len, default=None)
     assert topic, f'{curve}: no topic of the bag prefixes it'
     msg, steps = messages[topic], curve[len(topic) + 1:].split('/')

@@ -3,8 +3,8 @@ import json
 
 import numpy as np
 
-from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import modal, suspension
+from compressor_vib_ros.tools import cli
 
 
 def test_modes_json_has_the_damped_eigenvalues_damping_ratio(comp, capsys):

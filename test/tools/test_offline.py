@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import params
 from compressor_vib_ros.model.schema import ConfigError
 from compressor_vib_ros.runtime.scenario import load_scenario, parse_scenario
+from compressor_vib_ros.tools import cli
 
 RAW, _, _ = params.load_raw()
 

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from compressor_vib_ros.tools import cli
 from compressor_vib_ros.model import optimize, params
-from compressor_vib_ros.tools import optimize_check
+from compressor_vib_ros.tools import cli, optimize_check
 
 
 def test_time_domain_agrees_with_the_frequency_domain(comp):

@@ -20,7 +20,8 @@ def test_modal_transients_agree_with_the_time_domain(problem):
     compressions against the integrator's (which also has the rotor's gyroscopic moments, the
     links' Maxwell relaxation and the full internal rate). Measured on the calibrated compressor:
     peaks 15 % low to 5 % high, excursions within 5 %, compressions within 16 %; the command line
-    therefore confirms its optimum in the time domain (next test)."""
+    therefore confirms its optimum in the time domain (next test).
+    """
     rng = np.random.default_rng(11)
     lo, hi = np.array(problem.bounds).T
     for x in [problem.x0] + [lo + (hi - lo) * rng.random(len(lo)) for _ in range(2)]:
@@ -36,7 +37,8 @@ def test_modal_transients_agree_with_the_time_domain(problem):
 def test_confirmed_optimum_meets_the_transient_constraints_in_the_time_domain(comp, tmp_path):
     """The written optimum, loaded back and run through the paper scenario: start and stop peak of
     the housing displacement no higher than the baseline's run, static + transient offset at every
-    kit seat within the clearance (or the baseline's own, larger, value), no spring driven solid."""
+    kit seat within the clearance (or the baseline's own, larger, value), no spring driven solid.
+    """
     s = optimize.Settings(popsize=8, maxiter=60, seed=2)
     res, rounds = optimize_check.optimize_confirmed(comp, s)
     assert res.reduction_percent > 10.0 and 1 <= len(rounds) <= optimize_check.CONFIRM_ROUNDS

@@ -1,5 +1,6 @@
 """``compressor-vib replay``: a live node's bag re-run offline from its commands and seed gives the
-live run's sensor samples, bit for bit (issue 14)."""
+live run's sensor samples, bit for bit (issue 14).
+"""
 from __future__ import annotations
 
 import time
@@ -33,7 +34,8 @@ def samples(bag, suffix: str) -> dict[int, tuple]:
 @pytest.fixture(scope='module')
 def live_bag(tmp_path_factory):
     """A live run of 2 s with commands at random instants of the node's loop (called as the
-    executor would call the subscriptions): motor off, line 50 Hz, a rejected NaN, motor on."""
+    executor would call the subscriptions): motor off, line 50 Hz, a rejected NaN, motor on.
+    """
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     tmp = tmp_path_factory.mktemp('live')

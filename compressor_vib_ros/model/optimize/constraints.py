@@ -44,7 +44,8 @@ def _excess(value, limit):
 def limits(s: Settings, base) -> dict:
     """The limits designs are held to [m, rad, 1]: the settings', except that with
     ``inherited_limits='no_worse'`` a limit the baseline evaluation ``base`` already exceeds becomes
-    the baseline's own value (it must not get worse), as ``inherited_modes`` does for the modes."""
+    the baseline's own value (it must not get worse), as ``inherited_modes`` does for the modes.
+    """
     lim = {'sag': s.sag_limit, 'lateral_clearance': s.lateral_clearance,
            'static_tilt': math.radians(s.static_tilt_limit_deg), 'solid_clearance': s.solid_clearance,
            'transient_clearance': s.lateral_clearance, 'transient_solid': 1.0}
@@ -63,7 +64,8 @@ def limits(s: Settings, base) -> dict:
 def static_violations(r: dict, lim: dict, s: Settings, base_ground: np.ndarray | None) -> dict:
     """Statics, travel, stiffness and ground-force violations (S,) of evaluated designs ``r``
     (:meth:`~.problem.SuspensionProblem.core`) against ``lim`` (:func:`limits`); ``base_ground``
-    (lines,) [N] the baseline's ground force."""
+    (lines,) [N] the baseline's ground force.
+    """
     lowest = np.minimum(r['freqs'].min(axis=1), r['f_kit'].min(axis=1))
     return {'sag': _excess(r['sag'], lim['sag']),
             'lateral_clearance': _excess(r['lateral'], lim['lateral_clearance']),
@@ -77,7 +79,8 @@ def static_violations(r: dict, lim: dict, s: Settings, base_ground: np.ndarray |
 def transient_violations(r: dict, lim: dict, s: Settings, base_peaks: np.ndarray | None) -> dict:
     """Violations (S,) of the transient constraints for designs with transient extremes
     ``r['transient']`` (S, 2 + 2 n) (:func:`.transient.peaks`) against ``lim`` (:func:`limits`);
-    ``base_peaks`` the baseline's start and stop peak (or None)."""
+    ``base_peaks`` the baseline's start and stop peak (or None).
+    """
     tr, n, f = r['transient'], r['travel'].shape[1], s.transient_tightening
     zero = np.zeros(len(tr))
     out = {'start_peak': zero, 'stop_peak': zero}
@@ -95,7 +98,8 @@ def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict |
     """(violation (S,), separation, required) of the frequency margin for coupled frequencies
     ``freqs`` (S, 12) [Hz] against ``bands`` {line Hz: (k f_run) [Hz]}; separations and required
     distances are {line Hz: (S, 12, bands)}; ``base_sep`` the baseline's separations (None: this
-    is the baseline)."""
+    is the baseline).
+    """
     sep, req, worst = {}, {}, np.zeros(len(freqs))
     for f, band in bands.items():
         sep[f] = np.abs(freqs[:, :, None] / band - 1.0)
@@ -132,7 +136,8 @@ def _bounded(problem, ev) -> list[tuple[str, float, float]]:
 
 def active_limits(problem, ev, tol: float = 0.02) -> list[dict]:
     """What holds a design back: constraints within ``tol`` of their limit, variables at a bound
-    (within ``tol`` of the range) and modes within 0.2 % of their required band distance."""
+    (within ``tol`` of the range) and modes within 0.2 % of their required band distance.
+    """
     s, out = problem.settings, []
     for name, value, limit in _bounded(problem, ev):
         if value >= (1 - tol) * limit:

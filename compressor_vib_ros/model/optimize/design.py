@@ -70,7 +70,8 @@ class Layout:
 
     def unpack(self, x) -> dict:
         """Per-spring values of designs x (..., n_var): ``length`` ratio, ``tilt`` and ``azimuth``
-        [deg] (each (..., n)), ``position`` offsets (..., n, 2) [mm], ``feet`` scales (..., 2)."""
+        [deg] (each (..., n)), ``position`` offsets (..., n, 2) [mm], ``feet`` scales (..., 2).
+        """
         x = np.asarray(x, dtype=float)
         lead = x.shape[:-1]
         out = {'length': np.ones(lead + (self.n,)), 'tilt': np.zeros(lead + (self.n,)),
@@ -122,7 +123,7 @@ class Suspension:
         pos = np.array([sp.position for sp in springs], dtype=float)
         r_xy = np.linalg.norm(pos[:, :2], axis=1)
         if np.any(r_xy < 1e-6):
-            raise ValueError('a spring on the kit\'s vertical CoM axis has no tilt plane (radial direction)')
+            raise ValueError("a spring on the kit's vertical CoM axis has no tilt plane (radial direction)")
         radial = np.column_stack([pos[:, :2] / r_xy[:, None], np.zeros(len(pos))])
         return cls(tuple(m for m, _ in fitted), free, np.asarray(static_compression, dtype=float),
                    np.array([sp.axial_stiffness for sp in springs]),
@@ -139,7 +140,8 @@ class Suspension:
 
     def rates(self, free: np.ndarray, loaded: np.ndarray | None = None):
         """(axial, lateral at ``loaded``, solid length) of springs of free length ``free`` [m] ->
-        [N/m, N/m, m] (the formulas of :class:`SpringModel`, vectorised)."""
+        [N/m, N/m, m] (the formulas of :class:`SpringModel`, vectorised).
+        """
         wire, coil = self._field('wire_diameter'), self._field('coil_diameter')
         n_act = (free - 2.0 * wire) / self._field('pitch')
         k_ax = self._field('shear_modulus') * wire ** 4 / (8.0 * coil ** 3 * n_act)

@@ -71,7 +71,7 @@ class Evaluation:
 
     @property
     def frequency_margin(self) -> dict:
-        """line Hz -> smallest (separation - required) over modes and bands (>= 0: holds)."""
+        """Line Hz -> smallest (separation - required) over modes and bands (>= 0: holds)."""
         return {f: float((self.separation[f] - self.required[f]).min()) for f in self.separation}
 
 
@@ -79,7 +79,8 @@ def _split_feet(comp: params.Compressor, hcm: np.ndarray):
     """The grommets split into their axial and lateral parts (the 'feet' variables scale each):
     nominal stiffness (2, 12, 12), its relaxed and Maxwell parts (2, 1 + N, 12, 12) (:mod:`..damping`),
     the rows (2, 3F, 12) of the feet's forces on the ground per unit q (nominal stiffness) and
-    each foot's (loss factor, reference frequency) per row."""
+    each foot's (loss factor, reference frequency) per row.
+    """
     feet_k, feet_split = np.zeros((2, 12, 12)), np.zeros((2, 1 + len(hysteresis.RELAXATION_HZ), 12, 12))
     rows, links = np.zeros((2, 3 * len(comp.feet), 12)), []
     for i, foot in enumerate(comp.feet):
@@ -122,7 +123,8 @@ class SuspensionProblem:
 
     def __init__(self, comp: params.Compressor, settings: Settings = Settings(), loads: dict | None = None):
         """``loads`` (tests, studies) replaces the model's kit loads: ``{line Hz: (shaft speed
-        [rad/s], complex kit loads (orders x 6))}`` for every line in ``settings.line_frequencies``."""
+        [rad/s], complex kit loads (orders x 6))}`` for every line in ``settings.line_frequencies``.
+        """
         problems = settings.problems()
         if problems:
             raise ValueError('; '.join(problems))
@@ -178,7 +180,8 @@ class SuspensionProblem:
     def _matrices(self, sp: dict, feet: np.ndarray):
         """Designs with springs ``sp`` (:func:`statics`) and grommet scales ``feet`` (S, 2): nominal
         stiffness (S, 12, 12) [N/m] (every link at its reference frequency), its relaxed and
-        Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows (S, 3F, 12)."""
+        Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows (S, 3F, 12).
+        """
         g = np.concatenate([sp['t_kit'], -transforms(sp['pos'] - self.hcm)], axis=-1)   # (S, n, 3, 12)
         pattern = np.swapaxes(g, -1, -2) @ sp['kg'] @ g                                  # (S, n, 12, 12)
         k = self.k_fixed + pattern.sum(axis=1) + np.einsum('sj,jab->sab', feet, self.feet_k)
@@ -222,7 +225,7 @@ class SuspensionProblem:
     def _transient(self, r: dict, sel: np.ndarray) -> np.ndarray:
         """Transient extremes (len(sel), 2 + 2 n) of the designs ``sel`` of ``r`` (:func:`.transient.peaks`)."""
         kit = transforms(r['tops'][sel])
-        rel = np.concatenate([kit, -transforms(r["tops"][sel] - self.hcm)], axis=-1)  # kit - housing (s, n, 3, 12)
+        rel = np.concatenate([kit, -transforms(r['tops'][sel] - self.hcm)], axis=-1)  # kit - housing (s, n, 3, 12)
         comp = -np.einsum('sna,snai->sni', r['axis'][sel], rel)                             # compression rows
         rows = np.concatenate([np.broadcast_to(self.gather, (len(sel),) + self.gather.shape),
                                np.concatenate([rel[:, :, :2], comp[:, :, None]], axis=2).reshape(len(sel), -1, 12)],
@@ -234,7 +237,8 @@ class SuspensionProblem:
         """Normalised violations (S,) per constraint (0 = holds), band separations and requirements.
 
         With transients on, ``r['transient']`` (S, 2 + 2 n) must be set for the designs to be judged
-        on them (rows of NaN: not computed, no transient violation counted)."""
+        on them (rows of NaN: not computed, no transient violation counted).
+        """
         base = self.baseline
         viol = constraints.static_violations(r, self.limits, self.settings, None if base is None else base.ground_force)
         freq, sep, req = constraints.frequency_rule(r['freqs'], self.bands, self.settings,
@@ -249,7 +253,8 @@ class SuspensionProblem:
     def scores(self, x) -> np.ndarray:
         """Search scores of designs x (S, n_var): RMS / RMS_baseline if feasible, else PENALTY + weighted violations.
 
-        The transients are computed only for the designs that meet every other constraint."""
+        The transients are computed only for the designs that meet every other constraint.
+        """
         r = self.core(x)
         if self.transients:
             r['transient'] = np.full((len(r['x']), 2 + 2 * self.n), np.nan)

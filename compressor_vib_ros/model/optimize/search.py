@@ -143,7 +143,7 @@ def optimize(comp: params.Compressor, settings: Settings = Settings(),
     if problem is None:
         problem = SuspensionProblem(comp, settings)
     elif dataclasses.replace(problem.settings, **{k: getattr(settings, k) for k in SEARCH_FIELDS}) != settings:
-        raise ValueError('optimize: settings differ from the problem\'s in more than the search fields '
+        raise ValueError("optimize: settings differ from the problem's in more than the search fields "
                          f'{SEARCH_FIELDS}')
     s = settings
     t0 = time.perf_counter()

@@ -55,7 +55,7 @@ class SpringModel:
         return 1.0 / (2.0 * (1.0 + self.poisson))
 
     def active_coils(self, free_length):
-        """n = (L0 - 2 d) / p [1] for free length L0 [m]."""
+        """N = (L0 - 2 d) / p [1] for free length L0 [m]."""
         return (np.asarray(free_length) - self.inactive_coils * self.wire_diameter) / self.pitch
 
     def axial(self, free_length):

@@ -40,7 +40,8 @@ from .settings import Settings
 @dataclass(frozen=True)
 class LoadHistory:
     """The kit load of the start-stop run on a uniform grid: ``u`` (N, 6) [N, N m] every ``h`` [s];
-    samples ``< start_end`` form the start, samples ``>= stop_begin`` the stop."""
+    samples ``< start_end`` form the start, samples ``>= stop_begin`` the stop.
+    """
 
     h: float
     u: np.ndarray
@@ -101,7 +102,7 @@ def _peaks(lam, phi_kit, rows, n_points, n_springs, u, h, start_end, stop_begin,
     yr, yi = np.zeros(n_m), np.zeros(n_m)
     er, ei, b0r, b0i, b1r, b1i = (np.empty(n_m), np.empty(n_m), np.empty(n_m), np.empty(n_m), np.empty(n_m),
                                   np.empty(n_m))
-    p_prev, x, v = np.zeros(n_m), np.zeros(n_m), np.zeros(n_r)
+    p_prev, v = np.zeros(n_m), np.zeros(n_r)
     for s in range(lam.shape[0]):
         for i in range(n_m):
             li = lam[s, i]
@@ -138,7 +139,8 @@ def _peaks(lam, phi_kit, rows, n_points, n_springs, u, h, start_end, stop_begin,
 
 def peaks(hist: LoadHistory, w2, phi, zeta, out_rows: np.ndarray, n_points: int, n_springs: int) -> np.ndarray:
     """Start/stop peaks and spring excursions (S, 2 + 2 n) of designs with modes (w2, phi, zeta)
-    (:func:`modes`) and physical output rows ``out_rows`` (S, R, 12) (see :func:`_peaks`)."""
+    (:func:`modes`) and physical output rows ``out_rows`` (S, R, 12) (see :func:`_peaks`).
+    """
     w = np.sqrt(np.clip(w2, 1e-12, None))
     z = np.clip(zeta, 0.0, 0.99)
     lam = np.ascontiguousarray(-z * w + 1j * w * np.sqrt(1.0 - z * z))
