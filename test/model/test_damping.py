@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from compressor_vib_ros.model import damping, integrator, modal, suspension
+from compressor_vib_ros.model import damping, modal, propagator, suspension
 from compressor_vib_ros.model.params import OilDrag
 
 RATE = 20000.0
@@ -30,7 +30,7 @@ def forced_loss_factor(comp, group, link, f_hz, amplitude=1e-4):
     """Eta of a link from the time response: its displacement X sin(w t) along the link axis.
 
     The generalised link force is ``F = -M (A_vq q + A_vxi xi)`` from the state-space rows the
-    Simulator integrates; xi advances with integrator.foh_discretise (exact for a piecewise
+    Simulator integrates; xi advances with propagator.foh_discretise (exact for a piecewise
     linear q). Returns (eta, k' [N/m]) from the last two whole cycles after the internal
     variables have settled.
     """
@@ -42,7 +42,7 @@ def forced_loss_factor(comp, group, link, f_hz, amplitude=1e-4):
     body = slice(6, 9) if group == 'feet' else slice(0, 3)  # housing on a foot, kit on the others
     drive[body] = axis  # the link's elastic centre moves X along its axis (translation)
     a_vq, a_vx = a[n:2 * n, :n], a[n:2 * n, 2 * n:]
-    phi, g0, g1 = integrator.foh_discretise(a[2 * n:, 2 * n:], a[2 * n:, :n], 1.0 / RATE)
+    phi, g0, g1 = propagator.foh_discretise(a[2 * n:, 2 * n:], a[2 * n:, :n], 1.0 / RATE)
     w = 2 * math.pi * f_hz
     per_cycle = int(round(RATE / f_hz))
     settle = int(math.ceil(1.6 * f_hz)) * per_cycle  # slowest relaxation 2.2 Hz: e^-22 left

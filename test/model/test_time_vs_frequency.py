@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import replace
 
-from compressor_vib_ros.model import harmonic, integrator, suspension
+from compressor_vib_ros.model import harmonic, integrator, propagator, suspension
 
 SETTLE_S = 15.0  # kit modes near 5 Hz with zeta ~ 0.036: the start is down to e^-15 by then
 REVS = 100
@@ -94,7 +94,7 @@ def test_start_run_stop_is_physical(comp):
 def test_foh_discretisation_is_exact_for_a_ramp_input():
     """X' = a x + b u with u = t: exact x(h) from the closed form."""
     a, b, h = np.array([[-3.0]]), np.array([[2.0]]), 0.1
-    phi, ga, gb = integrator.foh_discretise(a, b, h)
+    phi, ga, gb = propagator.foh_discretise(a, b, h)
     x1 = phi[0, 0] * 1.0 + ga[0, 0] * 0.0 + gb[0, 0] * h
     lam = -3.0
     exact = math.exp(lam * h) + 2.0 * (math.exp(lam * h) - 1 - lam * h) / lam ** 2
