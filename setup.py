@@ -1,4 +1,5 @@
 """ament_python package setup for compressor_vib_ros (also pip-installable)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -25,15 +26,29 @@ setup(
     # matplotlib: the figures of `compressor-vib report` (Agg backend, no display needed).
     # tqdm: the progress bar of `compressor-vib simulate` (TTY-aware, quiet in logs).
     # pyarrow: the Parquet tables of `compressor-vib export`.
-    install_requires=['setuptools', 'numpy>=1.26', 'scipy>=1.11', 'pyyaml>=6', 'numba>=0.59',
-                      'zstandard>=0.21', 'lz4>=4', 'matplotlib>=3.7', 'tqdm>=4.60', 'pyarrow>=14'],
+    install_requires=[
+        'setuptools',
+        'numpy>=1.26',
+        'scipy>=1.11',
+        'pyyaml>=6',
+        'numba>=0.59',
+        'zstandard>=0.21',
+        'lz4>=4',
+        'matplotlib>=3.7',
+        'tqdm>=4.60',
+        'pyarrow>=14',
+    ],
     extras_require={
         # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().
         # foxglove-sdk: the node's live Foxglove WebSocket view (foxglove.enabled), the only live
         # view on the pip route (foxglove_bridge and rosbridge are not on the registries); 0.30
         # is the release the view was written and tested against.
-        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap>=1.6',
-                'foxglove-sdk>=0.30,<0.31'],
+        'ros': [
+            'ros-jazzy-rclpy[fastrtps]',
+            'ros-jazzy-common-interfaces',
+            'mcap>=1.6',
+            'foxglove-sdk>=0.30,<0.31',
+        ],
         # rosbags (>= 0.11 reads a lone .mcap) and mcap-ros2-support: decoders independent
         # of rclpy that the MCAP tests read bags back with.
         # hypothesis: the fuzz test of test_reliability.py.
@@ -41,15 +56,30 @@ setup(
         # pandas: the export tests read the Parquet and CSV tables back with it.
         # websockets: the Foxglove test is a real WebSocket client speaking the Foxglove protocol.
         # ruff: the ament-style lint of ruff.toml (test/test_lint.py).
-        'test': ['pytest>=7', 'rosbags>=0.11', 'mcap-ros2-support>=0.5', 'hypothesis>=6',
-                 'import-linter>=2.1', 'pandas>=2', 'websockets>=12', 'ruff>=0.5'],
+        'test': [
+            'pytest>=7',
+            'rosbags>=0.11',
+            'mcap-ros2-support>=0.5',
+            'hypothesis>=6',
+            'import-linter>=2.1',
+            'pandas>=2',
+            'websockets>=12',
+            'ruff>=0.5',
+        ],
         # compressor-vib sweep (issue 13): dask.distributed runs a sweep on an existing cluster
         # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow (index.parquet)
         # and tqdm (runs done, failed, ETA) are installed with the package anyway.
         'sweep': ['dask[distributed]>=2024.1'],
         # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
-        'colcon': ['colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'colcon-package-information',
-                   'colcon-output', 'colcon-test-result', 'ros-jazzy-ament-package'],
+        'colcon': [
+            'colcon-core',
+            'colcon-ros',
+            'colcon-python-setup-py',
+            'colcon-package-information',
+            'colcon-output',
+            'colcon-test-result',
+            'ros-jazzy-ament-package',
+        ],
     },
     zip_safe=True,
     maintainer='compressor_vib_ros maintainers',

@@ -7,6 +7,7 @@ user waits for them::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_export.py
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,11 +40,14 @@ def main() -> None:
     print(f'paper scenario, 18 s: {messages} messages; best of {args.repeat}')
     print('| format | s | rows | krows/s | kmsg/s | output MB |\n|---|---:|---:|---:|---:|---:|')
     for fmt, dt, n_rows, size in rows:
-        print(f'| {fmt} | {dt:.2f} | {n_rows} | {n_rows / dt / 1e3:.0f} | {messages / dt / 1e3:.1f} | {size / 1e6:.2f} |')
+        print(
+            f'| {fmt} | {dt:.2f} | {n_rows} | {n_rows / dt / 1e3:.0f} | {messages / dt / 1e3:.1f} | {size / 1e6:.2f} |'
+        )
 
 
 def _messages(bag: Path):
     from mcap.reader import make_reader
+
     for file in sorted(bag.glob('*.mcap')):
         with file.open('rb') as f:
             yield from make_reader(f).iter_messages(log_time_order=False)

@@ -11,6 +11,7 @@ so a change in the machine's load hits each of them alike::
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_foxglove.py \
         [--duration 30] [--rounds 2] [--imu-decimation 1]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,15 +46,26 @@ class Client(threading.Thread):
         asyncio.run(self._session())
 
     async def _session(self) -> None:
-        async with connect(f'ws://127.0.0.1:{self.port}', subprotocols=['foxglove.sdk.v1'], max_size=None) as ws:
+        async with connect(
+            f'ws://127.0.0.1:{self.port}', subprotocols=['foxglove.sdk.v1'], max_size=None
+        ) as ws:
             channels = []
             while not self.stop.is_set():
                 try:
                     frame = await asyncio.wait_for(ws.recv(), 0.5)
                 except TimeoutError:
                     if channels and not self.subscribed.is_set():
-                        await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                            {'id': i + 1, 'channelId': c} for i, c in enumerate(channels)]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    'op': 'subscribe',
+                                    'subscriptions': [
+                                        {'id': i + 1, 'channelId': c}
+                                        for i, c in enumerate(channels)
+                                    ],
+                                }
+                            )
+                        )
                         self.subscribed.set()
                     continue
                 if isinstance(frame, str):
@@ -71,8 +83,14 @@ def run_case(case: str, duration: float, warmup: float, decimation: int) -> dict
         port = free_port()
         params = ['-p', f'bag.path:={tmp}', '-p', 'status_period:=0.0']
         if case != 'off':
-            params += ['-p', 'foxglove.enabled:=true', '-p', f'foxglove.port:={port}',
-                       '-p', f'foxglove.imu_decimation:={decimation}']
+            params += [
+                '-p',
+                'foxglove.enabled:=true',
+                '-p',
+                f'foxglove.port:={port}',
+                '-p',
+                f'foxglove.imu_decimation:={decimation}',
+            ]
         proc = node_process(*params)
         client = None
         try:
@@ -111,15 +129,25 @@ def main() -> None:
     for _ in range(args.rounds):
         for case in results:
             results[case].append(run_case(case, args.duration, args.warmup, args.imu_decimation))
-    print(f'node CPU, {args.rounds} rounds x {args.duration:g} s each (after {args.warmup:g} s), '
-          f'foxglove.imu_decimation {args.imu_decimation}')
-    print('| Foxglove view | node CPU % of one core (each round) | median | client frames/s |\n|---|---|---:|---:|')
-    labels = {'off': 'off', 'on': 'on, no client', 'client': 'on, one client subscribed to every channel'}
+    print(
+        f'node CPU, {args.rounds} rounds x {args.duration:g} s each (after {args.warmup:g} s), '
+        f'foxglove.imu_decimation {args.imu_decimation}'
+    )
+    print(
+        '| Foxglove view | node CPU % of one core (each round) | median | client frames/s |\n|---|---|---:|---:|'
+    )
+    labels = {
+        'off': 'off',
+        'on': 'on, no client',
+        'client': 'on, one client subscribed to every channel',
+    }
     for case, runs in results.items():
         cpus = [r['cpu'] for r in runs]
         frames = statistics.median(r['frames_per_s'] for r in runs)
-        print(f'| {labels[case]} | {", ".join(f"{c:.1f}" for c in cpus)} | {statistics.median(cpus):.1f} | '
-              f'{frames:.0f} |')
+        print(
+            f'| {labels[case]} | {", ".join(f"{c:.1f}" for c in cpus)} | {statistics.median(cpus):.1f} | '
+            f'{frames:.0f} |'
+        )
 
 
 if __name__ == '__main__':

@@ -17,6 +17,7 @@ Usage::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_hil.py [--out benchmarks/RESULTS_hil.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -100,13 +101,17 @@ def latency_trials(sub: StampedSubscriber, trials: int) -> dict[str, list[tuple[
     for _ in range(trials):
         if first_effect(sub, time.time_ns(), spinning, 10.0) is None:
             raise RuntimeError('the compressor is not running')
-        time.sleep(0.2 + random.random() * 0.1)      # random phase against the node's loop
-        for name, on, effect in (('motor/enable false -> torque 0', False, lambda s, tq: tq == 0.0),
-                                 ('motor/enable true -> torque > 0', True, lambda s, tq: tq > 0.0)):
+        time.sleep(0.2 + random.random() * 0.1)  # random phase against the node's loop
+        for name, on, effect in (
+            ('motor/enable false -> torque 0', False, lambda s, tq: tq == 0.0),
+            ('motor/enable true -> torque > 0', True, lambda s, tq: tq > 0.0),
+        ):
             sent = time.time_ns()
             sub.motor.publish(Bool(data=on))
             hit = first_effect(sub, sent, effect)
-            out[name].append(((hit[0] - sent) * 1e-6, (hit[1] - sent) * 1e-6) if hit else (math.nan, math.nan))
+            out[name].append(
+                ((hit[0] - sent) * 1e-6, (hit[1] - sent) * 1e-6) if hit else (math.nan, math.nan)
+            )
         time.sleep(0.5)
     return out
 
@@ -162,10 +167,13 @@ def offline_ramp(repeats: int) -> dict[str, float]:
     from compressor_vib_ros.runtime.scenario import parse_scenario
 
     comp = params.load_compressor()
-    events = {'constant line': [{'at': 0.0, 'motor': True, '__line__': 2}],
-              '4 s ramp 60 -> 120 Hz': [{'at': 0.0, 'motor': True, '__line__': 2},
-                                        {'at': 4.0, 'line_frequency_ramp': {'to': 120.0, 'duration': 4.0},
-                                         '__line__': 3}]}
+    events = {
+        'constant line': [{'at': 0.0, 'motor': True, '__line__': 2}],
+        '4 s ramp 60 -> 120 Hz': [
+            {'at': 0.0, 'motor': True, '__line__': 2},
+            {'at': 4.0, 'line_frequency_ramp': {'to': 120.0, 'duration': 4.0}, '__line__': 3},
+        ],
+    }
     out = {}
     for name, ev in events.items():
         scenario = parse_scenario({'duration': 12.0, 'events': ev, '__line__': 1}, 'bench')
@@ -178,26 +186,39 @@ def offline_ramp(repeats: int) -> dict[str, float]:
 
 
 def fmt_latency(lat: dict) -> list[str]:
-    lines = ['| command -> effect | stream | trials | model time p50 [ms] | model time max [ms] | '
-             'effects stamped before the command was sent | reception p50 [ms] | reception max [ms] |',
-             '|---|---|---|---|---|---|---|---|']
+    lines = [
+        '| command -> effect | stream | trials | model time p50 [ms] | model time max [ms] | '
+        'effects stamped before the command was sent | reception p50 [ms] | reception max [ms] |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
     for stream, rows in lat.items():
         for name, values in rows.items():
             v = np.array(values)
             model, wall = v[:, 0], v[:, 1]
-            lines.append(f'| {name} | {stream} | {np.sum(np.isfinite(model))}/{len(model)} | '
-                         f'{np.nanmedian(model):.2f} | {np.nanmax(model):.2f} | {int(np.sum(model < 0))} | '
-                         f'{np.nanmedian(wall):.2f} | {np.nanmax(wall):.2f} |')
+            lines.append(
+                f'| {name} | {stream} | {np.sum(np.isfinite(model))}/{len(model)} | '
+                f'{np.nanmedian(model):.2f} | {np.nanmax(model):.2f} | {int(np.sum(model < 0))} | '
+                f'{np.nanmedian(wall):.2f} | {np.nanmax(wall):.2f} |'
+            )
     return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=20.0, help='each CPU window [s]')
-    ap.add_argument('--stream-rate', type=float, default=1000.0, help='line/frequency messages per second')
+    ap.add_argument(
+        '--stream-rate', type=float, default=1000.0, help='line/frequency messages per second'
+    )
     ap.add_argument('--trials', type=int, default=20, help='latency trials per case')
-    ap.add_argument('--warmup', type=float, default=3.0, help='seconds after start before measuring')
-    ap.add_argument('--shaft-rate', type=float, default=0.0, help='shaft_rate for the node (0: config/node.yaml)')
+    ap.add_argument(
+        '--warmup', type=float, default=3.0, help='seconds after start before measuring'
+    )
+    ap.add_argument(
+        '--shaft-rate',
+        type=float,
+        default=0.0,
+        help='shaft_rate for the node (0: config/node.yaml)',
+    )
     ap.add_argument('--repeats', type=int, default=3, help='offline runs per case (best counts)')
     ap.add_argument('--skip-node', action='store_true', help='offline part only')
     ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
@@ -207,21 +228,33 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_node:
         cpu, lat = node_runs(args)
         more = cpu['line/frequency stream'] - cpu['no commands']
-        lines += ['| node CPU [% of one core] | measured |', '|---|---|',
-                  f'| defaults, no commands, {args.duration:g} s | {cpu["no commands"]:.1f} |',
-                  f'| with line/frequency at {cpu["stream rate [Hz]"]:.0f} Hz, {args.duration:g} s | '
-                  f'{cpu["line/frequency stream"]:.1f} |',
-                  f'| difference (target <= 3 points) | {more:+.1f} ({"met" if more <= 3.0 else "**not met**"}) |',
-                  '', *fmt_latency(lat), '']
+        lines += [
+            '| node CPU [% of one core] | measured |',
+            '|---|---|',
+            f'| defaults, no commands, {args.duration:g} s | {cpu["no commands"]:.1f} |',
+            f'| with line/frequency at {cpu["stream rate [Hz]"]:.0f} Hz, {args.duration:g} s | '
+            f'{cpu["line/frequency stream"]:.1f} |',
+            f'| difference (target <= 3 points) | {more:+.1f} ({"met" if more <= 3.0 else "**not met**"}) |',
+            '',
+            *fmt_latency(lat),
+            '',
+        ]
     off = offline_ramp(args.repeats)
     ratio = off['4 s ramp 60 -> 120 Hz'] / off['constant line']
-    lines += ['| offline 12 s scenario, plant only | wall [s] (best of %d) |' % args.repeats, '|---|---|',
-              *[f'| {k} | {v:.3f} |' for k, v in off.items()],
-              f'| ratio (target <= 1.5) | {ratio:.2f} ({"met" if ratio <= 1.5 else "**not met**"}) |']
+    lines += [
+        '| offline 12 s scenario, plant only | wall [s] (best of %d) |' % args.repeats,
+        '|---|---|',
+        *[f'| {k} | {v:.3f} |' for k, v in off.items()],
+        f'| ratio (target <= 1.5) | {ratio:.2f} ({"met" if ratio <= 1.5 else "**not met**"}) |',
+    ]
     load1 = os.getloadavg()
-    head = (f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
-            f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
-            f'at the end; config/node.yaml' + (f', shaft_rate {args.shaft_rate:g} Hz' if args.shaft_rate else '') + '.')
+    head = (
+        f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
+        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
+        f'at the end; config/node.yaml'
+        + (f', shaft_rate {args.shaft_rate:g} Hz' if args.shaft_rate else '')
+        + '.'
+    )
     write_results('\n'.join([head, '', *lines]), args.out)
     return 0
 

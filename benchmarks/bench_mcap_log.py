@@ -12,6 +12,7 @@ same bytes in the same run. ``--blocks MS`` times the block-wise hand-over inste
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \
         python benchmarks/bench_mcap_log.py --compare /tmp/old_mcap_log.py
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,12 +30,14 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension
 
 from compressor_vib_ros.bag.writer import BagWriter, TopicSpec
 
-TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
-          TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
-          TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
-          TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
-          TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
-          TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data')]
+TOPICS = [
+    TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
+    TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
+    TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
+    TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
+    TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
+    TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data'),
+]
 
 
 def _stamp(msg, t_ns: int):
@@ -68,10 +71,19 @@ def scenario(seconds: float = 18.0, seed: int = 0) -> list[tuple[str, object, in
         out.append(('/spectrum', spec, n * 100_000_000))
     for n in range(int(seconds)):
         d = _stamp(DiagnosticArray(), n * 10**9)
-        d.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name='compressor', message='running',
-                                     values=[KeyValue(key='speed_rpm', value='3510')])]
+        d.status = [
+            DiagnosticStatus(
+                level=DiagnosticStatus.OK,
+                name='compressor',
+                message='running',
+                values=[KeyValue(key='speed_rpm', value='3510')],
+            )
+        ]
         out.append(('/diagnostics', d, n * 10**9))
-    out += [('/motor/enabled', Bool(data=True), 0), ('/motor/enabled', Bool(data=False), 10 * 10**9)]
+    out += [
+        ('/motor/enabled', Bool(data=True), 0),
+        ('/motor/enabled', Bool(data=False), 10 * 10**9),
+    ]
     return out
 
 
@@ -89,13 +101,14 @@ def _load(path: str):
     """A ``mcap_log.py`` from a file, as its own module (for ``--compare``)."""
     spec = importlib.util.spec_from_file_location(f'mcap_log_{Path(path).stem}', path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module                  # dataclasses look their module up there
+    sys.modules[spec.name] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
 
 def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[float, int]:
     """Best time (s) to write ``items`` into a fresh bag under ``tmp``, and the file size (bytes)."""
+
     def write():
         path = Path(tempfile.mkdtemp(dir=tmp), 'run')
         with writer_cls(path, TOPICS, compression=compression) as bag:
@@ -123,6 +136,7 @@ def _bench_blocks(writer_cls, block_list, tmp: str, compression: str, repeat: in
     """Best time (s) to write the blocks, per-topic ``write_many`` (the old way) or ``write_block``
     (``merged``); the file size and how many records step back in log time.
     """
+
     def write():
         path = Path(tempfile.mkdtemp(dir=tmp), 'run')
         with writer_cls(path, TOPICS, compression=compression) as bag:
@@ -142,6 +156,7 @@ def _bench_blocks(writer_cls, block_list, tmp: str, compression: str, repeat: in
 def _steps_back(files) -> int:
     """Records whose log time is before the previous record's, across channels, in file order."""
     from mcap.reader import make_reader
+
     back, last = 0, -1
     for file in files:
         with open(file, 'rb') as f:
@@ -156,11 +171,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=5)
     parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'])
-    parser.add_argument('--compare', metavar='FILE', help='another mcap_log.py to time on the same bytes')
-    parser.add_argument('--blocks', type=float, metavar='MS',
-                        help='instead: hand the messages over in blocks of MS ms of log time (the node: 10, '
-                             'simulate: 250), per-topic write_many against write_block, and count the '
-                             'records that step back in log time')
+    parser.add_argument(
+        '--compare', metavar='FILE', help='another mcap_log.py to time on the same bytes'
+    )
+    parser.add_argument(
+        '--blocks',
+        type=float,
+        metavar='MS',
+        help='instead: hand the messages over in blocks of MS ms of log time (the node: 10, '
+        'simulate: 250), per-topic write_many against write_block, and count the '
+        'records that step back in log time',
+    )
     args = parser.parse_args()
     if args.blocks:
         return main_blocks(args)
@@ -173,35 +194,76 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, cls in writers:
-            rows.append((f'{label}: write pre-serialised', *_bench(cls, raw, tmp, args.compression, args.repeat)))
-        rows.append(('mcap_log: serialise + write', *_bench(BagWriter, msgs, tmp, args.compression, args.repeat)))
-    rows.append(('serialize_message alone', _time(lambda: [serialize_message(m) for _, m, _ in msgs],
-                                                  args.repeat), 0))
-    print(f'{n} messages, {payload / 1e6:.2f} MB CDR payload, compression {args.compression}, '
-          f'best of {args.repeat}')
+            rows.append(
+                (
+                    f'{label}: write pre-serialised',
+                    *_bench(cls, raw, tmp, args.compression, args.repeat),
+                )
+            )
+        rows.append(
+            (
+                'mcap_log: serialise + write',
+                *_bench(BagWriter, msgs, tmp, args.compression, args.repeat),
+            )
+        )
+    rows.append(
+        (
+            'serialize_message alone',
+            _time(lambda: [serialize_message(m) for _, m, _ in msgs], args.repeat),
+            0,
+        )
+    )
+    print(
+        f'{n} messages, {payload / 1e6:.2f} MB CDR payload, compression {args.compression}, '
+        f'best of {args.repeat}'
+    )
     print('| case | ms | kmsg/s | MB/s | file MB |\n|---|---:|---:|---:|---:|')
     for label, dt, size in rows:
-        print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | '
-              f'{size / 1e6:.2f} |' if size else
-              f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | |')
+        print(
+            f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | '
+            f'{size / 1e6:.2f} |'
+            if size
+            else f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {payload / dt / 1e6:.1f} | |'
+        )
 
 
 def main_blocks(args) -> None:
     """``--blocks``: the writer's cost of the time ordering, side by side in one run."""
     raw = [(topic, serialize_message(m), t) for topic, m, t in scenario()]
     block_list = blocks(raw, int(args.blocks * 1e6))
-    cases = [('write_many per topic and block', BagWriter, False), ('write_block per block', BagWriter, True)]
+    cases = [
+        ('write_many per topic and block', BagWriter, False),
+        ('write_block per block', BagWriter, True),
+    ]
     if args.compare:
-        cases.insert(0, (f'{args.compare}: write_many per topic and block', _load(args.compare).BagWriter, False))
+        cases.insert(
+            0,
+            (
+                f'{args.compare}: write_many per topic and block',
+                _load(args.compare).BagWriter,
+                False,
+            ),
+        )
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(2):       # two passes, interleaved, so load changes hit every case alike
+        for _ in range(2):  # two passes, interleaved, so load changes hit every case alike
             for label, cls, merged in cases:
-                rows.append((label, *_bench_blocks(cls, block_list, tmp, args.compression, args.repeat, merged)))
+                rows.append(
+                    (
+                        label,
+                        *_bench_blocks(
+                            cls, block_list, tmp, args.compression, args.repeat, merged
+                        ),
+                    )
+                )
     n = len(raw)
-    print(f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression {args.compression}, '
-          f'best of {args.repeat}, two interleaved passes')
-    print('| case | ms | kmsg/s | file MB | records stepping back in log time |\n|---|---:|---:|---:|---:|')
+    print(
+        f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression {args.compression}, '
+        f'best of {args.repeat}, two interleaved passes'
+    )
+    print(
+        '| case | ms | kmsg/s | file MB | records stepping back in log time |\n|---|---:|---:|---:|---:|'
+    )
     for label, dt, size, back in rows:
         print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {size / 1e6:.2f} | {back} |')
 

@@ -25,6 +25,7 @@ directory under another package name) in the same run, side by side. Usage::
 
     PYTHONPATH=. python benchmarks/bench_model.py --baseline 1536769 > benchmarks/RESULTS_model.md
 """
+
 from __future__ import annotations
 
 import argparse
@@ -86,12 +87,15 @@ def best_of(fn, repeat: int) -> tuple[float, float, object]:
 
 # ---------------------------------------------------------------- (a) the Simulator, scenario
 
+
 def paper_scenario(module, comp, rows: int = 6, block_s: float | None = None):
     """A fresh ``module.Simulator`` and a function running the 18 s scenario on it (motor off at
     10 s; returns the recorded states): construction stays out of the timed call.
     """
     probe = module.Simulator(comp)
-    rows_of = getattr(probe, 'point_outputs', None) or probe.housing_point_outputs  # its name before 2026-12-15
+    rows_of = (
+        getattr(probe, 'point_outputs', None) or probe.housing_point_outputs
+    )  # its name before 2026-12-15
     c, d = rows_of(comp.sensors[0].position)
     sim = module.Simulator(comp, fast_outputs=(c[:rows], d[:rows]), state_decimation=DECIMATION)
     rate = comp.simulation.internal_rate
@@ -106,6 +110,7 @@ def paper_scenario(module, comp, rows: int = 6, block_s: float | None = None):
             limit = n_off if sim.state.step < n_off else n_total
             states.append(sim.step(min(block, limit - sim.state.step)).states)
         return np.concatenate(states)
+
     return run
 
 
@@ -127,29 +132,38 @@ def load_revision(rev: str, tmp: Path):
     (its ``config/`` is extracted beside it, so the baseline runs with its own compressor.yaml).
     """
     name = f'cvr_{rev}'
-    archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros', 'config'],
-                             check=True, capture_output=True).stdout
+    archive = subprocess.run(
+        ['git', '-C', str(REPO), 'archive', rev, 'compressor_vib_ros', 'config'],
+        check=True,
+        capture_output=True,
+    ).stdout
     subprocess.run(['tar', '-x', '-C', str(tmp)], input=archive, check=True)
     (tmp / 'compressor_vib_ros').rename(tmp / name)
     sys.path.insert(0, str(tmp))
-    return (importlib.import_module(f'{name}.model.integrator'),
-            importlib.import_module(f'{name}.model.params'))
+    return (
+        importlib.import_module(f'{name}.model.integrator'),
+        importlib.import_module(f'{name}.model.params'),
+    )
 
 
 def cold_compile_seconds() -> float:
     """Wall time of the first Simulator + step in a fresh process with an empty numba cache."""
-    code = ('import time; from compressor_vib_ros.model import integrator, params; '
-            'comp = params.load_compressor(); t0 = time.perf_counter(); '
-            'sim = integrator.Simulator(comp); sim.motor_on = True; sim.step(10); '
-            'print(time.perf_counter() - t0)')
+    code = (
+        'import time; from compressor_vib_ros.model import integrator, params; '
+        'comp = params.load_compressor(); t0 = time.perf_counter(); '
+        'sim = integrator.Simulator(comp); sim.motor_on = True; sim.step(10); '
+        'print(time.perf_counter() - t0)'
+    )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(REPO))
-        out = subprocess.run([sys.executable, '-c', code], env=env, check=True, capture_output=True,
-                             text=True).stdout
+        out = subprocess.run(
+            [sys.executable, '-c', code], env=env, check=True, capture_output=True, text=True
+        ).stdout
     return float(out.split()[-1])
 
 
 # -------------------------------------------- the (2 + n)-state ODE for (b), (c), (d)
+
 
 class Ode:
     """x' for y = [beta, w, q (12), q' (12), internal variables]: eq. 10 (closed forms) and
@@ -163,7 +177,9 @@ class Ode:
         self.i_rot, self.line_hz = float(self.p[I_ROT]), float(comp.simulation.line_frequency)
         self.rate = comp.simulation.internal_rate
         self.size = 2 + self.a_c.shape[0]
-        self.scale = np.r_[1.0, 1.0, np.full(12, 1e-5), np.full(12, 1e-3), np.full(self.size - 26, 1e-5)]
+        self.scale = np.r_[
+            1.0, 1.0, np.full(12, 1e-5), np.full(12, 1e-3), np.full(self.size - 26, 1e-5)
+        ]
 
 
 @njit(cache=True, error_model='numpy')
@@ -197,8 +213,15 @@ def ivp_run(ode: Ode, seconds: float, n_eval: int):
         return dy
 
     t_eval = np.arange(1, n_eval + 1) * (seconds / n_eval)
-    sol = solve_ivp(fun, (0.0, seconds), np.zeros(ode.size), method='RK45', rtol=1e-8,
-                    atol=1e-8 * ode.scale * 1e-4, t_eval=t_eval)
+    sol = solve_ivp(
+        fun,
+        (0.0, seconds),
+        np.zeros(ode.size),
+        method='RK45',
+        rtol=1e-8,
+        atol=1e-8 * ode.scale * 1e-4,
+        t_eval=t_eval,
+    )
     return sol.y.T, sol.nfev
 
 
@@ -256,8 +279,20 @@ def _rk4_loop(n, n_on, h, p, g, m, a_c, b_c, i_rot, line_hz, dec, out):
 def rk4_numba(ode: Ode, seconds: float, t_off: float = T_OFF):
     n, n_on = int(round(seconds * ode.rate)), int(round(t_off * ode.rate))
     out = np.empty((n // DECIMATION, ode.size))
-    _rk4_loop(n, n_on, 1.0 / ode.rate, ode.p, ode.g, ode.m, ode.a_c, ode.b_c, ode.i_rot,
-              ode.line_hz, DECIMATION, out)
+    _rk4_loop(
+        n,
+        n_on,
+        1.0 / ode.rate,
+        ode.p,
+        ode.g,
+        ode.m,
+        ode.a_c,
+        ode.b_c,
+        ode.i_rot,
+        ode.line_hz,
+        DECIMATION,
+        out,
+    )
     return out
 
 
@@ -268,33 +303,53 @@ def deviation(x: np.ndarray, ref: np.ndarray) -> float:
 
 # ------------------------------------------------------------------------------ the report
 
+
 def machine() -> str:
     try:
-        model = next(line.split(':', 1)[1].strip() for line in
-                     subprocess.run(['lscpu'], capture_output=True, text=True).stdout.splitlines()
-                     if line.startswith('Model name'))
+        model = next(
+            line.split(':', 1)[1].strip()
+            for line in subprocess.run(
+                ['lscpu'], capture_output=True, text=True
+            ).stdout.splitlines()
+            if line.startswith('Model name')
+        )
     except (OSError, StopIteration):
         model = platform.processor() or 'unknown CPU'
-    return (f'{model}, nproc {os.cpu_count()}, Python {platform.python_version()}, numpy '
-            f'{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}')
+    return (
+        f'{model}, nproc {os.cpu_count()}, Python {platform.python_version()}, numpy '
+        f'{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}'
+    )
 
 
 def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_ref: float):
     """{label: (CPU, wall time of the 18 s scenario [s], deviation vs ref or None)}, best of
     ``repeat`` interleaved rounds.
     """
-    variants = {'Simulator (this version), 6 fast rows': (integrator, comp, {}),
-                'Simulator, 3 fast rows (acceleration only)': (integrator, comp, {'rows': 3}),
-                'Simulator, 6 fast rows, 10 ms blocks (1800 step() calls)':
-                    (integrator, comp, {'block_s': 0.01})}
+    variants = {
+        'Simulator (this version), 6 fast rows': (integrator, comp, {}),
+        'Simulator, 3 fast rows (acceleration only)': (integrator, comp, {'rows': 3}),
+        'Simulator, 6 fast rows, 10 ms blocks (1800 step() calls)': (
+            integrator,
+            comp,
+            {'block_s': 0.01},
+        ),
+    }
     with tempfile.TemporaryDirectory() as tmp:
         if baseline:
             old, old_params = load_revision(baseline, Path(tmp))
-            old_comp = old_params.load_compressor(Path(tmp) / 'config' / 'compressor.yaml')  # its own file
+            old_comp = old_params.load_compressor(
+                Path(tmp) / 'config' / 'compressor.yaml'
+            )  # its own file
             variants[f'Simulator ({baseline}), 6 fast rows'] = (old, old_comp, {})
-        devs = {label: deviation(ideal_start_states(module, c, t_ref), ref)
-                for label, (module, c, kw) in variants.items() if not kw}
-        cpu, wall = {label: math.inf for label in variants}, {label: math.inf for label in variants}
+        devs = {
+            label: deviation(ideal_start_states(module, c, t_ref), ref)
+            for label, (module, c, kw) in variants.items()
+            if not kw
+        }
+        cpu, wall = (
+            {label: math.inf for label in variants},
+            {label: math.inf for label in variants},
+        )
         for module, c, kw in variants.values():  # warm-up (compiles the baseline)
             paper_scenario(module, c, **kw)()
         for _ in range(repeat):  # interleaved rounds: the machine's load hits all alike
@@ -304,22 +359,42 @@ def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_
     return {label: (cpu[label], wall[label], devs.get(label)) for label in variants}
 
 
-def time_baselines(ode: Ode, repeat: int, numpy_seconds: float, ref: np.ndarray, t_ivp: float,
-                   nfev: int, t_ref: float):
+def time_baselines(
+    ode: Ode,
+    repeat: int,
+    numpy_seconds: float,
+    ref: np.ndarray,
+    t_ivp: float,
+    nfev: int,
+    t_ref: float,
+):
     """{label: (CPU, wall time for 18 s [s], how, deviation text)} of (b), (c), (d); ``t_ivp``
     is (CPU, wall) of the solve_ivp run over ``t_ref``.
     """
     scale = T_TOTAL / t_ref
-    out = {f'solve_ivp RK45 rtol 1e-8 ({nfev} RHS calls)':
-           (t_ivp[0] * scale, t_ivp[1] * scale, f'first {t_ref:g} s x {scale:g}', 'reference')}
+    out = {
+        f'solve_ivp RK45 rtol 1e-8 ({nfev} RHS calls)': (
+            t_ivp[0] * scale,
+            t_ivp[1] * scale,
+            f'first {t_ref:g} s x {scale:g}',
+            'reference',
+        )
+    }
     c_np, w_np, np_states = best_of(lambda: rk4_numpy(ode, numpy_seconds), 1)
     scale = T_TOTAL / numpy_seconds
     out['RK4 20 kHz, Python loop + numpy'] = (
-        c_np * scale, w_np * scale, f'first {numpy_seconds:g} s x {scale:g}',
-        f'{deviation(np_states[:, 2:26], ref[:len(np_states)]):.1e} (first {numpy_seconds:g} s)')
+        c_np * scale,
+        w_np * scale,
+        f'first {numpy_seconds:g} s x {scale:g}',
+        f'{deviation(np_states[:, 2:26], ref[: len(np_states)]):.1e} (first {numpy_seconds:g} s)',
+    )
     c_nb, w_nb, nb_states = best_of(lambda: rk4_numba(ode, T_TOTAL), repeat)
-    out['RK4 20 kHz, numba loop'] = (c_nb, w_nb, f'best of {repeat}, full 18 s',
-                                     f'{deviation(nb_states[:len(ref), 2:26], ref):.1e}')
+    out['RK4 20 kHz, numba loop'] = (
+        c_nb,
+        w_nb,
+        f'best of {repeat}, full 18 s',
+        f'{deviation(nb_states[: len(ref), 2:26], ref):.1e}',
+    )
     return out
 
 
@@ -331,13 +406,20 @@ def time_frequency_domain(comp) -> dict[str, float]:
         s = assemble(comp)
         return modal.natural_modes(s), modal.natural_modes(rigid_base(s))
 
-    return {'harmonic_response(comp, orders=20), full model (periodic orbit by shooting)':
-            best_of(lambda: harmonic.harmonic_response(comp, orders=20), 20)[0],
-            'harmonic_response(..., constant_speed=True, speed_hz=58.5, structure=...)':
-            best_of(lambda: harmonic.harmonic_response(comp, orders=20, constant_speed=True,
-                                                       speed_hz=58.5, structure=structure), 20)[0],
-            'natural_modes(assemble(comp)) + natural_modes(rigid_base(...)), incl. assemble':
-            best_of(modes, 20)[0]}
+    return {
+        'harmonic_response(comp, orders=20), full model (periodic orbit by shooting)': best_of(
+            lambda: harmonic.harmonic_response(comp, orders=20), 20
+        )[0],
+        'harmonic_response(..., constant_speed=True, speed_hz=58.5, structure=...)': best_of(
+            lambda: harmonic.harmonic_response(
+                comp, orders=20, constant_speed=True, speed_hz=58.5, structure=structure
+            ),
+            20,
+        )[0],
+        'natural_modes(assemble(comp)) + natural_modes(rigid_base(...)), incl. assemble': best_of(
+            modes, 20
+        )[0],
+    }
 
 
 def main(argv=None) -> None:
@@ -353,43 +435,72 @@ def main(argv=None) -> None:
     ode = Ode(comp)
     t_ref = min(args.ivp_seconds, T_OFF)
     c_ivp, w_ivp, (ref, nfev) = best_of(
-        lambda: ivp_run(ode, t_ref, int(round(t_ref * rate)) // DECIMATION), max(1, args.repeat // 3))
+        lambda: ivp_run(ode, t_ref, int(round(t_ref * rate)) // DECIMATION),
+        max(1, args.repeat // 3),
+    )
     sims = time_simulators(comp, args.repeat, args.baseline, ref[:, 2:26], t_ref)
-    rows = {label: (c, w, f'best of {args.repeat} interleaved rounds, full 18 s',
-                    '' if dev is None else f'{dev:.1e}') for label, (c, w, dev) in sims.items()}
-    rows |= time_baselines(ode, max(1, args.repeat // 3), args.numpy_seconds, ref[:, 2:26],
-                           (c_ivp, w_ivp), nfev, t_ref)
+    rows = {
+        label: (
+            c,
+            w,
+            f'best of {args.repeat} interleaved rounds, full 18 s',
+            '' if dev is None else f'{dev:.1e}',
+        )
+        for label, (c, w, dev) in sims.items()
+    }
+    rows |= time_baselines(
+        ode,
+        max(1, args.repeat // 3),
+        args.numpy_seconds,
+        ref[:, 2:26],
+        (c_ivp, w_ivp),
+        nfev,
+        t_ref,
+    )
     freq = time_frequency_domain(comp)
     t_ctor = best_of(lambda: integrator.Simulator(comp), args.repeat)[0]
     compile_s = cold_compile_seconds()
 
     print('# Model benchmarks: time-domain kernel, generic integrators, frequency domain\n')
     print(f'{datetime.date.today().isoformat()}; {machine()}.  ')
-    print('Command: `PYTHONPATH=. python benchmarks/bench_model.py'
-          + (f' --baseline {args.baseline}' if args.baseline else '') + '`  ')
-    print(f'1-minute load average {os.getloadavg()[0]:.2f} at the start (the machine may be shared): '
-          'times are the best CPU time of the benchmark thread (preemption excluded; the best wall '
-          'time is shown too), and the variants compared are timed in the same run.\n')
-    print(f'Paper scenario: motor on at t = 0 from rest, off at t = {T_OFF:g} s, {T_TOTAL:g} s at '
-          f'{rate:g} Hz ({n_total} steps), one housing-point accelerometer, state every '
-          f'{DECIMATION} steps. Deviation: max over the 24 structural states of max|x - x_ref| / '
-          f'max|x_ref| against solve_ivp over the first {t_ref:g} s (the Simulator started with the '
-          f'cylinder at P_D, as the ideal cycle is; see ideal_start_states).\n')
-    print('| method | CPU ms for 18 s | x real time | ns/step | wall ms | how '
-          '| deviation vs solve_ivp |')
+    print(
+        'Command: `PYTHONPATH=. python benchmarks/bench_model.py'
+        + (f' --baseline {args.baseline}' if args.baseline else '')
+        + '`  '
+    )
+    print(
+        f'1-minute load average {os.getloadavg()[0]:.2f} at the start (the machine may be shared): '
+        'times are the best CPU time of the benchmark thread (preemption excluded; the best wall '
+        'time is shown too), and the variants compared are timed in the same run.\n'
+    )
+    print(
+        f'Paper scenario: motor on at t = 0 from rest, off at t = {T_OFF:g} s, {T_TOTAL:g} s at '
+        f'{rate:g} Hz ({n_total} steps), one housing-point accelerometer, state every '
+        f'{DECIMATION} steps. Deviation: max over the 24 structural states of max|x - x_ref| / '
+        f'max|x_ref| against solve_ivp over the first {t_ref:g} s (the Simulator started with the '
+        f'cylinder at P_D, as the ideal cycle is; see ideal_start_states).\n'
+    )
+    print(
+        '| method | CPU ms for 18 s | x real time | ns/step | wall ms | how '
+        '| deviation vs solve_ivp |'
+    )
     print('|---|---:|---:|---:|---:|---|---|')
     for label, (cpu, wall, how, dev) in rows.items():
-        print(f'| {label} | {cpu * 1e3:,.1f} | {T_TOTAL / cpu:,.0f} | {cpu / n_total * 1e9:,.0f} | '
-              f'{wall * 1e3:,.1f} | {how} | {dev} |')
+        print(
+            f'| {label} | {cpu * 1e3:,.1f} | {T_TOTAL / cpu:,.0f} | {cpu / n_total * 1e9:,.0f} | '
+            f'{wall * 1e3:,.1f} | {how} | {dev} |'
+        )
     print('\nFrequency domain and modes (best CPU time of 20):\n')
     print('| call | ms |')
     print('|---|---:|')
     for label, t in freq.items():
         print(f'| {label} | {t * 1e3:.2f} |')
-    print(f'\n`Simulator(comp)` construction (crank tables, expm, modal form; not in the times '
-          f'above): {t_ctor * 1e3:.1f} ms. numba compilation of the Simulator kernels, cold (fresh '
-          f'cache, separate process): {compile_s:.1f} s; with the cache, loading is part of the '
-          f'first call (~0.2 s).')
+    print(
+        f'\n`Simulator(comp)` construction (crank tables, expm, modal form; not in the times '
+        f'above): {t_ctor * 1e3:.1f} ms. numba compilation of the Simulator kernels, cold (fresh '
+        f'cache, separate process): {compile_s:.1f} s; with the cache, loading is part of the '
+        f'first call (~0.2 s).'
+    )
 
 
 if __name__ == '__main__':

@@ -26,6 +26,7 @@ callback had it. ``node real_time_lag`` and ``overruns`` are the node's own view
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_node.py \
         [--duration 60] [--sweep-duration 20] [--rates 2000,5000,10000,20000] [--out benchmarks/RESULTS_node.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,7 +60,7 @@ from std_srvs.srv import SetBool  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
-STAMP = struct.Struct('<iI')          # header.stamp after the 4-byte CDR encapsulation header
+STAMP = struct.Struct('<iI')  # header.stamp after the 4-byte CDR encapsulation header
 LAG_TARGET_MS, CPU_TARGET = 5.0, 15.0
 
 
@@ -72,23 +73,38 @@ def cpu_seconds(pid: int) -> float:
 class NodeProcess:
     """compressor_vib_node in a subprocess, bag in a temp dir."""
 
-    extra: tuple[str, ...] = ()   # --param, for every run
+    extra: tuple[str, ...] = ()  # --param, for every run
 
     def __init__(self, *params: str):
         self.tmp = tempfile.TemporaryDirectory(prefix='bench_node_')
-        env = os.environ | {'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))}
-        args = ['--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={self.tmp.name}',
-                '-p', 'status_period:=0.0']
+        env = os.environ | {
+            'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))
+        }
+        args = [
+            '--params-file',
+            str(ROOT / 'config/node.yaml'),
+            '-p',
+            f'bag.path:={self.tmp.name}',
+            '-p',
+            'status_period:=0.0',
+        ]
         for p in (*self.extra, *params):
             args += ['-p', p]
-        self.proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
-                                     cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
+            cwd=ROOT,
+            env=env,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
 
     def wait_started(self, timeout: float = 30.0) -> None:
         end = time.monotonic() + timeout
         while not glob.glob(f'{self.tmp.name}/*/*.mcap'):
             if self.proc.poll() is not None:
-                raise RuntimeError(f'node exited {self.proc.returncode}: {self.proc.stderr.read()}')
+                raise RuntimeError(
+                    f'node exited {self.proc.returncode}: {self.proc.stderr.read()}'
+                )
             if time.monotonic() > end:
                 raise RuntimeError('node did not start')
             time.sleep(0.05)
@@ -113,13 +129,18 @@ class Subscriber(Node):
     def __init__(self, context: Context, depth: int):
         super().__init__('bench_subscriber', context=context)
         self.recording = False
-        self.imu: list[tuple[int, int, int, int]] = []       # (stamp, source, received, taken) ns
-        self.shaft: list[tuple[int, float, float]] = []      # (receive wall ns, speed Hz, torque N m)
-        qos = qos_profile_sensor_data if depth == qos_profile_sensor_data.depth else \
-            QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.imu: list[tuple[int, int, int, int]] = []  # (stamp, source, received, taken) ns
+        self.shaft: list[tuple[int, float, float]] = []  # (receive wall ns, speed Hz, torque N m)
+        qos = (
+            qos_profile_sensor_data
+            if depth == qos_profile_sensor_data.depth
+            else QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
         self.imu_sub = self.create_subscription(Imu, 'housing/imu', self._on_imu, qos, raw=True)
-        self.create_subscription(JointState, 'shaft/state', self._on_shaft, qos_profile_sensor_data)
-        self.diag: list[dict[str, str]] = []                 # the node's own view: real_time_lag_s, overruns
+        self.create_subscription(
+            JointState, 'shaft/state', self._on_shaft, qos_profile_sensor_data
+        )
+        self.diag: list[dict[str, str]] = []  # the node's own view: real_time_lag_s, overruns
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, RELIABLE)
         self.motor = self.create_publisher(Bool, 'motor/enable', RELIABLE)
         self.line = self.create_publisher(Float64, 'line/frequency', RELIABLE)
@@ -133,8 +154,14 @@ class Subscriber(Node):
         while True:
             if self.recording:
                 sec, nsec = STAMP.unpack_from(raw, 4)
-                out.append((sec * 1_000_000_000 + nsec, info['source_timestamp'], info['received_timestamp'],
-                            time.time_ns()))
+                out.append(
+                    (
+                        sec * 1_000_000_000 + nsec,
+                        info['source_timestamp'],
+                        info['received_timestamp'],
+                        time.time_ns(),
+                    )
+                )
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is None:
@@ -156,14 +183,14 @@ class Window:
     received: int
     missing: int
     disorder: int
-    lag_ms: np.ndarray       # DDS reception at the subscriber - stamp
-    pub_ms: np.ndarray       # DDS source timestamp (the node's publish call) - stamp
-    app_ms: np.ndarray       # taken by the Python callback - stamp
+    lag_ms: np.ndarray  # DDS reception at the subscriber - stamp
+    pub_ms: np.ndarray  # DDS source timestamp (the node's publish call) - stamp
+    app_ms: np.ndarray  # taken by the Python callback - stamp
     node_cpu: float
     sub_cpu: float
     bag_mb: float
-    node_lag_ms: float       # largest real_time_lag_s the node reported (model behind its clock)
-    overruns: int            # overruns the node counted during the window
+    node_lag_ms: float  # largest real_time_lag_s the node reported (model behind its clock)
+    overruns: int  # overruns the node counted during the window
 
     @property
     def gap_free(self) -> bool:
@@ -174,10 +201,12 @@ class Window:
         return float(np.percentile(v, q)) if v.size else float('nan')
 
 
-def measure(sub: Subscriber, node: NodeProcess, rate: float, seconds: float, warmup: float) -> Window:
+def measure(
+    sub: Subscriber, node: NodeProcess, rate: float, seconds: float, warmup: float
+) -> Window:
     """Record housing/imu for ``seconds`` after ``warmup``; CPU over the same window."""
     end = time.monotonic() + 10.0
-    while not sub.imu and time.monotonic() < end:   # first messages: discovery done
+    while not sub.imu and time.monotonic() < end:  # first messages: discovery done
         sub.recording = True
         time.sleep(0.05)
     time.sleep(warmup)
@@ -194,15 +223,27 @@ def measure(sub: Subscriber, node: NodeProcess, rate: float, seconds: float, war
     overruns = int(diag[-1]['overruns']) - int(diag[0]['overruns']) if len(diag) > 1 else -1
     node_lag = max((float(d['real_time_lag_s']) for d in diag), default=float('nan')) * 1e3
     period = round(1e9 / rate)
-    rows = rows[np.argsort(rows[:, 2], kind='stable')]   # in reception order
+    rows = rows[np.argsort(rows[:, 2], kind='stable')]  # in reception order
     d = np.diff(rows[:, 0]) if len(rows) > 1 else np.zeros(0, dtype=np.int64)
     missing = int(np.sum(np.maximum(d // period - 1, 0)[d > period]))
     disorder = int(np.sum(d <= 0) + np.sum((d > 0) & (d % period != 0)))
     wall = w1 - w0
     ms = lambda col: (rows[:, col] - rows[:, 0]) * 1e-6  # noqa: E731
-    return Window(rate, wall, len(rows), missing, disorder, ms(2), ms(1), ms(3),
-                  100.0 * (c1 - c0) / wall, 100.0 * (s1.user + s1.system - s0.user - s0.system) / wall,
-                  (node.bag_bytes() - bag0) / 1e6, node_lag, overruns)
+    return Window(
+        rate,
+        wall,
+        len(rows),
+        missing,
+        disorder,
+        ms(2),
+        ms(1),
+        ms(3),
+        100.0 * (c1 - c0) / wall,
+        100.0 * (s1.user + s1.system - s0.user - s0.system) / wall,
+        (node.bag_bytes() - bag0) / 1e6,
+        node_lag,
+        overruns,
+    )
 
 
 def wait_shaft(sub: Subscriber, since: int, predicate, timeout: float = 5.0) -> int | None:
@@ -222,23 +263,28 @@ def wait_shaft(sub: Subscriber, since: int, predicate, timeout: float = 5.0) -> 
 
 def latencies(sub: Subscriber, trials: int) -> dict[str, list[float]]:
     """Command-to-effect latencies [ms] (see the module docstring)."""
-    out = {'motor/enable false -> torque 0': [], 'motor/enable true -> torque > 0': [],
-           'line/frequency 50 -> torque < 0': [], '~/set_motor round trip': []}
+    out = {
+        'motor/enable false -> torque 0': [],
+        'motor/enable true -> torque > 0': [],
+        'line/frequency 50 -> torque < 0': [],
+        '~/set_motor round trip': [],
+    }
     end = time.monotonic() + 10.0
-    while (sub.motor.get_subscription_count() == 0 or sub.line.get_subscription_count() == 0) \
-            and time.monotonic() < end:
+    while (
+        sub.motor.get_subscription_count() == 0 or sub.line.get_subscription_count() == 0
+    ) and time.monotonic() < end:
         time.sleep(0.05)
     sub.set_motor.wait_for_service(timeout_sec=10.0)
     running = lambda s, tq: s > 57.5 and tq > 0.0  # noqa: E731
     for _ in range(trials):
         if wait_shaft(sub, time.time_ns(), running, 10.0) is None:
             raise RuntimeError('the compressor is not running')
-        time.sleep(0.2 + random.random() * 0.1)      # random phase against the node's loop
+        time.sleep(0.2 + random.random() * 0.1)  # random phase against the node's loop
         t = time.time_ns()
         sub.motor.publish(Bool(data=False))
         hit = wait_shaft(sub, t, lambda s, tq: tq == 0.0)
         out['motor/enable false -> torque 0'].append((hit - t) * 1e-6 if hit else float('nan'))
-        t = time.time_ns()                            # back on while the shaft still turns fast
+        t = time.time_ns()  # back on while the shaft still turns fast
         sub.motor.publish(Bool(data=True))
         hit = wait_shaft(sub, t, lambda s, tq: tq > 0.0)
         out['motor/enable true -> torque > 0'].append((hit - t) * 1e-6 if hit else float('nan'))
@@ -260,15 +306,29 @@ def latencies(sub: Subscriber, trials: int) -> dict[str, list[float]]:
 
 
 def machine() -> str:
-    model = next((line.split(':', 1)[1].strip() for line in subprocess.run(
-        ['lscpu'], capture_output=True, text=True).stdout.splitlines() if line.startswith('Model name')), '?')
+    model = next(
+        (
+            line.split(':', 1)[1].strip()
+            for line in subprocess.run(
+                ['lscpu'], capture_output=True, text=True
+            ).stdout.splitlines()
+            if line.startswith('Model name')
+        ),
+        '?',
+    )
     return f'{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {model}'
 
 
 def commit() -> str:
-    r = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True)
-    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
-                           capture_output=True, text=True).stdout.strip()
+    r = subprocess.run(
+        ['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True
+    )
+    dirty = subprocess.run(
+        ['git', 'status', '--porcelain', '--untracked-files=no'],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     return r.stdout.strip() + (' (with uncommitted changes)' if dirty else '')
 
 
@@ -280,29 +340,51 @@ def write_results(text: str, out: Path | None) -> None:
 
 
 def fmt_window(w: Window, label: str) -> str:
-    return (f'| {label} | {w.rate:g} | {w.seconds:.1f} | {w.received} | {w.missing} | {w.disorder} | '
-            f'{w.lag(50):.2f} | {w.lag(99):.2f} | {w.lag(100):.2f} | {w.lag(99, "pub_ms"):.2f} | '
-            f'{w.lag(99, "app_ms"):.2f} | '
-            f'{w.node_cpu:.1f} | {w.sub_cpu:.1f} | {w.bag_mb / w.seconds:.2f} | {w.node_lag_ms:.1f} | {w.overruns} |')
+    return (
+        f'| {label} | {w.rate:g} | {w.seconds:.1f} | {w.received} | {w.missing} | {w.disorder} | '
+        f'{w.lag(50):.2f} | {w.lag(99):.2f} | {w.lag(100):.2f} | {w.lag(99, "pub_ms"):.2f} | '
+        f'{w.lag(99, "app_ms"):.2f} | '
+        f'{w.node_cpu:.1f} | {w.sub_cpu:.1f} | {w.bag_mb / w.seconds:.2f} | {w.node_lag_ms:.1f} | {w.overruns} |'
+    )
 
 
-HEAD = ('| run | imu_rate [Hz] | window [s] | Imu received | missing | out of order / off grid | '
-        'lag p50 [ms] | lag p99 [ms] | lag max [ms] | publish p99 [ms] | taken p99 [ms] | '
-        'node CPU [% of a core] | subscriber CPU [%] | bag [MB/s] | node real_time_lag max [ms] | node overruns |\n'
-        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+HEAD = (
+    '| run | imu_rate [Hz] | window [s] | Imu received | missing | out of order / off grid | '
+    'lag p50 [ms] | lag p99 [ms] | lag max [ms] | publish p99 [ms] | taken p99 [ms] | '
+    'node CPU [% of a core] | subscriber CPU [%] | bag [MB/s] | node real_time_lag max [ms] | node overruns |\n'
+    '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|'
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=60.0, help='defaults run [s]')
-    ap.add_argument('--sweep-duration', type=float, default=20.0, help='each imu_rate of the sweep [s]')
-    ap.add_argument('--rates', default='2000,5000,10000,20000', help='imu_rate sweep [Hz], comma-separated')
+    ap.add_argument(
+        '--sweep-duration', type=float, default=20.0, help='each imu_rate of the sweep [s]'
+    )
+    ap.add_argument(
+        '--rates', default='2000,5000,10000,20000', help='imu_rate sweep [Hz], comma-separated'
+    )
     ap.add_argument('--trials', type=int, default=10, help='command-to-effect trials')
-    ap.add_argument('--warmup', type=float, default=3.0, help='seconds after the first message before measuring')
-    ap.add_argument('--depth', type=int, default=5,
-                    help='history depth of the best-effort Imu subscription (5: the sensor-data QoS)')
-    ap.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
-                    help='extra node parameter for every run (repeatable), e.g. loop_period:=0.002')
+    ap.add_argument(
+        '--warmup',
+        type=float,
+        default=3.0,
+        help='seconds after the first message before measuring',
+    )
+    ap.add_argument(
+        '--depth',
+        type=int,
+        default=5,
+        help='history depth of the best-effort Imu subscription (5: the sensor-data QoS)',
+    )
+    ap.add_argument(
+        '--param',
+        action='append',
+        default=[],
+        metavar='NAME:=VALUE',
+        help='extra node parameter for every run (repeatable), e.g. loop_period:=0.002',
+    )
     ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
     args = ap.parse_args(argv)
     rates = [float(r) for r in args.rates.split(',') if r]
@@ -343,31 +425,52 @@ def main(argv: list[str] | None = None) -> int:
     load1 = os.getloadavg()
 
     ok = [w.rate for w in sweep if w.gap_free and w.lag(99) <= LAG_TARGET_MS]
-    lines += [f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
-              f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
-              f'at the end. Python {sys.version.split()[0]}, rclpy (Fast DDS), subscriber in another process: '
-              + ('sensor-data QoS (best effort, keep last 5)' if args.depth == 5 else
-                 f'best effort, keep last {args.depth}')
-              + (f'; node parameters {", ".join(args.param)} on top of config/node.yaml' if args.param else
-                 '; config/node.yaml') + '.', '',
-              HEAD, fmt_window(main_run, f'defaults, {args.duration:g} s'),
-              *[fmt_window(w, f'sweep, {args.sweep_duration:g} s') for w in sweep], '',
-              '| target (defaults) | measured | met |', '|---|---|---|',
-              f'| node CPU <= {CPU_TARGET:g} % of one core | {main_run.node_cpu:.1f} % | '
-              f'{"yes" if main_run.node_cpu <= CPU_TARGET else "**no**"} |',
-              f'| publish lag p99 <= {LAG_TARGET_MS:g} ms | {main_run.lag(99):.2f} ms | '
-              f'{"yes" if main_run.lag(99) <= LAG_TARGET_MS else "**no**"} |',
-              f'| no gaps over {args.duration:g} s | {main_run.missing} missing | '
-              f'{"yes" if main_run.gap_free else "**no**"} |',
-              f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | '
-              f'{max(ok):g} Hz | {"yes" if ok and max(ok) >= 10000 else "**no**"} |' if ok else
-              f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | none | **no** |',
-              '', f'Node overrun warnings during the defaults run: {overruns}.']
+    lines += [
+        f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
+        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
+        f'at the end. Python {sys.version.split()[0]}, rclpy (Fast DDS), subscriber in another process: '
+        + (
+            'sensor-data QoS (best effort, keep last 5)'
+            if args.depth == 5
+            else f'best effort, keep last {args.depth}'
+        )
+        + (
+            f'; node parameters {", ".join(args.param)} on top of config/node.yaml'
+            if args.param
+            else '; config/node.yaml'
+        )
+        + '.',
+        '',
+        HEAD,
+        fmt_window(main_run, f'defaults, {args.duration:g} s'),
+        *[fmt_window(w, f'sweep, {args.sweep_duration:g} s') for w in sweep],
+        '',
+        '| target (defaults) | measured | met |',
+        '|---|---|---|',
+        f'| node CPU <= {CPU_TARGET:g} % of one core | {main_run.node_cpu:.1f} % | '
+        f'{"yes" if main_run.node_cpu <= CPU_TARGET else "**no**"} |',
+        f'| publish lag p99 <= {LAG_TARGET_MS:g} ms | {main_run.lag(99):.2f} ms | '
+        f'{"yes" if main_run.lag(99) <= LAG_TARGET_MS else "**no**"} |',
+        f'| no gaps over {args.duration:g} s | {main_run.missing} missing | '
+        f'{"yes" if main_run.gap_free else "**no**"} |',
+        f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | '
+        f'{max(ok):g} Hz | {"yes" if ok and max(ok) >= 10000 else "**no**"} |'
+        if ok
+        else f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | none | **no** |',
+        '',
+        f'Node overrun warnings during the defaults run: {overruns}.',
+    ]
     if lat:
-        lines += ['', '| command -> effect (defaults) | trials | p50 [ms] | max [ms] |', '|---|---|---|---|']
+        lines += [
+            '',
+            '| command -> effect (defaults) | trials | p50 [ms] | max [ms] |',
+            '|---|---|---|---|',
+        ]
         for name, values in lat.items():
             v = np.array(values)
-            lines.append(f'| {name} | {np.sum(np.isfinite(v))}/{len(v)} | {np.nanmedian(v):.2f} | {np.nanmax(v):.2f} |')
+            lines.append(
+                f'| {name} | {np.sum(np.isfinite(v))}/{len(v)} | {np.nanmedian(v):.2f} | {np.nanmax(v):.2f} |'
+            )
     write_results('\n'.join(lines), args.out)
     return 0
 

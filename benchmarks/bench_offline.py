@@ -19,6 +19,7 @@ Prints a table and the ratios; ``--out FILE`` also writes it as Markdown.
 
     python benchmarks/bench_offline.py [--repeat 5] [--out benchmarks/RESULTS_offline.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -77,10 +78,14 @@ def in_process(comp, raw, scenario, tmp: Path, k: int) -> tuple[float, list]:
     recorded = []
     t0 = time.perf_counter()
     with BagWriter(tmp / f'inproc_{k}.mcap', topic_specs(recording)) as bag:
+
         def write(batches):
             block = [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]
             bag.write_block(block)
-            recorded.extend((topic, p, t) for topic, times, payloads in block for t, p in zip(times, payloads))
+            recorded.extend(
+                (topic, p, t) for topic, times, payloads in block for t, p in zip(times, payloads)
+            )
+
         record(runner, recording, write)
     return time.perf_counter() - t0, recorded
 
@@ -97,7 +102,14 @@ def machine() -> str:
     model = platform.processor() or ''
     try:
         out = subprocess.run(['lscpu'], capture_output=True, text=True, check=False).stdout
-        model = next((ln.split(':', 1)[1].strip() for ln in out.splitlines() if ln.startswith('Model name')), model)
+        model = next(
+            (
+                ln.split(':', 1)[1].strip()
+                for ln in out.splitlines()
+                if ln.startswith('Model name')
+            ),
+            model,
+        )
     except OSError:
         pass
     return f'{model}, {os.cpu_count()} CPUs, Python {platform.python_version()}'
@@ -132,16 +144,24 @@ def main() -> None:
         ('end to end, writer in the same process (one core)', t_inproc, SIMULATED_S / t_inproc),
         ('MCAP writer alone on the encoded payloads', t_writer, SIMULATED_S / t_writer),
     ]
-    lines = [f'# Offline benchmark ({time.strftime("%Y-%m-%d")}, {machine()})', '',
-             f'Paper scenario, {SIMULATED_S:g} s simulated at 20 kHz, best of {args.repeat}; '
-             f'1-minute load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end.', '',
-             '| what | wall [ms] | x real time |', '|---|---|---|']
+    lines = [
+        f'# Offline benchmark ({time.strftime("%Y-%m-%d")}, {machine()})',
+        '',
+        f'Paper scenario, {SIMULATED_S:g} s simulated at 20 kHz, best of {args.repeat}; '
+        f'1-minute load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end.',
+        '',
+        '| what | wall [ms] | x real time |',
+        '|---|---|---|',
+    ]
     lines += [f'| {name} | {t * 1e3:.1f} | {rtf:.0f} |' for name, t, rtf in rows]
-    lines += ['', f'{n} messages ({counts.get("housing/imu", 0)} Imu): {n / t_e2e:,.0f} msg/s, '
-              f'{nbytes / 1e6 / t_e2e:.1f} MB/s written, {nbytes / 1e6:.2f} MB file = '
-              f'{nbytes / 1e6 * 60 / SIMULATED_S:.1f} MB per simulated minute.',
-              f'End to end / model only = {t_e2e / t_model:.2f}; writer in the same process / in a child = '
-              f'{t_inproc / t_e2e:.2f}; target >= 50x real time (<= 360 ms).']
+    lines += [
+        '',
+        f'{n} messages ({counts.get("housing/imu", 0)} Imu): {n / t_e2e:,.0f} msg/s, '
+        f'{nbytes / 1e6 / t_e2e:.1f} MB/s written, {nbytes / 1e6:.2f} MB file = '
+        f'{nbytes / 1e6 * 60 / SIMULATED_S:.1f} MB per simulated minute.',
+        f'End to end / model only = {t_e2e / t_model:.2f}; writer in the same process / in a child = '
+        f'{t_inproc / t_e2e:.2f}; target >= 50x real time (<= 360 ms).',
+    ]
     text = '\n'.join(lines) + '\n'
     print(text)
     if args.out:

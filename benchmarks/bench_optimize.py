@@ -13,6 +13,7 @@ Measures, on the default compressor (``config/compressor.yaml``):
 
     PYTHONPATH=. python benchmarks/bench_optimize.py --markdown benchmarks/RESULTS_optimize.md
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,7 +36,10 @@ VARIANTS = [
     ('+ azimuth', {'variables': ('length', 'tilt', 'azimuth')}),
     ('+ seat position +-10 mm', {'variables': ('length', 'tilt', 'position')}),
     ('one spring part (shared length) + tilts', {'shared': ('length',)}),
-    ('paper variables, no transient constraints', {'transient_limit': math.inf, 'transient_clearance': False}),
+    (
+        'paper variables, no transient constraints',
+        {'transient_limit': math.inf, 'transient_clearance': False},
+    ),
     ('paper variables, inherited limits strict', {'inherited_limits': 'strict'}),
     ('paper variables, no frequency rule', {'frequency_margin': 0.0}),
 ]
@@ -59,7 +63,9 @@ def limits_text(problem, ev) -> str:
         if 'variable' in lim:
             parts.append(f'{lim["variable"]} at bound')
         elif lim['constraint'] == 'frequency_margin':
-            parts.append(f'mode {lim["mode"]} ({lim["mode_hz"]:.2f} Hz) vs {lim["order"]}x@{lim["line_hz"]:g}')
+            parts.append(
+                f'mode {lim["mode"]} ({lim["mode_hz"]:.2f} Hz) vs {lim["order"]}x@{lim["line_hz"]:g}'
+            )
         else:
             parts.append(lim['constraint'])
     return '; '.join(dict.fromkeys(parts)) or '-'
@@ -73,7 +79,18 @@ def bag_check(comp_path: Path, tmp: Path) -> dict | None:
     except ImportError:
         return None
     bag = tmp / f'{comp_path.stem}.mcap'
-    code = cli.main(['simulate', '--config', str(comp_path), '--scenario', 'paper', '--out', str(bag), '--quiet'])
+    code = cli.main(
+        [
+            'simulate',
+            '--config',
+            str(comp_path),
+            '--scenario',
+            'paper',
+            '--out',
+            str(bag),
+            '--quiet',
+        ]
+    )
     if code != 0:
         return None
     run = load_run(bag)
@@ -82,11 +99,15 @@ def bag_check(comp_path: Path, tmp: Path) -> dict | None:
 
 def cost_section(say, comp) -> optimize.SuspensionProblem:
     """Set-up and per-evaluation cost, with and without the transient model."""
-    optimize.SuspensionProblem(comp, optimize.Settings(orders=1))  # compile / load the numba kernels
+    optimize.SuspensionProblem(
+        comp, optimize.Settings(orders=1)
+    )  # compile / load the numba kernels
     t = time.perf_counter()
     problem = optimize.SuspensionProblem(comp)
     setup = time.perf_counter() - t
-    plain = optimize.SuspensionProblem(comp, optimize.Settings(transient_limit=math.inf, transient_clearance=False))
+    plain = optimize.SuspensionProblem(
+        comp, optimize.Settings(transient_limit=math.inf, transient_clearance=False)
+    )
     rng = np.random.default_rng(0)
     lo, hi = np.array(problem.bounds).T
     pop = lo + (hi - lo) * rng.random((12 * len(lo), len(lo)))
@@ -96,36 +117,52 @@ def cost_section(say, comp) -> optimize.SuspensionProblem:
     say()
     say('| what | wall | CPU |')
     say('|---|---:|---:|')
-    say(f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, start-stop load history, baseline) | '
-        f'{setup * 1e3:.0f} ms | |')
+    say(
+        f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, start-stop load history, baseline) | '
+        f'{setup * 1e3:.0f} ms | |'
+    )
     for label, p in (('without transients', plain), ('with the transient constraints', problem)):
         single = best_of(lambda: [p(x) for x in pop[:30]], 3)
         batch = best_of(lambda: p.scores(pop), 5)
-        say(f'| one design, single call, {label} | {single[0] / 30 * 1e6:.0f} us | {single[1] / 30 * 1e6:.0f} us |')
-        say(f'| one design in a batched generation of {len(pop)} ({feasible} reach the transient model), '
-            f'{label} | {batch[0] / len(pop) * 1e6:.0f} us | {batch[1] / len(pop) * 1e6:.0f} us |')
+        say(
+            f'| one design, single call, {label} | {single[0] / 30 * 1e6:.0f} us | {single[1] / 30 * 1e6:.0f} us |'
+        )
+        say(
+            f'| one design in a batched generation of {len(pop)} ({feasible} reach the transient model), '
+            f'{label} | {batch[0] / len(pop) * 1e6:.0f} us | {batch[1] / len(pop) * 1e6:.0f} us |'
+        )
     tr = best_of(lambda: problem._transient(core, np.arange(len(pop))), 3)
-    say(f'| transient model alone, per design (3600 steps of 12 modes, 200 Hz) | {tr[0] / len(pop) * 1e6:.0f} us | '
-        f'{tr[1] / len(pop) * 1e6:.0f} us |')
+    say(
+        f'| transient model alone, per design (3600 steps of 12 modes, 200 Hz) | {tr[0] / len(pop) * 1e6:.0f} us | '
+        f'{tr[1] / len(pop) * 1e6:.0f} us |'
+    )
     say()
     return problem
 
 
 def workers_section(say, comp, problem) -> None:
-    say('## Full default search (paper variables, every constraint, seed 0, popsize 12, maxiter 300, tol 1e-3)')
+    say(
+        '## Full default search (paper variables, every constraint, seed 0, popsize 12, maxiter 300, tol 1e-3)'
+    )
     say()
-    say('| workers | wall [s] | CPU of the main process [s] | evaluations | generations | evaluations/s | '
-        'reduction [%] |')
+    say(
+        '| workers | wall [s] | CPU of the main process [s] | evaluations | generations | evaluations/s | '
+        'reduction [%] |'
+    )
     say('|---:|---:|---:|---:|---:|---:|---:|')
     runs = {}
     for workers in (1, 2):
         c = time.process_time()
         res = optimize.optimize(comp, optimize.Settings(workers=workers), problem)
         runs[workers] = res
-        say(f'| {workers} | {res.wall_s:.2f} | {time.process_time() - c:.2f} | {res.nfev} | {res.nit} | '
-            f'{res.evaluations_per_s:.0f} | {res.reduction_percent:.2f} |')
+        say(
+            f'| {workers} | {res.wall_s:.2f} | {time.process_time() - c:.2f} | {res.nfev} | {res.nit} | '
+            f'{res.evaluations_per_s:.0f} | {res.reduction_percent:.2f} |'
+        )
     say()
-    say(f'Same design with 1 and 2 workers: {np.array_equal(runs[1].optimum.x, runs[2].optimum.x)}.')
+    say(
+        f'Same design with 1 and 2 workers: {np.array_equal(runs[1].optimum.x, runs[2].optimum.x)}.'
+    )
     say()
 
 
@@ -137,23 +174,32 @@ def td_figures(res, td_base: dict) -> tuple[str, str, str, str]:
     td = optimize_check.time_domain_check(res.problem.compressor(ev.x), seats=ev.kit_seats)
     red = 100 * (1 - td['steady_rms_m'] / td_base['steady_rms_m'])
     offset = float((ev.seat_lateral + td['seat_excursion_m']).max())
-    return (f'{red:.1f} ({res.reduction_by_line()[60.0]:.1f})',
-            f'{100 * (td["start_peak_m"] / td_base["start_peak_m"] - 1):+.1f}',
-            f'{100 * (td["stop_peak_m"] / td_base["stop_peak_m"] - 1):+.1f}', f'{1e3 * offset:.2f}')
+    return (
+        f'{red:.1f} ({res.reduction_by_line()[60.0]:.1f})',
+        f'{100 * (td["start_peak_m"] / td_base["start_peak_m"] - 1):+.1f}',
+        f'{100 * (td["stop_peak_m"] / td_base["stop_peak_m"] - 1):+.1f}',
+        f'{1e3 * offset:.2f}',
+    )
 
 
 def variants_section(say, comp, maxiter: int) -> None:
-    say(f'## Variants (workers 1, seed 0, popsize 12, maxiter {maxiter}), each optimum in the time domain')
+    say(
+        f'## Variants (workers 1, seed 0, popsize 12, maxiter {maxiter}), each optimum in the time domain'
+    )
     say()
-    say('fd = frequency domain (the objective: mean of the 60 and 50 Hz lines); td = the paper scenario '
+    say(
+        'fd = frequency domain (the objective: mean of the 60 and 50 Hz lines); td = the paper scenario '
         'in the time domain, orders 1..10 fitted over 6-10 s at the 60 Hz line, against the fd reduction at '
         'that line; peaks and the offset at the kit seats (static + largest transient excursion) from the same '
         'run. These are single searches, not confirmed: a td peak above 0 shows where the modal transient '
-        'model was optimistic (the command line then searches again, see above).')
+        'model was optimistic (the command line then searches again, see above).'
+    )
     say()
-    say('| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | td start peak change [%] | '
+    say(
+        '| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | td start peak change [%] | '
         'td stop peak change [%] | static + transient offset at the kit seats [mm] | feasible | wall [s] | '
-        'evaluations | active limits at the optimum |')
+        'evaluations | active limits at the optimum |'
+    )
     say('|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|')
     base = optimize.SuspensionProblem(comp).baseline
     td_base = optimize_check.time_domain_check(comp, seats=base.kit_seats)
@@ -162,14 +208,22 @@ def variants_section(say, comp, maxiter: int) -> None:
         by_line = res.reduction_by_line()
         red, start, stop, offset = td_figures(res, td_base)
         ev = res.optimum
-        feasible = 'yes' if ev.feasible else 'no: ' + ', '.join(k for k, v in ev.violations.items() if v > 0)
-        say(f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} | {red} | {start} | '
-            f'{stop} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} | {limits_text(res.problem, ev)} |')
+        feasible = (
+            'yes'
+            if ev.feasible
+            else 'no: ' + ', '.join(k for k, v in ev.violations.items() if v > 0)
+        )
+        say(
+            f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} | {red} | {start} | '
+            f'{stop} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} | {limits_text(res.problem, ev)} |'
+        )
     say()
-    say(f'Baseline in the time domain: start peak {1e6 * td_base["start_peak_m"]:.0f} um, stop peak '
+    say(
+        f'Baseline in the time domain: start peak {1e6 * td_base["start_peak_m"]:.0f} um, stop peak '
         f'{1e6 * td_base["stop_peak_m"]:.0f} um, static + transient offset at the kit seats '
         f'{1e3 * float((base.seat_lateral + td_base["seat_excursion_m"]).max()):.2f} mm; static tilt '
-        f'{math.degrees(base.static_tilt):.2f} deg.')
+        f'{math.degrees(base.static_tilt):.2f} deg.'
+    )
     say()
 
 
@@ -180,16 +234,20 @@ def confirmed_section(say, comp, tmp: Path):
     t = time.perf_counter()
     res, rounds = optimize_check.optimize_confirmed(comp, optimize.Settings())
     wall = time.perf_counter() - t
-    say('| round | transient tightening | fd reduction [%] | start peak td / limit [um] | stop peak td / limit [um] | '
-        'offset at the kit seats td / limit [mm] | all hold in td |')
+    say(
+        '| round | transient tightening | fd reduction [%] | start peak td / limit [um] | stop peak td / limit [um] | '
+        'offset at the kit seats td / limit [mm] | all hold in td |'
+    )
     say('|---:|---:|---:|---:|---:|---:|---|')
     for i, r in enumerate(rounds):
         m = r['time_domain']
-        say(f'| {i + 1} | {r["transient_tightening"]:.4f} | {r["rms_reduction_percent"]:.2f} | '
+        say(
+            f'| {i + 1} | {r["transient_tightening"]:.4f} | {r["rms_reduction_percent"]:.2f} | '
             f'{1e6 * m["start_peak"]["value_m"]:.1f} / {1e6 * m["start_peak"]["limit_m"]:.1f} | '
             f'{1e6 * m["stop_peak"]["value_m"]:.1f} / {1e6 * m["stop_peak"]["limit_m"]:.1f} | '
             f'{1e3 * m["clearance"]["value_m"]:.3f} / {1e3 * m["clearance"]["limit_m"]:.3f} | '
-            f'{"yes" if all(v["ok"] for v in m.values()) else "no"} |')
+            f'{"yes" if all(v["ok"] for v in m.values()) else "no"} |'
+        )
     say()
     say(f'Wall time of the whole command (searches, time-domain checks): {wall:.1f} s.')
     say()
@@ -211,17 +269,19 @@ def bag_section(say, opt_path: Path, tmp: Path) -> None:
         say('(ROS not installed: no `simulate` bag run.)')
         say()
         return
-    say(f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` module '
+    say(
+        f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` module '
         f'(1x housing top-centre displacement over its steady window, peak um; {time.perf_counter() - t:.0f} s '
-        f'for both runs):')
+        f'for both runs):'
+    )
     say()
     say('| axis | baseline | optimised | change |')
     say('|---|---:|---:|---:|')
     for ax in 'xyz':
         b, o = base_bag['housing_steady_um'][ax], opt_bag['housing_steady_um'][ax]
         say(f'| {ax} | {b:.3f} | {o:.3f} | {100 * (o / b - 1):+.1f} % |')
-    nb = math.sqrt(sum(v ** 2 for v in base_bag['housing_steady_um'].values()) / 2)
-    no = math.sqrt(sum(v ** 2 for v in opt_bag['housing_steady_um'].values()) / 2)
+    nb = math.sqrt(sum(v**2 for v in base_bag['housing_steady_um'].values()) / 2)
+    no = math.sqrt(sum(v**2 for v in opt_bag['housing_steady_um'].values()) / 2)
     say(f'| 1x RMS (3 axes) | {nb:.3f} | {no:.3f} | {100 * (no / nb - 1):+.1f} % |')
     say()
 
@@ -229,7 +289,9 @@ def bag_section(say, opt_path: Path, tmp: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--markdown', help='write the results here')
-    ap.add_argument('--maxiter', type=int, default=300, help='generations for the variants (default 300)')
+    ap.add_argument(
+        '--maxiter', type=int, default=300, help='generations for the variants (default 300)'
+    )
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     out: list[str] = []
@@ -240,14 +302,22 @@ def main() -> None:
 
     comp = params.load_compressor()
     load0 = os.getloadavg()
-    cpu_name = next((ln.split(':', 1)[1].strip() for ln in open('/proc/cpuinfo') if ln.startswith('model name')),
-                    platform.processor())
+    cpu_name = next(
+        (
+            ln.split(':', 1)[1].strip()
+            for ln in open('/proc/cpuinfo')
+            if ln.startswith('model name')
+        ),
+        platform.processor(),
+    )
     say('# Benchmark: `compressor-vib optimize` (suspension geometry, paper section 6)')
     say()
-    say(f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: {os.cpu_count()} cores, '
+    say(
+        f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: {os.cpu_count()} cores, '
         f'{cpu_name}, Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, '
         f'numba {numba.__version__}. Load average at start {load0[0]:.1f} (other jobs share these cores: wall '
-        f'times are upper bounds, CPU times are given where they differ).')
+        f'times are upper bounds, CPU times are given where they differ).'
+    )
     say()
     problem = cost_section(say, comp)
     workers_section(say, comp, problem)

@@ -19,6 +19,7 @@ runs per minute per core = rate / workers.
 
     python benchmarks/bench_sweep.py [--repeat 5] [--runs 12] [--out benchmarks/RESULTS_sweep.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -70,8 +71,13 @@ def bag_writer_run(spec, run, path: Path) -> None:
     runner = ScenarioRunner(Plant(comp, seed=run.seed), spec.scenario, raw)
     recording = Recording(runner.plant)
     with BagWriter(path, topic_specs(recording)) as bag:
-        record(runner, recording, lambda batches: bag.write_block(
-            [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]))
+        record(
+            runner,
+            recording,
+            lambda batches: bag.write_block(
+                [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]
+            ),
+        )
 
 
 def _timed(fn, k: int) -> tuple[float, float]:
@@ -84,14 +90,20 @@ def _timed(fn, k: int) -> tuple[float, float]:
 def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
     """Best (CPU, wall) time [s] of each variant over ``repeat`` interleaved repetitions."""
     run = spec.runs()[0]
-    variants = {'model alone': lambda k: model_alone(spec, run),
-                'sweep run, no bags': lambda k: sweep_run(dataclasses.replace(spec, bags=False), run, tmp / f'n{k}'),
-                'sweep run, bags (ChunkWriter, zstd)': lambda k: sweep_run(spec, run, tmp / f'z{k}'),
-                'sweep run, bags (ChunkWriter, lz4)':
-                    lambda k: sweep_run(dataclasses.replace(spec, bag_compression='lz4'), run, tmp / f'l{k}'),
-                'previous path: recording into BagWriter, same process':
-                    lambda k: bag_writer_run(spec, run, tmp / f'b{k}.mcap')}
-    for fn in variants.values():          # warm-up: JIT caches, imports, cached topic resolution
+    variants = {
+        'model alone': lambda k: model_alone(spec, run),
+        'sweep run, no bags': lambda k: sweep_run(
+            dataclasses.replace(spec, bags=False), run, tmp / f'n{k}'
+        ),
+        'sweep run, bags (ChunkWriter, zstd)': lambda k: sweep_run(spec, run, tmp / f'z{k}'),
+        'sweep run, bags (ChunkWriter, lz4)': lambda k: sweep_run(
+            dataclasses.replace(spec, bag_compression='lz4'), run, tmp / f'l{k}'
+        ),
+        'previous path: recording into BagWriter, same process': lambda k: bag_writer_run(
+            spec, run, tmp / f'b{k}.mcap'
+        ),
+    }
+    for fn in variants.values():  # warm-up: JIT caches, imports, cached topic resolution
         fn(-1)
     times = {name: [] for name in variants}
     for k in range(repeat):
@@ -102,12 +114,14 @@ def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
 
 def _accumulate(spent: dict, stage: str, fn):
     """``fn`` that adds its CPU time to ``spent[stage]``."""
+
     def timed(*args):
         c0 = time.process_time()
         try:
             return fn(*args)
         finally:
             spent[stage] += time.process_time() - c0
+
     return timed
 
 
@@ -125,12 +139,15 @@ def breakdown(spec, run, path: Path) -> dict[str, float]:
     recording.block = _accumulate(spent, 'recording', recording.block)
     recording.command = _accumulate(spent, 'recording', recording.command)
     collect = _accumulate(spent, 'features', collector)
-    write = _accumulate(spent, 'writer', lambda b: bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads))
+    write = _accumulate(
+        spent, 'writer', lambda b: bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads)
+    )
 
     def on_block(pb):
         collect(pb)
         for b in recording.block(pb):
             write(b)
+
     runner.run(on_block, lambda c: write(recording.command(c)))
     _accumulate(spent, 'writer', bag.close)()
     _accumulate(spent, 'features', lambda: features(collector.window()))()
@@ -162,9 +179,13 @@ def main() -> None:
         (tmp / 'spec.yaml').write_text(SPEC.format(seeds=list(range(1, args.runs // 2 + 1))))
         spec = load_sweep(tmp / 'spec.yaml')
         best = per_run(spec, tmp, args.repeat)
-        stages = [breakdown(spec, spec.runs()[0], tmp / f'stages_{k}.mcap') for k in range(args.repeat)]
+        stages = [
+            breakdown(spec, spec.runs()[0], tmp / f'stages_{k}.mcap') for k in range(args.repeat)
+        ]
         stages = {name: min(s[name] for s in stages) for name in stages[0]}
-        zstd_mb, lz4_mb = (next((tmp / d / 'bags').glob('*.mcap')).stat().st_size / 1e6 for d in ('z0', 'l0'))
+        zstd_mb, lz4_mb = (
+            next((tmp / d / 'bags').glob('*.mcap')).stat().st_size / 1e6 for d in ('z0', 'l0')
+        )
         scaling = {(w, b): throughput(spec, tmp, w, b) for b in (False, True) for w in (1, 2)}
     text = report(best, stages, scaling, zstd_mb, lz4_mb, load0, args)
     print(text)
@@ -174,29 +195,51 @@ def main() -> None:
 
 def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
     cpu0, wall0 = best['model alone']
-    lines = [f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})', '',
-             f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute load average '
-             f'{load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is shared: compare rows, '
-             f'not runs).', '',
-             '## One run, one process (paper scenario, 18 s simulated; best of '
-             f'{args.repeat}, variants interleaved)', '',
-             '| what | CPU [ms] | CPU / model alone | wall [ms] | wall / model alone |', '|---|---|---|---|---|']
-    lines += [f'| {name} | {c * 1e3:.1f} | {c / cpu0:.2f} | {w * 1e3:.1f} | {w / wall0:.2f} |'
-              for name, (c, w) in best.items()]
+    lines = [
+        f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})',
+        '',
+        f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute load average '
+        f'{load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is shared: compare rows, '
+        f'not runs).',
+        '',
+        '## One run, one process (paper scenario, 18 s simulated; best of '
+        f'{args.repeat}, variants interleaved)',
+        '',
+        '| what | CPU [ms] | CPU / model alone | wall [ms] | wall / model alone |',
+        '|---|---|---|---|---|',
+    ]
+    lines += [
+        f'| {name} | {c * 1e3:.1f} | {c / cpu0:.2f} | {w * 1e3:.1f} | {w / wall0:.2f} |'
+        for name, (c, w) in best.items()
+    ]
     model = stages['build'] + stages['model']
-    lines += ['', f'Bag sizes: {zstd_mb:.2f} MB (zstd), {lz4_mb:.2f} MB (lz4).', '',
-              "## Where a bag run's CPU goes (zstd; each stage's best of the repetitions)", '',
-              '| stage | CPU [ms] | / (build + model) |', '|---|---|---|']
+    lines += [
+        '',
+        f'Bag sizes: {zstd_mb:.2f} MB (zstd), {lz4_mb:.2f} MB (lz4).',
+        '',
+        "## Where a bag run's CPU goes (zstd; each stage's best of the repetitions)",
+        '',
+        '| stage | CPU [ms] | / (build + model) |',
+        '|---|---|---|',
+    ]
     lines += [f'| {name} | {t * 1e3:.1f} | {t / model:.2f} |' for name, t in stages.items()]
-    lines += ['', 'build: compressor edits, Plant and Recording construction; model: Plant.advance (integrator '
-              '+ sensors); recording: streams, spectra, diagnostics and commands as CDR (ros/recording.py); '
-              'writer: ChunkWriter.write_many and close; features: the window collector and the features.', '',
-              f'## Local pool, {args.runs} runs (paper scenario, healthy and unbalance)', '',
-              '| bags | workers | wall incl. pool start [s] | steady runs/min | runs/min per core | '
-              'speed-up 1 -> 2 |', '|---|---|---|---|---|---|']
+    lines += [
+        '',
+        'build: compressor edits, Plant and Recording construction; model: Plant.advance (integrator '
+        '+ sensors); recording: streams, spectra, diagnostics and commands as CDR (ros/recording.py); '
+        'writer: ChunkWriter.write_many and close; features: the window collector and the features.',
+        '',
+        f'## Local pool, {args.runs} runs (paper scenario, healthy and unbalance)',
+        '',
+        '| bags | workers | wall incl. pool start [s] | steady runs/min | runs/min per core | '
+        'speed-up 1 -> 2 |',
+        '|---|---|---|---|---|---|',
+    ]
     for (w, b), (wall, rate, _) in scaling.items():
         up = f'{rate / scaling[1, b][1]:.2f}' if w == 2 else ''
-        lines.append(f'| {"yes" if b else "no"} | {w} | {wall:.2f} | {rate:.0f} | {rate / w:.0f} | {up} |')
+        lines.append(
+            f'| {"yes" if b else "no"} | {w} | {wall:.2f} | {rate:.0f} | {rate / w:.0f} | {up} |'
+        )
     return '\n'.join(lines) + '\n'
 
 

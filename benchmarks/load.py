@@ -8,6 +8,7 @@ during the window and the bag's Imu stamps gap-free with >= 99 % of real time co
 
     PYTHONPATH=. python benchmarks/load.py --nodes 8 --duration 30 --out benchmarks/RESULTS_load.md
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,8 +45,21 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     names = [f'c{i + 1}' for i in range(args.nodes)]
     roots = {n: Path(tmp.name) / n for n in names}
-    procs = {n: node_process('-r', f'__ns:=/{n}', '-p', f'bag.path:={roots[n]}', '-p', 'status_period:=0.0',
-                             '-p', f'frame_prefix:={n}/', '-p', 'bag.max_duration:=0.0') for n in names}
+    procs = {
+        n: node_process(
+            '-r',
+            f'__ns:=/{n}',
+            '-p',
+            f'bag.path:={roots[n]}',
+            '-p',
+            'status_period:=0.0',
+            '-p',
+            f'frame_prefix:={n}/',
+            '-p',
+            'bag.max_duration:=0.0',
+        )
+        for n in names
+    }
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = Node('load_listener', context=ctx)
@@ -55,6 +69,7 @@ def main() -> None:
     def counter(n):
         def cb(_msg):
             counts[n] += 1
+
         return cb
 
     def on_diag(m):
@@ -62,25 +77,38 @@ def main() -> None:
         diags[s.name] = {kv.key: kv.value for kv in s.values}
 
     for n in names:
-        node.create_subscription(JointState, f'/{n}/shaft/state', counter(n),
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+        node.create_subscription(
+            JointState,
+            f'/{n}/shaft/state',
+            counter(n),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, QOS_PROFILES['reliable'])
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     threading.Thread(target=ex.spin, daemon=True).start()
 
     def diag_of(n):
-        return next((d for k, d in diags.items() if f'/{n}/' in k or k.endswith(f'/{n}') or f'{n}/' in k), {})
+        return next(
+            (d for k, d in diags.items() if f'/{n}/' in k or k.endswith(f'/{n}') or f'{n}/' in k),
+            {},
+        )
 
     try:
         t_wait = time.monotonic()
-        while (not all(counts.values()) or len(diags) < len(names)) and time.monotonic() - t_wait < 300:
+        while (
+            not all(counts.values()) or len(diags) < len(names)
+        ) and time.monotonic() - t_wait < 300:
             if any(p.poll() is not None for p in procs.values()):
-                raise SystemExit('a node exited at start-up: ' + ', '.join(
-                    f'{n}: {p.returncode}' for n, p in procs.items() if p.poll() is not None))
+                raise SystemExit(
+                    'a node exited at start-up: '
+                    + ', '.join(
+                        f'{n}: {p.returncode}' for n, p in procs.items() if p.poll() is not None
+                    )
+                )
             time.sleep(0.2)
         startup_s = time.monotonic() - t_wait
-        time.sleep(2.0)   # settle
+        time.sleep(2.0)  # settle
         c0, cpu0 = dict(counts), {n: cpu_s(p.pid) for n, p in procs.items()}
         d0 = {n: dict(diag_of(n)) for n in names}
         t0_wall_ns, t0 = time.time_ns(), time.monotonic()
@@ -88,7 +116,7 @@ def main() -> None:
         t1, t1_wall_ns = time.monotonic(), time.time_ns()
         c1, cpu1 = dict(counts), {n: cpu_s(p.pid) for n, p in procs.items()}
         rss = {n: rss_mb(p.pid) for n, p in procs.items()}
-        time.sleep(1.5)   # a diagnostics message after the window
+        time.sleep(1.5)  # a diagnostics message after the window
         d1 = {n: dict(diag_of(n)) for n in names}
         alive = {n: p.poll() is None for n, p in procs.items()}
         for p in procs.values():
@@ -115,26 +143,37 @@ def main() -> None:
         skipped = int(d1[n].get('skipped_steps', 0) or 0) - int(d0[n].get('skipped_steps', 0) or 0)
         imu_rate = len(window) / span
         holds = skipped == 0 and g['gaps'] == g['irregular'] == g['duplicates'] == 0
-        rows.append({'node': f'/{n}', 'alive': alive[n], 'exit': codes[n][0], 'traceback': codes[n][1],
-                     'cpu_pct': round(100 * (cpu1[n] - cpu0[n]) / span, 1), 'rss_mb': round(rss[n], 1),
-                     'shaft_rx_hz': round((c1[n] - c0[n]) / span, 1),
-                     'bag_imu_hz_in_window': round(imu_rate, 1),
-                     'skipped_steps_in_window': skipped, 'overruns_total': d1[n].get('overruns', '?'),
-                     'real_time_lag_s': d1[n].get('real_time_lag_s', '?'),
-                     'bag_finished': bool(files) and all(finished(f) for f in files),
-                     'bag_imu_gap_free': g['gaps'] == g['irregular'] == g['duplicates'] == 0,
-                     'holds_rate': holds})
+        rows.append(
+            {
+                'node': f'/{n}',
+                'alive': alive[n],
+                'exit': codes[n][0],
+                'traceback': codes[n][1],
+                'cpu_pct': round(100 * (cpu1[n] - cpu0[n]) / span, 1),
+                'rss_mb': round(rss[n], 1),
+                'shaft_rx_hz': round((c1[n] - c0[n]) / span, 1),
+                'bag_imu_hz_in_window': round(imu_rate, 1),
+                'skipped_steps_in_window': skipped,
+                'overruns_total': d1[n].get('overruns', '?'),
+                'real_time_lag_s': d1[n].get('real_time_lag_s', '?'),
+                'bag_finished': bool(files) and all(finished(f) for f in files),
+                'bag_imu_gap_free': g['gaps'] == g['irregular'] == g['duplicates'] == 0,
+                'holds_rate': holds,
+            }
+        )
     header = list(rows[0])
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     lines += ['| ' + ' | '.join(str(r[k]) for k in header) + ' |' for r in rows]
     total_cpu = sum(r['cpu_pct'] for r in rows)
     text = '\n'.join(lines)
-    head = (f'# Load: {args.nodes} nodes, {span:.1f} s window ({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})'
-            f'\n\n`benchmarks/load.py --nodes {args.nodes} --duration {args.duration:g}`; config/node.yaml in '
-            f'namespaces, a bag each; {startup_s:.0f} s until all published; {os.cpu_count()} cores, 1-minute '
-            f'load average {os.getloadavg()[0]:.2f} at the end (the nodes included). Total node CPU '
-            f'{total_cpu:.0f} % of one core; '
-            f'{sum(r["holds_rate"] for r in rows)}/{len(rows)} hold their rate.\n\n')
+    head = (
+        f'# Load: {args.nodes} nodes, {span:.1f} s window ({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})'
+        f'\n\n`benchmarks/load.py --nodes {args.nodes} --duration {args.duration:g}`; config/node.yaml in '
+        f'namespaces, a bag each; {startup_s:.0f} s until all published; {os.cpu_count()} cores, 1-minute '
+        f'load average {os.getloadavg()[0]:.2f} at the end (the nodes included). Total node CPU '
+        f'{total_cpu:.0f} % of one core; '
+        f'{sum(r["holds_rate"] for r in rows)}/{len(rows)} hold their rate.\n\n'
+    )
     print(head + text)
     if args.out:
         args.out.write_text(head + text + '\n')

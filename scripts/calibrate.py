@@ -36,6 +36,7 @@ without rule 4, which shows what that rule costs in Table 2.
 
     python scripts/calibrate.py [--config FILE] [--no-fit] [--sensitivity] [--transient]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,13 +60,18 @@ SHELL_HEIGHT = 0.200
 # name: (low, high, why)
 BOUNDS = {
     'spring_axial': (2000.0, 6000.0, 'N/m, coil springs of 4-6 kg hermetic kits'),
-    'spring_lateral': (1200.0, 5000.0, 'N/m, shear stiffness of short coil springs, 0.4-1.2x axial'),
+    'spring_lateral': (
+        1200.0,
+        5000.0,
+        'N/m, shear stiffness of short coil springs, 0.4-1.2x axial',
+    ),
     'spring_half_x': (0.035, 0.070, 'm, spring pattern must fit inside a ~0.16 m shell'),
     'spring_half_y': (0.040, 0.080, 'm'),
     'spring_z': (-0.080, -0.030, 'm, springs sit below the kit CoM'),
     'spring_dx': (-0.008, 0.008, 'm, spring-pattern centre from the kit CoM (rule 2)'),
     'spring_dy': (-0.008, 0.008, 'm'),
-    'kit_ixx': (0.008, 0.018, 'kg m^2'), 'kit_iyy': (0.007, 0.018, 'kg m^2'),
+    'kit_ixx': (0.008, 0.018, 'kg m^2'),
+    'kit_iyy': (0.007, 0.018, 'kg m^2'),
     'kit_izz': (0.005, 0.016, 'kg m^2'),
     'tube_k': (300.0, 3000.0, 'N/m per direction, bent steel discharge tube'),
     'axis_x': (-0.015, 0.015, 'm, shell axis (grommet-pattern centre) from the kit CoM'),
@@ -95,11 +101,25 @@ def current(comp: params.Compressor) -> np.ndarray:
     sp = np.array([s.position for s in comp.springs])
     centre = sp.mean(axis=0)
     axis = shell_axis(comp)
-    return np.array([comp.springs[0].axial_stiffness, comp.springs[0].lateral_stiffness,
-                     np.abs(sp[:, 0] - centre[0]).mean(), np.abs(sp[:, 1] - centre[1]).mean(), centre[2],
-                     centre[0], centre[1], *np.diag(comp.kit.inertia), comp.tubes[0].axial_stiffness,
-                     axis[0], axis[1], comp.housing.cm[0] - axis[0], comp.housing.cm[1] - axis[1],
-                     comp.feet[0].axial_stiffness, comp.feet[0].lateral_stiffness])
+    return np.array(
+        [
+            comp.springs[0].axial_stiffness,
+            comp.springs[0].lateral_stiffness,
+            np.abs(sp[:, 0] - centre[0]).mean(),
+            np.abs(sp[:, 1] - centre[1]).mean(),
+            centre[2],
+            centre[0],
+            centre[1],
+            *np.diag(comp.kit.inertia),
+            comp.tubes[0].axial_stiffness,
+            axis[0],
+            axis[1],
+            comp.housing.cm[0] - axis[0],
+            comp.housing.cm[1] - axis[1],
+            comp.feet[0].axial_stiffness,
+            comp.feet[0].lateral_stiffness,
+        ]
+    )
 
 
 def apply(comp: params.Compressor, v: np.ndarray) -> params.Compressor:
@@ -107,22 +127,44 @@ def apply(comp: params.Compressor, v: np.ndarray) -> params.Compressor:
     the housing's top centre (rule 1).
     """
     p = dict(zip(NAMES, v))
-    springs = tuple(dc.replace(s, position=(p['spring_dx'] + np.sign(s.position[0]) * p['spring_half_x'],
-                                            p['spring_dy'] + np.sign(s.position[1]) * p['spring_half_y'],
-                                            p['spring_z']),
-                               axial_stiffness=p['spring_axial'], lateral_stiffness=p['spring_lateral'])
-                    for s in comp.springs)
-    tubes = tuple(dc.replace(t, axial_stiffness=p['tube_k'], lateral_stiffness=p['tube_k']) for t in comp.tubes)
+    springs = tuple(
+        dc.replace(
+            s,
+            position=(
+                p['spring_dx'] + np.sign(s.position[0]) * p['spring_half_x'],
+                p['spring_dy'] + np.sign(s.position[1]) * p['spring_half_y'],
+                p['spring_z'],
+            ),
+            axial_stiffness=p['spring_axial'],
+            lateral_stiffness=p['spring_lateral'],
+        )
+        for s in comp.springs
+    )
+    tubes = tuple(
+        dc.replace(t, axial_stiffness=p['tube_k'], lateral_stiffness=p['tube_k'])
+        for t in comp.tubes
+    )
     old_axis = shell_axis(comp)
     axis = np.array([p['axis_x'], p['axis_y']])
-    feet = tuple(dc.replace(f, position=(*(np.array(f.position[:2]) - old_axis + axis), f.position[2]),
-                            axial_stiffness=p['feet_vertical'], lateral_stiffness=p['feet_horizontal'])
-                 for f in comp.feet)
+    feet = tuple(
+        dc.replace(
+            f,
+            position=(*(np.array(f.position[:2]) - old_axis + axis), f.position[2]),
+            axial_stiffness=p['feet_vertical'],
+            lateral_stiffness=p['feet_horizontal'],
+        )
+        for f in comp.feet
+    )
     hcm = (p['axis_x'] + p['cm_dx'], p['axis_y'] + p['cm_dy'], comp.housing.cm[2])
     inertia = np.diag([p['kit_ixx'], p['kit_iyy'], p['kit_izz']])
-    out = dc.replace(comp, springs=springs, tubes=tubes, feet=feet,
-                     kit=dc.replace(comp.kit, inertia=tuple(map(tuple, inertia))),
-                     housing=dc.replace(comp.housing, cm=hcm))
+    out = dc.replace(
+        comp,
+        springs=springs,
+        tubes=tubes,
+        feet=feet,
+        kit=dc.replace(comp.kit, inertia=tuple(map(tuple, inertia))),
+        housing=dc.replace(comp.housing, cm=hcm),
+    )
     sensor = dc.replace(comp.sensors[0], position=sensor_position(out))
     return dc.replace(out, sensors=(sensor,) + comp.sensors[1:])
 
@@ -137,7 +179,10 @@ class Operating:
     @classmethod
     def of(cls, comp: params.Compressor) -> 'Operating':
         orbits = {f: harmonic.periodic_orbit(comp, f) for f in LINES}
-        return cls({f: o.mean_speed for f, o in orbits.items()}, harmonic.load_harmonics(comp, orbits[60.0], 1))
+        return cls(
+            {f: o.mean_speed for f, o in orbits.items()},
+            harmonic.load_harmonics(comp, orbits[60.0], 1),
+        )
 
     def forbidden_hz(self) -> np.ndarray:
         """1x, 2x, 3x of the running speed at every line [Hz]."""
@@ -172,7 +217,11 @@ def residuals(v, comp, op, separate=True):
     r_tilt = max(0.0, static_tilt_deg(trial) - 0.95 * TILT_MAX) / 0.005
     r_modes = [np.log(modes.get(d, 1e-3) / f) / 0.01 for d, f in TABLE1.items()]
     r_amp = list(np.log(amp / TABLE2) / 0.05)
-    r_sep = np.clip(SEPARATION + 0.005 - separation(coupled, op), 0.0, None) / 0.001 if separate else []
+    r_sep = (
+        np.clip(SEPARATION + 0.005 - separation(coupled, op), 0.0, None) / 0.001
+        if separate
+        else []
+    )
     return np.array(r_modes + r_amp + list(r_sep) + [r_tilt])
 
 
@@ -187,8 +236,14 @@ def fit(comp: params.Compressor, op: Operating, starts, separate=True):
     lo, hi = fit_bounds()
     best = None
     for v0 in starts:
-        res = least_squares(residuals, np.clip(v0, lo, hi), bounds=(lo, hi), args=(comp, op, separate),
-                            x_scale=(hi - lo), diff_step=1e-4)
+        res = least_squares(
+            residuals,
+            np.clip(v0, lo, hi),
+            bounds=(lo, hi),
+            args=(comp, op, separate),
+            x_scale=(hi - lo),
+            diff_step=1e-4,
+        )
         if best is None or res.cost < best.cost:
             best = res
     return best
@@ -216,8 +271,12 @@ def report(comp: params.Compressor, op: Operating) -> None:
         margin = min(val - a, b - val) / (b - a)
         print(f'{n:16s} {val: .6g}   {100 * margin:4.1f} % of range from a bound')
     modes, amp, coupled = figures(comp, op)
-    print('Table 1 [Hz]', {d: round(f, 3) for d, f in modes.items()},
-          'error %', {d: round(100 * (modes[d] / f - 1), 2) for d, f in TABLE1.items()})
+    print(
+        'Table 1 [Hz]',
+        {d: round(f, 3) for d, f in modes.items()},
+        'error %',
+        {d: round(100 * (modes[d] / f - 1), 2) for d, f in TABLE1.items()},
+    )
     print('Table 2 [um]', np.round(amp, 3), 'error %', np.round(100 * (amp / TABLE2 - 1), 1))
     print('coupled modes [Hz]', np.round(coupled, 2))
     print('1x-3x at 50/60 Hz lines [Hz]', np.round(op.forbidden_hz(), 2))
@@ -235,11 +294,19 @@ def sensitivity(comp: params.Compressor, op: Operating) -> None:
         w = v.copy()
         w[i] += 0.05 * (hi[i] - lo[i])
         _, a, c = figures(apply(comp, w), op)
-        print(f'{n:16s} d amp % {np.round(100 * (a / amp - 1), 1)}  d modes % {np.round(100 * (c / coupled - 1), 1)}')
+        print(
+            f'{n:16s} d amp % {np.round(100 * (a / amp - 1), 1)}  d modes % {np.round(100 * (c / coupled - 1), 1)}'
+        )
     free = fit(comp, op, starts(comp), separate=False)
     _, a, c = figures(apply(comp, free.x), op)
-    print('without rule 4: Table 2 error %', np.round(100 * (a / TABLE2 - 1), 1),
-          'coupled modes', np.round(c, 2), 'separation %', np.round(100 * separation(c, op), 1))
+    print(
+        'without rule 4: Table 2 error %',
+        np.round(100 * (a / TABLE2 - 1), 1),
+        'coupled modes',
+        np.round(c, 2),
+        'separation %',
+        np.round(100 * separation(c, op), 1),
+    )
 
 
 def transient(comp: params.Compressor) -> dict:
@@ -248,8 +315,12 @@ def transient(comp: params.Compressor) -> dict:
     load), kit CoM and housing top centre: {point: ratios (3,)}.
     """
     from compressor_vib_ros.model.integrator import Simulator
+
     st = suspension.assemble(comp)
-    gathers = {'kit': st.kit_point((0.0, 0.0, 0.0)), 'housing': st.housing_point(comp.sensors[0].position)}
+    gathers = {
+        'kit': st.kit_point((0.0, 0.0, 0.0)),
+        'housing': st.housing_point(comp.sensors[0].position),
+    }
     sim = Simulator(comp, structure=st, state_decimation=10)
     sim.motor_on = True
     block = sim.step(int(round(WINDOW[1] / sim.h)))
@@ -282,7 +353,9 @@ def main() -> None:
     if args.sensitivity:
         sensitivity(comp, op)
     if args.transient:
-        print('7-10 s peak / periodic peak', {k: np.round(v, 3) for k, v in transient(comp).items()})
+        print(
+            '7-10 s peak / periodic peak', {k: np.round(v, 3) for k, v in transient(comp).items()}
+        )
 
 
 if __name__ == '__main__':

@@ -10,6 +10,7 @@ topic and field path in it exists in a real bag. Usage::
 
     python scripts/make_foxglove_layout.py
 """
+
 from __future__ import annotations
 
 import json
@@ -28,38 +29,82 @@ def _row(r: int) -> str:
 
 
 def _time_plot(title: str, series: list[tuple[str, str]]) -> fl.PlotPanel:
-    return fl.PlotPanel(title=title, config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=path, label=label, timestamp_method='headerStamp' if '/imu' in path
-                             or '/shaft' in path else 'receiveTime') for path, label in series],
-        x_axis_val='timestamp', show_legend=True))
+    return fl.PlotPanel(
+        title=title,
+        config=fl.PlotConfig(
+            paths=[
+                fl.PlotSeries(
+                    value=path,
+                    label=label,
+                    timestamp_method='headerStamp'
+                    if '/imu' in path or '/shaft' in path
+                    else 'receiveTime',
+                )
+                for path, label in series
+            ],
+            x_axis_val='timestamp',
+            show_legend=True,
+        ),
+    )
 
 
 def layout() -> fl.Layout:
     """The layout (see the module docstring)."""
-    acceleration = _time_plot('housing acceleration [m/s^2]',
-                              [(f'/housing/imu.linear_acceleration.{a}', a) for a in 'xyz'])
+    acceleration = _time_plot(
+        'housing acceleration [m/s^2]',
+        [(f'/housing/imu.linear_acceleration.{a}', a) for a in 'xyz'],
+    )
     speed = _time_plot('shaft speed [rad/s]', [('/shaft/state.velocity[0]', 'speed')])
     torque = _time_plot('motor torque [N m]', [('/shaft/state.effort[0]', 'torque')])
-    spectrum = fl.PlotPanel(title='housing spectrum (latest) [m/s^2 peak] vs frequency [Hz]', config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=_row(r), x_value_path=_row(0), label=axis) for r, axis in ((1, 'x'), (2, 'y'),
-                                                                                             (3, 'z'))],
-        x_axis_val='currentCustom', show_legend=True))
-    summary = fl.DiagnosticsSummaryPanel(title='diagnostics',
-                                         config=fl.DiagnosticsSummaryConfig(topic_to_render='/diagnostics'))
-    detail = fl.DiagnosticsDetailPanel(title='diagnostics detail', config=fl.DiagnosticsDetailConfig(
-        topic_to_render='/diagnostics', selected_hardware_id='compressor_vib_ros'))
-    motor = fl.StateTransitionsPanel(title='motor command', config=fl.StateTransitionsConfig(
-        paths=[fl.StateTransitionsSeries(value='/motor/enable.data', label='motor/enable')]))
+    spectrum = fl.PlotPanel(
+        title='housing spectrum (latest) [m/s^2 peak] vs frequency [Hz]',
+        config=fl.PlotConfig(
+            paths=[
+                fl.PlotSeries(value=_row(r), x_value_path=_row(0), label=axis)
+                for r, axis in ((1, 'x'), (2, 'y'), (3, 'z'))
+            ],
+            x_axis_val='currentCustom',
+            show_legend=True,
+        ),
+    )
+    summary = fl.DiagnosticsSummaryPanel(
+        title='diagnostics', config=fl.DiagnosticsSummaryConfig(topic_to_render='/diagnostics')
+    )
+    detail = fl.DiagnosticsDetailPanel(
+        title='diagnostics detail',
+        config=fl.DiagnosticsDetailConfig(
+            topic_to_render='/diagnostics', selected_hardware_id='compressor_vib_ros'
+        ),
+    )
+    motor = fl.StateTransitionsPanel(
+        title='motor command',
+        config=fl.StateTransitionsConfig(
+            paths=[fl.StateTransitionsSeries(value='/motor/enable.data', label='motor/enable')]
+        ),
+    )
     line = _time_plot('line frequency command [Hz]', [('/line/frequency.data', 'line/frequency')])
 
     def column(*panels, proportions=None) -> fl.SplitContainer:
-        return fl.SplitContainer(direction='column', items=[
-            fl.SplitItem(content=p, proportion=(proportions or [1] * len(panels))[i]) for i, p in enumerate(panels)])
-    return fl.Layout(content=fl.SplitContainer(direction='row', items=[
-        fl.SplitItem(proportion=3, content=column(acceleration, spectrum, proportions=[1, 1])),
-        fl.SplitItem(proportion=2, content=column(speed, torque, motor, line)),
-        fl.SplitItem(proportion=2, content=column(summary, detail)),
-    ]))
+        return fl.SplitContainer(
+            direction='column',
+            items=[
+                fl.SplitItem(content=p, proportion=(proportions or [1] * len(panels))[i])
+                for i, p in enumerate(panels)
+            ],
+        )
+
+    return fl.Layout(
+        content=fl.SplitContainer(
+            direction='row',
+            items=[
+                fl.SplitItem(
+                    proportion=3, content=column(acceleration, spectrum, proportions=[1, 1])
+                ),
+                fl.SplitItem(proportion=2, content=column(speed, torque, motor, line)),
+                fl.SplitItem(proportion=2, content=column(summary, detail)),
+            ],
+        )
+    )
 
 
 def text() -> str:

@@ -1,4 +1,5 @@
 """Shared fixtures: the default compressor and small builders for analytic test cases."""
+
 import dataclasses as dc
 import math
 import os
@@ -25,6 +26,7 @@ def _housing_rms(comp: params.Compressor, line_hz: float, orders: int = 10) -> f
     suspension optimiser's objective, re-derived).
     """
     from compressor_vib_ros.model import harmonic, suspension
+
     st = suspension.assemble(comp)
     hr = harmonic.harmonic_response(comp, orders, line_hz, structure=st)
     amp2 = [np.abs(hr.point(st.housing_point(s.position))) ** 2 for s in comp.sensors]
@@ -38,8 +40,14 @@ def housing_rms():
 
 
 def link(position, axial, lateral, axis=(0.0, 0.0, 1.0), loss=0.0, f_ref=10.0) -> params.Link:
-    return params.Link(position=tuple(position), axis=tuple(axis), axial_stiffness=axial,
-                       lateral_stiffness=lateral, loss_factor=loss, reference_frequency=f_ref)
+    return params.Link(
+        position=tuple(position),
+        axis=tuple(axis),
+        axial_stiffness=axial,
+        lateral_stiffness=lateral,
+        loss_factor=loss,
+        reference_frequency=f_ref,
+    )
 
 
 def replace(obj, **kw):
@@ -55,8 +63,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def offline_bag(tmp_path_factory) -> Path:
     """A 3 s bag directory of the paper scenario from ``compressor-vib simulate`` (default start: now)."""
     from compressor_vib_ros.tools import cli
+
     out = tmp_path_factory.mktemp('offline') / 'paper'
-    assert cli.main(['simulate', '--scenario', 'paper', '--duration', '3', '--out', str(out), '--quiet']) == 0
+    assert (
+        cli.main(
+            ['simulate', '--scenario', 'paper', '--duration', '3', '--out', str(out), '--quiet']
+        )
+        == 0
+    )
     return out
 
 
@@ -68,13 +82,27 @@ def killed_node_bag(tmp_path_factory) -> Path:
     from helpers import wait_for
 
     from compressor_vib_ros.ros import process
+
     bags = tmp_path_factory.mktemp('killed')
-    domain = random.SystemRandom().randint(101, 200)     # helpers.DOMAIN draws from 1..100
-    proc = process.node_process('-p', f'bag.path:={bags}', '-p', 'status_period:=0.0', '-p', 'bag.flush_period:=0.5',
-                                domain=domain, params_file=ROOT / 'config/node.yaml', cwd=ROOT,
-                                stdout=subprocess.DEVNULL)
+    domain = random.SystemRandom().randint(101, 200)  # helpers.DOMAIN draws from 1..100
+    proc = process.node_process(
+        '-p',
+        f'bag.path:={bags}',
+        '-p',
+        'status_period:=0.0',
+        '-p',
+        'bag.flush_period:=0.5',
+        domain=domain,
+        params_file=ROOT / 'config/node.yaml',
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
     try:
-        file = wait_for(lambda: next(bags.glob('*/*.mcap'), None) or proc.poll() is not None, 120.0, 'the bag file')
+        file = wait_for(
+            lambda: next(bags.glob('*/*.mcap'), None) or proc.poll() is not None,
+            120.0,
+            'the bag file',
+        )
         assert proc.poll() is None, proc.communicate()
         start = file.stat().st_size
         wait_for(lambda: file.stat().st_size > start + 200_000, 60.0, 'a few flushed chunks')

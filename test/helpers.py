@@ -4,6 +4,7 @@ the console process, and bag checks.
 Every DDS participant stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a
 domain picked at random per session, so parallel sessions do not hear each other.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -43,10 +44,15 @@ from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 IMU_RATE = 2000.0
-IMU_NS = 500_000                      # 1 / IMU_RATE
+IMU_NS = 500_000  # 1 / IMU_RATE
 SHAFT_RATE = 250.0
-SPECTRUM = {'spectrum.length': 2048, 'spectrum.averages': 2}  # one spectrum spans 3072 samples = 1.54 s
-BIG_QUEUE = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)  # sensor data, no drops here
+SPECTRUM = {
+    'spectrum.length': 2048,
+    'spectrum.averages': 2,
+}  # one spectrum spans 3072 samples = 1.54 s
+BIG_QUEUE = QoSProfile(
+    depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT
+)  # sensor data, no drops here
 
 
 def ns(stamp) -> int:
@@ -70,13 +76,19 @@ class Probe(Node):
 
     def __init__(self, context: Context, target: str):
         super().__init__('probe', context=context)
-        self.imu: list[tuple[int, int]] = []          # (receive wall ns, stamp ns)
-        self.shaft: list[tuple[int, float]] = []      # (stamp ns, speed Hz)
-        self.spectra: list[tuple[int, Float64MultiArray]] = []   # (receive wall ns, message)
-        self.diagnostics: list[tuple[int, int, dict[str, str]]] = []  # (receive wall ns, level, values)
+        self.imu: list[tuple[int, int]] = []  # (receive wall ns, stamp ns)
+        self.shaft: list[tuple[int, float]] = []  # (stamp ns, speed Hz)
+        self.spectra: list[tuple[int, Float64MultiArray]] = []  # (receive wall ns, message)
+        self.diagnostics: list[
+            tuple[int, int, dict[str, str]]
+        ] = []  # (receive wall ns, level, values)
         self.create_subscription(JointState, 'shaft/state', self._on_shaft, BIG_QUEUE)
-        self.create_subscription(Float64MultiArray, 'housing/spectrum', self._on_spectrum, BIG_QUEUE)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, QOS_PROFILES['reliable'])
+        self.create_subscription(
+            Float64MultiArray, 'housing/spectrum', self._on_spectrum, BIG_QUEUE
+        )
+        self.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diag, QOS_PROFILES['reliable']
+        )
         self.motor = self.create_publisher(Bool, 'motor/enable', QOS_PROFILES['reliable'])
         self.line = self.create_publisher(Float64, 'line/frequency', QOS_PROFILES['reliable'])
         self.set_motor = self.create_client(SetBool, f'{target}/set_motor')
@@ -108,7 +120,9 @@ class Probe(Node):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         status = msg.status[0]
-        self.diagnostics.append((time.time_ns(), status.level, {kv.key: kv.value for kv in status.values}))
+        self.diagnostics.append(
+            (time.time_ns(), status.level, {kv.key: kv.value for kv in status.values})
+        )
 
     # --- helpers used by the tests ---------------------------------------------------------
 
@@ -127,8 +141,10 @@ class Probe(Node):
 
     def speed(self, since_ns: int = 0, span_s: float = 0.1) -> float | None:
         """Mean shaft speed [Hz] over the last ``span_s`` of stamps (0.1 s: ~6 revolutions)."""
-        rows = [r for r in self.shaft[-int(span_s * SHAFT_RATE):] if r[0] >= since_ns]
-        return float(np.mean([v for _, v in rows])) if len(rows) >= int(span_s * SHAFT_RATE) else None
+        rows = [r for r in self.shaft[-int(span_s * SHAFT_RATE) :] if r[0] >= since_ns]
+        return (
+            float(np.mean([v for _, v in rows])) if len(rows) >= int(span_s * SHAFT_RATE) else None
+        )
 
     def last_stamp(self) -> int:
         return self.shaft[-1][0] if self.shaft else 0
@@ -164,10 +180,20 @@ class Harness:
     """The node and the probe, each spun by its own executor thread."""
 
     def __init__(self, context: Context, bag_dir: Path, overrides: dict):
-        params = {'bag.path': str(bag_dir), 'motor_autostart': True, 'status_period': 0.0,
-                  'spectrum_period': 0.25, 'diagnostics_period': 0.25} | SPECTRUM | overrides
-        self.node = CompressorVibNode(context=context,
-                                      parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        params = (
+            {
+                'bag.path': str(bag_dir),
+                'motor_autostart': True,
+                'status_period': 0.0,
+                'spectrum_period': 0.25,
+                'diagnostics_period': 0.25,
+            }
+            | SPECTRUM
+            | overrides
+        )
+        self.node = CompressorVibNode(
+            context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
+        )
         self.probe = Probe(context, self.node.get_fully_qualified_name())
         self.executors = []
         for n in (self.node, self.probe):
@@ -233,13 +259,15 @@ def node_process(*args: str) -> subprocess.Popen:
 
 # --- bag test data (test_mcap_log, test_bag_process) --------------------------------------------
 
-TOPICS = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
-          TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
-          TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
-          TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
-          TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
-          TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data')]
-T0 = 1_700_000_000 * 10**9                     # log times start here (ns)
+TOPICS = [
+    TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'),
+    TopicSpec('/joint_states', 'sensor_msgs/msg/JointState', 'sensor_data'),
+    TopicSpec('/spectrum', 'std_msgs/msg/Float64MultiArray', 'sensor_data'),
+    TopicSpec('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'reliable'),
+    TopicSpec('/motor/enabled', 'std_msgs/msg/Bool', 'reliable_transient_local'),
+    TopicSpec('/shaft/speed', 'std_msgs/msg/Float64', 'sensor_data'),
+]
+T0 = 1_700_000_000 * 10**9  # log times start here (ns)
 
 
 def stamped(msg, t):
@@ -254,7 +282,11 @@ def scenario(seconds: float, imu_hz: int = 2000):
         t = T0 + n * (10**9 // imu_hz)
         m = stamped(Imu(), t)
         m.header.frame_id = 'housing_top'
-        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = n * 1e-3, -n * 2e-3, 9.81
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = (
+            n * 1e-3,
+            -n * 2e-3,
+            9.81,
+        )
         m.angular_velocity.z = n * 1e-6
         m.orientation_covariance[0] = -1.0
         items.append(('/imu/housing', m, t, t + 1000))
@@ -262,7 +294,12 @@ def scenario(seconds: float, imu_hz: int = 2000):
             js = stamped(JointState(), t)
             # effort filled: Fast-CDR pads an empty trailing float64[] with 4 bytes, which
             # rosbags 0.11 rejects as a size mismatch (mcap_ros2 and rclpy accept it)
-            js.name, js.position, js.velocity, js.effort = ['crank'], [n * 0.01], [367.0 + n], [0.3]
+            js.name, js.position, js.velocity, js.effort = (
+                ['crank'],
+                [n * 0.01],
+                [367.0 + n],
+                [0.3],
+            )
             items.append(('/joint_states', js, t, t))
             items.append(('/shaft/speed', serialize_message(Float64(data=n * 0.5)), t, t))
         if n % 200 == 0:
@@ -271,8 +308,14 @@ def scenario(seconds: float, imu_hz: int = 2000):
             items.append(('/spectrum', spec, t, t))
         if n % 1000 == 0:
             d = stamped(DiagnosticArray(), t)
-            d.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='compressor', message=f'n={n}',
-                                         values=[KeyValue(key='n', value=str(n))])]
+            d.status = [
+                DiagnosticStatus(
+                    level=DiagnosticStatus.WARN,
+                    name='compressor',
+                    message=f'n={n}',
+                    values=[KeyValue(key='n', value=str(n))],
+                )
+            ]
             items.append(('/diagnostics', d, t, t))
             items.append(('/motor/enabled', Bool(data=n % 2000 == 0), t, t))
     return items

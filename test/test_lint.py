@@ -1,4 +1,5 @@
 """ruff with the project's ament-style configuration (ruff.toml) over the whole tree."""
+
 import shutil
 import subprocess
 import sys
@@ -13,6 +14,11 @@ def test_the_tree_passes_ruff_with_the_project_configuration():
     ruff = shutil.which('ruff', path=str(Path(sys.executable).parent)) or shutil.which('ruff')
     if ruff is None:
         pytest.fail('ruff is not installed: it is in the [test] extra (pip install -e .[test])')
-    out = subprocess.run([ruff, 'check', '--output-format', 'concise', str(ROOT)], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [ruff, 'check', '--output-format', 'concise', str(ROOT)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stdout + out.stderr

@@ -21,6 +21,7 @@ file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
 complete chunk (readable by a streaming reader, ``mcap recover`` finishes it) and later writes
 raise again.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -64,16 +65,28 @@ from .writer import (
     topics_metadata,
 )
 
-_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)   # libyaml: the same text, ~20x faster
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
-_HEADER = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'), ('sequence', '<u4'),
-                    ('log_time', '<u8'), ('publish_time', '<u8')])     # a Message record's fixed part
+_HEADER = np.dtype(
+    [
+        ('opcode', 'u1'),
+        ('length', '<u8'),
+        ('channel', '<u2'),
+        ('sequence', '<u4'),
+        ('log_time', '<u8'),
+        ('publish_time', '<u8'),
+    ]
+)  # a Message record's fixed part
 _INDEX_ENTRY = np.dtype([('time', '<u8'), ('offset', '<u8')])
 _COMPRESS = {'zstd': zstandard.compress, 'lz4': lz4.frame.compress, 'none': None}
 
 
-def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[bytes],
-                    sizes: np.ndarray | None = None):
+def message_records(
+    channel_id: int,
+    log_times: np.ndarray,
+    payloads: Sequence[bytes],
+    sizes: np.ndarray | None = None,
+):
     """The MCAP Message records of one channel's messages (sequence 0, publish time = log time),
     as one bytes-like object (a uint8 array when the payloads share a size); ``sizes`` are the
     payloads' lengths if known.
@@ -85,14 +98,16 @@ def message_records(channel_id: int, log_times: np.ndarray, payloads: Sequence[b
     head['length'] = _HEADER.itemsize - 9 + sizes
     head['channel'] = channel_id
     head['log_time'] = head['publish_time'] = log_times
-    if n and (sizes == sizes[0]).all():      # fixed layout: one (n, header + size) byte matrix
+    if n and (sizes == sizes[0]).all():  # fixed layout: one (n, header + size) byte matrix
         out = np.empty((n, _HEADER.itemsize + int(sizes[0])), np.uint8)
-        out[:, :_HEADER.itemsize] = head.view(np.uint8).reshape(n, _HEADER.itemsize)
-        out[:, _HEADER.itemsize:] = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, -1)
+        out[:, : _HEADER.itemsize] = head.view(np.uint8).reshape(n, _HEADER.itemsize)
+        out[:, _HEADER.itemsize :] = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, -1)
         return out.reshape(-1)
     raw = head.tobytes()
     step = _HEADER.itemsize
-    return b''.join(part for i, p in enumerate(payloads) for part in (raw[i * step:(i + 1) * step], p))
+    return b''.join(
+        part for i, p in enumerate(payloads) for part in (raw[i * step : (i + 1) * step], p)
+    )
 
 
 def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:
@@ -100,7 +115,9 @@ def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> by
     entries = np.empty(len(times), _INDEX_ENTRY)
     entries['time'], entries['offset'] = times, offsets
     body = entries.tobytes()
-    return struct.pack('<BQHI', Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+    return (
+        struct.pack('<BQHI', Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -155,13 +172,21 @@ class ChunkWriter:
     :raises BagWriteError: the file cannot be created.
     """
 
-    def __init__(self, path, topics: Sequence[TopicSpec], *, compression: str = 'zstd',
-                 chunk_size: int = 4 << 20):
+    def __init__(
+        self,
+        path,
+        topics: Sequence[TopicSpec],
+        *,
+        compression: str = 'zstd',
+        chunk_size: int = 4 << 20,
+    ):
         path = Path(path)
         if path.suffix != '.mcap':
             raise ValueError(f'{path}: ChunkWriter writes one .mcap file')
         if compression not in _COMPRESS or chunk_size <= 0:
-            raise ValueError(f"compression must be 'zstd', 'lz4' or 'none' (got {compression!r}), chunk_size > 0")
+            raise ValueError(
+                f"compression must be 'zstd', 'lz4' or 'none' (got {compression!r}), chunk_size > 0"
+            )
         self._compression, self._chunk_size = compression, chunk_size
         self._schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
@@ -172,23 +197,31 @@ class ChunkWriter:
         self._error: BagWriteError | None = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            self._stream = open(path, 'xb', buffering=0)     # never overwrite
+            self._stream = open(path, 'xb', buffering=0)  # never overwrite
         except OSError as err:
-            raise BagWriteError(err.errno, f'cannot create bag file {path}: {err.strerror}', str(path)) from err
+            raise BagWriteError(
+                err.errno, f'cannot create bag file {path}: {err.strerror}', str(path)
+            ) from err
         self._offset = 0
         self._guarded(self._start)
 
     # --- public API ---------------------------------------------------------------------------
 
-    def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence[bytes]) -> None:
+    def write_many(
+        self, topic: str, log_times_ns: Sequence[int], payloads: Sequence[bytes]
+    ) -> None:
         """Record messages of one topic (CDR bytes; log times [ns] non-decreasing per topic)."""
         channel = self._channels.get(topic)
         if channel is None:
             raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
         self._refuse_if_stopped()
         times = np.asarray(log_times_ns, dtype=np.int64)
-        if len(times) != len(payloads) or (len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())):
-            raise ValueError(f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic')
+        if len(times) != len(payloads) or (
+            len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())
+        ):
+            raise ValueError(
+                f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic'
+            )
         if not len(times):
             return
         sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
@@ -212,7 +245,7 @@ class ChunkWriter:
     def __exit__(self, exc_type, *_exc) -> None:
         if exc_type is None:
             self.close()
-        elif self._stream is not None:       # an exception is on its way out: keep what is complete
+        elif self._stream is not None:  # an exception is on its way out: keep what is complete
             self._stream.close()
             self._stream = None
 
@@ -242,15 +275,19 @@ class ChunkWriter:
             builder.write(r) if isinstance(r, (bytes, bytearray)) else r.write(builder)
         data = builder.end()
         view = memoryview(data)
-        while view:                                  # raw files may write short
-            view = view[self._stream.write(view):]
+        while view:  # raw files may write short
+            view = view[self._stream.write(view) :]
         self._offset += len(data)
 
     def bag_metadata(self) -> dict:
         """``rosbag2_storage::BagMetadata`` of what is on disk, as :class:`BagWriter` gives it."""
         f = self._file
-        return bag_metadata([FileFacts(f.path.name, f.start, f.end, f.count)],
-                            topics_metadata(self._channels.values()), None, self._ros_distro)
+        return bag_metadata(
+            [FileFacts(f.path.name, f.start, f.end, f.count)],
+            topics_metadata(self._channels.values()),
+            None,
+            self._ros_distro,
+        )
 
     def _metadata(self) -> Metadata:
         """The ``rosbag2`` metadata record of what is on disk (BagWriter's bag metadata)."""
@@ -261,12 +298,14 @@ class ChunkWriter:
         record = self._metadata()
         start = self._offset
         self._emit(record)
-        self._metadata_indexes.append(MetadataIndex(offset=start, length=self._offset - start, name=record.name))
+        self._metadata_indexes.append(
+            MetadataIndex(offset=start, length=self._offset - start, name=record.name)
+        )
 
     def _start(self) -> None:
         self._emit(MCAP0_MAGIC, Header(profile='ros2', library=LIBRARY))
         self._add_metadata()
-        builder = RecordBuilder()                    # schemas and channels open the first chunk
+        builder = RecordBuilder()  # schemas and channels open the first chunk
         for r in self._definitions():
             r.write(builder)
         self._pending.parts.append(builder.end())
@@ -274,11 +313,20 @@ class ChunkWriter:
 
     def _definitions(self) -> list:
         ids = {t: i + 1 for i, t in enumerate(self._schemas)}
-        out = [Schema(id=ids[t], name=t, encoding='ros2msg', data=d) for t, d in self._schemas.items()]
+        out = [
+            Schema(id=ids[t], name=t, encoding='ros2msg', data=d) for t, d in self._schemas.items()
+        ]
         for i, c in enumerate(self._channels.values()):
             c.id = i + 1
-            out.append(Channel(id=c.id, topic=c.spec.name, message_encoding='cdr',
-                               schema_id=ids[c.spec.msg_type], metadata=c.metadata))
+            out.append(
+                Channel(
+                    id=c.id,
+                    topic=c.spec.name,
+                    message_encoding='cdr',
+                    schema_id=ids[c.spec.msg_type],
+                    metadata=c.metadata,
+                )
+            )
         return out
 
     def _write_chunk(self) -> None:
@@ -288,22 +336,39 @@ class ChunkWriter:
             return
         data = b''.join(p.parts)
         times = {ch: np.concatenate(t) for ch, t in p.times.items()}
-        start, end = min(int(t.min()) for t in times.values()), max(int(t.max()) for t in times.values())
+        start, end = (
+            min(int(t.min()) for t in times.values()),
+            max(int(t.max()) for t in times.values()),
+        )
         compress = _COMPRESS[self._compression]
         packed = compress(data) if compress else data
-        chunk = Chunk(compression=self._compression if compress else '', data=packed, message_start_time=start,
-                      message_end_time=end, uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data))
+        chunk = Chunk(
+            compression=self._compression if compress else '',
+            data=packed,
+            message_start_time=start,
+            message_end_time=end,
+            uncompressed_crc=zlib.crc32(data),
+            uncompressed_size=len(data),
+        )
         chunk_start = self._offset
         self._emit(chunk)
         index_start, offsets = self._offset, {}
         for ch, t in times.items():
             offsets[ch] = self._offset
             self._emit(message_index(ch, t, np.concatenate(p.offsets[ch])))
-        self._chunk_indexes.append(ChunkIndex(
-            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
-            chunk_length=index_start - chunk_start, message_index_offsets=offsets,
-            message_index_length=self._offset - index_start, compression=chunk.compression,
-            compressed_size=len(packed), uncompressed_size=len(data)))
+        self._chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=end,
+                chunk_start_offset=chunk_start,
+                chunk_length=index_start - chunk_start,
+                message_index_offsets=offsets,
+                message_index_length=self._offset - index_start,
+                compression=chunk.compression,
+                compressed_size=len(packed),
+                uncompressed_size=len(data),
+            )
+        )
         self._count_on_disk(times, start, end)
         self._pending = _Pending()
 
@@ -325,30 +390,55 @@ class ChunkWriter:
             group_start = builder.count
             for r in records:
                 r.write(builder)
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + group_start,
-                                         group_length=builder.count - group_start))
+            offsets.append(
+                SummaryOffset(
+                    group_opcode=opcode,
+                    group_start=summary_start + group_start,
+                    group_length=builder.count - group_start,
+                )
+            )
         offset_start = summary_start + builder.count
         for o in offsets:
             o.write(builder)
         summary = builder.end()
-        crc = zlib.crc32(struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(summary))
-        self._emit(summary, Footer(summary_start=summary_start, summary_offset_start=offset_start,
-                                   summary_crc=crc), MCAP0_MAGIC)
+        crc = zlib.crc32(
+            struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start),
+            zlib.crc32(summary),
+        )
+        self._emit(
+            summary,
+            Footer(
+                summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc
+            ),
+            MCAP0_MAGIC,
+        )
         self._stream.close()
         self._stream = None
 
     def _summary_groups(self) -> list[tuple[int, list]]:
         definitions = self._definitions()
-        counts = {c.id: c.total_count for c in self._channels.values() if c.total_count}   # as mcap.Writer
+        counts = {
+            c.id: c.total_count for c in self._channels.values() if c.total_count
+        }  # as mcap.Writer
         f = self._file
-        stats = Statistics(message_count=f.count, schema_count=len(self._schemas), channel_count=len(self._channels),
-                           attachment_count=0, metadata_count=len(self._metadata_indexes),
-                           chunk_count=len(self._chunk_indexes), message_start_time=f.start if f.count else 0,
-                           message_end_time=f.end, channel_message_counts=counts)
-        return [(Opcode.SCHEMA, [r for r in definitions if isinstance(r, Schema)]),
-                (Opcode.CHANNEL, [r for r in definitions if isinstance(r, Channel)]),
-                (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, self._chunk_indexes),
-                (Opcode.METADATA_INDEX, self._metadata_indexes)]
+        stats = Statistics(
+            message_count=f.count,
+            schema_count=len(self._schemas),
+            channel_count=len(self._channels),
+            attachment_count=0,
+            metadata_count=len(self._metadata_indexes),
+            chunk_count=len(self._chunk_indexes),
+            message_start_time=f.start if f.count else 0,
+            message_end_time=f.end,
+            channel_message_counts=counts,
+        )
+        return [
+            (Opcode.SCHEMA, [r for r in definitions if isinstance(r, Schema)]),
+            (Opcode.CHANNEL, [r for r in definitions if isinstance(r, Channel)]),
+            (Opcode.STATISTICS, [stats]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
+        ]
 
     # --- errors ---------------------------------------------------------------------------------
 
@@ -379,20 +469,30 @@ class ChunkWriter:
                 note = f'; {path.name} held nothing and was removed'
         except OSError as cut:
             note = f'; {path.name} could not be cut back ({cut.strerror}): it may end in a torn record'
-        self._error = BagWriteError(err.errno or errno_codes.EIO, f'writing {path} failed: '
-                                    f'{err.strerror or err}; {lost} messages lost{note}', str(path))
+        self._error = BagWriteError(
+            err.errno or errno_codes.EIO,
+            f'writing {path} failed: {err.strerror or err}; {lost} messages lost{note}',
+            str(path),
+        )
         raise self._error from err
 
     def _complete_end(self) -> int:
         """File size after the last complete chunk and its indexes (or after the opening records)."""
         last = self._chunk_indexes[-1] if self._chunk_indexes else None
         if last is None:
-            return self._metadata_indexes[0].offset + self._metadata_indexes[0].length if self._metadata_indexes else 0
+            return (
+                self._metadata_indexes[0].offset + self._metadata_indexes[0].length
+                if self._metadata_indexes
+                else 0
+            )
         return last.chunk_start_offset + last.chunk_length + last.message_index_length
 
     def _refuse_if_stopped(self) -> None:
         if self._error is not None:
-            raise BagWriteError(self._error.errno, f'bag writer stopped earlier: {self._error.strerror}',
-                                self._error.filename)
+            raise BagWriteError(
+                self._error.errno,
+                f'bag writer stopped earlier: {self._error.strerror}',
+                self._error.filename,
+            )
         if self._stream is None:
             raise ValueError('ChunkWriter is closed')

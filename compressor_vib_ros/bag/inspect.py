@@ -1,6 +1,7 @@
 """Checks of a bag on disk without deserialising it: its files in rotation order, whether each
 is finished (has a summary), one topic's log times, and the gaps in a stamp sequence.
 """
+
 from __future__ import annotations
 
 import struct
@@ -13,13 +14,17 @@ from mcap.reader import make_reader
 
 def mcap_files(root: Path) -> list[Path]:
     """Every ``.mcap`` below ``root``, rotated files in their order (_0, _1, ... _10)."""
+
     def order(p: Path):
         tail = p.stem.rsplit('_', 1)[-1]
         return (str(p.parent), int(tail) if tail.isdigit() else -1, p.name)
+
     return sorted(Path(root).rglob('*.mcap'), key=order)
 
 
-def bag_stamps(files: list[Path], topic_suffix: str = 'housing/imu') -> tuple[list[int], list[int]]:
+def bag_stamps(
+    files: list[Path], topic_suffix: str = 'housing/imu'
+) -> tuple[list[int], list[int]]:
     """(log times [ns] of the topic ending in ``topic_suffix`` over every file in order, messages
     per file); our bags log each message at its stamp.
     """
@@ -51,5 +56,9 @@ def gaps(stamps: list[int], step: int) -> dict[str, int]:
     should advance by ``step`` [ns].
     """
     d = np.diff(np.asarray(stamps, dtype=np.int64))
-    return {'gaps': int(np.sum(d > step)), 'duplicates': int(np.sum(d == 0)), 'reversals': int(np.sum(d < 0)),
-            'irregular': int(np.sum((d > 0) & (d != step)))}
+    return {
+        'gaps': int(np.sum(d > step)),
+        'duplicates': int(np.sum(d == 0)),
+        'reversals': int(np.sum(d < 0)),
+        'irregular': int(np.sum((d > 0) & (d != step))),
+    }

@@ -13,6 +13,7 @@ from :meth:`close` (the child finishes or cuts back the file as ``BagWriter`` do
 to the parent only in effect: the child ignores it and finishes the bag once the parent closes
 the pipe, so Ctrl-C leaves a finished file (and SIGTERM to the child finishes it too).
 """
+
 from __future__ import annotations
 
 import errno as errno_codes
@@ -33,13 +34,18 @@ class BagResult:
     bytes_written: int = 0
     messages_written: int = 0
     messages_lost: int = 0
-    error: tuple | None = None   # (errno, strerror, filename) of the BagWriteError, if any
+    error: tuple | None = None  # (errno, strerror, filename) of the BagWriteError, if any
 
 
 def _result(bag: BagWriter) -> BagResult:
     err = bag.error
-    return BagResult(bag.files, bag.bytes_written, bag.messages_written, bag.messages_lost,
-                     None if err is None else (err.errno, err.strerror, err.filename))
+    return BagResult(
+        bag.files,
+        bag.bytes_written,
+        bag.messages_written,
+        bag.messages_lost,
+        None if err is None else (err.errno, err.strerror, err.filename),
+    )
 
 
 def _as_tuple(err: OSError) -> tuple:
@@ -81,7 +87,9 @@ def _serve(conn, path, topics: Sequence[TopicSpec], options: dict) -> None:
     try:
         bag = BagWriter(path, topics, **options)
     except (OSError, ValueError) as exc:
-        conn.send(('failed', _as_tuple(exc) if isinstance(exc, OSError) else (None, str(exc), None)))
+        conn.send(
+            ('failed', _as_tuple(exc) if isinstance(exc, OSError) else (None, str(exc), None))
+        )
         return
     conn.send(('ready', None))
     try:
@@ -124,8 +132,12 @@ class BagWriterProcess:
     def __init__(self, path, topics: Sequence[TopicSpec], **options):
         ctx = multiprocessing.get_context('fork')
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child, path, list(topics), options),
-                                 name='bag-writer', daemon=True)
+        self._proc = ctx.Process(
+            target=_serve,
+            args=(child, path, list(topics), options),
+            name='bag-writer',
+            daemon=True,
+        )
         self._proc.start()
         child.close()
         self.result: BagResult | None = None
@@ -140,8 +152,11 @@ class BagWriterProcess:
         try:
             return self._conn.recv()
         except EOFError:
-            raise BagWriteError(errno_codes.EPIPE, f'the bag writer process exited (code {self._proc.exitcode})',
-                                None) from None
+            raise BagWriteError(
+                errno_codes.EPIPE,
+                f'the bag writer process exited (code {self._proc.exitcode})',
+                None,
+            ) from None
 
     def write_many(self, topic: str, log_times_ns: list[int], payloads: list) -> None:
         """Queue messages of one topic (CDR bytes, log times non-decreasing)."""
@@ -167,7 +182,7 @@ class BagWriterProcess:
             except (BrokenPipeError, OSError):
                 pass
             kind, info = self._recv()
-            while kind == 'error':   # already raised from write_many, or not yet seen
+            while kind == 'error':  # already raised from write_many, or not yet seen
                 kind, info = self._recv()
             self.result = info
             self._conn.close()

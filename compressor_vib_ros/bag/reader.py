@@ -1,6 +1,7 @@
 """Reading our bags back: every message of a ``.mcap`` file or bag directory, deserialised with
 rclpy into its ROS message class, with its channel's topic, its type and its ``log_time``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -35,12 +36,21 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, object, int]]:
     classes: dict[str, type] = {}
     for file in bag_files(path):
         if not finished(file):
-            raise ValueError(f'{file} ends without a summary (cut short by a kill?): '
-                             f'`compressor-vib repair {file}` finishes it')
+            raise ValueError(
+                f'{file} ends without a summary (cut short by a kill?): '
+                f'`compressor-vib repair {file}` finishes it'
+            )
         with file.open('rb') as f:
             for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-                cls = classes.get(schema.name) or classes.setdefault(schema.name, message_class(schema.name))
-                yield channel.topic, schema.name, deserialize_message(message.data, cls), message.log_time
+                cls = classes.get(schema.name) or classes.setdefault(
+                    schema.name, message_class(schema.name)
+                )
+                yield (
+                    channel.topic,
+                    schema.name,
+                    deserialize_message(message.data, cls),
+                    message.log_time,
+                )
 
 
 def custom_data(path: str | Path) -> dict[str, str]:

@@ -12,6 +12,7 @@ its summary is left as it is.
 :func:`update_bag_directory` rewrites ``metadata.yaml`` of a bag directory from its ``.mcap``
 files (each file's summary statistics), as ``BagWriter`` would have on a clean shutdown.
 """
+
 from __future__ import annotations
 
 import os
@@ -43,15 +44,20 @@ class RepairResult:
     messages: int
     start_ns: int
     end_ns: int
-    dropped_bytes: int = 0        # bytes after the last good record (the torn tail)
+    dropped_bytes: int = 0  # bytes after the last good record (the torn tail)
     backup: Path | None = None
 
 
 def _topic_metadata(schema: Schema, channel: Channel) -> dict:
     """rosbag2's ``topic_metadata`` map of one channel, from what the bag holds."""
-    return {'name': channel.topic, 'type': schema.name, 'serialization_format': channel.message_encoding,
-            'offered_qos_profiles': yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]')) or [],
-            'type_description_hash': channel.metadata.get('topic_type_hash', '')}
+    return {
+        'name': channel.topic,
+        'type': schema.name,
+        'serialization_format': channel.message_encoding,
+        'offered_qos_profiles': yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]'))
+        or [],
+        'type_description_hash': channel.metadata.get('topic_type_hash', ''),
+    }
 
 
 def _bag_info(record: Metadata | None) -> tuple[dict | None, str]:
@@ -71,7 +77,9 @@ def repair_file(path: str | Path, compression: str = 'zstd') -> RepairResult:
     if finished(path):
         with path.open('rb') as f:
             stats = make_reader(f).get_summary().statistics
-        return RepairResult(path, False, stats.message_count, stats.message_start_time, stats.message_end_time)
+        return RepairResult(
+            path, False, stats.message_count, stats.message_start_time, stats.message_end_time
+        )
     header, schemas, channels, messages, records, good_end = _read_until_torn(path)
     if header is None:
         raise ValueError(f'{path} is not an MCAP file (no readable header)')
@@ -82,12 +90,21 @@ def repair_file(path: str | Path, compression: str = 'zstd') -> RepairResult:
         with tmp.open('xb') as out:
             writer = Writer(out, compression=CompressionType[compression.upper()])
             writer.start(profile=header.profile, library=header.library)
-            schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in schemas.items()}
-            channel_ids = {cid: writer.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0),
-                                                        c.metadata) for cid, c in channels.items()}
+            schema_ids = {
+                sid: writer.register_schema(s.name, s.encoding, s.data)
+                for sid, s in schemas.items()
+            }
+            channel_ids = {
+                cid: writer.register_channel(
+                    c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata
+                )
+                for cid, c in channels.items()
+            }
             counts = dict.fromkeys(channels, 0)
             for m in messages:
-                writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+                writer.add_message(
+                    channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence
+                )
                 counts[m.channel_id] += 1
             start = min((m.log_time for m in messages), default=0)
             end = max((m.log_time for m in messages), default=0)
@@ -96,15 +113,20 @@ def repair_file(path: str | Path, compression: str = 'zstd') -> RepairResult:
                     writer.add_metadata(r.name, r.metadata)
             if rosbag2 is not None or header.profile == 'ros2':
                 custom, distro = _bag_info(rosbag2)
-                topics = [(_topic_metadata(schemas[c.schema_id], c), counts[cid]) for cid, c in channels.items()
-                          if c.schema_id in schemas]
-                info = bag_metadata([FileFacts(path.name, start, end, len(messages))], topics, custom, distro)
+                topics = [
+                    (_topic_metadata(schemas[c.schema_id], c), counts[cid])
+                    for cid, c in channels.items()
+                    if c.schema_id in schemas
+                ]
+                info = bag_metadata(
+                    [FileFacts(path.name, start, end, len(messages))], topics, custom, distro
+                )
                 writer.add_metadata(ROSBAG2_RECORD, {'serialized_metadata': dump_yaml(info)})
             writer.finish()
             out.flush()
             os.fsync(out.fileno())
         backup = path.with_name(path.name + BACKUP_SUFFIX)
-        os.link(path, backup)                 # the original stays, under the backup name
+        os.link(path, backup)  # the original stays, under the backup name
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -131,7 +153,7 @@ def _read_until_torn(path: Path):
                     records.append(rec)
                 good_end = f.tell()
         except (McapError, EOFError, ValueError, OSError, KeyError, struct.error):
-            pass                              # the torn end
+            pass  # the torn end
     # a message whose chunk was read in full but whose channel record was lost cannot be kept
     messages = [m for m in messages if m.channel_id in channels]
     return header, schemas, channels, messages, records, good_end
@@ -162,15 +184,25 @@ def update_bag_directory(directory: str | Path) -> Path:
             if summary is None:
                 raise ValueError(f'{file} has no summary: repair it first')
             stats = summary.statistics
-            facts.append(FileFacts(file.name, stats.message_start_time, stats.message_end_time,
-                                   stats.message_count))
+            facts.append(
+                FileFacts(
+                    file.name,
+                    stats.message_start_time,
+                    stats.message_end_time,
+                    stats.message_count,
+                )
+            )
             for cid, c in summary.channels.items():
-                meta, count = topics.get(c.topic, (_topic_metadata(summary.schemas[c.schema_id], c), 0))
+                meta, count = topics.get(
+                    c.topic, (_topic_metadata(summary.schemas[c.schema_id], c), 0)
+                )
                 topics[c.topic] = (meta, count + stats.channel_message_counts.get(cid, 0))
             records = [r for r in reader.iter_metadata() if r.name == ROSBAG2_RECORD]
             if records:
                 custom, distro = _bag_info(records[-1])
-    text = dump_yaml({'rosbag2_bagfile_information': bag_metadata(facts, list(topics.values()), custom, distro)})
+    text = dump_yaml(
+        {'rosbag2_bagfile_information': bag_metadata(facts, list(topics.values()), custom, distro)}
+    )
     target, tmp = directory / 'metadata.yaml', directory / 'metadata.yaml.tmp'
     tmp.write_text(text, encoding='utf-8')
     os.replace(tmp, target)

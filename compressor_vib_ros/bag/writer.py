@@ -42,6 +42,7 @@ then cut back to the end of its last flush: it ends on a complete chunk, *withou
 
 Times are integer nanoseconds; durations given to :class:`BagWriter` are seconds.
 """
+
 from __future__ import annotations
 
 import errno as errno_codes
@@ -74,31 +75,68 @@ from rclpy.qos import (
 from rclpy.serialization import serialize_message
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
-__all__ = ['BagWriteError', 'BagWriter', 'FileFacts', 'QOS_PROFILES', 'TopicSpec', 'bag_metadata',
-           'describe_qos', 'dump_yaml',
-           'message_class', 'message_definition', 'offered_qos_profile', 'qos_yaml', 'type_hash']
+__all__ = [
+    'BagWriteError',
+    'BagWriter',
+    'FileFacts',
+    'QOS_PROFILES',
+    'TopicSpec',
+    'bag_metadata',
+    'describe_qos',
+    'dump_yaml',
+    'message_class',
+    'message_definition',
+    'offered_qos_profile',
+    'qos_yaml',
+    'type_hash',
+]
 
-ROSBAG2_METADATA_VERSION = 9          # rosbag2_storage BagMetadata version written by Jazzy
+ROSBAG2_METADATA_VERSION = 9  # rosbag2_storage BagMetadata version written by Jazzy
 STORAGE_IDENTIFIER = 'mcap'
-LIBRARY = (f'compressor_vib_ros.bag.writer (rosbag2_storage_mcap compatible, Jazzy); '
-           f'mcap-python {dist_version("mcap")}')
-_NS_MAX = 2**63 - 1                   # rosbag2's "no message yet" starting time
-_NEVER = 2**64                        # a log time no message reaches
-_COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
-                'none': CompressionType.NONE}
+LIBRARY = (
+    f'compressor_vib_ros.bag.writer (rosbag2_storage_mcap compatible, Jazzy); '
+    f'mcap-python {dist_version("mcap")}'
+)
+_NS_MAX = 2**63 - 1  # rosbag2's "no message yet" starting time
+_NEVER = 2**64  # a log time no message reaches
+_COMPRESSION = {
+    'zstd': CompressionType.ZSTD,
+    'lz4': CompressionType.LZ4,
+    'none': CompressionType.NONE,
+}
 
 #: QoS our publishers use, by :attr:`TopicSpec.qos` key (GUIDE.md section 2).
 QOS_PROFILES: Mapping[str, QoSProfile] = {
     'sensor_data': qos_profile_sensor_data,
-    'reliable': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.VOLATILE),
-    'reliable_transient_local': QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    'reliable': QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+    ),
+    'reliable_transient_local': QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    ),
 }
 
 _MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-_PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-                         'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string'})
+_PRIMITIVES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+    }
+)
 _MSG_TYPE = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/msg/([a-zA-Z][a-zA-Z0-9_]*)$')
 
 
@@ -122,10 +160,13 @@ class TopicSpec:
         if not _MSG_TYPE.match(self.msg_type):
             raise ValueError(f'message type {self.msg_type!r} is not of the form pkg/msg/Type')
         if self.qos not in QOS_PROFILES:
-            raise ValueError(f'QoS {self.qos!r} of {self.name} is not one of {sorted(QOS_PROFILES)}')
+            raise ValueError(
+                f'QoS {self.qos!r} of {self.name} is not one of {sorted(QOS_PROFILES)}'
+            )
 
 
 # --- message definitions and type hashes -----------------------------------------------------
+
 
 def _share_dir(package: str) -> Path:
     """``<prefix>/share/<package>`` from the ament index, else from the running interpreter."""
@@ -196,6 +237,7 @@ def message_class(msg_type: str) -> type:
 
 # --- QoS as rosbag2 records it ---------------------------------------------------------------
 
+
 def offered_qos_profile(qos: str) -> QoSProfile:
     """What the ROS graph reports for a publisher using ``QOS_PROFILES[qos]``.
 
@@ -205,9 +247,16 @@ def offered_qos_profile(qos: str) -> QoSProfile:
     the tests).
     """
     profile = QOS_PROFILES[qos]
-    return QoSProfile(history=HistoryPolicy.UNKNOWN, depth=0, reliability=profile.reliability,
-                      durability=profile.durability, deadline=Infinite, lifespan=Infinite,
-                      liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Infinite)
+    return QoSProfile(
+        history=HistoryPolicy.UNKNOWN,
+        depth=0,
+        reliability=profile.reliability,
+        durability=profile.durability,
+        deadline=Infinite,
+        lifespan=Infinite,
+        liveliness=LivelinessPolicy.AUTOMATIC,
+        liveliness_lease_duration=Infinite,
+    )
 
 
 def _rmw_time(duration) -> dict:
@@ -218,12 +267,17 @@ def _rmw_time(duration) -> dict:
 
 def _qos_node(p: QoSProfile) -> dict:
     """One QoS profile as rosbag2 (metadata version 9) encodes ``Rosbag2QoS``."""
-    return {'history': p.history.short_key, 'depth': p.depth,
-            'reliability': p.reliability.short_key, 'durability': p.durability.short_key,
-            'deadline': _rmw_time(p.deadline), 'lifespan': _rmw_time(p.lifespan),
-            'liveliness': p.liveliness.short_key,
-            'liveliness_lease_duration': _rmw_time(p.liveliness_lease_duration),
-            'avoid_ros_namespace_conventions': p.avoid_ros_namespace_conventions}
+    return {
+        'history': p.history.short_key,
+        'depth': p.depth,
+        'reliability': p.reliability.short_key,
+        'durability': p.durability.short_key,
+        'deadline': _rmw_time(p.deadline),
+        'lifespan': _rmw_time(p.lifespan),
+        'liveliness': p.liveliness.short_key,
+        'liveliness_lease_duration': _rmw_time(p.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': p.avoid_ros_namespace_conventions,
+    }
 
 
 def qos_yaml(profiles: Sequence[QoSProfile]) -> str:
@@ -233,20 +287,28 @@ def qos_yaml(profiles: Sequence[QoSProfile]) -> str:
 
 def describe_qos(topics: Sequence[TopicSpec]) -> str:
     """A Markdown table of each topic's publisher QoS, for the README."""
-    rows = ['| Topic | Type | Reliability | Durability | History (depth) | Subscriber needs |',
-            '|---|---|---|---|---|---|']
+    rows = [
+        '| Topic | Type | Reliability | Durability | History (depth) | Subscriber needs |',
+        '|---|---|---|---|---|---|',
+    ]
     for t in topics:
         p = QOS_PROFILES[t.qos]
-        need = ('best_effort (a reliable subscription receives nothing)'
-                if p.reliability == ReliabilityPolicy.BEST_EFFORT else 'reliable or best_effort')
+        need = (
+            'best_effort (a reliable subscription receives nothing)'
+            if p.reliability == ReliabilityPolicy.BEST_EFFORT
+            else 'reliable or best_effort'
+        )
         if p.durability == DurabilityPolicy.TRANSIENT_LOCAL:
             need += '; transient_local to receive the last sample on joining'
-        rows.append(f'| `{t.name}` | `{t.msg_type}` | {p.reliability.short_key} | '
-                    f'{p.durability.short_key} | {p.history.short_key} ({p.depth}) | {need} |')
+        rows.append(
+            f'| `{t.name}` | `{t.msg_type}` | {p.reliability.short_key} | '
+            f'{p.durability.short_key} | {p.history.short_key} ({p.depth}) | {need} |'
+        )
     return '\n'.join(rows)
 
 
 # --- rosbag2 bag metadata ---------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class FileFacts:
@@ -258,8 +320,12 @@ class FileFacts:
     count: int
 
 
-def bag_metadata(files: Sequence[FileFacts], topics: Sequence[tuple[dict, int]],
-                 custom_data: Mapping[str, str] | None = None, ros_distro: str = 'jazzy') -> dict:
+def bag_metadata(
+    files: Sequence[FileFacts],
+    topics: Sequence[tuple[dict, int]],
+    custom_data: Mapping[str, str] | None = None,
+    ros_distro: str = 'jazzy',
+) -> dict:
     """``rosbag2_storage::BagMetadata`` (version 9) as a plain dict, keys in rosbag2's order.
 
     :param files: the bag's files in order (empty ones have ``count`` 0).
@@ -270,19 +336,30 @@ def bag_metadata(files: Sequence[FileFacts], topics: Sequence[tuple[dict, int]],
     counted = [f for f in files if f.count]
     start = min((f.start for f in counted), default=_NS_MAX)
     end = max((f.end for f in counted), default=start)
-    return {'version': ROSBAG2_METADATA_VERSION, 'storage_identifier': STORAGE_IDENTIFIER,
-            'duration': {'nanoseconds': end - start},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': sum(f.count for f in files),
-            'topics_with_message_count': [{'topic_metadata': meta, 'message_count': count}
-                                          for meta, count in topics],
-            'compression_format': '', 'compression_mode': '',
-            'relative_file_paths': [f.name for f in files],
-            'files': [{'path': f.name,
-                       'starting_time': {'nanoseconds_since_epoch': f.start},
-                       'duration': {'nanoseconds': f.end - f.start if f.count else 0},
-                       'message_count': f.count} for f in files],
-            'custom_data': dict(custom_data) if custom_data else None, 'ros_distro': ros_distro}
+    return {
+        'version': ROSBAG2_METADATA_VERSION,
+        'storage_identifier': STORAGE_IDENTIFIER,
+        'duration': {'nanoseconds': end - start},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(f.count for f in files),
+        'topics_with_message_count': [
+            {'topic_metadata': meta, 'message_count': count} for meta, count in topics
+        ],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f.name for f in files],
+        'files': [
+            {
+                'path': f.name,
+                'starting_time': {'nanoseconds_since_epoch': f.start},
+                'duration': {'nanoseconds': f.end - f.start if f.count else 0},
+                'message_count': f.count,
+            }
+            for f in files
+        ],
+        'custom_data': dict(custom_data) if custom_data else None,
+        'ros_distro': ros_distro,
+    }
 
 
 def dump_yaml(value) -> str:
@@ -300,21 +377,33 @@ def resolve_topics(topics: Sequence[TopicSpec]) -> tuple[dict[str, bytes], dict[
     for spec in topics:
         if spec.msg_type not in schemas:
             schemas[spec.msg_type] = message_definition(spec.msg_type).encode()
-        meta = {'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
-                'topic_type_hash': type_hash(spec.msg_type)}
+        meta = {
+            'offered_qos_profiles': qos_yaml([offered_qos_profile(spec.qos)]),
+            'topic_type_hash': type_hash(spec.msg_type),
+        }
         channels[spec.name] = _Channel(0, spec, message_class(spec.msg_type), meta)
     return schemas, channels
 
 
 def topics_metadata(channels: Iterable[_Channel]) -> list[tuple[dict, int]]:
     """``(topic_metadata, message count)`` of each channel, as :func:`bag_metadata` takes them."""
-    return [({'name': c.spec.name, 'type': c.spec.msg_type, 'serialization_format': 'cdr',
-              'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
-              'type_description_hash': c.metadata['topic_type_hash']}, c.total_count)
-            for c in channels]
+    return [
+        (
+            {
+                'name': c.spec.name,
+                'type': c.spec.msg_type,
+                'serialization_format': 'cdr',
+                'offered_qos_profiles': [_qos_node(offered_qos_profile(c.spec.qos))],
+                'type_description_hash': c.metadata['topic_type_hash'],
+            },
+            c.total_count,
+        )
+        for c in channels
+    ]
 
 
 # --- the writer -------------------------------------------------------------------------------
+
 
 def _create(path: Path):
     """Create a new bag file for unbuffered binary writing (never overwrites)."""
@@ -355,7 +444,9 @@ class _Channel:
             return msg
         if type(msg) is self.msg_class:
             return serialize_message(msg)
-        raise TypeError(f'{self.spec.name} takes {self.spec.msg_type} or bytes, not {type(msg).__name__}')
+        raise TypeError(
+            f'{self.spec.name} takes {self.spec.msg_type} or bytes, not {type(msg).__name__}'
+        )
 
 
 @dataclass(eq=False)
@@ -399,12 +490,24 @@ class BagWriter:
     Not thread-safe: call from one thread (or hold a lock).
     """
 
-    def __init__(self, path, topics: Sequence[TopicSpec], *, compression: str = 'zstd',
-                 chunk_size: int = 1 << 20, flush_period: float = 1.0, max_bytes: int = 0,
-                 max_duration: float = 0.0, on_error: Callable[[BagWriteError], None] | None = None,
-                 fsync: bool = False, custom_data: Mapping[str, str] | None = None):
+    def __init__(
+        self,
+        path,
+        topics: Sequence[TopicSpec],
+        *,
+        compression: str = 'zstd',
+        chunk_size: int = 1 << 20,
+        flush_period: float = 1.0,
+        max_bytes: int = 0,
+        max_duration: float = 0.0,
+        on_error: Callable[[BagWriteError], None] | None = None,
+        fsync: bool = False,
+        custom_data: Mapping[str, str] | None = None,
+    ):
         path = Path(path)
-        self._single = path if path.suffix == '.mcap' else None  # one file: no rotation, no metadata.yaml
+        self._single = (
+            path if path.suffix == '.mcap' else None
+        )  # one file: no rotation, no metadata.yaml
         self._dir = path.parent if self._single else path
         if self._single and (max_bytes or max_duration):
             raise ValueError(f'{path}: a single .mcap file cannot rotate; pass a bag directory')
@@ -424,10 +527,10 @@ class BagWriter:
         self._custom_data = dict(custom_data or {})
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._schemas, self._channels = resolve_topics(topics)
-        self._live = dict(self._channels)        # emptied when closed or failed
+        self._live = dict(self._channels)  # emptied when closed or failed
         self._chunk_t0: int | None = None
         self._file_t0: int | None = None
-        self._next_check = -1                    # log time at which write() takes the slow path
+        self._next_check = -1  # log time at which write() takes the slow path
         self._rotate_pending = False
         self._done: list[_File] = []
         self._file: _File | None = None
@@ -439,8 +542,11 @@ class BagWriter:
         except OSError as err:
             if self._file:
                 self._close_stream(self._file)
-            raise BagWriteError(err.errno, f'cannot create bag file in {self._dir}: {err.strerror}',
-                                str(err.filename or self._dir)) from err
+            raise BagWriteError(
+                err.errno,
+                f'cannot create bag file in {self._dir}: {err.strerror}',
+                str(err.filename or self._dir),
+            ) from err
 
     def _make_dir(self) -> None:
         """Create the bag directory; it must be new or empty (a single file: must not exist).
@@ -453,13 +559,17 @@ class BagWriter:
             if self._single and self._single.exists():
                 raise FileExistsError(errno_codes.EEXIST, 'file exists', str(self._single))
             if not self._single and any(self._dir.iterdir()):
-                raise FileExistsError(errno_codes.EEXIST, 'bag directory exists and is not empty',
-                                      str(self._dir))
+                raise FileExistsError(
+                    errno_codes.EEXIST, 'bag directory exists and is not empty', str(self._dir)
+                )
         except OSError as err:
             what = 'bag file' if self._single else 'bag directory'
-            where = f' ({err.filename})' if err.filename and str(err.filename) != str(target) else ''
-            raise BagWriteError(err.errno, f'cannot create {what} {target}: {err.strerror}{where}',
-                                str(target)) from err
+            where = (
+                f' ({err.filename})' if err.filename and str(err.filename) != str(target) else ''
+            )
+            raise BagWriteError(
+                err.errno, f'cannot create {what} {target}: {err.strerror}{where}', str(target)
+            ) from err
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -479,23 +589,30 @@ class BagWriter:
         if channel is None:
             return self._refuse(topic)
         if log_time_ns < channel.last_time:
-            raise ValueError(f'log_time_ns {log_time_ns} on {topic} is before the previous '
-                             f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic')
+            raise ValueError(
+                f'log_time_ns {log_time_ns} on {topic} is before the previous '
+                f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
+            )
         data = channel.data(msg)
-        if log_time_ns >= self._next_check and not self._guard(self._on_time, log_time_ns,
-                                                               in_flight=1):
+        if log_time_ns >= self._next_check and not self._guard(
+            self._on_time, log_time_ns, in_flight=1
+        ):
             return
         f = self._file
         try:
-            f.writer.add_message(channel.id, log_time_ns, data,
-                                 log_time_ns if publish_time_ns is None else publish_time_ns)
-        except OSError as err:                   # closing a full chunk failed
+            f.writer.add_message(
+                channel.id,
+                log_time_ns,
+                data,
+                log_time_ns if publish_time_ns is None else publish_time_ns,
+            )
+        except OSError as err:  # closing a full chunk failed
             return self._fail(err, in_flight=1)
         if not channel.pending:
             channel.first = log_time_ns
         channel.pending += 1
         channel.last_time = log_time_ns
-        if f.stream.dirty:                       # the writer closed a chunk at chunk_size
+        if f.stream.dirty:  # the writer closed a chunk at chunk_size
             self._guard(self._flush_chunk)
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
@@ -527,14 +644,18 @@ class BagWriter:
             if not len(times):
                 continue
             if min(times) < channel.last_time:
-                raise ValueError(f'log_time_ns {min(times)} on {topic} is before the previous '
-                                 f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic')
+                raise ValueError(
+                    f'log_time_ns {min(times)} on {topic} is before the previous '
+                    f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
+                )
             entries += zip(times, repeat(channel), map(channel.data, payloads))
         if not entries:
             return
         entries.sort(key=itemgetter(0))
         first = entries[0][0]
-        if first >= self._next_check and not self._guard(self._on_time, first, in_flight=len(entries)):
+        if first >= self._next_check and not self._guard(
+            self._on_time, first, in_flight=len(entries)
+        ):
             return
         for topic, times, _ in batches:
             channel = self._live[topic]
@@ -548,9 +669,9 @@ class BagWriter:
         try:
             for t, channel, data in entries:
                 add(channel.id, t, data, t)
-        except OSError as err:                   # closing a full chunk failed
+        except OSError as err:  # closing a full chunk failed
             return self._fail(err, in_flight=0)
-        if f.stream.dirty:                       # the writer closed a chunk at chunk_size
+        if f.stream.dirty:  # the writer closed a chunk at chunk_size
             self._guard(self._flush_chunk)
 
     def flush(self) -> None:
@@ -599,7 +720,9 @@ class BagWriter:
 
     def _on_time(self, t: int) -> None:
         """Rotate or flush as log time ``t`` (ns) requires, then set the next deadline."""
-        if self._rotate_pending or (self._file_t0 is not None and t > self._file_t0 + self._max_ns):
+        if self._rotate_pending or (
+            self._file_t0 is not None and t > self._file_t0 + self._max_ns
+        ):
             self._finish_file()
             self._open_file()
         elif self._chunk_t0 is not None and t >= self._chunk_t0 + self._flush_ns:
@@ -622,12 +745,18 @@ class BagWriter:
         self._file = _File(path, stream, writer)
         writer.start(profile='ros2', library=LIBRARY)
         self._add_rosbag2_metadata()
-        schema_ids = {msg_type: writer.register_schema(msg_type, 'ros2msg', data)
-                      for msg_type, data in self._schemas.items()}
+        schema_ids = {
+            msg_type: writer.register_schema(msg_type, 'ros2msg', data)
+            for msg_type, data in self._schemas.items()
+        }
         for c in self._channels.values():
-            c.id = writer.register_channel(c.spec.name, message_encoding='cdr',
-                                           schema_id=schema_ids[c.spec.msg_type], metadata=c.metadata)
-        self._flush_chunk()                       # the file's first safe end
+            c.id = writer.register_channel(
+                c.spec.name,
+                message_encoding='cdr',
+                schema_id=schema_ids[c.spec.msg_type],
+                metadata=c.metadata,
+            )
+        self._flush_chunk()  # the file's first safe end
         self._file_t0 = self._chunk_t0 = None
         self._rotate_pending = False
         self._next_check = -1
@@ -635,7 +764,8 @@ class BagWriter:
     def _add_rosbag2_metadata(self) -> None:
         """The ``rosbag2`` metadata record of the bag so far (on-disk messages)."""
         self._file.writer.add_metadata(
-            'rosbag2', {'serialized_metadata': dump_yaml(self._bag_metadata())})
+            'rosbag2', {'serialized_metadata': dump_yaml(self._bag_metadata())}
+        )
 
     def _flush_chunk(self) -> None:
         """Close the open chunk, flush (and fsync) the file, count what is now on disk."""
@@ -680,8 +810,12 @@ class BagWriter:
     def _bag_metadata(self) -> dict:
         """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages only."""
         files = self._done + ([self._file] if self._file else [])
-        return bag_metadata([FileFacts(f.path.name, f.start, f.end, f.count) for f in files],
-                            topics_metadata(self._channels.values()), self._custom_data, self._ros_distro)
+        return bag_metadata(
+            [FileFacts(f.path.name, f.start, f.end, f.count) for f in files],
+            topics_metadata(self._channels.values()),
+            self._custom_data,
+            self._ros_distro,
+        )
 
     def _write_metadata_yaml(self) -> None:
         """``metadata.yaml`` of the finished files, replaced atomically (bag directories only)."""
@@ -719,8 +853,11 @@ class BagWriter:
         self._live = {}
         path = self._file.path if self._file else self._dir
         note = self._abandon_file() if self._file else ''
-        self._error = BagWriteError(err.errno, f'writing {path} failed: {err.strerror or err}; '
-                                    f'{pending} messages lost{note}', str(path))
+        self._error = BagWriteError(
+            err.errno,
+            f'writing {path} failed: {err.strerror or err}; {pending} messages lost{note}',
+            str(path),
+        )
         self._error.__cause__ = err
         if self._on_error is None:
             raise self._error
@@ -736,8 +873,10 @@ class BagWriter:
             if f.offset:
                 os.truncate(f.path, f.offset)
                 self._done.append(f)
-                note = (f'; {f.path.name} ends at its last complete chunk (byte {f.offset}), '
-                        f'without a summary (streaming readers and `mcap recover` read it)')
+                note = (
+                    f'; {f.path.name} ends at its last complete chunk (byte {f.offset}), '
+                    f'without a summary (streaming readers and `mcap recover` read it)'
+                )
             else:
                 f.path.unlink()
                 note = f'; {f.path.name} held nothing and was removed'
@@ -767,5 +906,8 @@ class BagWriter:
             raise ValueError('BagWriter is closed')
         self._lost += 1
         if self._on_error is None:
-            raise BagWriteError(self._error.errno, f'bag writer stopped earlier: {self._error.strerror}',
-                                self._error.filename)
+            raise BagWriteError(
+                self._error.errno,
+                f'bag writer stopped earlier: {self._error.strerror}',
+                self._error.filename,
+            )

@@ -20,6 +20,7 @@ numba's on-disk cache checks only the caller's own source file, and callees are 
 their callers: after editing a helper in another module, clear ``__pycache__`` (this was
 already so before the inlining).
 """
+
 from numba import njit
 
 kernel = njit(cache=True, error_model='numpy')

@@ -5,6 +5,7 @@ step number (splitmix64's finaliser as the hash, Box-Muller for the normals), so
 same for any block split. The time-domain kernel adds it to the kit load
 (:func:`integrator.load_at`).
 """
+
 from __future__ import annotations
 
 import math
@@ -40,8 +41,8 @@ def bearing_noise(step, w, noise, key, out, k):
     bearing point b = noise[1:4] [m]; ``out`` gets F [N] and its moment b x F [N m].
     """
     z = _mix64(np.uint64(key) + np.uint64(step) * GOLDEN)
-    u1 = ((z >> np.uint64(32)) + np.uint64(1)) * 2.0 ** -32
-    u2 = (z & np.uint64(0xFFFFFFFF)) * 2.0 ** -32
+    u1 = ((z >> np.uint64(32)) + np.uint64(1)) * 2.0**-32
+    u2 = (z & np.uint64(0xFFFFFFFF)) * 2.0**-32
     r = noise[0] * abs(w) * math.sqrt(-2.0 * math.log(u1))
     fx, fy = r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)
     out[0, k] += fx

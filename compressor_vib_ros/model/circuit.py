@@ -16,6 +16,7 @@ so results do not depend on how a caller splits its advances).
   ``heat -= cooling_ratio dt`` (not below 0). At ``trip_time`` the protector opens and keeps the
   motor de-energised for ``reset_time``, then closes with ``heat = 0``.
 """
+
 from __future__ import annotations
 
 import math

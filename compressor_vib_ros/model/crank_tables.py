@@ -14,6 +14,7 @@ local offset (highest first), column -- one interval's coefficients of all colum
 in memory, the shaft equation's six first. The number of intervals is a power of two, so that
 locating an angle needs no integer division.
 """
+
 from __future__ import annotations
 
 import math
@@ -54,7 +55,7 @@ def columns(betas: np.ndarray, p: np.ndarray, g: np.ndarray) -> np.ndarray:
     n = g[gas_cycle.N_POLY]
     vol = p[VC] + p[AREA] * np.array([slider_crank(b, p)[0] for b in betas])
     a, b = load_coefficient_table(betas, p)
-    return np.hstack([_shaft_columns(betas, p), (vol ** -n)[:, None], (vol ** n)[:, None], a, b])
+    return np.hstack([_shaft_columns(betas, p), (vol**-n)[:, None], (vol**n)[:, None], a, b])
 
 
 def build(p: np.ndarray, g: np.ndarray, n: int = N_TABLE) -> np.ndarray:
@@ -80,4 +81,6 @@ def locate(beta, table):
 @inline_kernel
 def value(table, i, dx, col):
     """Spline value of column ``col`` in interval ``i`` at offset ``dx``."""
-    return ((table[i, 0, col] * dx + table[i, 1, col]) * dx + table[i, 2, col]) * dx + table[i, 3, col]
+    return ((table[i, 0, col] * dx + table[i, 1, col]) * dx + table[i, 2, col]) * dx + table[
+        i, 3, col
+    ]

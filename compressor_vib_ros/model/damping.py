@@ -38,6 +38,7 @@ and rate, with 12 internal states per rate whatever the number of links)::
 equations, ``Z(w) = K_e + sum_j K_j i w / (i w + b_j) - w^2 M + i w C`` (:func:`dynamic_stiffness`),
 so time and frequency domain agree by construction.
 """
+
 from __future__ import annotations
 
 import functools
@@ -47,7 +48,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 RELAXATION_HZ = (2.2, 18.0, 134.0, 1170.0)  # shared relaxation rates b_j / 2 pi [Hz]
-FIT_BAND_HZ = (2.0, 1000.0)                  # where the loss factor is held at eta
+FIT_BAND_HZ = (2.0, 1000.0)  # where the loss factor is held at eta
 FIT_POINTS = 240
 
 
@@ -105,12 +106,17 @@ def dynamic_stiffness(relaxed: np.ndarray, branches: np.ndarray, w) -> np.ndarra
     ``relaxed`` is K_e (n x n), ``branches`` the K_j (N x n x n); returns (len(w), n, n).
     """
     iw = 1j * np.atleast_1d(np.asarray(w, dtype=float))
-    factor = iw[:, None] / (iw[:, None] + rates()[None, :])    # (len(w), N)
+    factor = iw[:, None] / (iw[:, None] + rates()[None, :])  # (len(w), N)
     return relaxed[None] + np.einsum('wj,jab->wab', factor, branches)
 
 
-def state_space(mass: np.ndarray, viscous: np.ndarray, relaxed: np.ndarray,
-                branches: np.ndarray, load_dofs: slice) -> tuple[np.ndarray, np.ndarray]:
+def state_space(
+    mass: np.ndarray,
+    viscous: np.ndarray,
+    relaxed: np.ndarray,
+    branches: np.ndarray,
+    load_dofs: slice,
+) -> tuple[np.ndarray, np.ndarray]:
     """First-order matrices x' = A x + B u of the structure with its internal variables.
 
     x = [q; q'; xi_1; ...; xi_N] (2n + N n), u the generalised load on ``load_dofs``;
@@ -120,14 +126,14 @@ def state_space(mass: np.ndarray, viscous: np.ndarray, relaxed: np.ndarray,
     minv = np.linalg.inv(mass)
     size = 2 * n + nb * n
     a = np.zeros((size, size))
-    a[:n, n:2 * n] = np.eye(n)
-    a[n:2 * n, :n] = -minv @ (relaxed + branches.sum(axis=0))
-    a[n:2 * n, n:2 * n] = -minv @ viscous
+    a[:n, n : 2 * n] = np.eye(n)
+    a[n : 2 * n, :n] = -minv @ (relaxed + branches.sum(axis=0))
+    a[n : 2 * n, n : 2 * n] = -minv @ viscous
     for j, (kj, bj) in enumerate(zip(branches, rates())):
         xi = slice(2 * n + j * n, 2 * n + (j + 1) * n)
-        a[n:2 * n, xi] = minv @ kj
+        a[n : 2 * n, xi] = minv @ kj
         a[xi, :n] = bj * np.eye(n)
         a[xi, xi] = -bj * np.eye(n)
     b = np.zeros((size, 6))
-    b[n:2 * n, :] = minv[:, load_dofs]
+    b[n : 2 * n, :] = minv[:, load_dofs]
     return a, b

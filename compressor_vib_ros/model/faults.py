@@ -41,6 +41,7 @@ tube_rattle     the discharge tube's clamp is loose: the tube       impacts once
                 only; a ``contacts`` entry of the compressor)       excursions rattles only in transients
 ==============  =================================================  ==========================================
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -50,8 +51,11 @@ from .params import Compressor, Fault, Link
 
 
 def _scaled(link: Link, factor: float) -> Link:
-    return dataclasses.replace(link, axial_stiffness=link.axial_stiffness * factor,
-                               lateral_stiffness=link.lateral_stiffness * factor)
+    return dataclasses.replace(
+        link,
+        axial_stiffness=link.axial_stiffness * factor,
+        lateral_stiffness=link.lateral_stiffness * factor,
+    )
 
 
 def _apply(comp: Compressor, f: Fault) -> Compressor:
@@ -62,20 +66,36 @@ def _apply(comp: Compressor, f: Fault) -> Compressor:
         return dataclasses.replace(comp, **{group: tuple(links)})
     m = comp.mechanism
     if f.kind == 'unbalance':
-        return dataclasses.replace(comp, mechanism=dataclasses.replace(
-            m, counterweight_mass=m.counterweight_mass * (1.0 + f.counterweight_error)))
+        return dataclasses.replace(
+            comp,
+            mechanism=dataclasses.replace(
+                m, counterweight_mass=m.counterweight_mass * (1.0 + f.counterweight_error)
+            ),
+        )
     if f.kind == 'bearing':
-        return dataclasses.replace(comp, mechanism=dataclasses.replace(
-            m, bearing_friction=m.bearing_friction * f.factor, boundary_friction=m.boundary_friction * f.factor,
-            bearing_noise_force=math.hypot(m.bearing_noise_force, f.noise_force)))
+        return dataclasses.replace(
+            comp,
+            mechanism=dataclasses.replace(
+                m,
+                bearing_friction=m.bearing_friction * f.factor,
+                boundary_friction=m.boundary_friction * f.factor,
+                bearing_noise_force=math.hypot(m.bearing_noise_force, f.noise_force),
+            ),
+        )
     if f.kind == 'valve_leak':
         key = 'suction_leak_time' if f.valve == 'suction' else 'discharge_leak_time'
         return dataclasses.replace(comp, gas=dataclasses.replace(comp.gas, **{key: f.leak_time}))
     tube = comp.tubes[0]
     if f.kind == 'tube_rattle':
         return dataclasses.replace(comp, contacts=comp.contacts + (f.contact(tube.position),))
-    contact = Link(position=tube.position, axis=tube.axis, axial_stiffness=f.stiffness,
-                   lateral_stiffness=f.stiffness, loss_factor=0.1, reference_frequency=50.0)
+    contact = Link(
+        position=tube.position,
+        axis=tube.axis,
+        axial_stiffness=f.stiffness,
+        lateral_stiffness=f.stiffness,
+        loss_factor=0.1,
+        reference_frequency=50.0,
+    )
     return dataclasses.replace(comp, tubes=comp.tubes + (contact,))
 
 

@@ -9,6 +9,7 @@ where ``V = V_c + A s(beta)`` (eq. 11). The shell is at suction pressure, so the
 on the piston is ``F_p = (P - P_S) A`` [N], pushing the piston towards the crank (+s); its
 generalised torque on the shaft is ``k1 F_p`` (eq. 10 right side), negative while compressing.
 """
+
 from __future__ import annotations
 
 import math
@@ -25,8 +26,16 @@ N_GAS = 6  # entries of pack()
 
 def pack(gas: GasCycle) -> np.ndarray:
     """Pack the gas cycle into the float vector read by :func:`gas_force` (leaks as rates 1/tau)."""
-    return np.array([gas.suction_pressure, gas.discharge_pressure, gas.polytropic_index,
-                     1.0 if gas.enabled else 0.0, _rate(gas.suction_leak_time), _rate(gas.discharge_leak_time)])
+    return np.array(
+        [
+            gas.suction_pressure,
+            gas.discharge_pressure,
+            gas.polytropic_index,
+            1.0 if gas.enabled else 0.0,
+            _rate(gas.suction_leak_time),
+            _rate(gas.discharge_leak_time),
+        ]
+    )
 
 
 def _rate(tau: float) -> float:

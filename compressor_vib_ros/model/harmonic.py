@@ -18,6 +18,7 @@ integrand), and each order solves ``[K(W) - W^2 M + i W (C + w0 G)] X_k = S F_k`
 ``K(W)`` the links' complex dynamic stiffness (:mod:`damping`, the same the time domain has).
 Amplitudes are single-sided peak values: ``x(t) = Re sum_k X_k exp(i k w0 t)``.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,7 +73,9 @@ def _orbit_sweep(w0, terms, op, w, t, al):
         k3 = _slope(terms, 2 * j + 1, wj + h / 2 * k2, op)
         k4 = _slope(terms, 2 * j + 2, wj + h * k3, op)
         w[j + 1] = wj + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t[j + 1] = t[j] + h / 6 * (1 / wj + 2 / (wj + h / 2 * k1) + 2 / (wj + h / 2 * k2) + 1 / (wj + h * k3))
+        t[j + 1] = t[j] + h / 6 * (
+            1 / wj + 2 / (wj + h / 2 * k1) + 2 / (wj + h / 2 * k2) + 1 / (wj + h * k3)
+        )
         al[j] = k1 * wj
     al[n] = _slope(terms, 2 * n, w[n], op) * w[n]
 
@@ -162,16 +165,24 @@ def solve_harmonics(structure: Structure, loads: np.ndarray, speed: float) -> np
     """Eq. 17 per order: complex DOF amplitudes (orders x 12) for kit loads (orders x 6)."""
     w = speed * np.arange(1, loads.shape[0] + 1)
     big_w = w[:, None, None]
-    z = (structure.dynamic_stiffness(w) - big_w ** 2 * structure.mass
-         + 1j * big_w * (structure.damping + speed * structure.gyro))
+    z = (
+        structure.dynamic_stiffness(w)
+        - big_w**2 * structure.mass
+        + 1j * big_w * (structure.damping + speed * structure.gyro)
+    )
     rhs = np.zeros((loads.shape[0], 12, 1), dtype=complex)
     rhs[:, KIT, 0] = loads
     return np.linalg.solve(z, rhs)[..., 0]
 
 
-def harmonic_response(comp: Compressor, orders: int = 10, line_hz: float | None = None,
-                      constant_speed: bool = False, speed_hz: float | None = None,
-                      structure: Structure | None = None) -> HarmonicResponse:
+def harmonic_response(
+    comp: Compressor,
+    orders: int = 10,
+    line_hz: float | None = None,
+    constant_speed: bool = False,
+    speed_hz: float | None = None,
+    structure: Structure | None = None,
+) -> HarmonicResponse:
     """Steady-state response per order for the full model (default) or at constant speed.
 
     ``speed_hz`` fixes the constant speed (default: the full model's mean speed at ``line_hz``,

@@ -33,6 +33,7 @@ block boundaries, so the results do not depend on them.
 Optionally the shaft speed is prescribed (``prescribed_speed``): beta = w t, alpha = 0 -- the
 paper's eq. 9 assumption, for comparison with ``harmonic_response(constant_speed=True)``.
 """
+
 from __future__ import annotations
 
 import math
@@ -105,8 +106,16 @@ class SimState:
     gyro: np.ndarray = field(default_factory=lambda: np.zeros(2))  # the previous step's g [N m]
 
     def copy(self) -> 'SimState':
-        return SimState(self.step, self.beta, self.w, self.alpha, self.gas_c, self.zt.copy(),
-                        self.u.copy(), self.gyro.copy())
+        return SimState(
+            self.step,
+            self.beta,
+            self.w,
+            self.alpha,
+            self.gas_c,
+            self.zt.copy(),
+            self.u.copy(),
+            self.gyro.copy(),
+        )
 
 
 @dataclass(frozen=True)
@@ -127,8 +136,12 @@ class Block:
     @staticmethod
     def concatenate(blocks: list['Block']) -> 'Block':
         """One block from consecutive blocks."""
-        return Block(*(np.concatenate([getattr(b, f) for b in blocks]) for f in
-                       ('index', 'shaft', 'fast', 'state_index', 'states')))
+        return Block(
+            *(
+                np.concatenate([getattr(b, f) for b in blocks])
+                for f in ('index', 'shaft', 'fast', 'state_index', 'states')
+            )
+        )
 
 
 @inline_kernel
@@ -139,8 +152,10 @@ def kit_load(beta, w, alpha, table, out, k):
     """
     i, dx = tab.locate(beta, table)
     for j in range(6):
-        out[j, k] = (tab.value(table, i, dx, tab.LOAD_A + j) * w * w
-                     + tab.value(table, i, dx, tab.LOAD_B + j) * alpha)
+        out[j, k] = (
+            tab.value(table, i, dx, tab.LOAD_A + j) * w * w
+            + tab.value(table, i, dx, tab.LOAD_B + j) * alpha
+        )
 
 
 @inline_kernel
@@ -164,7 +179,9 @@ def _retuned(op, line_hz, poles):
 
 
 @loop_kernel
-def _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise, key, wh, uh, out_shaft):
+def _shaft_pass(
+    c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise, key, wh, uh, out_shaft
+):
     """Shaft and kit load over ``c`` steps from st = [beta, w, alpha, gas_c] (updated in place).
 
     ``op`` is the line point at the first step's start, ``drive`` = [ramp start step, start
@@ -177,7 +194,9 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise
     # The small parameter vectors as tuples: a tuple is a value, an array a reference-counted
     # object that numba increfs and decrefs around every inlined call that branches (-18 % time)
     if op.shape[0] != N_LINE or g.shape[0] != N_GAS or drive.shape[0] != 5:
-        raise ValueError('_shaft_pass: the line point, gas vector or drive changed length; update the tuples')
+        raise ValueError(
+            '_shaft_pass: the line point, gas vector or drive changed length; update the tuples'
+        )
     op = (op[0], op[1], op[2], op[3], op[4], op[5], op[6], op[7], op[8], op[9])
     g = (g[0], g[1], g[2], g[3], g[4], g[5])
     anchor, f0, slope, f1, poles = drive[0], drive[1], drive[2], drive[3], drive[4]
@@ -189,10 +208,14 @@ def _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step1, noise
             beta, w, alpha, torque = beta + w_fixed * h, w_fixed, 0.0, 0.0
         else:
             if slope != 0.0:
-                j = float(step1 + i - 1) - anchor  # steps since the ramp's start, at this step's start
+                j = (
+                    float(step1 + i - 1) - anchor
+                )  # steps since the ramp's start, at this step's start
                 op_mid = _retuned(op, line.ramp_value(f0, slope, f1, j + 0.5), poles)
                 op_end = _retuned(op, line.ramp_value(f0, slope, f1, j + 1.0), poles)
-            beta, w, alpha, gas_c = shaft_step(beta, w, alpha, gas_c, h, table, op, op_mid, op_end, g)
+            beta, w, alpha, gas_c = shaft_step(
+                beta, w, alpha, gas_c, h, table, op, op_mid, op_end, g
+            )
             op = op_end
             num, den = motor.torque_fraction(w, op)
             torque = num / den
@@ -224,12 +247,27 @@ def _real_views(wk, kc, kr):
     prove that offsets rb + s kr do not overlap), measured 225 vs 35 ns per step for 48 modes.
     """
     rb = N_SEGMENTS * kc
-    return (wk[rb:rb + kr], wk[rb + kr:rb + 2 * kr], wk[rb + 2 * kr:rb + 3 * kr], wk[rb + 3 * kr:rb + 4 * kr],
-            wk[rb + 4 * kr:rb + 5 * kr], wk[rb + 5 * kr:rb + 6 * kr], wk[rb + 6 * kr:rb + 7 * kr],
-            wk[rb + 7 * kr:rb + 8 * kr], wk[rb + 8 * kr:rb + 9 * kr], wk[rb + 9 * kr:rb + 10 * kr],
-            wk[rb + 10 * kr:rb + 11 * kr], wk[rb + 11 * kr:rb + 12 * kr], wk[rb + 12 * kr:rb + 13 * kr],
-            wk[rb + 13 * kr:rb + 14 * kr], wk[rb + 14 * kr:rb + 15 * kr], wk[rb + 15 * kr:rb + 16 * kr],
-            wk[rb + 16 * kr:rb + 17 * kr], wk[rb + 17 * kr:rb + 18 * kr], wk[rb + 18 * kr:rb + 19 * kr])
+    return (
+        wk[rb : rb + kr],
+        wk[rb + kr : rb + 2 * kr],
+        wk[rb + 2 * kr : rb + 3 * kr],
+        wk[rb + 3 * kr : rb + 4 * kr],
+        wk[rb + 4 * kr : rb + 5 * kr],
+        wk[rb + 5 * kr : rb + 6 * kr],
+        wk[rb + 6 * kr : rb + 7 * kr],
+        wk[rb + 7 * kr : rb + 8 * kr],
+        wk[rb + 8 * kr : rb + 9 * kr],
+        wk[rb + 9 * kr : rb + 10 * kr],
+        wk[rb + 10 * kr : rb + 11 * kr],
+        wk[rb + 11 * kr : rb + 12 * kr],
+        wk[rb + 12 * kr : rb + 13 * kr],
+        wk[rb + 13 * kr : rb + 14 * kr],
+        wk[rb + 14 * kr : rb + 15 * kr],
+        wk[rb + 15 * kr : rb + 16 * kr],
+        wk[rb + 16 * kr : rb + 17 * kr],
+        wk[rb + 17 * kr : rb + 18 * kr],
+        wk[rb + 18 * kr : rb + 19 * kr],
+    )
 
 
 @inline_kernel
@@ -265,8 +303,14 @@ def _segment_sum(wk, start, k):
 @inline_kernel
 def _load_product(wk, k, seg, j, u0, u1, u2, u3, u4, u5):
     """Row j of the 6-column matrix in segments seg..seg+5 of the work vector, times u."""
-    return (wk[seg * k + j] * u0 + wk[(seg + 1) * k + j] * u1 + wk[(seg + 2) * k + j] * u2
-            + wk[(seg + 3) * k + j] * u3 + wk[(seg + 4) * k + j] * u4 + wk[(seg + 5) * k + j] * u5)
+    return (
+        wk[seg * k + j] * u0
+        + wk[(seg + 1) * k + j] * u1
+        + wk[(seg + 2) * k + j] * u2
+        + wk[(seg + 3) * k + j] * u3
+        + wk[(seg + 4) * k + j] * u4
+        + wk[(seg + 5) * k + j] * u5
+    )
 
 
 @inline_kernel
@@ -292,8 +336,7 @@ def _modal_rows(wk, kc, seg, scratch, rows, kr):
 @inline_kernel
 def _row_dot6(m, r, u0, u1, u2, u3, u4, u5):
     """Row r of the 6-column matrix m times u = (u0..u5)."""
-    return (m[r, 0] * u0 + m[r, 1] * u1 + m[r, 2] * u2 + m[r, 3] * u3 + m[r, 4] * u4
-            + m[r, 5] * u5)
+    return m[r, 0] * u0 + m[r, 1] * u1 + m[r, 2] * u2 + m[r, 3] * u3 + m[r, 4] * u4 + m[r, 5] * u5
 
 
 @inline_kernel
@@ -369,9 +412,18 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
     egxi, egyi = (SEG_EG + 2) * kc, (SEG_EG + 3) * kc
     rv = _real_views(wk, kc, kr)
     rz, rd, regx, regy = rv[RSEG_Z], rv[RSEG_D], rv[RSEG_EG], rv[RSEG_EG + 1]
-    re0, re1, re2, re3, re4, re5 = (rv[RSEG_E], rv[RSEG_E + 1], rv[RSEG_E + 2], rv[RSEG_E + 3],
-                                    rv[RSEG_E + 4], rv[RSEG_E + 5])
-    omega_rows, contact_rows = _row_views(rv, RSEG_OMEGA, RSEG_PX), _row_views(rv, RSEG_CONTACT, RSEG_QP)
+    re0, re1, re2, re3, re4, re5 = (
+        rv[RSEG_E],
+        rv[RSEG_E + 1],
+        rv[RSEG_E + 2],
+        rv[RSEG_E + 3],
+        rv[RSEG_E + 4],
+        rv[RSEG_E + 5],
+    )
+    omega_rows, contact_rows = (
+        _row_views(rv, RSEG_OMEGA, RSEG_PX),
+        _row_views(rv, RSEG_CONTACT, RSEG_QP),
+    )
     rec = rv[RSEG_EC]
     on = contact[C_ON] != 0.0
     if on:
@@ -385,10 +437,12 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
             fr = _load_product(wk, kc, SEG_E, j, u0, u1, u2, u3, u4, u5)
             fi = _load_product(wk, kc, SEG_E + 6, j, u0, u1, u2, u3, u4, u5)
             zr_j, zi_j = wk[j], wk[zi + j]
-            wk[j] = ((wk[dr + j] * zr_j - wk[di + j] * zi_j + fr)
-                     + (wk[egx + j] * held_x + wk[egy + j] * held_y))
-            wk[zi + j] = ((wk[dr + j] * zi_j + wk[di + j] * zr_j + fi)
-                          + (wk[egxi + j] * held_x + wk[egyi + j] * held_y))
+            wk[j] = (wk[dr + j] * zr_j - wk[di + j] * zi_j + fr) + (
+                wk[egx + j] * held_x + wk[egy + j] * held_y
+            )
+            wk[zi + j] = (wk[dr + j] * zi_j + wk[di + j] * zr_j + fi) + (
+                wk[egxi + j] * held_x + wk[egyi + j] * held_y
+            )
         for j in range(kr):
             f = re0[j] * u0 + re1[j] * u1 + re2[j] * u2 + re3[j] * u3 + re4[j] * u4 + re5[j] * u5
             rz[j] = (rd[j] * rz[j] + f) + (regx[j] * held_x + regy[j] * held_y)
@@ -397,7 +451,9 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
                 _add_held(wk, kc, rz, rec, kr, fh[i])
             fh[i + 1] = _contact_force(wk, kc, contact_rows, kr, cd, contact, uh, i + 1)
         prev_x, prev_y = gyro_x, gyro_y
-        gyro_x, gyro_y = _gyro(wk, kc, omega_rows, kr, om_d, uh, i + 1, spin[i + 1])  # for the next step
+        gyro_x, gyro_y = _gyro(
+            wk, kc, omega_rows, kr, om_d, uh, i + 1, spin[i + 1]
+        )  # for the next step
         if keep_gyro:
             gh[0, i + 1], gh[1, i + 1] = gyro_x, gyro_y
         for j in range(2 * kc):
@@ -410,8 +466,14 @@ def _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact, cd, fh, keep_gyro, g
 @inline_kernel
 def _load_part(dm, r, uh, i):
     """Dm[r] . u_i+1 (the load part of output row r after step i)."""
-    return (dm[r, 0] * uh[0, i + 1] + dm[r, 1] * uh[1, i + 1] + dm[r, 2] * uh[2, i + 1]
-            + dm[r, 3] * uh[3, i + 1] + dm[r, 4] * uh[4, i + 1] + dm[r, 5] * uh[5, i + 1])
+    return (
+        dm[r, 0] * uh[0, i + 1]
+        + dm[r, 1] * uh[1, i + 1]
+        + dm[r, 2] * uh[2, i + 1]
+        + dm[r, 3] * uh[3, i + 1]
+        + dm[r, 4] * uh[4, i + 1]
+        + dm[r, 5] * uh[5, i + 1]
+    )
 
 
 @inline_kernel
@@ -481,8 +543,34 @@ def _gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh):
 
 
 @kernel
-def _advance(n, h, st, kc, kr, wk, u, op, drive, prescribed, w_fixed, i_rotor, table, g, noise, key,
-             om_d, contact, gyro_d, fast, states, dec, step0, out_shaft, out_fast, out_states):
+def _advance(
+    n,
+    h,
+    st,
+    kc,
+    kr,
+    wk,
+    u,
+    op,
+    drive,
+    prescribed,
+    w_fixed,
+    i_rotor,
+    table,
+    g,
+    noise,
+    key,
+    om_d,
+    contact,
+    gyro_d,
+    fast,
+    states,
+    dec,
+    step0,
+    out_shaft,
+    out_fast,
+    out_states,
+):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
     st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and the load
@@ -504,11 +592,28 @@ def _advance(n, h, st, kc, kr, wk, u, op, drive, prescribed, w_fixed, i_rotor, t
     for i0 in range(0, n, CHUNK):
         c = min(CHUNK, n - i0)
         wh[0], uh[:, 0] = st[1], u
-        _shaft_pass(c, h, st, prescribed, w_fixed, op, drive, table, g, step0 + i0 + 1, noise, key, wh, uh,
-                    out_shaft[i0:])
+        _shaft_pass(
+            c,
+            h,
+            st,
+            prescribed,
+            w_fixed,
+            op,
+            drive,
+            table,
+            g,
+            step0 + i0 + 1,
+            noise,
+            key,
+            wh,
+            uh,
+            out_shaft[i0:],
+        )
         for i in range(c + 1):
             spin[i] = i_rotor * wh[i]
-        _structure_pass(c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist, st)
+        _structure_pass(
+            c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist, st
+        )
         _output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
         if contact[0][C_ON] != 0.0:
             _add_feedthrough(c, contact[2], fh, out_fast, i0)
@@ -521,8 +626,9 @@ def _advance(n, h, st, kc, kr, wk, u, op, drive, prescribed, w_fixed, i_rotor, t
         u[:] = uh[:, c]
 
 
-def point_rows(structure: Structure, r, body: str = 'housing',
-               rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def point_rows(
+    structure: Structure, r, body: str = 'housing', rotation: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """(C, D) output rows of a point ``r`` (O_ref) of ``body`` ('housing' or 'kit'): its
     acceleration (3) [m/s^2], then the body's rotation (3) [rad] unless ``rotation`` is False
     (each fast output row costs about 3 ns per step).
@@ -536,8 +642,8 @@ def point_rows(structure: Structure, r, body: str = 'housing',
     c, d = np.zeros((6 if rotation else 3, a_cont.shape[0])), np.zeros((6 if rotation else 3, 12))
     c[:3], d[:3] = p @ a_cont[12:24, :], p @ np.linalg.inv(structure.mass)
     if rotation:
-        first = 9 if body == 'housing' else 3   # rotation DOFs of the body in q
-        c[3:, first:first + 3] = np.eye(3)
+        first = 9 if body == 'housing' else 3  # rotation DOFs of the body in q
+        c[3:, first : first + 3] = np.eye(3)
     return c, d
 
 
@@ -560,9 +666,16 @@ class Simulator:
     gain about (pi / 4) omega h per impact), damped ones follow exp(-pi zeta) to 1 % up to omega h = 0.5.
     """
 
-    def __init__(self, comp: Compressor, *, fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None,
-                 state_decimation: int = 1, prescribed_speed: float | None = None,
-                 structure: Structure | None = None, seed: int = 0):
+    def __init__(
+        self,
+        comp: Compressor,
+        *,
+        fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None,
+        state_decimation: int = 1,
+        prescribed_speed: float | None = None,
+        structure: Structure | None = None,
+        seed: int = 0,
+    ):
         if state_decimation < 1:
             raise ValueError(f'state_decimation must be >= 1, got {state_decimation}')
         self.h = 1.0 / comp.simulation.internal_rate
@@ -587,11 +700,15 @@ class Simulator:
         c, d = fast_outputs if fast_outputs is not None else (np.zeros((0, N_STATE)), None)
         c = np.asarray(c, dtype=float)
         if c.shape[1] not in (N_STATE, n_full):
-            raise ValueError(f'fast-output C must have {N_STATE} or {n_full} columns, got {c.shape[1]}')
+            raise ValueError(
+                f'fast-output C must have {N_STATE} or {n_full} columns, got {c.shape[1]}'
+            )
         c = np.hstack([c, np.zeros((c.shape[0], n_full - c.shape[1]))])
         d = np.zeros((c.shape[0], 12)) if d is None else np.asarray(d, dtype=float)
         if d.shape != (c.shape[0], 12):
-            raise ValueError(f'fast-output D must be {c.shape[0]} x 12 (generalised forces), got {d.shape}')
+            raise ValueError(
+                f'fast-output D must be {c.shape[0]} x 12 (generalised forces), got {d.shape}'
+            )
         self.fast_outputs = (c, d)
         omega_rows = np.zeros((2, n_full))
         omega_rows[0, 15], omega_rows[1, 16] = 1.0, 1.0
@@ -611,7 +728,9 @@ class Simulator:
         arr, g = np.zeros(5), np.zeros(12)
         if comp.contacts:
             ct = comp.contacts[0]
-            g = np.asarray(ct.normal) @ (structure.kit_point(ct.position) - structure.housing_point(ct.position))
+            g = np.asarray(ct.normal) @ (
+                structure.kit_point(ct.position) - structure.housing_point(ct.position)
+            )
             arr[:] = 1.0, ct.gap, ct.stiffness, ct.damping, float(ct.sides == 'both')
         rows, b = np.zeros((2, self.a_cont.shape[0])), np.zeros(self.a_cont.shape[0])
         rows[0, :12], rows[0, 12:24], rows[1, 12:24] = g, 0.5 * self.h * g, g
@@ -623,7 +742,9 @@ class Simulator:
         i, dx = crank_tables.locate(beta, self._table)
         return self._g[gas_cycle.PS] * crank_tables.value(self._table, i, dx, crank_tables.V_POS_N)
 
-    def point_outputs(self, r, body: str = 'housing', rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def point_outputs(
+        self, r, body: str = 'housing', rotation: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(C, D) rows for a point of the housing or the kit, see :func:`point_rows`."""
         return point_rows(self.structure, r, body, rotation)
 
@@ -646,8 +767,12 @@ class Simulator:
         """Simulated time of the current state [s]."""
         return self.state.step * self.h
 
-    def set_compressor(self, comp: Compressor, structure: Structure | None = None,
-                       fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None) -> None:
+    def set_compressor(
+        self,
+        comp: Compressor,
+        structure: Structure | None = None,
+        fast_outputs: tuple[np.ndarray, np.ndarray | None] | None = None,
+    ) -> None:
         """Swap parameters (a scenario's parameter change); the physical state carries over.
 
         ``fast_outputs`` replaces the output rows (they usually depend on the structure).
@@ -658,7 +783,12 @@ class Simulator:
         self._configure(comp, structure or assemble(comp), fast_outputs or self.fast_outputs)
         self.state.zt = self.modal.to_modal(x, self.state.u)
 
-    SNAPSHOT_FIELDS = ('state', 'drive', 'motor_on', '_g')  # what evolves: state, inputs, pressures
+    SNAPSHOT_FIELDS = (
+        'state',
+        'drive',
+        'motor_on',
+        '_g',
+    )  # what evolves: state, inputs, pressures
 
     def snapshot(self) -> dict:
         """The state and inputs at the current step (:mod:`.snapshot`)."""
@@ -697,12 +827,24 @@ class Simulator:
         if n < 0:
             raise ValueError(f'step count must be >= 0, got {n}')
         if not (math.isfinite(self.line_frequency) and self.line_frequency > 0.0):
-            raise ValueError(f'line frequency must be finite and > 0 Hz, got {self.line_frequency}')
+            raise ValueError(
+                f'line frequency must be finite and > 0 Hz, got {self.line_frequency}'
+            )
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
         op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
             s.alpha = slope(s.beta, s.w, s.gas_c, self._table, op, self._g)
-            load_at(s.step, s.beta, s.w, s.alpha, self._table, self._noise, self._key, s.u.reshape(6, 1), 0)
+            load_at(
+                s.step,
+                s.beta,
+                s.w,
+                s.alpha,
+                self._table,
+                self._noise,
+                self._key,
+                s.u.reshape(6, 1),
+                0,
+            )
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
@@ -710,10 +852,34 @@ class Simulator:
         wk, (kc, kr) = self._work, self.modal.padded_modes()
         self.modal.pack(s.zt, wk)
         drive = np.array([*self.drive, self._m[motor.POLES]])
-        _advance(n, self.h, st, kc, kr, wk, s.u, op, drive, prescribed, float(self.prescribed_speed or 0.0),
-                 float(self._p[kinematics.I_ROT]), self._table, self._g, self._noise, self._key,
-                 self._omega_d, self._contact, self._gyro_d, self._fast, self._states, dec, s.step, out_shaft, out_fast,
-                 out_states)
+        _advance(
+            n,
+            self.h,
+            st,
+            kc,
+            kr,
+            wk,
+            s.u,
+            op,
+            drive,
+            prescribed,
+            float(self.prescribed_speed or 0.0),
+            float(self._p[kinematics.I_ROT]),
+            self._table,
+            self._g,
+            self._noise,
+            self._key,
+            self._omega_d,
+            self._contact,
+            self._gyro_d,
+            self._fast,
+            self._states,
+            dec,
+            s.step,
+            out_shaft,
+            out_fast,
+            out_states,
+        )
         s.beta, s.w, s.alpha, s.gas_c = st[:4].tolist()
         s.gyro = st[4:6].copy()
         s.zt = self.modal.unpack(wk)

@@ -22,6 +22,7 @@ exactly the paper's two-mass split plus the residual inertia ``I_rod - m_b a^2 -
 All functions are numba-compiled scalar kernels; the parameters travel as a packed float array
 built by :func:`pack`.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,30 @@ from ._jit import kernel
 from .params import Mechanism
 
 # Indices into the packed mechanism vector.
-(R, LAM, XC, YC, ZP, ZCW, M_PIST, M_ROD, MU, I_ROD, M_PIN, M_CW, R_CW, I_ROT, AREA, VC,
- C_PIST, C_BEAR, T_DRY, W_DRY, T_STATIC, W_STICK) = range(22)
+(
+    R,
+    LAM,
+    XC,
+    YC,
+    ZP,
+    ZCW,
+    M_PIST,
+    M_ROD,
+    MU,
+    I_ROD,
+    M_PIN,
+    M_CW,
+    R_CW,
+    I_ROT,
+    AREA,
+    VC,
+    C_PIST,
+    C_BEAR,
+    T_DRY,
+    W_DRY,
+    T_STATIC,
+    W_STICK,
+) = range(22)
 N_PACKED = 22
 
 
@@ -43,9 +66,17 @@ def pack(mech: Mechanism) -> np.ndarray:
     p[R], p[LAM] = mech.crank_radius, mech.lam
     p[XC], p[YC] = mech.crank_axis[0], mech.crank_axis[1]
     p[ZP], p[ZCW] = mech.crank_plane_height, mech.counterweight_height
-    p[M_PIST], p[M_ROD], p[MU], p[I_ROD] = (mech.piston_mass, mech.rod_mass,
-                                            mech.rod_cm_from_big_end, mech.rod_inertia)
-    p[M_PIN], p[M_CW], p[R_CW] = mech.crank_pin_mass, mech.counterweight_mass, mech.counterweight_radius
+    p[M_PIST], p[M_ROD], p[MU], p[I_ROD] = (
+        mech.piston_mass,
+        mech.rod_mass,
+        mech.rod_cm_from_big_end,
+        mech.rod_inertia,
+    )
+    p[M_PIN], p[M_CW], p[R_CW] = (
+        mech.crank_pin_mass,
+        mech.counterweight_mass,
+        mech.counterweight_radius,
+    )
     p[I_ROT], p[AREA], p[VC] = mech.rotor_inertia, mech.piston_area, mech.clearance_volume
     p[C_PIST], p[C_BEAR] = mech.piston_damping, mech.bearing_friction
     p[T_DRY], p[W_DRY] = mech.boundary_friction, mech.boundary_speed
@@ -64,7 +95,7 @@ def slider_crank(beta, p):
     root = math.sqrt(1.0 - lam * lam * sb * sb)
     s = r * (1.0 - cb) + (r / lam) * (1.0 - root)
     g = sb * cb / root
-    dg = (cb * cb - sb * sb) / root + lam * lam * sb * sb * cb * cb / root ** 3
+    dg = (cb * cb - sb * sb) / root + lam * lam * sb * sb * cb * cb / root**3
     return s, r * sb + r * lam * g, r * cb + r * lam * dg
 
 
@@ -77,12 +108,21 @@ def _bodies(beta, p):
     _, k1, k2 = slider_crank(beta, p)
     xp = r * cb + (r / lam) * root
     piston = ((p[XC] + xp, p[YC], p[ZP]), (-k1, 0.0, 0.0), (-k2, 0.0, 0.0))
-    pin = ((p[XC] + r * cb, p[YC] + r * sb, p[ZP]), (-r * sb, r * cb, 0.0), (-r * cb, -r * sb, 0.0))
-    rod = ((p[XC] + (1 - mu) * r * cb + mu * xp, p[YC] + (1 - mu) * r * sb, p[ZP]),
-           (-(1 - mu) * r * sb - mu * k1, (1 - mu) * r * cb, 0.0),
-           (-(1 - mu) * r * cb - mu * k2, -(1 - mu) * r * sb, 0.0))
-    cw = ((p[XC] - rcw * cb, p[YC] - rcw * sb, p[ZCW]), (rcw * sb, -rcw * cb, 0.0),
-          (rcw * cb, rcw * sb, 0.0))
+    pin = (
+        (p[XC] + r * cb, p[YC] + r * sb, p[ZP]),
+        (-r * sb, r * cb, 0.0),
+        (-r * cb, -r * sb, 0.0),
+    )
+    rod = (
+        (p[XC] + (1 - mu) * r * cb + mu * xp, p[YC] + (1 - mu) * r * sb, p[ZP]),
+        (-(1 - mu) * r * sb - mu * k1, (1 - mu) * r * cb, 0.0),
+        (-(1 - mu) * r * cb - mu * k2, -(1 - mu) * r * sb, 0.0),
+    )
+    cw = (
+        (p[XC] - rcw * cb, p[YC] - rcw * sb, p[ZCW]),
+        (rcw * sb, -rcw * cb, 0.0),
+        (rcw * cb, rcw * sb, 0.0),
+    )
     return (p[M_PIST], piston), (p[M_PIN], pin), (p[M_ROD], rod), (p[M_CW], cw)
 
 
@@ -92,7 +132,7 @@ def rod_angle_coefficients(beta, p):
     lam = p[LAM]
     sb, cb = math.sin(beta), math.cos(beta)
     root = math.sqrt(1.0 - lam * lam * sb * sb)
-    return -lam * cb / root, lam * sb / root - lam ** 3 * sb * cb * cb / root ** 3
+    return -lam * cb / root, lam * sb / root - lam**3 * sb * cb * cb / root**3
 
 
 @kernel

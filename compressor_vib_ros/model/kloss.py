@@ -3,6 +3,7 @@
 Plain numerics with no parameter types, so that :mod:`.params` can check a motor section while
 parsing and :mod:`.motor` can pack it, neither importing the other.
 """
+
 import functools
 import math
 
@@ -11,7 +12,9 @@ from scipy.optimize import brentq
 
 
 @functools.lru_cache(maxsize=64)
-def kloss_fit(slip_rated: float, breakdown_ratio: float, starting_ratio: float) -> tuple[float, float]:
+def kloss_fit(
+    slip_rated: float, breakdown_ratio: float, starting_ratio: float
+) -> tuple[float, float]:
     """Breakdown slip s_b and resistance ratio a of the Kloss curve through the three torques.
 
     Solves T(s_e) = T_e, max T = breakdown_ratio T_e (at s = s_b), T(1) = starting_ratio T_e.
@@ -36,6 +39,8 @@ def kloss_fit(slip_rated: float, breakdown_ratio: float, starting_ratio: float) 
             sb = brentq(start_residual, s0, s1, xtol=1e-14)
             if a_of(sb) * sb < 1.0:
                 return sb, a_of(sb)
-    raise ValueError(f'no physical Kloss curve (a s_b = R1 / |Z| < 1) with slip {se:.4g} at rated torque, '
-                     f'breakdown {kb}x and starting {ks}x rated torque: raise the breakdown ratio or '
-                     f'lower the starting ratio')
+    raise ValueError(
+        f'no physical Kloss curve (a s_b = R1 / |Z| < 1) with slip {se:.4g} at rated torque, '
+        f'breakdown {kb}x and starting {ks}x rated torque: raise the breakdown ratio or '
+        f'lower the starting ratio'
+    )

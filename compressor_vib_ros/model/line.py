@@ -12,6 +12,7 @@ flux (V/f) inverter over the whole of :data:`LINE_RANGE`: the breakdown torque a
 shape in slip stay as at the nominal frequency (:mod:`.motor`), no field weakening (the base
 frequency is taken at or above the top of the range).
 """
+
 import math
 
 from ._jit import inline_kernel

@@ -13,6 +13,7 @@ to the undamped mode (nominal stiffness) nearest in frequency, which gives shape
 link-dominated mode zeta is about eta / 2 of its links (modal strain energy). Without it they are
 the undamped modes of the nominal stiffness (every link at its reference frequency).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -74,6 +75,15 @@ def natural_modes(s: Structure, damping: bool = True) -> list[Mode]:
     energy = energy / energy.sum(axis=0)
     dof_of_mode = linear_sum_assignment(energy.T, maximize=True)[1]
     bodies = ('kit', 'housing')
-    modes = [Mode(float(freqs[i]), float(zeta[i]), bodies[j // 6], DOF_NAMES[j % 6],
-                  float(energy[j, i]), phi[:, i]) for i, j in enumerate(dof_of_mode)]
+    modes = [
+        Mode(
+            float(freqs[i]),
+            float(zeta[i]),
+            bodies[j // 6],
+            DOF_NAMES[j % 6],
+            float(energy[j, i]),
+            phi[:, i],
+        )
+        for i, j in enumerate(dof_of_mode)
+    ]
     return sorted(modes, key=lambda m: m.frequency_hz)

@@ -15,6 +15,7 @@ frequency-dependent constants once (:func:`operating_point`, with ``1 / w_s``) a
 torque as an unevaluated fraction (:func:`torque_fraction`) whose denominator the shaft equation
 folds into its own division.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,11 +39,19 @@ def pack(motor: Motor) -> np.ndarray:
     p[POLES] = motor.poles
     w_s, slip = motor.nominal_sync_speed, motor.rated_slip
     if motor.model == 'paper_line':
-        p[MODEL], p[V2], p[CAP] = PAPER_LINE, motor.rated_torque / (w_s * slip), \
-            motor.torque_cap_ratio * motor.rated_torque
+        p[MODEL], p[V2], p[CAP] = (
+            PAPER_LINE,
+            motor.rated_torque / (w_s * slip),
+            motor.torque_cap_ratio * motor.rated_torque,
+        )
     else:
         sb, a = kloss_fit(slip, motor.breakdown_torque_ratio, motor.starting_torque_ratio)
-        p[MODEL], p[TB], p[SB], p[A_RES] = INDUCTION, motor.breakdown_torque_ratio * motor.rated_torque, sb, a
+        p[MODEL], p[TB], p[SB], p[A_RES] = (
+            INDUCTION,
+            motor.breakdown_torque_ratio * motor.rated_torque,
+            sb,
+            a,
+        )
     return p
 
 

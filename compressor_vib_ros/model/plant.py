@@ -8,6 +8,7 @@ its stamp is exactly ``t0 + k / output_rate``; the anti-alias filter's group del
 
 Used alike by the offline scenario runner, the benchmarks and the ROS node.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -64,18 +65,33 @@ class Plant:
     still start at 0, so the first returned sample is sample 1.
     """
 
-    def __init__(self, comp: Compressor, seed: int = 0, state_decimation: int | None = None, *,
-                 emit_initial: bool = True):
+    def __init__(
+        self,
+        comp: Compressor,
+        seed: int = 0,
+        state_decimation: int | None = None,
+        *,
+        emit_initial: bool = True,
+    ):
         self.description = comp  # as configured, faults listed; the model runs effective(comp)
         comp = effective(comp)
         rate = comp.simulation.internal_rate
-        self.sensor_models = {s.name: AccelerometerModel(s, rate, seed + i) for i, s in enumerate(comp.sensors)}
+        self.sensor_models = {
+            s.name: AccelerometerModel(s, rate, seed + i) for i, s in enumerate(comp.sensors)
+        }
         finest = min((m.decimation for m in self.sensor_models.values()), default=1)
         structure = assemble(comp)
-        self.sim = Simulator(comp, fast_outputs=sensor_rows(comp, structure), structure=structure,
-                             state_decimation=state_decimation or finest, seed=seed)
+        self.sim = Simulator(
+            comp,
+            fast_outputs=sensor_rows(comp, structure),
+            structure=structure,
+            state_decimation=state_decimation or finest,
+            seed=seed,
+        )
         # the resting state at step 0 is sample 0; it goes out with the first advance
-        self._initial: dict[str, SensorSamples] | None = self._feed(np.zeros((1, 6 * len(comp.sensors))))
+        self._initial: dict[str, SensorSamples] | None = self._feed(
+            np.zeros((1, 6 * len(comp.sensors)))
+        )
         if not emit_initial:
             self._initial = None
         self.motor_command = False
@@ -89,8 +105,11 @@ class Plant:
 
     def snapshot(self) -> dict:
         """Everything that evolves, at the current step: simulator, sensors, circuit, protector."""
-        return {'plant': snapshot.capture(self, self.SNAPSHOT_FIELDS), 'sim': self.sim.snapshot(),
-                'sensors': {name: m.snapshot() for name, m in self.sensor_models.items()}}
+        return {
+            'plant': snapshot.capture(self, self.SNAPSHOT_FIELDS),
+            'sim': self.sim.snapshot(),
+            'sensors': {name: m.snapshot() for name, m in self.sensor_models.items()},
+        }
 
     def restore(self, saved: dict) -> None:
         """Back to a :meth:`snapshot` taken with the same parameters (no ``set_compressor``
@@ -105,7 +124,7 @@ class Plant:
         out = {}
         for i, (name, model) in enumerate(self.sensor_models.items()):
             first = model.samples_emitted
-            data = model.process(fast[:, 6 * i:6 * i + 3], fast[:, 6 * i + 3:6 * i + 6])
+            data = model.process(fast[:, 6 * i : 6 * i + 3], fast[:, 6 * i + 3 : 6 * i + 6])
             out[name] = SensorSamples(name, model.spec.output_rate, first, data)
         return out
 
@@ -152,12 +171,16 @@ class Plant:
         """Circuit pressures and protector over one grid interval from the current state."""
         comp, sim, dt = self.comp, self.sim, self._grid * self.sim.h
         w_sync = comp.motor.synchronous_speed_at(sim.line_frequency)
-        self.stalled = sim.motor_on and abs(sim.state.w) < comp.protector.stall_speed_fraction * w_sync
+        self.stalled = (
+            sim.motor_on and abs(sim.state.w) < comp.protector.stall_speed_fraction * w_sync
+        )
         if comp.protector.enabled:
             self.protector_state.advance(comp.protector, self.stalled, self.time, dt)
         sim.motor_on = self.energised
         if comp.circuit.enabled:
-            self.circuit_state.advance(comp.circuit, comp.gas, sim.motor_on and not self.stalled, dt)
+            self.circuit_state.advance(
+                comp.circuit, comp.gas, sim.motor_on and not self.stalled, dt
+            )
             sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
 
     def _step(self, n: int) -> Block:
@@ -177,8 +200,10 @@ class Plant:
         block = self._step(n)
         samples = self._feed(block.fast)
         if self._initial is not None:
-            samples = {k: SensorSamples(k, v.rate, 0, np.vstack([self._initial[k].data, v.data]))
-                       for k, v in samples.items()}
+            samples = {
+                k: SensorSamples(k, v.rate, 0, np.vstack([self._initial[k].data, v.data]))
+                for k, v in samples.items()
+            }
             self._initial = None
         return PlantBlock(block, samples)
 

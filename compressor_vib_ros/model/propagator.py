@@ -12,6 +12,7 @@ The kernel's work vector (:meth:`ModalPropagator.work_vector`) holds, for the ``
 modes (padded to LANES), N_SEGMENTS segments of KC values, then for the ``KR`` real modes
 (padded) N_RSEGMENTS segments of KR values (see SEG_* and RSEG_*).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,7 +25,17 @@ LANES = 4  # modal arrays are zero-padded to a multiple of this (SIMD width of t
 # Im y), the Omega rows of Cm (Re x, Im x, Re y, Im y), E (Re columns 0..5, Im columns 0..5),
 # scratch for the per-mode terms of Omega_x, Omega_y; the contact's rows of Cm (closure, closing
 # speed: Re, Im, Re, Im), its held input Ec (Re, Im) and scratch for their per-mode terms.
-SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = 0, 1, 2, 3, 4, 8, 12, 24, 25
+SEG_ZR, SEG_ZI, SEG_DR, SEG_DI, SEG_EG, SEG_OMEGA, SEG_E, SEG_PX, SEG_PY = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    8,
+    12,
+    24,
+    25,
+)
 SEG_CONTACT, SEG_EC, SEG_QP = 26, 30, 32
 N_SEGMENTS = 34
 # Real segments, KR values each, after the complex ones: the state, d, Eg (x, y), the Omega rows
@@ -35,7 +46,9 @@ RSEG_CONTACT, RSEG_EC, RSEG_QP = 14, 16, 17
 N_RSEGMENTS = 19
 
 
-def foh_discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def foh_discretise(
+    a: np.ndarray, b: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact discretisation for an input linear over each step (first-order hold).
 
     Returns (Phi, Ga, Gb) with ``x+ = Phi x + Ga u_n + Gb u_n+1``, from the matrix exponential of
@@ -43,9 +56,9 @@ def foh_discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, 
     """
     n, m = b.shape
     big = np.zeros((n + 2 * m, n + 2 * m))
-    big[:n, :n], big[:n, n:n + m], big[n:n + m, n + m:] = a * h, b * h, np.eye(m)
+    big[:n, :n], big[:n, n : n + m], big[n : n + m, n + m :] = a * h, b * h, np.eye(m)
     e = expm(big)
-    phi, g0, g1 = e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
+    phi, g0, g1 = e[:n, :n], e[:n, n : n + m], e[:n, n + m :]
     return phi, g0 - g1, g1
 
 
@@ -86,19 +99,32 @@ class ModalPropagator:
         if weight.sum() != a.shape[0]:
             raise ValueError('state matrix eigenvalues do not pair up; cannot build modal form')
         v = v.astype(complex)
-        v[:, reals] = v[:, reals].real  # real eigenvectors of the real modes (eig's are real up to rounding)
+        v[:, reals] = v[
+            :, reals
+        ].real  # real eigenvectors of the real modes (eig's are real up to rounding)
         vinv = np.linalg.inv(v)
         d_all = np.exp(lam * h)
         d_all[reals] = d_all[reals].real
         rebuilt = (v * d_all) @ vinv
         if np.abs(rebuilt - phi).max() > 1e-8 * np.abs(phi).max():
-            raise ValueError('structure has (nearly) defective modes: modal propagation is inaccurate')
+            raise ValueError(
+                'structure has (nearly) defective modes: modal propagation is inaccurate'
+            )
         ga_m, gb_m = vinv[keep] @ ga, vinv[keep] @ gb
         d = d_all[keep]
-        return cls(d, d[:, None] * gb_m + ga_m, (ga_m + gb_m)[:, 3:5], v[:, keep] * weight,
-                   vinv[keep], gb_m, int(pairs.size))
+        return cls(
+            d,
+            d[:, None] * gb_m + ga_m,
+            (ga_m + gb_m)[:, 3:5],
+            v[:, keep] * weight,
+            vinv[keep],
+            gb_m,
+            int(pairs.size),
+        )
 
-    def output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def output(
+        self, c: np.ndarray, dmat: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(Cm, Dm) so that ``C x + D u = Re(Cm zt) + Dm u``."""
         cm = c @ self.vw
         dm = (cm @ self.gb).real + (0.0 if dmat is None else dmat)
@@ -110,7 +136,9 @@ class ModalPropagator:
         """
         return padded(self.n_complex), padded(self.d.shape[0] - self.n_complex)
 
-    def work_vector(self, omega: np.ndarray, contact: np.ndarray, e_contact: np.ndarray) -> np.ndarray:
+    def work_vector(
+        self, omega: np.ndarray, contact: np.ndarray, e_contact: np.ndarray
+    ) -> np.ndarray:
         """The structure pass's work vector (see the module docstring, SEG_* and RSEG_*).
 
         ``omega`` (2 x n) selects the kit's angular velocity (Omega_x, Omega_y) from x,
@@ -123,16 +151,28 @@ class ModalPropagator:
         om, ct = omega @ self.vw, contact @ self.vw
         wk = np.zeros((N_SEGMENTS, kc))
         wk[SEG_DR, :nc], wk[SEG_DI, :nc] = self.d[cx].real, self.d[cx].imag
-        wk[SEG_EG:SEG_EG + 2, :nc], wk[SEG_EG + 2:SEG_EG + 4, :nc] = self.e_gyro[cx].T.real, self.e_gyro[cx].T.imag
+        wk[SEG_EG : SEG_EG + 2, :nc], wk[SEG_EG + 2 : SEG_EG + 4, :nc] = (
+            self.e_gyro[cx].T.real,
+            self.e_gyro[cx].T.imag,
+        )
         for seg, cm in ((SEG_OMEGA, om), (SEG_CONTACT, ct)):
-            wk[seg:seg + 4:2, :nc], wk[seg + 1:seg + 4:2, :nc] = cm[:, cx].real, cm[:, cx].imag
-        wk[SEG_E:SEG_E + 6, :nc], wk[SEG_E + 6:SEG_E + 12, :nc] = self.e[cx].T.real, self.e[cx].T.imag
+            wk[seg : seg + 4 : 2, :nc], wk[seg + 1 : seg + 4 : 2, :nc] = (
+                cm[:, cx].real,
+                cm[:, cx].imag,
+            )
+        wk[SEG_E : SEG_E + 6, :nc], wk[SEG_E + 6 : SEG_E + 12, :nc] = (
+            self.e[cx].T.real,
+            self.e[cx].T.imag,
+        )
         wk[SEG_EC, :nc], wk[SEG_EC + 1, :nc] = e_contact[cx].real, e_contact[cx].imag
         wr = np.zeros((N_RSEGMENTS, kr))
         wr[RSEG_D, :nr] = self.d[rl].real
-        wr[RSEG_EG:RSEG_EG + 2, :nr] = self.e_gyro[rl].T.real
-        wr[RSEG_OMEGA:RSEG_OMEGA + 2, :nr], wr[RSEG_CONTACT:RSEG_CONTACT + 2, :nr] = om[:, rl].real, ct[:, rl].real
-        wr[RSEG_E:RSEG_E + 6, :nr] = self.e[rl].T.real
+        wr[RSEG_EG : RSEG_EG + 2, :nr] = self.e_gyro[rl].T.real
+        wr[RSEG_OMEGA : RSEG_OMEGA + 2, :nr], wr[RSEG_CONTACT : RSEG_CONTACT + 2, :nr] = (
+            om[:, rl].real,
+            ct[:, rl].real,
+        )
+        wr[RSEG_E : RSEG_E + 6, :nr] = self.e[rl].T.real
         wr[RSEG_EC, :nr] = e_contact[rl].real
         return np.concatenate([wk.ravel(), wr.ravel()])
 
@@ -141,7 +181,9 @@ class ModalPropagator:
         _, ga, gb = foh_discretise(a, b[:, None], h)
         return self.vinv @ (ga + gb)[:, 0]
 
-    def real_output(self, c: np.ndarray, dmat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def real_output(
+        self, c: np.ndarray, dmat: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(Cr, Dm) with ``C x + D u = Cr [Re zt_c; Im zt_c; zt_r] + Dm u`` (the kernel's history
         rows), Cr (rows x (2 KC + KR)) zero-padded.
         """
@@ -149,27 +191,34 @@ class ModalPropagator:
         cm, dm = self.output(c, dmat)
         nr = cm.shape[1] - nc
         cr = np.zeros((cm.shape[0], 2 * kc + kr))
-        cr[:, :nc], cr[:, kc:kc + nc], cr[:, 2 * kc:2 * kc + nr] = cm[:, :nc].real, -cm[:, :nc].imag, cm[:, nc:].real
+        cr[:, :nc], cr[:, kc : kc + nc], cr[:, 2 * kc : 2 * kc + nr] = (
+            cm[:, :nc].real,
+            -cm[:, :nc].imag,
+            cm[:, nc:].real,
+        )
         return cr, np.ascontiguousarray(dm)
 
     def pack(self, zt: np.ndarray, wk: np.ndarray) -> None:
         """Write the modal state ``zt`` into the state segments of the work vector ``wk``."""
         (kc, _), nc = self.padded_modes(), self.n_complex
         rb = N_SEGMENTS * kc
-        wk[SEG_ZR * kc:SEG_ZR * kc + nc], wk[SEG_ZI * kc:SEG_ZI * kc + nc] = zt[:nc].real, zt[:nc].imag
-        wk[rb:rb + zt.shape[0] - nc] = zt[nc:].real
+        wk[SEG_ZR * kc : SEG_ZR * kc + nc], wk[SEG_ZI * kc : SEG_ZI * kc + nc] = (
+            zt[:nc].real,
+            zt[:nc].imag,
+        )
+        wk[rb : rb + zt.shape[0] - nc] = zt[nc:].real
 
     def unpack(self, wk: np.ndarray) -> np.ndarray:
         """The modal state zt (complex, real modes with zero imaginary part) from ``wk``."""
         (kc, _), nc = self.padded_modes(), self.n_complex
         rb, nr = N_SEGMENTS * kc, self.d.shape[0] - nc
-        zc = wk[SEG_ZR * kc:SEG_ZR * kc + nc] + 1j * wk[SEG_ZI * kc:SEG_ZI * kc + nc]
-        return np.concatenate([zc, wk[rb:rb + nr].astype(complex)])
+        zc = wk[SEG_ZR * kc : SEG_ZR * kc + nc] + 1j * wk[SEG_ZI * kc : SEG_ZI * kc + nc]
+        return np.concatenate([zc, wk[rb : rb + nr].astype(complex)])
 
     def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Zt from the physical state x and current load u (real modes: real part)."""
         zt = self.vinv @ x - self.gb @ u
-        zt[self.n_complex:] = zt[self.n_complex:].real
+        zt[self.n_complex :] = zt[self.n_complex :].real
         return zt
 
     def to_physical(self, zt: np.ndarray, u: np.ndarray) -> np.ndarray:

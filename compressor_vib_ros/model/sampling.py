@@ -4,6 +4,7 @@ Every stream (accelerometers, poses, shaft state) is the internal-rate solution 
 ``k``-th step; a rate that is not ``internal_rate / k`` for a whole ``k >= 1`` is refused with a
 message that names it and the nearest rates that would do.
 """
+
 import math
 
 #: relative tolerance of "whole": rates are given in decimal hertz

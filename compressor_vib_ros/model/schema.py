@@ -11,6 +11,7 @@ with invalid fields (those fields are None there), so it tests its inputs with :
 The same metadata feeds the CLI's error messages and the ROS node's parameter descriptors,
 so a parameter is described exactly once.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,7 +25,16 @@ from typing import Any
 import numpy as np
 
 SCALAR, VECTOR3, MATRIX3, CHOICE, BOOL, INTEGER, NAME, PREFIX, TEXT = (
-    'scalar', 'vector3', 'matrix3', 'choice', 'bool', 'int', 'name', 'prefix', 'text')
+    'scalar',
+    'vector3',
+    'matrix3',
+    'choice',
+    'bool',
+    'int',
+    'name',
+    'prefix',
+    'text',
+)
 _NAME_RE = re.compile(r'[A-Za-z][A-Za-z0-9_]{0,63}')
 _PREFIX_RE = re.compile(r'(?:[A-Za-z][A-Za-z0-9_]*/){0,8}')
 _TEXT_RE = re.compile(r'[^\x00]{0,4096}')
@@ -53,13 +63,25 @@ class Spec:
             return "empty, or names each followed by '/' (e.g. 'compressor1/')"
         if self.kind == TEXT:
             return 'a text of at most 4096 characters'
-        what = {SCALAR: 'a number', INTEGER: 'an integer', VECTOR3: 'a list of 3 numbers',
-                MATRIX3: 'a 3x3 list of numbers'}[self.kind]
+        what = {
+            SCALAR: 'a number',
+            INTEGER: 'an integer',
+            VECTOR3: 'a list of 3 numbers',
+            MATRIX3: 'a 3x3 list of numbers',
+        }[self.kind]
         return f'{what} in [{self.lo:g}, {self.hi:g}] {self.unit}'.rstrip()
 
 
-def param(default: Any = MISSING, *, unit: str, lo: float = -math.inf, hi: float = math.inf,
-          desc: str, kind: str = SCALAR, choices: tuple[str, ...] = ()) -> Any:
+def param(
+    default: Any = MISSING,
+    *,
+    unit: str,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    desc: str,
+    kind: str = SCALAR,
+    choices: tuple[str, ...] = (),
+) -> Any:
     """Declare a parameter field with its unit, closed range and one-line description."""
     spec = Spec(kind, unit, lo, hi, desc, choices)
     if isinstance(default, (list, np.ndarray)):
@@ -93,8 +115,10 @@ def keys(cls: type) -> list[str]:
 
 def section_list(cls: type, *, desc: str, min_len: int = 0, max_len: int = 64) -> Any:
     """Declare a list of sections, e.g. the suspension springs."""
-    return field(default=(), metadata={'section_list': cls, 'desc': desc,
-                                       'min_len': min_len, 'max_len': max_len})
+    return field(
+        default=(),
+        metadata={'section_list': cls, 'desc': desc, 'min_len': min_len, 'max_len': max_len},
+    )
 
 
 class ConfigError(ValueError):
@@ -132,8 +156,10 @@ def _text_hint(value: Any, depth: int = 2) -> str | None:
             if hint:
                 return hint
         elif isinstance(v, str) and _EXPONENT_TEXT.fullmatch(v.strip()):
-            return (f'the text {v!r}: YAML 1.1 reads an exponent without both a dot and a sign as text, '
-                    f'write e.g. 1.0e+3 or 1.0e-3')
+            return (
+                f'the text {v!r}: YAML 1.1 reads an exponent without both a dot and a sign as text, '
+                f'write e.g. 1.0e+3 or 1.0e-3'
+            )
         elif isinstance(v, str) and _looks_numeric(v):
             return f'the text {show(v)}: write the number without quotes'
     return None
@@ -165,7 +191,9 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
         ok = isinstance(value, str) and value in spec.choices
         return (value, None) if ok else (None, f'{got}, expected {spec.expected()}')
     if spec.kind == BOOL:
-        return (value, None) if isinstance(value, bool) else (None, f'{got}, expected true or false')
+        return (
+            (value, None) if isinstance(value, bool) else (None, f'{got}, expected true or false')
+        )
     if spec.kind in (NAME, PREFIX, TEXT):
         pattern = {NAME: _NAME_RE, PREFIX: _PREFIX_RE, TEXT: _TEXT_RE}[spec.kind]
         ok = isinstance(value, str) and pattern.fullmatch(value)
@@ -193,7 +221,7 @@ def _convert(value: Any, spec: Spec) -> tuple[Any, str | None]:
         return floats[0], None
     if spec.kind == VECTOR3:
         return tuple(floats), None
-    return tuple(tuple(floats[3 * i:3 * i + 3]) for i in range(3)), None
+    return tuple(tuple(floats[3 * i : 3 * i + 3]) for i in range(3)), None
 
 
 def _looks_numeric(text: str) -> bool:
@@ -230,19 +258,25 @@ def _build(cls: type, raw: Any, path: str, problems: list[str]) -> tuple[Any, bo
     names = keys(cls)
     if not isinstance(raw, dict):
         what = 'nothing (empty)' if raw is None else f'{type(raw).__name__} {show(raw)}'
-        problems.append(f'{path or "<root>"}: expected a mapping with keys {", ".join(names)}; got {what}')
+        problems.append(
+            f'{path or "<root>"}: expected a mapping with keys {", ".join(names)}; got {what}'
+        )
         return None, False
     for key in raw:
         if key not in names:
             close = difflib.get_close_matches(str(key), names, n=1)
             hint = f'did you mean {close[0]!r}? ' if close else ''
-            problems.append(f'{_join(path, show(key) if not isinstance(key, str) else key)}: unknown key '
-                            f'({hint}known: {", ".join(sorted(names))})')
+            problems.append(
+                f'{_join(path, show(key) if not isinstance(key, str) else key)}: unknown key '
+                f'({hint}known: {", ".join(sorted(names))})'
+            )
     values, ok = {}, True
     for f in dataclasses.fields(cls):
         if f.metadata.get('inline'):
             inner = f.metadata['section']
-            value, good = _build(inner, {k: raw[k] for k in keys(inner) if k in raw}, path, problems)
+            value, good = _build(
+                inner, {k: raw[k] for k in keys(inner) if k in raw}, path, problems
+            )
         else:
             value, good = _build_field(f, raw, _join(path, f.name), problems)
         ok &= good
@@ -261,7 +295,9 @@ def _build(cls: type, raw: Any, path: str, problems: list[str]) -> tuple[Any, bo
     return obj, ok
 
 
-def _build_field(f: dataclasses.Field, raw: dict, key: str, problems: list[str]) -> tuple[Any, bool]:
+def _build_field(
+    f: dataclasses.Field, raw: dict, key: str, problems: list[str]
+) -> tuple[Any, bool]:
     """(value, ok); when not ok the value is what the checks may still use (None if nothing)."""
     meta = f.metadata
     present = f.name in raw
@@ -276,10 +312,15 @@ def _build_field(f: dataclasses.Field, raw: dict, key: str, problems: list[str])
         items = raw.get(f.name, [])
         if not isinstance(items, list) or not meta['min_len'] <= len(items) <= meta['max_len']:
             count = f'{len(items)} entries' if isinstance(items, list) else show(items)
-            problems.append(f'{key}: expected a list of {meta["min_len"]}..{meta["max_len"]} entries '
-                            f'({meta["desc"]}), got {count}')
+            problems.append(
+                f'{key}: expected a list of {meta["min_len"]}..{meta["max_len"]} entries '
+                f'({meta["desc"]}), got {count}'
+            )
             return None, False
-        built = [_build(meta['section_list'], item, f'{key}[{i}]', problems) for i, item in enumerate(items)]
+        built = [
+            _build(meta['section_list'], item, f'{key}[{i}]', problems)
+            for i, item in enumerate(items)
+        ]
         return tuple(b for b, _ in built), all(good for _, good in built)
     spec: Spec = meta['spec']
     if not present:

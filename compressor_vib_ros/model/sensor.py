@@ -41,6 +41,7 @@ Processing is vectorised (in chunks of :data:`CHUNK` internal samples, to stay i
 carries all state (filter, offset, random walk, RNG, sample phase) between calls: any split of
 the input into blocks gives bit-identical output.
 """
+
 from __future__ import annotations
 
 import math
@@ -66,10 +67,15 @@ def antialias_sos(spec: params.Accelerometer, internal_rate: float) -> np.ndarra
     """
     if round(internal_rate / spec.output_rate) == 1:
         return np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
-    sos = signal.iirdesign(spec.antialias_passband * spec.output_rate,
-                           spec.antialias_stopband * spec.output_rate,
-                           spec.antialias_ripple, spec.antialias_attenuation,
-                           ftype='cheby2', output='sos', fs=internal_rate)
+    sos = signal.iirdesign(
+        spec.antialias_passband * spec.output_rate,
+        spec.antialias_stopband * spec.output_rate,
+        spec.antialias_ripple,
+        spec.antialias_attenuation,
+        ftype='cheby2',
+        output='sos',
+        fs=internal_rate,
+    )
     sos[0, :3] /= np.prod(sos[:, :3].sum(axis=1) / sos[:, 3:].sum(axis=1))
     return sos
 
@@ -105,7 +111,14 @@ class AccelerometerModel:
         self._sigma_walk = spec.bias_random_walk / math.sqrt(2.0 * spec.output_rate)
         self.reset()
 
-    SNAPSHOT_FIELDS = ('_zi', '_offset', '_walk', '_rng', '_fed', '_emitted')  # filter, noise, counters
+    SNAPSHOT_FIELDS = (
+        '_zi',
+        '_offset',
+        '_walk',
+        '_rng',
+        '_fed',
+        '_emitted',
+    )  # filter, noise, counters
 
     def snapshot(self) -> dict:
         """Filter, noise generator and sample counters now (:mod:`.snapshot`)."""
@@ -157,7 +170,7 @@ class AccelerometerModel:
         random walk are not part of it. An ideal sensor gives all zeros, which sensor_msgs/Imu
         reads as "covariance unknown".
         """
-        var = self._sigma ** 2 + self._spec.resolution ** 2 / 12.0
+        var = self._sigma**2 + self._spec.resolution**2 / 12.0
         return tuple(float(v) for v in (np.eye(3) * var).ravel())
 
     def process(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
@@ -175,12 +188,18 @@ class AccelerometerModel:
             return np.empty((0, 3))
         if self._offset is None:
             self._offset = self._body_frame_force(accel[:1], tilt[:1])
-        body = np.concatenate([self._filter_decimate(accel[i:i + CHUNK], tilt[i:i + CHUNK])
-                               for i in range(0, len(accel), CHUNK)], axis=1)
+        body = np.concatenate(
+            [
+                self._filter_decimate(accel[i : i + CHUNK], tilt[i : i + CHUNK])
+                for i in range(0, len(accel), CHUNK)
+            ],
+            axis=1,
+        )
         self._emitted += body.shape[1]
         r = self._rot
-        sensor = np.stack([r[0, i] * body[0] + r[1, i] * body[1] + r[2, i] * body[2]
-                           for i in range(3)], axis=1)
+        sensor = np.stack(
+            [r[0, i] * body[0] + r[1, i] * body[1] + r[2, i] * body[2] for i in range(3)], axis=1
+        )
         return self._add_sensor_errors(sensor)
 
     def _checked(self, accel, tilt) -> tuple[np.ndarray, np.ndarray]:
@@ -193,8 +212,10 @@ class AccelerometerModel:
         for name, arr in (('accel', accel), ('tilt', tilt)):
             if not np.isfinite(arr).all():
                 row = int(np.argwhere(~np.isfinite(arr))[0, 0])
-                raise ValueError(f'{name} is not finite at row {row} of this block '
-                                 f'(internal sample {self._fed + row}): {arr[row].tolist()}')
+                raise ValueError(
+                    f'{name} is not finite at row {row} of this block '
+                    f'(internal sample {self._fed + row}): {arr[row].tolist()}'
+                )
         return accel, tilt
 
     def _body_frame_force(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
@@ -203,9 +224,14 @@ class AccelerometerModel:
         Written out element-wise (no BLAS, whose kernels may depend on the array size) so every
         sample is computed identically whatever the block length.
         """
-        (fx, fy, fz), (tx, ty, tz) = accel.T.copy(), np.ascontiguousarray(tilt.T)  # copy: fz changes
+        (fx, fy, fz), (tx, ty, tz) = (
+            accel.T.copy(),
+            np.ascontiguousarray(tilt.T),
+        )  # copy: fz changes
         fz += self._gravity
-        return np.stack([fx - (ty * fz - tz * fy), fy - (tz * fx - tx * fz), fz - (tx * fy - ty * fx)])
+        return np.stack(
+            [fx - (ty * fz - tz * fy), fy - (tz * fx - tx * fz), fz - (tx * fy - ty * fx)]
+        )
 
     def _filter_decimate(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M) body frame."""
@@ -213,7 +239,7 @@ class AccelerometerModel:
         filtered, self._zi = signal.sosfilt(self._sos, deviation, axis=-1, zi=self._zi)
         first = -self._fed % self._decimation
         self._fed += len(accel)
-        return filtered[:, first::self._decimation] + self._offset
+        return filtered[:, first :: self._decimation] + self._offset
 
     def _add_sensor_errors(self, x: np.ndarray) -> np.ndarray:
         """Bias, random walk and white noise, then clip and quantise (module doc, steps 4-5)."""

@@ -31,6 +31,7 @@ Two evaluations of the same equation live here:
 
       alpha = (num - den (dJ/2 w^2 + c w + T_c tanh(w / w_c)) + den k1 A (P - P_S)) / (den J)
 """
+
 from __future__ import annotations
 
 import math
@@ -62,7 +63,9 @@ def line_point(line_hz: float, on: bool, m: np.ndarray, p: np.ndarray) -> np.nda
     (:func:`motor.operating_point`) followed by the dry friction ``T_c`` [N m], ``1 / w_c``
     [s/rad], the breakaway torque ``T_s`` [N m] and the stick window ``w_s`` [rad/s].
     """
-    return np.concatenate([operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY], p[T_STATIC], p[W_STICK]]])
+    return np.concatenate(
+        [operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY], p[T_STATIC], p[W_STICK]]]
+    )
 
 
 @inline_kernel
@@ -95,8 +98,11 @@ def angular_acceleration(beta, w, line_hz, on, p, g, m):
 def _acceleration(table, i, dx, w, gas_c, op, g):
     """Alpha [rad/s^2] from eq. 10 with the crank table at (interval i, offset dx)."""
     num, den = torque_fraction(w, op)
-    torque = num - den * (tab.value(table, i, dx, tab.HDJ) * w * w
-                          + tab.value(table, i, dx, tab.FRICTION) * w + dry_friction(w, op))
+    torque = num - den * (
+        tab.value(table, i, dx, tab.HDJ) * w * w
+        + tab.value(table, i, dx, tab.FRICTION) * w
+        + dry_friction(w, op)
+    )
     if g[ENABLED] != 0.0:
         pressure = min(max(gas_c * tab.value(table, i, dx, tab.V_NEG_N), g[PS]), g[PD])
         torque += den * (tab.value(table, i, dx, tab.GAS_LEVER) * (pressure - g[PS]))

@@ -5,6 +5,7 @@ deep-copies them and :func:`restore` puts copies back (the snapshot stays usable
 restore). Everything else (parameters, compiled tables, output matrices) is fixed while it runs:
 a parameter change (``set_compressor``) is a barrier no restore may cross.
 """
+
 from __future__ import annotations
 
 import copy

@@ -57,6 +57,7 @@ spectra.
 **Orders** (:func:`order_amplitudes`): synchronous demodulation in the crank-angle domain over
 the last whole revolutions, see there. **RMS**: :func:`rms`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -141,12 +142,14 @@ class SpectrumAnalyzer:
         self._frequencies = np.arange(bins) * self._fs / n
         self._frequencies.setflags(write=False)
         self._resolution = self._fs / n
-        self._enbw = self._fs * s2 / s1 ** 2
+        self._enbw = self._fs * s2 / s1**2
         # values = sqrt(<|X|^2> * power_scale): one-sided factor 2 except at DC and Nyquist.
         one_sided = np.full(bins, 2.0)
         one_sided[0] = one_sided[-1] = 1.0
-        if settings.scaling == 'amplitude':  # amplitude^2 = (2 |X| / S1)^2, (|X| / S1)^2 at the ends
-            self._power_scale = one_sided ** 2 / s1 ** 2
+        if (
+            settings.scaling == 'amplitude'
+        ):  # amplitude^2 = (2 |X| / S1)^2, (|X| / S1)^2 at the ends
+            self._power_scale = one_sided**2 / s1**2
         else:
             self._power_scale = one_sided / (self._fs * s2)
         self._ring = np.zeros((self._channels, self._span))
@@ -229,16 +232,18 @@ class SpectrumAnalyzer:
             raise ValueError(f'samples must have shape (n, {self._channels}), got {x.shape}')
         if not np.isfinite(x).all():
             row = int(np.argwhere(~np.isfinite(x))[0, 0])
-            raise ValueError(f'samples are not finite at row {row} of this block '
-                             f'(sample {self._count + row}): {x[row].tolist()}')
+            raise ValueError(
+                f'samples are not finite at row {row} of this block '
+                f'(sample {self._count + row}): {x[row].tolist()}'
+            )
         n = len(x)
-        keep = x[-self._span:] if n > self._span else x
+        keep = x[-self._span :] if n > self._span else x
         m = len(keep)
         start = (self._count + n - m) % self._span
         first = min(m, self._span - start)
-        self._ring[:, start:start + first] = keep[:first].T
+        self._ring[:, start : start + first] = keep[:first].T
         if m > first:
-            self._ring[:, :m - first] = keep[first:].T
+            self._ring[:, : m - first] = keep[first:].T
         self._count += n
 
     def compute(self) -> Spectrum:
@@ -255,9 +260,9 @@ class SpectrumAnalyzer:
         for j in range(s.averages):
             start = (oldest + j * self._hop) % self._span
             first = min(s_len, self._span - start)
-            work[:, :first] = self._ring[:, start:start + first]
+            work[:, :first] = self._ring[:, start : start + first]
             if first < s_len:
-                work[:, first:] = self._ring[:, :s_len - first]
+                work[:, first:] = self._ring[:, : s_len - first]
             if s.detrend == 'constant':
                 work -= work.mean(axis=1, keepdims=True)
             work *= self._window
@@ -268,9 +273,17 @@ class SpectrumAnalyzer:
             acc += tmp
         values = acc * (self._power_scale / s.averages)
         np.sqrt(values, out=values)
-        return Spectrum(frequencies=self._frequencies, values=values, resolution_hz=self._resolution,
-                        enbw_hz=self._enbw, segments=s.averages, scaling=s.scaling, window=s.window,
-                        detrend=s.detrend, end_sample=self._count)
+        return Spectrum(
+            frequencies=self._frequencies,
+            values=values,
+            resolution_hz=self._resolution,
+            enbw_hz=self._enbw,
+            segments=s.averages,
+            scaling=s.scaling,
+            window=s.window,
+            detrend=s.detrend,
+            end_sample=self._count,
+        )
 
 
 def order_amplitudes(samples: np.ndarray, crank_angle: np.ndarray, orders=(1, 2, 3)) -> np.ndarray:

@@ -17,6 +17,7 @@ relative to the housing at the kit CoM.
 The spinning rotor adds a gyroscopic term ``w G_gyro q'`` to eq. 8, with the rotor's polar
 inertia I_R: the moment on the kit is ``-Omega x (I_R w z)``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -44,7 +45,9 @@ def point_transform(r_rel) -> np.ndarray:
 def link_stiffness(link: Link) -> np.ndarray:
     """3x3 stiffness [N/m] of a link in O_ref axes at its reference frequency (eq. 5)."""
     a = link.unit_axis
-    return link.lateral_stiffness * np.eye(3) + (link.axial_stiffness - link.lateral_stiffness) * np.outer(a, a)
+    return link.lateral_stiffness * np.eye(3) + (
+        link.axial_stiffness - link.lateral_stiffness
+    ) * np.outer(a, a)
 
 
 def body_mass(mass: float, inertia) -> np.ndarray:
@@ -125,7 +128,10 @@ def assemble(comp: Compressor, links: dict[str, tuple[Link, ...]] | None = None)
             g = _link_gather(link, h_cm, grounded=(name == 'feet'))
             pattern = g.T @ link_stiffness(link) @ g
             k += pattern
-            split += hysteresis.weights(link.loss_factor, link.reference_frequency)[:, None, None] * pattern
+            split += (
+                hysteresis.weights(link.loss_factor, link.reference_frequency)[:, None, None]
+                * pattern
+            )
     gyro = np.zeros((12, 12))
     gyro[3, 4], gyro[4, 3] = comp.mechanism.rotor_inertia, -comp.mechanism.rotor_inertia
     return Structure(m, oil_drag_matrix(comp), k, gyro, h_cm, split[0], split[1:])
@@ -146,6 +152,12 @@ def oil_drag_matrix(comp: Compressor) -> np.ndarray:
 def rigid_base(structure: Structure) -> Structure:
     """The kit alone on its springs and tube, housing held fixed (Table 1's set-up): 6 DOF."""
     sel = KIT
-    return Structure(structure.mass[sel, sel], structure.damping[sel, sel],
-                     structure.stiffness[sel, sel], structure.gyro[sel, sel], structure.housing_cm,
-                     structure.relaxed[sel, sel], structure.branches[:, sel, sel])
+    return Structure(
+        structure.mass[sel, sel],
+        structure.damping[sel, sel],
+        structure.stiffness[sel, sel],
+        structure.gyro[sel, sel],
+        structure.housing_cm,
+        structure.relaxed[sel, sel],
+        structure.branches[:, sel, sel],
+    )

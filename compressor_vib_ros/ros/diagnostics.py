@@ -11,6 +11,7 @@
   period, plus whatever the caller adds (the node: real-time lag, overruns, rejected inputs,
   bag file and size).
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -26,8 +27,12 @@ from ..runtime.monitoring import Monitor
 from ..runtime.release import Batch
 from ..runtime.timebase import stamp_ns
 
-LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN, 'ERROR': DiagnosticStatus.ERROR,
-          'STALE': DiagnosticStatus.STALE}
+LEVELS = {
+    'OK': DiagnosticStatus.OK,
+    'WARN': DiagnosticStatus.WARN,
+    'ERROR': DiagnosticStatus.ERROR,
+    'STALE': DiagnosticStatus.STALE,
+}
 SPECTRUM = ('housing/spectrum', 'std_msgs/msg/Float64MultiArray')
 DIAGNOSTICS = ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 Status = Callable[[], tuple[dict[str, str], str]]
@@ -54,18 +59,30 @@ class DiagnosticsStreams:
         stamp = np.array([stamp_ns(self.t0_ns, plant.step, plant.rate)])
         out = []
         if due.spectrum:
-            out.append(Batch(*SPECTRUM, stamp, [serialize_message(spectrum_message(self.monitor.spectrum()))]))
+            out.append(
+                Batch(
+                    *SPECTRUM,
+                    stamp,
+                    [serialize_message(spectrum_message(self.monitor.spectrum()))],
+                )
+            )
         if due.diagnostics:
             extra, level = status() if status is not None else ({}, 'OK')
             msg = self.diagnostics_message(int(stamp[0]), extra, level)
             out.append(Batch(*DIAGNOSTICS, stamp, [serialize_message(msg)]))
         return out
 
-    def diagnostics_message(self, stamp: int, extra: dict[str, str], level: str) -> DiagnosticArray:
+    def diagnostics_message(
+        self, stamp: int, extra: dict[str, str], level: str
+    ) -> DiagnosticArray:
         """Close the monitor's period and report it with ``extra`` at ``level``, stamped ``stamp`` [ns]."""
         summary = self.monitor.close_period()
-        status = DiagnosticStatus(level=LEVELS[level], name=f'{self.name}: virtual compressor',
-                                  message=str(summary['state']), hardware_id='compressor_vib_ros')
+        status = DiagnosticStatus(
+            level=LEVELS[level],
+            name=f'{self.name}: virtual compressor',
+            message=str(summary['state']),
+            hardware_id='compressor_vib_ros',
+        )
         status.values = [KeyValue(key=k, value=_fmt(v)) for k, v in (summary | extra).items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
@@ -75,12 +92,16 @@ class DiagnosticsStreams:
 def spectrum_message(spec: Spectrum) -> Float64MultiArray:
     """A spectrum as a self-describing Float64MultiArray (see the module docstring)."""
     rows = to_rows(spec)
-    label = (f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; window={spec.window}; '
-             f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; averages={spec.segments}')
+    label = (
+        f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; window={spec.window}; '
+        f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; averages={spec.segments}'
+    )
     n_rows, n_bins = rows.shape
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=n_rows, stride=n_rows * n_bins),
-                      MultiArrayDimension(label='bin', size=n_bins, stride=n_bins)]
+    msg.layout.dim = [
+        MultiArrayDimension(label=label, size=n_rows, stride=n_rows * n_bins),
+        MultiArrayDimension(label='bin', size=n_bins, stride=n_bins),
+    ]
     msg.data = rows.ravel().tolist()
     return msg
 

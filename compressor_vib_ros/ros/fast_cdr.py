@@ -13,6 +13,7 @@ in those bytes), so a field is located where two different probe values both app
 check that every row decodes to exactly the intended message and equals rclpy's bytes outside
 the padding.
 """
+
 from __future__ import annotations
 
 import copy
@@ -21,8 +22,11 @@ from typing import Sequence
 import numpy as np
 from rclpy.serialization import serialize_message
 
-_KINDS = {'float64': ('<f8', (1.2345678901234567e-289, -9.87654321012345e+271)),
-          'int32': ('<i4', (0x5A3C1E07, -0x2B4D6F11)), 'uint32': ('<u4', (0xA5C3E17B, 0x1F2E3D4C))}
+_KINDS = {
+    'float64': ('<f8', (1.2345678901234567e-289, -9.87654321012345e271)),
+    'int32': ('<i4', (0x5A3C1E07, -0x2B4D6F11)),
+    'uint32': ('<u4', (0xA5C3E17B, 0x1F2E3D4C)),
+}
 
 
 def _set_path(msg, path: str, value) -> None:
@@ -47,7 +51,10 @@ class PatchEncoder:
     def __init__(self, template, fields: dict[str, str]):
         self.template = template
         self.base = np.frombuffer(serialize_message(template), dtype=np.uint8)
-        self.fields = {path: (self._locate(path, kind), np.dtype(_KINDS[kind][0])) for path, kind in fields.items()}
+        self.fields = {
+            path: (self._locate(path, kind), np.dtype(_KINDS[kind][0]))
+            for path, kind in fields.items()
+        }
 
     def _locate(self, path: str, kind: str) -> int:
         """Byte offset of ``path``: the one place where both probe values show up."""
@@ -76,8 +83,12 @@ class PatchEncoder:
         out = np.tile(self.base, (n, 1))
         for path, values in columns.items():
             offset, dtype = self.fields[path]
-            col = np.ascontiguousarray(np.asarray(values, dtype=dtype)).view(np.uint8).reshape(n, dtype.itemsize)
-            out[:, offset:offset + dtype.itemsize] = col
+            col = (
+                np.ascontiguousarray(np.asarray(values, dtype=dtype))
+                .view(np.uint8)
+                .reshape(n, dtype.itemsize)
+            )
+            out[:, offset : offset + dtype.itemsize] = col
         return out
 
     def encode_bytes(self, n: int, columns: dict[str, Sequence]) -> list[bytes]:
@@ -88,4 +99,7 @@ class PatchEncoder:
 def stamp_columns(stamps_ns: np.ndarray, prefix: str = 'header.stamp') -> dict[str, np.ndarray]:
     """``builtin_interfaces/Time`` columns (sec, nanosec) from integer nanoseconds."""
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
-    return {f'{prefix}.sec': stamps_ns // 1_000_000_000, f'{prefix}.nanosec': stamps_ns % 1_000_000_000}
+    return {
+        f'{prefix}.sec': stamps_ns // 1_000_000_000,
+        f'{prefix}.nanosec': stamps_ns % 1_000_000_000,
+    }

@@ -13,6 +13,7 @@ message of each accelerometer); the ROS topics and the bag keep every sample. No
 serialised when no client is subscribed to a channel. Open it in Foxglove with
 "Open connection" -> ``ws://127.0.0.1:8765`` (host and port from the parameters).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -49,16 +50,23 @@ class FoxgloveView:
         self._channels: dict[str, _Channel] = {}
         for topic, msg_type in topics:
             if msg_type not in schemas:
-                schemas[msg_type] = foxglove.Schema(name=msg_type, encoding='ros2msg',
-                                                    data=message_definition(msg_type).encode())
-            channel = foxglove.Channel(topic, schema=schemas[msg_type], message_encoding='cdr',
-                                       context=self._context)
-            self._channels[topic] = _Channel(channel, settings.imu_decimation if msg_type == IMU_TYPE else 1)
+                schemas[msg_type] = foxglove.Schema(
+                    name=msg_type, encoding='ros2msg', data=message_definition(msg_type).encode()
+                )
+            channel = foxglove.Channel(
+                topic, schema=schemas[msg_type], message_encoding='cdr', context=self._context
+            )
+            self._channels[topic] = _Channel(
+                channel, settings.imu_decimation if msg_type == IMU_TYPE else 1
+            )
         try:
             self._server: WebSocketServer | None = foxglove.start_server(
-                name=name, host=settings.host, port=settings.port, context=self._context)
-        except RuntimeError as exc:   # the SDK reports a bind failure as RuntimeError
-            raise OSError(f'Foxglove WebSocket server cannot listen on {settings.host}:{settings.port}: {exc}') from exc
+                name=name, host=settings.host, port=settings.port, context=self._context
+            )
+        except RuntimeError as exc:  # the SDK reports a bind failure as RuntimeError
+            raise OSError(
+                f'Foxglove WebSocket server cannot listen on {settings.host}:{settings.port}: {exc}'
+            ) from exc
 
     @property
     def port(self) -> int:
@@ -70,10 +78,10 @@ class FoxgloveView:
         c = self._channels.get(topic)
         if c is None or not c.channel.has_sinks():
             return
-        start = -c.count % c.every              # the next message due for the view
+        start = -c.count % c.every  # the next message due for the view
         c.count += len(payloads)
         log = c.channel.log
-        for payload in payloads[start::c.every]:
+        for payload in payloads[start :: c.every]:
             log(payload, log_time=log_time_ns)
 
     def close(self) -> None:

@@ -5,6 +5,7 @@ Sensor streams use the sensor-data QoS (best effort, keep last 5); commands, ``/
 and ``scenario/events`` are reliable. A best-effort publisher and a reliable subscriber do not
 connect, so subscribe to the sensor topics best effort.
 """
+
 from __future__ import annotations
 
 import yaml

@@ -30,6 +30,7 @@ Bad input never stops the stream: an invalid line frequency or parameter is reje
 throttled warning and counted in ``/diagnostics``; a failing bag (disk full) stops logging with an
 ERROR status while publishing goes on.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -79,8 +80,11 @@ ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
     """Every output rate that does not divide the model's internal rate."""
-    rates = {'imu_rate': settings.imu_rate, 'motion_rate': settings.streams.motion_rate,
-             'shaft_rate': settings.streams.shaft_rate}
+    rates = {
+        'imu_rate': settings.imu_rate,
+        'motion_rate': settings.streams.motion_rate,
+        'shaft_rate': settings.streams.shaft_rate,
+    }
     problems = (rate_problem(name, internal_rate, rate) for name, rate in rates.items())
     return [p for p in problems if p]
 
@@ -92,7 +96,9 @@ def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
     except yaml.YAMLError as exc:
         raise ConfigError([f'faults: malformed YAML: {exc}'], 'node parameters') from None
     if not isinstance(faults, list):
-        raise ConfigError([f'faults: expected a YAML list of faults, got {text!r}'], 'node parameters')
+        raise ConfigError(
+            [f'faults: expected a YAML list of faults, got {text!r}'], 'node parameters'
+        )
     problems: list[str] = []
     built = [build(params.Fault, f, f'faults[{i}]', problems) for i, f in enumerate(faults)]
     if not problems:
@@ -108,7 +114,9 @@ def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
     problem = rate_problem('imu_rate', comp.simulation.internal_rate, rate)
     if problem:
         raise ConfigError([problem], 'node parameters')
-    return params.replace(comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors))
+    return params.replace(
+        comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors)
+    )
 
 
 def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
@@ -119,10 +127,12 @@ def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
 
 def _locked(callback):
     """Run an executor callback under the node's lock (the real-time thread holds it per cycle)."""
+
     @functools.wraps(callback)
     def wrapper(self, *args):
         with self._lock:
             return callback(self, *args)
+
     return wrapper
 
 
@@ -138,7 +148,9 @@ class CompressorVibNode(Node):
     def __init__(self, **kwargs):
         # the overrides (params files, -p, parameter_overrides) become parameters at once, so
         # that _declare() can read them through the public API and validate them all together
-        super().__init__('compressor_vib', automatically_declare_parameters_from_overrides=True, **kwargs)
+        super().__init__(
+            'compressor_vib', automatically_declare_parameters_from_overrides=True, **kwargs
+        )
         self.settings = self._declare()
         comp = params.load_compressor(self.settings.compressor_config or None)
         problems = rate_problems(comp.simulation.internal_rate, self.settings)
@@ -149,13 +161,17 @@ class CompressorVibNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'commands': 0}
-        self._command_log: list[tuple[int, str, bytes]] = []  # (stamp, topic, CDR): to the bag when released
+        self._command_log: list[
+            tuple[int, str, bytes]
+        ] = []  # (stamp, topic, CDR): to the bag when released
         self._last_warn = {}
-        self._lock = threading.RLock()      # the real-time thread vs executor callbacks
+        self._lock = threading.RLock()  # the real-time thread vs executor callbacks
         self._halt = threading.Event()
         self.failure: BaseException | None = None  # what stopped the real-time thread, if anything
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)  # read-only here
-        self.pacer = Pacer(self.settings.pacer, self.comp.simulation.internal_rate)  # survives ~/reset
+        self.pacer = Pacer(
+            self.settings.pacer, self.comp.simulation.internal_rate
+        )  # survives ~/reset
         self._start_pipeline(self.t0_ns)
         self._start_interfaces()
         self.foxglove = self._open_foxglove() if self.settings.foxglove.enabled else None
@@ -166,7 +182,9 @@ class CompressorVibNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         if self.settings.motor_autostart:
             self.plant.motor_on = True
-        self.plant.sim.step(0)  # loads (or compiles) the integrator's kernels before the clock starts
+        self.plant.sim.step(
+            0
+        )  # loads (or compiles) the integrator's kernels before the clock starts
         self._start_status_timer(self.settings.status_period)
         self._start_clock()
         self._thread = threading.Thread(target=self._run, name='compressor_vib_loop', daemon=True)
@@ -189,17 +207,27 @@ class CompressorVibNode(Node):
         overrides = {p.name: p.value for p in self.get_parameters(declared)}
         for name in declared:  # declared again below with descriptors, or ignored
             self.undeclare_parameter(name)
-        unknown = sorted(n for n in overrides if n not in names and not n.startswith('qos_overrides.'))
+        unknown = sorted(
+            n for n in overrides if n not in names and not n.startswith('qos_overrides.')
+        )
         if unknown:
-            hints = [f'{n} (did you mean {close[0]}?)' if (close := difflib.get_close_matches(n, names, n=1)) else n
-                     for n in unknown]
+            hints = [
+                f'{n} (did you mean {close[0]}?)'
+                if (close := difflib.get_close_matches(n, names, n=1))
+                else n
+                for n in unknown
+            ]
             self.get_logger().warning(f'ignoring unknown parameter(s): {", ".join(hints)}')
         values = parameters.default_values() | {n: v for n, v in overrides.items() if n in names}
-        settings = parameters.from_flat(values, f'node {self.get_fully_qualified_name()} parameters')
+        settings = parameters.from_flat(
+            values, f'node {self.get_fully_qualified_name()} parameters'
+        )
         flat = parameters.to_flat(settings)
         for name, spec in leaves:
             d = parameters.descriptor(name, spec)
-            d.dynamic_typing = True  # the on-set callback checks types with the schema (ints for doubles too)
+            d.dynamic_typing = (
+                True  # the on-set callback checks types with the schema (ints for doubles too)
+            )
             self.declare_parameter(name, flat[name], d, ignore_override=True)
         return settings
 
@@ -213,14 +241,22 @@ class CompressorVibNode(Node):
         that instant).
         """
         s = self.settings
-        self.plant = Plant(self.comp, seed=s.seed, state_decimation=state_decimation(self.comp.simulation.internal_rate, s),
-                           emit_initial=emit_initial)
+        self.plant = Plant(
+            self.comp,
+            seed=s.seed,
+            state_decimation=state_decimation(self.comp.simulation.internal_rate, s),
+            emit_initial=emit_initial,
+        )
         self.plant.sim.line_frequency = self.line_frequency
         self.pipeline_t0_ns = t0
         self.streams = Streams(self.plant, s.streams, t0)
         self.monitor = Monitor(self.plant, s.monitor)
-        self.diagnostics = DiagnosticsStreams(self.monitor, t0, name=self.get_fully_qualified_name())
-        self.pipe = ModelPipeline(self.plant, self.streams, self.monitor, self.diagnostics, t0, self._status)
+        self.diagnostics = DiagnosticsStreams(
+            self.monitor, t0, name=self.get_fully_qualified_name()
+        )
+        self.pipe = ModelPipeline(
+            self.plant, self.streams, self.monitor, self.diagnostics, t0, self._status
+        )
         self.pacer.barrier()  # nothing before the new plant's step 0 can be recomputed
 
     def _start_clock(self) -> None:
@@ -235,19 +271,24 @@ class CompressorVibNode(Node):
         self._awaiting_clock = self.t0_ns == 0 and self.get_parameter('use_sim_time').value
         self.streams.t0_ns = self.diagnostics.t0_ns = self.pipe.t0_ns = self.t0_ns
         # the steady clock (CLOCK_MONOTONIC, cheaper than rclpy's), at the real-time factor
-        self.clock = ModelClock(self.settings.real_time_factor if self.settings.publish_clock else 1.0)
+        self.clock = ModelClock(
+            self.settings.real_time_factor if self.settings.publish_clock else 1.0
+        )
         self.pacer.rtf = self.clock.rtf
-
 
     def _start_interfaces(self) -> None:
         self.pubs, self.full_names = {}, {}
         for topic, msg_type in self.streams.topics() + self.diagnostics.topics():
-            self.pubs[topic] = self.create_publisher(message_class(msg_type), topic, QOS_PROFILES[qos_name(topic)])
+            self.pubs[topic] = self.create_publisher(
+                message_class(msg_type), topic, QOS_PROFILES[qos_name(topic)]
+            )
             self.full_names[topic] = self.pubs[topic].topic_name
         for topic, _ in COMMAND_TOPICS:
             self.full_names[topic] = self.resolve_topic_name(topic)
         if self.settings.publish_clock:
-            self.pubs['/clock'] = self.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
+            self.pubs['/clock'] = self.create_publisher(
+                ClockMsg, '/clock', QOS_PROFILES['reliable']
+            )
         reliable = QOS_PROFILES['reliable']
         self.create_subscription(Bool, MOTOR[0], self._on_motor, reliable)
         self.create_subscription(Float64, LINE[0], self._on_line, reliable)
@@ -257,20 +298,35 @@ class CompressorVibNode(Node):
     def _open_bag(self) -> BagWriter | None:
         b = self.settings.bag
         name = time.strftime('compressor_vib_%Y%m%d_%H%M%S', time.gmtime())
-        topics = [TopicSpec(self.full_names[t], ty, qos_name(t))
-                  for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
+        topics = [
+            TopicSpec(self.full_names[t], ty, qos_name(t))
+            for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS
+        ]
         try:
-            return BagWriter(Path(b.path) / name, topics, compression=b.compression, flush_period=b.flush_period,
-                             max_bytes=b.max_bytes, max_duration=b.max_duration, on_error=self._on_bag_error,
-                             custom_data={parameters.BAG_SETTINGS_KEY: yaml.safe_dump(parameters.to_flat(self.settings))})
+            return BagWriter(
+                Path(b.path) / name,
+                topics,
+                compression=b.compression,
+                flush_period=b.flush_period,
+                max_bytes=b.max_bytes,
+                max_duration=b.max_duration,
+                on_error=self._on_bag_error,
+                custom_data={
+                    parameters.BAG_SETTINGS_KEY: yaml.safe_dump(parameters.to_flat(self.settings))
+                },
+            )
         except BagWriteError as exc:
             raise ConfigError([f'bag.path: {exc}'], 'node parameters') from exc
 
     def _open_foxglove(self):
         """The live Foxglove view of every published and received topic (:mod:`.foxglove_view`)."""
         from .foxglove_view import FoxgloveView
+
         f = self.settings.foxglove
-        topics = [(self.full_names[t], ty) for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS]
+        topics = [
+            (self.full_names[t], ty)
+            for t, ty in self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS
+        ]
         try:
             view = FoxgloveView(f, topics, self.get_fully_qualified_name())
         except OSError as exc:
@@ -337,8 +393,11 @@ class CompressorVibNode(Node):
         self._publish(self.pacer.release(due), due)
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
-            self._warn('overrun', f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
-                                  f'skipping {plan.skipped / self.plant.rate:.3f} s')
+            self._warn(
+                'overrun',
+                f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
+                f'skipping {plan.skipped / self.plant.rate:.3f} s',
+            )
         if plan.steps:
             self.pacer.compute(self.pipe, plan.steps)
             self._publish(self.pacer.release(due), due)
@@ -380,13 +439,20 @@ class CompressorVibNode(Node):
 
     def _extra_diagnostics(self) -> dict[str, str]:
         pacer = self.pacer
-        extra = {'rejected_inputs': str(self.counters['rejected_inputs']), 'overruns': str(pacer.overruns),
-                 'skipped_steps': str(pacer.skipped_steps), 'commands': str(self.counters['commands']),
-                 'real_time_lag_s': f'{self.lag_s():.6f}',
-                 'publish_lag_max_s': f'{pacer.take_release_lag() * 1e-9:.6f}'}
+        extra = {
+            'rejected_inputs': str(self.counters['rejected_inputs']),
+            'overruns': str(pacer.overruns),
+            'skipped_steps': str(pacer.skipped_steps),
+            'commands': str(self.counters['commands']),
+            'real_time_lag_s': f'{self.lag_s():.6f}',
+            'publish_lag_max_s': f'{pacer.take_release_lag() * 1e-9:.6f}',
+        }
         if self.bag is not None:
-            extra |= {'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
-                      'bag_bytes': str(self.bag.bytes_written), 'bag_messages_lost': str(self.bag.messages_lost)}
+            extra |= {
+                'bag_file': str(self.bag.files[-1]) if self.bag.files else '',
+                'bag_bytes': str(self.bag.bytes_written),
+                'bag_messages_lost': str(self.bag.messages_lost),
+            }
             if self.bag.error is not None:
                 extra['bag_error'] = str(self.bag.error)
         return extra
@@ -402,10 +468,12 @@ class CompressorVibNode(Node):
         nan = float('nan')
         rms = [summary.get(f'rms_{a}_ms2', nan) for a in 'xyz']
         bag = f'{self.bag.bytes_written / 1e6:.1f} MB' if self.bag is not None else 'off'
-        self.get_logger().info(f'{machine_state(self.plant)} speed {summary.get("speed_hz", nan):6.2f} Hz '
-                               f'(ripple {summary.get("speed_ripple_hz", nan):.2f}) line {self.line_frequency:g} Hz '
-                               f'rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
-                               f'lag {self.lag_s() * 1e3:.1f} ms bag {bag}')
+        self.get_logger().info(
+            f'{machine_state(self.plant)} speed {summary.get("speed_hz", nan):6.2f} Hz '
+            f'(ripple {summary.get("speed_ripple_hz", nan):.2f}) line {self.line_frequency:g} Hz '
+            f'rms [{rms[0]:.3f} {rms[1]:.3f} {rms[2]:.3f}] m/s^2 '
+            f'lag {self.lag_s() * 1e3:.1f} ms bag {bag}'
+        )
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -439,7 +507,9 @@ class CompressorVibNode(Node):
 
     def _on_motor(self, msg: Bool) -> None:
         arrival = self.due_ns()  # before waiting for the lock: the instant it arrived
-        self._submit(arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data)))
+        self._submit(
+            arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data))
+        )
 
     def _on_line(self, msg: Float64) -> None:
         """A bad value is refused, counted and warned about at once (and logged where it arrived)."""
@@ -448,8 +518,12 @@ class CompressorVibNode(Node):
             with self._lock:
                 self.counters['rejected_inputs'] += 1
                 self._warn('line', f'line/frequency rejected: {problem}')
-        self._submit(arrival, 'line/frequency', msg, (lambda: None) if problem else
-                     (lambda: self.set_line_frequency(msg.data)))
+        self._submit(
+            arrival,
+            'line/frequency',
+            msg,
+            (lambda: None) if problem else (lambda: self.set_line_frequency(msg.data)),
+        )
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""
@@ -459,9 +533,13 @@ class CompressorVibNode(Node):
         self.line_frequency = self.plant.sim.line_frequency = hz
         return None
 
-    def _srv_set_motor(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+    def _srv_set_motor(
+        self, request: SetBool.Request, response: SetBool.Response
+    ) -> SetBool.Response:
         arrival, on = self.due_ns(), bool(request.data)
-        self._submit(arrival, 'motor/enable', Bool(data=on), lambda: setattr(self.plant, 'motor_on', on))
+        self._submit(
+            arrival, 'motor/enable', Bool(data=on), lambda: setattr(self.plant, 'motor_on', on)
+        )
         response.success, response.message = True, f'motor {"on" if request.data else "off"}'
         return response
 
@@ -474,8 +552,11 @@ class CompressorVibNode(Node):
         """
         self.pacer.apply_commands(self.pipe)  # what arrived before the reset, on the old plant
         sim = self.plant.sim
-        grid = math.lcm(self.streams.motion_dec, self.streams.shaft_dec,
-                        *(m.decimation for m in self.plant.sensor_models.values()))
+        grid = math.lcm(
+            self.streams.motion_dec,
+            self.streams.shaft_dec,
+            *(m.decimation for m in self.plant.sensor_models.values()),
+        )
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
             self.pacer.compute(self.pipe, end - sim.state.step)
@@ -489,13 +570,17 @@ class CompressorVibNode(Node):
 
     # --- parameters: counted before rclpy's checks, validated on set, applied after set ---------
 
-    def _check(self, changes: list[Parameter]) -> tuple[str | None, NodeSettings | None, params.Compressor]:
+    def _check(
+        self, changes: list[Parameter]
+    ) -> tuple[str | None, NodeSettings | None, params.Compressor]:
         """Why a parameter request is refused (None when it is not), and the settings and
         compressor it would give: the same verdict as rclpy's own checks (declared, read-only,
         ranges: the descriptors come from the same schema) plus the schema's and the faults'.
         """
         declared = {name for name, _ in parameters.leaves()}
-        unknown = [p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS]
+        unknown = [
+            p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS
+        ]
         if unknown:
             return f'{", ".join(unknown)}: not a parameter of this node', None, self.comp
         # use_sim_time among them: the model's time line follows one clock from start to end
@@ -504,7 +589,11 @@ class CompressorVibNode(Node):
             return f'{", ".join(fixed)}: cannot change while the node runs', None, self.comp
         try:
             settings = parameters.from_flat(self._values() | {p.name: p.value for p in changes})
-            comp = with_faults(self.comp, settings.faults) if settings.faults != self.settings.faults else self.comp
+            comp = (
+                with_faults(self.comp, settings.faults)
+                if settings.faults != self.settings.faults
+                else self.comp
+            )
         except ConfigError as exc:
             return '; '.join(exc.problems), None, self.comp
         return None, settings, comp
@@ -532,7 +621,7 @@ class CompressorVibNode(Node):
         """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
         (settings, comp), self._staged = self._staged, None
         self.pacer.apply_commands(self.pipe)  # commands that arrived before, then the change
-        self.pacer.barrier()                  # which applies where the model is computed, for good
+        self.pacer.barrier()  # which applies where the model is computed, for good
         if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)
@@ -541,7 +630,9 @@ class CompressorVibNode(Node):
         if any(p.name == 'line_frequency' for p in changes):
             self.set_line_frequency(float(settings.line_frequency))
         self.settings = settings
-        self.monitor.set_periods(settings.monitor.spectrum_period, settings.monitor.diagnostics_period)
+        self.monitor.set_periods(
+            settings.monitor.spectrum_period, settings.monitor.diagnostics_period
+        )
         rtf = settings.real_time_factor if settings.publish_clock else 1.0
         self.clock.set_rate(rtf)
         self.pacer.rtf = rtf
@@ -552,7 +643,9 @@ class CompressorVibNode(Node):
 
     def _start_status_timer(self, period: float) -> None:
         self._status_period = period
-        self._status_timer = self.create_timer(period, self._log_status, clock=self._steady) if period else None
+        self._status_timer = (
+            self.create_timer(period, self._log_status, clock=self._steady) if period else None
+        )
 
     def _on_bag_error(self, err: BagWriteError) -> None:
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
@@ -566,7 +659,9 @@ class CompressorVibNode(Node):
         with self._lock:
             if self.bag is not None:
                 if self._command_log:  # received, applied, and nothing released after them
-                    self.bag.write_block([(topic, [stamp], [data]) for stamp, topic, data in self._command_log])
+                    self.bag.write_block(
+                        [(topic, [stamp], [data]) for stamp, topic, data in self._command_log]
+                    )
                     self._command_log.clear()
                 self.bag.close()
             if getattr(self, 'foxglove', None) is not None:
@@ -591,7 +686,10 @@ def main(argv: list[str] | None = None) -> int:
     and raise KeyboardInterrupt wherever the main thread happens to be, e.g. inside a bag write.
     """
     try:
-        rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(
+            args=argv if argv is not None else sys.argv,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
     except Exception as exc:  # noqa: BLE001 - rcl's RCLError, whose class rclpy does not export
         print(f'compressor_vib_node: bad ROS arguments\n  - {exc}', file=sys.stderr)
         return 2
@@ -629,4 +727,3 @@ def console() -> None:
 
 if __name__ == '__main__':
     console()
-

@@ -4,6 +4,7 @@ ROS parameter names are the dotted paths of :class:`NodeSettings` (``bag.path``,
 ``spectrum.window``). ``RUNTIME`` lists the ones that may change while the node runs; every
 other parameter is declared read-only.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -32,38 +33,83 @@ from ..runtime.monitoring import MonitorSettings
 from ..runtime.pacer import PacerSettings
 from .streams import StreamSettings
 
-RUNTIME = {'line_frequency', 'spectrum_period', 'diagnostics_period', 'status_period', 'real_time_factor',
-           'faults'}
+RUNTIME = {
+    'line_frequency',
+    'spectrum_period',
+    'diagnostics_period',
+    'status_period',
+    'real_time_factor',
+    'faults',
+}
 
 
 @dataclass(frozen=True, kw_only=True)
 class BagSettings:
     """Live MCAP logging (rosbag2-compatible bag directory)."""
 
-    enabled: bool = param(True, kind=BOOL, unit='', desc='log everything published and received to MCAP')
-    path: str = param('bags', kind=TEXT, unit='', desc='directory under which each run gets a new bag')
-    compression: str = param('zstd', kind=CHOICE, unit='', choices=('zstd', 'lz4', 'none'),
-                             desc='chunk compression')
-    max_bytes: int = param(0, kind=INTEGER, unit='B', lo=0, hi=10 ** 12,
-                           desc='start a new file after this many bytes (0: never)')
-    max_duration: float = param(0.0, unit='s', lo=0.0, hi=10 ** 7,
-                                desc='start a new file after this much log time (0: never)')
-    flush_period: float = param(1.0, unit='s', lo=0.05, hi=60.0,
-                                desc='at most this much data is lost on a hard kill (chunk flush period)')
+    enabled: bool = param(
+        True, kind=BOOL, unit='', desc='log everything published and received to MCAP'
+    )
+    path: str = param(
+        'bags', kind=TEXT, unit='', desc='directory under which each run gets a new bag'
+    )
+    compression: str = param(
+        'zstd', kind=CHOICE, unit='', choices=('zstd', 'lz4', 'none'), desc='chunk compression'
+    )
+    max_bytes: int = param(
+        0,
+        kind=INTEGER,
+        unit='B',
+        lo=0,
+        hi=10**12,
+        desc='start a new file after this many bytes (0: never)',
+    )
+    max_duration: float = param(
+        0.0,
+        unit='s',
+        lo=0.0,
+        hi=10**7,
+        desc='start a new file after this much log time (0: never)',
+    )
+    flush_period: float = param(
+        1.0,
+        unit='s',
+        lo=0.05,
+        hi=60.0,
+        desc='at most this much data is lost on a hard kill (chunk flush period)',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
 class FoxgloveSettings:
     """The node's Foxglove WebSocket server (live view)."""
 
-    enabled: bool = param(False, kind=BOOL, unit='', desc='serve the topics to Foxglove over a WebSocket')
-    host: str = param('127.0.0.1', kind=TEXT, unit='',
-                      desc="address the WebSocket server binds ('0.0.0.0': every interface)")
-    port: int = param(8765, kind=INTEGER, unit='', lo=0, hi=65535,
-                      desc='TCP port of the WebSocket server (0: any free port, logged at start)')
-    imu_decimation: int = param(1, kind=INTEGER, unit='1', lo=1, hi=1000,
-                                desc='the view forwards every n-th message of each Imu topic (ROS topics '
-                                     'and the bag keep every sample)')
+    enabled: bool = param(
+        False, kind=BOOL, unit='', desc='serve the topics to Foxglove over a WebSocket'
+    )
+    host: str = param(
+        '127.0.0.1',
+        kind=TEXT,
+        unit='',
+        desc="address the WebSocket server binds ('0.0.0.0': every interface)",
+    )
+    port: int = param(
+        8765,
+        kind=INTEGER,
+        unit='',
+        lo=0,
+        hi=65535,
+        desc='TCP port of the WebSocket server (0: any free port, logged at start)',
+    )
+    imu_decimation: int = param(
+        1,
+        kind=INTEGER,
+        unit='1',
+        lo=1,
+        hi=1000,
+        desc='the view forwards every n-th message of each Imu topic (ROS topics '
+        'and the bag keep every sample)',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,27 +123,62 @@ class NodeSettings:
     (:class:`~..runtime.pacer.PacerSettings`).
     """
 
-    compressor_config: str = param('', kind=TEXT, unit='', desc="compressor YAML ('' : the packaged default)")
+    compressor_config: str = param(
+        '', kind=TEXT, unit='', desc="compressor YAML ('' : the packaged default)"
+    )
     motor_autostart: bool = param(False, kind=BOOL, unit='', desc='start the motor at launch')
-    line_frequency: float = param(60.0, unit='Hz', lo=LINE_RANGE[0], hi=LINE_RANGE[1],
-                                  desc='supply line frequency at start')
-    imu_rate: float = param(2000.0, unit='Hz', lo=10.0, hi=100000.0,
-                            desc='accelerometer output rate, one Imu per sample (divides the internal rate)')
-    streams: StreamSettings = inline_section(StreamSettings, desc='rates and frames of the sensor streams')
+    line_frequency: float = param(
+        60.0, unit='Hz', lo=LINE_RANGE[0], hi=LINE_RANGE[1], desc='supply line frequency at start'
+    )
+    imu_rate: float = param(
+        2000.0,
+        unit='Hz',
+        lo=10.0,
+        hi=100000.0,
+        desc='accelerometer output rate, one Imu per sample (divides the internal rate)',
+    )
+    streams: StreamSettings = inline_section(
+        StreamSettings, desc='rates and frames of the sensor streams'
+    )
     monitor: MonitorSettings = inline_section(MonitorSettings, desc='spectrum and diagnostics')
     pacer: PacerSettings = inline_section(PacerSettings, desc='real-time loop')
-    publish_clock: bool = param(False, kind=BOOL, unit='',
-                                desc='publish /clock from the model and run at real_time_factor (lockstep)')
-    real_time_factor: float = param(1.0, unit='1', lo=0.01, hi=1000.0,
-                                    desc='simulated seconds per wall second when publish_clock is true')
-    status_period: float = param(1.0, unit='s', lo=0.0, hi=3600.0, desc='one-line status log period (0: off)')
-    seed: int = param(0, kind=INTEGER, unit='1', lo=0, hi=2 ** 31 - 1,
-                      desc="seed of the sensor noise and of a worn bearing's knocking")
-    faults: str = param('[]', kind=TEXT, unit='',
-                        desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'")
-    bag: BagSettings = field(default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'})
-    foxglove: FoxgloveSettings = field(default_factory=FoxgloveSettings,
-                                       metadata={'section': FoxgloveSettings, 'desc': 'live Foxglove view'})
+    publish_clock: bool = param(
+        False,
+        kind=BOOL,
+        unit='',
+        desc='publish /clock from the model and run at real_time_factor (lockstep)',
+    )
+    real_time_factor: float = param(
+        1.0,
+        unit='1',
+        lo=0.01,
+        hi=1000.0,
+        desc='simulated seconds per wall second when publish_clock is true',
+    )
+    status_period: float = param(
+        1.0, unit='s', lo=0.0, hi=3600.0, desc='one-line status log period (0: off)'
+    )
+    seed: int = param(
+        0,
+        kind=INTEGER,
+        unit='1',
+        lo=0,
+        hi=2**31 - 1,
+        desc="seed of the sensor noise and of a worn bearing's knocking",
+    )
+    faults: str = param(
+        '[]',
+        kind=TEXT,
+        unit='',
+        desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'",
+    )
+    bag: BagSettings = field(
+        default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'}
+    )
+    foxglove: FoxgloveSettings = field(
+        default_factory=FoxgloveSettings,
+        metadata={'section': FoxgloveSettings, 'desc': 'live Foxglove view'},
+    )
 
 
 def leaves() -> list[tuple[str, Spec]]:
@@ -109,22 +190,35 @@ def declarations() -> list[tuple[str, Spec, str, object, bool]]:
     """(name, spec, ROS type name, default, may change at runtime) of every node parameter,
     as the node declares them (``compressor-vib describe node`` prints them).
     """
-    names = {getattr(ParameterType, a): a[len('PARAMETER_'):].lower()
-             for a in dir(ParameterType) if a.startswith('PARAMETER_')}
+    names = {
+        getattr(ParameterType, a): a[len('PARAMETER_') :].lower()
+        for a in dir(ParameterType)
+        if a.startswith('PARAMETER_')
+    }
     defaults = default_values()
-    return [(name, spec, names[descriptor(name, spec).type], defaults[name], name in RUNTIME)
-            for name, spec in leaves()]
+    return [
+        (name, spec, names[descriptor(name, spec).type], defaults[name], name in RUNTIME)
+        for name, spec in leaves()
+    ]
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
     """A ROS parameter descriptor with type, unit, range and description from the schema."""
-    kinds = {SCALAR: ParameterType.PARAMETER_DOUBLE, INTEGER: ParameterType.PARAMETER_INTEGER,
-             BOOL: ParameterType.PARAMETER_BOOL}
-    d = ParameterDescriptor(name=name, type=kinds.get(spec.kind, ParameterType.PARAMETER_STRING),
-                            description=f'{spec.description} [{spec.unit or "-"}]',
-                            read_only=name not in RUNTIME)
+    kinds = {
+        SCALAR: ParameterType.PARAMETER_DOUBLE,
+        INTEGER: ParameterType.PARAMETER_INTEGER,
+        BOOL: ParameterType.PARAMETER_BOOL,
+    }
+    d = ParameterDescriptor(
+        name=name,
+        type=kinds.get(spec.kind, ParameterType.PARAMETER_STRING),
+        description=f'{spec.description} [{spec.unit or "-"}]',
+        read_only=name not in RUNTIME,
+    )
     if spec.kind == SCALAR and math.isfinite(spec.lo) and math.isfinite(spec.hi):
-        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+        ]
     elif spec.kind == INTEGER:
         d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
     if spec.kind == CHOICE:
@@ -149,6 +243,7 @@ def to_flat(settings: NodeSettings) -> dict[str, object]:
                 walk(value, prefix if f.metadata.get('inline') else f'{prefix}{f.name}.')
             else:
                 out[prefix + f.name] = value
+
     walk(settings, '')
     return out
 

@@ -5,6 +5,7 @@ and diagnostics); a snapshot holds everything that evolves (plant: simulator, se
 protector; monitor: period samples, deadlines, spectrum samples), so that the pacer can
 recompute from an earlier step after a command (the streams themselves keep no state).
 """
+
 from __future__ import annotations
 
 import math
@@ -21,9 +22,21 @@ from .streams import Streams
 class ModelPipeline:
     """Plant -> streams and diagnostics batches; stamps ``t0_ns + step / rate`` [ns]."""
 
-    def __init__(self, plant: Plant, streams: Streams, monitor: Monitor, diagnostics: DiagnosticsStreams,
-                 t0_ns: int, status: Callable[[], tuple[dict[str, str], str]]):
-        self.plant, self.streams, self.monitor, self.diagnostics = plant, streams, monitor, diagnostics
+    def __init__(
+        self,
+        plant: Plant,
+        streams: Streams,
+        monitor: Monitor,
+        diagnostics: DiagnosticsStreams,
+        t0_ns: int,
+        status: Callable[[], tuple[dict[str, str], str]],
+    ):
+        self.plant, self.streams, self.monitor, self.diagnostics = (
+            plant,
+            streams,
+            monitor,
+            diagnostics,
+        )
         self.t0_ns, self.status = t0_ns, status
 
     @property

@@ -2,6 +2,7 @@
 it, signal it and measure it: DDS discovery on this machine only, on a given ROS domain, with its
 CPU time and memory read from ``/proc``.
 """
+
 from __future__ import annotations
 
 import os
@@ -12,7 +13,9 @@ from pathlib import Path
 
 from ..bag.inspect import mcap_files
 
-PACKAGE_PARENT = Path(__file__).resolve().parents[2]   # where this copy of the package is imported from
+PACKAGE_PARENT = (
+    Path(__file__).resolve().parents[2]
+)  # where this copy of the package is imported from
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
@@ -21,18 +24,32 @@ def node_env(domain: int) -> dict[str, str]:
     importing this copy of the package.
     """
     path = os.pathsep.join(filter(None, [str(PACKAGE_PARENT), os.environ.get('PYTHONPATH')]))
-    return os.environ | {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain),
-                         'PYTHONPATH': path}
+    return os.environ | {
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_DOMAIN_ID': str(domain),
+        'PYTHONPATH': path,
+    }
 
 
-def node_process(*ros_args: str, domain: int, params_file: Path | None = None, cwd: Path | None = None,
-                 stdout=subprocess.PIPE) -> subprocess.Popen:
+def node_process(
+    *ros_args: str,
+    domain: int,
+    params_file: Path | None = None,
+    cwd: Path | None = None,
+    stdout=subprocess.PIPE,
+) -> subprocess.Popen:
     """Start ``python -m compressor_vib_ros.ros.node --ros-args [--params-file F] ARGS``
     (text pipes; stderr always piped).
     """
     args = ['--params-file', str(params_file), *ros_args] if params_file else list(ros_args)
-    return subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
-                            cwd=cwd, env=node_env(domain), stdout=stdout, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
+        cwd=cwd,
+        env=node_env(domain),
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def rss_mb(pid: int) -> float:
@@ -49,8 +66,14 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def signal_after_first_bag(proc: subprocess.Popen, bag_dir: Path, sig: int, after_s: float,
-                           start_timeout: float = 60.0, stop_timeout: float = 60.0) -> tuple[int, str]:
+def signal_after_first_bag(
+    proc: subprocess.Popen,
+    bag_dir: Path,
+    sig: int,
+    after_s: float,
+    start_timeout: float = 60.0,
+    stop_timeout: float = 60.0,
+) -> tuple[int, str]:
     """Wait until the node has created its first bag file under ``bag_dir``, let it run
     ``after_s`` [s] more, send ``sig``: its (exit code, stderr). Kills it if it does not stop
     within ``stop_timeout``; raises when it exits early or makes no bag in ``start_timeout``.
@@ -62,7 +85,9 @@ def signal_after_first_bag(proc: subprocess.Popen, bag_dir: Path, sig: int, afte
                 raise TimeoutError(f'no bag file under {bag_dir} after {start_timeout:g} s')
             time.sleep(0.05)
         if proc.poll() is not None:
-            raise RuntimeError(f'the node exited early ({proc.returncode}): {proc.communicate()[1][-2000:]}')
+            raise RuntimeError(
+                f'the node exited early ({proc.returncode}): {proc.communicate()[1][-2000:]}'
+            )
         time.sleep(after_s)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=stop_timeout)

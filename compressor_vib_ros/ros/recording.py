@@ -2,6 +2,7 @@
 (:mod:`.streams`), spectrum and diagnostics (:mod:`.diagnostics`) and the commands that drove it
 (:mod:`.interfaces`), all stamped from the model's step counter.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,15 +20,22 @@ from .streams import Streams, StreamSettings
 class Recording:
     """Turns plant blocks and applied commands into message batches (offline runs)."""
 
-    def __init__(self, plant: Plant, streams: StreamSettings = StreamSettings(),
-                 monitor: MonitorSettings = MonitorSettings(), t0_ns: int = 0):
+    def __init__(
+        self,
+        plant: Plant,
+        streams: StreamSettings = StreamSettings(),
+        monitor: MonitorSettings = MonitorSettings(),
+        t0_ns: int = 0,
+    ):
         self.plant, self.t0_ns = plant, int(t0_ns)
         self.streams = Streams(plant, streams, t0_ns)
         self.diagnostics = DiagnosticsStreams(Monitor(plant, monitor), t0_ns)
 
     def topics(self) -> list[tuple[str, str]]:
         """Every (relative topic, type) a run records."""
-        return self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS + [SCENARIO_EVENTS]
+        return (
+            self.streams.topics() + self.diagnostics.topics() + COMMAND_TOPICS + [SCENARIO_EVENTS]
+        )
 
     def block(self, pb: PlantBlock) -> list[Batch]:
         """The messages of one plant block, per topic in stamp order."""

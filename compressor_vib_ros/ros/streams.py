@@ -16,6 +16,7 @@ Topics (relative names; a namespace gives many virtual compressors):
 ``shaft/state``             sensor_msgs/JointState    ``crankshaft``: angle [rad, 0..2 pi), speed [rad/s], motor torque [N m]
 ==========================  ========================  ==================================================
 """
+
 from __future__ import annotations
 
 import math
@@ -41,10 +42,13 @@ XYZ = 'xyz'
 class StreamSettings:
     """Rates of the derived topics (the accelerometers run at their own ``output_rate``)."""
 
-    motion_rate: float = param(500.0, unit='Hz', lo=1.0, hi=20000.0,
-                               desc='rate of kit/pose and housing/displacement')
+    motion_rate: float = param(
+        500.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of kit/pose and housing/displacement'
+    )
     shaft_rate: float = param(250.0, unit='Hz', lo=1.0, hi=20000.0, desc='rate of shaft/state')
-    frame_prefix: str = param('', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)')
+    frame_prefix: str = param(
+        '', kind=PREFIX, unit='', desc='prefix of every frame id (tf prefix)'
+    )
 
 
 def imu_topics(sensors) -> list[str]:
@@ -70,30 +74,43 @@ class Streams:
         if self.motion_dec % plant.sim.state_decimation:
             raise ValueError('motion_rate must be a multiple of the state recording period')
         prefix = settings.frame_prefix
-        self._imu = [self._imu_encoder(prefix + s.name, model.linear_acceleration_covariance())
-                     for s, model in zip(comp.sensors, plant.sensor_models.values())]
+        self._imu = [
+            self._imu_encoder(prefix + s.name, model.linear_acceleration_covariance())
+            for s, model in zip(comp.sensors, plant.sensor_models.values())
+        ]
         self._pose = PatchEncoder(_pose_template(prefix + FRAME), _pose_fields())
         point = PointStamped()
         point.header.frame_id = prefix + FRAME
-        self._point = PatchEncoder(point, _header_fields() | {f'point.{a}': 'float64' for a in XYZ})
-        self._joint = PatchEncoder(JointState(name=['crankshaft'], position=[0.0], velocity=[0.0], effort=[0.0]),
-                                   _header_fields() | {f: 'float64' for f in ('position.0', 'velocity.0', 'effort.0')})
-        self._gather = plant.sim.structure.housing_point(comp.sensors[0].position) if comp.sensors else None
+        self._point = PatchEncoder(
+            point, _header_fields() | {f'point.{a}': 'float64' for a in XYZ}
+        )
+        self._joint = PatchEncoder(
+            JointState(name=['crankshaft'], position=[0.0], velocity=[0.0], effort=[0.0]),
+            _header_fields() | {f: 'float64' for f in ('position.0', 'velocity.0', 'effort.0')},
+        )
+        self._gather = (
+            plant.sim.structure.housing_point(comp.sensors[0].position) if comp.sensors else None
+        )
         self._imu_topics = imu_topics(comp.sensors)
 
     @staticmethod
     def _imu_encoder(frame: str, covariance) -> PatchEncoder:
         m = Imu()
         m.header.frame_id = frame
-        m.orientation_covariance[0] = -1.0      # REP 145: orientation not provided
+        m.orientation_covariance[0] = -1.0  # REP 145: orientation not provided
         m.angular_velocity_covariance[0] = -1.0  # accelerometer only
         m.linear_acceleration_covariance = [float(c) for c in covariance]
-        return PatchEncoder(m, _header_fields() | {f'linear_acceleration.{a}': 'float64' for a in XYZ})
+        return PatchEncoder(
+            m, _header_fields() | {f'linear_acceleration.{a}': 'float64' for a in XYZ}
+        )
 
     def topics(self) -> list[tuple[str, str]]:
         """(relative topic, type) of every stream."""
         out = [(t, 'sensor_msgs/msg/Imu') for t in self._imu_topics]
-        out += [('kit/pose', 'geometry_msgs/msg/PoseStamped'), ('shaft/state', 'sensor_msgs/msg/JointState')]
+        out += [
+            ('kit/pose', 'geometry_msgs/msg/PoseStamped'),
+            ('shaft/state', 'sensor_msgs/msg/JointState'),
+        ]
         if self._gather is not None:
             out.append(('housing/displacement', 'geometry_msgs/msg/PointStamped'))
         return out
@@ -108,29 +125,53 @@ class Streams:
     def _imu_batch(self, i: int, samples) -> Batch:
         n = len(samples.data)
         st = stamps(self.t0_ns, samples.first + np.arange(n), samples.rate)
-        cols = stamp_columns(st) | {f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)}
-        return Batch(self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols))
+        cols = stamp_columns(st) | {
+            f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)
+        }
+        return Batch(
+            self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols)
+        )
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
         keep = pb.block.state_index % self.motion_dec == 0
         idx, x = pb.block.state_index[keep], pb.block.states[keep]
         st = stamps(self.t0_ns, idx, self.rate)
-        out = [Batch('kit/pose', 'geometry_msgs/msg/PoseStamped', st,
-                     self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, :6])))]
+        out = [
+            Batch(
+                'kit/pose',
+                'geometry_msgs/msg/PoseStamped',
+                st,
+                self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, :6])),
+            )
+        ]
         if self._gather is not None:
             d = x[:, :12] @ self._gather.T
             cols = stamp_columns(st) | {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}
-            out.append(Batch('housing/displacement', 'geometry_msgs/msg/PointStamped', st,
-                             self._point.encode_bytes(len(idx), cols)))
+            out.append(
+                Batch(
+                    'housing/displacement',
+                    'geometry_msgs/msg/PointStamped',
+                    st,
+                    self._point.encode_bytes(len(idx), cols),
+                )
+            )
         return out
 
     def _shaft_batch(self, pb: PlantBlock) -> Batch:
         keep = pb.block.index % self.shaft_dec == 0
         idx, sh = pb.block.index[keep], pb.block.shaft[keep]
         st = stamps(self.t0_ns, idx, self.rate)
-        cols = stamp_columns(st) | {'position.0': np.mod(sh[:, 0], 2 * math.pi), 'velocity.0': sh[:, 1],
-                                    'effort.0': sh[:, 3]}
-        return Batch('shaft/state', 'sensor_msgs/msg/JointState', st, self._joint.encode_bytes(len(idx), cols))
+        cols = stamp_columns(st) | {
+            'position.0': np.mod(sh[:, 0], 2 * math.pi),
+            'velocity.0': sh[:, 1],
+            'effort.0': sh[:, 3],
+        }
+        return Batch(
+            'shaft/state',
+            'sensor_msgs/msg/JointState',
+            st,
+            self._joint.encode_bytes(len(idx), cols),
+        )
 
 
 def _header_fields() -> dict[str, str]:
@@ -151,6 +192,10 @@ def _pose_fields() -> dict[str, str]:
 def _pose_columns(q6: np.ndarray) -> dict[str, np.ndarray]:
     """Position and unit quaternion of a small rotation vector theta: q = (theta/2, sqrt(1-|theta/2|^2))."""
     half = 0.5 * q6[:, 3:6]
-    w = np.sqrt(np.clip(1.0 - (half ** 2).sum(axis=1), 0.0, None))
+    w = np.sqrt(np.clip(1.0 - (half**2).sum(axis=1), 0.0, None))
     cols = {f'pose.position.{a}': q6[:, j] for j, a in enumerate(XYZ)}
-    return cols | {f'pose.orientation.{a}': half[:, j] for j, a in enumerate(XYZ)} | {'pose.orientation.w': w}
+    return (
+        cols
+        | {f'pose.orientation.{a}': half[:, j] for j, a in enumerate(XYZ)}
+        | {'pose.orientation.w': w}
+    )

@@ -10,6 +10,7 @@ samples give bit-identical features wherever it runs.
 Bands (:data:`BANDS`) are the faults page's floors: 3-50 Hz (kit and housing modes, below the
 running speed) and 150-900 Hz (above the low orders: rattle impacts).
 """
+
 from __future__ import annotations
 
 import math
@@ -24,10 +25,10 @@ from ..model.spectrum import SpectrumAnalyzer, order_amplitudes, rms
 
 AXES = 'xyz'
 ORDERS = (1, 2, 3, 4, 5)
-BANDS = ((3.0, 50.0), (150.0, 900.0))       # Hz
-BAND_SEGMENT = 2048                          # samples per Welch segment of the band RMS (at most)
-MIN_SEGMENT = 256                            # SpectrumSettings' shortest segment
-MAX_AVERAGES = 64                            # SpectrumSettings' limit on Welch segments
+BANDS = ((3.0, 50.0), (150.0, 900.0))  # Hz
+BAND_SEGMENT = 2048  # samples per Welch segment of the band RMS (at most)
+MIN_SEGMENT = 256  # SpectrumSettings' shortest segment
+MAX_AVERAGES = 64  # SpectrumSettings' limit on Welch segments
 
 
 def _band_name(lo: float, hi: float, axis: str) -> str:
@@ -36,17 +37,46 @@ def _band_name(lo: float, hi: float, axis: str) -> str:
 
 def _catalogue() -> list[tuple[str, str, str]]:
     """(column, unit, definition) of every feature, in row order."""
-    out = [('speed_hz', 'Hz', 'mean shaft speed over the window, from the integrator at the sample instants')]
-    out += [(f'rms_{a}_ms2', 'm/s^2', f'RMS of the {a} specific force about its mean') for a in AXES]
-    out += [(f'order{k}_{a}_ms2', 'm/s^2', f'peak amplitude of order {k} x running speed on {a}: crank-angle '
-             f'demodulation over whole revolutions (model.spectrum.order_amplitudes); NaN while the shaft rocks')
-            for k in ORDERS for a in AXES]
+    out = [
+        (
+            'speed_hz',
+            'Hz',
+            'mean shaft speed over the window, from the integrator at the sample instants',
+        )
+    ]
+    out += [
+        (f'rms_{a}_ms2', 'm/s^2', f'RMS of the {a} specific force about its mean') for a in AXES
+    ]
+    out += [
+        (
+            f'order{k}_{a}_ms2',
+            'm/s^2',
+            f'peak amplitude of order {k} x running speed on {a}: crank-angle '
+            f'demodulation over whole revolutions (model.spectrum.order_amplitudes); NaN while the shaft rocks',
+        )
+        for k in ORDERS
+        for a in AXES
+    ]
     out += [(f'crest_{a}', '1', f'crest factor on {a}: max |x - mean| / RMS') for a in AXES]
-    out += [(f'kurtosis_{a}', '1', f'Pearson kurtosis on {a} (scipy.stats.kurtosis, fisher=False): '
-             f'3 for Gaussian noise, 1.5 for a sine') for a in AXES]
-    out += [(_band_name(lo, hi, a), 'm/s^2', f'RMS on {a} in {lo:g}-{hi:g} Hz: sqrt(sum of the Welch PSD x bin '
-             f'width) over the band (Hann, 50 % overlap, {BAND_SEGMENT}-sample segments)')
-            for lo, hi in BANDS for a in AXES]
+    out += [
+        (
+            f'kurtosis_{a}',
+            '1',
+            f'Pearson kurtosis on {a} (scipy.stats.kurtosis, fisher=False): '
+            f'3 for Gaussian noise, 1.5 for a sine',
+        )
+        for a in AXES
+    ]
+    out += [
+        (
+            _band_name(lo, hi, a),
+            'm/s^2',
+            f'RMS on {a} in {lo:g}-{hi:g} Hz: sqrt(sum of the Welch PSD x bin '
+            f'width) over the band (Hann, 50 % overlap, {BAND_SEGMENT}-sample segments)',
+        )
+        for lo, hi in BANDS
+        for a in AXES
+    ]
     return out
 
 
@@ -101,23 +131,31 @@ def features(win: Window) -> dict[str, float]:
     """
     y = win.samples
     if len(y) < MIN_SEGMENT:
-        raise ValueError(f'features window holds {len(y)} samples; band RMS needs at least {MIN_SEGMENT}')
+        raise ValueError(
+            f'features window holds {len(y)} samples; band RMS needs at least {MIN_SEGMENT}'
+        )
     centred = y - y.mean(axis=0)
     level = rms(y)
     out = {'speed_hz': float(win.speed.mean() / (2 * math.pi))}
     out |= {f'rms_{a}_ms2': float(v) for a, v in zip(AXES, level)}
     out |= _orders(y, win.angle)
     out |= {f'crest_{a}': float(v) for a, v in zip(AXES, np.abs(centred).max(axis=0) / level)}
-    out |= {f'kurtosis_{a}': float(v) for a, v in zip(AXES, stats.kurtosis(y, axis=0, fisher=False))}
+    out |= {
+        f'kurtosis_{a}': float(v) for a, v in zip(AXES, stats.kurtosis(y, axis=0, fisher=False))
+    }
     out |= _bands(y, win.rate)
     return {name: out[name] for name in NAMES}
 
 
 def _orders(y: np.ndarray, beta: np.ndarray) -> dict[str, float]:
     turn = np.diff(beta)
-    monotonic = bool(np.all(turn > 0) or np.all(turn < 0))   # orders are undefined while the shaft rocks
+    monotonic = bool(
+        np.all(turn > 0) or np.all(turn < 0)
+    )  # orders are undefined while the shaft rocks
     amps = order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
-    return {f'order{k}_{a}_ms2': float(v) for k, row in zip(ORDERS, amps) for a, v in zip(AXES, row)}
+    return {
+        f'order{k}_{a}_ms2': float(v) for k, row in zip(ORDERS, amps) for a, v in zip(AXES, row)
+    }
 
 
 def _bands(y: np.ndarray, rate: float) -> dict[str, float]:
@@ -125,14 +163,23 @@ def _bands(y: np.ndarray, rate: float) -> dict[str, float]:
     length = min(BAND_SEGMENT, 1 << (len(y).bit_length() - 1))
     hop = length - length // 2
     averages = max(1, min(MAX_AVERAGES, (len(y) - length) // hop + 1))
-    settings = params.SpectrumSettings(length=length, window='hann', averages=averages, overlap=0.5,
-                                       scaling='asd', detrend='constant')
+    settings = params.SpectrumSettings(
+        length=length,
+        window='hann',
+        averages=averages,
+        overlap=0.5,
+        scaling='asd',
+        detrend='constant',
+    )
     analyzer = SpectrumAnalyzer(settings, rate)
     analyzer.push(y)
     spec = analyzer.compute()
-    power = spec.values ** 2 * spec.resolution_hz          # (3, bins) [m^2/s^4 per bin]
+    power = spec.values**2 * spec.resolution_hz  # (3, bins) [m^2/s^4 per bin]
     out = {}
     for lo, hi in BANDS:
         inside = (spec.frequencies >= lo) & (spec.frequencies <= hi)
-        out |= {_band_name(lo, hi, a): float(v) for a, v in zip(AXES, np.sqrt(power[:, inside].sum(axis=1)))}
+        out |= {
+            _band_name(lo, hi, a): float(v)
+            for a, v in zip(AXES, np.sqrt(power[:, inside].sum(axis=1)))
+        }
     return out

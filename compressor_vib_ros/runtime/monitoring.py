@@ -7,6 +7,7 @@ over the period (``speed_hz``) and its peak-to-peak ripple (``speed_ripple_hz``)
 axis and the 1x/2x/3x order amplitudes per axis, all from the same samples. The spectrum is the
 streaming Welch estimate of :class:`~..model.spectrum.SpectrumAnalyzer`.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,10 +28,16 @@ ORDERS = (1, 2, 3)
 class MonitorSettings:
     """Periods of the spectrum and diagnostics outputs, and the spectrum's settings."""
 
-    spectrum_period: float = param(0.5, unit='s', lo=0.05, hi=3600.0, desc='period of housing/spectrum')
-    diagnostics_period: float = param(1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics')
-    spectrum: SpectrumSettings = field(default_factory=SpectrumSettings,
-                                       metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'})
+    spectrum_period: float = param(
+        0.5, unit='s', lo=0.05, hi=3600.0, desc='period of housing/spectrum'
+    )
+    diagnostics_period: float = param(
+        1.0, unit='s', lo=0.1, hi=3600.0, desc='period of /diagnostics'
+    )
+    spectrum: SpectrumSettings = field(
+        default_factory=SpectrumSettings,
+        metadata={'section': SpectrumSettings, 'desc': 'Welch spectrum'},
+    )
 
 
 def machine_state(plant: Plant) -> str:
@@ -80,12 +87,15 @@ class Monitor:
         self.plant, self.settings = plant, settings
         sensors = list(plant.sensor_models.values())
         self.sensor = sensors[0] if sensors else None
-        self.analyzer = (SpectrumAnalyzer(settings.spectrum, self.sensor.spec.output_rate)
-                         if self.sensor else None)
+        self.analyzer = (
+            SpectrumAnalyzer(settings.spectrum, self.sensor.spec.output_rate)
+            if self.sensor
+            else None
+        )
         self._window: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # samples, beta, w
         self._spectrum = _Period(settings.spectrum_period)
         self._diagnostics = _Period(settings.diagnostics_period)
-        self.last_summary: dict[str, float | str] = {}   # of the latest completed period
+        self.last_summary: dict[str, float | str] = {}  # of the latest completed period
 
     SNAPSHOT_FIELDS = ('_spectrum', '_diagnostics', 'last_summary')
 
@@ -93,8 +103,11 @@ class Monitor:
         """The period's samples, the next deadlines and the spectrum's samples, now (the
         period's sample arrays are never changed once collected: the list is copied, not them).
         """
-        return {'monitor': snapshot.capture(self, self.SNAPSHOT_FIELDS), 'window': list(self._window),
-                'analyzer': self.analyzer.snapshot() if self.analyzer else None}
+        return {
+            'monitor': snapshot.capture(self, self.SNAPSHOT_FIELDS),
+            'window': list(self._window),
+            'analyzer': self.analyzer.snapshot() if self.analyzer else None,
+        }
 
     def restore(self, saved: dict) -> None:
         """Back to a :meth:`snapshot` (together with the plant's)."""
@@ -106,8 +119,11 @@ class Monitor:
     def set_periods(self, spectrum_period: float, diagnostics_period: float) -> None:
         """New periods from now on: the next output is due at most one new period from now."""
         now = self.plant.time
-        self.settings = MonitorSettings(spectrum_period=spectrum_period, diagnostics_period=diagnostics_period,
-                                        spectrum=self.settings.spectrum)
+        self.settings = MonitorSettings(
+            spectrum_period=spectrum_period,
+            diagnostics_period=diagnostics_period,
+            spectrum=self.settings.spectrum,
+        )
         self._spectrum.change(spectrum_period, now)
         self._diagnostics.change(diagnostics_period, now)
 
@@ -135,7 +151,9 @@ class Monitor:
         if len(samples.data) == 0:
             return
         self.analyzer.push(samples.data)
-        rows = (samples.first + np.arange(len(samples.data))) * self.sensor.decimation - pb.block.index[0]
+        rows = (
+            samples.first + np.arange(len(samples.data))
+        ) * self.sensor.decimation - pb.block.index[0]
         inside = rows >= 0  # sample 0 (the state at t = 0) precedes the first block's steps
         shaft = pb.block.shaft[rows[inside]]
         self._window.append((samples.data[inside], shaft[:, 0], shaft[:, 1]))
@@ -143,24 +161,37 @@ class Monitor:
     def summary(self) -> dict[str, float | str]:
         """State, speed (mean and ripple), line frequency, RMS and orders over the current period."""
         plant, sim = self.plant, self.plant.sim
-        out: dict[str, float | str] = {'state': machine_state(plant), 'motor_on': str(plant.motor_on).lower(),
-                                       'motor_energised': str(sim.motor_on).lower(),
-                                       'faults': faults_text(plant.description.faults),
-                                       'suction_pressure_pa': float(sim.pressures[0]),
-                                       'discharge_pressure_pa': float(sim.pressures[1])}
+        out: dict[str, float | str] = {
+            'state': machine_state(plant),
+            'motor_on': str(plant.motor_on).lower(),
+            'motor_energised': str(sim.motor_on).lower(),
+            'faults': faults_text(plant.description.faults),
+            'suction_pressure_pa': float(sim.pressures[0]),
+            'discharge_pressure_pa': float(sim.pressures[1]),
+        }
         if not self._window:
-            return out | {'speed_hz': sim.state.w / (2 * math.pi), 'speed_ripple_hz': 0.0,
-                          'line_frequency_hz': sim.line_frequency}
+            return out | {
+                'speed_hz': sim.state.w / (2 * math.pi),
+                'speed_ripple_hz': 0.0,
+                'line_frequency_hz': sim.line_frequency,
+            }
         y = np.vstack([w[0] for w in self._window])
         beta = np.concatenate([w[1] for w in self._window])
         speed = np.concatenate([w[2] for w in self._window]) / (2 * math.pi)
-        out |= {'speed_hz': float(speed.mean()), 'speed_ripple_hz': float(np.ptp(speed)),
-                'line_frequency_hz': sim.line_frequency}
+        out |= {
+            'speed_hz': float(speed.mean()),
+            'speed_ripple_hz': float(np.ptp(speed)),
+            'line_frequency_hz': sim.line_frequency,
+        }
         for axis, value in zip('xyz', rms(y)):
             out[f'rms_{axis}_ms2'] = float(value)
         turn = np.diff(beta)
-        monotonic = np.all(turn > 0) or np.all(turn < 0)  # orders are undefined while the shaft rocks
-        amps = order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
+        monotonic = np.all(turn > 0) or np.all(
+            turn < 0
+        )  # orders are undefined while the shaft rocks
+        amps = (
+            order_amplitudes(y, beta, ORDERS) if monotonic else np.full((len(ORDERS), 3), np.nan)
+        )
         for k, row in zip(ORDERS, amps):
             for axis, value in zip('xyz', row):
                 out[f'order{k}_{axis}_ms2'] = float(value)
@@ -169,16 +200,20 @@ class Monitor:
 
 def faults_text(faults) -> str:
     """Active faults, e.g. ``spring[0] x0.5; unbalance -30%`` ('none' when healthy)."""
+
     def one(f):
         if f.kind in ('spring', 'foot'):
             return f'{f.kind}[{f.index}] x{f.factor:g}'
         if f.kind == 'unbalance':
             return f'unbalance {100 * f.counterweight_error:+.0f}%'
         if f.kind == 'bearing':
-            return f'bearing friction x{f.factor:g}' + (f', noise {f.noise_force:g} N' if f.noise_force else '')
+            return f'bearing friction x{f.factor:g}' + (
+                f', noise {f.noise_force:g} N' if f.noise_force else ''
+            )
         if f.kind == 'valve_leak':
             return f'{f.valve} valve leak {f.leak_time:g} s'
         if f.kind == 'tube_rattle':
             return f'tube_rattle gap {1e6 * f.gap:g} um, {f.contact_stiffness:g} N/m'
         return f'tube_contact {f.stiffness:g} N/m'
+
     return '; '.join(one(f) for f in faults) or 'none'

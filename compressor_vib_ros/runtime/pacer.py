@@ -28,6 +28,7 @@ a parameter change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
 The pacer is the Drake-style "clock + policy" half of the node; the node turns its decisions
 into plant steps and publishes (:mod:`..ros.node`). It is tested on a simulated clock.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,13 +44,28 @@ from .release import Batch, ReleaseQueue, after
 class PacerSettings:
     """The real-time loop's periods and catch-up limit."""
 
-    loop_period: float = param(0.002, unit='s', lo=0.0002, hi=0.1,
-                               desc='wake-up period of the real-time loop: a message goes out within it of its stamp')
-    block_period: float = param(0.01, unit='s', lo=0.001, hi=0.5,
-                                desc='model time computed per block; the model runs up to one block (plus two '
-                                     "loop periods) ahead of the clock: what a command's rollback recomputes")
-    max_catch_up: float = param(0.5, unit='s', lo=0.01, hi=10.0,
-                                desc='how far the model may fall behind the clock; a larger backlog is skipped')
+    loop_period: float = param(
+        0.002,
+        unit='s',
+        lo=0.0002,
+        hi=0.1,
+        desc='wake-up period of the real-time loop: a message goes out within it of its stamp',
+    )
+    block_period: float = param(
+        0.01,
+        unit='s',
+        lo=0.001,
+        hi=0.5,
+        desc='model time computed per block; the model runs up to one block (plus two '
+        "loop periods) ahead of the clock: what a command's rollback recomputes",
+    )
+    max_catch_up: float = param(
+        0.5,
+        unit='s',
+        lo=0.01,
+        hi=10.0,
+        desc='how far the model may fall behind the clock; a larger backlog is skipped',
+    )
 
 
 class ModelClock:
@@ -122,13 +138,15 @@ class Pacer:
 
     def __init__(self, settings: PacerSettings, rate: float):
         self.settings, self.h = settings, 1.0 / rate
-        self.queue = ReleaseQueue()   # computed, not yet due
-        self.behind_ns = 0            # model time skipped by overruns: stamps lag the clock by this
+        self.queue = ReleaseQueue()  # computed, not yet due
+        self.behind_ns = 0  # model time skipped by overruns: stamps lag the clock by this
         self.overruns = self.skipped_steps = 0
-        self.rtf = 1.0                # model seconds per loop-period second (the lead scales with it)
-        self._release_lag_ns = 0      # worst publish delay since the last take_release_lag()
-        self.released_ns = -(1 << 62)  # the latest stamp released: all at or before it are out [ns]
-        self._snapshots: list[_Snapshot] = []   # at the start of each block still provisional
+        self.rtf = 1.0  # model seconds per loop-period second (the lead scales with it)
+        self._release_lag_ns = 0  # worst publish delay since the last take_release_lag()
+        self.released_ns = -(
+            1 << 62
+        )  # the latest stamp released: all at or before it are out [ns]
+        self._snapshots: list[_Snapshot] = []  # at the start of each block still provisional
         self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
         self.rollbacks = 0
 
@@ -183,7 +201,10 @@ class Pacer:
         commands whose arrival step lies ahead of the computed model (it lagged the clock).
         """
         end = pipe.step + n
-        while self._commands and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end:
+        while (
+            self._commands
+            and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end
+        ):
             self._advance(pipe, step - pipe.step)
             self._commands.pop(0)[1]()
         self._advance(pipe, end - pipe.step)
@@ -229,7 +250,7 @@ class Pacer:
         ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
         if not ready:
             return []
-        self._commands = self._commands[len(ready):]
+        self._commands = self._commands[len(ready) :]
         steps = [self.effect_step(pipe, arrival) for arrival, _ in ready]
         end = pipe.step
         if steps[0] < end:

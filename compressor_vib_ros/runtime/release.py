@@ -5,6 +5,7 @@ the first wake-up at or after its stamp, so a subscriber sees samples within one
 of their instant, a few per wake-up instead of a block's worth in one burst. Per topic, messages
 come out in stamp order.
 """
+
 from __future__ import annotations
 
 from bisect import bisect_right
@@ -52,8 +53,13 @@ class ReleaseQueue:
             k = bisect_right(p.stamps_ns, stamp_ns, p.pos)
             if k > p.pos:
                 b = p.batch
-                keep.append(_Pending(Batch(b.topic, b.msg_type, b.stamps_ns[:k], b.payloads[:k]),
-                                     p.stamps_ns[:k], p.pos))
+                keep.append(
+                    _Pending(
+                        Batch(b.topic, b.msg_type, b.stamps_ns[:k], b.payloads[:k]),
+                        p.stamps_ns[:k],
+                        p.pos,
+                    )
+                )
         self._pending = keep
 
     def pop_due(self, now_ns: int) -> tuple[list[Batch], int | None]:
@@ -65,7 +71,9 @@ class ReleaseQueue:
             k = bisect_right(p.stamps_ns, now_ns, p.pos)
             if k > p.pos:
                 b = p.batch
-                out.append(Batch(b.topic, b.msg_type, b.stamps_ns[p.pos:k], b.payloads[p.pos:k]))
+                out.append(
+                    Batch(b.topic, b.msg_type, b.stamps_ns[p.pos : k], b.payloads[p.pos : k])
+                )
                 first = p.stamps_ns[p.pos]
                 oldest = first if oldest is None else min(oldest, first)
                 p.pos = k

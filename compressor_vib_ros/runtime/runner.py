@@ -6,6 +6,7 @@ them on the topics the live node would have received them on); what turns blocks
 is the caller's (:mod:`..ros.recording`), so the same loop serves a bag, a notebook or the
 optimiser's time-domain check.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,12 @@ class ScenarioRunner:
     def __init__(self, plant: Plant, scenario: Scenario, raw_config: dict | None):
         self.plant, self.scenario, self.raw_config = plant, scenario, raw_config
 
-    def run(self, on_block: Callable[[PlantBlock], None], on_command: Callable[[Command], None] | None = None,
-            progress: Callable[[float], None] | None = None) -> RunSummary:
+    def run(
+        self,
+        on_block: Callable[[PlantBlock], None],
+        on_command: Callable[[Command], None] | None = None,
+        progress: Callable[[float], None] | None = None,
+    ) -> RunSummary:
         """Run to the scenario's end; ``progress`` gets the fraction done after every block."""
         h = 1.0 / self.plant.rate
         end = int(round(self.scenario.duration / h))
@@ -76,7 +81,8 @@ class ScenarioRunner:
         if event.kind == 'line_frequency_ramp':
             plant.sim.ramp_line(*event.value)
             return Command(plant.step, 'line_frequency_ramp', event.value)
-        self.raw_config, comp = apply_changes(self.raw_config, event.value,
-                                              f'{self.scenario.source} line {event.line}')
+        self.raw_config, comp = apply_changes(
+            self.raw_config, event.value, f'{self.scenario.source} line {event.line}'
+        )
         plant.set_compressor(comp)
         return Command(plant.step, 'set', event.value)

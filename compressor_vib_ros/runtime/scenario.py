@@ -15,6 +15,7 @@ Each event has ``at`` [s] and exactly one action. A parameter change edits the c
 configuration by key path and re-validates it. Every problem is reported with the file, line
 and key. A ramp is one event: the kernel follows it per step (``Simulator.ramp_line``).
 """
+
 from __future__ import annotations
 
 import copy
@@ -83,7 +84,9 @@ def parse_scenario(doc: Any, source: str, raw_config: dict | None = None) -> Sce
         raise ConfigError(['expected a mapping with name, duration and events'], source)
     line = doc.pop('__line__', 1)
     for key in doc.keys() - {'name', 'description', 'duration', 'events'}:
-        problems.append(f'line {line}: unknown key {key!r} (known: name, description, duration, events)')
+        problems.append(
+            f'line {line}: unknown key {key!r} (known: name, description, duration, events)'
+        )
     duration = _number(doc.get('duration'), 'duration', line, problems, lo=1e-3, hi=1e6)
     events_raw = doc.get('events', [])
     if not isinstance(events_raw, list):
@@ -95,14 +98,25 @@ def parse_scenario(doc: Any, source: str, raw_config: dict | None = None) -> Sce
     if problems:
         raise ConfigError(problems, source)
     events.sort(key=lambda e: e.at)
-    return Scenario(str(doc.get('name', Path(source).stem)), str(doc.get('description', '')),
-                    duration, tuple(events), source)
+    return Scenario(
+        str(doc.get('name', Path(source).stem)),
+        str(doc.get('description', '')),
+        duration,
+        tuple(events),
+        source,
+    )
 
 
 def _number(value, key, line, problems, lo=-math.inf, hi=math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or not lo <= value <= hi:
-        problems.append(f'line {line}: {key}: got {value!r}, expected a number in [{lo:g}, {hi:g}]')
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or not lo <= value <= hi
+    ):
+        problems.append(
+            f'line {line}: {key}: got {value!r}, expected a number in [{lo:g}, {hi:g}]'
+        )
         return math.nan
     return float(value)
 
@@ -117,9 +131,18 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
     if unknown:
         problems.append(f'line {line}: unknown key(s) {unknown} (actions: {", ".join(ACTIONS)})')
     if len(actions) != 1:
-        problems.append(f'line {line}: an event needs exactly one action of {", ".join(ACTIONS)}, got {actions}')
+        problems.append(
+            f'line {line}: an event needs exactly one action of {", ".join(ACTIONS)}, got {actions}'
+        )
         return []
-    at = _number(item.get('at'), 'at', line, problems, lo=0.0, hi=duration if math.isfinite(duration) else 1e6)
+    at = _number(
+        item.get('at'),
+        'at',
+        line,
+        problems,
+        lo=0.0,
+        hi=duration if math.isfinite(duration) else 1e6,
+    )
     kind, value = actions[0], item[actions[0]]
     if kind == 'motor':
         if not isinstance(value, bool):
@@ -137,7 +160,9 @@ def _ramp(at, value, line, problems) -> list[Event]:
     at ``at``.
     """
     if not isinstance(value, dict) or value.keys() - {'__line__'} != {'to', 'duration'}:
-        problems.append(f'line {line}: line_frequency_ramp: expected {{to: Hz, duration: s}}, got {value!r}')
+        problems.append(
+            f'line {line}: line_frequency_ramp: expected {{to: Hz, duration: s}}, got {value!r}'
+        )
         return []
     to = _number(value['to'], 'line_frequency_ramp.to', line, problems, *LINE_RANGE)
     span = _number(value['duration'], 'line_frequency_ramp.duration', line, problems, 0.0, 1e5)

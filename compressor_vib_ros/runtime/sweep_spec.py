@@ -28,6 +28,7 @@ leaves the others' draws unchanged.
 A run's id hashes everything it depends on (base mapping, scenario, duration, window, grid
 point, seed, scatter, bags), so a rerun of the same spec finds its finished runs.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -56,24 +57,38 @@ from .scenario import (
     load_scenario,
 )
 
-KEYS = ('name', 'base', 'scenario', 'duration', 'features_window', 'seeds', 'grid', 'scatter', 'bags',
-        'bag_compression')
+KEYS = (
+    'name',
+    'base',
+    'scenario',
+    'duration',
+    'features_window',
+    'seeds',
+    'grid',
+    'scatter',
+    'bags',
+    'bag_compression',
+)
 COMPRESSIONS = ('zstd', 'lz4', 'none')
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
 LINE_KEY = 'simulation.line_frequency'
-MAX_SIGMA = 0.5          # relative 1-sigma of a scatter key
+MAX_SIGMA = 0.5  # relative 1-sigma of a scatter key
 MAX_SEED = 2**31 - 1
 MAX_RUNS = 1_000_000
 
 
 def _key_line_loader(lines: dict) -> type:
     """The scenario files' loader, also noting each key's line in ``lines[mapping's line, key]``."""
+
     class Loader(_LineLoader):
         def construct_mapping(self, node, deep=False):
             mapping = super().construct_mapping(node, deep=deep)
             for key_node, _ in node.value:
-                lines[mapping['__line__'], self.construct_object(key_node)] = key_node.start_mark.line + 1
+                lines[mapping['__line__'], self.construct_object(key_node)] = (
+                    key_node.start_mark.line + 1
+                )
             return mapping
+
     return Loader
 
 
@@ -99,7 +114,7 @@ class SweepSpec:
     window: tuple[float, float]
     seeds: tuple[int, ...]
     grid: tuple[tuple[str, tuple], ...]
-    scatter: tuple[tuple[str, float, float], ...]   # (concrete key, sigma, base value)
+    scatter: tuple[tuple[str, float, float], ...]  # (concrete key, sigma, base value)
     bags: bool
     source: str
     bag_compression: str = 'zstd'
@@ -114,12 +129,16 @@ class SweepSpec:
         return out
 
     def _run(self, point: dict, seed: int) -> Run:
-        labels = {'line_frequency': float(self.raw.get('simulation', {}).get('line_frequency', 60.0)),
-                  'faults': _json(self.raw.get('faults', []))}
+        labels = {
+            'line_frequency': float(self.raw.get('simulation', {}).get('line_frequency', 60.0)),
+            'faults': _json(self.raw.get('faults', [])),
+        }
         changes = {}
         for key, value in point.items():
             changes[LINE_KEY if key == 'line_frequency' else key] = value
-            labels[key] = _json(value) if key == 'faults' or isinstance(value, (list, dict)) else value
+            labels[key] = (
+                _json(value) if key == 'faults' or isinstance(value, (list, dict)) else value
+            )
         draws = scatter_values(self.scatter, seed)
         changes |= draws
         labels |= draws
@@ -130,9 +149,15 @@ class SweepSpec:
     @functools.cached_property
     def digest(self) -> str:
         """Hash of the inputs shared by every run."""
-        shared = {'raw': self.raw, 'scenario': repr(self.scenario.events), 'duration': self.scenario.duration,
-                  'window': self.window, 'scatter': self.scatter, 'bags': self.bags,
-                  'bag_compression': self.bag_compression}
+        shared = {
+            'raw': self.raw,
+            'scenario': repr(self.scenario.events),
+            'duration': self.scenario.duration,
+            'window': self.window,
+            'scatter': self.scatter,
+            'bags': self.bags,
+            'bag_compression': self.bag_compression,
+        }
         return hashlib.sha256(_json(shared).encode()).hexdigest()
 
 
@@ -145,12 +170,15 @@ def scatter_values(scatter, seed: int) -> dict[str, float]:
     """The unit's drawn values: base x (1 + sigma z) per concrete key (see the module docstring)."""
     out = {}
     for key, sigma, base in scatter:
-        z = np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(key.encode())])).standard_normal()
+        z = np.random.default_rng(
+            np.random.SeedSequence([seed, zlib.crc32(key.encode())])
+        ).standard_normal()
         out[key] = float(base * (1.0 + sigma * z))
     return out
 
 
 # --- loading ------------------------------------------------------------------------------------
+
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Load and validate a sweep file; ConfigError lists every problem with its line."""
@@ -170,32 +198,48 @@ def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
     """
     source = str(path)
     if not isinstance(doc, dict):
-        raise ConfigError(['expected a mapping with name, scenario, features_window, seeds'], source)
+        raise ConfigError(
+            ['expected a mapping with name, scenario, features_window, seeds'], source
+        )
     at = doc.pop('__line__', 1)
     problems = []
     for key in doc.keys() - set(KEYS):
         problems.append(f'line {line_of(at, key)}: unknown key {key!r} (known: {", ".join(KEYS)})')
     raw, scenario = _inputs(doc, path, lambda key: line_of(at, key), problems)
-    window = _window(doc.get('features_window'), scenario, line_of(at, 'features_window'), problems)
+    window = _window(
+        doc.get('features_window'), scenario, line_of(at, 'features_window'), problems
+    )
     seeds = _seeds(doc.get('seeds'), line_of(at, 'seeds'), problems)
     grid = _grid(doc.get('grid', {}), raw, line_of, line_of(at, 'grid'), problems)
-    scatter = _scatter(doc.get('scatter', {}), raw, {k for k, _ in grid}, line_of, line_of(at, 'scatter'),
-                       problems)
+    scatter = _scatter(
+        doc.get('scatter', {}),
+        raw,
+        {k for k, _ in grid},
+        line_of,
+        line_of(at, 'scatter'),
+        problems,
+    )
     bags = doc.get('bags', True)
     if not isinstance(bags, bool):
         problems.append(f'line {line_of(at, "bags")}: bags: got {bags!r}, expected true or false')
     compression = doc.get('bag_compression', 'zstd')
     if compression not in COMPRESSIONS:
-        problems.append(f'line {line_of(at, "bag_compression")}: bag_compression: got {compression!r}, '
-                        f'expected one of {", ".join(COMPRESSIONS)}')
+        problems.append(
+            f'line {line_of(at, "bag_compression")}: bag_compression: got {compression!r}, '
+            f'expected one of {", ".join(COMPRESSIONS)}'
+        )
     if not isinstance(doc.get('name'), str) or not doc.get('name'):
         problems.append(f'line {line_of(at, "name")}: name: expected a non-empty string')
     count = math.prod(len(v) for _, v in grid) * len(seeds)
     if count > MAX_RUNS:
-        problems.append(f'line {line_of(at, "grid")}: the grid has {count} runs, more than {MAX_RUNS}')
+        problems.append(
+            f'line {line_of(at, "grid")}: the grid has {count} runs, more than {MAX_RUNS}'
+        )
     if problems:
         raise ConfigError(problems, source)
-    return SweepSpec(doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source, compression)
+    return SweepSpec(
+        doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source, compression
+    )
 
 
 def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scenario]:
@@ -209,35 +253,50 @@ def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scena
     except ConfigError as exc:
         problems += [f'line {line}: base {base!r}: {p}' for p in exc.problems]
     name, line = str(doc.get('scenario', '')), line_of('scenario')
-    file = path.parent / name if name.endswith(('.yaml', '.yml')) else SCENARIO_DIR / f'{name}.yaml'
+    file = (
+        path.parent / name if name.endswith(('.yaml', '.yml')) else SCENARIO_DIR / f'{name}.yaml'
+    )
     try:
         scenario = load_scenario(file, raw or None)
     except ConfigError as exc:
         problems += [f'line {line}: scenario {name!r}: {p}' for p in exc.problems]
         return raw, Scenario(name, '', math.nan, (), str(file))
     if 'duration' in doc:
-        duration = _number(doc['duration'], 'duration', line_of('duration'), problems, lo=1e-3, hi=1e6)
+        duration = _number(
+            doc['duration'], 'duration', line_of('duration'), problems, lo=1e-3, hi=1e6
+        )
         scenario = dataclasses.replace(scenario, duration=duration)
     return raw, scenario
 
 
 def _window(value, scenario: Scenario, line: int, problems: list) -> tuple[float, float]:
     if not (isinstance(value, list) and len(value) == 2):
-        problems.append(f'line {line}: features_window: expected [start, end] in seconds, got {value!r}')
+        problems.append(
+            f'line {line}: features_window: expected [start, end] in seconds, got {value!r}'
+        )
         return math.nan, math.nan
     hi = scenario.duration if math.isfinite(scenario.duration) else 1e6
     start, end = (_number(v, 'features_window', line, problems, lo=0.0, hi=hi) for v in value)
     if start >= end:
-        problems.append(f'line {line}: features_window: start {start:g} s must be before end {end:g} s')
+        problems.append(
+            f'line {line}: features_window: start {start:g} s must be before end {end:g} s'
+        )
     return start, end
 
 
 def _seeds(value, line: int, problems: list) -> tuple[int, ...]:
-    ok = isinstance(value, list) and value and all(
-        isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in value)
+    ok = (
+        isinstance(value, list)
+        and value
+        and all(
+            isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in value
+        )
+    )
     if not ok or len(set(value)) != len(value):
-        problems.append(f'line {line}: seeds: expected a non-empty list of distinct integers in '
-                        f'[0, {MAX_SEED}], got {value!r}')
+        problems.append(
+            f'line {line}: seeds: expected a non-empty list of distinct integers in '
+            f'[0, {MAX_SEED}], got {value!r}'
+        )
         return ()
     return tuple(value)
 
@@ -264,11 +323,15 @@ def _grid_problems(key: str, values: list, raw: dict, line: int, problems: list)
     if key == 'faults':
         for v in values:
             if not (isinstance(v, list) and all(isinstance(f, dict) for f in v)):
-                problems.append(f'line {line}: grid.faults: expected lists of fault mappings, got {v!r}')
+                problems.append(
+                    f'line {line}: grid.faults: expected lists of fault mappings, got {v!r}'
+                )
         return
     if key == LINE_KEY or key.startswith('faults'):
-        problems.append(f'line {line}: grid.{key}: vary it through the grid key '
-                        f'{"line_frequency" if key == LINE_KEY else "faults"}, which labels the runs')
+        problems.append(
+            f'line {line}: grid.{key}: vary it through the grid key '
+            f'{"line_frequency" if key == LINE_KEY else "faults"}, which labels the runs'
+        )
         return
     if key == 'line_frequency':
         for v in values:
@@ -283,7 +346,9 @@ def _grid_problems(key: str, values: list, raw: dict, line: int, problems: list)
 
 def _scatter(value, raw: dict, grid_keys: set, line_of, line: int, problems: list) -> tuple:
     if not isinstance(value, dict):
-        problems.append(f'line {line}: scatter: expected a mapping of dotted keys to relative sigmas')
+        problems.append(
+            f'line {line}: scatter: expected a mapping of dotted keys to relative sigmas'
+        )
         return ()
     at = value.pop('__line__', line)
     out = []
@@ -292,7 +357,9 @@ def _scatter(value, raw: dict, grid_keys: set, line_of, line: int, problems: lis
         sigma = _number(sigma, f'scatter.{key}', line, problems, lo=0.0, hi=MAX_SIGMA)
         leaves = _leaves(raw, str(key))
         if not leaves:
-            problems.append(f'line {line}: scatter.{key}: no numeric parameter of the base compressor')
+            problems.append(
+                f'line {line}: scatter.{key}: no numeric parameter of the base compressor'
+            )
         if key in grid_keys or {k for k, _ in leaves} & grid_keys:
             problems.append(f'line {line}: scatter.{key}: also a grid key; vary it in one place')
         out += [(k, sigma, v) for k, v in leaves]
@@ -307,10 +374,17 @@ def _leaves(raw, key: str) -> list[tuple[str, float]]:
         if not m:
             return []
         name, index = m.group(1), m.group(2)
-        nodes = [(f'{p}.{name}'.lstrip('.'), n[name]) for p, n in nodes if isinstance(n, dict) and name in n]
+        nodes = [
+            (f'{p}.{name}'.lstrip('.'), n[name])
+            for p, n in nodes
+            if isinstance(n, dict) and name in n
+        ]
         nodes = [leaf for p, n in nodes for leaf in _index(p, n, index)]
-    return [(p, float(n)) for p, n in nodes
-            if isinstance(n, (int, float)) and not isinstance(n, bool) and math.isfinite(n)]
+    return [
+        (p, float(n))
+        for p, n in nodes
+        if isinstance(n, (int, float)) and not isinstance(n, bool) and math.isfinite(n)
+    ]
 
 
 def _index(path: str, node, index: str | None) -> list[tuple[str, Any]]:

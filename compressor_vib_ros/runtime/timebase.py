@@ -3,6 +3,7 @@
 Every message is stamped from the model's own counters, ``t0 + index / rate``, never from a
 wake-up time; this module is the one place that conversion is written.
 """
+
 from __future__ import annotations
 
 import numpy as np

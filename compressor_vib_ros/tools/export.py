@@ -20,6 +20,7 @@ followed by every scalar field by its dotted path (``linear_acceleration.x``,
 Values keep the message's units (SI, see the README's topic table). Tables are built in
 memory per topic and written with pyarrow (Parquet, zstd; or CSV with a header line).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -64,7 +65,7 @@ def flatten(msg, prefix: str = '', out: dict | None = None) -> dict:
             flatten(value, path + '.', out)
         elif isinstance(value, (str, bytes, bool, int, float)):
             out[path] = value
-        else:                                       # array.array, numpy array, list
+        else:  # array.array, numpy array, list
             items = value.tolist() if hasattr(value, 'tolist') else value
             for i, item in enumerate(items):
                 if hasattr(item, 'get_fields_and_field_types'):
@@ -107,26 +108,42 @@ def _spectrum_rows(msg, stamp: int) -> list[dict]:
     """Long-form rows of a spectrum: frequency_hz and one column per further array row (x, y, z)."""
     dims = msg.layout.dim
     if len(dims) != 2 or dims[0].size * dims[1].size != len(msg.data):
-        raise ValueError(f'spectrum message at {stamp} ns: layout {[(d.label, d.size) for d in dims]} '
-                         f'does not describe {len(msg.data)} values')
+        raise ValueError(
+            f'spectrum message at {stamp} ns: layout {[(d.label, d.size) for d in dims]} '
+            f'does not describe {len(msg.data)} values'
+        )
     names = _spectrum_row_names(dims[0].label, dims[0].size)
     n_bins = dims[1].size
     data = msg.data
-    return [{'stamp_ns': stamp} | {name: float(data[r * n_bins + b]) for r, name in enumerate(names)}
-            for b in range(n_bins)]
+    return [
+        {'stamp_ns': stamp} | {name: float(data[r * n_bins + b]) for r, name in enumerate(names)}
+        for b in range(n_bins)
+    ]
 
 
 def _spectrum_row_names(label: str, n_rows: int) -> list[str]:
     """Row names from ``rows: frequency_hz, x, y, z [unit]; ...`` (see ros/diagnostics.py)."""
     m = re.match(r'rows:\s*([^\[;]+)', label)
     names = [n.strip() for n in m.group(1).split(',')] if m else []
-    return names if len(names) == n_rows else ['frequency_hz'] + [f'row{r}' for r in range(1, n_rows)]
+    return (
+        names if len(names) == n_rows else ['frequency_hz'] + [f'row{r}' for r in range(1, n_rows)]
+    )
 
 
 def _diagnostics_rows(msg, stamp: int) -> list[dict]:
-    return [{'stamp_ns': stamp, 'name': s.name, 'level': int.from_bytes(s.level, 'little')
-             if isinstance(s.level, bytes) else int(s.level), 'message': s.message,
-             'hardware_id': s.hardware_id} | {kv.key: kv.value for kv in s.values} for s in msg.status]
+    return [
+        {
+            'stamp_ns': stamp,
+            'name': s.name,
+            'level': int.from_bytes(s.level, 'little')
+            if isinstance(s.level, bytes)
+            else int(s.level),
+            'message': s.message,
+            'hardware_id': s.hardware_id,
+        }
+        | {kv.key: kv.value for kv in s.values}
+        for s in msg.status
+    ]
 
 
 def _typed_where_possible(table: _Table) -> None:
@@ -170,11 +187,15 @@ def _arrow(table: _Table, t0_ns: int) -> pa.Table:
     columns = dict(table.padded())
     stamps = columns.pop('stamp_ns')
     time_s = [(s - t0_ns) * 1e-9 for s in stamps]
-    return pa.table({'stamp_ns': pa.array(stamps, pa.int64()), 'time_s': pa.array(time_s, pa.float64())}
-                    | {k: pa.array(v) for k, v in columns.items()})
+    return pa.table(
+        {'stamp_ns': pa.array(stamps, pa.int64()), 'time_s': pa.array(time_s, pa.float64())}
+        | {k: pa.array(v) for k, v in columns.items()}
+    )
 
 
-def export(path: str | Path, out: str | Path, fmt: str = 'parquet', overwrite: bool = False) -> dict[str, dict]:
+def export(
+    path: str | Path, out: str | Path, fmt: str = 'parquet', overwrite: bool = False
+) -> dict[str, dict]:
     """Write one table per topic of the bag at ``path`` into the directory ``out``.
 
     :returns: ``{topic: {'file': path, 'rows': n, 'columns': [...]}}``.
@@ -187,8 +208,10 @@ def export(path: str | Path, out: str | Path, fmt: str = 'parquet', overwrite: b
     targets = {topic: out / f'{table_name(topic)}.{fmt}' for topic in tables}
     taken = [str(p) for p in targets.values() if p.exists()]
     if taken and not overwrite:
-        raise FileExistsError(f'{", ".join(taken)} exist{"s" if len(taken) == 1 else ""}; '
-                              f'pass --overwrite to replace')
+        raise FileExistsError(
+            f'{", ".join(taken)} exist{"s" if len(taken) == 1 else ""}; '
+            f'pass --overwrite to replace'
+        )
     out.mkdir(parents=True, exist_ok=True)
     t0_ns = min((min(t.columns['stamp_ns']) for _, t in tables.values() if t.rows), default=0)
     report = {}
@@ -198,8 +221,12 @@ def export(path: str | Path, out: str | Path, fmt: str = 'parquet', overwrite: b
             pq.write_table(arrow, targets[topic], compression='zstd')
         else:
             pa_csv.write_csv(arrow, targets[topic])
-        report[topic] = {'file': str(targets[topic]), 'type': msg_type, 'rows': arrow.num_rows,
-                         'columns': arrow.column_names}
+        report[topic] = {
+            'file': str(targets[topic]),
+            'type': msg_type,
+            'rows': arrow.num_rows,
+            'columns': arrow.column_names,
+        }
     return report
 
 
@@ -210,5 +237,7 @@ def export_command(args: argparse.Namespace) -> dict:
 
 def describe(report: dict) -> str:
     """One line per table."""
-    return '\n'.join(f"{t['file']}: {t['rows']} rows x {len(t['columns'])} columns ({topic})"
-                     for topic, t in report.items())
+    return '\n'.join(
+        f'{t["file"]}: {t["rows"]} rows x {len(t["columns"])} columns ({topic})'
+        for topic, t in report.items()
+    )

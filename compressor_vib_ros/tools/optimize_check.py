@@ -8,6 +8,7 @@ the start and stop peaks of the housing displacement, and the excursions at the 
 seats. :func:`optimize_confirmed` re-runs the search with tighter transient limits while the time
 domain finds a transient constraint broken.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -22,14 +23,16 @@ from ..model.plant import Plant
 from ..runtime.runner import ScenarioRunner
 from ..runtime.scenario import load_scenario
 
-CONFIRM_ROUNDS = 3     # searches at most, the first included
+CONFIRM_ROUNDS = 3  # searches at most, the first included
 TIGHTEN_MARGIN = 0.995  # a tightened limit sits this far inside what the time domain allowed
 
 
 def _output_rows(comp: params.Compressor, st: suspension.Structure, seats) -> np.ndarray:
     """Rows (on q, 12 columns): displacement of each sensor point, then kit minus housing at each seat."""
-    return np.vstack([st.housing_point(s.position) for s in comp.sensors]
-                     + [st.kit_point(r) - st.housing_point(r) for r in seats])
+    return np.vstack(
+        [st.housing_point(s.position) for s in comp.sensors]
+        + [st.kit_point(r) - st.housing_point(r) for r in seats]
+    )
 
 
 def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -43,6 +46,7 @@ def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.
     def keep(pb) -> None:
         out.append(pb.block.states[:, :12] @ rows.T)
         shaft.append(pb.block.shaft[:, :2])
+
     ScenarioRunner(plant, sc, params.to_mapping(comp)).run(keep)
     return np.vstack(out), np.vstack(shaft), 1.0 / plant.rate
 
@@ -54,13 +58,21 @@ def _steady_orders(t, y, beta, window, orders: int) -> tuple[np.ndarray, float]:
     sel = (t >= window[0]) & (t <= window[1])
     tw, yw = t[sel], y[sel]
     w0 = (beta[sel][-1] - beta[sel][0]) / (tw[-1] - tw[0])
-    basis = [np.ones_like(tw)] + [f(k * w0 * (tw - tw[0])) for k in range(1, orders + 1) for f in (np.cos, np.sin)]
+    basis = [np.ones_like(tw)] + [
+        f(k * w0 * (tw - tw[0])) for k in range(1, orders + 1) for f in (np.cos, np.sin)
+    ]
     coef = np.linalg.lstsq(np.array(basis).T, yw, rcond=None)[0]
     return np.hypot(coef[1::2], coef[2::2]), w0
 
 
-def time_domain_check(comp: params.Compressor, scenario_path=None, seats=None,
-                      window: tuple[float, float] | None = None, orders: int = 10, window_s: float = 4.0) -> dict:
+def time_domain_check(
+    comp: params.Compressor,
+    scenario_path=None,
+    seats=None,
+    window: tuple[float, float] | None = None,
+    orders: int = 10,
+    window_s: float = 4.0,
+) -> dict:
     """The paper scenario (start, run, stop at 10 s, 18 s) in the time domain, housing displacement.
 
     Runs the plant of ``compressor-vib simulate`` through the scenario with the runtime's scenario
@@ -72,14 +84,18 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, seats=None,
     ``seats`` (default the springs' elastic centres) the largest horizontal excursion and the
     largest compression along the spring axis over the whole run [m], to add to the statics.
     """
-    path = Path(scenario_path) if scenario_path else params.default_config_path().parent / 'scenarios' / 'paper.yaml'
+    path = (
+        Path(scenario_path)
+        if scenario_path
+        else params.default_config_path().parent / 'scenarios' / 'paper.yaml'
+    )
     sc = load_scenario(path)
     seats = [sp.position for sp in comp.springs] if seats is None else [tuple(r) for r in seats]
     y, sh, h = _run(comp, sc, _output_rows(comp, suspension.assemble(comp), seats))
     n_pts, n_sp = len(comp.sensors), len(seats)
-    rel = y[:, 3 * n_pts:].reshape(len(y), n_sp, 3)   # across the springs, about the static state
+    rel = y[:, 3 * n_pts :].reshape(len(y), n_sp, 3)  # across the springs, about the static state
     axes = np.array([sp.unit_axis for sp in comp.springs])
-    y = y[:, :3 * n_pts]
+    y = y[:, : 3 * n_pts]
     t = np.arange(1, len(y) + 1) * h
     stop_t = next((e.at for e in sc.events if e.kind == 'motor' and not e.value), sc.duration)
     window = tuple(window) if window is not None else (max(0.0, stop_t - window_s), stop_t)
@@ -87,17 +103,23 @@ def time_domain_check(comp: params.Compressor, scenario_path=None, seats=None,
     yw = y[(t >= window[0]) & (t <= window[1])]
     mag = np.linalg.norm(y.reshape(len(y), n_pts, 3), axis=2).max(axis=1)
     seat_h = np.hypot(rel[..., 0], rel[..., 1]).max(axis=0)
-    return {'scenario': sc.name, 'window_s': list(window), 'speed_hz': float(w0 / (2 * math.pi)),
-            'steady_rms_m': float(math.sqrt((amp ** 2).sum() / (2 * n_pts))),
-            'window_raw_rms_m': float(math.sqrt(((yw - yw.mean(axis=0)) ** 2).sum(axis=1).mean() / n_pts)),
-            'start_peak_m': float(mag[t < window[0]].max()),
-            'stop_peak_m': float(mag[t >= stop_t].max()) if stop_t < sc.duration else float('nan'),
-            'seat_excursion_m': seat_h.tolist(),
-            'seat_compression_m': (-np.einsum('tna,na->tn', rel, axes)).max(axis=0).tolist(),
-            'spring_excursion_horizontal_m': float(seat_h.max()),
-            'spring_excursion_vertical_m': float(np.abs(rel[..., 2]).max()),
-            'order_amplitudes_m': amp.reshape(orders, n_pts, 3).tolist(),
-            'spectrum': _window_spectrum(yw, h, n_pts)}
+    return {
+        'scenario': sc.name,
+        'window_s': list(window),
+        'speed_hz': float(w0 / (2 * math.pi)),
+        'steady_rms_m': float(math.sqrt((amp**2).sum() / (2 * n_pts))),
+        'window_raw_rms_m': float(
+            math.sqrt(((yw - yw.mean(axis=0)) ** 2).sum(axis=1).mean() / n_pts)
+        ),
+        'start_peak_m': float(mag[t < window[0]].max()),
+        'stop_peak_m': float(mag[t >= stop_t].max()) if stop_t < sc.duration else float('nan'),
+        'seat_excursion_m': seat_h.tolist(),
+        'seat_compression_m': (-np.einsum('tna,na->tn', rel, axes)).max(axis=0).tolist(),
+        'spring_excursion_horizontal_m': float(seat_h.max()),
+        'spring_excursion_vertical_m': float(np.abs(rel[..., 2]).max()),
+        'order_amplitudes_m': amp.reshape(orders, n_pts, 3).tolist(),
+        'spectrum': _window_spectrum(yw, h, n_pts),
+    }
 
 
 def _window_spectrum(yw: np.ndarray, h: float, n_pts: int) -> dict:
@@ -127,29 +149,48 @@ def transient_margins(result: Result, td: dict) -> dict:
     if s.transient_clearance:
         clearance = s.lateral_clearance
         if s.inherited_limits == 'no_worse':
-            clearance = max(clearance, float((result.baseline.seat_lateral + b['seat_excursion_m']).max()))
-        out['clearance'] = {'value_m': float((o.seat_lateral + opt['seat_excursion_m']).max()), 'limit_m': clearance}
-        out['travel_to_solid'] = {'value_m': float((np.asarray(o.travel) - opt['seat_compression_m']).min()),
-                                  'limit_m': 0.0}
+            clearance = max(
+                clearance, float((result.baseline.seat_lateral + b['seat_excursion_m']).max())
+            )
+        out['clearance'] = {
+            'value_m': float((o.seat_lateral + opt['seat_excursion_m']).max()),
+            'limit_m': clearance,
+        }
+        out['travel_to_solid'] = {
+            'value_m': float((np.asarray(o.travel) - opt['seat_compression_m']).min()),
+            'limit_m': 0.0,
+        }
     for key, v in out.items():  # equal within rounding holds (the baseline against itself)
         tol = 1e-9 * abs(v['limit_m'])
-        v['ok'] = bool(v['value_m'] >= v['limit_m'] - tol if key == 'travel_to_solid' else
-                       v['value_m'] <= v['limit_m'] + tol)
+        v['ok'] = bool(
+            v['value_m'] >= v['limit_m'] - tol
+            if key == 'travel_to_solid'
+            else v['value_m'] <= v['limit_m'] + tol
+        )
     return out
 
 
-def verify_time_domain(result: Result, optimized: params.Compressor, baseline: dict | None = None) -> dict:
+def verify_time_domain(
+    result: Result, optimized: params.Compressor, baseline: dict | None = None
+) -> dict:
     """Run :func:`time_domain_check` for baseline (unless given) and optimum (excursions at their
     kit-side seats); attach the fd reduction at the same line and the transient constraints in
     the time domain.
     """
     line, orders = result.problem.comp.simulation.line_frequency, result.settings.orders
     if baseline is None:
-        baseline = time_domain_check(result.problem.comp, seats=result.baseline.kit_seats, orders=orders)
-    td = {'baseline': baseline, 'optimized': time_domain_check(optimized, seats=result.optimum.kit_seats,
-                                                               orders=orders), 'line_frequency_hz': line}
+        baseline = time_domain_check(
+            result.problem.comp, seats=result.baseline.kit_seats, orders=orders
+        )
+    td = {
+        'baseline': baseline,
+        'optimized': time_domain_check(optimized, seats=result.optimum.kit_seats, orders=orders),
+        'line_frequency_hz': line,
+    }
     if line in result.baseline.rms and result.settings.quantity == 'displacement':
-        td['fd_reduction_percent'] = 100 * (1 - result.optimum.rms[line] / result.baseline.rms[line])
+        td['fd_reduction_percent'] = 100 * (
+            1 - result.optimum.rms[line] / result.baseline.rms[line]
+        )
     else:
         td['fd_reduction_percent'] = float('nan')
     if result.problem.transients:
@@ -166,7 +207,9 @@ def _tightening(margins: dict) -> float:
     return TIGHTEN_MARGIN * worst if worst < 1.0 else 1.0
 
 
-def optimize_confirmed(comp: params.Compressor, settings: Settings = Settings()) -> tuple[Result, list[dict]]:
+def optimize_confirmed(
+    comp: params.Compressor, settings: Settings = Settings()
+) -> tuple[Result, list[dict]]:
     """Search, confirm the optimum in the time domain and, while a transient constraint fails
     there, search again from that design with ``transient_tightening`` lowered by the shortfall
     (at most ``CONFIRM_ROUNDS`` searches). Returns the last result (with ``time_domain``) and one record
@@ -175,15 +218,26 @@ def optimize_confirmed(comp: params.Compressor, settings: Settings = Settings())
     rounds, start, base_td = [], None, None
     for _ in range(CONFIRM_ROUNDS):
         result = optimize(comp, settings, SuspensionProblem(comp, settings), start)
-        result = dataclasses.replace(result, time_domain=verify_time_domain(result, result.problem.compressor(
-            result.optimum.x), base_td))
+        result = dataclasses.replace(
+            result,
+            time_domain=verify_time_domain(
+                result, result.problem.compressor(result.optimum.x), base_td
+            ),
+        )
         base_td = result.time_domain['baseline']  # the baseline does not change between rounds
         margins = result.time_domain.get('transients', {})
-        rounds.append({'transient_tightening': settings.transient_tightening,
-                       'rms_reduction_percent': result.reduction_percent, 'time_domain': margins})
+        rounds.append(
+            {
+                'transient_tightening': settings.transient_tightening,
+                'rms_reduction_percent': result.reduction_percent,
+                'time_domain': margins,
+            }
+        )
         factor = _tightening(margins)
         if factor >= 1.0 or result.optimum is result.baseline:
             break
-        settings = dataclasses.replace(settings, transient_tightening=settings.transient_tightening * factor)
+        settings = dataclasses.replace(
+            settings, transient_tightening=settings.transient_tightening * factor
+        )
         start = result.optimum.x  # the next search starts from the design that just missed
     return result, rounds

@@ -5,6 +5,7 @@ A file is rewritten in place up to its last complete chunk, with summary and ros
 part of a rosbag2 bag directory (``DIR/DIR_<i>.mcap`` or a ``metadata.yaml`` beside it), that
 directory's ``metadata.yaml`` is rewritten from its files. A directory repairs every file in it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,10 +34,20 @@ def repair_command(args: argparse.Namespace) -> dict:
     metadata = None
     if path.is_dir() or _is_bag_directory(path):
         metadata = str(update_bag_directory(files[0].parent))
-    return {'files': [{'path': str(r.path), 'repaired': r.repaired, 'messages': r.messages,
-                       'duration_s': (r.end_ns - r.start_ns) * 1e-9, 'dropped_bytes': r.dropped_bytes,
-                       'original': str(r.backup) if r.backup else None} for r in results],
-            'metadata_yaml': metadata}
+    return {
+        'files': [
+            {
+                'path': str(r.path),
+                'repaired': r.repaired,
+                'messages': r.messages,
+                'duration_s': (r.end_ns - r.start_ns) * 1e-9,
+                'dropped_bytes': r.dropped_bytes,
+                'original': str(r.backup) if r.backup else None,
+            }
+            for r in results
+        ],
+        'metadata_yaml': metadata,
+    }
 
 
 def describe(report: dict) -> str:
@@ -44,10 +55,14 @@ def describe(report: dict) -> str:
     lines = []
     for f in report['files']:
         if f['repaired']:
-            lines.append(f"{f['path']}: repaired, {f['messages']} messages over {f['duration_s']:.3f} s kept, "
-                         f"{f['dropped_bytes']} torn bytes dropped (original kept as {f['original']})")
+            lines.append(
+                f'{f["path"]}: repaired, {f["messages"]} messages over {f["duration_s"]:.3f} s kept, '
+                f'{f["dropped_bytes"]} torn bytes dropped (original kept as {f["original"]})'
+            )
         else:
-            lines.append(f"{f['path']}: already finished ({f['messages']} messages), left as it is")
+            lines.append(
+                f'{f["path"]}: already finished ({f["messages"]} messages), left as it is'
+            )
     if report['metadata_yaml']:
         lines.append(f"{report['metadata_yaml']}: rewritten from the bag's files")
     return '\n'.join(lines)

@@ -9,6 +9,7 @@ the run up to the live bag's last Imu sample: the sensor samples are those of th
 for bit, since the commands take effect at the same steps. Not in the bag, so not replayed:
 parameter changes at runtime and ``~/reset``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,7 +36,9 @@ def live_run(bag) -> tuple[parameters.NodeSettings, int, int, list[tuple[int, ob
     """
     text = custom_data(bag).get(parameters.BAG_SETTINGS_KEY)
     if text is None:
-        raise ValueError(f'{bag}: no node parameters in the bag (not a live bag of compressor_vib_node?)')
+        raise ValueError(
+            f'{bag}: no node parameters in the bag (not a live bag of compressor_vib_node?)'
+        )
     settings = parameters.from_flat(yaml.safe_load(text), f'{bag} parameters')
     imu, commands = [], []
     for topic, _, msg, log_time in read_messages(bag):
@@ -53,7 +56,11 @@ def replay(bag, out: Path) -> dict:
     settings, t0, last, commands = live_run(bag)
     comp = params.load_compressor(settings.compressor_config or None)
     comp = with_faults(with_imu_rate(comp, settings.imu_rate), settings.faults)
-    plant = Plant(comp, seed=settings.seed, state_decimation=state_decimation(comp.simulation.internal_rate, settings))
+    plant = Plant(
+        comp,
+        seed=settings.seed,
+        state_decimation=state_decimation(comp.simulation.internal_rate, settings),
+    )
     plant.sim.line_frequency = settings.line_frequency
     plant.motor_on = settings.motor_autostart
     recording = Recording(plant, settings.streams, settings.monitor, t0)
@@ -67,8 +74,15 @@ def replay(bag, out: Path) -> dict:
                 apply_received(plant, pending.pop(0)[1])
             stop = min(end, plant.step + chunk, pending[0][0] if pending else end)
             batches = recording.block(plant.advance(stop - plant.step))
-            writer.write_block([(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches])
-    return {'bag': str(bag), 'out': str(out), 'simulated_s': end / plant.rate, 'commands': len(commands)}
+            writer.write_block(
+                [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]
+            )
+    return {
+        'bag': str(bag),
+        'out': str(out),
+        'simulated_s': end / plant.rate,
+        'commands': len(commands),
+    }
 
 
 def replay_command(args: argparse.Namespace) -> dict:

@@ -13,6 +13,7 @@ from the node) and writes PNG figures (matplotlib, Agg) plus ``summary.md``:
 Regions: *start* from motor on for ``START_S``; *steady* the last ``STEADY_S`` before motor off
 (the paper compares only the permanent regime); *stop* from motor off to the end.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,13 +35,13 @@ class Run:
     """Time series of one run [s, SI units]."""
 
     t_kit: np.ndarray
-    kit: np.ndarray          # (n, 6) kit CoM displacement [m] and rotation [rad]
+    kit: np.ndarray  # (n, 6) kit CoM displacement [m] and rotation [rad]
     t_point: np.ndarray
-    point: np.ndarray        # (n, 3) housing top-centre displacement [m]
+    point: np.ndarray  # (n, 3) housing top-centre displacement [m]
     t_imu: np.ndarray
-    imu: np.ndarray          # (n, 3) specific force [m/s^2]
+    imu: np.ndarray  # (n, 3) specific force [m/s^2]
     t_shaft: np.ndarray
-    speed: np.ndarray        # shaft speed [rad/s]
+    speed: np.ndarray  # shaft speed [rad/s]
     motor: list[tuple[float, bool]]
 
 
@@ -60,12 +61,25 @@ def load_run(path: str | Path) -> Run:
         t0_ns = log_time if t0_ns is None else min(t0_ns, log_time)
         _collect(rows, topic, msg, log_time)
 
-    def table(v: list) -> np.ndarray:   # integer ns -> seconds since t0, exactly, then floats
-        return np.array(sorted(((t - t0_ns) * 1e-9, *rest) for t, *rest in v)) if v else np.zeros((0, 2))
+    def table(v: list) -> np.ndarray:  # integer ns -> seconds since t0, exactly, then floats
+        return (
+            np.array(sorted(((t - t0_ns) * 1e-9, *rest) for t, *rest in v))
+            if v
+            else np.zeros((0, 2))
+        )
+
     arr = {k: table(v) for k, v in rows.items()}
-    return Run(arr['kit'][:, 0], arr['kit'][:, 1:], arr['point'][:, 0], arr['point'][:, 1:],
-               arr['imu'][:, 0], arr['imu'][:, 1:], arr['shaft'][:, 0], arr['shaft'][:, 1],
-               [(float(t), bool(v)) for t, v in arr['motor']])
+    return Run(
+        arr['kit'][:, 0],
+        arr['kit'][:, 1:],
+        arr['point'][:, 0],
+        arr['point'][:, 1:],
+        arr['imu'][:, 0],
+        arr['imu'][:, 1:],
+        arr['shaft'][:, 0],
+        arr['shaft'][:, 1],
+        [(float(t), bool(v)) for t, v in arr['motor']],
+    )
 
 
 def _collect(rows, topic: str, msg, log_time_ns: int) -> None:
@@ -101,7 +115,11 @@ def regions(run: Run) -> Regions:
     t_off = next((t for t, on in run.motor if not on and t_on is not None and t > t_on), None)
     on_end = t_off if t_off is not None else end
     start = (t_on, min(t_on + START_S, on_end)) if t_on is not None else None
-    steady = (max(on_end - STEADY_S, t_on + START_S), on_end) if t_on is not None and on_end - t_on > START_S else None
+    steady = (
+        (max(on_end - STEADY_S, t_on + START_S), on_end)
+        if t_on is not None and on_end - t_on > START_S
+        else None
+    )
     stop = (t_off, end) if t_off is not None else None
     return Regions(start, steady, stop)
 
@@ -121,7 +139,11 @@ def order_amplitude(t: np.ndarray, y: np.ndarray, speed_hz: float) -> np.ndarray
 def peak(t: np.ndarray, y: np.ndarray, span) -> np.ndarray:
     """Largest excursion from the window's median, per column."""
     sel = y[_window(t, span)]
-    return np.abs(sel - np.median(sel, axis=0)).max(axis=0) if len(sel) else np.full(y.shape[1], np.nan)
+    return (
+        np.abs(sel - np.median(sel, axis=0)).max(axis=0)
+        if len(sel)
+        else np.full(y.shape[1], np.nan)
+    )
 
 
 def summarise(run: Run, reg: Regions) -> dict:
@@ -134,24 +156,32 @@ def summarise(run: Run, reg: Regions) -> dict:
     out['speed_hz'] = speed_hz
     for name, t, y in (('kit', run.t_kit, run.kit[:, :3]), ('housing', run.t_point, run.point)):
         win = _window(t, reg.steady)
-        out[f'{name}_steady_um'] = dict(zip(XYZ, (order_amplitude(t[win], y[win], speed_hz) * 1e6).tolist()))
+        out[f'{name}_steady_um'] = dict(
+            zip(XYZ, (order_amplitude(t[win], y[win], speed_hz) * 1e6).tolist())
+        )
         steady_peak = peak(t, y, reg.steady)
         for phase in ('start', 'stop'):
             span = getattr(reg, phase)
             if span is not None:
-                out[f'{name}_{phase}_peak_ratio'] = dict(zip(XYZ, (peak(t, y, span) / steady_peak).tolist()))
+                out[f'{name}_{phase}_peak_ratio'] = dict(
+                    zip(XYZ, (peak(t, y, span) / steady_peak).tolist())
+                )
     return out
 
 
 def _shade(ax, reg: Regions) -> None:
-    for span, colour, label in ((reg.start, 'tab:orange', 'start'), (reg.steady, 'tab:green', 'steady'),
-                                (reg.stop, 'tab:red', 'stop')):
+    for span, colour, label in (
+        (reg.start, 'tab:orange', 'start'),
+        (reg.steady, 'tab:green', 'steady'),
+        (reg.stop, 'tab:red', 'stop'),
+    ):
         if span is not None:
             ax.axvspan(*span, color=colour, alpha=0.12, label=label)
 
 
 def _displacement_figure(t, y, reg, title, path) -> None:
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5.5))
     for ax, j, axis in zip(axes, (0, 2), ('x', 'z')):
         ax.plot(t, y[:, j] * 1e6, lw=0.4)
@@ -168,17 +198,29 @@ def _displacement_figure(t, y, reg, title, path) -> None:
 
 def _spectrogram_figure(run: Run, path) -> None:
     import matplotlib.pyplot as plt
+
     fs = 1.0 / np.median(np.diff(run.t_imu))
     f, t, sxx = signal.spectrogram(run.imu, fs, nperseg=int(fs / 2), noverlap=int(fs / 4), axis=0)
     power = sxx.sum(axis=1)  # PSD summed over x, y, z: (freq, time)
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    mesh = ax.pcolormesh(t + run.t_imu[0], f, 10 * np.log10(power + 1e-18), shading='auto', cmap='viridis',
-                         vmin=-80)
+    mesh = ax.pcolormesh(
+        t + run.t_imu[0], f, 10 * np.log10(power + 1e-18), shading='auto', cmap='viridis', vmin=-80
+    )
     for k in (1, 2, 3):
-        ax.plot(run.t_shaft, k * run.speed / (2 * math.pi), color='w', ls=(0, (2, 6)), lw=0.5, alpha=0.6)
+        ax.plot(
+            run.t_shaft,
+            k * run.speed / (2 * math.pi),
+            color='w',
+            ls=(0, (2, 6)),
+            lw=0.5,
+            alpha=0.6,
+        )
     ax.set_ylim(0, min(400, fs / 2))
-    ax.set(xlabel='time [s]', ylabel='frequency [Hz]',
-           title='housing acceleration, PSD summed over x, y, z [dB re 1 (m/s^2)^2/Hz]; dotted: 1x, 2x, 3x')
+    ax.set(
+        xlabel='time [s]',
+        ylabel='frequency [Hz]',
+        title='housing acceleration, PSD summed over x, y, z [dB re 1 (m/s^2)^2/Hz]; dotted: 1x, 2x, 3x',
+    )
     fig.colorbar(mesh, ax=ax)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -187,18 +229,25 @@ def _spectrogram_figure(run: Run, path) -> None:
 
 def _steady_spectrum_figure(run: Run, reg: Regions, speed_hz: float, path) -> None:
     import matplotlib.pyplot as plt
+
     win = _window(run.t_imu, reg.steady)
     fs = 1.0 / np.median(np.diff(run.t_imu))
     n = min(4096, int(win.sum()))
-    f, spec = signal.welch(run.imu[win], fs, window='flattop', nperseg=n, axis=0, scaling='spectrum')
+    f, spec = signal.welch(
+        run.imu[win], fs, window='flattop', nperseg=n, axis=0, scaling='spectrum'
+    )
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for j, axis in enumerate(XYZ):
         ax.semilogy(f, np.sqrt(2 * spec[:, j]), lw=0.8, label=axis)
     for k in (1, 2, 3):
         ax.axvline(k * speed_hz, color='k', ls=':', lw=0.8)
         ax.text(k * speed_hz, ax.get_ylim()[1], f'{k}x', ha='center', va='bottom', fontsize=8)
-    ax.set(xlim=(0, 400), xlabel='frequency [Hz]', ylabel='amplitude [m/s^2 peak]',
-           title=f'steady-state housing acceleration spectrum ({speed_hz:.2f} Hz running speed, flat-top)')
+    ax.set(
+        xlim=(0, 400),
+        xlabel='frequency [Hz]',
+        ylabel='amplitude [m/s^2 peak]',
+        title=f'steady-state housing acceleration spectrum ({speed_hz:.2f} Hz running speed, flat-top)',
+    )
     ax.legend()
     ax.grid(alpha=0.3, which='both')
     fig.tight_layout()
@@ -208,27 +257,51 @@ def _steady_spectrum_figure(run: Run, reg: Regions, speed_hz: float, path) -> No
 
 def summary_markdown(summary: dict, reg: Regions) -> str:
     """summary.md text: the Table 2 comparison and the transient peaks."""
-    lines = ['# Run summary', '', f'Regions [s]: start {reg.start}, steady {reg.steady}, stop {reg.stop}', '']
+    lines = [
+        '# Run summary',
+        '',
+        f'Regions [s]: start {reg.start}, steady {reg.steady}, stop {reg.stop}',
+        '',
+    ]
     if 'speed_hz' not in summary:
         return '\n'.join(lines + ['No steady state in this run.'])
-    lines += [f'Steady-state housing top-centre displacement at {summary["speed_hz"]:.2f} Hz (1x, peak):', '',
-              '| axis | this run [um] | paper Table 2 analytic [um] |', '|---|---|---|']
+    lines += [
+        f'Steady-state housing top-centre displacement at {summary["speed_hz"]:.2f} Hz (1x, peak):',
+        '',
+        '| axis | this run [um] | paper Table 2 analytic [um] |',
+        '|---|---|---|',
+    ]
     lines += [f'| {a} | {summary["housing_steady_um"][a]:.2f} | {TABLE2_UM[a]} |' for a in XYZ]
-    lines += ['', 'Peak excursion relative to steady state (the paper: start and stop exceed steady state):', '',
-              '| signal | start / steady | stop / steady |', '|---|---|---|']
+    lines += [
+        '',
+        'Peak excursion relative to steady state (the paper: start and stop exceed steady state):',
+        '',
+        '| signal | start / steady | stop / steady |',
+        '|---|---|---|',
+    ]
     for name in ('kit', 'housing'):
         for a in ('x', 'z'):
             st = summary.get(f'{name}_start_peak_ratio', {}).get(a, math.nan)
             sp = summary.get(f'{name}_stop_peak_ratio', {}).get(a, math.nan)
             lines.append(f'| {name} {a} | {st:.2f} | {sp:.2f} |')
-    lines += ['', '![kit](kit_displacement.png)', '', '![housing](housing_displacement.png)', '',
-              '![spectrogram](spectrogram.png)', '', '![spectrum](steady_spectrum.png)', '']
+    lines += [
+        '',
+        '![kit](kit_displacement.png)',
+        '',
+        '![housing](housing_displacement.png)',
+        '',
+        '![spectrogram](spectrogram.png)',
+        '',
+        '![spectrum](steady_spectrum.png)',
+        '',
+    ]
     return '\n'.join(lines)
 
 
 def make_report(bag: str | Path, out: str | Path) -> dict:
     """Write the figures and summary.md for ``bag`` into ``out``; returns the summary dict."""
     import matplotlib
+
     matplotlib.use('Agg')
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -237,9 +310,20 @@ def make_report(bag: str | Path, out: str | Path) -> dict:
         raise ValueError(f'{bag}: no kit/pose or housing/imu messages to report on')
     reg = regions(run)
     summary = summarise(run, reg)
-    _displacement_figure(run.t_kit, run.kit, reg, 'kit CoM displacement (paper Figure 8)', out / 'kit_displacement.png')
-    _displacement_figure(run.t_point, run.point, reg, 'housing top-centre displacement (paper Figure 9)',
-                         out / 'housing_displacement.png')
+    _displacement_figure(
+        run.t_kit,
+        run.kit,
+        reg,
+        'kit CoM displacement (paper Figure 8)',
+        out / 'kit_displacement.png',
+    )
+    _displacement_figure(
+        run.t_point,
+        run.point,
+        reg,
+        'housing top-centre displacement (paper Figure 9)',
+        out / 'housing_displacement.png',
+    )
     _spectrogram_figure(run, out / 'spectrogram.png')
     if reg.steady is not None:
         _steady_spectrum_figure(run, reg, summary['speed_hz'], out / 'steady_spectrum.png')
@@ -247,7 +331,10 @@ def make_report(bag: str | Path, out: str | Path) -> dict:
     return summary
 
 
-FAULT_WINDOWS = ((4.0, 8.0), (12.0, 16.0))  # healthy, faulty steady state in the fault scenarios [s]
+FAULT_WINDOWS = (
+    (4.0, 8.0),
+    (12.0, 16.0),
+)  # healthy, faulty steady state in the fault scenarios [s]
 
 
 def _orders(run: Run, span, orders=(1, 2, 3)) -> tuple[float, np.ndarray]:
@@ -256,7 +343,9 @@ def _orders(run: Run, span, orders=(1, 2, 3)) -> tuple[float, np.ndarray]:
     speed_hz = float(run.speed[sel].mean() / (2 * math.pi))
     win = _window(run.t_imu, span)
     t, y = run.t_imu[win], run.imu[win]
-    cols = [np.ones_like(t)] + [f(2 * math.pi * k * speed_hz * t) for k in orders for f in (np.cos, np.sin)]
+    cols = [np.ones_like(t)] + [
+        f(2 * math.pi * k * speed_hz * t) for k in orders for f in (np.cos, np.sin)
+    ]
     coef = np.linalg.lstsq(np.array(cols).T, y, rcond=None)[0]
     return speed_hz, np.hypot(coef[1::2], coef[2::2])
 
@@ -294,15 +383,26 @@ def _floors(run: Run, span) -> list[np.ndarray]:
 
 def _fault_figure(run: Run, name: str, path) -> None:
     import matplotlib.pyplot as plt
+
     fs = 1.0 / np.median(np.diff(run.t_imu))
     fig, axes = plt.subplots(1, 2, sharey=True, figsize=(11, 4))
     for ax, span, title in zip(axes, FAULT_WINDOWS, ('healthy', 'with the fault')):
         win = _window(run.t_imu, span)
-        f, spec = signal.welch(run.imu[win], fs, window='flattop', nperseg=min(4096, int(win.sum())),
-                               axis=0, scaling='spectrum')
+        f, spec = signal.welch(
+            run.imu[win],
+            fs,
+            window='flattop',
+            nperseg=min(4096, int(win.sum())),
+            axis=0,
+            scaling='spectrum',
+        )
         for j, axis in enumerate(XYZ):
             ax.semilogy(f, np.sqrt(2 * spec[:, j]), lw=0.8, label=axis)
-        ax.set(xlim=(0, 300), xlabel='frequency [Hz]', title=f'{name}: {title} ({span[0]:g}-{span[1]:g} s)')
+        ax.set(
+            xlim=(0, 300),
+            xlabel='frequency [Hz]',
+            title=f'{name}: {title} ({span[0]:g}-{span[1]:g} s)',
+        )
         ax.grid(alpha=0.3, which='both')
     axes[0].set_ylabel('housing acceleration [m/s^2 peak]')
     axes[0].legend()
@@ -314,16 +414,25 @@ def _fault_figure(run: Run, name: str, path) -> None:
 def fault_page(bags: dict[str, Path], out: Path) -> str:
     """faults.md: healthy vs faulty spectra and order amplitudes for each fault scenario's bag."""
     import matplotlib
+
     matplotlib.use('Agg')
-    lines = ['# Faults: healthy vs faulty', '',
-             'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
-             'Housing top-centre acceleration order amplitudes [m/s^2, peak] and broadband floors '
-             '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
-             "no vibration there it is the sensor's own noise) (x / y / z):", '',
-             '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
-             + ' | '.join(f'floor {lo:g}-{hi:g} Hz {state}' for lo, hi in FLOOR_BANDS
-                          for state in ('healthy', 'faulty')) + ' |',
-             '|---|---|---|---|---|---|' + '---|---|' * len(FLOOR_BANDS)]
+    lines = [
+        '# Faults: healthy vs faulty',
+        '',
+        'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
+        'Housing top-centre acceleration order amplitudes [m/s^2, peak] and broadband floors '
+        '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
+        "no vibration there it is the sensor's own noise) (x / y / z):",
+        '',
+        '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
+        + ' | '.join(
+            f'floor {lo:g}-{hi:g} Hz {state}'
+            for lo, hi in FLOOR_BANDS
+            for state in ('healthy', 'faulty')
+        )
+        + ' |',
+        '|---|---|---|---|---|---|' + '---|---|' * len(FLOOR_BANDS),
+    ]
     figures = []
     fmt = lambda a, scale=1.0, digits=3: ' / '.join(f'{scale * v:.{digits}f}' for v in a)  # noqa: E731
     for name, bag in bags.items():
@@ -331,8 +440,10 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
         (s0, a0), (s1, a1) = (_orders(run, span) for span in FAULT_WINDOWS)
         f0, f1 = (_floors(run, span) for span in FAULT_WINDOWS)
         floors = ' | '.join(f'{fmt(h, 1e3, 1)} | {fmt(x, 1e3, 1)}' for h, x in zip(f0, f1))
-        lines.append(f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} '
-                     f'| {floors} |')
+        lines.append(
+            f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} '
+            f'| {floors} |'
+        )
         _fault_figure(run, name, out / f'{name}.png')
         figures.append(f'![{name}]({name}.png)')
     return '\n'.join(lines + ['', FAULT_NOTES, ''] + figures) + '\n'

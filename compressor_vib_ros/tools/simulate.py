@@ -1,4 +1,5 @@
 """``compressor-vib simulate``: a scenario, faster than real time, into a rosbag2-compatible MCAP."""
+
 from __future__ import annotations
 
 import argparse
@@ -29,7 +30,11 @@ SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
 def scenario_path(name: str) -> Path:
     """A scenario file: a path, or the name of one shipped in ``config/scenarios``."""
     path = Path(name)
-    return path if path.suffix in ('.yaml', '.yml') or path.exists() else SCENARIO_DIR / f'{name}.yaml'
+    return (
+        path
+        if path.suffix in ('.yaml', '.yml') or path.exists()
+        else SCENARIO_DIR / f'{name}.yaml'
+    )
 
 
 def absolute(topic: str, namespace: str = '') -> str:
@@ -55,14 +60,17 @@ def start_time_ns(text: str) -> int:
     try:
         when = datetime.fromisoformat(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f'expected now, 0 or an ISO-8601 time such as '
-                                         f'2026-12-16T17:00:00Z, got {text!r}') from None
+        raise argparse.ArgumentTypeError(
+            f'expected now, 0 or an ISO-8601 time such as 2026-12-16T17:00:00Z, got {text!r}'
+        ) from None
     if when.tzinfo is None:
         when = when.replace(tzinfo=timezone.utc)
     since = when - datetime(1970, 1, 1, tzinfo=timezone.utc)
     ns = (since.days * 86_400 + since.seconds) * 10**9 + since.microseconds * 1000
     if ns < 0:
-        raise argparse.ArgumentTypeError(f'{text!r} is before 1970-01-01T00:00:00Z (ROS time starts there)')
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is before 1970-01-01T00:00:00Z (ROS time starts there)'
+        )
     return ns
 
 
@@ -79,11 +87,16 @@ def prepare_output(out: Path, overwrite: bool) -> None:
     if not out.is_dir():
         out.unlink()
         return
-    foreign = sorted(p.name for p in out.iterdir()
-                     if not (p.is_file() and (p.suffix == '.mcap' or p.name == 'metadata.yaml')))
+    foreign = sorted(
+        p.name
+        for p in out.iterdir()
+        if not (p.is_file() and (p.suffix == '.mcap' or p.name == 'metadata.yaml'))
+    )
     if foreign:
-        raise FileExistsError(f'{out} is not a bag directory (it holds {", ".join(foreign[:3])}): '
-                              f'not removed, even with --overwrite')
+        raise FileExistsError(
+            f'{out} is not a bag directory (it holds {", ".join(foreign[:3])}): '
+            f'not removed, even with --overwrite'
+        )
     shutil.rmtree(out)
 
 
@@ -94,14 +107,23 @@ def progress_bar(simulated_s: float, quiet: bool) -> Iterator[Callable[[float], 
     Off under ``quiet``, and off when stderr is not a terminal (tqdm's ``disable=None``), so a
     log file gets no carriage returns.
     """
-    with tqdm(total=simulated_s, unit='s', desc='simulating', disable=True if quiet else None,
-              bar_format='{desc} {percentage:5.1f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]',
-              leave=True) as bar:
+    with tqdm(
+        total=simulated_s,
+        unit='s',
+        desc='simulating',
+        disable=True if quiet else None,
+        bar_format='{desc} {percentage:5.1f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]',
+        leave=True,
+    ) as bar:
         yield lambda fraction: bar.update(fraction * simulated_s - bar.n)
 
 
-def record(runner: ScenarioRunner, recording: Recording, write: Callable[[list[Batch]], None],
-           progress=None) -> tuple[RunSummary, dict[str, int]]:
+def record(
+    runner: ScenarioRunner,
+    recording: Recording,
+    write: Callable[[list[Batch]], None],
+    progress=None,
+) -> tuple[RunSummary, dict[str, int]]:
     """Run a scenario, handing ``write`` the recorded batches of each plant block (and of each
     applied command) together; the run's summary and the messages per topic.
     """
@@ -111,12 +133,16 @@ def record(runner: ScenarioRunner, recording: Recording, write: Callable[[list[B
         write(batches)
         for b in batches:
             counts[b.topic] = counts.get(b.topic, 0) + len(b.payloads)
-    summary = runner.run(lambda pb: emit(recording.block(pb)), lambda c: emit([recording.command(c)]), progress)
+
+    summary = runner.run(
+        lambda pb: emit(recording.block(pb)), lambda c: emit([recording.command(c)]), progress
+    )
     return summary, counts
 
 
-def run_to_bag(runner: ScenarioRunner, out, progress: Callable[[float], None] | None = None,
-               t0_ns: int = 0) -> tuple[RunSummary, dict[str, int], BagResult]:
+def run_to_bag(
+    runner: ScenarioRunner, out, progress: Callable[[float], None] | None = None, t0_ns: int = 0
+) -> tuple[RunSummary, dict[str, int], BagResult]:
     """Run a scenario into the bag ``out`` (a ``.mcap`` file or a bag directory) with step 0
     stamped ``t0_ns``, simulating in this process while a child process writes the MCAP
     (:mod:`..bag.process`): the run's summary, messages per topic and what the writer wrote.
@@ -127,8 +153,14 @@ def run_to_bag(runner: ScenarioRunner, out, progress: Callable[[float], None] | 
     """
     recording = Recording(runner.plant, t0_ns=t0_ns)
     with BagWriterProcess(out, topic_specs(recording)) as bag:
-        summary, counts = record(runner, recording, lambda batches: bag.write_block(
-            [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]), progress)
+        summary, counts = record(
+            runner,
+            recording,
+            lambda batches: bag.write_block(
+                [(absolute(b.topic), b.stamps_ns.tolist(), b.payloads) for b in batches]
+            ),
+            progress,
+        )
     return summary, counts, bag.result
 
 
@@ -148,25 +180,40 @@ def simulate_command(args: argparse.Namespace) -> dict:
     start = time.perf_counter()
     with progress_bar(scenario.duration, args.quiet) as progress:
         summary, counts, bag = run_to_bag(runner, out, progress, t0_ns=args.start_time)
-    wall = time.perf_counter() - start   # until the bag is finished
-    return {'out': str(args.out), 'scenario': scenario.name, 'simulated_s': summary.simulated_s,
-            'start_time_ns': args.start_time,
-            'wall_s': wall, 'real_time_factor': summary.simulated_s / max(wall, 1e-9),
-            'messages': counts, 'bytes': bag.bytes_written, 'files': [str(f) for f in bag.files]}
+    wall = time.perf_counter() - start  # until the bag is finished
+    return {
+        'out': str(args.out),
+        'scenario': scenario.name,
+        'simulated_s': summary.simulated_s,
+        'start_time_ns': args.start_time,
+        'wall_s': wall,
+        'real_time_factor': summary.simulated_s / max(wall, 1e-9),
+        'messages': counts,
+        'bytes': bag.bytes_written,
+        'files': [str(f) for f in bag.files],
+    }
 
 
 def faults_report(args: argparse.Namespace) -> Path:
     """Simulate every shipped ``fault_*.yaml`` and write the healthy-vs-faulty page; its path."""
     from .report import fault_page
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     bags = {}
     with tempfile.TemporaryDirectory() as tmp:
         for path in sorted(SCENARIO_DIR.glob('fault_*.yaml')):
             name = path.stem.removeprefix('fault_')
-            run_args = argparse.Namespace(config=args.config, scenario=str(path), out=str(Path(tmp) / f'{name}.mcap'),
-                                          duration=None, seed=0, quiet=True, start_time=0,
-                                          overwrite=False)
+            run_args = argparse.Namespace(
+                config=args.config,
+                scenario=str(path),
+                out=str(Path(tmp) / f'{name}.mcap'),
+                duration=None,
+                seed=0,
+                quiet=True,
+                start_time=0,
+                overwrite=False,
+            )
             simulate_command(run_args)
             bags[name] = Path(run_args.out)
         (out / 'faults.md').write_text(fault_page(bags, out), encoding='utf-8')

@@ -27,6 +27,7 @@ spec is ``ok``, 1 otherwise, 2 for a bad spec.
 
 Progress on a terminal (tqdm: runs done, failed, ETA) and a summary table per grid point at the end.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,7 +47,7 @@ from ..runtime.sweep_spec import Run, SweepSpec, load_sweep
 from . import sweep_index
 from .sweep_run import execute
 
-Outcome = tuple[Run, dict | None, str]    # the run, its row (None: lost) and why it was lost
+Outcome = tuple[Run, dict | None, str]  # the run, its row (None: lost) and why it was lost
 
 
 def local_outcomes(spec: SweepSpec, runs: list[Run], out: Path, workers: int) -> Iterator[Outcome]:
@@ -56,7 +57,11 @@ def local_outcomes(spec: SweepSpec, runs: list[Run], out: Path, workers: int) ->
         futures = {pool.submit(execute, spec, run, str(out)): run for run in runs}
         for fut in as_completed(futures):
             exc = fut.exception()
-            yield futures[fut], None if exc else fut.result(), f'{type(exc).__name__}: {exc}' if exc else ''
+            yield (
+                futures[fut],
+                None if exc else fut.result(),
+                f'{type(exc).__name__}: {exc}' if exc else '',
+            )
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -64,13 +69,22 @@ def local_outcomes(spec: SweepSpec, runs: list[Run], out: Path, workers: int) ->
 def dask_outcomes(client, spec: SweepSpec, runs: list[Run], out: Path) -> Iterator[Outcome]:
     """Run ``runs`` on a ``distributed.Client``'s cluster, as they finish."""
     from distributed import as_completed as dask_completed
+
     shared = client.scatter(spec, broadcast=True)
-    futures = {client.submit(execute, shared, run, str(out), key=f'sweep-{spec.digest[:8]}-{run.run_id}',
-                             pure=False): run for run in runs}
+    futures = {
+        client.submit(
+            execute, shared, run, str(out), key=f'sweep-{spec.digest[:8]}-{run.run_id}', pure=False
+        ): run
+        for run in runs
+    }
     try:
         for fut in dask_completed(list(futures)):
             ok = fut.status == 'finished'
-            yield futures[fut], fut.result() if ok else None, '' if ok else f'{fut.status}: {fut.exception()!r}'
+            yield (
+                futures[fut],
+                fut.result() if ok else None,
+                '' if ok else f'{fut.status}: {fut.exception()!r}',
+            )
     finally:
         client.cancel(list(futures))
 
@@ -84,7 +98,11 @@ class Sweep:
         wanted = {r.run_id for r in self.runs}
         old = sweep_index.read_rows(self.out)
         self.dropped = len(old.keys() - wanted)
-        self.rows = {k: v for k, v in old.items() if k in wanted and (v['status'] == 'ok' or not retry_errors)}
+        self.rows = {
+            k: v
+            for k, v in old.items()
+            if k in wanted and (v['status'] == 'ok' or not retry_errors)
+        }
         self.order = sweep_index.columns(self.runs[0].labels)
         self.lost: list[str] = []
 
@@ -117,34 +135,59 @@ def summary_table(sweep: Sweep) -> str:
     keys = [k for k, _ in sweep.spec.grid]
     groups: dict[tuple, list[dict]] = {}
     for run in sweep.runs:
-        groups.setdefault(tuple(str(run.labels[k]) for k in keys), []).append(sweep.rows.get(run.run_id))
+        groups.setdefault(tuple(str(run.labels[k]) for k in keys), []).append(
+            sweep.rows.get(run.run_id)
+        )
     head = keys + ['ok', 'failed', 'speed_hz'] + [f'order1_{a}_ms2' for a in 'xyz']
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     for point, rows in groups.items():
         ok = [r for r in rows if r and r['status'] == 'ok']
-        means = [sum(r[c] for r in ok) / len(ok) if ok else float('nan')
-                 for c in ['speed_hz'] + [f'order1_{a}_ms2' for a in 'xyz']]
+        means = [
+            sum(r[c] for r in ok) / len(ok) if ok else float('nan')
+            for c in ['speed_hz'] + [f'order1_{a}_ms2' for a in 'xyz']
+        ]
         failed = sum(1 for r in rows if r and r['status'] != 'ok')
-        lines.append('| ' + ' | '.join(list(point) + [str(len(ok)), str(failed)] + [f'{m:.4g}' for m in means]) + ' |')
+        lines.append(
+            '| '
+            + ' | '.join(list(point) + [str(len(ok)), str(failed)] + [f'{m:.4g}' for m in means])
+            + ' |'
+        )
     return '\n'.join(lines)
 
 
-def run_sweep(spec: SweepSpec, out: Path, workers: int | None = None, client=None,
-              retry_errors: bool = False, stream=sys.stderr) -> Sweep:
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    workers: int | None = None,
+    client=None,
+    retry_errors: bool = False,
+    stream=sys.stderr,
+) -> Sweep:
     """Run what is left of ``spec`` into ``out`` (locally, or on ``client``'s Dask cluster)."""
     with _exclusive(Path(out)):
         sweep = Sweep(spec, out, retry_errors)
         todo = sweep.todo
-        print(f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
-              + (f' ({sweep.dropped} index rows of runs no longer in the spec dropped)' if sweep.dropped else ''),
-              file=stream)
+        print(
+            f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
+            + (
+                f' ({sweep.dropped} index rows of runs no longer in the spec dropped)'
+                if sweep.dropped
+                else ''
+            ),
+            file=stream,
+        )
         if sweep.dropped:
             sweep.save()
         if not todo:
             return sweep
-        outcomes = (dask_outcomes(client, spec, todo, out) if client is not None else
-                    local_outcomes(spec, todo, out, workers or os.cpu_count() or 1))
-        with tqdm(total=len(todo), unit='run', file=stream, disable=None, dynamic_ncols=True) as bar:
+        outcomes = (
+            dask_outcomes(client, spec, todo, out)
+            if client is not None
+            else local_outcomes(spec, todo, out, workers or os.cpu_count() or 1)
+        )
+        with tqdm(
+            total=len(todo), unit='run', file=stream, disable=None, dynamic_ncols=True
+        ) as bar:
             sweep.record(outcomes, bar)
         return sweep
 
@@ -171,15 +214,18 @@ def sweep_command(args: argparse.Namespace) -> int:
     out, start = Path(args.out), time.perf_counter()
     if args.scheduler:
         from distributed import Client
+
         with Client(args.scheduler, timeout='30s') as client:
             sweep = run_sweep(spec, out, client=client, retry_errors=args.retry_errors)
     else:
         sweep = run_sweep(spec, out, args.workers, retry_errors=args.retry_errors)
     print(summary_table(sweep))
     wall = time.perf_counter() - start
-    print(f'\n{len(sweep.rows)} of {len(sweep.runs)} runs in {out / sweep_index.INDEX}, {sweep.failed} failed, '
-          f'{len(sweep.lost)} lost; {wall:.1f} s', file=sys.stderr)
+    print(
+        f'\n{len(sweep.rows)} of {len(sweep.runs)} runs in {out / sweep_index.INDEX}, {sweep.failed} failed, '
+        f'{len(sweep.lost)} lost; {wall:.1f} s',
+        file=sys.stderr,
+    )
     for line in sweep.lost:
         print(f'lost: {line}', file=sys.stderr)
     return 0 if len(sweep.rows) == len(sweep.runs) and not sweep.failed else 1
-

@@ -19,6 +19,7 @@ Rows follow the spec's run order. The file is written to a temporary file in ``D
 and moved over the old one (``os.replace``), then the directory is fsync'ed: a reader or a kill
 sees the old index or the new one, never half of one.
 """
+
 from __future__ import annotations
 
 import os
@@ -29,19 +30,37 @@ import pyarrow.parquet as pq
 
 from ..runtime.features import FEATURES, NAMES
 
-FIXED = (('run_id', 'text', '16 hex digits hashing everything the run depends on (spec inputs, grid point, seed)'),
-         ('seed', '1', 'seed of the sensor noise, the bearing knocking and the scatter draws'),
-         ('line_frequency', 'Hz', 'supply frequency (simulation.line_frequency)'),
-         ('faults', 'JSON', "the run's fault list as canonical JSON text, [] when healthy"))
-OUTCOME = (('status', 'text', 'ok or error'), ('error', 'text', "'Type: message' of a failed run, empty when ok"),
-           ('bag', 'text', "the run's MCAP relative to the sweep directory, empty without bags or on error"))
+FIXED = (
+    (
+        'run_id',
+        'text',
+        '16 hex digits hashing everything the run depends on (spec inputs, grid point, seed)',
+    ),
+    ('seed', '1', 'seed of the sensor noise, the bearing knocking and the scatter draws'),
+    ('line_frequency', 'Hz', 'supply frequency (simulation.line_frequency)'),
+    ('faults', 'JSON', "the run's fault list as canonical JSON text, [] when healthy"),
+)
+OUTCOME = (
+    ('status', 'text', 'ok or error'),
+    ('error', 'text', "'Type: message' of a failed run, empty when ok"),
+    (
+        'bag',
+        'text',
+        "the run's MCAP relative to the sweep directory, empty without bags or on error",
+    ),
+)
 INDEX = 'index.parquet'
 
 
 def columns(label_keys) -> list[str]:
     """Column order: fixed labels, the other labels (grid, then scatter keys), outcome, features."""
     fixed = [name for name, _, _ in FIXED]
-    return fixed + [k for k in label_keys if k not in fixed] + [n for n, _, _ in OUTCOME] + list(NAMES)
+    return (
+        fixed
+        + [k for k in label_keys if k not in fixed]
+        + [n for n, _, _ in OUTCOME]
+        + list(NAMES)
+    )
 
 
 def read_rows(directory: Path) -> dict[str, dict]:

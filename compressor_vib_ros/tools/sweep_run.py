@@ -9,6 +9,7 @@ finished, so a bag in ``bags/`` is always complete). Its result is the run's ind
 exception inside the run is the row's ``error``, never raised. Nothing here depends on where it
 runs: the same spec entry and seed give the same row, bit for bit.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,8 +35,11 @@ def execute(spec: SweepSpec, run: Run, out_dir: str) -> dict:
         bag, values = _simulate(spec, run, Path(out_dir))
         return row | {'status': 'ok', 'error': '', 'bag': bag} | values
     except Exception as exc:  # noqa: BLE001 - a failing run is recorded, the sweep goes on
-        return row | {'status': 'error', 'error': f'{type(exc).__name__}: {exc}', 'bag': ''} | \
-            {name: math.nan for name in NAMES}
+        return (
+            row
+            | {'status': 'error', 'error': f'{type(exc).__name__}: {exc}', 'bag': ''}
+            | {name: math.nan for name in NAMES}
+        )
 
 
 def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
@@ -49,16 +53,20 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
         return '', features(collect.window())
     relative = f'{BAG_DIR}/{run.run_id}.mcap'
     part = out_dir / BAG_DIR / f'.{run.run_id}.part.mcap'
-    part.unlink(missing_ok=True)                 # left by a run that was killed
+    part.unlink(missing_ok=True)  # left by a run that was killed
     recording = Recording(plant)
     try:
         with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
-            def write(batches):   # ChunkWriter keeps each topic in order, not yet the block across topics
+
+            def write(
+                batches,
+            ):  # ChunkWriter keeps each topic in order, not yet the block across topics
                 for b in batches:
                     bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads)
+
             record(_Tee(runner, collect), recording, write)
     except BaseException:
-        part.unlink(missing_ok=True)             # bags/ holds finished bags only
+        part.unlink(missing_ok=True)  # bags/ holds finished bags only
         raise
     os.replace(part, out_dir / relative)
     return relative, features(collect.window())
@@ -74,4 +82,5 @@ class _Tee:
         def both(pb):
             self.collect(pb)
             on_block(pb)
+
         return self.runner.run(both, on_command, progress)

@@ -1,4 +1,5 @@
 """The MCAP writer in a child process (offline runs): same bag, same errors, finished on Ctrl-C."""
+
 from __future__ import annotations
 
 import errno
@@ -26,8 +27,13 @@ def batches(items):
     out = []
     for topic, group in groupby(items, key=lambda it: it[0]):
         group = list(group)
-        out.append((topic, [t for _, _, t, _ in group],
-                    [m if isinstance(m, bytes) else serialize_message(m) for _, m, _, _ in group]))
+        out.append(
+            (
+                topic,
+                [t for _, _, t, _ in group],
+                [m if isinstance(m, bytes) else serialize_message(m) for _, m, _, _ in group],
+            )
+        )
     return out
 
 
@@ -35,7 +41,10 @@ def messages(path: Path):
     with path.open('rb') as f:
         reader = make_reader(f)
         assert reader.get_summary() is not None  # finished: summary and indexes written
-        return [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+        return [
+            (ch.topic, m.log_time, m.data)
+            for _, ch, m in reader.iter_messages(log_time_order=False)
+        ]
 
 
 def test_the_child_writes_the_same_messages_as_an_in_process_writer(tmp_path):
@@ -47,7 +56,10 @@ def test_the_child_writes_the_same_messages_as_an_in_process_writer(tmp_path):
         for b in work:
             here.write_many(*b)
     assert child.result.messages_written == here.messages_written == sum(len(b[1]) for b in work)
-    assert child.files == [tmp_path / 'child.mcap'] and child.bytes_written == (tmp_path / 'child.mcap').stat().st_size
+    assert (
+        child.files == [tmp_path / 'child.mcap']
+        and child.bytes_written == (tmp_path / 'child.mcap').stat().st_size
+    )
     assert messages(tmp_path / 'child.mcap') == messages(tmp_path / 'here.mcap')
 
 
@@ -69,12 +81,31 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
     """
     out = tmp_path / 'long.mcap'
     env = os.environ | {'PYTHONPATH': str(ROOT)}
-    proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
-                             '--duration', '3000', '--out', str(out), '--quiet'], cwd=ROOT, env=env,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'compressor_vib_ros',
+            'simulate',
+            '--scenario',
+            'paper',
+            '--duration',
+            '3000',
+            '--out',
+            str(out),
+            '--quiet',
+        ],
+        cwd=ROOT,
+        env=env,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 120
-        while not (out.exists() and out.stat().st_size > after_bytes) and time.monotonic() < deadline:
+        while (
+            not (out.exists() and out.stat().st_size > after_bytes) and time.monotonic() < deadline
+        ):
             time.sleep(0.1)
         assert proc.poll() is None, proc.communicate()
         os.killpg(proc.pid, signal.SIGINT)
@@ -86,7 +117,9 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
     assert proc.returncode == 130 and 'interrupted' in err and 'Traceback' not in err, err
     stamps = [t for topic, t, _ in messages(out) if topic == '/housing/imu']
     assert len(stamps) > 2000
-    assert all(b - a == 500_000 for a, b in zip(stamps, stamps[1:]))  # gap-free up to the interrupt
+    assert all(
+        b - a == 500_000 for a, b in zip(stamps, stamps[1:])
+    )  # gap-free up to the interrupt
 
 
 def test_sigterm_to_the_child_finishes_the_bag(tmp_path):
@@ -99,5 +132,5 @@ def test_sigterm_to_the_child_finishes_the_bag(tmp_path):
     bag._proc.terminate()
     bag._proc.join(timeout=30)
     assert bag._proc.exitcode == 0
-    written = messages(tmp_path / 't.mcap')   # finished: summary present
+    written = messages(tmp_path / 't.mcap')  # finished: summary present
     assert len(written) == sum(len(b[1]) for b in work[: len(work) // 2])

@@ -1,4 +1,5 @@
 """Bags are in log-time order across channels, record by record (issue 12, item 4)."""
+
 from __future__ import annotations
 
 import struct
@@ -13,8 +14,11 @@ from mcap.stream_reader import StreamReader
 
 from compressor_vib_ros.bag.writer import BagWriter, TopicSpec
 
-TOPICS = [TopicSpec('/a', 'std_msgs/msg/Float64'), TopicSpec('/b', 'std_msgs/msg/Float64'),
-          TopicSpec('/c', 'std_msgs/msg/Bool', 'reliable')]
+TOPICS = [
+    TopicSpec('/a', 'std_msgs/msg/Float64'),
+    TopicSpec('/b', 'std_msgs/msg/Float64'),
+    TopicSpec('/c', 'std_msgs/msg/Bool', 'reliable'),
+]
 
 
 def message_records(path: Path) -> list[Message]:
@@ -25,7 +29,7 @@ def message_records(path: Path) -> list[Message]:
             for record in StreamReader(f, validate_crcs=True).records:
                 if isinstance(record, Message):
                     out.append(record)
-        except (McapError, EOFError, ValueError, struct.error):   # the torn end
+        except (McapError, EOFError, ValueError, struct.error):  # the torn end
             pass
     return out
 
@@ -33,13 +37,16 @@ def message_records(path: Path) -> list[Message]:
 def assert_time_ordered(path: Path) -> int:
     times = np.array([m.log_time for m in message_records(path)], dtype=np.int64)
     back = np.flatnonzero(np.diff(times) < 0)
-    assert back.size == 0, f'{path.name}: log_time runs back at {back.size} records, e.g. record {back[:3]}'
+    assert back.size == 0, (
+        f'{path.name}: log_time runs back at {back.size} records, e.g. record {back[:3]}'
+    )
     return times.size
 
 
 def _f64(value: float) -> bytes:
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
+
     return serialize_message(Float64(data=value))
 
 
@@ -51,16 +58,18 @@ def test_write_block_merges_topics_by_log_time_across_flushes_and_chunks(tmp_pat
     written = {}
     with BagWriter(path, TOPICS, chunk_size=2048, flush_period=0.03) as bag:
         for block in range(50):
-            t0 = block * 10_000_000                              # 10 ms blocks
-            a = [t0 + k * 500_000 for k in range(20)]           # 2 kHz
-            b = [t0 + k * 2_000_000 for k in range(1, 6)]       # 500 Hz, not on the block start
+            t0 = block * 10_000_000  # 10 ms blocks
+            a = [t0 + k * 500_000 for k in range(20)]  # 2 kHz
+            b = [t0 + k * 2_000_000 for k in range(1, 6)]  # 500 Hz, not on the block start
             batches = [('/a', a, [_f64(t) for t in a]), ('/b', b, [_f64(t) for t in b])]
             if block % 7 == 0:
-                batches.append(('/c', [t0 + 10_000_000], [b'\x00\x01\x00\x00\x01']))  # at the block's end
+                batches.append(
+                    ('/c', [t0 + 10_000_000], [b'\x00\x01\x00\x00\x01'])
+                )  # at the block's end
             for topic, times, _ in batches:
                 written.setdefault(topic, []).extend(times)
             bag.write_block(batches)
-        bag.write('/c', b'\x00\x01\x00\x00\x00', 500_000_000)    # a single message after the blocks
+        bag.write('/c', b'\x00\x01\x00\x00\x00', 500_000_000)  # a single message after the blocks
     written['/c'].append(500_000_000)
     assert assert_time_ordered(path) == sum(len(v) for v in written.values())
     with path.open('rb') as f:
@@ -89,5 +98,5 @@ def test_offline_bag_is_in_time_order(offline_bag):
 
 
 def test_live_bag_of_a_killed_node_is_in_time_order(killed_node_bag):
-    file, = killed_node_bag.glob('*.mcap')
+    (file,) = killed_node_bag.glob('*.mcap')
     assert assert_time_ordered(file) > 5000

@@ -1,6 +1,7 @@
 """bag.fast_writer.ChunkWriter: the same bag as BagWriter, read back by mcap, rosbags and
 mcap-ros2-support; I/O errors raise and leave a file that ends on a complete chunk.
 """
+
 from __future__ import annotations
 
 import errno
@@ -30,7 +31,9 @@ from compressor_vib_ros.tools.simulate import absolute, record, topic_specs
 @pytest.fixture(scope='module')
 def batches(comp):
     """A 1.5 s run's batches (motor on at 0) and its topics, as simulate records them."""
-    scenario = parse_scenario({'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test')
+    scenario = parse_scenario(
+        {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
+    )
     runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
     recording = Recording(runner.plant)
     out = []
@@ -49,10 +52,13 @@ def _summary(path):
     with open(path, 'rb') as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
         summary = reader.get_summary()
-        messages = [(ch.topic, m.log_time, m.publish_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+        messages = [
+            (ch.topic, m.log_time, m.publish_time, m.data)
+            for _, ch, m in reader.iter_messages(log_time_order=False)
+        ]
         metadata = {r.name: r.metadata for r in reader.iter_metadata()}
         decoded = sum(1 for _ in reader.iter_decoded_messages())
-    with open(path, 'rb') as fh:                       # the whole file, end to end, CRCs checked
+    with open(path, 'rb') as fh:  # the whole file, end to end, CRCs checked
         records = list(StreamReader(fh, validate_crcs=True).records)
     assert type(records[-1]).__name__ == 'Footer'
     return summary, messages, metadata, decoded
@@ -62,20 +68,30 @@ def _summary(path):
 def test_same_bag_as_bag_writer(tmp_path, batches, compression):
     topics, items = batches
     (tmp_path / 'fast').mkdir()
-    _write(ChunkWriter, tmp_path / 'fast' / 'run.mcap', topics, items, compression=compression, chunk_size=256 << 10)
+    _write(
+        ChunkWriter,
+        tmp_path / 'fast' / 'run.mcap',
+        topics,
+        items,
+        compression=compression,
+        chunk_size=256 << 10,
+    )
     _write(BagWriter, tmp_path / 'run.mcap', topics, items, compression=compression)
     fast, ref = _summary(tmp_path / 'fast' / 'run.mcap'), _summary(tmp_path / 'run.mcap')
     key = lambda m: (m[0], m[1])  # noqa: E731
     assert sorted(fast[1], key=key) == sorted(ref[1], key=key) and len(fast[1]) > 4000
-    assert fast[3] == len(fast[1])                                   # every message decodes
+    assert fast[3] == len(fast[1])  # every message decodes
     for a, b in ((fast[0].schemas, ref[0].schemas), (fast[0].channels, ref[0].channels)):
         assert [vars(x) for x in a.values()] == [vars(x) for x in b.values()]
-    assert yaml.safe_load(fast[2]['rosbag2']['serialized_metadata']) == \
-        yaml.safe_load(ref[2]['rosbag2']['serialized_metadata'])
+    assert yaml.safe_load(fast[2]['rosbag2']['serialized_metadata']) == yaml.safe_load(
+        ref[2]['rosbag2']['serialized_metadata']
+    )
     assert fast[0].statistics.message_count == ref[0].statistics.message_count
     assert fast[0].statistics.channel_message_counts == ref[0].statistics.channel_message_counts
-    assert len(fast[0].chunk_indexes) > 1 and all(c.compression == ('' if compression == 'none' else compression)
-                                                  for c in fast[0].chunk_indexes)
+    assert len(fast[0].chunk_indexes) > 1 and all(
+        c.compression == ('' if compression == 'none' else compression)
+        for c in fast[0].chunk_indexes
+    )
 
 
 def test_rosbags_reads_every_message(tmp_path, batches):
@@ -110,10 +126,10 @@ def test_bad_input_is_refused(tmp_path, batches):
     with pytest.raises(ValueError, match='non-decreasing'):
         bag.write_many('/housing/imu', [4], [b'z'])
     bag.close()
-    bag.close()                                                       # idempotent
+    bag.close()  # idempotent
     with pytest.raises(ValueError, match='closed'):
         bag.write_many('/housing/imu', [7], [b'z'])
-    with pytest.raises(BagWriteError) as err:                         # never overwrite
+    with pytest.raises(BagWriteError) as err:  # never overwrite
         ChunkWriter(tmp_path / 'a.mcap', topics)
     assert err.value.errno == errno.EEXIST
 
@@ -128,7 +144,7 @@ class DiskFull:
     def write(self, data):
         room = self.capacity - os.fstat(self._f.fileno()).st_size
         if len(data) > room:
-            self._f.write(bytes(data[:max(room, 0)]))
+            self._f.write(bytes(data[: max(room, 0)]))
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return self._f.write(data)
 
@@ -139,32 +155,40 @@ class DiskFull:
 def test_disk_full_raises_and_leaves_complete_chunks(tmp_path, batches, monkeypatch):
     topics, items = batches
     path = tmp_path / 'full.mcap'
-    monkeypatch.setattr(fast_writer, 'open', lambda p, mode, buffering: DiskFull(p, 150_000), raising=False)
+    monkeypatch.setattr(
+        fast_writer, 'open', lambda p, mode, buffering: DiskFull(p, 150_000), raising=False
+    )
     bag = ChunkWriter(path, topics, chunk_size=128 << 10)
     with pytest.raises(BagWriteError) as err:
         for topic, times, payloads in items:
             bag.write_many(topic, times, payloads)
         bag.close()
-    assert err.value.errno == errno.ENOSPC and 'without a summary' in str(err.value) and bag.error is err.value
+    assert (
+        err.value.errno == errno.ENOSPC
+        and 'without a summary' in str(err.value)
+        and bag.error is err.value
+    )
     with pytest.raises(BagWriteError, match='stopped earlier'):
         bag.write_many('/housing/imu', [2 * 10**9], [b''])
     data = path.read_bytes()
-    assert len(data) <= 150_000 and _last_record_end(data) == len(data)   # nothing torn at the end
-    assert data[_last_record_start(data)] == 0x07                          # a complete chunk's index
+    assert len(data) <= 150_000 and _last_record_end(data) == len(data)  # nothing torn at the end
+    assert data[_last_record_start(data)] == 0x07  # a complete chunk's index
     assert 0 < _messages_streamed(data) == bag.messages_written
 
 
 def _last_record_start(data: bytes, at: int = 8) -> int:
     """Offset of the last complete top-level record after the magic."""
     last = at
-    while at + 9 <= len(data) and at + 9 + int.from_bytes(data[at + 1:at + 9], 'little') <= len(data):
-        last, at = at, at + 9 + int.from_bytes(data[at + 1:at + 9], 'little')
+    while at + 9 <= len(data) and at + 9 + int.from_bytes(data[at + 1 : at + 9], 'little') <= len(
+        data
+    ):
+        last, at = at, at + 9 + int.from_bytes(data[at + 1 : at + 9], 'little')
     return last
 
 
 def _last_record_end(data: bytes) -> int:
     start = _last_record_start(data)
-    return start + 9 + int.from_bytes(data[start + 1:start + 9], 'little')
+    return start + 9 + int.from_bytes(data[start + 1 : start + 9], 'little')
 
 
 def _messages_streamed(data: bytes) -> int:
@@ -181,7 +205,9 @@ def _messages_streamed(data: bytes) -> int:
 def test_no_space_for_the_header_removes_the_file(tmp_path, batches, monkeypatch):
     topics, _ = batches
     path = tmp_path / 'empty.mcap'
-    monkeypatch.setattr(fast_writer, 'open', lambda p, mode, buffering: DiskFull(p, 10), raising=False)
+    monkeypatch.setattr(
+        fast_writer, 'open', lambda p, mode, buffering: DiskFull(p, 10), raising=False
+    )
     with pytest.raises(BagWriteError, match='held nothing'):
         ChunkWriter(path, topics)
     assert not path.exists()
@@ -193,4 +219,4 @@ def test_message_records_pack_fixed_and_variable_sizes():
     mixed = fast_writer.message_records(7, times, [b'a', b'', b'xyz'])
     assert len(fixed) == 3 * (31 + 4) and len(mixed) == 3 * 31 + 4
     assert fixed[:1] == b'\x05' and int.from_bytes(fixed[1:9], 'little') == 22 + 4
-    assert mixed[31 + 1 + 31:][:1] == b'\x05' and mixed.endswith(b'xyz')
+    assert mixed[31 + 1 + 31 :][:1] == b'\x05' and mixed.endswith(b'xyz')

@@ -4,6 +4,7 @@ Figures are recomputed here from the model's public functions (modes, full-model
 response at each line, a time-domain start), not taken from the script; only the bounds and
 the shell height, which *are* the rules' statements, come from it.
 """
+
 import importlib.util
 import math
 import sys
@@ -36,9 +37,11 @@ def test_sensor_sits_on_the_housing_top_centre_not_fitted(comp, rules):
 
 def test_com_offsets_within_tolerance(comp):
     axis = np.array([f.position[:2] for f in comp.feet]).mean(axis=0)
-    assert np.abs(np.array(comp.housing.cm[:2]) - axis).max() <= 0.005       # shell CoM off the shell axis
+    assert (
+        np.abs(np.array(comp.housing.cm[:2]) - axis).max() <= 0.005
+    )  # shell CoM off the shell axis
     centre = np.array([s.position[:2] for s in comp.springs]).mean(axis=0)
-    assert np.abs(centre).max() <= 0.008                                       # kit CoM off the spring pattern
+    assert np.abs(centre).max() <= 0.008  # kit CoM off the spring pattern
 
 
 def test_no_fitted_value_within_5_percent_of_its_bound(comp, rules):
@@ -65,11 +68,19 @@ def running_speeds_hz(comp):
 
 def test_every_coupled_mode_is_10_percent_from_1x_2x_3x_at_both_lines(comp):
     speeds = running_speeds_hz(comp)
-    assert speeds[50.0] == pytest.approx(48.7, abs=0.1) and speeds[60.0] == pytest.approx(58.5, abs=0.05)
+    assert speeds[50.0] == pytest.approx(48.7, abs=0.1) and speeds[60.0] == pytest.approx(
+        58.5, abs=0.05
+    )
     for m in modal.natural_modes(suspension.assemble(comp)):
         for s in speeds.values():
             for k in (1, 2, 3):
-                assert abs(m.frequency_hz / (k * s) - 1) >= 0.10, (m.body, m.dof, m.frequency_hz, k, s)
+                assert abs(m.frequency_hz / (k * s) - 1) >= 0.10, (
+                    m.body,
+                    m.dof,
+                    m.frequency_hz,
+                    k,
+                    s,
+                )
 
 
 def test_table1_within_3_percent(comp, rules):

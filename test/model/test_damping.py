@@ -7,6 +7,7 @@
 * The realisation against the causal constant-Q target over 2 Hz - 1 kHz.
 * The frequency domain's dynamic stiffness against a per-link sum built independently.
 """
+
 import dataclasses as dc
 import math
 
@@ -41,8 +42,8 @@ def forced_loss_factor(comp, group, link, f_hz, amplitude=1e-4):
     drive = np.zeros(n)
     body = slice(6, 9) if group == 'feet' else slice(0, 3)  # housing on a foot, kit on the others
     drive[body] = axis  # the link's elastic centre moves X along its axis (translation)
-    a_vq, a_vx = a[n:2 * n, :n], a[n:2 * n, 2 * n:]
-    phi, g0, g1 = propagator.foh_discretise(a[2 * n:, 2 * n:], a[2 * n:, :n], 1.0 / RATE)
+    a_vq, a_vx = a[n : 2 * n, :n], a[n : 2 * n, 2 * n :]
+    phi, g0, g1 = propagator.foh_discretise(a[2 * n :, 2 * n :], a[2 * n :, :n], 1.0 / RATE)
     w = 2 * math.pi * f_hz
     per_cycle = int(round(RATE / f_hz))
     settle = int(math.ceil(1.6 * f_hz)) * per_cycle  # slowest relaxation 2.2 Hz: e^-22 left
@@ -59,9 +60,9 @@ def forced_loss_factor(comp, group, link, f_hz, amplitude=1e-4):
     x = amplitude * np.sin(w * tt)
     v = amplitude * w * np.cos(w * tt)
     cycles, period = 2, 2 * math.pi / w
-    dissipated = np.trapezoid(f * v, tt) / cycles                                 # per cycle [J]
-    k_store = 2 * np.trapezoid(f * x, tt) / (cycles * period * amplitude ** 2)   # <F x> = k' X^2 / 2
-    return dissipated / (math.pi * k_store * amplitude ** 2), k_store
+    dissipated = np.trapezoid(f * v, tt) / cycles  # per cycle [J]
+    k_store = 2 * np.trapezoid(f * x, tt) / (cycles * period * amplitude**2)  # <F x> = k' X^2 / 2
+    return dissipated / (math.pi * k_store * amplitude**2), k_store
 
 
 @pytest.mark.parametrize('group', ['springs', 'tubes', 'feet'])
@@ -71,18 +72,25 @@ def test_each_link_dissipates_its_loss_factor_in_the_time_domain(comp, group, f_
     eta, k_store = forced_loss_factor(comp, group, link, f_hz)
     assert eta == pytest.approx(link.loss_factor, rel=0.05), (group, f_hz, eta)
     # the in-phase stiffness is the realised storage stiffness (Kramers-Kronig dispersion)
-    expected = link.axial_stiffness * damping.relative_stiffness(
-        link.loss_factor, link.reference_frequency, f_hz)[0].real
+    expected = (
+        link.axial_stiffness
+        * damping.relative_stiffness(link.loss_factor, link.reference_frequency, f_hz)[0].real
+    )
     assert k_store == pytest.approx(expected, rel=2e-3)
 
 
 def test_a_viscous_link_would_fail_the_same_measurement(comp):
     """The measurement can fail: eta k / (2 pi f_ref) as a dashpot gives eta f / f_ref."""
     link = comp.feet[0]
-    drag = OilDrag(translational=link.loss_factor * link.axial_stiffness / (2 * math.pi * link.reference_frequency),
-                   rotational=0.0)
-    st = suspension.assemble(dc.replace(single_link(comp, 'springs', dc.replace(link, loss_factor=0.0)),
-                                        oil_drag=drag))
+    drag = OilDrag(
+        translational=link.loss_factor
+        * link.axial_stiffness
+        / (2 * math.pi * link.reference_frequency),
+        rotational=0.0,
+    )
+    st = suspension.assemble(
+        dc.replace(single_link(comp, 'springs', dc.replace(link, loss_factor=0.0)), oil_drag=drag)
+    )
     w = 2 * math.pi * 5 * link.reference_frequency
     z = st.dynamic_stiffness([w])[0][2, 2] + 1j * w * st.damping[2, 2]
     assert z.imag / z.real == pytest.approx(5 * link.loss_factor, rel=1e-9)
@@ -98,7 +106,9 @@ def test_realised_loss_factor_is_flat_from_2_hz_to_1_khz(eta):
         # storage follows the causal target (f / f_ref)^a (measured: 0.3 % at eta 0.04, 2.1 % at
         # 0.2, 3.7 % at 0.3: the fit's error grows with eta), and is exactly 1 at f_ref
         np.testing.assert_allclose(d.real, damping.target(eta, f_ref, f).real, rtol=0.13 * eta)
-        assert damping.relative_stiffness(eta, f_ref, f_ref)[0].real == pytest.approx(1.0, rel=1e-12)
+        assert damping.relative_stiffness(eta, f_ref, f_ref)[0].real == pytest.approx(
+            1.0, rel=1e-12
+        )
 
 
 def test_zero_loss_factor_is_purely_elastic():
@@ -114,7 +124,9 @@ def test_grommets_stiffen_dynamically_as_rubber_does(comp):
         ratio = 1.0 / damping.weights(foot.loss_factor, foot.reference_frequency)[0]
         assert 1.2 <= ratio <= 2.0
     for spring in comp.springs:
-        assert 1.0 <= 1.0 / damping.weights(spring.loss_factor, spring.reference_frequency)[0] <= 1.15
+        assert (
+            1.0 <= 1.0 / damping.weights(spring.loss_factor, spring.reference_frequency)[0] <= 1.15
+        )
 
 
 def test_dynamic_stiffness_is_the_sum_of_each_links_own(comp):
@@ -142,7 +154,9 @@ def test_modes_report_hysteretic_damping_ratios(comp):
     for m in modes:
         phi = m.shape
         energies = []
-        for link, eta in [(s, s.loss_factor) for s in comp.springs] + [(t, t.loss_factor) for t in comp.tubes]:
+        for link, eta in [(s, s.loss_factor) for s in comp.springs] + [
+            (t, t.loss_factor) for t in comp.tubes
+        ]:
             g = suspension._link_gather(link, rb.housing_cm, grounded=False)[:, :6]
             energies.append((eta, phi @ g.T @ suspension.link_stiffness(link) @ g @ phi))
         e = np.array(energies)

@@ -1,11 +1,17 @@
 """Same seed, same configuration, same command sequence -> identical samples."""
+
 import numpy as np
 from conftest import replace
 
 from compressor_vib_ros.model import params
 from compressor_vib_ros.model.plant import Plant
 
-COMMANDS = [(0, 'motor', True), (3000, 'line', 50.0), (9000, 'motor', False), (9500, 'motor', True)]
+COMMANDS = [
+    (0, 'motor', True),
+    (3000, 'line', 50.0),
+    (9000, 'motor', False),
+    (9500, 'motor', True),
+]
 
 
 def drive(comp, seed, blocks):

@@ -1,6 +1,7 @@
 """The drive frequency as a per-step input of the kernel: a ramp in the kernel, block splits,
 the same ramp given step by step, and where the ramp goes (issue 14).
 """
+
 import math
 
 import numpy as np
@@ -8,7 +9,11 @@ import pytest
 
 from compressor_vib_ros.model import integrator, line, params
 
-START, RAMP, END = 4000, 10000, 16000  # steps: motor on at 0, ramp 60 -> 90 Hz from START, RAMP long
+START, RAMP, END = (
+    4000,
+    10000,
+    16000,
+)  # steps: motor on at 0, ramp 60 -> 90 Hz from START, RAMP long
 
 
 @pytest.fixture(scope='module')
@@ -17,8 +22,11 @@ def comp():
 
 
 def make_sim(comp):
-    sim = integrator.Simulator(comp, fast_outputs=integrator.Simulator(comp).point_outputs(comp.sensors[0].position),
-                               seed=2)
+    sim = integrator.Simulator(
+        comp,
+        fast_outputs=integrator.Simulator(comp).point_outputs(comp.sensors[0].position),
+        seed=2,
+    )
     sim.motor_on = True
     return sim
 

@@ -1,4 +1,5 @@
 """Gas cycle (eq. 11-15), trapped-gas valve model and motor curves (eq. 16) vs closed forms."""
+
 import math
 
 import numpy as np
@@ -25,9 +26,13 @@ def test_pressure_at_dead_centres_and_on_the_polytropes(comp, packed):
     assert gas_cycle.cylinder_pressure(math.pi, p, g) == pytest.approx(ps)
     v_bdc = volume(math.pi, p)
     beta = 1.2 * math.pi  # early compression: still on C_S / V^n
-    assert gas_cycle.cylinder_pressure(beta, p, g) == pytest.approx(ps * (v_bdc / volume(beta, p)) ** n)
+    assert gas_cycle.cylinder_pressure(beta, p, g) == pytest.approx(
+        ps * (v_bdc / volume(beta, p)) ** n
+    )
     beta = 0.05 * math.pi  # early expansion: on C_D / V^n
-    assert gas_cycle.cylinder_pressure(beta, p, g) == pytest.approx(pd * (volume(0, p) / volume(beta, p)) ** n)
+    assert gas_cycle.cylinder_pressure(beta, p, g) == pytest.approx(
+        pd * (volume(0, p) / volume(beta, p)) ** n
+    )
 
 
 def test_indicated_work_matches_the_polytropic_cycle_formula(comp, packed):
@@ -35,7 +40,9 @@ def test_indicated_work_matches_the_polytropic_cycle_formula(comp, packed):
     p, g, _ = packed
     ps, pd, n = comp.gas.suction_pressure, comp.gas.discharge_pressure, comp.gas.polytropic_index
     betas = np.linspace(0, 2 * math.pi, 200001)
-    torque = np.array([kinematics.slider_crank(b, p)[1] * gas_cycle.gas_force(b, p, g) for b in betas])
+    torque = np.array(
+        [kinematics.slider_crank(b, p)[1] * gas_cycle.gas_force(b, p, g) for b in betas]
+    )
     work = -np.trapezoid(torque, betas)
     v_a, v_d = volume(math.pi, p), volume(0.0, p) * (pd / ps) ** (1 / n)
     expected = n / (n - 1) * ps * (v_a - v_d) * ((pd / ps) ** ((n - 1) / n) - 1)
@@ -52,7 +59,9 @@ def test_trapped_gas_reproduces_the_ideal_cycle_in_forward_rotation(comp, packed
         c = shaft.update_trapped_gas(c, b0, b1, 1.0 / 20000, table, g)
         if k > 342:  # after one revolution the valves have set the state
             i, dx = crank_tables.locate(b1, table)
-            trapped = min(max(c * crank_tables.value(table, i, dx, crank_tables.V_NEG_N), g[0]), g[1])
+            trapped = min(
+                max(c * crank_tables.value(table, i, dx, crank_tables.V_NEG_N), g[0]), g[1]
+            )
             worst = max(worst, abs(trapped - gas_cycle.cylinder_pressure(b1, p, g)) / g[1])
     assert worst < 1e-6
 
@@ -63,7 +72,9 @@ def test_tables_match_closed_forms(comp, packed):
     exact = crank_tables.columns(betas % (2 * math.pi), p, g)
     for b, row in zip(betas, exact):
         i, dx = crank_tables.locate(b, table)
-        got = np.array([crank_tables.value(table, i, dx, c) for c in range(crank_tables.N_COLUMNS)])
+        got = np.array(
+            [crank_tables.value(table, i, dx, c) for c in range(crank_tables.N_COLUMNS)]
+        )
         scale = np.abs(exact).max(axis=0)
         assert np.all(np.abs(got - row) <= 1e-9 * scale)
 
@@ -86,7 +97,9 @@ def test_kloss_curve_meets_rated_breakdown_and_starting_torques(comp):
     w_s = 2 * math.pi * 60
     speeds = np.linspace(0, w_s, 20001)
     torques = np.array([motor.motor_torque(w, 60.0, True, m) for w in speeds])
-    assert motor.motor_torque(2 * math.pi * 58.5, 60.0, True, m) == pytest.approx(mot.rated_torque, rel=1e-9)
+    assert motor.motor_torque(2 * math.pi * 58.5, 60.0, True, m) == pytest.approx(
+        mot.rated_torque, rel=1e-9
+    )
     assert torques.max() == pytest.approx(mot.breakdown_torque_ratio * mot.rated_torque, rel=1e-6)
     assert torques[0] == pytest.approx(mot.starting_torque_ratio * mot.rated_torque, rel=1e-9)
     assert torques[-1] == pytest.approx(0.0, abs=1e-12)

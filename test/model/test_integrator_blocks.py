@@ -3,6 +3,7 @@
 The references are independent of the kernel: the closed-form shaft equation and motor curve
 (:mod:`shaft`, :mod:`motor`) and the frequency-domain solution of eq. 17 (:mod:`harmonic`).
 """
+
 import math
 
 import numpy as np
@@ -35,8 +36,9 @@ def make_sim(comp, **kw):
     sim = integrator.Simulator(comp)
     housing = sim.point_outputs(comp.sensors[0].position)
     kit = sim.point_outputs((0.02, 0.0, 0.03), body='kit')
-    return integrator.Simulator(comp, fast_outputs=(np.vstack([housing[0], kit[0]]),
-                                                    np.vstack([housing[1], kit[1]])), **kw)
+    return integrator.Simulator(
+        comp, fast_outputs=(np.vstack([housing[0], kit[0]]), np.vstack([housing[1], kit[1]])), **kw
+    )
 
 
 def run(sim, sizes, events=None):
@@ -47,8 +49,10 @@ def run(sim, sizes, events=None):
         if sim.state.step in events:
             events[sim.state.step](sim)
         blocks.append(sim.step(n))
-    return {name: np.concatenate([getattr(b, name) for b in blocks])
-            for name in ('index', 'shaft', 'fast', 'state_index', 'states')}
+    return {
+        name: np.concatenate([getattr(b, name) for b in blocks])
+        for name in ('index', 'shaft', 'fast', 'state_index', 'states')
+    }
 
 
 def split(total, cuts):
@@ -72,23 +76,49 @@ def line_55(sim):
 # Start from rest, a line-frequency change, motor off and the shaft rocking back to rest.
 TOTAL = 3 * H_STEPS
 EVENTS = {0: motor_on, H_STEPS: line_55, 2 * H_STEPS - 7000: motor_off}
-IRREGULAR = [0, 1, 2, 511, 512, 513, 1024, 1999, 5003, 17777, H_STEPS, 33000, 33001,
-             2 * H_STEPS - 7000, 47000, 59999]
+IRREGULAR = [
+    0,
+    1,
+    2,
+    511,
+    512,
+    513,
+    1024,
+    1999,
+    5003,
+    17777,
+    H_STEPS,
+    33000,
+    33001,
+    2 * H_STEPS - 7000,
+    47000,
+    59999,
+]
 
 
 def worn_and_rattling(comp):
     """Both nonlinear loads: a worn bearing's random force and a tube striking the shell."""
-    return params.replace(comp, faults=(params.Fault(kind='bearing', noise_force=20.0),
-                                        params.Fault(kind='tube_rattle', gap=5e-5, sides='both')))
+    return params.replace(
+        comp,
+        faults=(
+            params.Fault(kind='bearing', noise_force=20.0),
+            params.Fault(kind='tube_rattle', gap=5e-5, sides='both'),
+        ),
+    )
 
 
 @pytest.mark.parametrize('decimation', [1, 10, 7])
 @pytest.mark.parametrize('machine', ['healthy', 'worn_and_rattling'])
 def test_blocks_of_any_size_match_one_long_run(comp, decimation, machine):
     comp = faults.effective(worn_and_rattling(comp)) if machine != 'healthy' else comp
-    one = run(make_sim(comp, state_decimation=decimation, seed=3), split(TOTAL, list(EVENTS)), EVENTS)
-    many = run(make_sim(comp, state_decimation=decimation, seed=3),
-               split(TOTAL, sorted(set(IRREGULAR) | set(EVENTS))), EVENTS)
+    one = run(
+        make_sim(comp, state_decimation=decimation, seed=3), split(TOTAL, list(EVENTS)), EVENTS
+    )
+    many = run(
+        make_sim(comp, state_decimation=decimation, seed=3),
+        split(TOTAL, sorted(set(IRREGULAR) | set(EVENTS))),
+        EVENTS,
+    )
     for name in one:
         assert np.array_equal(one[name], many[name]), name
     assert one['index'][-1] == TOTAL
@@ -102,8 +132,13 @@ def test_run_is_deterministic_and_state_round_trips(comp):
     for name in ra:
         assert np.array_equal(ra[name], rb[name]), name
     s = a.state
-    assert (s.beta, s.w, s.alpha, s.gas_c, s.step) == (b.state.beta, b.state.w, b.state.alpha,
-                                                      b.state.gas_c, b.state.step)
+    assert (s.beta, s.w, s.alpha, s.gas_c, s.step) == (
+        b.state.beta,
+        b.state.w,
+        b.state.alpha,
+        b.state.gas_c,
+        b.state.step,
+    )
     assert np.array_equal(s.zt, b.state.zt) and np.array_equal(s.u, b.state.u)
     np.testing.assert_allclose(a.x, ra['states'][-1], rtol=1e-12, atol=1e-15 * np.abs(a.x).max())
 
@@ -156,7 +191,9 @@ def test_torque_fraction_is_the_motor_curve(comp, model):
             op = motor.operating_point(line, on, m)
             for w in np.linspace(-50.0, 400.0, 46):
                 num, den = motor.torque_fraction(w, op)
-                assert num / den == pytest.approx(motor.motor_torque(w, line, on, m), rel=1e-13, abs=1e-15)
+                assert num / den == pytest.approx(
+                    motor.motor_torque(w, line, on, m), rel=1e-13, abs=1e-15
+                )
 
 
 def test_crank_table_needs_a_power_of_two(comp):
@@ -202,6 +239,8 @@ def test_full_model_steady_state_matches_the_periodic_orbit(comp):
     speed = np.polyfit(block.index * sim.h, block.shaft[:, 0], 1)[0]
     assert speed == pytest.approx(2 * math.pi * ref.speed_hz, rel=1e-5)
     gather = sim.structure.housing_point(comp.sensors[0].position)
-    got = np.abs(fit_orders(block.state_index * sim.h, block.states[:, :12] @ gather.T, speed, 12)[0])
+    got = np.abs(
+        fit_orders(block.state_index * sim.h, block.states[:, :12] @ gather.T, speed, 12)[0]
+    )
     want = np.abs(ref.point(gather)[0])
     assert np.abs(got - want).max() <= 1e-3 * want.max()

@@ -1,4 +1,5 @@
 """Slider-crank kinematics and mechanism loads vs closed forms and finite differences."""
+
 import math
 
 import numpy as np
@@ -14,9 +15,22 @@ def pure_slider_crank(comp, counterweight_fraction=0.0):
     """Piston only (plus a counterweight balancing a fraction b of it), mechanism at the kit CoM."""
     m = comp.mechanism
     r, mp = m.crank_radius, m.piston_mass
-    return replace(m, rod_mass=0.0, rod_inertia=0.0, crank_pin_mass=0.0, crank_axis=(0.0, 0.0, 0.0),
-                   crank_plane_height=0.0, counterweight_height=0.0, counterweight_radius=r,
-                   counterweight_mass=counterweight_fraction * mp), mp, r, m.lam
+    return (
+        replace(
+            m,
+            rod_mass=0.0,
+            rod_inertia=0.0,
+            crank_pin_mass=0.0,
+            crank_axis=(0.0, 0.0, 0.0),
+            crank_plane_height=0.0,
+            counterweight_height=0.0,
+            counterweight_radius=r,
+            counterweight_mass=counterweight_fraction * mp,
+        ),
+        mp,
+        r,
+        m.lam,
+    )
 
 
 def test_k1_k2_are_derivatives_of_piston_travel(comp):
@@ -39,12 +53,16 @@ def test_piston_travel_spans_the_stroke(comp):
 @pytest.mark.parametrize('b', [0.0, 0.4, 1.0])
 def test_shaking_force_of_a_pure_slider_crank_matches_closed_forms(comp, b):
     mech, mp, r, lam = pure_slider_crank(comp, b)
-    loads = harmonic.load_harmonics(replace(comp, mechanism=mech), harmonic.constant_speed_orbit(W), 4)
-    f0 = mp * r * W ** 2
+    loads = harmonic.load_harmonics(
+        replace(comp, mechanism=mech), harmonic.constant_speed_orbit(W), 4
+    )
+    f0 = mp * r * W**2
     assert abs(loads[0, 0]) == pytest.approx((1 - b) * f0, rel=1e-9, abs=1e-9 * f0)
     assert abs(loads[0, 1]) == pytest.approx(b * f0, rel=1e-9, abs=1e-9 * f0)
     # second order: lam (1 + lam^2/4 + 15 lam^4/128) M_p r w^2 (Fourier series of sqrt(1 - lam^2 sin^2))
-    assert abs(loads[1, 0]) == pytest.approx(lam * (1 + lam ** 2 / 4 + 15 * lam ** 4 / 128) * f0, rel=1e-5)
+    assert abs(loads[1, 0]) == pytest.approx(
+        lam * (1 + lam**2 / 4 + 15 * lam**4 / 128) * f0, rel=1e-5
+    )
     assert abs(loads[1, 1]) < 1e-9 * f0 and abs(loads[2, 0]) < 1e-9 * f0  # no 2x transverse, no 3x
     assert np.abs(loads[:, 2]).max() < 1e-12  # nothing vertical
 
@@ -81,7 +99,7 @@ def test_generalised_inertia_is_twice_kinetic_energy_per_speed_squared(comp):
     j, hdj = kinematics.generalised_inertia(beta, p)
     ke = sum(mass * np.dot(d1, d1) for mass, (_, d1, _) in kinematics._bodies(beta, p))
     dphi, _ = kinematics.rod_angle_coefficients(beta, p)
-    assert j == pytest.approx(ke + m.rod_inertia * dphi ** 2 + m.rotor_inertia, rel=1e-12)
+    assert j == pytest.approx(ke + m.rod_inertia * dphi**2 + m.rotor_inertia, rel=1e-12)
     jp, _ = kinematics.generalised_inertia(beta + h, p)
     jm, _ = kinematics.generalised_inertia(beta - h, p)
     assert hdj == pytest.approx((jp - jm) / (4 * h), rel=1e-6)
@@ -94,5 +112,5 @@ def test_paper_piston_only_shaft_inertia(comp):
     for beta in (0.3, 2.0, 4.4):
         _, k1, k2 = kinematics.slider_crank(beta, p)
         j, hdj = kinematics.generalised_inertia(beta, p)
-        assert j == pytest.approx(mech.rotor_inertia + mp * k1 ** 2, rel=1e-12)
+        assert j == pytest.approx(mech.rotor_inertia + mp * k1**2, rel=1e-12)
         assert hdj == pytest.approx(mp * k1 * k2, rel=1e-12, abs=1e-15)

@@ -4,6 +4,7 @@ Every figure the optimiser reports is re-derived here by an independent path: th
 ``suspension.assemble`` / ``harmonic`` / ``modal`` on the compressor the optimiser writes out, and
 closed forms (spring rates from wire properties, the analytic tilt of a symmetric layout).
 """
+
 import dataclasses as dc
 import math
 
@@ -30,6 +31,7 @@ def default_run(comp):
 
 # --- spring model ------------------------------------------------------------------------------
 
+
 def test_calibrated_spring_reproduces_the_baseline_rates():
     model, free = optimize.SpringModel.calibrate(3163.0, 2484.0, 0.0038)
     assert model.axial(free) == pytest.approx(3163.0, rel=1e-12)
@@ -44,15 +46,18 @@ def test_spring_rates_follow_the_wire_formulas():
     for l0 in (0.8 * free, free, 1.4 * free):
         n = (l0 - 2 * m.wire_diameter) / m.pitch
         g, nu, d, r = m.shear_modulus, m.poisson, m.wire_diameter, m.coil_diameter / 2
-        e, i_w = 2 * g * (1 + nu), math.pi * d ** 4 / 64
-        assert m.axial(l0) == pytest.approx(g * d ** 4 / (8 * (2 * r) ** 3 * n), rel=1e-12)
+        e, i_w = 2 * g * (1 + nu), math.pi * d**4 / 64
+        assert m.axial(l0) == pytest.approx(g * d**4 / (8 * (2 * r) ** 3 * n), rel=1e-12)
         l1 = l0 - 0.003
         bend = e * i_w * l1 / (math.pi * n * r * (2 + nu))
-        shear = e * i_w * l1 / (math.pi * n * r ** 3)
-        assert m.lateral(l0, l1) == pytest.approx(1 / (l1 ** 3 / (12 * bend) + l1 / shear), rel=1e-12)
+        shear = e * i_w * l1 / (math.pi * n * r**3)
+        assert m.lateral(l0, l1) == pytest.approx(
+            1 / (l1**3 / (12 * bend) + l1 / shear), rel=1e-12
+        )
     # fixed wire, coil and pitch: a longer spring is a softer one, k (L0 - 2 d) constant
     assert m.axial(1.3 * free) * (1.3 * free - 2 * m.wire_diameter) == pytest.approx(
-        m.axial(free) * (free - 2 * m.wire_diameter), rel=1e-12)
+        m.axial(free) * (free - 2 * m.wire_diameter), rel=1e-12
+    )
 
 
 def test_impossible_spring_is_refused():
@@ -62,17 +67,21 @@ def test_impossible_spring_is_refused():
 
 # --- evaluation --------------------------------------------------------------------------------
 
+
 def test_baseline_evaluation_is_the_model(comp, problem, housing_rms):
     b = problem.baseline
     assert b.feasible
     for line in (60.0, 50.0):
         assert b.rms[line] == pytest.approx(housing_rms(comp, line), rel=1e-10)
     st = suspension.assemble(comp)
-    np.testing.assert_allclose(b.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        b.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)], rtol=1e-9
+    )
     static = np.linalg.solve(st.stiffness[KIT, KIT], [0, 0, -comp.kit.mass * optimize.G0, 0, 0, 0])
     np.testing.assert_allclose(b.static, static, rtol=1e-10, atol=1e-15)
-    for s, s0 in zip(b.springs, comp.springs):  # the spring model gives back the configured springs
+    for s, s0 in zip(
+        b.springs, comp.springs
+    ):  # the spring model gives back the configured springs
         assert s.axial_stiffness == pytest.approx(s0.axial_stiffness, rel=1e-12)
         assert s.lateral_stiffness == pytest.approx(s0.lateral_stiffness, rel=1e-12)
         np.testing.assert_allclose(s.position, s0.position, atol=1e-12)
@@ -89,8 +98,9 @@ def test_written_design_is_the_evaluated_design(comp, problem, tmp_path, housing
     for line in (60.0, 50.0):
         assert ev.rms[line] == pytest.approx(housing_rms(loaded, line), rel=1e-9)
     st = suspension.assemble(loaded)
-    np.testing.assert_allclose(ev.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)],
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        ev.frequencies, [m.frequency_hz for m in modal.natural_modes(st, damping=False)], rtol=1e-9
+    )
     tilt = [math.degrees(math.acos(s.axis[2])) for s in loaded.springs]
     np.testing.assert_allclose(tilt, np.abs(x[4:]), atol=1e-9)
     assert dc.replace(loaded, springs=comp.springs) == comp  # only the springs changed
@@ -107,17 +117,22 @@ def test_batched_scores_equal_single_scores(problem):
 
 # --- search ------------------------------------------------------------------------------------
 
+
 def test_optimiser_improves_a_deliberately_poor_geometry(comp):
     """Stiff springs (5000 / 4500 N/m) transmit more; the search must undo most of it.
 
     The stiff baseline pushes the grommet modes inside the margin at both lines, where the
     default 'no_worse' rule pins them; this test is about the search, so they are exempt.
     """
-    poor = dc.replace(comp, springs=tuple(dc.replace(s, axial_stiffness=5000.0, lateral_stiffness=4500.0)
-                                          for s in comp.springs))
+    poor = dc.replace(
+        comp,
+        springs=tuple(
+            dc.replace(s, axial_stiffness=5000.0, lateral_stiffness=4500.0) for s in comp.springs
+        ),
+    )
     res = optimize.optimize(poor, optimize.Settings(**FAST, seed=1, inherited_modes='exempt'))
     assert res.optimum.feasible
-    assert res.reduction_percent > 40.0    # 48 % on the calibrated compressor with this small search
+    assert res.reduction_percent > 40.0  # 48 % on the calibrated compressor with this small search
     # below the default design too (0.80 of it on the calibrated compressor with this small search)
     assert res.optimum.objective < 0.9 * optimize.SuspensionProblem(comp).baseline.objective
 
@@ -125,10 +140,17 @@ def test_optimiser_improves_a_deliberately_poor_geometry(comp):
 def test_returned_design_satisfies_every_constraint(comp):
     """Tight limits so that the constraints bind; each is re-checked on the written compressor."""
     # the calibrated baseline sags 3.7 mm; 3.9 mm binds for the softer springs the search wants
-    s = optimize.Settings(**FAST, seed=4, sag_limit=0.0039, static_tilt_limit_deg=0.8, lateral_clearance=0.00025,
-                          variables=('length', 'tilt', 'position'), inherited_modes='exempt',
-                          inherited_limits='strict',  # the limits hold even where the baseline exceeds them
-                          transient_clearance=False)  # 0.25 mm: a static clearance, the transients are 5 mm
+    s = optimize.Settings(
+        **FAST,
+        seed=4,
+        sag_limit=0.0039,
+        static_tilt_limit_deg=0.8,
+        lateral_clearance=0.00025,
+        variables=('length', 'tilt', 'position'),
+        inherited_modes='exempt',
+        inherited_limits='strict',  # the limits hold even where the baseline exceeds them
+        transient_clearance=False,
+    )  # 0.25 mm: a static clearance, the transients are 5 mm
     res = optimize.optimize(comp, s)
     opt, ev, p = res.problem.compressor(res.optimum.x), res.optimum, res.problem
     assert res.reduction_percent > 5.0 and ev.feasible
@@ -136,7 +158,10 @@ def test_returned_design_satisfies_every_constraint(comp):
     static = np.linalg.solve(st.stiffness[KIT, KIT], [0, 0, -comp.kit.mass * optimize.G0, 0, 0, 0])
     assert -static[2] <= s.sag_limit * (1 + 1e-12)
     assert math.hypot(static[3], static[4]) <= math.radians(s.static_tilt_limit_deg) * (1 + 1e-12)
-    tops = [np.asarray(sp.position) + 0.5 * l1 * np.asarray(sp.axis) for sp, l1 in zip(opt.springs, ev.loaded_length)]
+    tops = [
+        np.asarray(sp.position) + 0.5 * l1 * np.asarray(sp.axis)
+        for sp, l1 in zip(opt.springs, ev.loaded_length)
+    ]
     lateral = max(math.hypot(*(suspension.point_transform(r) @ static)[:2]) for r in tops)
     assert lateral <= s.lateral_clearance * (1 + 1e-12)
     assert min(ev.travel) >= s.solid_clearance
@@ -157,8 +182,10 @@ def test_nothing_feasible_returns_the_baseline(comp):
     """A 50 % margin around 1x-3x of both lines, strictly: every mode from 24 Hz up is inside a
     band, and springs cannot move the housing-on-grommet modes far enough.
     """
-    res = optimize.optimize(comp, optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict',
-                                                    frequency_margin=0.5))
+    res = optimize.optimize(
+        comp,
+        optimize.Settings(popsize=5, maxiter=5, inherited_modes='strict', frequency_margin=0.5),
+    )
     assert not res.baseline.feasible and res.baseline.violations['frequency_margin'] > 0
     assert res.optimum is res.baseline and res.reduction_percent == 0.0
     inside = {(m['line_hz'], m['mode']) for m in optimize.baseline_band_modes(res.problem)}
@@ -185,10 +212,19 @@ def test_default_search_beats_the_baseline_within_the_constraints(default_run):
 def toy_compressor(comp):
     """A symmetric layout: springs at (+-50, +-50, -60) mm, no tube, housing and feet centred."""
     corners = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-    springs = tuple(dc.replace(comp.springs[0], position=(0.05 * sx, 0.05 * sy, -0.06)) for sx, sy in corners)
-    feet = tuple(dc.replace(comp.feet[0], position=(0.075 * sx, 0.055 * sy, -0.110)) for sx, sy in corners)
-    return dc.replace(comp, springs=springs, tubes=(), feet=feet,
-                      housing=dc.replace(comp.housing, cm=(0.0, 0.0, -0.015)))
+    springs = tuple(
+        dc.replace(comp.springs[0], position=(0.05 * sx, 0.05 * sy, -0.06)) for sx, sy in corners
+    )
+    feet = tuple(
+        dc.replace(comp.feet[0], position=(0.075 * sx, 0.055 * sy, -0.110)) for sx, sy in corners
+    )
+    return dc.replace(
+        comp,
+        springs=springs,
+        tubes=(),
+        feet=feet,
+        housing=dc.replace(comp.housing, cm=(0.0, 0.0, -0.015)),
+    )
 
 
 def test_symmetric_toy_finds_the_analytic_tilt(comp):
@@ -200,27 +236,43 @@ def test_symmetric_toy_finds_the_analytic_tilt(comp):
     toy = toy_compressor(comp)
     w0 = 2 * math.pi * 58.5
     loads = {60.0: (w0, np.array([[0, 0, 10.0, 0, 0, 0]], dtype=complex))}
-    s = optimize.Settings(variables=('tilt',), shared=('tilt',), orders=1, line_frequencies=(60.0,),
-                          frequency_margin=0.0, sag_limit=0.0046, popsize=10, maxiter=100,
-                          transient_limit=math.inf, transient_clearance=False)
+    s = optimize.Settings(
+        variables=('tilt',),
+        shared=('tilt',),
+        orders=1,
+        line_frequencies=(60.0,),
+        frequency_margin=0.0,
+        sag_limit=0.0046,
+        popsize=10,
+        maxiter=100,
+        transient_limit=math.inf,
+        transient_clearance=False,
+    )
     p = optimize.SuspensionProblem(toy, s, loads=loads)
     assert p.baseline.sag < s.sag_limit
     m, l0, mg = p.models[0], p.base_free[0], toy.kit.mass * optimize.G0
 
     def vertical_rate_gap(phi):
         k_lat = m.lateral(l0, l0 - s.sag_limit * math.cos(phi))
-        return 4 * (m.axial(l0) * math.cos(phi) ** 2 + k_lat * math.sin(phi) ** 2) - mg / s.sag_limit
+        return (
+            4 * (m.axial(l0) * math.cos(phi) ** 2 + k_lat * math.sin(phi) ** 2) - mg / s.sag_limit
+        )
+
     phi_star = math.degrees(brentq(vertical_rate_gap, 0.0, math.radians(45.0)))
     assert 20.0 < phi_star < 40.0  # an interior optimum
     res = optimize.optimize(toy, s, p)
     assert abs(res.optimum.x[0]) == pytest.approx(phi_star, abs=0.02)
-    np.testing.assert_allclose(res.optimum.static[[0, 1, 3, 4, 5]], 0.0, atol=1e-12)  # symmetry held
+    np.testing.assert_allclose(
+        res.optimum.static[[0, 1, 3, 4, 5]], 0.0, atol=1e-12
+    )  # symmetry held
 
 
 def test_settings_are_validated():
     with pytest.raises(ValueError) as err:
-        optimize.SuspensionProblem(params.load_compressor(), optimize.Settings(variables=('length', 'spin'),
-                                                                                 combine='median', orders=0))
+        optimize.SuspensionProblem(
+            params.load_compressor(),
+            optimize.Settings(variables=('length', 'spin'), combine='median', orders=0),
+        )
     text = str(err.value)
     assert 'variables' in text and 'combine' in text and 'orders' in text
 

@@ -1,6 +1,7 @@
 """The optimiser's modal transient model (model/optimize/transient.py): exact modal integration,
 the load history of the start-stop run, and the transient constraints in the search.
 """
+
 import math
 
 import numpy as np
@@ -22,8 +23,8 @@ def test_modal_integration_is_exact_for_a_piecewise_linear_load():
     p = np.where(t < 0.5, 40.0 * t, 20.0) * np.cos(2 * math.pi * 1.3 * t)
     u = np.zeros((len(t), 6))
     u[:, 0] = p
-    lam = np.array([[complex(-zeta * w, w * math.sqrt(1 - zeta ** 2))]])
-    rows = np.ones((1, 3, 1)) * np.array([1.0, 0.0, 0.0])[None, :, None]   # one point, x = the mode
+    lam = np.array([[complex(-zeta * w, w * math.sqrt(1 - zeta**2))]])
+    rows = np.ones((1, 3, 1)) * np.array([1.0, 0.0, 0.0])[None, :, None]  # one point, x = the mode
     out = np.empty((1, 2))
     start_end = int(1.5 / h)
     transient._peaks(lam, np.ones((1, 6, 1)), rows, 1, 0, u, h, start_end, start_end, out)
@@ -41,9 +42,11 @@ def test_load_history_is_the_shaft_run_low_passed(comp):
     assert hist.start_end == round(s.start_window_s * s.transient_rate)
     assert hist.stop_begin == round(s.stop_at_s * s.transient_rate)
     assert np.abs(hist.u[0]).max() < 1e-3 * np.abs(hist.u).max()
-    tail = hist.u[int(16.0 / hist.h):]
-    assert np.abs(tail).max() < 1e-3 * np.abs(hist.u).max()  # the shaft is at rest well before 16 s
-    steady = hist.u[int(7.0 / hist.h):int(9.0 / hist.h), 0]
+    tail = hist.u[int(16.0 / hist.h) :]
+    assert (
+        np.abs(tail).max() < 1e-3 * np.abs(hist.u).max()
+    )  # the shaft is at rest well before 16 s
+    steady = hist.u[int(7.0 / hist.h) : int(9.0 / hist.h), 0]
     spec = np.abs(np.fft.rfft(steady - steady.mean()))
     f = np.fft.rfftfreq(len(steady), hist.h)
     assert f[np.argmax(spec)] == pytest.approx(58.5, abs=0.6)  # the 1x line survives the low-pass
@@ -60,7 +63,9 @@ def test_modes_at_their_own_frequency_match_the_damped_eigenvalues(comp):
     w2, phi, zeta = transient.modes(r['w2'], r['phi'], r['split'], p.viscous)
     np.testing.assert_allclose(phi[0].T @ p.mass @ phi[0], np.eye(12), atol=1e-10)
     exact = modal.natural_modes(suspension.assemble(comp))
-    np.testing.assert_allclose(np.sqrt(w2[0]) / (2 * math.pi), [m.frequency_hz for m in exact], rtol=0.01)
+    np.testing.assert_allclose(
+        np.sqrt(w2[0]) / (2 * math.pi), [m.frequency_hz for m in exact], rtol=0.01
+    )
     np.testing.assert_allclose(zeta[0], [m.damping_ratio for m in exact], rtol=0.35)
     assert np.all(zeta[0] > 0.02)
 
@@ -69,8 +74,10 @@ def test_search_keeps_the_transients_within_the_baseline(comp):
     """Without the transient constraints the optimum stops with a larger housing peak; with them
     the modal start and stop peaks stay at or below the baseline's and the clearance holds.
     """
-    free = optimize.optimize(comp, optimize.Settings(**FAST, seed=2, transient_limit=math.inf,
-                                                     transient_clearance=False))
+    free = optimize.optimize(
+        comp,
+        optimize.Settings(**FAST, seed=2, transient_limit=math.inf, transient_clearance=False),
+    )
     judged = optimize.SuspensionProblem(comp).evaluate(free.optimum.x)
     assert judged.violations['stop_peak'] > 0.05
     res = optimize.optimize(comp, optimize.Settings(**FAST, seed=2))
@@ -93,7 +100,9 @@ def test_a_tighter_transient_limit_binds(comp):
 
 def test_transient_settings_are_validated():
     with pytest.raises(ValueError) as err:
-        optimize.SuspensionProblem(params.load_compressor(), optimize.Settings(
-            transient_tightening=1.5, transient_rate=5.0, stop_at_s=20.0))
+        optimize.SuspensionProblem(
+            params.load_compressor(),
+            optimize.Settings(transient_tightening=1.5, transient_rate=5.0, stop_at_s=20.0),
+        )
     text = str(err.value)
     assert 'transient_tightening' in text and 'transient_rate' in text and 'stop_at_s' in text

@@ -3,6 +3,7 @@
 Expected messages are written out by hand from the schema's declared ranges and the rules in
 params.py, so a wrong range, a lost problem or an exception of another type fails a test.
 """
+
 import contextlib
 import copy
 import math
@@ -29,7 +30,9 @@ def base():
 
 def write(tmp_path, raw=None, text=None, name='bad.yaml'):
     path = tmp_path / name
-    path.write_text(text if text is not None else yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
+    path.write_text(
+        text if text is not None else yaml.safe_dump(raw, sort_keys=False), encoding='utf-8'
+    )
     return path
 
 
@@ -57,6 +60,7 @@ DELETE = object()
 
 
 # --- the default file and the schema ------------------------------------------------------------
+
 
 def test_default_config_loads(base):
     comp = load_compressor(CONFIG)
@@ -102,27 +106,33 @@ def test_every_key_of_the_default_file_is_described(base):
                     yield from leaves(item, key + '[i]')
             else:
                 yield key
+
     assert set(leaves(base, '')) <= described
 
 
 # --- every problem at once --------------------------------------------------------------------
 
+
 def test_all_problems_reported_together_with_path_value_range_and_file(base, tmp_path):
     raw = copy.deepcopy(base)
-    raw['extra_section'] = {'a': 1}                                # unknown top-level key
-    raw['mechanism']['bore_mm'] = 22                               # unknown nested key
-    raw['mechanism']['crank_radius'] = 0.05                        # r/L = 1.25
-    raw['kit']['mass'] = -5.5                                      # negative mass
-    raw['housing']['inertia'] = [[0.022, 0, 0], [0, -0.028, 0], [0, 0, 0.023]]  # not positive definite
-    raw['gas']['discharge_pressure'] = 100000.0                    # P_D < P_S = 114800
+    raw['extra_section'] = {'a': 1}  # unknown top-level key
+    raw['mechanism']['bore_mm'] = 22  # unknown nested key
+    raw['mechanism']['crank_radius'] = 0.05  # r/L = 1.25
+    raw['kit']['mass'] = -5.5  # negative mass
+    raw['housing']['inertia'] = [
+        [0.022, 0, 0],
+        [0, -0.028, 0],
+        [0, 0, 0.023],
+    ]  # not positive definite
+    raw['gas']['discharge_pressure'] = 100000.0  # P_D < P_S = 114800
     raw['springs'][0]['axial_stiffness'] = math.nan
     raw['tubes'][0]['lateral_stiffness'] = math.inf
-    raw['feet'][0]['axial_stiffness'] = 'stiff'                    # a string for a number
-    raw['springs'][1]['position'] = [0.05, 0.05]                   # 2 of 3 entries
-    raw['springs'][2]['loss_factor'] = True                        # a bool for a number
-    raw['motor']['poles'] = 3                                      # odd (rated speed kept at 2.5 % slip)
+    raw['feet'][0]['axial_stiffness'] = 'stiff'  # a string for a number
+    raw['springs'][1]['position'] = [0.05, 0.05]  # 2 of 3 entries
+    raw['springs'][2]['loss_factor'] = True  # a bool for a number
+    raw['motor']['poles'] = 3  # odd (rated speed kept at 2.5 % slip)
     raw['motor']['rated_speed'] = 39.0
-    raw['sensors'][0]['output_rate'] = 3000.0                      # 20000 / 3000 is not an integer
+    raw['sensors'][0]['output_rate'] = 3000.0  # 20000 / 3000 is not an integer
     raw['sensors'].append(dict(raw['sensors'][0], output_rate=2000.0))  # same name twice
     path = write(tmp_path, raw, name='faulty.yaml')
     problems = problems_of(path)
@@ -154,30 +164,46 @@ def test_each_parameter_rejects_a_wrong_value_alone(base, key):
     for bad in ({'a': 1}, None):
         raw = copy.deepcopy(base)
         raw.setdefault('faults', [{'kind': 'spring'}])  # the default file lists none
-        raw.setdefault('contacts', [{'position': [0.03, -0.06, 0.02], 'gap': 1e-3, 'stiffness': 1e6}])  # nor any
+        raw.setdefault(
+            'contacts', [{'position': [0.03, -0.06, 0.02], 'gap': 1e-3, 'stiffness': 1e6}]
+        )  # nor any
         set_key(raw, key.replace('[i]', '[0]'), bad)
         with pytest.raises(ConfigError) as info:
             params.from_mapping(raw)
         assert len(info.value.problems) == 1, info.value.problems
-        assert info.value.problems[0].startswith(key.replace('[i]', '[0]') + ': got '), info.value.problems
+        assert info.value.problems[0].startswith(key.replace('[i]', '[0]') + ': got '), (
+            info.value.problems
+        )
 
 
-@pytest.mark.parametrize('key, value, message', [
-    ('mechanism.bore', DELETE, 'mechanism.bore: missing, expected a number in [0.001, 0.2] m'),
-    pytest.param('mechanism.bore', 10 ** 400, 'mechanism.bore: got 1000', id='int-beyond-float-range'),
-    ('motor.poles', 2.0, 'motor.poles: got 2.0, expected an integer in [2, 12]'),
-    pytest.param('motor.poles', 10 ** 400, 'motor.poles: got 1000', id='huge-int-poles'),
-    ('motor.model', 'dc', "motor.model: got 'dc', expected one of 'paper_line', 'induction'"),
-    ('gas.enabled', 'yes please', "gas.enabled: got 'yes please', expected true or false"),
-    ('sensors[0].name', 'top/1', "sensors[0].name: got 'top/1', expected a name matching"),
-    ('sensors[0].name', 7, 'sensors[0].name: got 7, expected a name matching'),
-    ('kit.inertia', [[1, 0, 0], [0, 1, 0]], 'kit.inertia: got [[1, 0, 0], [0, 1, 0]], expected a 3x3 list'),
-    ('kit.inertia', [[0.01, 0.001, 0], [0, 0.01, 0], [0, 0, 0.01]],
-     'kit.inertia: inertia tensor must be symmetric'),
-    ('kit.cm', [0.01, 0, 0], 'kit.cm: O_ref is the kit CoM at rest'),
-    ('springs', [], 'springs: expected a list of 1..64 entries'),
-    ('gas', None, 'gas: expected a mapping with keys suction_pressure'),
-])
+@pytest.mark.parametrize(
+    'key, value, message',
+    [
+        ('mechanism.bore', DELETE, 'mechanism.bore: missing, expected a number in [0.001, 0.2] m'),
+        pytest.param(
+            'mechanism.bore', 10**400, 'mechanism.bore: got 1000', id='int-beyond-float-range'
+        ),
+        ('motor.poles', 2.0, 'motor.poles: got 2.0, expected an integer in [2, 12]'),
+        pytest.param('motor.poles', 10**400, 'motor.poles: got 1000', id='huge-int-poles'),
+        ('motor.model', 'dc', "motor.model: got 'dc', expected one of 'paper_line', 'induction'"),
+        ('gas.enabled', 'yes please', "gas.enabled: got 'yes please', expected true or false"),
+        ('sensors[0].name', 'top/1', "sensors[0].name: got 'top/1', expected a name matching"),
+        ('sensors[0].name', 7, 'sensors[0].name: got 7, expected a name matching'),
+        (
+            'kit.inertia',
+            [[1, 0, 0], [0, 1, 0]],
+            'kit.inertia: got [[1, 0, 0], [0, 1, 0]], expected a 3x3 list',
+        ),
+        (
+            'kit.inertia',
+            [[0.01, 0.001, 0], [0, 0.01, 0], [0, 0, 0.01]],
+            'kit.inertia: inertia tensor must be symmetric',
+        ),
+        ('kit.cm', [0.01, 0, 0], 'kit.cm: O_ref is the kit CoM at rest'),
+        ('springs', [], 'springs: expected a list of 1..64 entries'),
+        ('gas', None, 'gas: expected a mapping with keys suction_pressure'),
+    ],
+)
 def test_single_faults(base, key, value, message):
     raw = copy.deepcopy(base)
     set_key(raw, key, value)
@@ -189,14 +215,20 @@ def test_single_faults(base, key, value, message):
 
 # --- YAML pitfalls and hostile files ------------------------------------------------------------
 
+
 def test_yaml11_exponent_text_gets_the_dedicated_hint(tmp_path):
     text = CONFIG.read_text(encoding='utf-8')
-    text = text.replace('bore: 0.022 ', 'bore: 22e-3 ').replace('crank_axis: [-0.012,', 'crank_axis: [-12e-3,')
+    text = text.replace('bore: 0.022 ', 'bore: 22e-3 ').replace(
+        'crank_axis: [-0.012,', 'crank_axis: [-12e-3,'
+    )
     text = text.replace('bearing_friction: 2.0e-5', 'bearing_friction: "1.0e-4"')
     problems = problems_of(write(tmp_path, text=text))
     assert len(problems) == 3, problems
-    for key, shown in (('mechanism.bore', "'22e-3'"), ('mechanism.crank_axis', "'-12e-3'"),
-                       ('mechanism.bearing_friction', "'1.0e-4'")):
+    for key, shown in (
+        ('mechanism.bore', "'22e-3'"),
+        ('mechanism.crank_axis', "'-12e-3'"),
+        ('mechanism.bearing_friction', "'1.0e-4'"),
+    ):
         p = next(p for p in problems if p.startswith(key + ':'))
         assert f'the text {shown}: YAML 1.1' in p and 'write e.g. 1.0e+3' in p, p
 
@@ -209,24 +241,42 @@ def test_signed_exponent_with_a_dot_is_a_number(tmp_path):
 def test_quoted_number_hint(base):
     raw = copy.deepcopy(base)
     raw['mechanism']['bore'] = '0.022'
-    with pytest.raises(ConfigError, match=r"mechanism.bore: got the text '0.022': write the number without "
-                                          r'quotes'):
+    with pytest.raises(
+        ConfigError,
+        match=r"mechanism.bore: got the text '0.022': write the number without "
+        r'quotes',
+    ):
         params.from_mapping(raw)
 
 
-@pytest.mark.parametrize('content, message', [
-    ('mechanism: {bore: [1, 2\n', 'malformed YAML: while parsing a flow'),
-    ('mechanism:\n\tbore: 1\n', "malformed YAML: while scanning for the next token\nfound character '\\t'"),
-    ('a: 1\n---\nb: 2\n', 'malformed YAML: expected a single document'),
-    ('mechanism: {bore: 2001-02-30}\n', 'malformed YAML: cannot construct a value: day is out of range'),
-    ('a: !!timestamp soon\n', 'malformed YAML: cannot construct a value'),
-    ('a: !!python/object/apply:os.system [ls]\n', 'malformed YAML: could not determine a constructor for the tag'),
-    (b'mechanism: {bore: \xb5m}\n', 'not UTF-8 text'),
-    ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
-    ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
-    ('- mechanism\n- gas\n', "<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, "
-                             "tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; got list ['mechanism', 'gas']"),
-])
+@pytest.mark.parametrize(
+    'content, message',
+    [
+        ('mechanism: {bore: [1, 2\n', 'malformed YAML: while parsing a flow'),
+        (
+            'mechanism:\n\tbore: 1\n',
+            "malformed YAML: while scanning for the next token\nfound character '\\t'",
+        ),
+        ('a: 1\n---\nb: 2\n', 'malformed YAML: expected a single document'),
+        (
+            'mechanism: {bore: 2001-02-30}\n',
+            'malformed YAML: cannot construct a value: day is out of range',
+        ),
+        ('a: !!timestamp soon\n', 'malformed YAML: cannot construct a value'),
+        (
+            'a: !!python/object/apply:os.system [ls]\n',
+            'malformed YAML: could not determine a constructor for the tag',
+        ),
+        (b'mechanism: {bore: \xb5m}\n', 'not UTF-8 text'),
+        ('', '<root>: expected a mapping with keys mechanism, gas, motor'),
+        ('# only a comment\n', '<root>: expected a mapping with keys mechanism'),
+        (
+            '- mechanism\n- gas\n',
+            '<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, '
+            "tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; got list ['mechanism', 'gas']",
+        ),
+    ],
+)
 def test_unusable_files_are_config_errors(tmp_path, content, message):
     path = tmp_path / 'f.yaml'
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
@@ -250,9 +300,11 @@ def test_duplicate_keys_are_reported_with_the_schema_problems(tmp_path):
     text = text.replace('  mass: 5.5 ', '  mass: -5.5 ')
     line = text.splitlines().index('  rod_mass: 0.036') + 1
     problems = problems_of(write(tmp_path, text=text))
-    assert problems == [f"line {line}: duplicate key 'rod_mass' (first on line {line - 1}); YAML keeps only "
-                        f'the last', 'kit.mass: got -5.5: out of range, expected a number in [0.001, 1000] kg '
-                        '(mass)']
+    assert problems == [
+        f"line {line}: duplicate key 'rod_mass' (first on line {line - 1}); YAML keeps only "
+        f'the last',
+        'kit.mass: got -5.5: out of range, expected a number in [0.001, 1000] kg (mass)',
+    ]
 
 
 @contextlib.contextmanager
@@ -261,8 +313,10 @@ def no_hang(seconds: int = 60):
 
     A liveness guard, not a speed target (those live in benchmarks/).
     """
+
     def timeout(*_):
         raise AssertionError(f'still running after {seconds} s: the input is being expanded')
+
     old = signal.signal(signal.SIGALRM, timeout)
     signal.alarm(seconds)
     try:
@@ -272,8 +326,9 @@ def no_hang(seconds: int = 60):
         signal.signal(signal.SIGALRM, old)
 
 
-BOMB = ('lol0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n'
-        + ''.join(f'lol{i}: &l{i} [' + ', '.join([f'*l{i - 1}'] * 9) + ']\n' for i in range(1, 9)))
+BOMB = 'lol0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n' + ''.join(
+    f'lol{i}: &l{i} [' + ', '.join([f'*l{i - 1}'] * 9) + ']\n' for i in range(1, 9)
+)
 
 
 def test_safe_load_shares_alias_bomb_nodes():
@@ -292,32 +347,40 @@ def test_alias_bomb_is_rejected_quickly(tmp_path, where):
         text = BOMB + text
     elif where == 'value':  # the bomb where a 3-vector is expected
         text = text.replace('mechanism:\n', 'mechanism:\n' + indented).replace(
-            'crank_axis: [-0.012, 0.0, 0.0]', 'crank_axis: *l8')
+            'crank_axis: [-0.012, 0.0, 0.0]', 'crank_axis: *l8'
+        )
     else:
         text = text.replace('\nsprings:\n', '\n' + BOMB + 'springs: *l8\nold_springs:\n')
     with no_hang():
         problems = problems_of(write(tmp_path, text=text))
-    assert len(problems) == 1 and 'YAML nodes once aliases are expanded (alias bomb?)' in problems[0]
+    assert (
+        len(problems) == 1 and 'YAML nodes once aliases are expanded (alias bomb?)' in problems[0]
+    )
 
 
 def test_too_many_aliases(tmp_path):
     text = 'x: &x 1\nmany: [' + ', '.join(['*x'] * (params.MAX_ALIASES + 1)) + ']\n'
-    assert problems_of(write(tmp_path, text=text)) == [f'more than {params.MAX_ALIASES} YAML aliases (alias '
-                                                       f'bomb?)']
+    assert problems_of(write(tmp_path, text=text)) == [
+        f'more than {params.MAX_ALIASES} YAML aliases (alias bomb?)'
+    ]
 
 
 def test_recursive_alias_and_deep_nesting(tmp_path):
     assert problems_of(write(tmp_path, text='mechanism: &m {bore: *m}\n')) == [
-        'line 1: recursive YAML alias (a value contains itself)']
+        'line 1: recursive YAML alias (a value contains itself)'
+    ]
     with no_hang():
         assert problems_of(write(tmp_path, text='a: ' + '[' * 5000 + ']' * 5000)) == [
-            'malformed YAML: nested too deeply']
+            'malformed YAML: nested too deeply'
+        ]
 
 
 def test_file_size_limit(tmp_path):
     text = CONFIG.read_text(encoding='utf-8')
     path = write(tmp_path, text=text + '#' * (params.MAX_FILE_BYTES - len(text.encode()) + 1))
-    assert problems_of(path) == [f'file larger than {params.MAX_FILE_BYTES} bytes: not a compressor description']
+    assert problems_of(path) == [
+        f'file larger than {params.MAX_FILE_BYTES} bytes: not a compressor description'
+    ]
     path.write_text(text + '#' * (params.MAX_FILE_BYTES - len(text.encode())))  # exactly the limit
     assert load_compressor(path) == load_compressor(CONFIG)
 
@@ -346,12 +409,15 @@ def test_aliases_and_merge_keys_still_work(tmp_path):
     assert first in text
     merged = text.replace(first, '  - &spring {position: [0.05597, 0.05222, -0.05631], ').replace(
         '  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, '
-        'loss_factor: 0.06, reference_frequency: 10.0}', '  - {<<: *spring, position: [-0.04227, 0.05222, -0.05631]}')
+        'loss_factor: 0.06, reference_frequency: 10.0}',
+        '  - {<<: *spring, position: [-0.04227, 0.05222, -0.05631]}',
+    )
     assert merged.count('<<: *spring') == 1
     assert load_compressor(write(tmp_path, text=merged)) == load_compressor(CONFIG)
 
 
 # --- motor and links -----------------------------------------------------------------------------
+
 
 def test_infeasible_kloss_curve_is_a_load_time_error(base, tmp_path):
     raw = copy.deepcopy(base)
@@ -369,11 +435,14 @@ def test_starting_ratio_must_be_below_breakdown(base):
     raw['motor'].update(breakdown_torque_ratio=1.5, starting_torque_ratio=1.5)
     with pytest.raises(ConfigError) as info:
         params.from_mapping(raw)
-    assert info.value.problems == ['motor.starting_torque_ratio: 1.5 must be below the breakdown ratio 1.5']
+    assert info.value.problems == [
+        'motor.starting_torque_ratio: 1.5 must be below the breakdown ratio 1.5'
+    ]
 
 
 def test_default_motor_packs(base):
     from compressor_vib_ros.model import motor
+
     comp = params.from_mapping(base)
     assert np.all(np.isfinite(motor.pack(comp.motor)))
 
@@ -398,10 +467,12 @@ def test_tilted_link_axis_is_normalised(base):
     k = suspension.link_stiffness(link)
     a = np.array([0.6, 0.0, 0.4]) / n
     perp = np.array([-0.4, 0.0, 0.6]) / n
-    assert k @ a == pytest.approx(3363.0 * a, abs=1e-9)           # axial stiffness along the axis
-    assert k @ perp == pytest.approx(1779.0 * perp, abs=1e-9)     # lateral across it
+    assert k @ a == pytest.approx(3363.0 * a, abs=1e-9)  # axial stiffness along the axis
+    assert k @ perp == pytest.approx(1779.0 * perp, abs=1e-9)  # lateral across it
     assert k @ [0, 1, 0] == pytest.approx([0, 1779.0, 0], abs=1e-9)
-    direct = params.Link(position=(0, 0, 0), axis=(0.0, 0.0, 0.5), axial_stiffness=1.0, lateral_stiffness=1.0)
+    direct = params.Link(
+        position=(0, 0, 0), axis=(0.0, 0.0, 0.5), axial_stiffness=1.0, lateral_stiffness=1.0
+    )
     assert direct.axis == (0.0, 0.0, 1.0)
 
 
@@ -409,7 +480,9 @@ def test_extends_overrides_a_base_file_section_by_section(tmp_path):
     base = tmp_path / 'base.yaml'
     base.write_text(CONFIG.read_text(encoding='utf-8'), encoding='utf-8')
     child = tmp_path / 'child.yaml'
-    child.write_text('extends: base.yaml\nmechanism: {bore: 0.024}\nsensors: []\n', encoding='utf-8')
+    child.write_text(
+        'extends: base.yaml\nmechanism: {bore: 0.024}\nsensors: []\n', encoding='utf-8'
+    )
     comp = load_compressor(child)
     assert comp.mechanism.bore == 0.024 and comp.mechanism.crank_radius == 0.0085  # merged
     assert comp.sensors == ()  # lists are replaced

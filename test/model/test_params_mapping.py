@@ -1,4 +1,5 @@
 """params.to_mapping: a compressor written as plain data reads back as the same compressor."""
+
 import dataclasses as dc
 
 import numpy as np
@@ -14,8 +15,11 @@ def test_mapping_round_trip_is_the_same_compressor(comp):
 
 
 def test_numpy_values_become_python_numbers(comp):
-    spring = dc.replace(comp.springs[0], axial_stiffness=np.float64(3000.0),
-                        position=tuple(np.array([0.05, 0.06, -0.05])))
+    spring = dc.replace(
+        comp.springs[0],
+        axial_stiffness=np.float64(3000.0),
+        position=tuple(np.array([0.05, 0.06, -0.05])),
+    )
     raw = params.to_mapping(dc.replace(comp, springs=(spring,) + comp.springs[1:]))
     first = raw['springs'][0]
     assert type(first['axial_stiffness']) is float and first['axial_stiffness'] == 3000.0

@@ -1,4 +1,5 @@
 """The whole chain: integrator -> accelerometer, against the frequency domain and REP 145."""
+
 import math
 
 import numpy as np
@@ -28,7 +29,7 @@ def test_sensor_amplitude_at_1x_matches_harmonic_acceleration(comp):
     hr = harmonic.harmonic_response(c, orders=1)
     gather = suspension.assemble(c).housing_point(c.sensors[0].position)
     w0 = 2 * math.pi * hr.speed_hz
-    expected = np.abs(hr.point(gather)[0]) * w0 ** 2  # acceleration amplitude [m/s^2]
+    expected = np.abs(hr.point(gather)[0]) * w0**2  # acceleration amplitude [m/s^2]
     p = plant.Plant(c)
     p.motor_on = True
     p.advance(40 * 20000)
@@ -60,6 +61,7 @@ def test_bench_accelerometers_on_housing_and_kit_each_in_its_own_frame():
 
     from compressor_vib_ros.model import params
     from compressor_vib_ros.ros.streams import Streams, StreamSettings
+
     bench = params.load_compressor(params.default_config_path().parent / 'compressor_bench.yaml')
     c = replace(bench, sensors=tuple(replace(s, noise_density=0.0) for s in bench.sensors))
     hr = harmonic.harmonic_response(c, orders=1)
@@ -74,11 +76,13 @@ def test_bench_accelerometers_on_housing_and_kit_each_in_its_own_frame():
     for s in c.sensors:
         rot = Rotation.from_euler('xyz', s.rpy).as_matrix()
         gather = st.housing_point(s.position) if s.body == 'housing' else st.kit_point(s.position)
-        world = hr.point(gather)[0] * w0 ** 2 * -1  # acceleration phasor
+        world = hr.point(gather)[0] * w0**2 * -1  # acceleration phasor
         expected = np.abs(rot.T @ world)
         t, y = out[s.name].times, out[s.name].data
         basis = np.array([np.ones_like(t), np.cos(w0 * t), np.sin(w0 * t)]).T
         coef = np.linalg.lstsq(basis, y, rcond=None)[0]
         big = expected > 0.05 * expected.max()
         np.testing.assert_allclose(np.hypot(coef[1], coef[2])[big], expected[big], rtol=0.01)
-        np.testing.assert_allclose(coef[0], rot.T @ [0, 0, 9.80665], atol=0.02)  # gravity in the sensor frame
+        np.testing.assert_allclose(
+            coef[0], rot.T @ [0, 0, 9.80665], atol=0.02
+        )  # gravity in the sensor frame

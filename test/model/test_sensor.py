@@ -3,6 +3,7 @@
 Every expectation is analytic (hand-derived rotations, |H| and arg H of the designed filter, the
 ramp lag tau(0), sigma = N sqrt(fs/2), step^2/12), never the model's own output.
 """
+
 import math
 
 import numpy as np
@@ -63,6 +64,7 @@ def rot_z(a):
 
 # ---------------------------------------------------------------- specific force and frames
 
+
 def test_still_level_sensor_reads_plus_g_exactly():
     y = feed(make(), np.zeros((20001, 3)))
     assert y.shape == (2001, 3)
@@ -70,12 +72,15 @@ def test_still_level_sensor_reads_plus_g_exactly():
     assert np.array_equal(feed(make(gravity=False), np.zeros((100, 3))), np.zeros((10, 3)))
 
 
-@pytest.mark.parametrize('rpy, expected', [
-    ((math.pi / 2, 0, 0), (0, G, 0)),       # roll 90: sensor y points up
-    ((0, math.pi / 2, 0), (-G, 0, 0)),      # pitch 90: sensor x points down
-    ((0, 0, math.pi / 2), (0, 0, G)),       # yaw leaves the vertical alone
-    ((math.pi, 0, 0), (0, 0, -G)),          # upside down
-])
+@pytest.mark.parametrize(
+    'rpy, expected',
+    [
+        ((math.pi / 2, 0, 0), (0, G, 0)),  # roll 90: sensor y points up
+        ((0, math.pi / 2, 0), (-G, 0, 0)),  # pitch 90: sensor x points down
+        ((0, 0, math.pi / 2), (0, 0, G)),  # yaw leaves the vertical alone
+        ((math.pi, 0, 0), (0, 0, -G)),  # upside down
+    ],
+)
 def test_rotated_sensor_maps_gravity(rpy, expected):
     y = feed(make(rpy=rpy), np.zeros((200, 3)))
     np.testing.assert_allclose(y, constant(expected, 20), rtol=0, atol=1e-12)
@@ -83,24 +88,29 @@ def test_rotated_sensor_maps_gravity(rpy, expected):
 
 def test_rotated_sensor_maps_any_force_with_fixed_axis_rpy():
     roll, pitch, yaw = 0.3, -0.5, 1.2
-    r_s = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)      # REP 103 fixed-axis X, then Y, then Z
+    r_s = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)  # REP 103 fixed-axis X, then Y, then Z
     a = np.array([1.0, -2.0, 3.0])
     expected = r_s.T @ (a + (0, 0, G))
     y = feed(make(rpy=(roll, pitch, yaw)), constant(a, 500))
     np.testing.assert_allclose(y, constant(expected, 50), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize('tilt, expected', [
-    ((1e-3, 0, 0), (0, 1e-3 * G, G)),       # rx > 0 tips the housing's y axis up
-    ((0, 1e-3, 0), (-1e-3 * G, 0, G)),      # ry > 0 tips the housing's x axis down
-    ((0, 0, 1e-3), (0, 0, G)),              # a yaw tilt does not project gravity
-])
+@pytest.mark.parametrize(
+    'tilt, expected',
+    [
+        ((1e-3, 0, 0), (0, 1e-3 * G, G)),  # rx > 0 tips the housing's y axis up
+        ((0, 1e-3, 0), (-1e-3 * G, 0, G)),  # ry > 0 tips the housing's x axis down
+        ((0, 0, 1e-3), (0, 0, G)),  # a yaw tilt does not project gravity
+    ],
+)
 def test_housing_tilt_projects_gravity_to_first_order(tilt, expected):
     n = 300
     y = feed(make(), np.zeros((n, 3)), constant(tilt, n))
     np.testing.assert_allclose(y, constant(expected, 30), rtol=0, atol=1e-12)
     exact = Rotation.from_rotvec(tilt).as_matrix().T @ np.array([0, 0, G])
-    np.testing.assert_allclose(y[-1], exact, rtol=0, atol=1e-6 * G)   # error O(tilt^2 g), tilt = 1e-3
+    np.testing.assert_allclose(
+        y[-1], exact, rtol=0, atol=1e-6 * G
+    )  # error O(tilt^2 g), tilt = 1e-3
 
 
 def test_tilt_then_sensor_rotation():
@@ -122,16 +132,25 @@ def test_output_rate_equal_to_internal_rate_passes_samples_through():
 
 # ---------------------------------------------------------------- anti-alias filter
 
+
 def response_db(sos, freqs):
     _, h = signal.sosfreqz(sos, worN=freqs, fs=FS)
     return 20 * np.log10(np.abs(h))
 
 
-@pytest.mark.parametrize('overrides', [
-    {},
-    dict(output_rate=4000.0, antialias_passband=0.25, antialias_stopband=0.5,
-         antialias_ripple=0.01, antialias_attenuation=80.0),
-])
+@pytest.mark.parametrize(
+    'overrides',
+    [
+        {},
+        dict(
+            output_rate=4000.0,
+            antialias_passband=0.25,
+            antialias_stopband=0.5,
+            antialias_ripple=0.01,
+            antialias_attenuation=80.0,
+        ),
+    ],
+)
 def test_filter_meets_its_specification_on_a_dense_grid(overrides):
     spec = params.Accelerometer(**overrides)
     sos = sensor.antialias_sos(spec, FS)
@@ -156,7 +175,7 @@ def test_passband_sine_has_the_designed_gain_and_phase(freq):
     model = make(gravity=False)
     y = feed(model, sine(freq, 20000))
     t = output_times(model, len(y))
-    steady = t >= 0.1                                   # start-up transient gone (< 1e-12)
+    steady = t >= 0.1  # start-up transient gone (< 1e-12)
     amp, phase = fit_sine(y[steady, 0], t[steady], freq)
     _, h = signal.sosfreqz(model.filter_sos, worN=[freq], fs=FS)
     assert amp == pytest.approx(abs(h[0]), rel=1e-9)
@@ -176,21 +195,28 @@ def test_sine_above_output_nyquist_is_attenuated_at_least_60_db(freq):
 
 
 def test_ramp_comes_out_delayed_by_the_group_delay():
-    slope = 50.0                                        # m/s^2 per second along x
+    slope = 50.0  # m/s^2 per second along x
     n = 4000
     model = make(gravity=False)
     accel = np.zeros((n, 3))
     accel[:, 0] = slope * np.arange(n) / FS
     y = feed(model, accel)
-    t = output_times(model, len(y))                     # output k is internal sample k*D
+    t = output_times(model, len(y))  # output k is internal sample k*D
     steady = t >= 0.1
-    np.testing.assert_allclose(y[steady, 0], slope * (t[steady] - model.group_delay_s), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        y[steady, 0], slope * (t[steady] - model.group_delay_s), rtol=0, atol=1e-9
+    )
 
 
 # ---------------------------------------------------------------- streaming, determinism
 
-NOISY = dict(noise_density=0.01, bias=(0.1, -0.2, 0.3), bias_random_walk=0.05, resolution=0.01,
-             rpy=(0.1, 0.2, -0.3))
+NOISY = dict(
+    noise_density=0.01,
+    bias=(0.1, -0.2, 0.3),
+    bias_random_walk=0.05,
+    resolution=0.01,
+    rpy=(0.1, 0.2, -0.3),
+)
 
 
 def random_kinematics(n, seed=7):
@@ -198,7 +224,7 @@ def random_kinematics(n, seed=7):
     return rng.normal(size=(n, 3)), 1e-3 * rng.normal(size=(n, 3))
 
 
-@pytest.mark.parametrize('resolution', [0.0, 0.01])      # unquantised: no rounding hides a bit
+@pytest.mark.parametrize('resolution', [0.0, 0.01])  # unquantised: no rounding hides a bit
 def test_block_invariance_with_random_block_sizes(resolution):
     accel, tilt = random_kinematics(60000)
     noisy = NOISY | {'resolution': resolution}
@@ -217,7 +243,15 @@ def test_block_invariance_with_random_block_sizes(resolution):
 def test_emitted_count_follows_the_internal_index():
     model = make()
     # internal samples 0 | - | 1..9 | 10 | 11..35 | 36..39 | 40: outputs at 0, 10, 20, 30, 40
-    assert [len(feed(model, np.zeros((n, 3)))) for n in (0, 1, 9, 1, 25, 4, 1)] == [0, 1, 0, 1, 2, 0, 1]
+    assert [len(feed(model, np.zeros((n, 3)))) for n in (0, 1, 9, 1, 25, 4, 1)] == [
+        0,
+        1,
+        0,
+        1,
+        2,
+        0,
+        1,
+    ]
     assert model.samples_emitted == 5 and model.decimation == 10
 
 
@@ -240,6 +274,7 @@ def test_reset_restarts_as_new():
 
 # ---------------------------------------------------------------- noise, bias, range, quantisation
 
+
 @pytest.mark.parametrize('output_rate', [2000.0, 1000.0])
 def test_white_noise_std_follows_the_one_sided_density(output_rate):
     density = 0.02
@@ -247,7 +282,9 @@ def test_white_noise_std_follows_the_one_sided_density(output_rate):
     y = feed(model, np.zeros((200000 * model.decimation, 3)))
     sigma = density * math.sqrt(output_rate / 2)
     np.testing.assert_allclose(y.std(axis=0), sigma, rtol=0.02)
-    np.testing.assert_allclose(y.mean(axis=0), (0, 0, G), rtol=0, atol=5 * sigma / math.sqrt(len(y)))
+    np.testing.assert_allclose(
+        y.mean(axis=0), (0, 0, G), rtol=0, atol=5 * sigma / math.sqrt(len(y))
+    )
     lag1 = np.mean((y[1:] - y.mean(0)) * (y[:-1] - y.mean(0)), axis=0) / y.var(axis=0)
     assert np.all(np.abs(lag1) < 0.02)
 
@@ -256,7 +293,9 @@ def test_constant_bias_and_random_walk():
     walk_density, fo = 0.3, 2000.0
     model = make(bias=(0.5, -1.0, 2.0), bias_random_walk=walk_density, output_rate=fo)
     y = feed(model, np.zeros((100000 * model.decimation, 3)))
-    assert np.array_equal(feed(make(bias=(0.5, -1.0, 2.0)), np.zeros((10, 3)))[0], (0.5, -1.0, G + 2.0))
+    assert np.array_equal(
+        feed(make(bias=(0.5, -1.0, 2.0)), np.zeros((10, 3)))[0], (0.5, -1.0, G + 2.0)
+    )
     steps = np.diff(y, axis=0)
     np.testing.assert_allclose(steps.std(axis=0), walk_density / math.sqrt(2 * fo), rtol=0.02)
     assert np.abs(y[0] - (0.5, -1.0, G + 2.0)).max() < 10 * walk_density / math.sqrt(2 * fo)
@@ -279,7 +318,7 @@ def test_clipping_and_quantisation():
 def test_covariance_matches_a_noise_only_run():
     density, res, fo = 0.01, 0.5, 2000.0
     model = make(noise_density=density, resolution=res, rpy=(0.4, 0.0, 1.0))
-    var = density ** 2 * fo / 2 + res ** 2 / 12
+    var = density**2 * fo / 2 + res**2 / 12
     cov = model.linear_acceleration_covariance()
     assert len(cov) == 9 and all(isinstance(c, float) for c in cov)
     np.testing.assert_allclose(np.reshape(cov, (3, 3)), np.eye(3) * var, rtol=1e-15, atol=0)
@@ -292,13 +331,17 @@ def test_covariance_matches_a_noise_only_run():
 
 # ---------------------------------------------------------------- validation, speed
 
-@pytest.mark.parametrize('accel, tilt, match', [
-    (np.zeros((5, 2)), np.zeros((5, 2)), r'accel must have shape \(N, 3\)'),
-    (np.zeros(3), np.zeros(3), r'accel must have shape \(N, 3\)'),
-    (np.zeros((5, 3, 1)), np.zeros((5, 3, 1)), r'accel must have shape'),
-    (np.zeros((5, 3)), np.zeros((4, 3)), r'tilt must have the shape of accel'),
-    (np.zeros((5, 3)), None, r'tilt must have the shape of accel'),
-])
+
+@pytest.mark.parametrize(
+    'accel, tilt, match',
+    [
+        (np.zeros((5, 2)), np.zeros((5, 2)), r'accel must have shape \(N, 3\)'),
+        (np.zeros(3), np.zeros(3), r'accel must have shape \(N, 3\)'),
+        (np.zeros((5, 3, 1)), np.zeros((5, 3, 1)), r'accel must have shape'),
+        (np.zeros((5, 3)), np.zeros((4, 3)), r'tilt must have the shape of accel'),
+        (np.zeros((5, 3)), None, r'tilt must have the shape of accel'),
+    ],
+)
 def test_wrong_shapes_are_rejected(accel, tilt, match):
     with pytest.raises(ValueError, match=match):
         make().process(accel, tilt)
@@ -326,5 +369,14 @@ def test_output_rate_must_divide_the_internal_rate(output_rate):
 
 def test_filter_parameters_that_would_alias_into_the_passband_are_refused():
     problems = []
-    schema.build(params.Accelerometer, {'antialias_passband': 0.45, 'antialias_stopband': 0.6}, 's', problems)
-    assert len(problems) == 1 and problems[0].startswith('s.antialias_stopband:') and 'alias' in problems[0]
+    schema.build(
+        params.Accelerometer,
+        {'antialias_passband': 0.45, 'antialias_stopband': 0.6},
+        's',
+        problems,
+    )
+    assert (
+        len(problems) == 1
+        and problems[0].startswith('s.antialias_stopband:')
+        and 'alias' in problems[0]
+    )

@@ -4,6 +4,7 @@ Expectations are closed forms (a sinusoid's amplitude, 8/(3 pi) and 2/pi half-bi
 Hann and rectangular windows, the flattop window's own DTFT, k fs / L, sigma = N sqrt(fs/2),
 A/sqrt(2)) or an independent implementation (scipy.signal.welch), never the module's own output.
 """
+
 import dataclasses
 import math
 
@@ -40,28 +41,50 @@ def spectrum_of(x, channels=None, fs=FS, **kw):
 
 # -- settings ---------------------------------------------------------------------------------------
 
+
 def test_settings_defaults_and_schema():
     s = params.SpectrumSettings()
     assert (s.length, s.window, s.averages, s.overlap, s.scaling, s.detrend) == (
-        4096, 'hann', 4, 0.5, 'amplitude', 'constant')
+        4096,
+        'hann',
+        4,
+        0.5,
+        'amplitude',
+        'constant',
+    )
     assert (s.hop, s.span) == (2048, 4096 + 3 * 2048)
     rows = dict(schema.describe(params.SpectrumSettings))
     assert set(rows) == {'length', 'window', 'averages', 'overlap', 'scaling', 'detrend'}
-    assert rows['length'].unit == 'samples' and (rows['length'].lo, rows['length'].hi) == (256, 65536)
-    assert rows['averages'].kind == schema.INTEGER and (rows['averages'].lo, rows['averages'].hi) == (1, 64)
+    assert rows['length'].unit == 'samples' and (rows['length'].lo, rows['length'].hi) == (
+        256,
+        65536,
+    )
+    assert rows['averages'].kind == schema.INTEGER and (
+        rows['averages'].lo,
+        rows['averages'].hi,
+    ) == (1, 64)
     assert (rows['overlap'].lo, rows['overlap'].hi) == (0.0, 0.9)
     assert rows['window'].choices == ('hann', 'flattop', 'rectangular')
     assert rows['scaling'].choices == ('amplitude', 'asd')
     assert all(spec.description for spec in rows.values())
 
     problems = []
-    built = schema.build(params.SpectrumSettings, {'length': 1024, 'window': 'flattop', 'overlap': 0.75},
-                         'spectrum', problems)
+    built = schema.build(
+        params.SpectrumSettings,
+        {'length': 1024, 'window': 'flattop', 'overlap': 0.75},
+        'spectrum',
+        problems,
+    )
     assert problems == [] and (built.length, built.window, built.hop) == (1024, 'flattop', 256)
-    for bad, key in (({'length': 3000}, 'power of two'), ({'length': 128}, 'out of range'),
-                     ({'averages': 65}, 'out of range'), ({'overlap': 0.95}, 'out of range'),
-                     ({'window': 'hamming'}, 'expected one of'), ({'scaling': 'psd'}, 'expected one of'),
-                     ({'detrend': 'linear'}, 'expected one of')):
+    for bad, key in (
+        ({'length': 3000}, 'power of two'),
+        ({'length': 128}, 'out of range'),
+        ({'averages': 65}, 'out of range'),
+        ({'overlap': 0.95}, 'out of range'),
+        ({'window': 'hamming'}, 'expected one of'),
+        ({'scaling': 'psd'}, 'expected one of'),
+        ({'detrend': 'linear'}, 'expected one of'),
+    ):
         problems = []
         schema.build(params.SpectrumSettings, bad, 'spectrum', problems)
         assert len(problems) == 1 and key in problems[0], (bad, problems)
@@ -81,6 +104,7 @@ def test_analyzer_rejects_bad_settings_and_arguments():
 
 # -- frequency axis, resolution, ENBW -------------------------------------------------------------
 
+
 @pytest.mark.parametrize('fs, length', [(FS, 4096), (1234.5, 256), (20000.0, 65536)])
 def test_frequency_axis_exact(fs, length):
     an = analyzer(fs=fs, length=length, averages=1)
@@ -94,7 +118,9 @@ def test_frequency_axis_exact(fs, length):
     assert not sp.frequencies.flags.writeable
 
 
-@pytest.mark.parametrize('window, bins', [('hann', 1.5), ('rectangular', 1.0), ('flattop', 3.7702)])
+@pytest.mark.parametrize(
+    'window, bins', [('hann', 1.5), ('rectangular', 1.0), ('flattop', 3.7702)]
+)
 def test_enbw(window, bins):
     an = analyzer(window=window)
     # analytic for Hann (sum w^2 / (sum w)^2 = (3/8) L / (L/2)^2) and rectangular; flattop to 4 digits
@@ -102,6 +128,7 @@ def test_enbw(window, bins):
 
 
 # -- amplitude scaling ----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('window', ['hann', 'flattop', 'rectangular'])
 @pytest.mark.parametrize('detrend', ['constant', 'none'])
@@ -115,7 +142,7 @@ def test_sine_on_bin_reads_its_amplitude(window, detrend):
     np.testing.assert_allclose(sp.values[:, k], amp, rtol=1e-9)
     lobe = {'hann': 1, 'flattop': 4, 'rectangular': 0}[window]
     far = np.ones(sp.values.shape[1], bool)
-    far[k - lobe:k + lobe + 1] = False
+    far[k - lobe : k + lobe + 1] = False
     assert sp.values[:, far].max() < 1e-9 * amp
 
 
@@ -126,10 +153,13 @@ def window_dtft(window, nu, length=L):
     return abs(np.sum(w * np.exp(-2j * np.pi * nu * n / length))) / w.sum()
 
 
-@pytest.mark.parametrize('window, ratio, rtol', [
-    ('hann', 8 / (3 * math.pi), 1e-5),        # -1.42 dB
-    ('rectangular', 2 / math.pi, 1e-3),       # -3.92 dB; the image at -f leaks ~1/(pi * 2048 bins)
-])
+@pytest.mark.parametrize(
+    'window, ratio, rtol',
+    [
+        ('hann', 8 / (3 * math.pi), 1e-5),  # -1.42 dB
+        ('rectangular', 2 / math.pi, 1e-3),  # -3.92 dB; the image at -f leaks ~1/(pi * 2048 bins)
+    ],
+)
 def test_half_bin_scalloping_closed_form(window, ratio, rtol):
     k, amp = 1024, 2.0  # f at L/4 + 1/2 bin: its mirror image is 2048 bins away
     x = sines(settings().span, [(amp, (k + 0.5) * FS / L, 1.1)])
@@ -166,9 +196,13 @@ def test_two_sines_more_than_4_bins_apart_are_resolved():
     assert local_max == [300, 305]
     assert v[301:305].min() < 0.5 * v[305]
     quarter = window_dtft('hann', 0.25)  # both a quarter bin off: 0.9604 (-0.35 dB)
-    assert v[300] == pytest.approx(quarter, rel=5e-3) and v[305] == pytest.approx(0.5 * quarter, rel=5e-3)
+    assert v[300] == pytest.approx(quarter, rel=5e-3) and v[305] == pytest.approx(
+        0.5 * quarter, rel=5e-3
+    )
     # flattop's main lobe is +-5 bins: 7.5 bins apart it still separates them by more than 6 dB
-    sp = spectrum_of(sines(span, [(1.0, 300.25 * FS / L, 0.0), (0.5, 307.75 * FS / L, 2.0)]), window='flattop')
+    sp = spectrum_of(
+        sines(span, [(1.0, 300.25 * FS / L, 0.0), (0.5, 307.75 * FS / L, 2.0)]), window='flattop'
+    )
     v = sp.values[0]
     local_max = [i for i in range(294, 314) if v[i] > v[i - 1] and v[i] > v[i + 1]]
     assert local_max == [300, 308]
@@ -180,8 +214,8 @@ def test_gravity_kept_or_removed_by_detrend():
     g = 9.80665
     x = sines(settings().span, [(0.2, 100 * FS / L, 0.0)], offset=g)
     kept = spectrum_of(x, detrend='none')
-    assert kept.values[0, 0] == pytest.approx(g, rel=1e-12)      # bin 0 = the mean
-    assert kept.values[0, 1] == pytest.approx(g, rel=1e-12)      # Hann main lobe: a1/a0 = 1
+    assert kept.values[0, 0] == pytest.approx(g, rel=1e-12)  # bin 0 = the mean
+    assert kept.values[0, 1] == pytest.approx(g, rel=1e-12)  # Hann main lobe: a1/a0 = 1
     flat = spectrum_of(x, detrend='none', window='flattop')
     a = np.array([0.21557895, 0.41663158, 0.277263158, 0.083578947, 0.006947368])
     np.testing.assert_allclose(flat.values[0, :5], g * a / a[0] * [1, 1, 1, 1, 1], rtol=1e-6)
@@ -193,6 +227,7 @@ def test_gravity_kept_or_removed_by_detrend():
 
 # -- ASD scaling ----------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize('window', ['hann', 'flattop', 'rectangular'])
 def test_white_noise_asd_reads_its_density(window):
     density = 0.02  # m/s^2/sqrt(Hz), one-sided
@@ -203,7 +238,7 @@ def test_white_noise_asd_reads_its_density(window):
     sp = spectrum_of(x, window=window, scaling='asd', averages=16)
     assert sp.unit == 'm/s^2/sqrt(Hz)'
     inner = sp.values[:, 1:-1]
-    np.testing.assert_allclose(np.sqrt(np.mean(inner ** 2, axis=1)), density, rtol=0.05)
+    np.testing.assert_allclose(np.sqrt(np.mean(inner**2, axis=1)), density, rtol=0.05)
     # the ASD itself (square root of a 16-average estimate) is biased low by ~1/(8 K) only
     np.testing.assert_allclose(np.mean(inner, axis=1), density, rtol=0.05)
     assert np.mean(inner) < density
@@ -218,22 +253,44 @@ def test_scalings_agree_with_scipy_welch_and_each_other():
             kw = dict(length=1024, averages=6, overlap=0.6, window=window, detrend=detrend)
             asd = spectrum_of(x, scaling='asd', **kw)
             amp = spectrum_of(x, scaling='amplitude', **kw)
-            f, pxx = signal.welch(x, FS, window=scipy_name, nperseg=1024, noverlap=1024 - s.hop,
-                                  detrend=scipy_detrend, scaling='density', axis=0)
-            _, ps = signal.welch(x, FS, window=scipy_name, nperseg=1024, noverlap=1024 - s.hop,
-                                 detrend=scipy_detrend, scaling='spectrum', axis=0)
+            f, pxx = signal.welch(
+                x,
+                FS,
+                window=scipy_name,
+                nperseg=1024,
+                noverlap=1024 - s.hop,
+                detrend=scipy_detrend,
+                scaling='density',
+                axis=0,
+            )
+            _, ps = signal.welch(
+                x,
+                FS,
+                window=scipy_name,
+                nperseg=1024,
+                noverlap=1024 - s.hop,
+                detrend=scipy_detrend,
+                scaling='spectrum',
+                axis=0,
+            )
             np.testing.assert_allclose(asd.frequencies, f, rtol=1e-15)
             tiny = 1e-12 * pxx.max()  # detrended DC bins are rounding noise in both
-            np.testing.assert_allclose(asd.values ** 2, pxx.T, rtol=1e-9, atol=tiny)
+            np.testing.assert_allclose(asd.values**2, pxx.T, rtol=1e-9, atol=tiny)
             # welch 'spectrum' is the mean square (A^2/2 for a sine): amplitude = sqrt(2 ps) inside
             np.testing.assert_allclose(amp.values[:, 1:-1], np.sqrt(2 * ps.T[:, 1:-1]), rtol=1e-9)
-            np.testing.assert_allclose(amp.values[:, [0, -1]], np.sqrt(ps.T[:, [0, -1]]), rtol=1e-9,
-                                       atol=1e-6 * math.sqrt(ps.max()))
-            np.testing.assert_allclose(amp.values[:, 1:-1],
-                                       asd.values[:, 1:-1] * math.sqrt(2 * asd.enbw_hz), rtol=1e-12)
+            np.testing.assert_allclose(
+                amp.values[:, [0, -1]],
+                np.sqrt(ps.T[:, [0, -1]]),
+                rtol=1e-9,
+                atol=1e-6 * math.sqrt(ps.max()),
+            )
+            np.testing.assert_allclose(
+                amp.values[:, 1:-1], asd.values[:, 1:-1] * math.sqrt(2 * asd.enbw_hz), rtol=1e-12
+            )
 
 
 # -- streaming ------------------------------------------------------------------------------------
+
 
 def test_ready_only_after_enough_samples():
     an = analyzer(averages=3, overlap=0.25)
@@ -255,7 +312,7 @@ def test_random_blocks_give_the_same_spectrum(window):
     total = 3 * s.span + 123  # the ring wraps several times
     x = rng.standard_normal((total, 3)) + sines(total, [(1.0, 77.0, 0.0)], channels=3)
     kw = dict(window=window, length=512, averages=5, overlap=0.3)
-    reference = spectrum_of(x[-s.span:], **kw)  # only the latest span samples
+    reference = spectrum_of(x[-s.span :], **kw)  # only the latest span samples
     at_once = spectrum_of(x, **kw)
     np.testing.assert_array_equal(at_once.values, reference.values)
     for trial in range(3):
@@ -263,7 +320,7 @@ def test_random_blocks_give_the_same_spectrum(window):
         i, seen = 0, []
         while i < total:
             n = int(rng.choice([0, 1, 7, 100, 511, 2000, s.span + 5]))
-            an.push(x[i:i + n])
+            an.push(x[i : i + n])
             i += n
             if an.ready:
                 seen.append(an.compute())
@@ -298,9 +355,13 @@ def test_to_rows():
 # -- orders ---------------------------------------------------------------------------------------
 
 F_ROT = 58.5
-AMPS = np.array([[1.0, 0.3, 2.0],     # 1x per channel [m/s^2]
-                 [0.5, 0.8, 0.05],    # 2x
-                 [0.2, 0.1, 0.6]])    # 3x
+AMPS = np.array(
+    [
+        [1.0, 0.3, 2.0],  # 1x per channel [m/s^2]
+        [0.5, 0.8, 0.05],  # 2x
+        [0.2, 0.1, 0.6],
+    ]
+)  # 3x
 PHASES = np.array([[0.1, 1.0, 2.0], [0.5, -1.0, 3.0], [2.0, 0.3, -2.0]])
 GRAVITY = np.array([0.1, -0.2, 9.80665])
 
@@ -327,8 +388,8 @@ def test_order_amplitudes_with_varying_speed(kind, fs):
     assert speed.min() < F_ROT * 0.9955 and speed.max() > F_ROT * 1.0045  # really +-0.5 %
     got = spectrum.order_amplitudes(signal_of(beta), beta)
     assert got.shape == (3, 3)
-    np.testing.assert_allclose(got, AMPS, rtol=5e-3)     # the brief's tolerance
-    np.testing.assert_allclose(got, AMPS, atol=1e-4)     # what the angle weighting achieves
+    np.testing.assert_allclose(got, AMPS, rtol=5e-3)  # the brief's tolerance
+    np.testing.assert_allclose(got, AMPS, atol=1e-4)  # what the angle weighting achieves
     backwards = spectrum.order_amplitudes(signal_of(beta)[::-1], -beta[::-1])
     np.testing.assert_allclose(backwards, AMPS, atol=1e-4)
     more = spectrum.order_amplitudes(signal_of(beta), beta, orders=(1, 2, 3, 4, 5))
@@ -392,10 +453,13 @@ def test_order_amplitudes_nan_below_one_revolution_and_errors():
 
 # -- rms ------------------------------------------------------------------------------------------
 
+
 def test_rms_of_a_sine():
     amp = np.array([1.0, 2.5, 0.1])
     t = np.arange(4000) / FS  # 117 whole periods of 58.5 Hz
     y = 9.8 + amp * np.sin(2 * np.pi * F_ROT * t[:, None] + [0.0, 1.0, 2.0])
     np.testing.assert_allclose(spectrum.rms(y), amp / math.sqrt(2), rtol=1e-12)
-    np.testing.assert_allclose(spectrum.rms(y, detrend=False), np.sqrt(9.8 ** 2 + amp ** 2 / 2), rtol=1e-12)
+    np.testing.assert_allclose(
+        spectrum.rms(y, detrend=False), np.sqrt(9.8**2 + amp**2 / 2), rtol=1e-12
+    )
     assert np.isnan(spectrum.rms(np.zeros((0, 3)))).all()

@@ -1,4 +1,5 @@
 """Pressure equalisation, stall against an unequalised pressure difference, overload protector."""
+
 import math
 
 import numpy as np
@@ -11,8 +12,11 @@ from compressor_vib_ros.model.plant import Plant
 
 @pytest.fixture()
 def plant(comp):
-    c = replace(comp, circuit=replace(comp.circuit, enabled=True, equalisation_time=5.0),
-                protector=replace(comp.protector, enabled=True, trip_time=3.0, reset_time=10.0))
+    c = replace(
+        comp,
+        circuit=replace(comp.circuit, enabled=True, equalisation_time=5.0),
+        protector=replace(comp.protector, enabled=True, trip_time=3.0, reset_time=10.0),
+    )
     return Plant(c)
 
 
@@ -29,7 +33,9 @@ def test_pressures_relax_exponentially(comp):
     st = CircuitState.initial(c, comp.gas)
     for _ in range(1000):  # 10 s in 10 ms steps, stopped
         st.advance(c, comp.gas, running=False, dt=0.01)
-    expected = c.equalised_pressure + (comp.gas.discharge_pressure - c.equalised_pressure) * math.exp(-1.0)
+    expected = c.equalised_pressure + (
+        comp.gas.discharge_pressure - c.equalised_pressure
+    ) * math.exp(-1.0)
     assert st.discharge == pytest.approx(expected, rel=1e-9)
 
 
@@ -56,13 +62,19 @@ def test_restart_too_soon_stalls_and_trips_but_after_equalisation_runs(plant):
     plant.motor_on = False
     run(plant, 30.0)  # six equalisation time constants
     suction, discharge = plant.sim.pressures
-    assert discharge - suction < 0.01 * (plant.comp.gas.discharge_pressure - plant.comp.gas.suction_pressure)
+    assert discharge - suction < 0.01 * (
+        plant.comp.gas.discharge_pressure - plant.comp.gas.suction_pressure
+    )
     plant.motor_on = True
     assert mean_speed_hz(run(plant, 4.0)) > 55.0 and not plant.tripped
 
 
 def test_slow_grid_keeps_results_independent_of_block_sizes(comp):
-    c = replace(comp, circuit=replace(comp.circuit, enabled=True), protector=replace(comp.protector, enabled=True))
+    c = replace(
+        comp,
+        circuit=replace(comp.circuit, enabled=True),
+        protector=replace(comp.protector, enabled=True),
+    )
     a, b = Plant(c), Plant(c)
     a.motor_on = b.motor_on = True
     xa = np.vstack([a.advance(n).block.shaft for n in (3333, 777, 5890)])

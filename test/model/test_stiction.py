@@ -1,4 +1,5 @@
 """Karnopp stick-slip of the shaft (model/shaft.py): at rest it stays at rest, it starts and stalls."""
+
 import dataclasses as dc
 import math
 
@@ -13,7 +14,7 @@ STEPS_PER_S = 20000
 
 def stop_run(comp):
     """Paper scenario's motor part: on from rest for 10 s, then off for 9 s; shaft outputs after the stop."""
-    sim = Simulator(comp, state_decimation=10 ** 9)
+    sim = Simulator(comp, state_decimation=10**9)
     sim.motor_on = True
     sim.step(10 * STEPS_PER_S)
     sim.motor_on = False
@@ -48,10 +49,12 @@ def locked_rotor_torque(comp):
 def test_breakaway_at_the_static_friction_torque(comp, ratio, moves):
     """Gas off: from rest the motor's locked-rotor torque turns the shaft only if it exceeds T_s."""
     t_start = locked_rotor_torque(comp)
-    assert t_start == pytest.approx(comp.motor.starting_torque_ratio * comp.motor.rated_torque, rel=0.05)
+    assert t_start == pytest.approx(
+        comp.motor.starting_torque_ratio * comp.motor.rated_torque, rel=0.05
+    )
     mech = dc.replace(comp.mechanism, static_friction=ratio * t_start)
     c = dc.replace(comp, mechanism=mech, gas=dc.replace(comp.gas, enabled=False))
-    sim = Simulator(c, state_decimation=10 ** 9)
+    sim = Simulator(c, state_decimation=10**9)
     sim.motor_on = True
     shaft = sim.step(STEPS_PER_S // 10).shaft
     assert bool(np.abs(shaft[:, 1]).max() > 0.0) == moves
@@ -60,8 +63,8 @@ def test_breakaway_at_the_static_friction_torque(comp, ratio, moves):
 
 
 def test_start_from_rest_reaches_the_running_speed(comp):
-    sim = Simulator(comp, state_decimation=10 ** 9)
+    sim = Simulator(comp, state_decimation=10**9)
     sim.motor_on = True
     shaft = sim.step(2 * STEPS_PER_S).shaft
-    last = shaft[-STEPS_PER_S // 10:, 1]
+    last = shaft[-STEPS_PER_S // 10 :, 1]
     assert last.mean() / (2 * math.pi) == pytest.approx(comp.motor.rated_speed, abs=0.05)

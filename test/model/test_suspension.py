@@ -1,4 +1,5 @@
 """12-DOF structure assembly and modal analysis vs closed-form cases (paper eq. 3-8)."""
+
 import math
 
 import numpy as np
@@ -47,16 +48,23 @@ def test_four_symmetric_springs_at_cm_height_decouple(comp):
     springs = [link((sx * a, sy * b, 0.0), kax, klat) for sx in (1, -1) for sy in (1, -1)]
     f = rigid_freqs(kit_on(comp, springs, (ixx, iyy, izz)))
     m = comp.kit.mass
-    expected = {'x': hz(4 * klat, m), 'y': hz(4 * klat, m), 'z': hz(4 * kax, m),
-                'rx': hz(4 * kax * b * b, ixx), 'ry': hz(4 * kax * a * a, iyy),
-                'rz': hz(4 * klat * (a * a + b * b), izz)}
+    expected = {
+        'x': hz(4 * klat, m),
+        'y': hz(4 * klat, m),
+        'z': hz(4 * kax, m),
+        'rx': hz(4 * kax * b * b, ixx),
+        'ry': hz(4 * kax * a * a, iyy),
+        'rz': hz(4 * klat * (a * a + b * b), izz),
+    }
     for dof, value in expected.items():
         assert f[dof] == pytest.approx(value, rel=1e-9), dof
 
 
 def test_tilted_spring_stiffness_has_axial_eigenvector_along_axis():
     axis = np.array([math.sin(0.4), 0.0, math.cos(0.4)])
-    k = suspension.link_stiffness(link((0, 0, 0), 5000.0, 1200.0, axis=tuple(axis), loss=0.1, f_ref=20.0))
+    k = suspension.link_stiffness(
+        link((0, 0, 0), 5000.0, 1200.0, axis=tuple(axis), loss=0.1, f_ref=20.0)
+    )
     w, v = np.linalg.eigh(k)
     np.testing.assert_allclose(w, [1200.0, 1200.0, 5000.0], rtol=1e-12)
     assert abs(abs(v[:, 2] @ axis) - 1) < 1e-12
@@ -67,8 +75,10 @@ def test_damping_ratio_of_a_single_link(comp):
     realisation band) at every frequency, not eta f / (2 f_ref) as a viscous c would give.
     """
     for f_ref in (5.0, 50.0):
-        c = replace(kit_on(comp, [link((0, 0, 0), 4000.0, 4000.0, loss=0.06, f_ref=f_ref)]), oil_drag=OilDrag(
-            translational=0.0, rotational=0.0))
+        c = replace(
+            kit_on(comp, [link((0, 0, 0), 4000.0, 4000.0, loss=0.06, f_ref=f_ref)]),
+            oil_drag=OilDrag(translational=0.0, rotational=0.0),
+        )
         modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(c)))
         z = next(m for m in modes if m.dof == 'z')
         assert z.damping_ratio == pytest.approx(0.03, rel=0.04)
@@ -81,7 +91,9 @@ def test_free_mass_limit_kit_moves_as_force_over_mass_omega_squared(comp):
     resp = harmonic.harmonic_response(c, orders=2, constant_speed=True, speed_hz=58.5)
     for k in (0, 1):
         free = np.abs(resp.loads[k, :3]) / (c.kit.mass * ((k + 1) * w) ** 2)
-        np.testing.assert_allclose(np.abs(resp.q[k, :2]), free[:2], rtol=2e-3, atol=2e-3 * free.max())
+        np.testing.assert_allclose(
+            np.abs(resp.q[k, :2]), free[:2], rtol=2e-3, atol=2e-3 * free.max()
+        )
 
 
 def test_gyroscopic_moment_is_minus_omega_cross_spin_momentum(comp):

@@ -1,4 +1,5 @@
 """Time domain (RK4 shaft + exact modal structure) vs frequency domain (eq. 17) and shaft physics."""
+
 import math
 
 import numpy as np
@@ -19,8 +20,12 @@ def steady_amplitudes(comp, rate, constant_speed):
     gather = suspension.assemble(comp).housing_point(comp.sensors[0].position)
     c = np.zeros((3, 24))
     c[:, :12] = gather
-    sim = integrator.Simulator(comp, fast_outputs=(c, None), state_decimation=10 ** 9,
-                               prescribed_speed=w0 if constant_speed else None)
+    sim = integrator.Simulator(
+        comp,
+        fast_outputs=(c, None),
+        state_decimation=10**9,
+        prescribed_speed=w0 if constant_speed else None,
+    )
     sim.motor_on = True
     sim.step(int(SETTLE_S * rate))
     block = sim.step(int(round(REVS / hr.speed_hz * rate)))
@@ -61,8 +66,12 @@ def test_periodic_orbit_closes_and_balances_energy(comp):
 @pytest.mark.parametrize('model', ['induction', 'paper_line'])
 def test_running_speed_follows_the_line_frequency(comp, model):
     c = replace(comp, motor=replace(comp.motor, model=model))
-    assert harmonic.periodic_orbit(c, 60.0).mean_speed / (2 * math.pi) == pytest.approx(58.5, abs=0.3)
-    assert harmonic.periodic_orbit(c, 50.0).mean_speed / (2 * math.pi) == pytest.approx(48.75, abs=0.3)
+    assert harmonic.periodic_orbit(c, 60.0).mean_speed / (2 * math.pi) == pytest.approx(
+        58.5, abs=0.3
+    )
+    assert harmonic.periodic_orbit(c, 50.0).mean_speed / (2 * math.pi) == pytest.approx(
+        48.75, abs=0.3
+    )
 
 
 def test_mean_speed_in_time_domain_equals_the_orbit(comp, runs):
@@ -87,7 +96,7 @@ def test_start_run_stop_is_physical(comp):
     w = stop.shaft[:, 1]
     assert np.all(np.isfinite(stop.states))
     assert np.abs(w[-20000:]).max() < 0.05 * 2 * math.pi * 58.5  # rocking has died down
-    kinetic = w ** 2  # no energy is created after the stop (passive gas spring and friction)
+    kinetic = w**2  # no energy is created after the stop (passive gas spring and friction)
     assert kinetic[-20000:].max() < kinetic[:2000].max()
 
 
@@ -97,5 +106,5 @@ def test_foh_discretisation_is_exact_for_a_ramp_input():
     phi, ga, gb = propagator.foh_discretise(a, b, h)
     x1 = phi[0, 0] * 1.0 + ga[0, 0] * 0.0 + gb[0, 0] * h
     lam = -3.0
-    exact = math.exp(lam * h) + 2.0 * (math.exp(lam * h) - 1 - lam * h) / lam ** 2
+    exact = math.exp(lam * h) + 2.0 * (math.exp(lam * h) - 1 - lam * h) / lam**2
     assert x1 == pytest.approx(exact, rel=1e-12)

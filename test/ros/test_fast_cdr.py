@@ -1,4 +1,5 @@
 """PatchEncoder output is byte-identical to rclpy.serialization.serialize_message."""
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
@@ -16,7 +17,10 @@ def assert_same(row: bytes, expected, enc):
     assert len(row) == len(serialize_message(expected)) == enc.size
     assert deserialize_message(row, type(expected)) == expected
     name = type(expected).__module__.split('.')[0] + '/msg/' + type(expected).__name__
-    ours, ref = TYPESTORE.deserialize_cdr(row, name), TYPESTORE.deserialize_cdr(serialize_message(expected), name)
+    ours, ref = (
+        TYPESTORE.deserialize_cdr(row, name),
+        TYPESTORE.deserialize_cdr(serialize_message(expected), name),
+    )
     assert repr(ours) == repr(ref)
 
 
@@ -31,26 +35,46 @@ def imu_template(frame):
 
 @pytest.mark.parametrize('frame', ['', 'a', 'housing_top', 'ns1/housing_top_sensor'])
 def test_imu_rows_match_rclpy(frame):
-    enc = PatchEncoder(imu_template(frame), {'header.stamp.sec': 'int32', 'header.stamp.nanosec': 'uint32',
-                                             'linear_acceleration.x': 'float64', 'linear_acceleration.y': 'float64',
-                                             'linear_acceleration.z': 'float64'})
+    enc = PatchEncoder(
+        imu_template(frame),
+        {
+            'header.stamp.sec': 'int32',
+            'header.stamp.nanosec': 'uint32',
+            'linear_acceleration.x': 'float64',
+            'linear_acceleration.y': 'float64',
+            'linear_acceleration.z': 'float64',
+        },
+    )
     rng = np.random.default_rng(3)
     stamps = 1_700_000_000_000_000_000 + np.arange(50) * 500_000
     acc = rng.normal(size=(50, 3)) * 10
-    cols = stamp_columns(stamps) | {f'linear_acceleration.{a}': acc[:, i] for i, a in enumerate('xyz')}
+    cols = stamp_columns(stamps) | {
+        f'linear_acceleration.{a}': acc[:, i] for i, a in enumerate('xyz')
+    }
     rows = enc.encode_bytes(50, cols)
     for i in range(50):
         m = imu_template(frame)
-        m.header.stamp.sec, m.header.stamp.nanosec = int(stamps[i] // 10 ** 9), int(stamps[i] % 10 ** 9)
+        m.header.stamp.sec, m.header.stamp.nanosec = (
+            int(stamps[i] // 10**9),
+            int(stamps[i] % 10**9),
+        )
         m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = acc[i]
         assert_same(rows[i], m, enc)
 
 
 def test_joint_state_and_pose_rows_match_rclpy():
     js = JointState(name=['crankshaft'], position=[0.0], velocity=[0.0], effort=[0.0])
-    enc = PatchEncoder(js, {'position.0': 'float64', 'velocity.0': 'float64', 'effort.0': 'float64'})
-    rows = enc.encode_bytes(2, {'position.0': [1.5, -2.0], 'velocity.0': [367.0, 0.0], 'effort.0': [0.3, 0.1]})
-    assert_same(rows[1], JointState(name=['crankshaft'], position=[-2.0], velocity=[0.0], effort=[0.1]), enc)
+    enc = PatchEncoder(
+        js, {'position.0': 'float64', 'velocity.0': 'float64', 'effort.0': 'float64'}
+    )
+    rows = enc.encode_bytes(
+        2, {'position.0': [1.5, -2.0], 'velocity.0': [367.0, 0.0], 'effort.0': [0.3, 0.1]}
+    )
+    assert_same(
+        rows[1],
+        JointState(name=['crankshaft'], position=[-2.0], velocity=[0.0], effort=[0.1]),
+        enc,
+    )
     pose = PoseStamped()
     pose.header.frame_id = 'compressor'
     enc = PatchEncoder(pose, {'pose.orientation.w': 'float64', 'pose.position.z': 'float64'})

@@ -2,6 +2,7 @@
 protocol (issue 12, item 1): advertise, subscribe, binary message data decoded with the
 advertised schema to the same values as the ROS messages.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -29,8 +30,8 @@ from compressor_vib_ros.bag.writer import QOS_PROFILES, message_definition
 from compressor_vib_ros.model.schema import ConfigError
 from compressor_vib_ros.ros.node import CompressorVibNode
 
-SUBPROTOCOL = 'foxglove.sdk.v1'     # what foxglove-sdk 0.30 accepts (GUIDE.md section 4)
-MESSAGE_DATA = 0x01                 # binary opcode: uint32 subscription id, uint64 log time, payload
+SUBPROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 accepts (GUIDE.md section 4)
+MESSAGE_DATA = 0x01  # binary opcode: uint32 subscription id, uint64 log time, payload
 DECIMATION = 4
 
 
@@ -41,16 +42,29 @@ def live(tmp_path_factory):
     """
     ctx = Context()
     rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(101, 200))
-    params = {'bag.path': str(tmp_path_factory.mktemp('bag')), 'motor_autostart': True, 'status_period': 0.0,
-              'diagnostics_period': 0.25, 'foxglove.enabled': True, 'foxglove.port': 0,
-              'foxglove.imu_decimation': DECIMATION}
-    node = CompressorVibNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    params = {
+        'bag.path': str(tmp_path_factory.mktemp('bag')),
+        'motor_autostart': True,
+        'status_period': 0.0,
+        'diagnostics_period': 0.25,
+        'foxglove.enabled': True,
+        'foxglove.port': 0,
+        'foxglove.imu_decimation': DECIMATION,
+    }
+    node = CompressorVibNode(
+        context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
+    )
     probe = Node('foxglove_probe', context=ctx)
     probe.imu = {}
-    probe.create_subscription(Imu, node.full_names['housing/imu'],
-                              lambda m: probe.imu.__setitem__(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
-                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
-    probe.motor = probe.create_publisher(Bool, node.full_names['motor/enable'], QOS_PROFILES['reliable'])
+    probe.create_subscription(
+        Imu,
+        node.full_names['housing/imu'],
+        lambda m: probe.imu.__setitem__(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
+    probe.motor = probe.create_publisher(
+        Bool, node.full_names['motor/enable'], QOS_PROFILES['reliable']
+    )
     spinners = []
     for n in (node, probe):
         ex = SingleThreadedExecutor(context=ctx)
@@ -83,8 +97,16 @@ async def session(port: int, topics: list[str], until, probe=None, timeout: floa
             elif frame['op'] == 'advertise':
                 channels |= {c['topic']: c for c in frame['channels']}
         subs = {i + 1: t for i, t in enumerate(topics)}
-        await ws.send(json.dumps({'op': 'subscribe',
-                                  'subscriptions': [{'id': i, 'channelId': channels[t]['id']} for i, t in subs.items()]}))
+        await ws.send(
+            json.dumps(
+                {
+                    'op': 'subscribe',
+                    'subscriptions': [
+                        {'id': i, 'channelId': channels[t]['id']} for i, t in subs.items()
+                    ],
+                }
+            )
+        )
         if probe is not None:
             probe()
         got: dict[str, list] = {t: [] for t in topics}
@@ -98,15 +120,23 @@ async def session(port: int, topics: list[str], until, probe=None, timeout: floa
 
 def decoder(channel: dict):
     """Decode with the advertised schema, as Foxglove does (mcap-ros2-support's decoder)."""
-    schema = Schema(id=1, name=channel['schemaName'], encoding=channel['schemaEncoding'],
-                    data=channel['schema'].encode())
+    schema = Schema(
+        id=1,
+        name=channel['schemaName'],
+        encoding=channel['schemaEncoding'],
+        data=channel['schema'].encode(),
+    )
     return DecoderFactory().decoder_for(channel['encoding'], schema)
 
 
 def test_channels_mirror_every_topic_with_its_ros2msg_schema_and_cdr(live):
     node, _ = live
-    expected = {node.full_names[t]: ty for t, ty in node.streams.topics() + node.diagnostics.topics()
-                + [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]}
+    expected = {
+        node.full_names[t]: ty
+        for t, ty in node.streams.topics()
+        + node.diagnostics.topics()
+        + [('motor/enable', 'std_msgs/msg/Bool'), ('line/frequency', 'std_msgs/msg/Float64')]
+    }
     info, channels, _ = asyncio.run(session(node.foxglove.port, list(expected), lambda got: True))
     assert info['name'] == node.get_fully_qualified_name()
     assert {t: c['schemaName'] for t, c in channels.items()} == expected
@@ -118,45 +148,73 @@ def test_channels_mirror_every_topic_with_its_ros2msg_schema_and_cdr(live):
 def test_imu_decodes_to_the_ros_messages_and_is_decimated_for_the_view_only(live):
     node, probe = live
     topic = node.full_names['housing/imu']
-    _, channels, got = asyncio.run(session(node.foxglove.port, [topic], lambda g: len(g[topic]) >= 400))
+    _, channels, got = asyncio.run(
+        session(node.foxglove.port, [topic], lambda g: len(g[topic]) >= 400)
+    )
     decode = decoder(channels[topic])
     views = [decode(payload) for _, payload in got[topic]]
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in views]
-    assert all(b - a == DECIMATION * 500_000 for a, b in zip(stamps, stamps[1:])), 'every 4th 2 kHz sample'
+    assert all(b - a == DECIMATION * 500_000 for a, b in zip(stamps, stamps[1:])), (
+        'every 4th 2 kHz sample'
+    )
     ros_steps = sorted(probe.imu)[-200:]
-    assert all(b - a == 500_000 for a, b in zip(ros_steps, ros_steps[1:])), 'the ROS topic keeps every sample'
+    assert all(b - a == 500_000 for a, b in zip(ros_steps, ros_steps[1:])), (
+        'the ROS topic keeps every sample'
+    )
     time.sleep(0.5)
     matched = 0
     for log_time, view in zip((t for t, _ in got[topic]), views):
         stamp = view.header.stamp.sec * 10**9 + view.header.stamp.nanosec
         ros = probe.imu.get(stamp)
         if ros is None:
-            continue      # best effort: the probe may have missed it
+            continue  # best effort: the probe may have missed it
         matched += 1
         assert view.header.frame_id == ros.header.frame_id
-        assert [view.linear_acceleration.x, view.linear_acceleration.y, view.linear_acceleration.z] == \
-            [ros.linear_acceleration.x, ros.linear_acceleration.y, ros.linear_acceleration.z]
-        assert list(view.linear_acceleration_covariance) == list(ros.linear_acceleration_covariance)
+        assert [
+            view.linear_acceleration.x,
+            view.linear_acceleration.y,
+            view.linear_acceleration.z,
+        ] == [ros.linear_acceleration.x, ros.linear_acceleration.y, ros.linear_acceleration.z]
+        assert list(view.linear_acceleration_covariance) == list(
+            ros.linear_acceleration_covariance
+        )
         assert view.orientation_covariance[0] == ros.orientation_covariance[0] == -1.0
-        assert 0 <= log_time - stamp < 1_000_000_000   # logged when published: at or after its stamp
-    assert matched >= 100      # the in-process best-effort probe may miss some on a loaded machine
+        assert (
+            0 <= log_time - stamp < 1_000_000_000
+        )  # logged when published: at or after its stamp
+    assert matched >= 100  # the in-process best-effort probe may miss some on a loaded machine
 
 
 def test_diagnostics_and_received_commands_reach_the_view(live):
     node, probe = live
     diag, motor = node.full_names['/diagnostics'], node.full_names['motor/enable']
-    _, channels, got = asyncio.run(session(
-        node.foxglove.port, [diag, motor], lambda g: len(g[diag]) >= 2 and g[motor],
-        probe=lambda: probe.motor.publish(Bool(data=True))))
-    status, = decoder(channels[diag])(got[diag][-1][1]).status
+    _, channels, got = asyncio.run(
+        session(
+            node.foxglove.port,
+            [diag, motor],
+            lambda g: len(g[diag]) >= 2 and g[motor],
+            probe=lambda: probe.motor.publish(Bool(data=True)),
+        )
+    )
+    (status,) = decoder(channels[diag])(got[diag][-1][1]).status
     keys = {kv.key: kv.value for kv in status.values}
-    assert status.name == f'{node.get_fully_qualified_name()}: virtual compressor' and 'speed_hz' in keys
+    assert (
+        status.name == f'{node.get_fully_qualified_name()}: virtual compressor'
+        and 'speed_hz' in keys
+    )
     assert decoder(channels[motor])(got[motor][0][1]).data is True
 
 
 def _node(ctx, **params):
-    return CompressorVibNode(context=ctx, parameter_overrides=[Parameter(k.replace('__', '.'), value=v) for k, v in (
-        {'bag__enabled': False, 'status_period': 0.0, 'foxglove__enabled': True} | params).items()])
+    return CompressorVibNode(
+        context=ctx,
+        parameter_overrides=[
+            Parameter(k.replace('__', '.'), value=v)
+            for k, v in (
+                {'bag__enabled': False, 'status_period': 0.0, 'foxglove__enabled': True} | params
+            ).items()
+        ],
+    )
 
 
 def test_close_frees_the_port_and_a_taken_port_is_a_configuration_error():
@@ -166,7 +224,7 @@ def test_close_frees_the_port_and_a_taken_port_is_a_configuration_error():
         node = _node(ctx, foxglove__port=0)
         port = node.foxglove.port
         with socket.create_connection(('127.0.0.1', port), timeout=5.0):
-            pass                                        # listening
+            pass  # listening
         node.close()
         node.destroy_node()
         with pytest.raises(OSError):
@@ -174,7 +232,9 @@ def test_close_frees_the_port_and_a_taken_port_is_a_configuration_error():
         with socket.socket() as taken:
             taken.bind(('127.0.0.1', 0))
             taken.listen()
-            with pytest.raises(ConfigError, match='foxglove.host/port: .*cannot listen on 127.0.0.1:'):
+            with pytest.raises(
+                ConfigError, match='foxglove.host/port: .*cannot listen on 127.0.0.1:'
+            ):
                 _node(ctx, foxglove__port=taken.getsockname()[1])
     finally:
         ctx.try_shutdown()

@@ -6,6 +6,7 @@ clients a user would have (``helpers.Harness``; DDS stays on this machine, on a 
 The console part runs ``python -m compressor_vib_ros.ros.node --ros-args --params-file
 config/node.yaml`` and stops it with SIGINT / SIGTERM, and checks a bad params file exits 2.
 """
+
 from __future__ import annotations
 
 import math
@@ -55,7 +56,7 @@ from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 
 SPECTRUM_SPAN_S = 3072 / IMU_RATE
 RESOLUTION_HZ = IMU_RATE / 2048
-RUNNING_60_HZ, RUNNING_50_HZ = 58.5, 48.75   # 2-pole motor at its rated slip (README: 58.48, 48.73)
+RUNNING_60_HZ, RUNNING_50_HZ = 58.5, 48.75  # 2-pole motor at its rated slip (README: 58.48, 48.73)
 
 
 @pytest.fixture(scope='module')
@@ -76,8 +77,11 @@ def harness(context, tmp_path_factory):
 
 def running_at(probe: Probe, target: float, timeout: float = 30.0, tol: float = 0.3) -> int:
     """Wait until the mean speed is within ``tol`` of ``target``; return the stamp [ns] it was."""
-    wait_for(lambda: (s := probe.speed()) is not None and abs(s - target) <= tol, timeout,
-             f'shaft speed {target} +- {tol} Hz (last {probe.speed()})')
+    wait_for(
+        lambda: (s := probe.speed()) is not None and abs(s - target) <= tol,
+        timeout,
+        f'shaft speed {target} +- {tol} Hz (last {probe.speed()})',
+    )
     return probe.last_stamp()
 
 
@@ -96,9 +100,8 @@ def running(harness):
     return p
 
 
-
-
 # --- streaming ---------------------------------------------------------------------------------
+
 
 def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
     """The node samples at imu_rate in real time; what arrives here lies on that grid.
@@ -116,7 +119,10 @@ def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
     rows = p.imu[start:end]
     expected = IMU_RATE * (t1 - t0) * 1e-9
     sampled = (step1 - step0) // (20000 // IMU_RATE)
-    assert abs(sampled - expected) <= 0.05 * expected, (sampled, expected)   # the node keeps real time
+    assert abs(sampled - expected) <= 0.05 * expected, (
+        sampled,
+        expected,
+    )  # the node keeps real time
     assert len(rows) >= 0.5 * sampled, (len(rows), sampled)
     stamps = np.array([s for _, s in rows])
     assert np.all(np.diff(stamps) > 0) and np.all((stamps - harness.node.t0_ns) % IMU_NS == 0)
@@ -138,12 +144,14 @@ def test_motor_on_from_rest_ramps_to_58_5_hz_at_a_60_hz_line(running, harness):
     # the new plant's step 0: the reset takes effect where the model was computed, a few ms
     # after what the probe had received when the service answered
     after_reset = harness.node.pipeline_t0_ns
-    wait_for(lambda: p.speed(since_ns=after_reset + 1) is not None, 15.0, 'shaft/state after the reset')
+    wait_for(
+        lambda: p.speed(since_ns=after_reset + 1) is not None, 15.0, 'shaft/state after the reset'
+    )
     assert abs(p.speed(since_ns=after_reset + 1)) < 0.01  # at rest, motor off
     p.motor.publish(Bool(data=True))
     at_speed = running_at(p, RUNNING_60_HZ)
     started = next(t for t, v in p.shaft if t > after_reset and v > 0.1)
-    assert (at_speed - started) * 1e-9 < 1.5   # model time from the first turn to 58.5 Hz (~0.5 s)
+    assert (at_speed - started) * 1e-9 < 1.5  # model time from the first turn to 58.5 Hz (~0.5 s)
     now = time.time_ns()
     diag = wait_for(lambda: p.latest_diag(now), 15.0, '/diagnostics')
     assert diag['state'] == 'running' and diag['motor_on'] == 'true'
@@ -181,30 +189,39 @@ def test_line_frequency_change_moves_speed_and_spectrum_peak(running):
 
 
 def test_spectrum_labels_every_bin(harness):
-    msg = wait_for(lambda: harness.probe.spectra and harness.probe.spectra[-1][1], 15.0, 'a spectrum')
+    msg = wait_for(
+        lambda: harness.probe.spectra and harness.probe.spectra[-1][1], 15.0, 'a spectrum'
+    )
     rows = spectrum_rows(msg)
     assert rows.shape == (4, 2048 // 2 + 1)
     np.testing.assert_allclose(rows[0], np.arange(rows.shape[1]) * RESOLUTION_HZ)
     label = msg.layout.dim[0].label
-    assert 'scaling=amplitude' in label and 'window=hann' in label and f'resolution_hz={RESOLUTION_HZ:g}' in label
+    assert (
+        'scaling=amplitude' in label
+        and 'window=hann' in label
+        and f'resolution_hz={RESOLUTION_HZ:g}' in label
+    )
 
 
 def test_motor_off_speed_decays_to_zero_and_diagnostics_keep_coming(running):
     p = running
     p.motor.publish(Bool(data=False))
     wait_for(lambda: (d := p.latest_diag()) and d['motor_on'] == 'false', 5.0, 'motor_on false')
-    off = next(t for t, v in reversed(p.shaft) if v > 55.0)      # last stamp at speed
-    wait_for(lambda: (rows := p.shaft[-int(0.2 * SHAFT_RATE):]) and max(abs(v) for _, v in rows) < 0.5,
-             10.0, '|speed| < 0.5 Hz for 0.2 s')
+    off = next(t for t, v in reversed(p.shaft) if v > 55.0)  # last stamp at speed
+    wait_for(
+        lambda: (rows := p.shaft[-int(0.2 * SHAFT_RATE) :]) and max(abs(v) for _, v in rows) < 0.5,
+        10.0,
+        '|speed| < 0.5 Hz for 0.2 s',
+    )
     rows = list(p.shaft)
     last_moving = next(i for i in range(len(rows) - 1, -1, -1) if abs(rows[i][1]) >= 0.5)
-    stopped = rows[last_moving + 1][0]       # from here on |speed| < 0.5 Hz
-    assert (stopped - off) * 1e-9 < 3.0      # model time: spin-down, rocking, at rest (~1 s)
+    stopped = rows[last_moving + 1][0]  # from here on |speed| < 0.5 Hz
+    assert (stopped - off) * 1e-9 < 3.0  # model time: spin-down, rocking, at rest (~1 s)
     # the motor is off and nothing changes: /diagnostics still goes out every diagnostics_period
     t0 = time.time_ns()
     time.sleep(1.5)
     rows = [(lvl, d) for t, lvl, d in p.diagnostics if t > t0]
-    assert len(rows) >= 5, len(rows)          # 0.25 s period over 1.5 s: 6
+    assert len(rows) >= 5, len(rows)  # 0.25 s period over 1.5 s: 6
     assert all(d['state'] == 'stopped' and d['motor_on'] == 'false' for _, d in rows)
     assert abs(float(rows[-1][1]['speed_hz'])) < 0.5
 
@@ -216,7 +233,7 @@ def test_set_motor_service_switches_the_motor(running):
     now = time.time_ns()
     wait_for(lambda: (d := p.latest_diag(now)) and d['motor_on'] == 'false', 5.0, 'motor_on false')
     wait_for(lambda: (s := p.speed()) is not None and abs(s) < 0.5, 10.0, 'the shaft to stop')
-    assert p.call(p.reset, Trigger.Request()).success      # from rest at TDC, motor still off
+    assert p.call(p.reset, Trigger.Request()).success  # from rest at TDC, motor still off
     time.sleep(0.3)
     assert abs(p.speed()) < 0.01
     response = p.call(p.set_motor, SetBool.Request(data=True))
@@ -224,23 +241,27 @@ def test_set_motor_service_switches_the_motor(running):
     running_at(p, RUNNING_60_HZ)
 
 
-@pytest.mark.xfail(strict=True, reason='model gap: with constant suction/discharge pressures (no pressure '
-                   'equalisation after a stop) the starting torque (1.2 x rated) cannot carry the shaft '
-                   'through a compression from where it comes to rest (~163 deg); it starts only from '
-                   'crank angles within ~330..60 deg, so the node needs ~/reset before a restart')
+@pytest.mark.xfail(
+    strict=True,
+    reason='model gap: with constant suction/discharge pressures (no pressure '
+    'equalisation after a stop) the starting torque (1.2 x rated) cannot carry the shaft '
+    'through a compression from where it comes to rest (~163 deg); it starts only from '
+    'crank angles within ~330..60 deg, so the node needs ~/reset before a restart',
+)
 def test_motor_restarts_after_a_stop():
     """Offline (no ROS): run, stop, wait, and switch the motor on again: it should run again."""
     from compressor_vib_ros.model import params
     from compressor_vib_ros.model.plant import Plant
+
     plant = Plant(params.load_compressor())
     sim = plant.sim
     sim.line_frequency, plant.motor_on = 60.0, True
-    plant.advance(40_000)                       # 2 s: running
+    plant.advance(40_000)  # 2 s: running
     plant.motor_on = False
-    plant.advance(60_000)                       # 3 s: stopped
+    plant.advance(60_000)  # 3 s: stopped
     assert abs(sim.state.w) < 0.5 * 2 * math.pi
     plant.motor_on = True
-    block = plant.advance(60_000).block          # 3 s with the motor on
+    block = plant.advance(60_000).block  # 3 s with the motor on
     assert abs(block.shaft[-4000:, 1].mean() / (2 * math.pi) - RUNNING_60_HZ) < 0.3
 
 
@@ -253,15 +274,21 @@ def test_invalid_line_frequency_is_rejected_counted_and_streaming_goes_on(runnin
         for bad in (math.nan, math.inf, -math.inf, -5.0, 0.0, 1e12):
             t0 = time.time_ns()
             p.line.publish(Float64(data=bad))
-            diag = wait_for(lambda: (d := p.latest_diag(t0)) and int(d['rejected_inputs']) > count and d, 5.0,
-                            f'rejected_inputs to count {bad}')
+            diag = wait_for(
+                lambda: (d := p.latest_diag(t0)) and int(d['rejected_inputs']) > count and d,
+                5.0,
+                f'rejected_inputs to count {bad}',
+            )
             count += 1
             assert int(diag['rejected_inputs']) == count, bad
-            assert float(diag['line_frequency_hz']) == 60.0, bad      # unchanged
+            assert float(diag['line_frequency_hz']) == 60.0, bad  # unchanged
         t_end = time.time_ns()
     rows = [s for r, s in p.imu[before:] if t_start <= r <= t_end]
     expected = IMU_RATE * (t_end - t_start) * 1e-9
-    assert len(rows) >= 0.5 * expected, (len(rows), expected)   # Imu kept flowing (best effort, shared GIL)
+    assert len(rows) >= 0.5 * expected, (
+        len(rows),
+        expected,
+    )  # Imu kept flowing (best effort, shared GIL)
     assert [lvl for t, lvl, _ in p.diagnostics if t > t_start][-1] == DiagnosticStatus.WARN
     assert harness.node.plant.sim.line_frequency == 60.0
     running_at(p, RUNNING_60_HZ)
@@ -269,13 +296,19 @@ def test_invalid_line_frequency_is_rejected_counted_and_streaming_goes_on(runnin
 
 # --- parameters --------------------------------------------------------------------------------
 
+
 def test_out_of_range_wrong_type_and_read_only_parameters_are_refused(running, harness):
     p = running
-    for name, value, why in [('line_frequency', 1000.0, 'range'), ('line_frequency', -3, 'range'),
-                             ('line_frequency', 'fast', 'expected a number'),
-                             ('line_frequency', math.nan, 'range'),   # rclpy's range check sees NaN first
-                             ('spectrum_period', 0.0, 'range'), ('diagnostics_period', True, 'expected a number'),
-                             ('imu_rate', 5000.0, 'read-only'), ('bag.enabled', False, 'read-only')]:
+    for name, value, why in [
+        ('line_frequency', 1000.0, 'range'),
+        ('line_frequency', -3, 'range'),
+        ('line_frequency', 'fast', 'expected a number'),
+        ('line_frequency', math.nan, 'range'),  # rclpy's range check sees NaN first
+        ('spectrum_period', 0.0, 'range'),
+        ('diagnostics_period', True, 'expected a number'),
+        ('imu_rate', 5000.0, 'read-only'),
+        ('bag.enabled', False, 'read-only'),
+    ]:
         result = p.set_remote(name, value)
         assert not result.successful, (name, value)
         assert why in result.reason, (name, value, result.reason)
@@ -291,7 +324,7 @@ def test_runtime_parameters_are_applied(running, harness):
     t0 = time.time_ns()
     time.sleep(2.1)
     stamps = [m for t, m in p.spectra if t > t0]
-    assert 3 <= len(stamps) <= 5, len(stamps)   # 2 Hz now
+    assert 3 <= len(stamps) <= 5, len(stamps)  # 2 Hz now
     assert p.set_remote('spectrum_period', 0.25).successful
     # the status line: off, then every 0.5 s
     assert harness.node._status_timer is None
@@ -303,9 +336,9 @@ def test_runtime_parameters_are_applied(running, harness):
     # an int for a double, and line_frequency as a parameter
     assert p.set_remote('line_frequency', 50).successful
     running_at(p, RUNNING_50_HZ)
-    p.line.publish(Float64(data=60.0))      # the topic changes it too ...
+    p.line.publish(Float64(data=60.0))  # the topic changes it too ...
     running_at(p, RUNNING_60_HZ)
-    assert p.set_remote('line_frequency', 50.0).successful   # ... and the parameter again
+    assert p.set_remote('line_frequency', 50.0).successful  # ... and the parameter again
     running_at(p, RUNNING_50_HZ)
     assert p.set_remote('line_frequency', 60.0).successful
     running_at(p, RUNNING_60_HZ)
@@ -319,23 +352,36 @@ def test_faults_are_injected_and_cleared_at_runtime(running, harness):
     assert p.set_remote('faults', '[{kind: unbalance, counterweight_error: -0.3}]').successful
     assert harness.node.plant.description.faults[0].kind == 'unbalance'
     assert harness.node.plant.comp.mechanism.counterweight_mass == pytest.approx(
-        0.7 * harness.node.plant.description.mechanism.counterweight_mass)
-    wait_for(lambda: p.diagnostics and p.diagnostics[-1][2].get('faults') == 'unbalance -30%', 15.0,
-             'the fault in /diagnostics')
+        0.7 * harness.node.plant.description.mechanism.counterweight_mass
+    )
+    wait_for(
+        lambda: p.diagnostics and p.diagnostics[-1][2].get('faults') == 'unbalance -30%',
+        15.0,
+        'the fault in /diagnostics',
+    )
     assert p.set_remote('faults', '[]').successful and harness.node.plant.description.faults == ()
 
 
 def test_params_file_with_ints_for_doubles(tmp_path):
     path = tmp_path / 'ints.yaml'
-    path.write_text('/**:\n  ros__parameters:\n    line_frequency: 50\n    imu_rate: 5000\n'
-                    '    spectrum_period: 1\n    bag:\n      enabled: false\n', encoding='utf-8')
+    path.write_text(
+        '/**:\n  ros__parameters:\n    line_frequency: 50\n    imu_rate: 5000\n'
+        '    spectrum_period: 1\n    bag:\n      enabled: false\n',
+        encoding='utf-8',
+    )
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN, args=['test', '--ros-args', '--params-file', str(path)])
+    rclpy.init(
+        context=ctx, domain_id=DOMAIN, args=['test', '--ros-args', '--params-file', str(path)]
+    )
     try:
         node = CompressorVibNode(context=ctx)
         try:
             assert node.settings.line_frequency == 50.0 and node.settings.imu_rate == 5000.0
-            for name, value in [('line_frequency', 50.0), ('imu_rate', 5000.0), ('spectrum_period', 1.0)]:
+            for name, value in [
+                ('line_frequency', 50.0),
+                ('imu_rate', 5000.0),
+                ('spectrum_period', 1.0),
+            ]:
                 param = node.get_parameter(name)
                 assert param.type_ == Parameter.Type.DOUBLE and param.value == value
             assert node.plant.sim.line_frequency == 50.0
@@ -349,24 +395,33 @@ def test_params_file_with_ints_for_doubles(tmp_path):
 
 def test_bad_overrides_list_every_problem(tmp_path, context):
     with pytest.raises(ConfigError) as err:
-        CompressorVibNode(context=context, parameter_overrides=[
-            Parameter('line_frequency', value=-3.0), Parameter('spectrum.window', value='foo'),
-            Parameter('bag.path', value=str(tmp_path))])
+        CompressorVibNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('line_frequency', value=-3.0),
+                Parameter('spectrum.window', value='foo'),
+                Parameter('bag.path', value=str(tmp_path)),
+            ],
+        )
     text = str(err.value)
-    assert 'line_frequency: got -3.0: out of range' in text and "spectrum.window: got 'foo'" in text
+    assert (
+        'line_frequency: got -3.0: out of range' in text and "spectrum.window: got 'foo'" in text
+    )
     with pytest.raises(ConfigError) as err:
-        CompressorVibNode(context=context, parameter_overrides=[
-            Parameter('motion_rate', value=3000.0), Parameter('shaft_rate', value=7.0),
-            Parameter('bag.path', value=str(tmp_path))])
-    assert 'motion_rate: 3000 Hz must divide' in str(err.value) and 'shaft_rate: 7 Hz must divide' in str(err.value)
+        CompressorVibNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('motion_rate', value=3000.0),
+                Parameter('shaft_rate', value=7.0),
+                Parameter('bag.path', value=str(tmp_path)),
+            ],
+        )
+    assert 'motion_rate: 3000 Hz must divide' in str(
+        err.value
+    ) and 'shaft_rate: 7 Hz must divide' in str(err.value)
 
 
 # --- the in-process node's bag -----------------------------------------------------------------
-
-
-
-
-
 
 
 def test_bag_of_the_run_is_finished_and_gap_free(harness):
@@ -378,27 +433,40 @@ def test_bag_of_the_run_is_finished_and_gap_free(harness):
     assert_finished(files[0])
     msgs = read_bag(files[0].parent)
     stamps = [ns(m.header.stamp) for _, m in msgs['/housing/imu']]
-    assert stamps[0] == harness.node.t0_ns and gap_free(stamps)   # through three resets
-    assert [t for t, _ in msgs['/housing/imu']] == stamps           # log time = sample instant
+    assert stamps[0] == harness.node.t0_ns and gap_free(stamps)  # through three resets
+    assert [t for t, _ in msgs['/housing/imu']] == stamps  # log time = sample instant
     logged = len(msgs.get('/line/frequency', [])) + len(msgs.get('/motor/enable', []))
-    assert logged == harness.node.counters['commands']   # every command received is in the bag
-    assert {'/kit/pose', '/shaft/state', '/housing/displacement', '/housing/spectrum', '/diagnostics',
-            '/motor/enable'} <= set(msgs)
+    assert logged == harness.node.counters['commands']  # every command received is in the bag
+    assert {
+        '/kit/pose',
+        '/shaft/state',
+        '/housing/displacement',
+        '/housing/spectrum',
+        '/diagnostics',
+        '/motor/enable',
+    } <= set(msgs)
 
 
 # --- clocks (after the module's node has stopped: these nodes publish /diagnostics too) -------
-
 
 
 def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
     """An exception in the real-time thread is kept in ``failure`` (main() then exits 1), logged,
     and ends the thread instead of vanishing with it.
     """
-    node = CompressorVibNode(context=context, namespace='failing', parameter_overrides=[
-        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
+    node = CompressorVibNode(
+        context=context,
+        namespace='failing',
+        parameter_overrides=[
+            Parameter('bag.enabled', value=False),
+            Parameter('status_period', value=0.0),
+        ],
+    )
     try:
+
         def diverge(n):
             raise FloatingPointError('model state not finite')
+
         with node._lock:
             node.plant.advance = diverge
         wait_for(lambda: node.failure is not None, 10.0, 'the loop failure')
@@ -410,41 +478,62 @@ def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
 
 
 def test_use_sim_time_starts_at_the_first_clock_and_follows_it(context):
-    node = CompressorVibNode(context=context, namespace='simtime', parameter_overrides=[
-        Parameter('bag.enabled', value=False), Parameter('use_sim_time', value=True),
-        Parameter('status_period', value=0.0)])
+    node = CompressorVibNode(
+        context=context,
+        namespace='simtime',
+        parameter_overrides=[
+            Parameter('bag.enabled', value=False),
+            Parameter('use_sim_time', value=True),
+            Parameter('status_period', value=0.0),
+        ],
+    )
     source = Node('clock_source', context=context, namespace='simtime')
     clock = source.create_publisher(ClockMsg, '/clock', QOS_PROFILES['reliable'])
     stamps = []
-    source.create_subscription(Imu, 'housing/imu', lambda m: stamps.append(ns(m.header.stamp)), BIG_QUEUE)
+    source.create_subscription(
+        Imu, 'housing/imu', lambda m: stamps.append(ns(m.header.stamp)), BIG_QUEUE
+    )
     with spinning(context, node, source):
         time.sleep(0.3)
-        assert stamps == []                       # no /clock, no time, no samples
-        t = 1000 * 10 ** 9
-        for _ in range(50):                       # 0.5 s of simulated time, 10 ms a step
+        assert stamps == []  # no /clock, no time, no samples
+        t = 1000 * 10**9
+        for _ in range(50):  # 0.5 s of simulated time, 10 ms a step
             msg = ClockMsg()
-            msg.clock.sec, msg.clock.nanosec = divmod(t, 10 ** 9)
+            msg.clock.sec, msg.clock.nanosec = divmod(t, 10**9)
             clock.publish(msg)
             t += 10_000_000
             time.sleep(0.01)
-        wait_for(lambda: stamps and stamps[-1] >= t - 20_000_000, 15.0, 'samples up to the last /clock')
+        wait_for(
+            lambda: stamps and stamps[-1] >= t - 20_000_000, 15.0, 'samples up to the last /clock'
+        )
         time.sleep(0.2)
-    assert stamps[0] == 1000 * 10 ** 9 and gap_free(stamps)
-    assert stamps[-1] <= t - 10_000_000           # never ahead of the clock
+    assert stamps[0] == 1000 * 10**9 and gap_free(stamps)
+    assert stamps[-1] <= t - 10_000_000  # never ahead of the clock
 
 
 def test_real_time_factor_change_does_not_jump_the_clock(context):
-    node = CompressorVibNode(context=context, namespace='lockstep', parameter_overrides=[
-        Parameter('bag.enabled', value=False), Parameter('publish_clock', value=True),
-        Parameter('status_period', value=0.0),
-        # at 4x real time the default rates publish 8000 Imu per wall second; a quarter of that
-        # keeps a slow or loaded machine from overrunning (the clock, not the streams, is tested)
-        Parameter('imu_rate', value=500.0), Parameter('motion_rate', value=100.0),
-        Parameter('shaft_rate', value=100.0)])
+    node = CompressorVibNode(
+        context=context,
+        namespace='lockstep',
+        parameter_overrides=[
+            Parameter('bag.enabled', value=False),
+            Parameter('publish_clock', value=True),
+            Parameter('status_period', value=0.0),
+            # at 4x real time the default rates publish 8000 Imu per wall second; a quarter of that
+            # keeps a slow or loaded machine from overrunning (the clock, not the streams, is tested)
+            Parameter('imu_rate', value=500.0),
+            Parameter('motion_rate', value=100.0),
+            Parameter('shaft_rate', value=100.0),
+        ],
+    )
     listener = Node('clock_listener', context=context, namespace='lockstep')
     ticks = []
-    listener.create_subscription(ClockMsg, '/clock', lambda m: ticks.append((time.monotonic(), ns(m.clock))),
-                                 QoSProfile(depth=1000))
+    listener.create_subscription(
+        ClockMsg,
+        '/clock',
+        lambda m: ticks.append((time.monotonic(), ns(m.clock))),
+        QoSProfile(depth=1000),
+    )
     with spinning(context, node, listener):
         wait_for(lambda: len(ticks) > 20, 15.0, '/clock')
         time.sleep(0.5)
@@ -457,27 +546,34 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
     before = [c for w, c in ticks if w < changed - 0.05]
     after = [(w, c) for w, c in ticks if w > changed + 0.1]
     rate = (after[-1][1] - after[0][1]) * 1e-9 / (after[-1][0] - after[0][0])
-    assert 3.0 < rate < 5.0, rate                 # simulated seconds per wall second
-    assert before[-1] - node.t0_ns < 2.0e9        # ran at 1x before the change
+    assert 3.0 < rate < 5.0, rate  # simulated seconds per wall second
+    assert before[-1] - node.t0_ns < 2.0e9  # ran at 1x before the change
     assert node.pacer.overruns == 0
 
 
 # --- the console process -----------------------------------------------------------------------
 
 
-
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
-    proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
-                        '-p', 'status_period:=0.0')
-    code, err = process.signal_after_first_bag(proc, tmp_path, sig, 3.0, start_timeout=20.0, stop_timeout=15.0)
+    proc = node_process(
+        '--params-file',
+        str(ROOT / 'config/node.yaml'),
+        '-p',
+        f'bag.path:={tmp_path}',
+        '-p',
+        'status_period:=0.0',
+    )
+    code, err = process.signal_after_first_bag(
+        proc, tmp_path, sig, 3.0, start_timeout=20.0, stop_timeout=15.0
+    )
     assert code == 0, err
     assert 'Traceback' not in err, err
     files = mcap_files(tmp_path)
     assert len(files) == 1
     assert_finished(files[0])
     assert (files[0].parent / 'metadata.yaml').is_file()
-    msgs = read_bag(files[0].parent)          # every message decodes
+    msgs = read_bag(files[0].parent)  # every message decodes
     stamps = [ns(m.header.stamp) for _, m in msgs['/housing/imu']]
     assert gap_free(stamps)
     assert 2.8 * IMU_RATE < len(stamps) < 6.0 * IMU_RATE, len(stamps)
@@ -486,8 +582,10 @@ def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
 
 def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('/**:\n  ros__parameters:\n    line_frequency: -3.0\n    spectrum:\n      window: foo\n',
-                   encoding='utf-8')
+    bad.write_text(
+        '/**:\n  ros__parameters:\n    line_frequency: -3.0\n    spectrum:\n      window: foo\n',
+        encoding='utf-8',
+    )
     proc = node_process('--params-file', str(bad), '-p', f'bag.path:={tmp_path / "bags"}')
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2, err
@@ -498,16 +596,25 @@ def test_console_bad_params_file_exits_2_listing_every_problem(tmp_path):
     broken.write_text('/**:\n  ros__parameters:\n    line_frequency: [60.0\n', encoding='utf-8')
     proc = node_process('--params-file', str(broken))
     out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 2 and "Couldn't parse params file" in err and 'Traceback' not in err, err
+    assert (
+        proc.returncode == 2 and "Couldn't parse params file" in err and 'Traceback' not in err
+    ), err
 
 
 def test_unknown_overrides_are_warned_about_and_not_declared(tmp_path, context):
     """A misspelt parameter is named with its likely meaning and left undeclared; every known
     override is declared with the schema's value (read through rclpy's public API only).
     """
-    node = CompressorVibNode(context=context, namespace='unknown', parameter_overrides=[
-        Parameter('lop_period', value=0.001), Parameter('loop_period', value=0.004),
-        Parameter('bag.enabled', value=False), Parameter('status_period', value=0.0)])
+    node = CompressorVibNode(
+        context=context,
+        namespace='unknown',
+        parameter_overrides=[
+            Parameter('lop_period', value=0.001),
+            Parameter('loop_period', value=0.004),
+            Parameter('bag.enabled', value=False),
+            Parameter('status_period', value=0.0),
+        ],
+    )
     try:
         names = set(node.list_parameters([], 0).names)
         assert 'lop_period' not in names
@@ -516,7 +623,9 @@ def test_unknown_overrides_are_warned_about_and_not_declared(tmp_path, context):
     finally:
         node.close()
         node.destroy_node()
-    proc = node_process('-p', 'lop_period:=0.001', '-p', 'imu_rate:=3000.0', '-p', f'bag.path:={tmp_path}')
+    proc = node_process(
+        '-p', 'lop_period:=0.001', '-p', 'imu_rate:=3000.0', '-p', f'bag.path:={tmp_path}'
+    )
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2, err
     assert 'ignoring unknown parameter(s): lop_period (did you mean loop_period?)' in err, err

@@ -6,6 +6,7 @@ assertion depends on timing or throughput: the machine may be loaded; waits are 
 figures (how many sequences, inputs) are printed (``pytest -s``). The long versions live in
 ``benchmarks/`` (signals.py: 20x each signal, soak.py, load.py) and README "Reliability".
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -62,8 +63,28 @@ BURST = 8
 
 # --- (a) fuzzing the running node ----------------------------------------------------------------
 
-NASTY_HZ = [math.nan, -math.nan, math.inf, -math.inf, 0.0, -0.0, -50.0, -1e-300, 1e12, 5e-324, 2.2e-308,
-            0.999999, 1.0, 400.0, 400.000001, 50.0, 60.0, 1e308, 12.5, 399.9]
+NASTY_HZ = [
+    math.nan,
+    -math.nan,
+    math.inf,
+    -math.inf,
+    0.0,
+    -0.0,
+    -50.0,
+    -1e-300,
+    1e12,
+    5e-324,
+    2.2e-308,
+    0.999999,
+    1.0,
+    400.0,
+    400.000001,
+    50.0,
+    60.0,
+    1e308,
+    12.5,
+    399.9,
+]
 
 
 def line_valid(hz: float) -> bool:
@@ -71,17 +92,39 @@ def line_valid(hz: float) -> bool:
     return math.isfinite(hz) and lo <= hz <= hi
 
 
-hz_values = st.one_of(st.sampled_from(NASTY_HZ), st.floats(allow_nan=True, allow_infinity=True),
-                      st.floats(min_value=1.0, max_value=400.0))
-param_values = st.one_of(hz_values, st.integers(-10 ** 6, 10 ** 6), st.booleans(), st.text(max_size=8),
-                         st.none(), st.lists(st.floats(0, 1), max_size=3), st.just(b'\xff'.decode('latin-1')))
-param_names = st.sampled_from(['line_frequency', 'spectrum_period', 'diagnostics_period', 'real_time_factor',
-                               'status_period', 'imu_rate', 'bag.enabled', 'seed', 'use_sim_time',
-                               'no_such_parameter', 'spectrum.window'])
+hz_values = st.one_of(
+    st.sampled_from(NASTY_HZ),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(min_value=1.0, max_value=400.0),
+)
+param_values = st.one_of(
+    hz_values,
+    st.integers(-(10**6), 10**6),
+    st.booleans(),
+    st.text(max_size=8),
+    st.none(),
+    st.lists(st.floats(0, 1), max_size=3),
+    st.just(b'\xff'.decode('latin-1')),
+)
+param_names = st.sampled_from(
+    [
+        'line_frequency',
+        'spectrum_period',
+        'diagnostics_period',
+        'real_time_factor',
+        'status_period',
+        'imu_rate',
+        'bag.enabled',
+        'seed',
+        'use_sim_time',
+        'no_such_parameter',
+        'spectrum.window',
+    ]
+)
 actions = st.one_of(
     st.tuples(st.just('motor'), st.booleans()),
     st.tuples(st.just('line'), hz_values),
-    st.tuples(st.just('jump'), st.integers(1, 6)),                      # 50 <-> 60 Hz, n times
+    st.tuples(st.just('jump'), st.integers(1, 6)),  # 50 <-> 60 Hz, n times
     st.tuples(st.just('ramp'), hz_values, hz_values, st.integers(2, 8)),  # n steps from a to b
     st.tuples(st.just('param'), param_names, param_values),
     st.tuples(st.just('set_motor'), st.booleans()),
@@ -114,12 +157,15 @@ class Fuzzer:
         if self.pending >= BURST:
             self.drain()
         else:
-            time.sleep(0.001)   # up to 1 kHz
+            time.sleep(0.001)  # up to 1 kHz
 
     def drain(self) -> None:
         """Wait until the node has taken every command published so far."""
-        wait_for(lambda: self.node.counters['commands'] >= self.expected_commands, 30.0,
-                 f'the node to take {self.expected_commands} commands (has {self.node.counters["commands"]})')
+        wait_for(
+            lambda: self.node.counters['commands'] >= self.expected_commands,
+            30.0,
+            f'the node to take {self.expected_commands} commands (has {self.node.counters["commands"]})',
+        )
         self.pending = 0
 
     def line(self, hz: float) -> None:
@@ -147,12 +193,12 @@ class Fuzzer:
         elif kind == 'param':
             name, value = action[1:]
             if name == 'status_period' and isinstance(value, float) and 0 < value < 1:
-                value = 3600.0                   # no log flood
+                value = 3600.0  # no log flood
             self.drain()
             self.inputs += 1
             result = self._set_remote(name, value)
             if result is None:
-                return                           # not representable as a ROS parameter: not sent
+                return  # not representable as a ROS parameter: not sent
             if not result.successful:
                 self.invalid += 1
                 self.expected_rejected += 1
@@ -168,12 +214,14 @@ class Fuzzer:
 
     def _set_remote(self, name, value):
         from rclpy.parameter import Parameter
+
         try:
             msg = Parameter(name, value=value).to_parameter_msg()
         except (TypeError, ValueError, AssertionError):
             self.inputs -= 1
             return None
         from rcl_interfaces.srv import SetParameters
+
         return self.p.call(self.p.set_params, SetParameters.Request(parameters=[msg])).results[0]
 
 
@@ -188,8 +236,13 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
         wait_for(lambda: len(h.probe.shaft) > 10, 30.0, 'the first shaft/state messages')
         fz = Fuzzer(h)
 
-        @settings(max_examples=25, deadline=None, database=None, derandomize=False,
-                  suppress_health_check=list(HealthCheck))
+        @settings(
+            max_examples=25,
+            deadline=None,
+            database=None,
+            derandomize=False,
+            suppress_health_check=list(HealthCheck),
+        )
         @given(st.lists(actions, min_size=1, max_size=12))
         def sequence(seq):
             fz.sequences += 1
@@ -200,16 +253,31 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
             step = node.plant.sim.state.step
             assert all(t.is_alive() for _, t in h.executors), 'an executor thread died'
             assert state_finite(node.plant.sim.state), node.plant.sim.state
-            assert node.counters['rejected_inputs'] == fz.expected_rejected, (node.counters, fz.expected_rejected)
+            assert node.counters['rejected_inputs'] == fz.expected_rejected, (
+                node.counters,
+                fz.expected_rejected,
+            )
             assert node.counters['commands'] == fz.expected_commands
-            wait_for(lambda: node.plant.sim.state.step > step or node.plant is not None and
-                     node.plant.sim.state.step > step, 30.0, 'the model to keep stepping')
-            assert math.isfinite(node.line_frequency) and LINE_RANGE[0] <= node.line_frequency <= LINE_RANGE[1]
+            wait_for(
+                lambda: (
+                    node.plant.sim.state.step > step
+                    or node.plant is not None
+                    and node.plant.sim.state.step > step
+                ),
+                30.0,
+                'the model to keep stepping',
+            )
+            assert (
+                math.isfinite(node.line_frequency)
+                and LINE_RANGE[0] <= node.line_frequency <= LINE_RANGE[1]
+            )
 
         sequence()
-        print(f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic messages, '
-              f'{fz.invalid} invalid), rejected_inputs = {h.node.counters["rejected_inputs"]}, '
-              f'overruns = {h.node.pacer.overruns}')
+        print(
+            f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic messages, '
+            f'{fz.invalid} invalid), rejected_inputs = {h.node.counters["rejected_inputs"]}, '
+            f'overruns = {h.node.pacer.overruns}'
+        )
         assert fz.sequences >= 10
         bag_dir = tmp_path
         t0 = h.node.t0_ns
@@ -225,11 +293,15 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
 
 # --- (b) hostile scenario files ------------------------------------------------------------------
 
+
 def _bomb(levels: int = 9) -> str:
     lines = ['a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]']
     for i in range(1, levels):
         lines.append(f'a{i}: &a{i} [' + ', '.join([f'*a{i - 1}'] * 9) + ']')
-    return '\n'.join(lines) + f'\nname: bomb\nduration: 1.0\nevents:\n  - {{at: 0.0, set: {{x: *a{levels - 1}}}}}\n'
+    return (
+        '\n'.join(lines)
+        + f'\nname: bomb\nduration: 1.0\nevents:\n  - {{at: 0.0, set: {{x: *a{levels - 1}}}}}\n'
+    )
 
 
 SCENARIOS = {
@@ -255,8 +327,18 @@ def test_hostile_scenario_file_exits_2_with_a_clear_error(tmp_path, capsys, case
     path = tmp_path / 'scenario.yaml'
     path.write_bytes(SCENARIOS[case])
     start = time.monotonic()
-    code = cli.main(['simulate', '--scenario', str(path), '--out', str(tmp_path / 'out.mcap'),
-                     '--duration', '0.05', '--quiet'])
+    code = cli.main(
+        [
+            'simulate',
+            '--scenario',
+            str(path),
+            '--out',
+            str(tmp_path / 'out.mcap'),
+            '--duration',
+            '0.05',
+            '--quiet',
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2, (code, err)
     assert err.startswith('error: ') and str(path) in err and 'Traceback' not in err, err
@@ -270,18 +352,44 @@ def test_hostile_scenario_file_in_a_console_process(tmp_path):
     path = tmp_path / 'bomb.yaml'
     path.write_text(_bomb(), encoding='utf-8')
     env = os.environ | {'PYTHONPATH': str(ROOT)}
-    proc = subprocess.run([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', str(path),
-                           '--out', str(tmp_path / 'o.mcap'), '--quiet'], env=env, cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 2 and 'Traceback' not in proc.stderr and proc.stderr.startswith('error: '), \
-        proc.stderr
+    proc = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'compressor_vib_ros',
+            'simulate',
+            '--scenario',
+            str(path),
+            '--out',
+            str(tmp_path / 'o.mcap'),
+            '--quiet',
+        ],
+        env=env,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert (
+        proc.returncode == 2
+        and 'Traceback' not in proc.stderr
+        and proc.stderr.startswith('error: ')
+    ), proc.stderr
 
 
 # --- the console node under signals, kills, a full disk -----------------------------------------
 
+
 def _run_and_signal(tmp_path: Path, sig: int, after_s: float, *extra: str) -> tuple[int, str]:
-    proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
-                        '-p', 'status_period:=0.0', *extra)
+    proc = node_process(
+        '--params-file',
+        str(ROOT / 'config/node.yaml'),
+        '-p',
+        f'bag.path:={tmp_path}',
+        '-p',
+        'status_period:=0.0',
+        *extra,
+    )
     return process.signal_after_first_bag(proc, tmp_path, sig, after_s)
 
 
@@ -302,6 +410,7 @@ def stream_imu_stamps(path: Path) -> list[int]:
     from mcap.exceptions import McapError
     from mcap.records import Channel, Message
     from mcap.stream_reader import StreamReader
+
     stamps, imu = [], set()
     with path.open('rb') as f:
         try:
@@ -322,13 +431,24 @@ def listener():
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = Node('reliability_listener', context=ctx)
     node.shaft, node.imu, node.diags = [], [0], []
-    node.create_subscription(JointState, 'shaft/state', lambda m: node.shaft.append(ns(m.header.stamp)), SENSOR)
-    node.create_subscription(Imu, 'housing/imu', lambda m: node.imu.__setitem__(0, node.imu[0] + 1), SENSOR)
-    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: node.diags.append(
-        (m.status[0].level, {kv.key: kv.value for kv in m.status[0].values})), QOS_PROFILES['reliable'])
+    node.create_subscription(
+        JointState, 'shaft/state', lambda m: node.shaft.append(ns(m.header.stamp)), SENSOR
+    )
+    node.create_subscription(
+        Imu, 'housing/imu', lambda m: node.imu.__setitem__(0, node.imu[0] + 1), SENSOR
+    )
+    node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: node.diags.append(
+            (m.status[0].level, {kv.key: kv.value for kv in m.status[0].values})
+        ),
+        QOS_PROFILES['reliable'],
+    )
     import threading
 
     from rclpy.executors import SingleThreadedExecutor
+
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     thread = threading.Thread(target=ex.spin, daemon=True)
@@ -342,13 +462,25 @@ def listener():
 
 def test_sigkill_loses_at_most_the_flush_period(tmp_path, listener):
     flush = 0.5
-    proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={tmp_path}',
-                        '-p', 'status_period:=0.0', '-p', f'bag.flush_period:={flush}')
+    proc = node_process(
+        '--params-file',
+        str(ROOT / 'config/node.yaml'),
+        '-p',
+        f'bag.path:={tmp_path}',
+        '-p',
+        'status_period:=0.0',
+        '-p',
+        f'bag.flush_period:={flush}',
+    )
     try:
         wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 60.0, 'the bag file')
-        wait_for(lambda: len(listener.shaft) > 250 or proc.poll() is not None, 60.0, '1 s of shaft/state')
+        wait_for(
+            lambda: len(listener.shaft) > 250 or proc.poll() is not None,
+            60.0,
+            '1 s of shaft/state',
+        )
         time.sleep(random.uniform(0.5, 1.5))
-        last = listener.shaft[-1]           # published, so handed to the bag before this instant
+        last = listener.shaft[-1]  # published, so handed to the bag before this instant
         proc.kill()
         proc.communicate(timeout=30)
     finally:
@@ -361,7 +493,9 @@ def test_sigkill_loses_at_most_the_flush_period(tmp_path, listener):
     assert stamps and gap_free(stamps)
     # the write that publishes a sample 'flush' after a chunk began flushes it; allow one loop more
     lost_s = (last - stamps[-1]) * 1e-9
-    print(f'\nSIGKILL: last published stamp - last stamp on disk = {lost_s:.3f} s (flush_period {flush} s)')
+    print(
+        f'\nSIGKILL: last published stamp - last stamp on disk = {lost_s:.3f} s (flush_period {flush} s)'
+    )
     assert stamps[-1] >= last - int((flush + 0.05) * 1e9), lost_s
 
 
@@ -369,7 +503,9 @@ def test_unwritable_bag_path_exits_2_at_start_up(tmp_path):
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a directory')
     for path in (blocker / 'bags', Path('/proc/compressor_vib_bags')):
-        proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={path}')
+        proc = node_process(
+            '--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={path}'
+        )
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 2, err
         assert 'configuration error' in err and 'bag.path' in err and 'Traceback' not in err, err
@@ -378,8 +514,12 @@ def test_unwritable_bag_path_exits_2_at_start_up(tmp_path):
 def _tmpfs(size: str) -> Path | None:
     mnt = Path(tempfile.mkdtemp(prefix='cv_tmpfs_'))
     try:
-        done = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(mnt)],
-                              capture_output=True, text=True, timeout=30)
+        done = subprocess.run(
+            ['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(mnt)],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
     except (OSError, subprocess.SubprocessError):
         done = None
     if done is None or done.returncode != 0:
@@ -391,15 +531,40 @@ def _tmpfs(size: str) -> Path | None:
 def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
     mnt = _tmpfs('2m')
     if mnt is None:
-        pytest.skip('cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run')
+        pytest.skip(
+            'cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run'
+        )
     try:
-        proc = node_process('--params-file', str(ROOT / 'config/node.yaml'), '-p', f'bag.path:={mnt}',
-                            '-p', 'status_period:=0.0', '-p', 'bag.compression:=none',
-                            '-p', 'bag.flush_period:=0.2', '-p', 'diagnostics_period:=0.5')
+        proc = node_process(
+            '--params-file',
+            str(ROOT / 'config/node.yaml'),
+            '-p',
+            f'bag.path:={mnt}',
+            '-p',
+            'status_period:=0.0',
+            '-p',
+            'bag.compression:=none',
+            '-p',
+            'bag.flush_period:=0.2',
+            '-p',
+            'diagnostics_period:=0.5',
+        )
         try:
-            diag = wait_for(lambda: proc.poll() is not None or next(
-                (d for lvl, d in listener.diags if 'bag_error' in d and lvl == DiagnosticStatus.ERROR), None), 120.0,
-                'diagnostics ERROR with bag_error')
+            diag = wait_for(
+                lambda: (
+                    proc.poll() is not None
+                    or next(
+                        (
+                            d
+                            for lvl, d in listener.diags
+                            if 'bag_error' in d and lvl == DiagnosticStatus.ERROR
+                        ),
+                        None,
+                    )
+                ),
+                120.0,
+                'diagnostics ERROR with bag_error',
+            )
             assert proc.poll() is None, proc.communicate()
             assert 'No space left' in diag['bag_error'] or 'ENOSPC' in diag['bag_error'], diag
             count = listener.imu[0]
@@ -416,8 +581,10 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
         assert files
         stamps = stream_imu_stamps(files[0])
         assert stamps and gap_free(stamps)
-        print(f'\ndisk full: {len(stamps)} Imu samples ({len(stamps) * 0.5e-3:.1f} s) on a 2 MB tmpfs, '
-              f'{files[0].stat().st_size} B file, diag: {diag["bag_error"][:120]}')
+        print(
+            f'\ndisk full: {len(stamps)} Imu samples ({len(stamps) * 0.5e-3:.1f} s) on a 2 MB tmpfs, '
+            f'{files[0].stat().st_size} B file, diag: {diag["bag_error"][:120]}'
+        )
     finally:
         subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
         shutil.rmtree(mnt, ignore_errors=True)
@@ -429,19 +596,41 @@ def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_fil
     """
     mnt = _tmpfs('1m')
     if mnt is None:
-        pytest.skip('cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run')
+        pytest.skip(
+            'cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run'
+        )
     try:
         out = mnt / 'run.mcap'
         env = os.environ | {'PYTHONPATH': str(ROOT)}
-        proc = subprocess.run([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
-                               '--out', str(out), '--quiet'], env=env, cwd=ROOT, capture_output=True, text=True,
-                              timeout=300)
-        assert proc.returncode == 1 and proc.stderr.startswith('error: ') and 'Traceback' not in proc.stderr, \
-            proc.stderr
+        proc = subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'compressor_vib_ros',
+                'simulate',
+                '--scenario',
+                'paper',
+                '--out',
+                str(out),
+                '--quiet',
+            ],
+            env=env,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert (
+            proc.returncode == 1
+            and proc.stderr.startswith('error: ')
+            and 'Traceback' not in proc.stderr
+        ), proc.stderr
         assert 'No space left' in proc.stderr and 'messages lost' in proc.stderr, proc.stderr
         stamps = stream_imu_stamps(out)
         assert stamps and gap_free(stamps)
-        print(f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; {proc.stderr.strip()}')
+        print(
+            f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; {proc.stderr.strip()}'
+        )
     finally:
         subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
         shutil.rmtree(mnt, ignore_errors=True)

@@ -1,4 +1,5 @@
 """runtime.features on signals with known answers, and the window a run's blocks give."""
+
 from __future__ import annotations
 
 import math
@@ -22,15 +23,19 @@ def _window(signal_xyz, f_rot=25.0, seconds=4.0):
 def test_sine_orders_rms_crest_kurtosis_and_bands():
     # x: 2x order (50 Hz) of 0.3 m/s^2 + gravity-like offset; y: a 20 Hz sine of 1 m/s^2 (in 3-50 Hz);
     # z: a 400 Hz sine of 0.5 m/s^2 (in 150-900 Hz)
-    win = _window([lambda t, b: 9.8 + 0.3 * np.cos(2 * b + 0.4),
-                   lambda t, b: np.sin(2 * math.pi * 20.0 * t),
-                   lambda t, b: 0.5 * np.sin(2 * math.pi * 400.0 * t)])
+    win = _window(
+        [
+            lambda t, b: 9.8 + 0.3 * np.cos(2 * b + 0.4),
+            lambda t, b: np.sin(2 * math.pi * 20.0 * t),
+            lambda t, b: 0.5 * np.sin(2 * math.pi * 400.0 * t),
+        ]
+    )
     f = features(win)
     assert list(f) == list(NAMES) == [name for name, _, _ in FEATURES]
     assert f['speed_hz'] == pytest.approx(25.0)
     assert f['order2_x_ms2'] == pytest.approx(0.3, rel=1e-6) and f['order1_x_ms2'] < 1e-6
     assert f['rms_x_ms2'] == pytest.approx(0.3 / math.sqrt(2), rel=1e-6)
-    assert f['crest_x'] == pytest.approx(math.sqrt(2), rel=3e-3)   # peaks fall between samples
+    assert f['crest_x'] == pytest.approx(math.sqrt(2), rel=3e-3)  # peaks fall between samples
     assert f['kurtosis_x'] == pytest.approx(1.5, rel=1e-3)
     assert f['band_3_50hz_rms_y_ms2'] == pytest.approx(1 / math.sqrt(2), rel=0.01)
     assert f['band_150_900hz_rms_y_ms2'] < 1e-3
@@ -61,9 +66,9 @@ def test_collector_keeps_the_window_of_a_run(comp):
     collect = WindowCollector(plant, 0.25, 0.75)
     plant.motor_on = True
     for _ in range(4):
-        collect(plant.advance(5000))          # 1 s in 0.25 s blocks
+        collect(plant.advance(5000))  # 1 s in 0.25 s blocks
     win = collect.window()
-    assert len(win.samples) == 1000 and win.rate == 2000.0     # samples 500 .. 1499
+    assert len(win.samples) == 1000 and win.rate == 2000.0  # samples 500 .. 1499
     assert np.all(np.diff(win.angle) > 0)
     with pytest.raises(ValueError, match='holds no sample'):
         WindowCollector(plant, 5.0, 6.0).window()

@@ -1,4 +1,5 @@
 """The period summary behind /diagnostics and the status line (runtime/monitoring.py)."""
+
 import math
 
 import numpy as np

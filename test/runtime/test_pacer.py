@@ -1,11 +1,12 @@
 """The real-time loop's policy on a simulated clock, without ROS (runtime/pacer.py)."""
+
 import numpy as np
 
 from compressor_vib_ros.runtime.pacer import ModelClock, Pacer, PacerSettings
 from compressor_vib_ros.runtime.release import Batch
 
-RATE = 20_000.0       # internal rate [Hz]
-DEC = 10              # one message every 10 steps (2 kHz)
+RATE = 20_000.0  # internal rate [Hz]
+DEC = 10  # one message every 10 steps (2 kHz)
 STEP_NS = 50_000
 
 
@@ -52,7 +53,10 @@ def test_the_model_stays_two_wake_ups_to_one_block_ahead_and_releases_on_time():
         assert all(due - loop < s <= due for s in stamps), (due, stamps[:3])
         released += stamps
         leads.append(plant.computed_ns() - due)
-    assert 2 * loop <= min(leads) and max(leads) <= 2 * loop + block + STEP_NS, (min(leads), max(leads))
+    assert 2 * loop <= min(leads) and max(leads) <= 2 * loop + block + STEP_NS, (
+        min(leads),
+        max(leads),
+    )
     assert pacer.overruns == 0 and pacer.behind_ns == 0
     assert np.all(np.diff(released) == DEC * STEP_NS) and len(released) >= 3 * 2000
 
@@ -75,7 +79,9 @@ def test_a_backlog_beyond_max_catch_up_is_skipped_and_the_stamps_stay_gap_free()
     released += stamps
     assert pacer.overruns == 1
     assert pacer.behind_ns == pacer.skipped_steps * STEP_NS
-    assert (clock - computed) - pacer.behind_ns < STEP_NS  # all of the lag but a fraction of a step
+    assert (
+        clock - computed
+    ) - pacer.behind_ns < STEP_NS  # all of the lag but a fraction of a step
     assert plant.computed_ns() - due <= 2 * loop + round(settings.block_period * 1e9) + STEP_NS
     for _ in range(50):
         clock += loop
@@ -97,6 +103,6 @@ def test_the_model_clock_changes_rate_without_a_jump():
     now[0] += 2_000_000
     assert clock.read() == 2_000_000
     clock.set_rate(4.0)
-    assert clock.read() == 2_000_000            # continues from where it was
+    assert clock.read() == 2_000_000  # continues from where it was
     now[0] += 1_000_000
-    assert clock.read() == 6_000_000            # then runs 4x
+    assert clock.read() == 6_000_000  # then runs 4x

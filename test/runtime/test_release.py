@@ -1,11 +1,17 @@
 """The release queue: computed-ahead messages go out exactly when their stamps come due."""
+
 import numpy as np
 
 from compressor_vib_ros.runtime.release import Batch, ReleaseQueue
 
 
 def batch(topic: str, stamps: list[int]) -> Batch:
-    return Batch(topic, 'x/msg/Y', np.array(stamps, dtype=np.int64), [f'{topic}@{s}'.encode() for s in stamps])
+    return Batch(
+        topic,
+        'x/msg/Y',
+        np.array(stamps, dtype=np.int64),
+        [f'{topic}@{s}'.encode() for s in stamps],
+    )
 
 
 def test_each_message_is_released_once_at_its_stamp_in_stamp_order_per_topic():

@@ -2,6 +2,7 @@
 the step of its arrival; the samples are those of a run in which it had arrived on time, bit for
 bit, and no released message is sent again or changed (issue 14).
 """
+
 import numpy as np
 import pytest
 
@@ -13,9 +14,9 @@ from compressor_vib_ros.runtime.release import Batch
 
 STEP_NS, T0 = 50_000, 1_000_000_000
 LOOP_NS = 2_000_000
-SHAFT_DEC = 20         # shaft rows at 1 kHz
+SHAFT_DEC = 20  # shaft rows at 1 kHz
 WAKE_OFFSET_NS = 370_000  # the wake-ups are not on the samples' grid
-WAKES = 250            # 0.5 s of model time
+WAKES = 250  # 0.5 s of model time
 # The command arrives 1.95 ms after wake-up 180's due stamp (just before the next wake-up), or as
 # much after one of the next four: the latest snapshot before its step is then before the last
 # release, or (later = 2) after it with a message in between (which a rollback must keep).
@@ -37,7 +38,9 @@ class SamplePipeline:
     def __init__(self, comp):
         self.plant = Plant(comp, seed=5)
         self.plant.motor_on = True
-        self.monitor = Monitor(self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05))
+        self.monitor = Monitor(
+            self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05)
+        )
 
     @property
     def step(self) -> int:
@@ -53,16 +56,35 @@ class SamplePipeline:
         pb = self.plant.advance(n)
         s = next(iter(pb.sensors.values()))
         imu_st = T0 + (s.first + np.arange(len(s.data))) * (STEP_NS * round(20_000 / s.rate))
-        keep = pb.block.index % SHAFT_DEC == 0  # as the node's shaft/state: the latest release trails the due stamp
-        out = [Batch('imu', 't', imu_st, [row.tobytes() for row in s.data]),
-               Batch('shaft', 't', self.stamp_ns(pb.block.index[keep]), [row.tobytes() for row in pb.block.shaft[keep]])]
+        keep = (
+            pb.block.index % SHAFT_DEC == 0
+        )  # as the node's shaft/state: the latest release trails the due stamp
+        out = [
+            Batch('imu', 't', imu_st, [row.tobytes() for row in s.data]),
+            Batch(
+                'shaft',
+                't',
+                self.stamp_ns(pb.block.index[keep]),
+                [row.tobytes() for row in pb.block.shaft[keep]],
+            ),
+        ]
         due = self.monitor.push(pb)
         if due.spectrum:
-            out.append(Batch('spectrum', 't', np.array([self.stamp_ns(self.step)]),
-                             [self.monitor.spectrum().amplitude.tobytes()]))
+            out.append(
+                Batch(
+                    'spectrum',
+                    't',
+                    np.array([self.stamp_ns(self.step)]),
+                    [self.monitor.spectrum().amplitude.tobytes()],
+                )
+            )
         if due.diagnostics:
             summary = self.monitor.close_period()
-            out.append(Batch('summary', 't', np.array([self.stamp_ns(self.step)]), [repr(summary).encode()]))
+            out.append(
+                Batch(
+                    'summary', 't', np.array([self.stamp_ns(self.step)]), [repr(summary).encode()]
+                )
+            )
         return out
 
     def snapshot(self):
@@ -83,8 +105,10 @@ def paced_run(comp, command: bool, later: int = 0):
     effect = []
     for w in range(1, WAKES + 1):
         if command and w == COMMAND_WAKE + 1 + later:
-            pacer.submit(ARRIVAL_NS + later * LOOP_NS,
-                         lambda: (effect.append(pipe.step), setattr(pipe.plant, 'motor_on', False)))
+            pacer.submit(
+                ARRIVAL_NS + later * LOOP_NS,
+                lambda: (effect.append(pipe.step), setattr(pipe.plant, 'motor_on', False)),
+            )
         due = T0 + w * LOOP_NS + WAKE_OFFSET_NS
         pacer.apply_commands(pipe)
         out = pacer.release(due)
@@ -125,7 +149,9 @@ def test_a_rollback_gives_the_samples_of_a_run_in_which_the_command_was_on_time(
     torque = [np.frombuffer(p)[3] for s, p in released['shaft']]
     stamps = [s for s, _ in released['shaft']]
     first_off = next(i for i, t in enumerate(torque) if t == 0.0)
-    assert stamps[first_off] == T0 + (k // SHAFT_DEC + 1) * SHAFT_DEC * STEP_NS  # the first row after it
+    assert (
+        stamps[first_off] == T0 + (k // SHAFT_DEC + 1) * SHAFT_DEC * STEP_NS
+    )  # the first row after it
     assert torque[first_off - 1] > 0.0
 
 
@@ -144,11 +170,11 @@ def test_a_command_never_acts_before_the_last_release_nor_beyond_the_computed_mo
     pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
     pacer.compute(pipe, 400)
     pacer.release(T0 + 100 * STEP_NS + 1)
-    assert pacer.effect_step(pipe, T0 + 50 * STEP_NS) == 100     # arrived before the release: at it
+    assert pacer.effect_step(pipe, T0 + 50 * STEP_NS) == 100  # arrived before the release: at it
     assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 250
-    assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 900     # not computed that far: waits
+    assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 900  # not computed that far: waits
     pacer.barrier()
-    assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 400     # nothing before a barrier
+    assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 400  # nothing before a barrier
 
 
 def test_a_command_ahead_of_a_lagging_model_waits_for_its_step(comp):

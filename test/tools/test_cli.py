@@ -4,6 +4,7 @@ Runs ``cli.main`` in-process (capsys); one subprocess proves ``python -m compres
 Paper values are typed in here from the paper (Table 1 analytic column, Table 2 analytic column in
 our axes, GUIDE.md section 1), not read from cli.py.
 """
+
 import json
 import math
 import os
@@ -38,10 +39,17 @@ def run_json(capsys, *argv):
 
 # --- entry point and JSON schemas -------------------------------------------------------------
 
+
 def test_module_entry_point(capsys):
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    proc = subprocess.run([sys.executable, '-m', 'compressor_vib_ros', 'modes', '--json'], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, '-m', 'compressor_vib_ros', 'modes', '--json'],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == run_json(capsys, 'modes')
 
@@ -67,11 +75,20 @@ def test_harmonics_json_schema_and_units(capsys):
     assert {'speed_hz', 'harmonics'} <= set(rep)
     assert [h['order'] for h in rep['harmonics']] == [1, 2, 3, 4, 5]
     for h in rep['harmonics']:
-        assert set(h) == {'order', 'frequency_hz', 'housing_point_displacement_um',
-                          'housing_point_acceleration_ms2', 'kit_cm_displacement_um'}
+        assert set(h) == {
+            'order',
+            'frequency_hz',
+            'housing_point_displacement_um',
+            'housing_point_acceleration_ms2',
+            'kit_cm_displacement_um',
+        }
         assert h['frequency_hz'] == pytest.approx(h['order'] * rep['speed_hz'], rel=1e-12)
         w2 = (2 * math.pi * h['frequency_hz']) ** 2
-        for key in ('housing_point_displacement_um', 'housing_point_acceleration_ms2', 'kit_cm_displacement_um'):
+        for key in (
+            'housing_point_displacement_um',
+            'housing_point_acceleration_ms2',
+            'kit_cm_displacement_um',
+        ):
             assert set(h[key]) == {'x', 'y', 'z'} and all(v >= 0 for v in h[key].values())
         for ax in 'xyz':
             d_m = h['housing_point_displacement_um'][ax] * 1e-6
@@ -90,12 +107,16 @@ def test_point_option(capsys):
     same = run_json(capsys, 'harmonics', '--orders', '1', '--point=-0.01117,-0.00527,0.09')
     low = run_json(capsys, 'harmonics', '--orders', '1', '--point', '0.0,0.0,-0.11')
     assert same == top and low['housing_point_m'] == [0.0, 0.0, -0.11]
-    assert low['harmonics'][0]['kit_cm_displacement_um'] == top['harmonics'][0]['kit_cm_displacement_um']
+    assert (
+        low['harmonics'][0]['kit_cm_displacement_um']
+        == top['harmonics'][0]['kit_cm_displacement_um']
+    )
     key = 'housing_point_displacement_um'
     assert low['harmonics'][0][key] != top['harmonics'][0][key]
 
 
 # --- calibration to the paper (the issue's acceptance test) ------------------------------------
+
 
 def test_rigid_base_modes_match_table1(capsys):
     rigid = {m['dominant_dof']: m['frequency_hz'] for m in run_json(capsys, 'modes')['rigid_base']}
@@ -131,6 +152,7 @@ def test_running_speed(capsys, line, speed):
 
 # --- errors ---------------------------------------------------------------------------------------
 
+
 def test_bad_config_exits_2_with_problems_on_stderr(capsys, tmp_path):
     raw = yaml.safe_load(Path(CONFIG).read_text(encoding='utf-8'))
     raw['kit']['mass'] = -1.0
@@ -141,19 +163,24 @@ def test_bad_config_exits_2_with_problems_on_stderr(capsys, tmp_path):
         code, out, err = run(capsys, command, '--config', str(path))
         assert code == 2 and out == ''
         assert f'error: {path}: 2 problem(s)' in err
-        assert '  - kit.mass: got -1.0: out of range' in err and "  - motor.poles: got 'two'" in err
+        assert (
+            '  - kit.mass: got -1.0: out of range' in err and "  - motor.poles: got 'two'" in err
+        )
     code, out, err = run(capsys, 'modes', '--config', str(tmp_path / 'missing.yaml'))
     assert code == 2 and 'cannot read file' in err
 
 
-@pytest.mark.parametrize('args, message', [
-    (['--orders', '0'], '--orders: got 0, expected 1..200'),
-    (['--orders', '201'], '--orders: got 201, expected 1..200'),
-    (['--line-frequency', '0'], '--line-frequency: got 0, expected 1..400 Hz'),
-    (['--line-frequency', 'nan'], '--line-frequency: got nan'),
-    (['--constant-speed', '--speed', '-58.5'], '--speed: got -58.5, expected 0.1..400 Hz'),
-    (['--speed', '58.5'], '--speed: only used with --constant-speed'),
-])
+@pytest.mark.parametrize(
+    'args, message',
+    [
+        (['--orders', '0'], '--orders: got 0, expected 1..200'),
+        (['--orders', '201'], '--orders: got 201, expected 1..200'),
+        (['--line-frequency', '0'], '--line-frequency: got 0, expected 1..400 Hz'),
+        (['--line-frequency', 'nan'], '--line-frequency: got nan'),
+        (['--constant-speed', '--speed', '-58.5'], '--speed: got -58.5, expected 0.1..400 Hz'),
+        (['--speed', '58.5'], '--speed: only used with --constant-speed'),
+    ],
+)
 def test_bad_harmonics_options_exit_2(capsys, args, message):
     code, out, err = run(capsys, 'harmonics', '--config', CONFIG, *args)
     assert code == 2 and out == '' and message in err
@@ -174,11 +201,14 @@ def test_no_sensors_needs_a_point(capsys, tmp_path):
     path.write_text(yaml.safe_dump(raw), encoding='utf-8')
     code, _, err = run(capsys, 'harmonics', '--config', str(path))
     assert code == 2 and '--point: the configuration has no sensors' in err
-    code, out, _ = run(capsys, 'harmonics', '--config', str(path), '--json', '--point=-0.01117,-0.00527,0.09')
+    code, out, _ = run(
+        capsys, 'harmonics', '--config', str(path), '--json', '--point=-0.01117,-0.00527,0.09'
+    )
     assert code == 0 and json.loads(out)['housing_point_m'] == TOP_CENTRE
 
 
 # --- human output -------------------------------------------------------------------------------
+
 
 def table_blocks(text):
     """Aligned tables in ``text``: (header, rows) split at the dash ruler's column spans."""
@@ -194,15 +224,15 @@ def table_blocks(text):
                     spans.append((start, j))
                     start = None
             body = []
-            for row in lines[i + 1:]:
+            for row in lines[i + 1 :]:
                 if not row.strip():
                     break
                 body.append(row)
             for row in [lines[i - 1]] + body:
-                assert len(row) == len(line), (row, line)            # same width as the ruler
+                assert len(row) == len(line), (row, line)  # same width as the ruler
                 assert all(row[a - 1] == ' ' for a, _ in spans[1:]), row  # gaps stay blank
             cells = [[row[a:b].strip() for a, b in spans] for row in [lines[i - 1]] + body]
-            assert all(all(cells_row) for cells_row in cells)             # no empty cell
+            assert all(all(cells_row) for cells_row in cells)  # no empty cell
             blocks.append((cells[0], cells[1:]))
     return blocks
 

@@ -7,6 +7,7 @@
 - ``README.md`` has at most 300 lines;
 - ``docs/layout.md`` names every module of the package, and nothing that does not exist.
 """
+
 from __future__ import annotations
 
 import ast
@@ -68,8 +69,14 @@ def broken_links(page: Path, text: str) -> list[str]:
         path, _, anchor = target.partition('#')
         dest = (page.parent / path).resolve() if path else page
         if not dest.exists():
-            bad.append(f'{target} (no file {dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest})')
-        elif anchor and dest.suffix == '.md' and anchor not in anchors(dest.read_text(encoding='utf-8')):
+            bad.append(
+                f'{target} (no file {dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest})'
+            )
+        elif (
+            anchor
+            and dest.suffix == '.md'
+            and anchor not in anchors(dest.read_text(encoding='utf-8'))
+        ):
             bad.append(f'{target} (no heading #{anchor} in {dest.name})')
     return bad
 
@@ -77,7 +84,8 @@ def broken_links(page: Path, text: str) -> list[str]:
 def test_parameters_page_is_current():
     checked_in = (ROOT / 'docs' / 'parameters.md').read_text(encoding='utf-8')
     assert cli.parameters_page() == checked_in, (
-        f'docs/parameters.md is stale: run `{REGENERATE}` and commit the result')
+        f'docs/parameters.md is stale: run `{REGENERATE}` and commit the result'
+    )
 
 
 def test_describe_write_writes_the_page(tmp_path, capsys):
@@ -89,9 +97,13 @@ def test_describe_write_writes_the_page(tmp_path, capsys):
 
 def test_parameters_page_lists_every_node_parameter_and_the_node_yaml_changes():
     from compressor_vib_ros.ros.parameters import RUNTIME, leaves
+
     page = cli.parameters_page()
-    rows = {line.split('|')[1].strip().strip('`'): line.split('|')
-            for line in page.splitlines() if line.startswith('| `')}
+    rows = {
+        line.split('|')[1].strip().strip('`'): line.split('|')
+        for line in page.splitlines()
+        if line.startswith('| `')
+    }
     for name, _ in leaves():
         assert name in rows, name
         assert (rows[name][6].strip() == 'yes') == (name in RUNTIME), name
@@ -102,7 +114,8 @@ def test_parameters_page_lists_every_node_parameter_and_the_node_yaml_changes():
 def test_readme_is_a_front_page():
     lines = (ROOT / 'README.md').read_text(encoding='utf-8').count('\n')
     assert lines <= README_MAX_LINES, (
-        f'README.md has {lines} lines (at most {README_MAX_LINES}): move reference material into docs/')
+        f'README.md has {lines} lines (at most {README_MAX_LINES}): move reference material into docs/'
+    )
 
 
 @pytest.mark.parametrize('page', PAGES, ids=lambda p: str(p.relative_to(ROOT)))
@@ -119,26 +132,36 @@ def test_python_blocks_parse(page):
 
 def test_the_link_checker_finds_what_is_broken(tmp_path):
     page = ROOT / 'docs' / 'example.md'  # a page that would sit in docs/
-    text = ('[ok](node.md) [ok](../README.md#layout) ![ok](figures/spectrogram.png)\n'
-            '[web](https://example.com/x) `[code](nowhere.md)`\n'
-            '```\n[fenced](nowhere.md)\n```\n'
-            '[gone](nowhere.md) [bad anchor](node.md#no-such-heading) ![gone](figures/none.png)\n'
-            '[ref]: missing/ref.md\n')
+    text = (
+        '[ok](node.md) [ok](../README.md#layout) ![ok](figures/spectrogram.png)\n'
+        '[web](https://example.com/x) `[code](nowhere.md)`\n'
+        '```\n[fenced](nowhere.md)\n```\n'
+        '[gone](nowhere.md) [bad anchor](node.md#no-such-heading) ![gone](figures/none.png)\n'
+        '[ref]: missing/ref.md\n'
+    )
     bad = broken_links(page, text)
-    assert [b.split(' ')[0] for b in bad] == ['nowhere.md', 'node.md#no-such-heading',
-                                              'figures/none.png', 'missing/ref.md']
+    assert [b.split(' ')[0] for b in bad] == [
+        'nowhere.md',
+        'node.md#no-such-heading',
+        'figures/none.png',
+        'missing/ref.md',
+    ]
 
 
 def test_slug_matches_github():
     assert slug('Offline runs, MCAP and the report') == 'offline-runs-mcap-and-the-report'
-    assert slug('Suspension optimisation (paper section 6)') == 'suspension-optimisation-paper-section-6'
+    assert (
+        slug('Suspension optimisation (paper section 6)')
+        == 'suspension-optimisation-paper-section-6'
+    )
     assert slug('The node: `compressor_vib_node`') == 'the-node-compressor_vib_node'
 
 
 def test_layout_names_every_module():
     package = ROOT / 'compressor_vib_ros'
-    modules = {p.relative_to(package).as_posix() for p in package.rglob('*.py')
-               if p.name != '__init__.py'}
+    modules = {
+        p.relative_to(package).as_posix() for p in package.rglob('*.py') if p.name != '__init__.py'
+    }
     text = (ROOT / 'docs' / 'layout.md').read_text(encoding='utf-8')
     named = set()
     folder = ''

@@ -1,4 +1,5 @@
 """``compressor-vib export``: tables read back with pandas equal the bag, message by message (issue 12)."""
+
 from __future__ import annotations
 
 import json
@@ -15,7 +16,12 @@ from compressor_vib_ros.tools import cli
 def bag(tmp_path_factory):
     """6 s of the paper scenario: every topic, spectra from 5.5 s on."""
     out = tmp_path_factory.mktemp('export') / 'run'
-    assert cli.main(['simulate', '--scenario', 'paper', '--duration', '6', '--out', str(out), '--quiet']) == 0
+    assert (
+        cli.main(
+            ['simulate', '--scenario', 'paper', '--duration', '6', '--out', str(out), '--quiet']
+        )
+        == 0
+    )
     return out
 
 
@@ -57,15 +63,38 @@ def test_time_columns(tables, bag):
 def test_imu_pose_shaft_rows_equal_the_messages(tables, bag):
     msgs = messages(bag)
     for name, topic, fields in (
-            ('housing_imu', '/housing/imu', lambda m: {
+        (
+            'housing_imu',
+            '/housing/imu',
+            lambda m: {
                 **{f'linear_acceleration.{a}': getattr(m.linear_acceleration, a) for a in 'xyz'},
-                **{f'linear_acceleration_covariance[{i}]': m.linear_acceleration_covariance[i] for i in range(9)},
-                'orientation_covariance[0]': m.orientation_covariance[0], 'header.frame_id': m.header.frame_id}),
-            ('kit_pose', '/kit/pose', lambda m: {
+                **{
+                    f'linear_acceleration_covariance[{i}]': m.linear_acceleration_covariance[i]
+                    for i in range(9)
+                },
+                'orientation_covariance[0]': m.orientation_covariance[0],
+                'header.frame_id': m.header.frame_id,
+            },
+        ),
+        (
+            'kit_pose',
+            '/kit/pose',
+            lambda m: {
                 **{f'pose.position.{a}': getattr(m.pose.position, a) for a in 'xyz'},
-                **{f'pose.orientation.{a}': getattr(m.pose.orientation, a) for a in 'xyzw'}}),
-            ('shaft_state', '/shaft/state', lambda m: {'name[0]': m.name[0], 'position[0]': m.position[0],
-                                                       'velocity[0]': m.velocity[0], 'effort[0]': m.effort[0]})):
+                **{f'pose.orientation.{a}': getattr(m.pose.orientation, a) for a in 'xyzw'},
+            },
+        ),
+        (
+            'shaft_state',
+            '/shaft/state',
+            lambda m: {
+                'name[0]': m.name[0],
+                'position[0]': m.position[0],
+                'velocity[0]': m.velocity[0],
+                'effort[0]': m.effort[0],
+            },
+        ),
+    ):
         df, rows = tables[name], msgs[topic]
         assert len(df) == len(rows), name
         assert df['stamp_ns'].tolist() == [stamp(m) for _, m in rows]
@@ -73,7 +102,9 @@ def test_imu_pose_shaft_rows_equal_the_messages(tables, bag):
             if values.dtype == object:
                 assert df[key].tolist() == values.tolist(), (name, key)
             else:
-                np.testing.assert_array_equal(df[key].to_numpy(), values.to_numpy(), err_msg=f'{name} {key}')
+                np.testing.assert_array_equal(
+                    df[key].to_numpy(), values.to_numpy(), err_msg=f'{name} {key}'
+                )
     assert 'header.stamp.sec' not in tables['housing_imu']
 
 
@@ -95,7 +126,9 @@ def test_spectra_in_long_form(tables, bag):
         stamps += [t] * n_bins
         values.append(np.asarray(m.data).reshape(n_rows, n_bins).T)
     assert df['stamp_ns'].tolist() == stamps
-    np.testing.assert_array_equal(df[['frequency_hz', 'x', 'y', 'z']].to_numpy(), np.vstack(values))
+    np.testing.assert_array_equal(
+        df[['frequency_hz', 'x', 'y', 'z']].to_numpy(), np.vstack(values)
+    )
 
 
 def test_diagnostics_as_key_columns(tables, bag):
@@ -103,8 +136,12 @@ def test_diagnostics_as_key_columns(tables, bag):
     df = tables['diagnostics']
     assert len(df) == len(rows)
     for (t, m), (_, row) in zip(rows, df.iterrows()):
-        status, = m.status
-        assert row['stamp_ns'] == stamp(m) and row['name'] == status.name and row['level'] == status.level
+        (status,) = m.status
+        assert (
+            row['stamp_ns'] == stamp(m)
+            and row['name'] == status.name
+            and row['level'] == status.level
+        )
         for kv in status.values:
             value = row[kv.key]
             if kv.value in ('true', 'false'):
@@ -139,7 +176,7 @@ def test_missing_bag_is_a_clear_error(tmp_path, capsys):
 
 
 def test_a_killed_bag_is_refused_with_the_way_out(killed_node_bag, tmp_path, capsys):
-    file, = killed_node_bag.glob('*.mcap')
+    (file,) = killed_node_bag.glob('*.mcap')
     assert cli.main(['export', str(killed_node_bag), '--out', str(tmp_path / 'o')]) == 1
     err = capsys.readouterr().err
     assert f'{file} ends without a summary' in err and f'compressor-vib repair {file}' in err

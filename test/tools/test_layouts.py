@@ -1,4 +1,5 @@
 """The shipped Foxglove and PlotJuggler layouts: every topic and field path exists in a real bag."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -25,8 +26,10 @@ def last_messages(tmp_path_factory):
     """
     tmp = tmp_path_factory.mktemp('layouts')
     scenario = tmp / 'bench.yaml'
-    scenario.write_text('name: bench\nduration: 6.0\nevents:\n  - {at: 0.0, motor: true}\n'
-                        '  - {at: 4.0, line_frequency: 50.0}\n')
+    scenario.write_text(
+        'name: bench\nduration: 6.0\nevents:\n  - {at: 0.0, motor: true}\n'
+        '  - {at: 4.0, line_frequency: 50.0}\n'
+    )
     bag = tmp / 'bag'
     assert cli.main(['simulate', '--scenario', str(scenario), '--out', str(bag), '--quiet']) == 0
     out = {}
@@ -51,7 +54,7 @@ def resolve(msg, path: str):
         else:
             last = int(end) if end is not None else int(index)
             assert last < len(value), f'{path!r}: index {last} outside {len(value)} elements'
-            value = value[int(index):last + 1] if end is not None else value[int(index)]
+            value = value[int(index) : last + 1] if end is not None else value[int(index)]
         pos = m.end()
     return value
 
@@ -72,7 +75,9 @@ def foxglove_paths(node) -> list[str]:
 
 
 def test_shipped_foxglove_layout_is_the_generator_output():
-    spec = importlib.util.spec_from_file_location('make_foxglove_layout', ROOT / 'scripts' / 'make_foxglove_layout.py')
+    spec = importlib.util.spec_from_file_location(
+        'make_foxglove_layout', ROOT / 'scripts' / 'make_foxglove_layout.py'
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert FOXGLOVE.read_text(encoding='utf-8') == module.text()
@@ -86,9 +91,11 @@ def test_every_foxglove_path_exists_in_a_real_bag(last_messages):
         assert kind in panels, kind
     for path in paths:
         topic, _, fields = path.partition('.')
-        assert topic in last_messages, f'{path}: no topic {topic} in the bag ({sorted(last_messages)})'
+        assert topic in last_messages, (
+            f'{path}: no topic {topic} in the bag ({sorted(last_messages)})'
+        )
         value = resolve(last_messages[topic], '.' + fields if fields else '')
-        if '[' in fields and ':' in fields:     # a spectrum row: one value per bin
+        if '[' in fields and ':' in fields:  # a spectrum row: one value per bin
             assert len(value) == last_messages[topic].layout.dim[1].size, path
 
 
@@ -98,8 +105,8 @@ def plotjuggler_value(messages: dict, curve: str):
     """
     topic = max((t for t in messages if curve.startswith(t + '/')), key=len, default=None)
     assert topic, f'{curve}: no topic of the bag prefixes it'
-    msg, steps = messages[topic], curve[len(topic) + 1:].split('/')
-    if hasattr(msg, 'name') and isinstance(msg.name, list) and steps[0] in msg.name:   # JointState
+    msg, steps = messages[topic], curve[len(topic) + 1 :].split('/')
+    if hasattr(msg, 'name') and isinstance(msg.name, list) and steps[0] in msg.name:  # JointState
         return getattr(msg, steps[1])[msg.name.index(steps[0])]
     return resolve(msg, ''.join(f'.{s}' for s in steps))
 

@@ -1,4 +1,5 @@
 """`compressor-vib modes --json` keeps a damping ratio per mode: the hysteretic links' one."""
+
 import json
 
 import numpy as np

@@ -3,6 +3,7 @@
 The search judges start/stop peaks and spring excursions on a modal model; here they are checked
 against the time-domain run of the paper scenario, for the written compressor files.
 """
+
 import numpy as np
 import pytest
 
@@ -47,20 +48,28 @@ def test_confirmed_optimum_meets_the_transient_constraints_in_the_time_domain(co
     written = params.load_compressor(path)
     base = optimize_check.time_domain_check(comp)
     opt = optimize_check.time_domain_check(written, seats=res.optimum.kit_seats)
-    assert opt['start_peak_m'] <= base['start_peak_m'] and opt['stop_peak_m'] <= base['stop_peak_m']
-    base_seats = optimize_check.time_domain_check(comp, seats=res.baseline.kit_seats)['seat_excursion_m']
+    assert (
+        opt['start_peak_m'] <= base['start_peak_m'] and opt['stop_peak_m'] <= base['stop_peak_m']
+    )
+    base_seats = optimize_check.time_domain_check(comp, seats=res.baseline.kit_seats)[
+        'seat_excursion_m'
+    ]
     clearance = max(s.lateral_clearance, float((res.baseline.seat_lateral + base_seats).max()))
     assert np.all(res.optimum.seat_lateral + opt['seat_excursion_m'] <= clearance)
     assert np.all(np.asarray(opt['seat_compression_m']) < res.optimum.travel)
     assert all(v['ok'] for v in res.time_domain['transients'].values())
     assert rounds[-1]['transient_tightening'] == res.settings.transient_tightening
-    assert opt['stop_peak_m'] == pytest.approx(res.time_domain['optimized']['stop_peak_m'], rel=1e-12)
+    assert opt['stop_peak_m'] == pytest.approx(
+        res.time_domain['optimized']['stop_peak_m'], rel=1e-12
+    )
 
 
 def test_tightening_brings_the_worst_shortfall_inside():
-    margins = {'stop_peak': {'value_m': 1.04, 'limit_m': 1.0, 'ok': False},
-               'clearance': {'value_m': 0.0051, 'limit_m': 0.005, 'ok': False},
-               'start_peak': {'value_m': 0.5, 'limit_m': 1.0, 'ok': True}}
+    margins = {
+        'stop_peak': {'value_m': 1.04, 'limit_m': 1.0, 'ok': False},
+        'clearance': {'value_m': 0.0051, 'limit_m': 0.005, 'ok': False},
+        'start_peak': {'value_m': 0.5, 'limit_m': 1.0, 'ok': True},
+    }
     f = optimize_check._tightening(margins)
     assert f == pytest.approx(optimize_check.TIGHTEN_MARGIN / 1.04)
     assert optimize_check._tightening({k: {**v, 'ok': True} for k, v in margins.items()}) == 1.0

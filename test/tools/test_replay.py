@@ -1,6 +1,7 @@
 """``compressor-vib replay``: a live node's bag re-run offline from its commands and seed gives the
 live run's sensor samples, bit for bit (issue 14).
 """
+
 from __future__ import annotations
 
 import time
@@ -39,13 +40,23 @@ def live_bag(tmp_path_factory):
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     tmp = tmp_path_factory.mktemp('live')
-    node = CompressorVibNode(context=ctx, parameter_overrides=[
-        Parameter('bag.path', value=str(tmp)), Parameter('motor_autostart', value=True),
-        Parameter('status_period', value=0.0), Parameter('seed', value=7)])
+    node = CompressorVibNode(
+        context=ctx,
+        parameter_overrides=[
+            Parameter('bag.path', value=str(tmp)),
+            Parameter('motor_autostart', value=True),
+            Parameter('status_period', value=0.0),
+            Parameter('seed', value=7),
+        ],
+    )
     try:
-        for pause, command, msg in ((0.8, node._on_motor, Bool(data=False)), (0.2, node._on_line, Float64(data=50.0)),
-                                    (0.1, node._on_line, Float64(data=float('nan'))),
-                                    (0.15, node._on_motor, Bool(data=True)), (0.7, None, None)):
+        for pause, command, msg in (
+            (0.8, node._on_motor, Bool(data=False)),
+            (0.2, node._on_line, Float64(data=50.0)),
+            (0.1, node._on_line, Float64(data=float('nan'))),
+            (0.15, node._on_motor, Bool(data=True)),
+            (0.7, None, None),
+        ):
             time.sleep(pause)
             if command is not None:
                 command(msg)
@@ -71,6 +82,14 @@ def test_replay_reproduces_the_live_runs_samples(live_bag, tmp_path):
 
 
 def test_replay_refuses_a_bag_without_node_parameters(tmp_path, capsys):
-    assert cli.main(['simulate', '--scenario', 'paper', '--out', str(tmp_path / 'off.mcap'), '--quiet']) == 0
-    assert cli.main(['replay', str(tmp_path / 'off.mcap'), '--out', str(tmp_path / 'rerun.mcap')]) == 1
+    assert (
+        cli.main(
+            ['simulate', '--scenario', 'paper', '--out', str(tmp_path / 'off.mcap'), '--quiet']
+        )
+        == 0
+    )
+    assert (
+        cli.main(['replay', str(tmp_path / 'off.mcap'), '--out', str(tmp_path / 'rerun.mcap')])
+        == 1
+    )
     assert 'no node parameters in the bag' in capsys.readouterr().err

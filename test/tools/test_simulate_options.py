@@ -1,4 +1,5 @@
 """``compressor-vib simulate``: --start-time, --overwrite, the output errors, tqdm progress (issue 12)."""
+
 from __future__ import annotations
 
 import fcntl
@@ -27,25 +28,42 @@ def _stamps_and_log_times(bag):
         for conn, t, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
             header = getattr(msg, 'header', None)
-            out.append((conn.topic, t, None if header is None else header.stamp.sec * 10**9 + header.stamp.nanosec))
+            out.append(
+                (
+                    conn.topic,
+                    t,
+                    None if header is None else header.stamp.sec * 10**9 + header.stamp.nanosec,
+                )
+            )
     return out
 
 
-@pytest.mark.parametrize('start, expected_ns', [
-    ('0', 0),
-    ('2026-12-16T17:00:00Z', int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9),
-    ('2026-12-16T18:00:00.25+01:00', int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9
-     + 250_000_000),
-    ('2026-12-16T17:00:00', int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9),  # UTC
-])
+@pytest.mark.parametrize(
+    'start, expected_ns',
+    [
+        ('0', 0),
+        (
+            '2026-12-16T17:00:00Z',
+            int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9,
+        ),
+        (
+            '2026-12-16T18:00:00.25+01:00',
+            int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9 + 250_000_000,
+        ),
+        (
+            '2026-12-16T17:00:00',
+            int(datetime(2026, 12, 16, 17, tzinfo=timezone.utc).timestamp()) * 10**9,
+        ),  # UTC
+    ],
+)
 def test_start_time_sets_stamps_log_times_and_metadata_alike(tmp_path, start, expected_ns):
     bag = tmp_path / 'run'
     assert cli.main([*SHORT, '--out', str(bag), '--start-time', start]) == 0
     rows = _stamps_and_log_times(bag)
     assert min(t for _, t, _ in rows) == expected_ns
-    assert all(stamp == t for _, t, stamp in rows if stamp is not None)       # stamp = log time
+    assert all(stamp == t for _, t, stamp in rows if stamp is not None)  # stamp = log time
     motor = [t for topic, t, _ in rows if topic == '/motor/enable']
-    assert motor == [expected_ns]                                             # the paper's t = 0 event
+    assert motor == [expected_ns]  # the paper's t = 0 event
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['starting_time']['nanoseconds_since_epoch'] == expected_ns
     assert info['files'][0]['starting_time']['nanoseconds_since_epoch'] == expected_ns
@@ -77,8 +95,13 @@ def test_existing_output_is_refused_by_name_unless_overwrite(tmp_path, capsys, n
     assert cli.main([*SHORT, '--out', str(out)]) == 1
     err = capsys.readouterr().err
     assert err.strip() == f'error: {out} exists; pass --overwrite to replace it'
-    assert {p: p.stat().st_mtime_ns for p in [out, *out.glob('*')]} == before       # untouched
-    assert cli.main([*SHORT, '--out', str(out), '--overwrite', '--start-time', '2026-01-01T00:00:00Z']) == 0
+    assert {p: p.stat().st_mtime_ns for p in [out, *out.glob('*')]} == before  # untouched
+    assert (
+        cli.main(
+            [*SHORT, '--out', str(out), '--overwrite', '--start-time', '2026-01-01T00:00:00Z']
+        )
+        == 0
+    )
     file = out if out.is_file() else next(out.glob('*.mcap'))
     with file.open('rb') as f:
         assert make_reader(f).get_summary().statistics.message_start_time == 1767225600 * 10**9
@@ -102,21 +125,39 @@ def test_an_output_below_a_file_names_the_bag_and_the_file_in_the_way(tmp_path, 
 
 
 def _simulate_process(stderr, *extra):
-    return subprocess.run([sys.executable, '-m', 'compressor_vib_ros', 'simulate', '--scenario', 'paper',
-                           '--duration', '2', '--start-time', '0', '--overwrite', *extra],
-                          stdout=subprocess.PIPE, stderr=stderr, timeout=300)
+    return subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'compressor_vib_ros',
+            'simulate',
+            '--scenario',
+            'paper',
+            '--duration',
+            '2',
+            '--start-time',
+            '0',
+            '--overwrite',
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        timeout=300,
+    )
 
 
 def test_progress_is_quiet_when_stderr_is_a_log_file(tmp_path):
     done = _simulate_process(subprocess.PIPE, '--out', str(tmp_path / 'log.mcap'))
     assert done.returncode == 0, done.stderr
-    assert done.stderr == b''                  # no bar, no carriage returns in a log
+    assert done.stderr == b''  # no bar, no carriage returns in a log
 
 
 def test_progress_bar_on_a_terminal_and_not_under_quiet(tmp_path):
     for extra, expect_bar in (((), True), (('--quiet',), False)):
         leader, follower = pty.openpty()
-        fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack('HHHH', 24, 100, 0, 0))  # a 100-column terminal
+        fcntl.ioctl(
+            follower, termios.TIOCSWINSZ, struct.pack('HHHH', 24, 100, 0, 0)
+        )  # a 100-column terminal
         try:
             done = _simulate_process(follower, '--out', str(tmp_path / 'tty.mcap'), *extra)
             os.close(follower)
@@ -125,7 +166,7 @@ def test_progress_bar_on_a_terminal_and_not_under_quiet(tmp_path):
             while True:
                 try:
                     chunk = os.read(leader, 65536)
-                except OSError:             # EIO: the terminal's other end is closed
+                except OSError:  # EIO: the terminal's other end is closed
                     break
                 if not chunk:
                     break
@@ -136,4 +177,6 @@ def test_progress_bar_on_a_terminal_and_not_under_quiet(tmp_path):
                 os.close(follower)
         assert done.returncode == 0
         text = b''.join(chunks).decode(errors='replace')
-        assert ('simulating' in text and '100.0%' in text and '2.00/2.00 s' in text) == expect_bar, text
+        assert (
+            'simulating' in text and '100.0%' in text and '2.00/2.00 s' in text
+        ) == expect_bar, text

@@ -4,6 +4,7 @@ Local pool with 2 workers and a Dask LocalCluster (processes, 127.0.0.1) give id
 rows; a rerun computes nothing; a bad fault entry is an ``error`` row while the rest finish; an
 unbalance grid point's 1x changes as docs/faults/faults.md says; a killed sweep resumes.
 """
+
 from __future__ import annotations
 
 import io
@@ -73,14 +74,24 @@ def local_sweep(tmp_path_factory):
 
 def test_local_and_dask_give_identical_rows(local_sweep, tmp_path):
     out, _, _ = local_sweep
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-                                  dashboard_address=None, worker_dashboard_address=None) as cluster, \
-            distributed.Client(cluster, timeout='60s') as client:
-        run_sweep(_spec(tmp_path, bags=True), tmp_path / 'dask', client=client, stream=io.StringIO())
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host='127.0.0.1',
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        ) as cluster,
+        distributed.Client(cluster, timeout='60s') as client,
+    ):
+        run_sweep(
+            _spec(tmp_path, bags=True), tmp_path / 'dask', client=client, stream=io.StringIO()
+        )
     local, dask = _rows(out), _rows(tmp_path / 'dask')
     assert len(local) == 6
-    assert repr(local) == repr(dask)          # bit for bit, NaN included
-    for row in local:                         # and every bag was written by where it ran
+    assert repr(local) == repr(dask)  # bit for bit, NaN included
+    for row in local:  # and every bag was written by where it ran
         assert (row['bag'] != '') == (row['status'] == 'ok')
 
 
@@ -90,7 +101,9 @@ def test_bad_fault_entry_is_an_error_row_and_the_rest_finish(local_sweep):
     assert '6 runs, 0 done, 6 left' in log
     for seed in (1, 2):
         bad = rows['spring', seed]
-        assert bad['status'] == 'error' and 'ConfigError' in bad['error'] and 'index' in bad['error']
+        assert (
+            bad['status'] == 'error' and 'ConfigError' in bad['error'] and 'index' in bad['error']
+        )
         assert bad['bag'] == '' and all(math.isnan(bad[n]) for n in NAMES)
         for kind in ('healthy', 'unbalance'):
             assert rows[kind, seed]['status'] == 'ok' and rows[kind, seed]['error'] == ''
@@ -109,7 +122,10 @@ def test_unbalance_moves_1x_as_the_faults_page_says(local_sweep):
         assert faulty['order1_y_ms2'] < 0.5 * healthy['order1_y_ms2']
         assert faulty['order2_x_ms2'] == pytest.approx(healthy['order2_x_ms2'], rel=0.1)
         assert faulty['springs[0].axial_stiffness'] == healthy['springs[0].axial_stiffness']
-    assert rows['healthy', 1]['springs[0].axial_stiffness'] != rows['healthy', 2]['springs[0].axial_stiffness']
+    assert (
+        rows['healthy', 1]['springs[0].axial_stiffness']
+        != rows['healthy', 2]['springs[0].axial_stiffness']
+    )
 
 
 def test_bags_are_complete_rosbag2_files(local_sweep):
@@ -126,11 +142,15 @@ def test_bags_are_complete_rosbag2_files(local_sweep):
 
 def test_rerun_computes_nothing(local_sweep, tmp_path):
     out, _, _ = local_sweep
-    before = {p.name: p.stat().st_mtime_ns for p in [out / 'index.parquet', *(out / 'bags').iterdir()]}
+    before = {
+        p.name: p.stat().st_mtime_ns for p in [out / 'index.parquet', *(out / 'bags').iterdir()]
+    }
     log = io.StringIO()
     sweep = run_sweep(_spec(tmp_path, bags=True), out, workers=2, stream=log)
     assert '6 runs, 6 done, 0 left' in log.getvalue() and not sweep.todo
-    after = {p.name: p.stat().st_mtime_ns for p in [out / 'index.parquet', *(out / 'bags').iterdir()]}
+    after = {
+        p.name: p.stat().st_mtime_ns for p in [out / 'index.parquet', *(out / 'bags').iterdir()]
+    }
     assert after == before
 
 
@@ -139,25 +159,42 @@ def test_a_killed_sweep_resumes_with_the_runs_it_lost(tmp_path):
     out = tmp_path / 'out'
     run_sweep(spec, out, workers=1, stream=io.StringIO())
     full = _rows(out)
-    kept = full[:2]                               # as if killed after two runs
+    kept = full[:2]  # as if killed after two runs
     sweep_index.write_rows(out, kept, list(full[0]))
     stale = out / 'bags' / f'.{full[3]["run_id"]}.part.mcap'
-    stale.write_bytes(b'torn')                    # an unfinished bag of the killed sweep
+    stale.write_bytes(b'torn')  # an unfinished bag of the killed sweep
     log = io.StringIO()
     run_sweep(spec, out, workers=2, stream=log)
     assert '6 runs, 2 done, 4 left' in log.getvalue()
     assert repr(_rows(out)) == repr(full)
-    assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(r['bag'][5:] for r in full if r['bag'])
+    assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(
+        r['bag'][5:] for r in full if r['bag']
+    )
 
 
 def test_sigkill_loses_only_the_runs_in_flight(tmp_path):
     path = tmp_path / 'kill.yaml'
-    path.write_text(SPEC.replace('BAGS', 'true').replace('seeds: [1, 2]', 'seeds: [1, 2, 3, 4, 5, 6, 7, 8]'))
+    path.write_text(
+        SPEC.replace('BAGS', 'true').replace('seeds: [1, 2]', 'seeds: [1, 2, 3, 4, 5, 6, 7, 8]')
+    )
     out = tmp_path / 'out'
-    proc = subprocess.Popen([sys.executable, '-m', 'compressor_vib_ros', 'sweep', str(path), '--out', str(out),
-                             '--workers', '1'], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:                                      # kill the CLI, its forkserver and worker mid-sweep
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'compressor_vib_ros',
+            'sweep',
+            str(path),
+            '--out',
+            str(out),
+            '--workers',
+            '1',
+        ],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:  # kill the CLI, its forkserver and worker mid-sweep
         deadline = time.monotonic() + 120
         while proc.poll() is None and time.monotonic() < deadline:
             if (out / 'index.parquet').exists() and len(_rows(out)) >= 3:
@@ -173,32 +210,42 @@ def test_sigkill_loses_only_the_runs_in_flight(tmp_path):
     assert f'24 runs, {len(kept)} done, {24 - len(kept)} left' in log.getvalue()
     final = {r['run_id']: r for r in _rows(out)}
     assert len(final) == 24 and all(repr(final[k]) == repr(row) for k, row in kept.items())
-    assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(r['bag'][5:] for r in final.values() if r['bag'])
+    assert sorted(p.name for p in (out / 'bags').iterdir()) == sorted(
+        r['bag'][5:] for r in final.values() if r['bag']
+    )
     assert not list(out.glob('.index.parquet*'))
 
 
 def test_a_second_sweep_on_the_same_directory_is_refused(tmp_path):
     from compressor_vib_ros.tools.sweep import _exclusive
+
     with _exclusive(tmp_path), pytest.raises(RuntimeError, match='another sweep is running'):
         run_sweep(_spec(tmp_path), tmp_path, workers=1, stream=io.StringIO())
 
 
 def test_cli_exit_status_and_summary(tmp_path, capsys):
     path = tmp_path / 'ok.yaml'
-    path.write_text(textwrap.dedent(SPEC.replace('BAGS', 'false')).replace(
-        '    - [{kind: spring, index: 9, factor: 0.5}]\n', ''))
+    path.write_text(
+        textwrap.dedent(SPEC.replace('BAGS', 'false')).replace(
+            '    - [{kind: spring, index: 9, factor: 0.5}]\n', ''
+        )
+    )
     assert cli.main(['sweep', str(path), '--out', str(tmp_path / 'o'), '--workers', '1']) == 0
     text = capsys.readouterr().out
-    assert text.splitlines()[0].startswith('| faults | ok | failed | speed_hz |') and '| [] | 2 | 0 | 58.5' in text
+    assert (
+        text.splitlines()[0].startswith('| faults | ok | failed | speed_hz |')
+        and '| [] | 2 | 0 | 58.5' in text
+    )
     bad = tmp_path / 'bad.yaml'
     bad.write_text(SPEC.replace('BAGS', 'false').replace('seeds: [1, 2]', 'seeds: [1, 1]'))
     assert cli.main(['sweep', str(bad), '--out', str(tmp_path / 'b')]) == 2
     assert 'line 5: seeds' in capsys.readouterr().err
-    assert not os.path.exists(tmp_path / 'b')        # nothing is created for a bad spec
+    assert not os.path.exists(tmp_path / 'b')  # nothing is created for a bad spec
 
 
 def test_docs_list_every_index_column():
     from pathlib import Path
+
     text = (Path(__file__).parents[2] / 'docs' / 'sweep.md').read_text()
     for name, unit, _ in sweep_index.describe():
         assert f'| `{name}` | {unit} |' in text

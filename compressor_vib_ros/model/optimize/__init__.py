@@ -17,11 +17,26 @@ frequency-domain model (eq. 17), under the constraints a designer would insist o
 Reports, figures and the time-domain check of a result are output tools
 (``compressor_vib_ros.tools.optimize_report``, ``compressor_vib_ros.tools.optimize_check``).
 """
+
 from .constraints import active_limits, baseline_band_modes
 from .problem import G0, PENALTY, Evaluation, SuspensionProblem
 from .search import BatchMap, Result, optimize, polish
 from .settings import SEARCH_FIELDS, VARIABLE_KINDS, Settings
 from .spring import SpringModel
 
-__all__ = ['G0', 'PENALTY', 'SEARCH_FIELDS', 'VARIABLE_KINDS', 'BatchMap', 'Evaluation', 'Result', 'Settings',
-           'SpringModel', 'SuspensionProblem', 'active_limits', 'baseline_band_modes', 'optimize', 'polish']
+__all__ = [
+    'G0',
+    'PENALTY',
+    'SEARCH_FIELDS',
+    'VARIABLE_KINDS',
+    'BatchMap',
+    'Evaluation',
+    'Result',
+    'Settings',
+    'SpringModel',
+    'SuspensionProblem',
+    'active_limits',
+    'baseline_band_modes',
+    'optimize',
+    'polish',
+]

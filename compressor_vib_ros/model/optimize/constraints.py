@@ -27,6 +27,7 @@ values (:func:`limits`): the baseline is the shipped design and must stay feasib
   compression ``<=`` its static travel to solid. ``transient_tightening`` scales these limits
   down when the time-domain confirmation finds the modal transients optimistic.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,17 +47,27 @@ def limits(s: Settings, base) -> dict:
     ``inherited_limits='no_worse'`` a limit the baseline evaluation ``base`` already exceeds becomes
     the baseline's own value (it must not get worse), as ``inherited_modes`` does for the modes.
     """
-    lim = {'sag': s.sag_limit, 'lateral_clearance': s.lateral_clearance,
-           'static_tilt': math.radians(s.static_tilt_limit_deg), 'solid_clearance': s.solid_clearance,
-           'transient_clearance': s.lateral_clearance, 'transient_solid': 1.0}
+    lim = {
+        'sag': s.sag_limit,
+        'lateral_clearance': s.lateral_clearance,
+        'static_tilt': math.radians(s.static_tilt_limit_deg),
+        'solid_clearance': s.solid_clearance,
+        'transient_clearance': s.lateral_clearance,
+        'transient_solid': 1.0,
+    }
     if base is None or s.inherited_limits != 'no_worse':
         return lim
-    lim.update(sag=max(lim['sag'], base.sag), lateral_clearance=max(lim['lateral_clearance'], base.lateral),
-               static_tilt=max(lim['static_tilt'], base.static_tilt),
-               solid_clearance=min(lim['solid_clearance'], float(base.travel.min())))
+    lim.update(
+        sag=max(lim['sag'], base.sag),
+        lateral_clearance=max(lim['lateral_clearance'], base.lateral),
+        static_tilt=max(lim['static_tilt'], base.static_tilt),
+        solid_clearance=min(lim['solid_clearance'], float(base.travel.min())),
+    )
     if base.transient is not None:
         tr = base.transient
-        lim['transient_clearance'] = max(lim['transient_clearance'], float((base.seat_lateral + tr['excursion']).max()))
+        lim['transient_clearance'] = max(
+            lim['transient_clearance'], float((base.seat_lateral + tr['excursion']).max())
+        )
         lim['transient_solid'] = max(1.0, float((tr['compression'] / base.travel).max()))
     return lim
 
@@ -67,13 +78,20 @@ def static_violations(r: dict, lim: dict, s: Settings, base_ground: np.ndarray |
     (lines,) [N] the baseline's ground force.
     """
     lowest = np.minimum(r['freqs'].min(axis=1), r['f_kit'].min(axis=1))
-    return {'sag': _excess(r['sag'], lim['sag']),
-            'lateral_clearance': _excess(r['lateral'], lim['lateral_clearance']),
-            'static_tilt': _excess(r['static_tilt'], lim['static_tilt']),
-            'solid_clearance': np.clip(1.0 - r['travel'] / lim['solid_clearance'], 0.0, None).max(axis=1),
-            'positive_definite': np.clip(1.0 - lowest / s.min_frequency, 0.0, None),
-            'ground_force': (np.zeros(len(r['x'])) if base_ground is None else
-                             _excess(r['ground'], s.ground_force_limit * base_ground).sum(axis=1))}
+    return {
+        'sag': _excess(r['sag'], lim['sag']),
+        'lateral_clearance': _excess(r['lateral'], lim['lateral_clearance']),
+        'static_tilt': _excess(r['static_tilt'], lim['static_tilt']),
+        'solid_clearance': np.clip(1.0 - r['travel'] / lim['solid_clearance'], 0.0, None).max(
+            axis=1
+        ),
+        'positive_definite': np.clip(1.0 - lowest / s.min_frequency, 0.0, None),
+        'ground_force': (
+            np.zeros(len(r['x']))
+            if base_ground is None
+            else _excess(r['ground'], s.ground_force_limit * base_ground).sum(axis=1)
+        ),
+    }
 
 
 def transient_violations(r: dict, lim: dict, s: Settings, base_peaks: np.ndarray | None) -> dict:
@@ -85,12 +103,17 @@ def transient_violations(r: dict, lim: dict, s: Settings, base_peaks: np.ndarray
     zero = np.zeros(len(tr))
     out = {'start_peak': zero, 'stop_peak': zero}
     if base_peaks is not None and math.isfinite(s.transient_limit):
-        out = {'start_peak': _excess(tr[:, 0], f * s.transient_limit * base_peaks[0]),
-               'stop_peak': _excess(tr[:, 1], f * s.transient_limit * base_peaks[1])}
+        out = {
+            'start_peak': _excess(tr[:, 0], f * s.transient_limit * base_peaks[0]),
+            'stop_peak': _excess(tr[:, 1], f * s.transient_limit * base_peaks[1]),
+        }
     if s.transient_clearance:
-        out['transient_clearance'] = _excess(r['lateral_seats'] + tr[:, 2:2 + n],
-                                             f * lim['transient_clearance']).max(axis=1)
-        out['transient_solid'] = _excess(tr[:, 2 + n:], f * lim['transient_solid'] * r['travel']).max(axis=1)
+        out['transient_clearance'] = _excess(
+            r['lateral_seats'] + tr[:, 2 : 2 + n], f * lim['transient_clearance']
+        ).max(axis=1)
+        out['transient_solid'] = _excess(
+            tr[:, 2 + n :], f * lim['transient_solid'] * r['travel']
+        ).max(axis=1)
     return out
 
 
@@ -106,9 +129,11 @@ def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict |
         ref = sep[f] if base_sep is None else base_sep[f][None]
         if s.inherited_modes == 'strict':
             req[f] = np.full_like(sep[f], s.frequency_margin)
-        elif s.inherited_modes == 'no_worse':   # a mode the baseline has inside a band must not move closer
+        elif (
+            s.inherited_modes == 'no_worse'
+        ):  # a mode the baseline has inside a band must not move closer
             req[f] = np.minimum(s.frequency_margin, ref)
-        else:                                   # 'exempt': such modes are free, all others need the margin
+        else:  # 'exempt': such modes are free, all others need the margin
             req[f] = np.where(ref < s.frequency_margin, 0.0, s.frequency_margin) + 0.0 * sep[f]
         if s.frequency_margin > 0:
             worst += np.clip(req[f] - sep[f], 0.0, None).sum(axis=(1, 2)) / s.frequency_margin
@@ -118,19 +143,34 @@ def frequency_rule(freqs: np.ndarray, bands: dict, s: Settings, base_sep: dict |
 def _bounded(problem, ev) -> list[tuple[str, float, float]]:
     """(name, value, upper limit) of the constraints of evaluation ``ev`` that have one limit."""
     s, lim = problem.settings, problem.limits
-    out = [('sag', ev.sag, lim['sag']), ('lateral_clearance', ev.lateral, lim['lateral_clearance']),
-           ('static_tilt', ev.static_tilt, lim['static_tilt']),
-           ('solid_clearance', lim['solid_clearance'], float(ev.travel.min()))]
+    out = [
+        ('sag', ev.sag, lim['sag']),
+        ('lateral_clearance', ev.lateral, lim['lateral_clearance']),
+        ('static_tilt', ev.static_tilt, lim['static_tilt']),
+        ('solid_clearance', lim['solid_clearance'], float(ev.travel.min())),
+    ]
     tr, base = ev.transient, problem.baseline
     if tr is None or base is None:
         return out
     f = s.transient_tightening
     if math.isfinite(s.transient_limit):
-        out += [(key, tr[key], f * s.transient_limit * base.transient[key]) for key in ('start_peak', 'stop_peak')]
+        out += [
+            (key, tr[key], f * s.transient_limit * base.transient[key])
+            for key in ('start_peak', 'stop_peak')
+        ]
     if s.transient_clearance:
-        out += [('transient_clearance', float((ev.seat_lateral + tr['excursion']).max()),
-                 f * lim['transient_clearance']),
-                ('transient_solid', float((tr['compression'] / ev.travel).max()), f * lim['transient_solid'])]
+        out += [
+            (
+                'transient_clearance',
+                float((ev.seat_lateral + tr['excursion']).max()),
+                f * lim['transient_clearance'],
+            ),
+            (
+                'transient_solid',
+                float((tr['compression'] / ev.travel).max()),
+                f * lim['transient_solid'],
+            ),
+        ]
     return out
 
 
@@ -145,18 +185,38 @@ def active_limits(problem, ev, tol: float = 0.02) -> list[dict]:
     if problem.baseline is not None and math.isfinite(s.ground_force_limit):
         for f, g, g0 in zip(problem.lines, ev.ground_force, problem.baseline.ground_force):
             if g >= (1 - tol) * s.ground_force_limit * g0:
-                out.append({'constraint': 'ground_force', 'line_hz': f, 'value': float(g),
-                            'limit': float(s.ground_force_limit * g0)})
+                out.append(
+                    {
+                        'constraint': 'ground_force',
+                        'line_hz': f,
+                        'value': float(g),
+                        'limit': float(s.ground_force_limit * g0),
+                    }
+                )
     for name, v, (lo, hi) in zip(problem.names, ev.x, problem.bounds):
         if min(v - lo, hi - v) <= tol * (hi - lo):
-            out.append({'variable': name, 'value': float(v), 'bound': float(lo if v - lo < hi - v else hi)})
+            out.append(
+                {
+                    'variable': name,
+                    'value': float(v),
+                    'bound': float(lo if v - lo < hi - v else hi),
+                }
+            )
     for f in problem.lines:
         slack = ev.separation[f] - ev.required[f]
         for m, b in zip(*np.nonzero((slack < 2e-3) & (ev.required[f] > 0))):
-            out.append({'constraint': 'frequency_margin', 'line_hz': f, 'mode': int(m) + 1,
-                        'mode_hz': float(ev.frequencies[m]), 'order': int(b) + 1,
-                        'band_hz': float(problem.bands[f][b]), 'separation': float(ev.separation[f][m, b]),
-                        'required': float(ev.required[f][m, b])})
+            out.append(
+                {
+                    'constraint': 'frequency_margin',
+                    'line_hz': f,
+                    'mode': int(m) + 1,
+                    'mode_hz': float(ev.frequencies[m]),
+                    'order': int(b) + 1,
+                    'band_hz': float(problem.bands[f][b]),
+                    'separation': float(ev.separation[f][m, b]),
+                    'required': float(ev.required[f][m, b]),
+                }
+            )
     return out
 
 
@@ -165,6 +225,14 @@ def baseline_band_modes(problem) -> list[dict]:
     b, s, out = problem.baseline, problem.settings, []
     for f in problem.lines:
         for m, k in zip(*np.nonzero(b.separation[f] < s.frequency_margin)):
-            out.append({'line_hz': f, 'mode': int(m) + 1, 'mode_hz': float(b.frequencies[m]), 'order': int(k) + 1,
-                        'band_hz': float(problem.bands[f][k]), 'separation': float(b.separation[f][m, k])})
+            out.append(
+                {
+                    'line_hz': f,
+                    'mode': int(m) + 1,
+                    'mode_hz': float(b.frequencies[m]),
+                    'order': int(k) + 1,
+                    'band_hz': float(problem.bands[f][k]),
+                    'separation': float(b.separation[f][m, k]),
+                }
+            )
     return out

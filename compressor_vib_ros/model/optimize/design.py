@@ -20,6 +20,7 @@ Design vector: lengths as ratios to each spring's baseline free length, angles i
 offsets in millimetres, grommet-rate scales; a kind in ``Settings.shared`` has one value for all
 springs. Arrays are vectorised over designs (leading axis S) and springs (n).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,7 +30,9 @@ import numpy as np
 from .settings import Settings
 from .spring import SpringModel
 
-FIXED_POINT_PASSES = 3  # statics <-> loaded length: pass 3 is within ~1e-5 of the converged sag and RMS
+FIXED_POINT_PASSES = (
+    3  # statics <-> loaded length: pass 3 is within ~1e-5 of the converged sag and RMS
+)
 Z = np.array([0.0, 0.0, 1.0])
 
 
@@ -46,12 +49,18 @@ class Layout:
     def of(cls, s: Settings, n: int) -> 'Layout':
         """The design vector of settings ``s`` (see the module doc)."""
         names, bounds, slots = [], [], []
-        spring_bounds = {'length': [tuple(float(v) for v in s.length_range)],
-                         'tilt': [(-s.tilt_limit_deg, s.tilt_limit_deg)],
-                         'azimuth': [(-s.azimuth_limit_deg, s.azimuth_limit_deg)],
-                         'position': [(-1e3 * s.position_limit, 1e3 * s.position_limit)] * 2}
-        suffix = {'length': ['length_ratio'], 'tilt': ['tilt_deg'], 'azimuth': ['azimuth_deg'],
-                  'position': ['dx_mm', 'dy_mm']}
+        spring_bounds = {
+            'length': [tuple(float(v) for v in s.length_range)],
+            'tilt': [(-s.tilt_limit_deg, s.tilt_limit_deg)],
+            'azimuth': [(-s.azimuth_limit_deg, s.azimuth_limit_deg)],
+            'position': [(-1e3 * s.position_limit, 1e3 * s.position_limit)] * 2,
+        }
+        suffix = {
+            'length': ['length_ratio'],
+            'tilt': ['tilt_deg'],
+            'azimuth': ['azimuth_deg'],
+            'position': ['dx_mm', 'dy_mm'],
+        }
         for kind in s.variables:
             start = len(names)
             if kind == 'feet':
@@ -66,7 +75,9 @@ class Layout:
 
     def baseline(self) -> np.ndarray:
         """The baseline design: length ratios and grommet scales 1, angles and offsets 0."""
-        return np.array([1.0 if n.endswith(('length_ratio', '_scale')) else 0.0 for n in self.names])
+        return np.array(
+            [1.0 if n.endswith(('length_ratio', '_scale')) else 0.0 for n in self.names]
+        )
 
     def unpack(self, x) -> dict:
         """Per-spring values of designs x (..., n_var): ``length`` ratio, ``tilt`` and ``azimuth``
@@ -74,11 +85,15 @@ class Layout:
         """
         x = np.asarray(x, dtype=float)
         lead = x.shape[:-1]
-        out = {'length': np.ones(lead + (self.n,)), 'tilt': np.zeros(lead + (self.n,)),
-               'azimuth': np.zeros(lead + (self.n,)), 'position': np.zeros(lead + (self.n, 2)),
-               'feet': np.ones(lead + (2,))}
+        out = {
+            'length': np.ones(lead + (self.n,)),
+            'tilt': np.zeros(lead + (self.n,)),
+            'azimuth': np.zeros(lead + (self.n,)),
+            'position': np.zeros(lead + (self.n, 2)),
+            'feet': np.ones(lead + (2,)),
+        }
         for kind, start, count in self.slots:
-            seg = x[..., start:start + count]
+            seg = x[..., start : start + count]
             if kind == 'position':
                 seg = seg.reshape(lead + (-1, 2))
             out[kind] = np.broadcast_to(seg, out[kind].shape)
@@ -116,18 +131,36 @@ class Suspension:
     def calibrate(cls, springs, static_compression: np.ndarray, s: Settings) -> 'Suspension':
         """Spring models of the (vertical) baseline ``springs`` compressed by ``static_compression`` [m]."""
         if any(abs(sp.unit_axis[2]) < 1 - 1e-9 for sp in springs):
-            raise ValueError('the baseline springs must be vertical (the spring model is calibrated on them)')
-        fitted = [SpringModel.calibrate(sp.axial_stiffness, sp.lateral_stiffness, float(dlt), s.coil_diameter,
-                                        s.spring_index) for sp, dlt in zip(springs, static_compression)]
+            raise ValueError(
+                'the baseline springs must be vertical (the spring model is calibrated on them)'
+            )
+        fitted = [
+            SpringModel.calibrate(
+                sp.axial_stiffness,
+                sp.lateral_stiffness,
+                float(dlt),
+                s.coil_diameter,
+                s.spring_index,
+            )
+            for sp, dlt in zip(springs, static_compression)
+        ]
         free = np.array([l0 for _, l0 in fitted])
         pos = np.array([sp.position for sp in springs], dtype=float)
         r_xy = np.linalg.norm(pos[:, :2], axis=1)
         if np.any(r_xy < 1e-6):
-            raise ValueError("a spring on the kit's vertical CoM axis has no tilt plane (radial direction)")
+            raise ValueError(
+                "a spring on the kit's vertical CoM axis has no tilt plane (radial direction)"
+            )
         radial = np.column_stack([pos[:, :2] / r_xy[:, None], np.zeros(len(pos))])
-        return cls(tuple(m for m, _ in fitted), free, np.asarray(static_compression, dtype=float),
-                   np.array([sp.axial_stiffness for sp in springs]),
-                   pos - np.outer((free - static_compression) / 2, Z), radial, np.cross(Z, radial))
+        return cls(
+            tuple(m for m, _ in fitted),
+            free,
+            np.asarray(static_compression, dtype=float),
+            np.array([sp.axial_stiffness for sp in springs]),
+            pos - np.outer((free - static_compression) / 2, Z),
+            radial,
+            np.cross(Z, radial),
+        )
 
     def _field(self, name: str) -> np.ndarray:
         return np.array([getattr(m, name) for m in self.models])
@@ -144,8 +177,12 @@ class Suspension:
         """
         wire, coil = self._field('wire_diameter'), self._field('coil_diameter')
         n_act = (free - 2.0 * wire) / self._field('pitch')
-        k_ax = self._field('shear_modulus') * wire ** 4 / (8.0 * coil ** 3 * n_act)
-        k_lat = None if loaded is None else k_ax / (self._field('c1') * (loaded / coil) ** 2 + self._field('c2'))
+        k_ax = self._field('shear_modulus') * wire**4 / (8.0 * coil**3 * n_act)
+        k_lat = (
+            None
+            if loaded is None
+            else k_ax / (self._field('c1') * (loaded / coil) ** 2 + self._field('c2'))
+        )
         return k_ax, k_lat, (n_act + 2.0) * wire
 
 
@@ -171,10 +208,23 @@ def statics(susp: Suspension, v: dict, k_fixed_kit: np.ndarray, weight: np.ndarr
         loaded = free - delta
         k_lat = susp.rates(free, loaded)[1]
         pos = seat + 0.5 * loaded[..., None] * axis
-        t_kit = transforms(pos)                                            # (S, n, 3, 6)
+        t_kit = transforms(pos)  # (S, n, 3, 6)
         kg = k_lat[..., None, None] * np.eye(3) + (k_ax - k_lat)[..., None, None] * aa
         k_kk = k_fixed_kit + (np.swapaxes(t_kit, -1, -2) @ kg @ t_kit).sum(axis=1)
         static = np.linalg.solve(k_kk, np.broadcast_to(weight[:, None], (n_s, 6, 1)))[..., 0]
         delta = -np.einsum('sna,snai,si->sn', axis, t_kit, static)
-    return {'free': free, 'loaded': loaded, 'axis': axis, 'seat': seat, 'offset': off, 'k_ax': k_ax,
-            'k_lat': k_lat, 'solid': solid, 'pos': pos, 't_kit': t_kit, 'kg': kg, 'k_kk': k_kk, 'static': static}
+    return {
+        'free': free,
+        'loaded': loaded,
+        'axis': axis,
+        'seat': seat,
+        'offset': off,
+        'k_ax': k_ax,
+        'k_lat': k_lat,
+        'solid': solid,
+        'pos': pos,
+        't_kit': t_kit,
+        'kg': kg,
+        'k_kk': k_kk,
+        'static': static,
+    }

@@ -6,6 +6,7 @@ of :mod:`..damping`, the viscous kit-in-oil drag C and the rotor's gyroscopic ma
 running speed w0_j) for every design s and every (line, order) j, without temporaries: complex
 12x12 Gaussian elimination with partial pivoting.
 """
+
 import numpy as np
 
 from .._jit import inline_kernel, kernel
@@ -40,7 +41,21 @@ def _solve(a, q):
 
 
 @kernel
-def harmonic_batch(split, factors, viscous, mass, gyro, big_w, w0, rhs, gather, foot_rows, foot_factor, amp, ground):
+def harmonic_batch(
+    split,
+    factors,
+    viscous,
+    mass,
+    gyro,
+    big_w,
+    w0,
+    rhs,
+    gather,
+    foot_rows,
+    foot_factor,
+    amp,
+    ground,
+):
     """Eq. 17 for every design s and every (line, order) j.
 
     split (S, 1 + N, 12, 12): each design's relaxed stiffness and Maxwell parts [N/m]; factors
@@ -57,7 +72,9 @@ def harmonic_batch(split, factors, viscous, mass, gyro, big_w, w0, rhs, gather, 
             w = big_w[j]
             for r in range(n):
                 for col in range(n):
-                    acc = complex(-w * w * mass[r, col], w * (viscous[r, col] + w0[j] * gyro[r, col]))
+                    acc = complex(
+                        -w * w * mass[r, col], w * (viscous[r, col] + w0[j] * gyro[r, col])
+                    )
                     for b in range(split.shape[1]):
                         acc += factors[j, b] * split[s, b, r, col]
                     a[r, col] = acc

@@ -14,6 +14,7 @@ A design is scored as ``RMS / RMS_baseline`` when it meets every constraint
 beats any infeasible one. The transients (:mod:`.transient`, the costliest part) are computed
 only for designs that meet every other constraint: the others score on those violations alone.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -32,7 +33,9 @@ from .settings import Settings
 
 G0 = 9.80665
 PENALTY = 10.0  # score floor of infeasible candidates (feasible scores are RMS / RMS_baseline)
-VIOLATION_WEIGHT = 1000.0  # infeasible score = PENALTY + weight * violations: order unchanged, and an
+VIOLATION_WEIGHT = (
+    1000.0  # infeasible score = PENALTY + weight * violations: order unchanged, and an
+)
 # all-infeasible population keeps a spread that DE's relative tolerance does not mistake for convergence
 
 
@@ -41,29 +44,29 @@ class Evaluation:
     """Everything about one design: objective, responses, frequencies, statics, constraints."""
 
     x: np.ndarray
-    objective: float                 # combined RMS [m or m/s^2]
-    rms: dict                        # line Hz -> RMS
-    amplitudes: dict                 # line Hz -> (orders, points, 3) peak amplitudes
-    frequencies: np.ndarray          # 12 undamped coupled natural frequencies [Hz]
-    rigid_base: np.ndarray           # 6 kit-on-rigid-base frequencies [Hz]
-    static: np.ndarray               # kit static displacement under gravity (6) [m, rad]
-    sag: float                       # downward static displacement of the kit CoM [m]
-    lateral: float                   # max horizontal static displacement of the kit seats [m]
-    seat_lateral: np.ndarray         # horizontal static displacement of each kit seat (n) [m]
-    static_tilt: float               # static tilt of the kit [rad]
-    travel: np.ndarray               # loaded length - solid length, per spring [m]
-    ground_force: np.ndarray         # per line: RMS force into the ground through the feet [N]
-    separation: dict                 # line Hz -> (12, bands) relative distance to k f_run
-    required: dict                   # line Hz -> (12, bands) required distance
-    violations: dict                 # constraint -> normalised violation (0 = holds)
-    springs: tuple                   # the design's params.Link springs
-    free_length: np.ndarray          # [m]
-    loaded_length: np.ndarray        # [m]
-    tilt: np.ndarray                 # rad
-    azimuth: np.ndarray              # rad
-    offset: np.ndarray               # (n, 2) housing-seat offsets [m]
-    kit_seats: np.ndarray            # (n, 3) kit-side seats (spring tops) [m]
-    transient: dict | None           # start/stop peaks [m], per-spring excursion and compression [m]
+    objective: float  # combined RMS [m or m/s^2]
+    rms: dict  # line Hz -> RMS
+    amplitudes: dict  # line Hz -> (orders, points, 3) peak amplitudes
+    frequencies: np.ndarray  # 12 undamped coupled natural frequencies [Hz]
+    rigid_base: np.ndarray  # 6 kit-on-rigid-base frequencies [Hz]
+    static: np.ndarray  # kit static displacement under gravity (6) [m, rad]
+    sag: float  # downward static displacement of the kit CoM [m]
+    lateral: float  # max horizontal static displacement of the kit seats [m]
+    seat_lateral: np.ndarray  # horizontal static displacement of each kit seat (n) [m]
+    static_tilt: float  # static tilt of the kit [rad]
+    travel: np.ndarray  # loaded length - solid length, per spring [m]
+    ground_force: np.ndarray  # per line: RMS force into the ground through the feet [N]
+    separation: dict  # line Hz -> (12, bands) relative distance to k f_run
+    required: dict  # line Hz -> (12, bands) required distance
+    violations: dict  # constraint -> normalised violation (0 = holds)
+    springs: tuple  # the design's params.Link springs
+    free_length: np.ndarray  # [m]
+    loaded_length: np.ndarray  # [m]
+    tilt: np.ndarray  # rad
+    azimuth: np.ndarray  # rad
+    offset: np.ndarray  # (n, 2) housing-seat offsets [m]
+    kit_seats: np.ndarray  # (n, 3) kit-side seats (spring tops) [m]
+    transient: dict | None  # start/stop peaks [m], per-spring excursion and compression [m]
 
     @property
     def feasible(self) -> bool:
@@ -81,18 +84,25 @@ def _split_feet(comp: params.Compressor, hcm: np.ndarray):
     the rows (2, 3F, 12) of the feet's forces on the ground per unit q (nominal stiffness) and
     each foot's (loss factor, reference frequency) per row.
     """
-    feet_k, feet_split = np.zeros((2, 12, 12)), np.zeros((2, 1 + len(hysteresis.RELAXATION_HZ), 12, 12))
+    feet_k, feet_split = (
+        np.zeros((2, 12, 12)),
+        np.zeros((2, 1 + len(hysteresis.RELAXATION_HZ), 12, 12)),
+    )
     rows, links = np.zeros((2, 3 * len(comp.feet), 12)), []
     for i, foot in enumerate(comp.feet):
         gf = suspension._link_gather(foot, hcm, grounded=True)
         a = foot.unit_axis
         w = hysteresis.weights(foot.loss_factor, foot.reference_frequency)
         links += [(foot.loss_factor, foot.reference_frequency)] * 3
-        for j, kg in enumerate((foot.axial_stiffness * np.outer(a, a),
-                                foot.lateral_stiffness * (np.eye(3) - np.outer(a, a)))):
+        for j, kg in enumerate(
+            (
+                foot.axial_stiffness * np.outer(a, a),
+                foot.lateral_stiffness * (np.eye(3) - np.outer(a, a)),
+            )
+        ):
             feet_k[j] += gf.T @ kg @ gf
             feet_split[j] += w[:, None, None] * (gf.T @ kg @ gf)
-            rows[j, 3 * i:3 * i + 3] = kg @ gf
+            rows[j, 3 * i : 3 * i + 3] = kg @ gf
     return feet_k, feet_split, rows, links
 
 
@@ -121,7 +131,9 @@ class SuspensionProblem:
     solves of every order at every line frequency.
     """
 
-    def __init__(self, comp: params.Compressor, settings: Settings = Settings(), loads: dict | None = None):
+    def __init__(
+        self, comp: params.Compressor, settings: Settings = Settings(), loads: dict | None = None
+    ):
         """``loads`` (tests, studies) replaces the model's kit loads: ``{line Hz: (shaft speed
         [rad/s], complex kit loads (orders x 6))}`` for every line in ``settings.line_frequencies``.
         """
@@ -133,7 +145,7 @@ class SuspensionProblem:
         fixed = suspension.assemble(comp, {'springs': (), 'feet': ()})
         self.mass, self.gyro, self.viscous = base.mass, base.gyro, base.damping
         self.k_fixed = fixed.stiffness
-        self.split_fixed = np.concatenate([fixed.relaxed[None], fixed.branches])      # (1 + N, 12, 12)
+        self.split_fixed = np.concatenate([fixed.relaxed[None], fixed.branches])  # (1 + N, 12, 12)
         self.hcm = np.asarray(comp.housing.cm, dtype=float)
         self.feet_k, self.feet_split, self.foot_rows, foot_links = _split_feet(comp, self.hcm)
         self.minv_chol = np.linalg.inv(np.linalg.cholesky(self.mass))
@@ -144,12 +156,27 @@ class SuspensionProblem:
             raise ValueError('the configuration has no sensors: no housing points to evaluate')
         self.gather = np.vstack([base.housing_point(p) for p in self.points])  # (3P, 12)
         self._set_loads(comp, settings, loads)
-        self.branch_factors = np.column_stack([np.ones(len(self.big_w)), hysteresis.dynamic_stiffness(
-            np.zeros((1, 1)), np.eye(len(hysteresis.RELAXATION_HZ))[:, None, :], self.big_w)[:, 0, :]])
-        self.foot_factor = np.column_stack([hysteresis.relative_stiffness(eta, f_ref, self.big_w / (2 * math.pi))
-                                            for eta, f_ref in foot_links]) if foot_links else np.ones((len(self.big_w), 0))
-        self.spring_weights = np.array([hysteresis.weights(s.loss_factor, s.reference_frequency)
-                                        for s in comp.springs])                       # (n, 1 + N)
+        self.branch_factors = np.column_stack(
+            [
+                np.ones(len(self.big_w)),
+                hysteresis.dynamic_stiffness(
+                    np.zeros((1, 1)), np.eye(len(hysteresis.RELAXATION_HZ))[:, None, :], self.big_w
+                )[:, 0, :],
+            ]
+        )
+        self.foot_factor = (
+            np.column_stack(
+                [
+                    hysteresis.relative_stiffness(eta, f_ref, self.big_w / (2 * math.pi))
+                    for eta, f_ref in foot_links
+                ]
+            )
+            if foot_links
+            else np.ones((len(self.big_w), 0))
+        )
+        self.spring_weights = np.array(
+            [hysteresis.weights(s.loss_factor, s.reference_frequency) for s in comp.springs]
+        )  # (n, 1 + N)
         base_static = np.linalg.solve(base.stiffness[KIT, KIT], self.weight)
         pos = np.array([s.position for s in comp.springs], dtype=float)
         delta = -np.array([(suspension.point_transform(r) @ base_static)[2] for r in pos])
@@ -170,34 +197,61 @@ class SuspensionProblem:
         self.lines = tuple(float(f) for f in s.line_frequencies)
         self.speed, per_line = _line_loads(comp, s, loads)
         k = np.arange(1, s.orders + 1)
-        self.big_w = np.concatenate([k * self.speed[f] for f in self.lines])           # (L N,)
+        self.big_w = np.concatenate([k * self.speed[f] for f in self.lines])  # (L N,)
         self.w0 = np.repeat([self.speed[f] for f in self.lines], s.orders)
         self.rhs = np.zeros((len(self.lines) * s.orders, 12), dtype=complex)
         self.rhs[:, KIT] = np.concatenate(per_line)
-        self.weights = (self.big_w ** 2 if s.quantity == 'acceleration' else np.ones_like(self.big_w)) ** 2
-        self.bands = {f: np.arange(1, s.harmonic_bands + 1) * self.speed[f] / (2 * math.pi) for f in self.lines}
+        self.weights = (
+            self.big_w**2 if s.quantity == 'acceleration' else np.ones_like(self.big_w)
+        ) ** 2
+        self.bands = {
+            f: np.arange(1, s.harmonic_bands + 1) * self.speed[f] / (2 * math.pi)
+            for f in self.lines
+        }
 
     def _matrices(self, sp: dict, feet: np.ndarray):
         """Designs with springs ``sp`` (:func:`statics`) and grommet scales ``feet`` (S, 2): nominal
         stiffness (S, 12, 12) [N/m] (every link at its reference frequency), its relaxed and
         Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows (S, 3F, 12).
         """
-        g = np.concatenate([sp['t_kit'], -transforms(sp['pos'] - self.hcm)], axis=-1)   # (S, n, 3, 12)
-        pattern = np.swapaxes(g, -1, -2) @ sp['kg'] @ g                                  # (S, n, 12, 12)
+        g = np.concatenate(
+            [sp['t_kit'], -transforms(sp['pos'] - self.hcm)], axis=-1
+        )  # (S, n, 3, 12)
+        pattern = np.swapaxes(g, -1, -2) @ sp['kg'] @ g  # (S, n, 12, 12)
         k = self.k_fixed + pattern.sum(axis=1) + np.einsum('sj,jab->sab', feet, self.feet_k)
-        split = (self.split_fixed + np.einsum('nb,snac->sbac', self.spring_weights, pattern)
-                 + np.einsum('sj,jbac->sbac', feet, self.feet_split))
+        split = (
+            self.split_fixed
+            + np.einsum('nb,snac->sbac', self.spring_weights, pattern)
+            + np.einsum('sj,jbac->sbac', feet, self.feet_split)
+        )
         return k, split, np.ascontiguousarray(np.einsum('sj,jab->sab', feet, self.foot_rows))
 
     def _harmonics(self, split, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Housing-point amplitudes (S, L N, 3P) [m], RMS (S, L) and ground-force RMS (S, L) [N]."""
         n_s, n_j = len(split), len(self.big_w)
         amp, g2 = np.empty((n_s, n_j, self.gather.shape[0])), np.empty((n_s, n_j))
-        harmonic_batch(np.ascontiguousarray(split), self.branch_factors, self.viscous, self.mass, self.gyro,
-                       self.big_w, self.w0, self.rhs, self.gather, rows, self.foot_factor, amp, g2)
-        energy = (amp ** 2).sum(axis=-1) * self.weights / (2.0 * len(self.points))
+        harmonic_batch(
+            np.ascontiguousarray(split),
+            self.branch_factors,
+            self.viscous,
+            self.mass,
+            self.gyro,
+            self.big_w,
+            self.w0,
+            self.rhs,
+            self.gather,
+            rows,
+            self.foot_factor,
+            amp,
+            g2,
+        )
+        energy = (amp**2).sum(axis=-1) * self.weights / (2.0 * len(self.points))
         shape = (n_s, len(self.lines), self.settings.orders)
-        return amp, np.sqrt(energy.reshape(shape).sum(axis=-1)), np.sqrt(g2.reshape(shape).sum(axis=-1) / 2)
+        return (
+            amp,
+            np.sqrt(energy.reshape(shape).sum(axis=-1)),
+            np.sqrt(g2.reshape(shape).sum(axis=-1) / 2),
+        )
 
     def core(self, x) -> dict:
         """Everything about a batch of designs x (S, n_var), vectorised over designs and springs."""
@@ -212,24 +266,43 @@ class SuspensionProblem:
         w2k = np.linalg.eigvalsh(self.kit_chol @ sp['k_kk'] @ self.kit_chol.T)
         amp, rms, ground = self._harmonics(split, rows)
         lateral = np.hypot(d_tops[..., 0], d_tops[..., 1])
-        return sp | {'x': x, 'tilt': np.radians(v['tilt']), 'azimuth': np.radians(v['azimuth']), 'tops': tops,
-                     'travel': sp['loaded'] - sp['solid'], 'sag': -static[:, 2], 'w2': w2, 'split': split,
-                     'phi': self.minv_chol.T @ v_modes,
-                     'lateral_seats': lateral, 'lateral': lateral.max(axis=1),
-                     'static_tilt': np.hypot(static[:, 3], static[:, 4]),
-                     'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
-                     'f_kit': np.sqrt(np.clip(w2k, 0.0, None)) / (2 * math.pi), 'amp': amp, 'rms': rms,
-                     'ground': ground, 'objective': rms.mean(axis=1) if self.settings.combine == 'mean'
-                     else rms.max(axis=1)}
+        return sp | {
+            'x': x,
+            'tilt': np.radians(v['tilt']),
+            'azimuth': np.radians(v['azimuth']),
+            'tops': tops,
+            'travel': sp['loaded'] - sp['solid'],
+            'sag': -static[:, 2],
+            'w2': w2,
+            'split': split,
+            'phi': self.minv_chol.T @ v_modes,
+            'lateral_seats': lateral,
+            'lateral': lateral.max(axis=1),
+            'static_tilt': np.hypot(static[:, 3], static[:, 4]),
+            'freqs': np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi),
+            'f_kit': np.sqrt(np.clip(w2k, 0.0, None)) / (2 * math.pi),
+            'amp': amp,
+            'rms': rms,
+            'ground': ground,
+            'objective': rms.mean(axis=1) if self.settings.combine == 'mean' else rms.max(axis=1),
+        }
 
     def _transient(self, r: dict, sel: np.ndarray) -> np.ndarray:
         """Transient extremes (len(sel), 2 + 2 n) of the designs ``sel`` of ``r`` (:func:`.transient.peaks`)."""
         kit = transforms(r['tops'][sel])
-        rel = np.concatenate([kit, -transforms(r['tops'][sel] - self.hcm)], axis=-1)  # kit - housing (s, n, 3, 12)
-        comp = -np.einsum('sna,snai->sni', r['axis'][sel], rel)                             # compression rows
-        rows = np.concatenate([np.broadcast_to(self.gather, (len(sel),) + self.gather.shape),
-                               np.concatenate([rel[:, :, :2], comp[:, :, None]], axis=2).reshape(len(sel), -1, 12)],
-                              axis=1)
+        rel = np.concatenate(
+            [kit, -transforms(r['tops'][sel] - self.hcm)], axis=-1
+        )  # kit - housing (s, n, 3, 12)
+        comp = -np.einsum('sna,snai->sni', r['axis'][sel], rel)  # compression rows
+        rows = np.concatenate(
+            [
+                np.broadcast_to(self.gather, (len(sel),) + self.gather.shape),
+                np.concatenate([rel[:, :, :2], comp[:, :, None]], axis=2).reshape(
+                    len(sel), -1, 12
+                ),
+            ],
+            axis=1,
+        )
         w2, phi, zeta = transient.modes(r['w2'][sel], r['phi'][sel], r['split'][sel], self.viscous)
         return transient.peaks(self.history, w2, phi, zeta, rows, len(self.points), self.n)
 
@@ -240,12 +313,19 @@ class SuspensionProblem:
         on them (rows of NaN: not computed, no transient violation counted).
         """
         base = self.baseline
-        viol = constraints.static_violations(r, self.limits, self.settings, None if base is None else base.ground_force)
-        freq, sep, req = constraints.frequency_rule(r['freqs'], self.bands, self.settings,
-                                                    None if base is None else base.separation)
+        viol = constraints.static_violations(
+            r, self.limits, self.settings, None if base is None else base.ground_force
+        )
+        freq, sep, req = constraints.frequency_rule(
+            r['freqs'], self.bands, self.settings, None if base is None else base.separation
+        )
         viol['frequency_margin'] = freq
         if self.transients:
-            base_peaks = None if base is None else np.array([base.transient['start_peak'], base.transient['stop_peak']])
+            base_peaks = (
+                None
+                if base is None
+                else np.array([base.transient['start_peak'], base.transient['stop_peak']])
+            )
             tv = constraints.transient_violations(r, self.limits, self.settings, base_peaks)
             viol |= {key: np.nan_to_num(v, nan=0.0) for key, v in tv.items()}
         return viol, sep, req
@@ -264,7 +344,9 @@ class SuspensionProblem:
         total = sum(self.violations(r)[0].values())
         obj = r['objective'] / self.baseline.objective
         bad = (total > 0.0) | ~np.isfinite(obj)
-        return np.where(bad, PENALTY + VIOLATION_WEIGHT * np.where(np.isfinite(total), total, 1e6), obj)
+        return np.where(
+            bad, PENALTY + VIOLATION_WEIGHT * np.where(np.isfinite(total), total, 1e6), obj
+        )
 
     def __call__(self, x) -> float:
         """Search score of one design (see :meth:`scores`)."""
@@ -277,26 +359,70 @@ class SuspensionProblem:
             r['transient'] = self._transient(r, np.array([0]))
         viol, sep, req = self.violations(r)
         r = {key: v[0] for key, v in r.items()}
-        tr = None if not self.transients else {
-            'start_peak': float(r['transient'][0]), 'stop_peak': float(r['transient'][1]),
-            'excursion': r['transient'][2:2 + self.n], 'compression': r['transient'][2 + self.n:]}
-        springs = tuple(dataclasses.replace(
-            base, position=tuple(float(v) for v in p), axis=tuple(float(v) for v in a),
-            axial_stiffness=float(ka), lateral_stiffness=float(kl))
-            for base, p, a, ka, kl in zip(self.comp.springs, r['pos'], r['axis'], r['k_ax'], r['k_lat']))
+        tr = (
+            None
+            if not self.transients
+            else {
+                'start_peak': float(r['transient'][0]),
+                'stop_peak': float(r['transient'][1]),
+                'excursion': r['transient'][2 : 2 + self.n],
+                'compression': r['transient'][2 + self.n :],
+            }
+        )
+        springs = tuple(
+            dataclasses.replace(
+                base,
+                position=tuple(float(v) for v in p),
+                axis=tuple(float(v) for v in a),
+                axial_stiffness=float(ka),
+                lateral_stiffness=float(kl),
+            )
+            for base, p, a, ka, kl in zip(
+                self.comp.springs, r['pos'], r['axis'], r['k_ax'], r['k_lat']
+            )
+        )
         n_ord = self.settings.orders
-        amplitudes = {f: r['amp'][i * n_ord:(i + 1) * n_ord].reshape(n_ord, len(self.points), 3)
-                      for i, f in enumerate(self.lines)}
-        return Evaluation(r['x'].copy(), float(r['objective']), {f: float(v) for f, v in zip(self.lines, r['rms'])},
-                          amplitudes, r['freqs'], r['f_kit'], r['static'], float(r['sag']), float(r['lateral']), r['lateral_seats'],
-                          float(r['static_tilt']), r['travel'], r['ground'], {f: v[0] for f, v in sep.items()},
-                          {f: v[0] for f, v in req.items()}, {key: float(v[0]) for key, v in viol.items()},
-                          springs, r['free'], r['loaded'], r['tilt'], r['azimuth'], r['offset'], r['tops'], tr)
+        amplitudes = {
+            f: r['amp'][i * n_ord : (i + 1) * n_ord].reshape(n_ord, len(self.points), 3)
+            for i, f in enumerate(self.lines)
+        }
+        return Evaluation(
+            r['x'].copy(),
+            float(r['objective']),
+            {f: float(v) for f, v in zip(self.lines, r['rms'])},
+            amplitudes,
+            r['freqs'],
+            r['f_kit'],
+            r['static'],
+            float(r['sag']),
+            float(r['lateral']),
+            r['lateral_seats'],
+            float(r['static_tilt']),
+            r['travel'],
+            r['ground'],
+            {f: v[0] for f, v in sep.items()},
+            {f: v[0] for f, v in req.items()},
+            {key: float(v[0]) for key, v in viol.items()},
+            springs,
+            r['free'],
+            r['loaded'],
+            r['tilt'],
+            r['azimuth'],
+            r['offset'],
+            r['tops'],
+            tr,
+        )
 
     def compressor(self, x) -> params.Compressor:
         """The compressor with design ``x``'s springs (and feet), revalidated through the schema."""
         fs = self.layout.unpack(x)['feet']
-        feet = tuple(dataclasses.replace(f, axial_stiffness=float(f.axial_stiffness * fs[0]),
-                                         lateral_stiffness=float(f.lateral_stiffness * fs[1])) for f in self.comp.feet)
+        feet = tuple(
+            dataclasses.replace(
+                f,
+                axial_stiffness=float(f.axial_stiffness * fs[0]),
+                lateral_stiffness=float(f.lateral_stiffness * fs[1]),
+            )
+            for f in self.comp.feet
+        )
         comp = dataclasses.replace(self.comp, springs=self.evaluate(x).springs, feet=feet)
         return params.from_mapping(params.to_mapping(comp), '<optimised design>')

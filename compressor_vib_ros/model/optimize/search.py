@@ -8,6 +8,7 @@ result is never worse than the baseline. Each generation is scored as one batch
 ``updating='deferred'``, so the result depends on the seed only, not on ``workers``; then
 :func:`polish` (L-BFGS-B with batched finite differences).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -45,7 +46,10 @@ class Result:
         return self.nfev / self.wall_s if self.wall_s > 0 else float('nan')
 
     def reduction_by_line(self) -> dict:
-        return {f: 100.0 * (1.0 - self.optimum.rms[f] / self.baseline.rms[f]) for f in self.baseline.rms}
+        return {
+            f: 100.0 * (1.0 - self.optimum.rms[f] / self.baseline.rms[f])
+            for f in self.baseline.rms
+        }
 
 
 _WORKER_PROBLEM: 'SuspensionProblem | None' = None
@@ -74,6 +78,7 @@ class BatchMap:
     def __init__(self, problem: 'SuspensionProblem', workers: int = 1):
         import multiprocessing as mp
         import os
+
         self.problem = problem
         self.workers = (os.cpu_count() or 1) if workers == -1 else int(workers)
         self.calls = 0
@@ -104,7 +109,9 @@ class BatchMap:
         self.close()
 
 
-def polish(problem: SuspensionProblem, x0: np.ndarray, maxiter: int = 200) -> tuple[np.ndarray, int]:
+def polish(
+    problem: SuspensionProblem, x0: np.ndarray, maxiter: int = 200
+) -> tuple[np.ndarray, int]:
     """L-BFGS-B from DE's best point, gradients by forward differences in one batched call.
 
     Steps go inward from the bounds. A step across a constraint boundary meets the penalty jump,
@@ -123,14 +130,24 @@ def polish(problem: SuspensionProblem, x0: np.ndarray, maxiter: int = 200) -> tu
         return float(sc[0]), (sc[1:] - sc[0]) / h
 
     f0 = problem(x0)
-    res = minimize(fun_grad, x0, jac=True, method='L-BFGS-B', bounds=list(zip(lo, hi)),
-                   options={'maxiter': maxiter})
+    res = minimize(
+        fun_grad,
+        x0,
+        jac=True,
+        method='L-BFGS-B',
+        bounds=list(zip(lo, hi)),
+        options={'maxiter': maxiter},
+    )
     x = np.clip(res.x, lo, hi)
     return (x if problem(x) < f0 else np.asarray(x0, dtype=float)), count[0] + 2
 
 
-def optimize(comp: params.Compressor, settings: Settings = Settings(),
-             problem: SuspensionProblem | None = None, start: np.ndarray | None = None) -> Result:
+def optimize(
+    comp: params.Compressor,
+    settings: Settings = Settings(),
+    problem: SuspensionProblem | None = None,
+    start: np.ndarray | None = None,
+) -> Result:
     """Minimise the housing RMS over the suspension geometry (module doc) with DE.
 
     ``scipy.optimize.differential_evolution`` with a fixed ``seed``, the baseline (or ``start``, a
@@ -142,17 +159,32 @@ def optimize(comp: params.Compressor, settings: Settings = Settings(),
     """
     if problem is None:
         problem = SuspensionProblem(comp, settings)
-    elif dataclasses.replace(problem.settings, **{k: getattr(settings, k) for k in SEARCH_FIELDS}) != settings:
-        raise ValueError("optimize: settings differ from the problem's in more than the search fields "
-                         f'{SEARCH_FIELDS}')
+    elif (
+        dataclasses.replace(problem.settings, **{k: getattr(settings, k) for k in SEARCH_FIELDS})
+        != settings
+    ):
+        raise ValueError(
+            "optimize: settings differ from the problem's in more than the search fields "
+            f'{SEARCH_FIELDS}'
+        )
     s = settings
     t0 = time.perf_counter()
     with BatchMap(problem, s.workers) as pool:
-        res = differential_evolution(problem, problem.bounds, seed=s.seed, workers=pool, updating='deferred',
-                                     popsize=s.popsize, maxiter=s.maxiter, tol=s.tol, mutation=s.mutation,
-                                     recombination=s.recombination, polish=False,
-                                     x0=problem.x0 if start is None else np.asarray(start, dtype=float),
-                                     init='latinhypercube')
+        res = differential_evolution(
+            problem,
+            problem.bounds,
+            seed=s.seed,
+            workers=pool,
+            updating='deferred',
+            popsize=s.popsize,
+            maxiter=s.maxiter,
+            tol=s.tol,
+            mutation=s.mutation,
+            recombination=s.recombination,
+            polish=False,
+            x0=problem.x0 if start is None else np.asarray(start, dtype=float),
+            init='latinhypercube',
+        )
     x, nfev, message = res.x, int(res.nfev), str(res.message)
     if s.polish:
         x, n_pol = polish(problem, x)
@@ -161,5 +193,7 @@ def optimize(comp: params.Compressor, settings: Settings = Settings(),
     wall = time.perf_counter() - t0
     best = problem.evaluate(x)
     if not best.feasible or best.objective > problem.baseline.objective:
-        best = problem.baseline  # only when nothing feasible beats the baseline (e.g. 'strict' margins)
+        best = (
+            problem.baseline
+        )  # only when nothing feasible beats the baseline (e.g. 'strict' margins)
     return Result(problem, problem.baseline, best, nfev, int(res.nit), wall, message, s)

@@ -25,6 +25,7 @@ Calibration (:meth:`SpringModel.calibrate`): with D (default 20 mm) and the spri
 rate fixes n and its static compression under the kit's weight fixes L0 and with it the pitch.
 Each baseline spring therefore comes out of the model exactly, at its baseline length.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,12 +38,12 @@ import numpy as np
 class SpringModel:
     """Helical compression spring, ends closed and ground, fixed wire, coil and pitch (module doc)."""
 
-    wire_diameter: float      # d [m]
-    coil_diameter: float      # D, mean [m]
-    pitch: float              # p [m]
-    shear_modulus: float = 79.3e9   # G [Pa], spring steel
-    poisson: float = 0.3            # nu [1]
-    inactive_coils: float = 2.0     # closed-and-ground ends
+    wire_diameter: float  # d [m]
+    coil_diameter: float  # D, mean [m]
+    pitch: float  # p [m]
+    shear_modulus: float = 79.3e9  # G [Pa], spring steel
+    poisson: float = 0.3  # nu [1]
+    inactive_coils: float = 2.0  # closed-and-ground ends
 
     @property
     def c1(self) -> float:
@@ -60,8 +61,11 @@ class SpringModel:
 
     def axial(self, free_length):
         """Axial rate G d^4 / (8 D^3 n) [N/m]."""
-        return self.shear_modulus * self.wire_diameter ** 4 / (8.0 * self.coil_diameter ** 3
-                                                                * self.active_coils(free_length))
+        return (
+            self.shear_modulus
+            * self.wire_diameter**4
+            / (8.0 * self.coil_diameter**3 * self.active_coils(free_length))
+        )
 
     def lateral(self, free_length, loaded_length):
         """Lateral rate, both ends guided, at the loaded length L1 [m] -> [N/m]."""
@@ -73,9 +77,16 @@ class SpringModel:
         return (self.active_coils(free_length) + self.inactive_coils) * self.wire_diameter
 
     @classmethod
-    def calibrate(cls, axial: float, lateral: float, static_compression: float,
-                  coil_diameter: float = 0.020, spring_index: float = 9.0, shear_modulus: float = 79.3e9,
-                  poisson: float = 0.3) -> tuple['SpringModel', float]:
+    def calibrate(
+        cls,
+        axial: float,
+        lateral: float,
+        static_compression: float,
+        coil_diameter: float = 0.020,
+        spring_index: float = 9.0,
+        shear_modulus: float = 79.3e9,
+        poisson: float = 0.3,
+    ) -> tuple['SpringModel', float]:
         """The spring that has rates (axial, lateral) [N/m] under its static load: (model, L0 [m]).
 
         ``lateral / axial`` gives the loaded length ``L1 = D sqrt((axial / lateral - c2) / c1)``,
@@ -85,14 +96,20 @@ class SpringModel:
         probe = cls(coil_diameter / spring_index, coil_diameter, 1.0, shear_modulus, poisson)
         x = axial / lateral - probe.c2
         if not (axial > 0 and lateral > 0 and x > 0):
-            raise ValueError(f'no helical spring has k_lat / k_ax = {lateral / axial:.3g} '
-                             f'(at most {1 / probe.c2:.3g} for nu = {poisson})')
+            raise ValueError(
+                f'no helical spring has k_lat / k_ax = {lateral / axial:.3g} '
+                f'(at most {1 / probe.c2:.3g} for nu = {poisson})'
+            )
         loaded = coil_diameter * math.sqrt(x / probe.c1)
         d = probe.wire_diameter
-        n = shear_modulus * d ** 4 / (8.0 * coil_diameter ** 3 * axial)
+        n = shear_modulus * d**4 / (8.0 * coil_diameter**3 * axial)
         free = loaded + static_compression
-        model = cls(d, coil_diameter, (free - probe.inactive_coils * d) / n, shear_modulus, poisson)
+        model = cls(
+            d, coil_diameter, (free - probe.inactive_coils * d) / n, shear_modulus, poisson
+        )
         if model.solid_length(free) >= loaded:
-            raise ValueError(f'calibrated spring is solid under its static load (L1 = {loaded * 1e3:.1f} mm, '
-                             f'Ls = {model.solid_length(free) * 1e3:.1f} mm); use a larger spring index')
+            raise ValueError(
+                f'calibrated spring is solid under its static load (L1 = {loaded * 1e3:.1f} mm, '
+                f'Ls = {model.solid_length(free) * 1e3:.1f} mm); use a larger spring index'
+            )
         return model, free

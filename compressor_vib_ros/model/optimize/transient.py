@@ -23,6 +23,7 @@ Measured against the time-domain check on the default compressor (see
 excursions agree within a few per cent; the command line confirms the optimum in the time domain
 and tightens the limits if that check disagrees (``tools/optimize_check.py``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -52,23 +53,29 @@ class LoadHistory:
 def load_history(comp: params.Compressor, s: Settings) -> LoadHistory:
     """Kit load of the start-stop run at the configured line frequency (module doc)."""
     rate = comp.simulation.internal_rate
-    sim = Simulator(comp, state_decimation=2 ** 62)
+    sim = Simulator(comp, state_decimation=2**62)
     n_on, n_all = int(round(s.stop_at_s * rate)), int(round(s.transient_duration_s * rate))
     sim.motor_on = True
     shaft = [np.zeros((1, 4)), sim.step(n_on).shaft]
     sim.motor_on = False
     shaft.append(sim.step(n_all - n_on).shaft)
     sh = np.vstack(shaft)
-    a, b = kinematics.load_coefficient_table(np.ascontiguousarray(sh[:, 0]), kinematics.pack(comp.mechanism))
+    a, b = kinematics.load_coefficient_table(
+        np.ascontiguousarray(sh[:, 0]), kinematics.pack(comp.mechanism)
+    )
     u = a * sh[:, 1:2] ** 2 + b * sh[:, 2:3]
     dec = max(1, int(round(rate / s.transient_rate)))
     sos = signal.butter(8, 0.4 * rate / dec, fs=rate, output='sos')
     coarse = np.ascontiguousarray(signal.sosfiltfilt(sos, u, axis=0)[::dec])
     h = dec / rate
-    return LoadHistory(h, coarse, int(np.ceil(s.start_window_s / h - 1e-9)), int(np.ceil(s.stop_at_s / h - 1e-9)))
+    return LoadHistory(
+        h, coarse, int(np.ceil(s.start_window_s / h - 1e-9)), int(np.ceil(s.stop_at_s / h - 1e-9))
+    )
 
 
-def modes(w2: np.ndarray, phi: np.ndarray, split: np.ndarray, viscous: np.ndarray, passes: int = 2):
+def modes(
+    w2: np.ndarray, phi: np.ndarray, split: np.ndarray, viscous: np.ndarray, passes: int = 2
+):
     """Each nominal mode at its own frequency: (w^2 (S, 12) [rad^2/s^2], phi, zeta (S, 12)).
 
     ``w2``, ``phi`` (S, 12, 12) are the undamped modes of the nominal stiffness, mass-normalised;
@@ -78,12 +85,12 @@ def modes(w2: np.ndarray, phi: np.ndarray, split: np.ndarray, viscous: np.ndarra
     mode's frequency, not at the links' reference frequency) and
     ``zeta = Im kappa(w) / (2 w^2) + phi^T C phi / (2 w)``; the modal coupling is left out.
     """
-    diag = np.sum(phi[:, None] * (split @ phi[:, None]), axis=-2)                    # (S, 1 + N, 12)
-    drag = np.sum(phi * (viscous @ phi), axis=-2)                                    # (S, 12)
+    diag = np.sum(phi[:, None] * (split @ phi[:, None]), axis=-2)  # (S, 1 + N, 12)
+    drag = np.sum(phi * (viscous @ phi), axis=-2)  # (S, 12)
     w = np.sqrt(np.clip(w2, 1e-12, None))
     b = hysteresis.rates()
     for _ in range(passes):
-        factor = 1j * w[..., None] / (1j * w[..., None] + b)                         # (S, 12, N)
+        factor = 1j * w[..., None] / (1j * w[..., None] + b)  # (S, 12, N)
         kappa = diag[:, 0] + np.einsum('sin,sni->si', factor, diag[:, 1:])
         w = np.sqrt(np.clip(kappa.real, 1e-12, None))
     return w * w, phi, kappa.imag / (2.0 * w * w) + drag / (2.0 * w)
@@ -100,16 +107,29 @@ def _peaks(lam, phi_kit, rows, n_points, n_springs, u, h, start_end, stop_begin,
     """
     n_m, n_t, n_r = lam.shape[1], u.shape[0], rows.shape[1]
     yr, yi = np.zeros(n_m), np.zeros(n_m)
-    er, ei, b0r, b0i, b1r, b1i = (np.empty(n_m), np.empty(n_m), np.empty(n_m), np.empty(n_m), np.empty(n_m),
-                                  np.empty(n_m))
+    er, ei, b0r, b0i, b1r, b1i = (
+        np.empty(n_m),
+        np.empty(n_m),
+        np.empty(n_m),
+        np.empty(n_m),
+        np.empty(n_m),
+        np.empty(n_m),
+    )
     p_prev, v = np.zeros(n_m), np.zeros(n_r)
     for s in range(lam.shape[0]):
         for i in range(n_m):
             li = lam[s, i]
             e = np.exp(li * h)
             i1 = (e - 1.0 - li * h) / (li * li)
-            b0, b1 = ((e - 1.0) / li - i1 / h) / li.imag, i1 / h / li.imag   # scaled: x = Im(y)
-            er[i], ei[i], b0r[i], b0i[i], b1r[i], b1i[i] = e.real, e.imag, b0.real, b0.imag, b1.real, b1.imag
+            b0, b1 = ((e - 1.0) / li - i1 / h) / li.imag, i1 / h / li.imag  # scaled: x = Im(y)
+            er[i], ei[i], b0r[i], b0i[i], b1r[i], b1i[i] = (
+                e.real,
+                e.imag,
+                b0.real,
+                b0.imag,
+                b1.real,
+                b1.imag,
+            )
             yr[i], yi[i], p_prev[i] = 0.0, 0.0, 0.0
         for j in range(2 + 2 * n_springs):
             out[s, j] = 0.0
@@ -130,14 +150,18 @@ def _peaks(lam, phi_kit, rows, n_points, n_springs, u, h, start_end, stop_begin,
                 v[r] = acc
             j = 0 if t < start_end else 1
             for p_ in range(n_points):
-                out[s, j] = max(out[s, j], np.sqrt(v[3 * p_] ** 2 + v[3 * p_ + 1] ** 2 + v[3 * p_ + 2] ** 2))
+                out[s, j] = max(
+                    out[s, j], np.sqrt(v[3 * p_] ** 2 + v[3 * p_ + 1] ** 2 + v[3 * p_ + 2] ** 2)
+                )
             for k in range(n_springs):
                 r = 3 * n_points + 3 * k
                 out[s, 2 + k] = max(out[s, 2 + k], np.sqrt(v[r] ** 2 + v[r + 1] ** 2))
                 out[s, 2 + n_springs + k] = max(out[s, 2 + n_springs + k], v[r + 2])
 
 
-def peaks(hist: LoadHistory, w2, phi, zeta, out_rows: np.ndarray, n_points: int, n_springs: int) -> np.ndarray:
+def peaks(
+    hist: LoadHistory, w2, phi, zeta, out_rows: np.ndarray, n_points: int, n_springs: int
+) -> np.ndarray:
     """Start/stop peaks and spring excursions (S, 2 + 2 n) of designs with modes (w2, phi, zeta)
     (:func:`modes`) and physical output rows ``out_rows`` (S, R, 12) (see :func:`_peaks`).
     """
@@ -146,6 +170,16 @@ def peaks(hist: LoadHistory, w2, phi, zeta, out_rows: np.ndarray, n_points: int,
     lam = np.ascontiguousarray(-z * w + 1j * w * np.sqrt(1.0 - z * z))
     rows = np.ascontiguousarray(out_rows @ phi)
     out = np.empty((len(w2), 2 + 2 * n_springs))
-    _peaks(lam, np.ascontiguousarray(phi[:, :6, :]), rows, n_points, n_springs, hist.u, hist.h,
-           hist.start_end, hist.stop_begin, out)
+    _peaks(
+        lam,
+        np.ascontiguousarray(phi[:, :6, :]),
+        rows,
+        n_points,
+        n_springs,
+        hist.u,
+        hist.h,
+        hist.start_end,
+        hist.stop_begin,
+        out,
+    )
     return out
