@@ -35,8 +35,8 @@ and rate, with 12 internal states per rate whatever the number of links)::
     M q'' + C q' + K_e q + sum_j K_j (q - xi_j) = F,     xi_j' = b_j (q - xi_j)
 
 (C: the viscous kit-in-oil drag, its own term). The frequency domain solves the same
-equations, ``Z(w) = K_e + sum_j K_j i w / (i w + b_j) - w^2 M + i w C`` (:func:`dynamic_stiffness`),
-so time and frequency domain agree by construction.
+equations, ``Z(w) = K_e + sum_j K_j i w / (i w + b_j) - w^2 M + i w C``
+(:func:`dynamic_stiffness`), so time and frequency domain agree by construction.
 """
 
 from __future__ import annotations
@@ -72,7 +72,9 @@ def _columns(f_hz) -> np.ndarray:
 
 @functools.lru_cache(maxsize=256)
 def weights(eta: float, f_ref: float) -> np.ndarray:
-    """(e, c_1..c_N) [1] of a link with loss factor ``eta`` whose storage is 1 at ``f_ref`` [Hz]."""
+    """(e, c_1..c_N) [1] of a link with loss factor ``eta`` whose storage is 1 at
+    ``f_ref`` [Hz].
+    """
     if eta == 0.0:
         return np.r_[1.0, np.zeros(len(RELAXATION_HZ))]
     f = np.geomspace(*FIT_BAND_HZ, FIT_POINTS)

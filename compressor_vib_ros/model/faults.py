@@ -5,41 +5,50 @@ A compressor description carries its healthy parameters plus a list of active ``
 physical change, not a signal overlay. The nonlinear ones (valve_leak, a bearing's noise,
 tube_rattle) exist in the time domain only; the frequency-domain solution keeps the linear machine:
 
-==============  =================================================  ==========================================
-kind            model                                              expected signature
-==============  =================================================  ==========================================
-spring          spring ``index``: axial and lateral stiffness x     kit modes fall (a broken spring, factor 0,
-                ``factor`` (fatigue crack, relaxed coil; 0 =        lowers the translation modes by up to
-                broken)                                             ~1 - sqrt(3/4) = 13 %); asymmetry couples
-                                                                    rocking into translation
-foot            foot ``index``: stiffness x ``factor`` (< 1 loose,  housing modes near 50 Hz move; the 1x
-                > 1 hardened rubber)                                 housing response changes, very sensitive
-                                                                    because those modes lie near 58.5 Hz
-unbalance       counterweight mass x (1 + ``counterweight_error``)  1x shaking force grows by
-                                                                    |error| m_cw r_cw w^2: 1x rises, 2x stays
-bearing         viscous and dry bearing friction x ``factor``       higher load torque: lower speed (more slip),
-                (wear, oil starvation); with ``noise_force`` the    larger speed ripple, slower start; the
-                journal knocks in its worn clearance: a random      noise lifts the housing floor below 1x,
-                radial force on the kit at the main bearing         at the kit modes (5-15 Hz) and housing
-                (``mechanism.main_bearing_height``, normal to the   modes (~50 Hz), horizontally; the soft
-                shaft), white at the step rate, RMS ``noise_force`` suspension hides it above ~100 Hz
-                at the rated speed and proportional to the speed;
-                seeded by the run's seed and the step number
-                (time domain only)
-tube_contact    the discharge tube touches the shell: a contact     a stiff path kit -> housing: the housing
-                link of ``stiffness`` in parallel with the tube     response at 1x and above rises sharply
-valve_leak      a leaking suction or discharge valve: the trapped  a changed P-V cycle: less work per cycle,
-                gas relaxes towards that side's pressure with       a different gas-torque pulsation (orders
-                ``leak_time`` (time domain only; the frequency-     of the speed ripple and of the kit's
-                domain orbit keeps the ideal cycle)                 reaction torque change)
-tube_rattle     the discharge tube's clamp is loose: the tube       impacts once per revolution when the
-                point strikes the shell across ``gap`` along        excursion exceeds the gap: running-speed
-                ``normal`` (``sides`` one or both) with             harmonics and the floor above 150 Hz rise
-                ``contact_stiffness``, ``contact_damping``; the     along the normal; below the threshold
-                force (only pushing) is explicit in time, equal     (gap never closed) bit for bit healthy;
-                and opposite on kit and housing (time domain        a gap between the steady and start-up
-                only; a ``contacts`` entry of the compressor)       excursions rattles only in transients
-==============  =================================================  ==========================================
+==============  ============================================  =====================================
+kind            model                                         expected signature
+==============  ============================================  =====================================
+spring          spring ``index``: axial and lateral           kit modes fall (a broken spring,
+                stiffness x ``factor`` (fatigue crack,        factor 0, lowers the translation
+                relaxed coil; 0 = broken)                     modes by up to ~1 - sqrt(3/4) =
+                                                              13 %); asymmetry couples rocking into
+                                                              translation
+foot            foot ``index``: stiffness x ``factor``        housing modes near 50 Hz move; the 1x
+                (< 1 loose, > 1 hardened rubber)              housing response changes, very
+                                                              sensitive because those modes lie
+                                                              near 58.5 Hz
+unbalance       counterweight mass x                          1x shaking force grows by
+                (1 + ``counterweight_error``)                 |error| m_cw r_cw w^2: 1x rises, 2x
+                                                              stays
+bearing         viscous and dry bearing friction x            higher load torque: lower speed (more
+                ``factor`` (wear, oil starvation); with       slip), larger speed ripple, slower
+                ``noise_force`` the journal knocks in its     start; the noise lifts the housing
+                worn clearance: a random radial force on the  floor below 1x, at the kit modes
+                kit at the main bearing                       (5-15 Hz) and housing modes (~50 Hz),
+                (``mechanism.main_bearing_height``, normal    horizontally; the soft suspension
+                to the shaft), white at the step rate, RMS    hides it above ~100 Hz
+                ``noise_force`` at the rated speed and
+                proportional to the speed; seeded by the
+                run's seed and the step number (time domain
+                only)
+tube_contact    the discharge tube touches the shell: a       a stiff path kit -> housing: the
+                contact link of ``stiffness`` in parallel     housing response at 1x and above
+                with the tube                                 rises sharply
+valve_leak      a leaking suction or discharge valve: the     a changed P-V cycle: less work per
+                trapped gas relaxes towards that side's       cycle, a different gas-torque
+                pressure with ``leak_time`` (time domain      pulsation (orders of the speed ripple
+                only; the frequency-domain orbit keeps the    and of the kit's reaction torque
+                ideal cycle)                                  change)
+tube_rattle     the discharge tube's clamp is loose: the      impacts once per revolution when the
+                tube point strikes the shell across ``gap``   excursion exceeds the gap:
+                along ``normal`` (``sides`` one or both)      running-speed harmonics and the floor
+                with ``contact_stiffness``,                   above 150 Hz rise along the normal;
+                ``contact_damping``; the force (only          below the threshold (gap never
+                pushing) is explicit in time, equal and       closed) bit for bit healthy; a gap
+                opposite on kit and housing (time domain      between the steady and start-up
+                only; a ``contacts`` entry of the             excursions rattles only in transients
+                compressor)
+==============  ============================================  =====================================
 """
 
 from __future__ import annotations

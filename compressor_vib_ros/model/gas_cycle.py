@@ -3,7 +3,8 @@
 Paper section 3.2.1, eq. 11-15. With beta measured from top dead centre (TDC):
 
 * expansion, 0 <= beta < pi:  ``P = max(C_D / V^n, P_S)``,  ``C_D = P_D V_c^n``   (eq. 14-15)
-* compression, pi <= beta < 2 pi: ``P = min(C_S / V^n, P_D)``, ``C_S = P_S (V_c + A 2 r)^n``  (eq. 12-13)
+* compression, pi <= beta < 2 pi: ``P = min(C_S / V^n, P_D)``, ``C_S = P_S (V_c + A 2 r)^n``
+  (eq. 12-13)
 
 where ``V = V_c + A s(beta)`` (eq. 11). The shell is at suction pressure, so the net gas force
 on the piston is ``F_p = (P - P_S) A`` [N], pushing the piston towards the crank (+s); its
@@ -25,7 +26,9 @@ N_GAS = 6  # entries of pack()
 
 
 def pack(gas: GasCycle) -> np.ndarray:
-    """Pack the gas cycle into the float vector read by :func:`gas_force` (leaks as rates 1/tau)."""
+    """Pack the gas cycle into the float vector read by :func:`gas_force` (leaks as rates
+    1/tau).
+    """
     return np.array(
         [
             gas.suction_pressure,

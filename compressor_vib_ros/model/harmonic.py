@@ -37,7 +37,8 @@ N_BETA = 2048
 
 @loop_kernel
 def _angle_terms(p, g, out):
-    """Eq. 10's angle terms (:func:`shaft_terms`) at ``beta_i = i h / 2``, i = 0..2n (h = 2 pi / n).
+    """Eq. 10's angle terms (:func:`shaft_terms`) at ``beta_i = i h / 2``, i = 0..2n
+    (h = 2 pi / n).
 
     Even rows are the sweep's grid points, odd rows the RK4 midpoints; they do not depend on
     the speed, so every shooting sweep reuses them. ``out`` is (2n + 1, 4).
@@ -148,7 +149,9 @@ def load_harmonics(comp: Compressor, orbit: Orbit, orders: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HarmonicResponse:
-    """Per-order response: ``orders`` (n,), ``frequency_hz`` (n,), DOF amplitudes ``q`` (n x 12)."""
+    """Per-order response: ``orders`` (n,), ``frequency_hz`` (n,), DOF amplitudes ``q``
+    (n x 12).
+    """
 
     speed_hz: float
     orders: np.ndarray

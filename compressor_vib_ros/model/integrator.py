@@ -5,8 +5,9 @@ the structural state ``x = [q; q'; xi]`` (q, q' the 12 DOFs, xi the hysteretic l
 internal variables, :mod:`damping`) and the current kit load ``u``. Inputs (motor
 on/off, the drive frequency) are attributes of :class:`Simulator` and take effect at the next
 step; the drive frequency may also be a linear ramp (:meth:`Simulator.ramp_line`), which the
-kernel follows per step (no block restart). :meth:`Simulator.step` advances any number of whole steps and returns a :class:`Block`;
-stepping in blocks of any size gives bit-identical results to one long run.
+kernel follows per step (no block restart). :meth:`Simulator.step` advances any number of whole
+steps and returns a :class:`Block`; stepping in blocks of any size gives bit-identical results to
+one long run.
 
 Per step of ``h = 1 / internal_rate``:
 
@@ -15,13 +16,13 @@ Per step of ``h = 1 / internal_rate``:
 2. the kit load ``u = A(beta) w^2 + B(beta) alpha`` is evaluated at the new step, plus a worn
    bearing's random force if there is one (a function of the seed and the step number);
 3. the linear 12-DOF structure (eq. 8) with its internal variables advances *exactly* for a
-   load that is linear over the step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with ``Phi = expm(A_c h)``;
-   the gyroscopic moment ``-Omega x I_R w z`` and an intermittent contact's force (kit <->
-   housing, if there is one) are added to the load, held over the step: the contact's from the
-   state at the step start (see :class:`Simulator` for its accuracy), the gyroscopic moment at
-   its mid-step value extrapolated from this and the previous step, ``1.5 g_n - 0.5 g_n-1``
-   (second order; ``g_n`` alone is first order and moved the 2x amplitude of a small axis by
-   0.13 % when the step was halved).
+   load that is linear over the step (first-order hold): ``x+ = Phi x + Ga u_n + Gb u_n+1`` with
+   ``Phi = expm(A_c h)``; the gyroscopic moment ``-Omega x I_R w z`` and an intermittent contact's
+   force (kit <-> housing, if there is one) are added to the load, held over the step: the
+   contact's from the state at the step start (see :class:`Simulator` for its accuracy), the
+   gyroscopic moment at its mid-step value extrapolated from this and the previous step,
+   ``1.5 g_n - 0.5 g_n-1`` (second order; ``g_n`` alone is first order and moved the 2x amplitude
+   of a small axis by 0.13 % when the step was halved).
 
 The compiled loop (:func:`_advance`) works in chunks of ``CHUNK`` steps, each in passes that
 give the same numbers as one fused loop would: the shaft and kit load for the whole chunk (a
@@ -188,7 +189,8 @@ def _shaft_pass(
     frequency [Hz], slope [Hz per step], end frequency [Hz], poles] the drive frequency
     (:func:`line.ramp_value`): with a nonzero slope the line point follows it at every step's
     middle and end. Writes w and u at the end of step i (global step ``step1 + i``) to
-    ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to ``out_shaft[i]``.
+    ``wh[i + 1]``, ``uh[:, i + 1]`` and the shaft outputs [beta, w, alpha, T_m] to
+    ``out_shaft[i]``.
     """
     beta, w, alpha, gas_c = st[0], st[1], st[2], st[3]
     # The small parameter vectors as tuples: a tuple is a value, an array a reference-counted
@@ -573,15 +575,15 @@ def _advance(
 ):
     """Compiled loop: ``n`` steps in chunks of CHUNK (see the module docstring).
 
-    st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and the load
-    u are updated in place; ``op`` and ``drive`` the line point and drive frequency (see
+    st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and
+    the load u are updated in place; ``op`` and ``drive`` the line point and drive frequency (see
     :func:`_shaft_pass`); ``noise`` and ``key`` drive the bearing noise (see
     :func:`bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
     :func:`_structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
-    gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states``
-    are (Cr, Dm) output matrices from :meth:`ModalPropagator.real_output`: the states are the
-    identity output at the recorded steps, gathered first. The per-step scratch rows are
-    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
+    gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states`` are
+    (Cr, Dm) output matrices from :meth:`ModalPropagator.real_output`: the states are the identity
+    output at the recorded steps, gathered first. The per-step scratch rows are CHUNK + 8 long: a
+    stride of a multiple of 4 KiB would put a step's values in one L1 set.
     """
     width = CHUNK + 8
     wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
@@ -663,7 +665,8 @@ class Simulator:
     and held over the step, equal and opposite on kit and housing. Its spring part uses the
     closure predicted half a step ahead, ``delta + (h / 2) delta'``: an undamped contact then
     keeps a restitution of 1 (within 0.1 % up to omega h = 1; the step-start closure would
-    gain about (pi / 4) omega h per impact), damped ones follow exp(-pi zeta) to 1 % up to omega h = 0.5.
+    gain about (pi / 4) omega h per impact), damped ones follow exp(-pi zeta) to 1 % up to
+    omega h = 0.5.
     """
 
     def __init__(
@@ -722,8 +725,8 @@ class Simulator:
         self._states = self.modal.real_output(np.eye(n_full)[:N_STATE])
 
     def _contact_terms(self, comp: Compressor, structure: Structure, d: np.ndarray):
-        """Output rows (2 x state size) of the contact's closure predicted h / 2 ahead [m] and its speed
-        [m/s], the held force's modal input, and the kernel's (contact array, cd, dc).
+        """Output rows (2 x state size) of the contact's closure predicted h / 2 ahead [m] and its
+        speed [m/s], the held force's modal input, and the kernel's (contact array, cd, dc).
         """
         arr, g = np.zeros(5), np.zeros(12)
         if comp.contacts:

@@ -1,4 +1,5 @@
-"""Slider-crank kinematics and the inertial loads the moving parts put on the kit (paper section 2.1).
+"""Slider-crank kinematics and the inertial loads the moving parts put on the kit
+(paper section 2.1).
 
 Geometry (O_ref = kit CoM, x = cylinder axis, z = crank axis): the crank turns about a vertical
 axis through ``crank_axis`` with angle beta measured from top dead centre (crank pin pointing
@@ -101,7 +102,9 @@ def slider_crank(beta, p):
 
 @kernel
 def _bodies(beta, p):
-    """Per body: mass, position, p', p'' (tuples of 3) of piston, crank pin, rod CoM, counterweight."""
+    """Per body: mass, position, p', p'' (tuples of 3) of piston, crank pin, rod CoM,
+    counterweight.
+    """
     r, lam, mu, rcw = p[R], p[LAM], p[MU], p[R_CW]
     sb, cb = math.sin(beta), math.cos(beta)
     root = math.sqrt(1.0 - lam * lam * sb * sb)

@@ -8,10 +8,10 @@ modes (e.g. a 50/50 pitch-yaw pair) from both taking the same name.
 
 With ``damping`` (the default) the frequencies and damping ratios are those of the damped
 system at zero shaft speed, hysteretic links with their internal variables included
-(:func:`damped_eigenvalues`): ``f = |lambda| / 2 pi``, ``zeta = -Re lambda / |lambda|``, each assigned
-to the undamped mode (nominal stiffness) nearest in frequency, which gives shape and label; for a
-link-dominated mode zeta is about eta / 2 of its links (modal strain energy). Without it they are
-the undamped modes of the nominal stiffness (every link at its reference frequency).
+(:func:`damped_eigenvalues`): ``f = |lambda| / 2 pi``, ``zeta = -Re lambda / |lambda|``, each
+assigned to the undamped mode (nominal stiffness) nearest in frequency, which gives shape and
+label; for a link-dominated mode zeta is about eta / 2 of its links (modal strain energy). Without
+it they are the undamped modes of the nominal stiffness (every link at its reference frequency).
 """
 
 from __future__ import annotations

@@ -73,10 +73,12 @@ BEARING_NOISE = dict(
     unit='N',
     lo=0.0,
     hi=100.0,
-    desc='RMS of the random journal-on-block impact force of a worn main bearing at the rated speed, '
-    'in the plane normal to the shaft (proportional to the shaft speed; 0: none); time domain only',
+    desc='RMS of the random journal-on-block impact force of a worn main bearing at the rated '
+    'speed, in the plane normal to the shaft (proportional to the shaft speed; 0: none); time '
+    'domain only',
 )
-# Intermittent contact (a rattling discharge tube); shared by the Contact section and the tube_rattle fault.
+# Intermittent contact (a rattling discharge tube); shared by the Contact section and the
+# tube_rattle fault.
 MAX_CONTACT_OMEGA_H = (
     0.5  # contact frequency x step: the explicit contact keeps its restitution to 1 % up to here
 )
@@ -90,9 +92,11 @@ CONTACT_STIFFNESS = dict(
     unit='N/m',
     lo=0.0,
     hi=1e7,
-    desc='contact stiffness once the gap is closed; the force is explicit in time, so sqrt(k / m_eff) / '
+    desc='contact stiffness once the gap is closed; the force is explicit in time, so '
+    'sqrt(k / m_eff) / '
     f'internal_rate must be <= {MAX_CONTACT_OMEGA_H} (checked; m_eff = effective mass of kit and '
-    'housing at the point along the normal: 0.8-1.3 kg by default, so the whole range is fine at 20 kHz)',
+    'housing at the point along the normal: 0.8-1.3 kg by default, so the whole range is fine '
+    'at 20 kHz)',
 )
 CONTACT_DAMPING = dict(
     unit='N s/m',
@@ -389,7 +393,8 @@ class RigidBody:
         elif np.linalg.eigvalsh(inertia).min() <= 0.0:
             yield (
                 'inertia',
-                f'inertia tensor is not positive definite (eigenvalues {np.linalg.eigvalsh(inertia)})',
+                'inertia tensor is not positive definite '
+                f'(eigenvalues {np.linalg.eigvalsh(inertia)})',
             )
         else:
             ev = np.sort(np.linalg.eigvalsh(inertia))
@@ -715,7 +720,9 @@ class OilDrag:
 
 
 def _point_mobility(body: RigidBody, r, n) -> float:
-    """Translational mobility 1 / m + (r x n)^T I^-1 (r x n) [1/kg] of a body at r from its CoM along n."""
+    """Translational mobility 1 / m + (r x n)^T I^-1 (r x n) [1/kg] of a body at r from its CoM
+    along n.
+    """
     a = np.cross(r, n)
     return 1.0 / body.mass + float(a @ np.linalg.solve(np.array(body.inertia), a))
 
@@ -744,7 +751,9 @@ class Contact:
         yield from _direction_problems(self, 'normal')
 
     def effective_mass(self, kit: RigidBody, housing: RigidBody) -> float:
-        """Mass [kg] the contact force sees: 1 / (kit + housing point mobility along the normal)."""
+        """Mass [kg] the contact force sees: 1 / (kit + housing point mobility along the
+        normal).
+        """
         r, n = np.asarray(self.position, dtype=float), np.asarray(self.normal, dtype=float)
         return 1.0 / (
             _point_mobility(kit, r, n) + _point_mobility(housing, r - np.asarray(housing.cm), n)
@@ -757,8 +766,10 @@ class Contact:
         if omega_h <= MAX_CONTACT_OMEGA_H and self.damping / (m_eff * rate) <= MAX_CONTACT_OMEGA_H:
             return None
         return (
-            f'stiffness {self.stiffness:g} N/m and damping {self.damping:g} N s/m on m_eff = {m_eff:.3g} kg '
-            f'give omega h = {omega_h:.3g}, c h / m = {self.damping / (m_eff * rate):.3g} at {rate:g} Hz; '
+            f'stiffness {self.stiffness:g} N/m and damping {self.damping:g} N s/m '
+            f'on m_eff = {m_eff:.3g} kg '
+            f'give omega h = {omega_h:.3g}, c h / m = {self.damping / (m_eff * rate):.3g} '
+            f'at {rate:g} Hz; '
             f'both must be <= {MAX_CONTACT_OMEGA_H} (lower them or raise simulation.internal_rate)'
         )
 
@@ -927,7 +938,9 @@ class Compressor:
         yield from self._contact_problems()
 
     def all_contacts(self) -> list[tuple[str, Contact]]:
-        """(key, contact) of the configured contacts and of every tube_rattle fault (at the first tube)."""
+        """(key, contact) of the configured contacts and of every tube_rattle fault (at the first
+        tube).
+        """
         out = [
             (f'contacts[{i}]', c)
             for i, c in enumerate(self.contacts or ())
@@ -947,7 +960,8 @@ class Compressor:
         if len(contacts) > 1:
             yield (
                 'faults',
-                f'at most one intermittent contact (contacts + tube_rattle faults), got {len(contacts)}',
+                'at most one intermittent contact (contacts + tube_rattle faults), '
+                f'got {len(contacts)}',
             )
         if not known(
             self,
@@ -966,7 +980,9 @@ class Compressor:
 
 
 def from_mapping(raw, source: str = '<config>') -> Compressor:
-    """Build a :class:`Compressor` from a parsed mapping; raise ConfigError listing all problems."""
+    """Build a :class:`Compressor` from a parsed mapping; raise ConfigError listing all
+    problems.
+    """
     problems: list[str] = []
     comp = build(Compressor, raw, '', problems)
     if problems or comp is None:

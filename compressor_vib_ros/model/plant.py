@@ -212,7 +212,9 @@ class Plant:
         return max(0, int(np.floor(t / self.sim.h + 1e-9)) - self.sim.state.step)
 
     def set_compressor(self, comp: Compressor) -> None:
-        """Change parameters or faults mid-run (sensors keep their state; mounts must not change)."""
+        """Change parameters or faults mid-run (sensors keep their state; mounts must not
+        change).
+        """
         if [s.name for s in comp.sensors] != list(self.sensor_models):
             raise ValueError('sensor set cannot change during a run')
         self.description, comp = comp, effective(comp)

@@ -28,7 +28,10 @@ def rate_problem(what: str, internal_rate: float, rate: float) -> str | None:
         return None
     near = nearest_divisors(internal_rate, rate)
     hint = f'; nearest: {" or ".join(f"{r:g}" for r in near)} Hz' if near else ''
-    return f'{what}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz (an integer divisor{hint})'
+    return (
+        f'{what}: {rate:g} Hz must divide the internal rate {internal_rate:g} Hz '
+        f'(an integer divisor{hint})'
+    )
 
 
 def require_decimation(what: str, internal_rate: float, rate: float) -> int:

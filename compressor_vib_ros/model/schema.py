@@ -157,7 +157,8 @@ def _text_hint(value: Any, depth: int = 2) -> str | None:
                 return hint
         elif isinstance(v, str) and _EXPONENT_TEXT.fullmatch(v.strip()):
             return (
-                f'the text {v!r}: YAML 1.1 reads an exponent without both a dot and a sign as text, '
+                f'the text {v!r}: YAML 1.1 reads an exponent without both a dot and a sign as '
+                'text, '
                 f'write e.g. 1.0e+3 or 1.0e-3'
             )
         elif isinstance(v, str) and _looks_numeric(v):

@@ -5,13 +5,15 @@ Signal chain for every block handed to :meth:`AccelerometerModel.process`:
 1. **Specific force** (REP 145) ``f = a - g`` in O_ref, ``g = (0, 0, -9.80665) m/s^2`` when
    ``spec.gravity``, seen from the sensor::
 
-       f_sensor = R_s^T R_b^T f,   R_b^T f ~= f - tilt x f   (first order in the tilt of the body,
-                                                             housing or kit, the sensor is fixed to)
+       f_sensor = R_s^T R_b^T f,   R_b^T f ~= f - tilt x f   (first order in the tilt of the
+                                                             body, housing or kit, the sensor is
+                                                             fixed to)
 
    ``R_s`` is the sensor orientation ``spec.rpy`` (roll, pitch, yaw about the fixed x, y, z axes,
-   REP 103: ``R_s = Rz(yaw) Ry(pitch) Rx(roll)``). A still, level sensor reads ``(0, 0, +9.80665)``.
-   The tilt term varies in time and is applied at the internal rate; ``R_s`` is constant, so it
-   commutes with the (linear, time-invariant) filter and is applied after decimation.
+   REP 103: ``R_s = Rz(yaw) Ry(pitch) Rx(roll)``). A still, level sensor reads
+   ``(0, 0, +9.80665)``. The tilt term varies in time and is applied at the internal rate;
+   ``R_s`` is constant, so it commutes with the (linear, time-invariant) filter and is applied
+   after decimation.
 2. **Anti-alias low-pass** at the internal rate (:func:`antialias_sos`): Chebyshev type II,
    monotonic passband, equiripple stop band. With the defaults (output 2 kHz, internal 20 kHz),
    measured on a dense grid: loss <= 0.1 dB up to 0.4 fs_out (800 Hz) and < 1e-7 dB up to
@@ -28,7 +30,8 @@ Signal chain for every block handed to :meth:`AccelerometerModel.process`:
    ``Generator(PCG64(seed))`` (6 normals per sample: 3 white, 3 random-walk increments)::
 
        y_k = x_k + bias + w_k + sigma n_k,     sigma = noise_density sqrt(fs_out / 2)
-       w_k = w_{k-1} + sigma_w m_k,            sigma_w = bias_random_walk / sqrt(2 fs_out),  w_{-1} = 0
+       w_k = w_{k-1} + sigma_w m_k,            sigma_w = bias_random_walk / sqrt(2 fs_out),
+                                               w_{-1} = 0
 
    Both densities are one-sided (datasheet convention): white noise of density ``N`` spread
    over [0, fs_out/2] has variance ``N^2 fs_out / 2``; a random walk driven by a rate of one-sided
@@ -177,7 +180,8 @@ class AccelerometerModel:
         """Feed N internal-rate samples; return the M sensor samples they complete.
 
         :param accel: (N, 3) acceleration of the mount point in O_ref (world, z up) [m/s^2].
-        :param tilt: (N, 3) small rotation vector of the body it is fixed to [rad] (projects gravity).
+        :param tilt: (N, 3) small rotation vector of the body it is fixed to [rad] (projects
+            gravity).
         :returns: (M, 3) specific force in the sensor frame [m/s^2] at ``output_rate``; output
             sample k is internal sample ``k * decimation`` counted from the first sample fed
             since construction/reset (its content lags by :attr:`group_delay_s`).
@@ -234,7 +238,9 @@ class AccelerometerModel:
         )
 
     def _filter_decimate(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M) body frame."""
+        """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M)
+        body frame.
+        """
         deviation = self._body_frame_force(accel, tilt) - self._offset
         filtered, self._zi = signal.sosfilt(self._sos, deviation, axis=-1, zi=self._zi)
         first = -self._fed % self._decimation

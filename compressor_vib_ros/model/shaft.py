@@ -113,7 +113,8 @@ def _acceleration(table, i, dx, w, gas_c, op, g):
 def table_acceleration(beta, w, gas_c, table, op, g):
     """Alpha [rad/s^2] from eq. 10 with tabulated coefficients and trapped-gas constant ``gas_c``.
 
-    ``table`` is the crank table (:func:`crank_tables.build`), ``op`` the line point (:func:`line_point`).
+    ``table`` is the crank table (:func:`crank_tables.build`), ``op`` the line point
+    (:func:`line_point`).
     """
     i, dx = tab.locate(beta, table)
     return _acceleration(table, i, dx, w, gas_c, op, g)

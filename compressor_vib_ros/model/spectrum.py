@@ -9,8 +9,8 @@ its amplitude whatever the number of averages, noise adds in power). With ``S1 =
 ``S2 = sum w^2``, for bins ``0 < k < length/2`` (bin 0 and the Nyquist bin without the factor 2,
 as in ``scipy.signal.welch``)::
 
-    amplitude  = 2 sqrt(<|X_k|^2>) / S1               [m/s^2]           peak amplitude of a sinusoid
-    asd        = sqrt(2 <|X_k|^2> / (fs S2))           [m/s^2/sqrt(Hz)]  one-sided density
+    amplitude  = 2 sqrt(<|X_k|^2>) / S1              [m/s^2]           peak amplitude of a sinusoid
+    asd        = sqrt(2 <|X_k|^2> / (fs S2))          [m/s^2/sqrt(Hz)]  one-sided density
 
 so a sinusoid ``A cos(2 pi f t + phi)`` with ``f`` on a bin centre reads ``A`` in its bin, and
 white noise of one-sided density ``N`` (variance ``N^2 fs / 2``) has ``<asd^2> = N^2``: the

@@ -99,7 +99,9 @@ class Structure:
 
 
 def _link_gather(link: Link, housing_cm: np.ndarray, grounded: bool) -> np.ndarray:
-    """G (3x12): relative displacement across the link (kit minus housing, or housing vs ground)."""
+    """G (3x12): relative displacement across the link (kit minus housing, or housing vs
+    ground).
+    """
     r = np.asarray(link.position, dtype=float)
     g = np.zeros((3, 12))
     if grounded:

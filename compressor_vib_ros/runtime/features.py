@@ -52,7 +52,8 @@ def _catalogue() -> list[tuple[str, str, str]]:
             f'order{k}_{a}_ms2',
             'm/s^2',
             f'peak amplitude of order {k} x running speed on {a}: crank-angle '
-            f'demodulation over whole revolutions (model.spectrum.order_amplitudes); NaN while the shaft rocks',
+            f'demodulation over whole revolutions (model.spectrum.order_amplitudes); '
+            f'NaN while the shaft rocks',
         )
         for k in ORDERS
         for a in AXES

@@ -159,7 +159,9 @@ class Monitor:
         self._window.append((samples.data[inside], shaft[:, 0], shaft[:, 1]))
 
     def summary(self) -> dict[str, float | str]:
-        """State, speed (mean and ripple), line frequency, RMS and orders over the current period."""
+        """State, speed (mean and ripple), line frequency, RMS and orders over the current
+        period.
+        """
         plant, sim = self.plant, self.plant.sim
         out: dict[str, float | str] = {
             'state': machine_state(plant),

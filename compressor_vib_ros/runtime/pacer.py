@@ -20,10 +20,11 @@ command's step, recomputes to that step (the identical computation: the same sam
 it there and recomputes to where the model had been computed: the lead stays, and a command
 takes effect at the first step stamped at or after its arrival (never before the last released
 message, never before it arrived), at most one ``loop_period`` after the wake-up that follows its
-arrival. A model that lags the clock applies it when it gets there (:meth:`Pacer.compute`). Released messages are never changed or sent again. The cost of a rollback is the lead
-it recomputes: ``block_period`` sets the lead, ``loop_period`` the latency bound. A snapshot is
-taken at the start of every computed block and kept while anything after it is provisional;
-a parameter change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
+arrival. A model that lags the clock applies it when it gets there (:meth:`Pacer.compute`).
+Released messages are never changed or sent again. The cost of a rollback is the lead it
+recomputes: ``block_period`` sets the lead, ``loop_period`` the latency bound. A snapshot is taken
+at the start of every computed block and kept while anything after it is provisional; a parameter
+change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
 
 The pacer is the Drake-style "clock + policy" half of the node; the node turns its decisions
 into plant steps and publishes (:mod:`..ros.node`). It is tested on a simulated clock.
@@ -159,7 +160,9 @@ class Pacer:
         self.queue.push(batches)
 
     def release(self, due_ns: int) -> list[Batch]:
-        """Everything stamped at or before ``due_ns``, in stamp order per topic: from now on final."""
+        """Everything stamped at or before ``due_ns``, in stamp order per topic: from now
+        on final.
+        """
         out, oldest = self.queue.pop_due(due_ns)
         if oldest is not None:
             self._release_lag_ns = max(self._release_lag_ns, due_ns - oldest)

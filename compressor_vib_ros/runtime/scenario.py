@@ -9,7 +9,7 @@ Format::
       - {at: 0.0, motor: true}          # motor on / off
       - {at: 5.0, line_frequency: 50}   # line-frequency step [Hz]
       - {at: 6.0, line_frequency_ramp: {to: 60.0, duration: 2.0}}   # linear ramp [Hz, s]
-      - {at: 9.0, set: {'springs[0].axial_stiffness': 1500.0}}    # parameter change (quote [ ] keys)
+      - {at: 9.0, set: {'springs[0].axial_stiffness': 1500.0}}  # parameter change (quote [ ] keys)
 
 Each event has ``at`` [s] and exactly one action. A parameter change edits the compressor's
 configuration by key path and re-validates it. Every problem is reported with the file, line
@@ -66,7 +66,9 @@ class _LineLoader(yaml.SafeLoader):
 
 
 def load_scenario(path: str | Path, raw_config: dict | None = None) -> Scenario:
-    """Load and validate a scenario file; ``raw_config`` (the compressor mapping) checks ``set``."""
+    """Load and validate a scenario file; ``raw_config`` (the compressor mapping) checks
+    ``set``.
+    """
     path = Path(path)
     # the compressor files' hardened reader: size limit, UTF-8, alias bombs and recursive
     # aliases refused before anything walks the document, duplicate keys reported
@@ -132,7 +134,8 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
         problems.append(f'line {line}: unknown key(s) {unknown} (actions: {", ".join(ACTIONS)})')
     if len(actions) != 1:
         problems.append(
-            f'line {line}: an event needs exactly one action of {", ".join(ACTIONS)}, got {actions}'
+            f'line {line}: an event needs exactly one action of {", ".join(ACTIONS)}, '
+            f'got {actions}'
         )
         return []
     at = _number(

@@ -3,13 +3,15 @@
 Format (every problem is reported with the file, line and key, like scenario files)::
 
     name: unbalance_study
-    base: default                 # compressor YAML ('default': the packaged one), relative to this file
+    base: default                 # compressor YAML ('default': the packaged one), relative to
+                                  # this file
     scenario: paper               # a shipped scenario name or a file relative to this file
     duration: 12.0                # optional override [s]
     features_window: [6.0, 10.0]  # [start, end) of the features [s], inside the duration
     seeds: [1, 2, 3]              # noise and unit seeds; every grid point runs once per seed
     grid:                         # full factorial, keys in file order, seeds innermost
-      faults:                     # fault lists (validated per run: a bad entry fails that run only)
+      faults:                     # fault lists (validated per run:
+                                  # a bad entry fails that run only)
         - []
         - [{kind: unbalance, counterweight_error: -0.3}]
       line_frequency: [50.0, 60.0]            # [Hz] -> simulation.line_frequency
@@ -18,7 +20,8 @@ Format (every problem is reported with the file, line and key, like scenario fil
       springs.axial_stiffness: 0.05   # a list section without [i]: each entry gets its own draw
       feet.axial_stiffness: 0.10
     bags: true                    # write each run's MCAP (false: features only)
-    bag_compression: zstd         # optional: zstd (default, as simulate), lz4 (faster, ~20 % larger), none
+    bag_compression: zstd         # optional: zstd (default, as simulate),
+                                  # lz4 (faster, ~20 % larger), none
 
 Scatter: each concrete key (``springs[2].axial_stiffness``) is the base value times
 ``1 + sigma z``, ``z`` a standard normal drawn from ``SeedSequence([seed, crc32(key)])``: the same
@@ -78,7 +81,9 @@ MAX_RUNS = 1_000_000
 
 
 def _key_line_loader(lines: dict) -> type:
-    """The scenario files' loader, also noting each key's line in ``lines[mapping's line, key]``."""
+    """The scenario files' loader, also noting each key's line in
+    ``lines[mapping's line, key]``.
+    """
 
     class Loader(_LineLoader):
         def construct_mapping(self, node, deep=False):
@@ -167,7 +172,9 @@ def _json(value) -> str:
 
 
 def scatter_values(scatter, seed: int) -> dict[str, float]:
-    """The unit's drawn values: base x (1 + sigma z) per concrete key (see the module docstring)."""
+    """The unit's drawn values: base x (1 + sigma z) per concrete key (see the module
+    docstring).
+    """
     out = {}
     for key, sigma, base in scatter:
         z = np.random.default_rng(

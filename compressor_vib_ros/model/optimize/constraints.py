@@ -44,8 +44,9 @@ def _excess(value, limit):
 
 def limits(s: Settings, base) -> dict:
     """The limits designs are held to [m, rad, 1]: the settings', except that with
-    ``inherited_limits='no_worse'`` a limit the baseline evaluation ``base`` already exceeds becomes
-    the baseline's own value (it must not get worse), as ``inherited_modes`` does for the modes.
+    ``inherited_limits='no_worse'`` a limit the baseline evaluation ``base`` already exceeds
+    becomes the baseline's own value (it must not get worse), as ``inherited_modes`` does for the
+    modes.
     """
     lim = {
         'sag': s.sag_limit,
@@ -221,7 +222,9 @@ def active_limits(problem, ev, tol: float = 0.02) -> list[dict]:
 
 
 def baseline_band_modes(problem) -> list[dict]:
-    """Modes the baseline already has closer than the margin to a band (they need 'inherited_modes')."""
+    """Modes the baseline already has closer than the margin to a band (they need
+    'inherited_modes').
+    """
     b, s, out = problem.baseline, problem.settings, []
     for f in problem.lines:
         for m, k in zip(*np.nonzero(b.separation[f] < s.frequency_margin)):

@@ -129,7 +129,9 @@ class Suspension:
 
     @classmethod
     def calibrate(cls, springs, static_compression: np.ndarray, s: Settings) -> 'Suspension':
-        """Spring models of the (vertical) baseline ``springs`` compressed by ``static_compression`` [m]."""
+        """Spring models of the (vertical) baseline ``springs`` compressed by
+        ``static_compression`` [m].
+        """
         if any(abs(sp.unit_axis[2]) < 1 - 1e-9 for sp in springs):
             raise ValueError(
                 'the baseline springs must be vertical (the spring model is calibrated on them)'

@@ -61,8 +61,9 @@ def harmonic_batch(
     split (S, 1 + N, 12, 12): each design's relaxed stiffness and Maxwell parts [N/m]; factors
     (J, 1 + N): 1 and ``i W / (i W + b_b)``; big_w = W_j [rad/s], w0 = running speed [rad/s], rhs
     (J, 12) [N, N m]; foot_rows (S, 3F, 12) the feet's nominal force rows and foot_factor (J, 3F)
-    their relative dynamic stiffness. Writes the housing-point amplitudes ``amp[s, j] = |gather q|``
-    [m] and the grommet forces' squared magnitude ``ground[s, j]`` [N^2].
+    their relative dynamic stiffness. Writes the housing-point amplitudes
+    ``amp[s, j] = |gather q|`` [m] and the grommet forces' squared magnitude ``ground[s, j]``
+    [N^2].
     """
     n = mass.shape[0]
     a = np.empty((n, n), dtype=np.complex128)

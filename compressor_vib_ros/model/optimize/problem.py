@@ -10,9 +10,10 @@ combined as their mean (``combine='mean'``) or the worse of the two (``'max'``);
 ``quantity='acceleration'`` weights each order by ``(k w0)^2``.
 
 A design is scored as ``RMS / RMS_baseline`` when it meets every constraint
-(:mod:`.constraints`), else ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations``, so any feasible design
-beats any infeasible one. The transients (:mod:`.transient`, the costliest part) are computed
-only for designs that meet every other constraint: the others score on those violations alone.
+(:mod:`.constraints`), else ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations``, so any
+feasible design beats any infeasible one. The transients (:mod:`.transient`, the costliest part)
+are computed only for designs that meet every other constraint: the others score on those
+violations alone.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ PENALTY = 10.0  # score floor of infeasible candidates (feasible scores are RMS 
 VIOLATION_WEIGHT = (
     1000.0  # infeasible score = PENALTY + weight * violations: order unchanged, and an
 )
-# all-infeasible population keeps a spread that DE's relative tolerance does not mistake for convergence
+# all-infeasible population keeps a spread that DE's relative tolerance does not mistake for
+# convergence
 
 
 @dataclass(frozen=True)
@@ -80,9 +82,9 @@ class Evaluation:
 
 def _split_feet(comp: params.Compressor, hcm: np.ndarray):
     """The grommets split into their axial and lateral parts (the 'feet' variables scale each):
-    nominal stiffness (2, 12, 12), its relaxed and Maxwell parts (2, 1 + N, 12, 12) (:mod:`..damping`),
-    the rows (2, 3F, 12) of the feet's forces on the ground per unit q (nominal stiffness) and
-    each foot's (loss factor, reference frequency) per row.
+    nominal stiffness (2, 12, 12), its relaxed and Maxwell parts (2, 1 + N, 12, 12)
+    (:mod:`..damping`), the rows (2, 3F, 12) of the feet's forces on the ground per unit q (nominal
+    stiffness) and each foot's (loss factor, reference frequency) per row.
     """
     feet_k, feet_split = (
         np.zeros((2, 12, 12)),
@@ -135,7 +137,8 @@ class SuspensionProblem:
         self, comp: params.Compressor, settings: Settings = Settings(), loads: dict | None = None
     ):
         """``loads`` (tests, studies) replaces the model's kit loads: ``{line Hz: (shaft speed
-        [rad/s], complex kit loads (orders x 6))}`` for every line in ``settings.line_frequencies``.
+        [rad/s], complex kit loads (orders x 6))}`` for every line in
+        ``settings.line_frequencies``.
         """
         problems = settings.problems()
         if problems:
@@ -193,7 +196,9 @@ class SuspensionProblem:
         self.baseline = self.evaluate(self.x0)  # judged against the limits it set
 
     def _set_loads(self, comp: params.Compressor, s: Settings, loads: dict | None) -> None:
-        """Line frequencies, running speeds, per-(line, order) frequencies, loads, weights, bands."""
+        """Line frequencies, running speeds, per-(line, order) frequencies, loads,
+        weights, bands.
+        """
         self.lines = tuple(float(f) for f in s.line_frequencies)
         self.speed, per_line = _line_loads(comp, s, loads)
         k = np.arange(1, s.orders + 1)
@@ -210,9 +215,10 @@ class SuspensionProblem:
         }
 
     def _matrices(self, sp: dict, feet: np.ndarray):
-        """Designs with springs ``sp`` (:func:`statics`) and grommet scales ``feet`` (S, 2): nominal
-        stiffness (S, 12, 12) [N/m] (every link at its reference frequency), its relaxed and
-        Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows (S, 3F, 12).
+        """Designs with springs ``sp`` (:func:`statics`) and grommet scales ``feet`` (S, 2):
+        nominal stiffness (S, 12, 12) [N/m] (every link at its reference frequency), its relaxed
+        and Maxwell parts (S, 1 + N, 12, 12) (:mod:`..damping`) and the feet's ground-force rows
+        (S, 3F, 12).
         """
         g = np.concatenate(
             [sp['t_kit'], -transforms(sp['pos'] - self.hcm)], axis=-1
@@ -227,7 +233,9 @@ class SuspensionProblem:
         return k, split, np.ascontiguousarray(np.einsum('sj,jab->sab', feet, self.foot_rows))
 
     def _harmonics(self, split, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Housing-point amplitudes (S, L N, 3P) [m], RMS (S, L) and ground-force RMS (S, L) [N]."""
+        """Housing-point amplitudes (S, L N, 3P) [m], RMS (S, L) and ground-force RMS
+        (S, L) [N].
+        """
         n_s, n_j = len(split), len(self.big_w)
         amp, g2 = np.empty((n_s, n_j, self.gather.shape[0])), np.empty((n_s, n_j))
         harmonic_batch(
@@ -254,7 +262,9 @@ class SuspensionProblem:
         )
 
     def core(self, x) -> dict:
-        """Everything about a batch of designs x (S, n_var), vectorised over designs and springs."""
+        """Everything about a batch of designs x (S, n_var), vectorised over designs and
+        springs.
+        """
         x = np.atleast_2d(np.asarray(x, dtype=float))
         v = self.layout.unpack(x)
         sp = statics(self.suspension, v, self.k_fixed[KIT, KIT], self.weight)
@@ -288,7 +298,9 @@ class SuspensionProblem:
         }
 
     def _transient(self, r: dict, sel: np.ndarray) -> np.ndarray:
-        """Transient extremes (len(sel), 2 + 2 n) of the designs ``sel`` of ``r`` (:func:`.transient.peaks`)."""
+        """Transient extremes (len(sel), 2 + 2 n) of the designs ``sel`` of ``r``
+        (:func:`.transient.peaks`).
+        """
         kit = transforms(r['tops'][sel])
         rel = np.concatenate(
             [kit, -transforms(r['tops'][sel] - self.hcm)], axis=-1
@@ -307,10 +319,11 @@ class SuspensionProblem:
         return transient.peaks(self.history, w2, phi, zeta, rows, len(self.points), self.n)
 
     def violations(self, r: dict) -> tuple[dict, dict, dict]:
-        """Normalised violations (S,) per constraint (0 = holds), band separations and requirements.
+        """Normalised violations (S,) per constraint (0 = holds), band separations and
+        requirements.
 
-        With transients on, ``r['transient']`` (S, 2 + 2 n) must be set for the designs to be judged
-        on them (rows of NaN: not computed, no transient violation counted).
+        With transients on, ``r['transient']`` (S, 2 + 2 n) must be set for the designs to be
+        judged on them (rows of NaN: not computed, no transient violation counted).
         """
         base = self.baseline
         viol = constraints.static_violations(
@@ -331,7 +344,8 @@ class SuspensionProblem:
         return viol, sep, req
 
     def scores(self, x) -> np.ndarray:
-        """Search scores of designs x (S, n_var): RMS / RMS_baseline if feasible, else PENALTY + weighted violations.
+        """Search scores of designs x (S, n_var): RMS / RMS_baseline if feasible, else PENALTY +
+        weighted violations.
 
         The transients are computed only for the designs that meet every other constraint.
         """
@@ -414,7 +428,9 @@ class SuspensionProblem:
         )
 
     def compressor(self, x) -> params.Compressor:
-        """The compressor with design ``x``'s springs (and feet), revalidated through the schema."""
+        """The compressor with design ``x``'s springs (and feet), revalidated through the
+        schema.
+        """
         fs = self.layout.unpack(x)['feet']
         feet = tuple(
             dataclasses.replace(

@@ -1,12 +1,13 @@
-"""The search over suspension designs (paper section 6's genetic algorithm, here differential evolution).
+"""The search over suspension designs (paper section 6's genetic algorithm, here differential
+evolution).
 
-Infeasible candidates score ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations`` (feasible ones score
-``RMS / RMS_baseline < PENALTY``), so any feasible design beats any infeasible one and the
-local polish cannot return an infeasible point; the baseline seeds the population, so the
-result is never worse than the baseline. Each generation is scored as one batch
-(:class:`BatchMap` is DE's ``workers``: in-process or split over a process pool), with
-``updating='deferred'``, so the result depends on the seed only, not on ``workers``; then
-:func:`polish` (L-BFGS-B with batched finite differences).
+Infeasible candidates score ``PENALTY + VIOLATION_WEIGHT * sum of normalised violations`` (feasible
+ones score ``RMS / RMS_baseline < PENALTY``), so any feasible design beats any infeasible one and
+the local polish cannot return an infeasible point; the baseline seeds the population, so the
+result is never worse than the baseline. Each generation is scored as one batch (:class:`BatchMap`
+is DE's ``workers``: in-process or split over a process pool), with ``updating='deferred'``, so the
+result depends on the seed only, not on ``workers``; then :func:`polish` (L-BFGS-B with batched
+finite differences).
 """
 
 from __future__ import annotations
@@ -151,11 +152,11 @@ def optimize(
     """Minimise the housing RMS over the suspension geometry (module doc) with DE.
 
     ``scipy.optimize.differential_evolution`` with a fixed ``seed``, the baseline (or ``start``, a
-    design to search from) in the initial population (``x0``), ``updating='deferred'`` and :class:`BatchMap` as its ``workers``;
-    L-BFGS-B polishing when ``settings.polish``. The returned optimum is re-evaluated and checked:
-    it satisfies every constraint the baseline satisfies and is never worse than the baseline.
-    A prebuilt ``problem`` may be reused; ``settings`` may then differ from its own only in the
-    search fields (``SEARCH_FIELDS``).
+    design to search from) in the initial population (``x0``), ``updating='deferred'`` and
+    :class:`BatchMap` as its ``workers``; L-BFGS-B polishing when ``settings.polish``. The returned
+    optimum is re-evaluated and checked: it satisfies every constraint the baseline satisfies and
+    is never worse than the baseline. A prebuilt ``problem`` may be reused; ``settings`` may then
+    differ from its own only in the search fields (``SEARCH_FIELDS``).
     """
     if problem is None:
         problem = SuspensionProblem(comp, settings)

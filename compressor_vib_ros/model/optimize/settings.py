@@ -1,13 +1,13 @@
-"""What the suspension optimisation varies, minimises and requires, and how it searches (paper section 6).
+"""What the suspension optimisation varies, minimises and requires, and how it searches (paper
+section 6).
 
 Design variables (``variables``; default the paper's ``('length', 'tilt')``): ``length`` = free
 length / baseline free length per spring, in ``length_range``; ``tilt`` = the spring axis' tilt
-per spring [deg], ``|phi| <= tilt_limit_deg`` (the paper's 45 deg); ``azimuth`` turns the tilt plane
-about z [deg]; ``position`` offsets each housing seat by dx, dy [mm]; ``feet`` scales the
-grommets' axial and lateral rates (not a suspension variable). A kind in ``shared`` has one
-value for all springs (one spring part number). The geometry is in :mod:`.design`, the
-constraints in :mod:`.constraints`, the transients in :mod:`.transient`, the search in
-:mod:`.search`.
+per spring [deg], ``|phi| <= tilt_limit_deg`` (the paper's 45 deg); ``azimuth`` turns the tilt
+plane about z [deg]; ``position`` offsets each housing seat by dx, dy [mm]; ``feet`` scales the
+grommets' axial and lateral rates (not a suspension variable). A kind in ``shared`` has one value
+for all springs (one spring part number). The geometry is in :mod:`.design`, the constraints in
+:mod:`.constraints`, the transients in :mod:`.transient`, the search in :mod:`.search`.
 """
 
 from __future__ import annotations
@@ -80,11 +80,13 @@ class Settings:
         bad = [v for v in self.variables if v not in VARIABLE_KINDS]
         if bad or not self.variables or len(set(self.variables)) != len(self.variables):
             out.append(
-                f'variables: got {list(self.variables)}, expected distinct names from {list(VARIABLE_KINDS)}'
+                f'variables: got {list(self.variables)}, '
+                f'expected distinct names from {list(VARIABLE_KINDS)}'
             )
         if not set(self.shared) <= set(self.variables) - {'feet'}:
             out.append(
-                f'shared: got {list(self.shared)}, expected spring variables among {list(self.variables)}'
+                f'shared: got {list(self.shared)}, '
+                f'expected spring variables among {list(self.variables)}'
             )
         if 'azimuth' in self.variables and 'tilt' not in self.variables:
             out.append("variables: 'azimuth' needs 'tilt'")
@@ -115,7 +117,8 @@ class Settings:
         if not 0.0 < self.start_window_s <= self.stop_at_s < self.transient_duration_s <= 120.0:
             out.append(
                 f'start_window_s, stop_at_s, transient_duration_s: got {self.start_window_s}, '
-                f'{self.stop_at_s}, {self.transient_duration_s}, expected 0 < start <= stop < end <= 120 s'
+                f'{self.stop_at_s}, {self.transient_duration_s}, '
+                'expected 0 < start <= stop < end <= 120 s'
             )
         if not 1 <= self.harmonic_bands <= 20:
             out.append(f'harmonic_bands: got {self.harmonic_bands}, expected 1..20')
@@ -137,7 +140,8 @@ class Settings:
             )
         if self.inherited_modes not in ('no_worse', 'strict', 'exempt'):
             out.append(
-                f"inherited_modes: got {self.inherited_modes!r}, expected 'no_worse', 'strict' or 'exempt'"
+                f'inherited_modes: got {self.inherited_modes!r}, '
+                "expected 'no_worse', 'strict' or 'exempt'"
             )
         for name in ('sag_limit', 'lateral_clearance', 'static_tilt_limit_deg', 'solid_clearance'):
             if not getattr(self, name) > 0:

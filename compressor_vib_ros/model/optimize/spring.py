@@ -1,4 +1,5 @@
-"""Helical compression spring of fixed wire, coil and pitch (paper section 6: "each spring's length").
+"""Helical compression spring of fixed wire, coil and pitch (paper section 6: "each spring's
+length").
 
 A spring with ends closed and ground, wire diameter d, mean coil diameter D, shear modulus G,
 Poisson ratio nu, ``n`` active coils at a fixed pitch p:
@@ -12,7 +13,8 @@ Poisson ratio nu, ``n`` active coils at a fixed pitch p:
   ``S = E I L1 / (pi n R^3)``, bending ``B = E I L1 / (pi n R (2 + nu))``, ``I = pi d^4 / 64``,
   ``R = D / 2``. With ``1 / k_lat = L1^3 / (12 B) + L1 / S`` this is
 
-      k_lat / k_ax = 1 / (c1 (L1 / D)^2 + c2),  c1 = (2 + nu) / (6 (1 + nu)),  c2 = 1 / (2 (1 + nu))
+      k_lat / k_ax = 1 / (c1 (L1 / D)^2 + c2),
+      c1 = (2 + nu) / (6 (1 + nu)),  c2 = 1 / (2 (1 + nu))
 
   (c1 = 0.295, c2 = 0.385 for steel) -- the form of Wahl's lateral-rate formula. The axial
   preload's reduction of the lateral rate is not modelled: a baseline spring carries ~13 N, about
@@ -36,7 +38,9 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SpringModel:
-    """Helical compression spring, ends closed and ground, fixed wire, coil and pitch (module doc)."""
+    """Helical compression spring, ends closed and ground, fixed wire, coil and pitch
+    (module doc).
+    """
 
     wire_diameter: float  # d [m]
     coil_diameter: float  # D, mean [m]

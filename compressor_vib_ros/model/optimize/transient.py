@@ -15,8 +15,9 @@ The search needs them for every candidate, so they are computed from a reduced m
   stiffness (:func:`modes`: frequency from the storage part, damping ratio from the loss part
   and the kit-in-oil drag; the off-diagonal modal terms and the rotor's gyroscopic coupling are
   left out). Each mode ``x'' + 2 zeta w x' + w^2 x = p`` is integrated
-  exactly for a piecewise-linear load (first-order hold) in the complex form ``y = x' - conj(lam) x``,
-  ``y' = lam y + p``, ``x = Im(y) / Im(lam)``, from rest, as the integrator starts.
+  exactly for a piecewise-linear load (first-order hold) in the complex form
+  ``y = x' - conj(lam) x``, ``y' = lam y + p``, ``x = Im(y) / Im(lam)``, from rest, as the
+  integrator starts.
 
 Measured against the time-domain check on the default compressor (see
 ``test/tools/test_optimize_transients.py`` and ``benchmarks/RESULTS_optimize.md``) the peaks and
@@ -103,7 +104,8 @@ def _peaks(lam, phi_kit, rows, n_points, n_springs, u, h, start_end, stop_begin,
     lam (S, 12) complex eigenvalues, phi_kit (S, 6, 12) the kit rows of the mode shapes, rows
     (S, R, 12) output rows per mode (3 per housing point, then per spring: x, y of the relative
     displacement at the kit seat and its compression along the axis). ``out`` (S, 2 + 2 n):
-    start peak, stop peak [m], per spring the largest horizontal excursion [m], largest compression [m].
+    start peak, stop peak [m], per spring the largest horizontal excursion [m], largest compression
+    [m].
     """
     n_m, n_t, n_r = lam.shape[1], u.shape[0], rows.shape[1]
     yr, yi = np.zeros(n_m), np.zeros(n_m)
