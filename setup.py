@@ -67,10 +67,11 @@ setup(
             'ruff>=0.5',
         ],
         # compressor-vib sweep (issue 13): dask.distributed runs a sweep on an existing cluster
-        # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow (index.parquet)
-        # and tqdm (runs done, failed, ETA) are installed with the package anyway.
+        # (or a LocalCluster in the tests) instead of a home-made scheduler; pyarrow
+        # (index.parquet) and tqdm (runs done, failed, ETA) are installed with the package anyway.
         'sweep': ['dask[distributed]>=2024.1'],
-        # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace would.
+        # colcon from PyPI (GUIDE.md section 4): ./dev.sh builds the package as a ROS workspace
+        # would.
         'colcon': [
             'colcon-core',
             'colcon-ros',

@@ -185,7 +185,8 @@ class ChunkWriter:
             raise ValueError(f'{path}: ChunkWriter writes one .mcap file')
         if compression not in _COMPRESS or chunk_size <= 0:
             raise ValueError(
-                f"compression must be 'zstd', 'lz4' or 'none' (got {compression!r}), chunk_size > 0"
+                f"compression must be 'zstd', 'lz4' or 'none' (got {compression!r}), "
+                'chunk_size > 0'
             )
         self._compression, self._chunk_size = compression, chunk_size
         self._schemas, channels = _resolved(tuple(topics))
@@ -463,12 +464,18 @@ class ChunkWriter:
         try:
             if end:
                 os.truncate(path, end)
-                note = f'; {path.name} ends at its last complete chunk (byte {end}), without a summary'
+                note = (
+                    f'; {path.name} ends at its last complete chunk (byte {end}), '
+                    'without a summary'
+                )
             else:
                 path.unlink()
                 note = f'; {path.name} held nothing and was removed'
         except OSError as cut:
-            note = f'; {path.name} could not be cut back ({cut.strerror}): it may end in a torn record'
+            note = (
+                f'; {path.name} could not be cut back ({cut.strerror}): '
+                'it may end in a torn record'
+            )
         self._error = BagWriteError(
             err.errno or errno_codes.EIO,
             f'writing {path} failed: {err.strerror or err}; {lost} messages lost{note}',
@@ -477,7 +484,9 @@ class ChunkWriter:
         raise self._error from err
 
     def _complete_end(self) -> int:
-        """File size after the last complete chunk and its indexes (or after the opening records)."""
+        """File size after the last complete chunk and its indexes (or after the opening
+        records).
+        """
         last = self._chunk_indexes[-1] if self._chunk_indexes else None
         if last is None:
             return (

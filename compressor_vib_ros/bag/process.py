@@ -123,7 +123,8 @@ def _write_until_closed(conn, bag: BagWriter, writing: list, stop: list) -> None
 
 
 class BagWriterProcess:
-    """:class:`BagWriter`'s batch interface (``write_many``, ``write_block``, ``close``) over a child process.
+    """:class:`BagWriter`'s batch interface (``write_many``, ``write_block``, ``close``) over a
+    child process.
 
     Takes :class:`BagWriter`'s arguments except ``on_error`` (errors raise here). After
     :meth:`close`, :attr:`files` and :attr:`bytes_written` hold the child's final figures.
@@ -175,7 +176,9 @@ class BagWriterProcess:
             self.close()
 
     def close(self) -> BagResult:
-        """Finish the bag and wait for the child; raises :class:`BagWriteError` if writing failed."""
+        """Finish the bag and wait for the child; raises :class:`BagWriteError` if writing
+        failed.
+        """
         if self.result is None:
             try:
                 _send_whole(self._conn, None)

@@ -54,7 +54,9 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, object, int]]:
 
 
 def custom_data(path: str | Path) -> dict[str, str]:
-    """``custom_data`` of the ``rosbag2`` metadata record of a bag's first file ({} without one)."""
+    """``custom_data`` of the ``rosbag2`` metadata record of a bag's first file
+    ({} without one).
+    """
     with bag_files(path)[0].open('rb') as f:
         for record in make_reader(f).iter_metadata():
             if record.name == 'rosbag2':

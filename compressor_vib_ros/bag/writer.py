@@ -6,7 +6,9 @@ possible) and the live node (long runs, rotation, crash safety)::
     topics = [TopicSpec('/imu/housing', 'sensor_msgs/msg/Imu', 'sensor_data'), ...]
     with BagWriter('bags/run', topics, max_duration=60.0) as bag:
         bag.write('/imu/housing', imu_msg, log_time_ns)      # rclpy message or CDR bytes
-        bag.write_block([('/imu/housing', times_ns, payloads), ('/kit/pose', ...)])  # merged by time
+        bag.write_block(  # merged by time
+            [('/imu/housing', times_ns, payloads), ('/kit/pose', ...)]
+        )
 
 A path ending in ``.mcap`` is written as that one file (no rotation, no ``metadata.yaml``:
 the ``rosbag2`` metadata record inside is all ``ros2 bag`` needs). Otherwise
@@ -363,7 +365,9 @@ def bag_metadata(
 
 
 def dump_yaml(value) -> str:
-    """Block-style YAML of plain dicts/lists/scalars, keys in insertion order (as the bags hold it)."""
+    """Block-style YAML of plain dicts/lists/scalars, keys in insertion order (as the bags
+    hold it).
+    """
     return yaml.safe_dump(value, sort_keys=False, default_flow_style=False)
 
 
@@ -616,7 +620,9 @@ class BagWriter:
             self._guard(self._flush_chunk)
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
-        """Record several messages of one topic: ``write_block([(topic, log_times_ns, payloads)])``."""
+        """Record several messages of one topic:
+        ``write_block([(topic, log_times_ns, payloads)])``.
+        """
         self.write_block([(topic, log_times_ns, payloads)])
 
     def write_block(self, batches: Sequence[tuple[str, Sequence[int], Sequence]]) -> None:
@@ -808,7 +814,9 @@ class BagWriter:
     # --- rosbag2 bag metadata -------------------------------------------------------------------
 
     def _bag_metadata(self) -> dict:
-        """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages only."""
+        """``rosbag2_storage::BagMetadata`` (version 9) of the bag so far, on-disk messages
+        only.
+        """
         files = self._done + ([self._file] if self._file else [])
         return bag_metadata(
             [FileFacts(f.path.name, f.start, f.end, f.count) for f in files],
@@ -882,7 +890,10 @@ class BagWriter:
                 note = f'; {f.path.name} held nothing and was removed'
         except OSError as err:
             self._done.append(f)
-            note = f'; {f.path.name} could not be cut back ({err.strerror}): it may end in a torn record'
+            note = (
+                f'; {f.path.name} could not be cut back ({err.strerror}): '
+                'it may end in a torn record'
+            )
         try:
             self._write_metadata_yaml()
         except OSError:

@@ -75,7 +75,9 @@ class DiagnosticsStreams:
     def diagnostics_message(
         self, stamp: int, extra: dict[str, str], level: str
     ) -> DiagnosticArray:
-        """Close the monitor's period and report it with ``extra`` at ``level``, stamped ``stamp`` [ns]."""
+        """Close the monitor's period and report it with ``extra`` at ``level``, stamped
+        ``stamp`` [ns].
+        """
         summary = self.monitor.close_period()
         status = DiagnosticStatus(
             level=LEVELS[level],
@@ -93,8 +95,10 @@ def spectrum_message(spec: Spectrum) -> Float64MultiArray:
     """A spectrum as a self-describing Float64MultiArray (see the module docstring)."""
     rows = to_rows(spec)
     label = (
-        f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; window={spec.window}; '
-        f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; averages={spec.segments}'
+        f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; '
+        f'window={spec.window}; '
+        f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; '
+        f'averages={spec.segments}'
     )
     n_rows, n_bins = rows.shape
     msg = Float64MultiArray()

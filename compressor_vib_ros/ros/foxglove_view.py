@@ -1,4 +1,5 @@
-"""Live view of the node in Foxglove without ROS tooling: a Foxglove WebSocket server (foxglove-sdk).
+"""Live view of the node in Foxglove without ROS tooling: a Foxglove WebSocket server
+(foxglove-sdk).
 
 ``foxglove_bridge`` and ``rosbridge`` are not installable from the registries; this server runs
 inside the node (``foxglove.enabled``) and offers one channel per topic, named by the topic's
@@ -65,7 +66,8 @@ class FoxgloveView:
             )
         except RuntimeError as exc:  # the SDK reports a bind failure as RuntimeError
             raise OSError(
-                f'Foxglove WebSocket server cannot listen on {settings.host}:{settings.port}: {exc}'
+                'Foxglove WebSocket server cannot listen on '
+                f'{settings.host}:{settings.port}: {exc}'
             ) from exc
 
     @property

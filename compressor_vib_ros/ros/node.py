@@ -1,17 +1,17 @@
 """``compressor_vib_node``: the virtual compressor as a real-time ROS 2 node.
 
 A thin adapter: parameters -> :class:`~.model.plant.Plant` -> :class:`~.streams.Streams` and
-:class:`~..runtime.monitoring.Monitor` -> publishers and the live MCAP bag. A real-time thread wakes every
-``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
-``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never
-drift), and publishes every message whose stamp has come due (:mod:`.release`): each sample
-goes out within one ``loop_period`` of its instant, stamped ``t0 + n / fs`` from the model's own
-step counter. What is computed and not released is provisional: a command takes effect at the
-first step after its arrival, the pacer rolling the provisional model back to it at the next
-wake-up and recomputing the lead (:mod:`..runtime.pacer`, :mod:`.pipeline`). With ``use_sim_time`` "now"
-is the ROS clock (``/clock``); with ``publish_clock`` the node is the clock and runs at
-``real_time_factor``. Callbacks (commands, services, parameters) run on whatever executor spins
-the node and share one lock with the real-time thread.
+:class:`~..runtime.monitoring.Monitor` -> publishers and the live MCAP bag. A real-time thread
+wakes every ``loop_period`` on the steady clock. It keeps the model computed ahead of "now" by two
+``loop_period`` to that plus one ``block_period``, in whole internal steps (catch up, never drift),
+and publishes every message whose stamp has come due (:mod:`.release`): each sample goes out within
+one ``loop_period`` of its instant, stamped ``t0 + n / fs`` from the model's own step counter. What
+is computed and not released is provisional: a command takes effect at the first step after its
+arrival, the pacer rolling the provisional model back to it at the next wake-up and recomputing the
+lead (:mod:`..runtime.pacer`, :mod:`.pipeline`). With ``use_sim_time`` "now" is the ROS clock
+(``/clock``); with ``publish_clock`` the node is the clock and runs at ``real_time_factor``.
+Callbacks (commands, services, parameters) run on whatever executor spins the node and share one
+lock with the real-time thread.
 
 Interfaces (relative names: a namespace gives another virtual compressor):
 
@@ -29,7 +29,7 @@ Interfaces (relative names: a namespace gives another virtual compressor):
 Bad input never stops the stream: an invalid line frequency or parameter is rejected with a
 throttled warning and counted in ``/diagnostics``; a failing bag (disk full) stops logging with an
 ERROR status while publishing goes on.
-"""
+"""  # noqa: E501
 
 from __future__ import annotations
 
@@ -193,7 +193,8 @@ class CompressorVibNode(Node):
     # --- set-up ---------------------------------------------------------------------------------
 
     def _declare(self) -> NodeSettings:
-        """Validate the overrides (params file, ``-p``) with the schema, then declare every parameter.
+        """Validate the overrides (params file, ``-p``) with the schema, then declare every
+        parameter.
 
         Left to itself, rclpy checks each override against its descriptor while declaring it and
         raises on the first one out of range, with a traceback; the schema reports every problem
@@ -348,11 +349,15 @@ class CompressorVibNode(Node):
         return self.clock.read()
 
     def due_ns(self) -> int:
-        """The stamp [ns] that is due now: every message stamped up to it goes out at this wake-up."""
+        """The stamp [ns] that is due now: every message stamped up to it goes out at this
+        wake-up.
+        """
         return self.pacer.due_ns(self.t0_ns + self._clock_ns())
 
     def stamp_now_ns(self) -> int:
-        """Stamp of the model's current state [ns]: where a command takes effect (and is logged)."""
+        """Stamp of the model's current state [ns]: where a command takes effect (and is
+        logged).
+        """
         return stamp_ns(self.pipeline_t0_ns, self.plant.step, self.plant.rate)
 
     def _run(self) -> None:
@@ -512,7 +517,9 @@ class CompressorVibNode(Node):
         )
 
     def _on_line(self, msg: Float64) -> None:
-        """A bad value is refused, counted and warned about at once (and logged where it arrived)."""
+        """A bad value is refused, counted and warned about at once (and logged where it
+        arrived).
+        """
         arrival, problem = self.due_ns(), line_problem(msg.data)
         if problem:
             with self._lock:
@@ -651,7 +658,9 @@ class CompressorVibNode(Node):
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')
 
     def close(self) -> None:
-        """Stop the real-time thread, then finish the bag (summary, indexes) -- on every shutdown path."""
+        """Stop the real-time thread, then finish the bag (summary, indexes) -- on every shutdown
+        path.
+        """
         self._halt.set()
         thread = getattr(self, '_thread', None)  # absent when the constructor failed
         if thread is not None and thread.is_alive() and thread is not threading.current_thread():

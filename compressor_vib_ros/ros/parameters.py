@@ -170,7 +170,9 @@ class NodeSettings:
         '[]',
         kind=TEXT,
         unit='',
-        desc="active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'",
+        desc=(
+            "active machine faults as a YAML list, e.g. '[{kind: spring, index: 0, factor: 0.5}]'"
+        ),
     )
     bag: BagSettings = field(
         default_factory=BagSettings, metadata={'section': BagSettings, 'desc': 'MCAP log'}

@@ -15,7 +15,7 @@ Topics (relative names; a namespace gives many virtual compressors):
 ``housing/displacement``    geometry_msgs/PointStamped displacement of the first sensor's mount point
 ``shaft/state``             sensor_msgs/JointState    ``crankshaft``: angle [rad, 0..2 pi), speed [rad/s], motor torque [N m]
 ==========================  ========================  ==================================================
-"""
+"""  # noqa: E501
 
 from __future__ import annotations
 
@@ -190,7 +190,9 @@ def _pose_fields() -> dict[str, str]:
 
 
 def _pose_columns(q6: np.ndarray) -> dict[str, np.ndarray]:
-    """Position and unit quaternion of a small rotation vector theta: q = (theta/2, sqrt(1-|theta/2|^2))."""
+    """Position and unit quaternion of a small rotation vector theta:
+    q = (theta/2, sqrt(1-|theta/2|^2)).
+    """
     half = 0.5 * q6[:, 3:6]
     w = np.sqrt(np.clip(1.0 - (half**2).sum(axis=1), 0.0, None))
     cols = {f'pose.position.{a}': q6[:, j] for j, a in enumerate(XYZ)}

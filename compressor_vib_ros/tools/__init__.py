@@ -1,1 +1,3 @@
-"""The command line and what it writes for people: simulate, report, optimise and faults reports."""
+"""The command line and what it writes for people: simulate, report, optimise and faults
+reports.
+"""

@@ -105,7 +105,9 @@ def _stamp_ns(msg, log_time: int) -> int:
 
 
 def _spectrum_rows(msg, stamp: int) -> list[dict]:
-    """Long-form rows of a spectrum: frequency_hz and one column per further array row (x, y, z)."""
+    """Long-form rows of a spectrum: frequency_hz and one column per further array
+    row (x, y, z).
+    """
     dims = msg.layout.dim
     if len(dims) != 2 or dims[0].size * dims[1].size != len(msg.data):
         raise ValueError(

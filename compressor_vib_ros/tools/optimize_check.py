@@ -1,4 +1,5 @@
-"""Time-domain check of a suspension design (paper sections 5.2 and 6): the paper scenario, integrated.
+"""Time-domain check of a suspension design (paper sections 5.2 and 6): the paper scenario,
+integrated.
 
 The optimiser works in the frequency domain and on a modal model of the start-stop transients
 (:mod:`compressor_vib_ros.model.optimize.transient`). This runs a scenario (default ``paper``:
@@ -28,7 +29,9 @@ TIGHTEN_MARGIN = 0.995  # a tightened limit sits this far inside what the time d
 
 
 def _output_rows(comp: params.Compressor, st: suspension.Structure, seats) -> np.ndarray:
-    """Rows (on q, 12 columns): displacement of each sensor point, then kit minus housing at each seat."""
+    """Rows (on q, 12 columns): displacement of each sensor point, then kit minus housing at each
+    seat.
+    """
     return np.vstack(
         [st.housing_point(s.position) for s in comp.sensors]
         + [st.kit_point(r) - st.housing_point(r) for r in seats]
@@ -52,8 +55,8 @@ def _run(comp: params.Compressor, sc, rows: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def _steady_orders(t, y, beta, window, orders: int) -> tuple[np.ndarray, float]:
-    """Order amplitudes (orders, cols) fitted by least squares over ``window`` [s] and the mean speed
-    [rad/s] there (from the crank angle).
+    """Order amplitudes (orders, cols) fitted by least squares over ``window`` [s] and the mean
+    speed [rad/s] there (from the crank angle).
     """
     sel = (t >= window[0]) & (t <= window[1])
     tw, yw = t[sel], y[sel]
@@ -73,7 +76,8 @@ def time_domain_check(
     orders: int = 10,
     window_s: float = 4.0,
 ) -> dict:
-    """The paper scenario (start, run, stop at 10 s, 18 s) in the time domain, housing displacement.
+    """The paper scenario (start, run, stop at 10 s, 18 s) in the time domain, housing
+    displacement.
 
     Runs the plant of ``compressor-vib simulate`` through the scenario with the runtime's scenario
     runner (every event kind it knows). Returns the steady-state
@@ -123,7 +127,9 @@ def time_domain_check(
 
 
 def _window_spectrum(yw: np.ndarray, h: float, n_pts: int) -> dict:
-    """Amplitude spectrum (peak, Hann, 3 axes in quadrature, mean over points) of the window, <= 400 Hz."""
+    """Amplitude spectrum (peak, Hann, 3 axes in quadrature, mean over points) of the window,
+    <= 400 Hz.
+    """
     win = np.hanning(len(yw))
     spec = np.abs(np.fft.rfft((yw - yw.mean(axis=0)) * win[:, None], axis=0)) * 2.0 / win.sum()
     freq = np.fft.rfftfreq(len(yw), h)
@@ -199,7 +205,9 @@ def verify_time_domain(
 
 
 def _tightening(margins: dict) -> float:
-    """Factor (<= 1) that brings the worst broken transient constraint inside its time-domain limit."""
+    """Factor (<= 1) that brings the worst broken transient constraint inside its time-domain
+    limit.
+    """
     worst = 1.0
     for key, v in margins.items():
         if not v['ok'] and key != 'travel_to_solid':
@@ -212,8 +220,8 @@ def optimize_confirmed(
 ) -> tuple[Result, list[dict]]:
     """Search, confirm the optimum in the time domain and, while a transient constraint fails
     there, search again from that design with ``transient_tightening`` lowered by the shortfall
-    (at most ``CONFIRM_ROUNDS`` searches). Returns the last result (with ``time_domain``) and one record
-    per round (tightening, reduction, time-domain margins).
+    (at most ``CONFIRM_ROUNDS`` searches). Returns the last result (with ``time_domain``) and one
+    record per round (tightening, reduction, time-domain margins).
     """
     rounds, start, base_td = [], None, None
     for _ in range(CONFIRM_ROUNDS):

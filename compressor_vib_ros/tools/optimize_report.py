@@ -96,7 +96,9 @@ def _block(result: Result, ev: Evaluation, unit_scale: float) -> dict:
 
 
 def _time_domain(td: dict) -> dict:
-    """The time-domain check of baseline and optimum (:func:`..optimize_check.verify_time_domain`), in um / mm."""
+    """The time-domain check of baseline and optimum
+    (:func:`..optimize_check.verify_time_domain`), in um / mm.
+    """
     b, o = td['baseline'], td['optimized']
     out = {
         'scenario': b['scenario'],
@@ -202,7 +204,8 @@ def _table_rows(rep: dict) -> list[str]:
     )
     for f in cb['ground_force_rms_n']:
         row(
-            f'grommet force into the ground, {f} Hz line [N RMS] (limit x{cb["ground_force_limit_ratio"]:g})',
+            f'grommet force into the ground, {f} Hz line [N RMS] '
+            f'(limit x{cb["ground_force_limit_ratio"]:g})',
             cb['ground_force_rms_n'][f],
             co['ground_force_rms_n'][f],
         )
@@ -231,9 +234,10 @@ def _table_rows(rep: dict) -> list[str]:
             to['largest_seat_excursion_mm'],
         )
         row(
-            'modal transient model: static + transient offset at the worst kit seat [mm] (limit {:.3f})'.format(
-                tb['seat_offset_limit_mm']
-            ),
+            (
+                'modal transient model: static + transient offset at the worst kit seat [mm] '
+                '(limit {:.3f})'
+            ).format(tb['seat_offset_limit_mm']),
             tb['largest_seat_offset_mm'],
             to['largest_seat_offset_mm'],
         )
@@ -245,7 +249,8 @@ def _table_rows(rep: dict) -> list[str]:
     if 'time_domain' in rep:
         td = rep['time_domain']
         row(
-            f'time domain ({td["scenario"]}, {td["window_s"][0]:g}-{td["window_s"][1]:g} s) steady RMS [um]',
+            f'time domain ({td["scenario"]}, {td["window_s"][0]:g}-{td["window_s"][1]:g} s) '
+            'steady RMS [um]',
             td['baseline_steady_rms_um'],
             td['optimized_steady_rms_um'],
         )
@@ -283,7 +288,9 @@ def _transient_lines(rep: dict) -> list[str]:
     names = {
         'start_peak': 'start peak of the housing displacement [mm] <= baseline',
         'stop_peak': 'stop peak of the housing displacement [mm] <= baseline',
-        'clearance': 'static + transient horizontal offset at the worst kit seat [mm] <= clearance',
+        'clearance': (
+            'static + transient horizontal offset at the worst kit seat [mm] <= clearance'
+        ),
         'travel_to_solid': 'least travel to solid left during the run [mm] >= 0',
     }
     out = [
@@ -295,7 +302,8 @@ def _transient_lines(rep: dict) -> list[str]:
     ]
     for key, v in tc.items():
         out.append(
-            f'| {names[key]} | {v["value_mm"]:.4f} | {v["limit_mm"]:.4f} | {"yes" if v["ok"] else "NO"} |'
+            f'| {names[key]} | {v["value_mm"]:.4f} | {v["limit_mm"]:.4f} | '
+            f'{"yes" if v["ok"] else "NO"} |'
         )
     return out
 
@@ -306,7 +314,10 @@ def _limit_lines(rep: dict) -> list[str]:
     if rep['baseline_modes_inside_margin']:
         out += [
             '',
-            'Baseline modes already inside the frequency margin (no spring design can clear them):',
+            (
+                'Baseline modes already inside the frequency margin '
+                '(no spring design can clear them):'
+            ),
             '',
         ]
         out += [
@@ -319,12 +330,15 @@ def _limit_lines(rep: dict) -> list[str]:
         for lim in rep['active_limits']:
             if 'variable' in lim:
                 out.append(
-                    f'- variable {lim["variable"]} = {lim["value"]:.4g} at its bound {lim["bound"]:g}'
+                    f'- variable {lim["variable"]} = {lim["value"]:.4g} at its bound '
+                    f'{lim["bound"]:g}'
                 )
             elif lim['constraint'] == 'frequency_margin':
                 out.append(
-                    f'- mode {lim["mode"]} at {lim["mode_hz"]:.3f} Hz: {100 * lim["separation"]:.3f} % from '
-                    f'{lim["order"]}x = {lim["band_hz"]:.2f} Hz at the {lim["line_hz"]:g} Hz line, '
+                    f'- mode {lim["mode"]} at {lim["mode_hz"]:.3f} Hz: '
+                    f'{100 * lim["separation"]:.3f} % from '
+                    f'{lim["order"]}x = {lim["band_hz"]:.2f} Hz at the {lim["line_hz"]:g} Hz '
+                    'line, '
                     f'required {100 * lim["required"]:.3f} %'
                 )
             else:
@@ -356,8 +370,10 @@ def _mode_and_spring_tables(rep: dict) -> list[str]:
     for tag, rows in (('baseline', rep['baseline_design']), ('optimised', rep['design'])):
         for r in rows:
             out.append(
-                f'| {r["spring"]} {tag} | {r["free_length_mm"]:.2f} | {r["loaded_length_mm"]:.2f} | '
-                f'{r["tilt_deg"]:.2f} | {r["azimuth_deg"]:.2f} | {r["axial_stiffness_n_per_m"]:.0f} | '
+                f'| {r["spring"]} {tag} | {r["free_length_mm"]:.2f} | '
+                f'{r["loaded_length_mm"]:.2f} | '
+                f'{r["tilt_deg"]:.2f} | {r["azimuth_deg"]:.2f} | '
+                f'{r["axial_stiffness_n_per_m"]:.0f} | '
                 f'{r["lateral_stiffness_n_per_m"]:.0f} | '
                 + ', '.join(f'{1e3 * v:.1f}' for v in r['position_m'])
                 + ' |'
@@ -381,17 +397,21 @@ def report_markdown(rep: dict) -> str:
     cb, co = rep['baseline']['constraints'], rep['optimized']['constraints']
     lines += [
         '',
-        f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]} (limits as applied: a limit '
+        f'Feasible: baseline {cb["feasible"]}, optimised {co["feasible"]} '
+        f'(limits as applied: a limit '
         f'the baseline exceeds is its own value; the transient ones scaled by the tightening '
-        f'{co.get("transient_model", {}).get("transient_tightening", 1.0):.4f}, which can leave the '
+        f'{co.get("transient_model", {}).get("transient_tightening", 1.0):.4f}, '
+        f'which can leave the '
         f'baseline outside them).',
     ]
     lines += _transient_lines(rep) + _limit_lines(rep) + _mode_and_spring_tables(rep)
     s = rep['search']
     lines += [
         '',
-        f'Search: {s["method"]}, seed {s["seed"]}, workers {s["workers"]}, {s["nfev"]} evaluations, '
-        f'{s["nit"]} generations, {s["wall_s"]:.1f} s ({s["evaluations_per_s"]:.0f} evaluations/s); '
+        f'Search: {s["method"]}, seed {s["seed"]}, workers {s["workers"]}, '
+        f'{s["nfev"]} evaluations, '
+        f'{s["nit"]} generations, {s["wall_s"]:.1f} s '
+        f'({s["evaluations_per_s"]:.0f} evaluations/s); '
         f'{s["message"]}.',
     ]
     if 'confirmation' in rep:
@@ -399,7 +419,8 @@ def report_markdown(rep: dict) -> str:
             '',
             'Time-domain confirmation: '
             + '; '.join(
-                f'round {i + 1}: tightening {r["transient_tightening"]:.4f}, {r["rms_reduction_percent"]:.1f} %'
+                f'round {i + 1}: tightening {r["transient_tightening"]:.4f}, '
+                f'{r["rms_reduction_percent"]:.1f} %'
                 for i, r in enumerate(rep['confirmation'])
             )
             + '.',
@@ -408,7 +429,9 @@ def report_markdown(rep: dict) -> str:
 
 
 def spectrum_figure(result: Result, path) -> None:
-    """Before/after figure: per-order housing amplitude at each line, and the time-domain spectrum."""
+    """Before/after figure: per-order housing amplitude at each line, and the time-domain
+    spectrum.
+    """
     import matplotlib
 
     matplotlib.use('Agg')
@@ -437,7 +460,8 @@ def spectrum_figure(result: Result, path) -> None:
         ax.set_yscale('log')
         ax.set_xticks(k, [f'{i}x\n{i * f0:.0f}' for i in k], fontsize=7)
         ax.set_title(
-            f'housing {st.quantity} at the sensor point(s), {f:g} Hz line ({f0:.2f} Hz running speed)',
+            f'housing {st.quantity} at the sensor point(s), {f:g} Hz line '
+            f'({f0:.2f} Hz running speed)',
             fontsize=9,
         )
         ax.set_ylabel(f'peak [{unit}]')
@@ -461,7 +485,8 @@ def spectrum_figure(result: Result, path) -> None:
         ax.set_ylim(1e-5, None)
         w = td['baseline']['window_s']
         ax.set_title(
-            f'time domain, {td["baseline"]["scenario"]} scenario at {td["line_frequency_hz"]:g} Hz, '
+            f'time domain, {td["baseline"]["scenario"]} scenario at '
+            f'{td["line_frequency_hz"]:g} Hz, '
             f'housing displacement {w[0]:g}-{w[1]:g} s (Hann)',
             fontsize=9,
         )

@@ -1,4 +1,5 @@
-"""``compressor-vib repair FILE.mcap|DIR``: finish bags a hard kill cut short (:mod:`..bag.repair`).
+"""``compressor-vib repair FILE.mcap|DIR``: finish bags a hard kill cut short
+(:mod:`..bag.repair`).
 
 A file is rewritten in place up to its last complete chunk, with summary and rosbag2 metadata
 (the original kept as ``FILE.mcap.truncated``); a finished file is left alone. When the file is
@@ -56,7 +57,8 @@ def describe(report: dict) -> str:
     for f in report['files']:
         if f['repaired']:
             lines.append(
-                f'{f["path"]}: repaired, {f["messages"]} messages over {f["duration_s"]:.3f} s kept, '
+                f'{f["path"]}: repaired, {f["messages"]} messages over '
+                f'{f["duration_s"]:.3f} s kept, '
                 f'{f["dropped_bytes"]} torn bytes dropped (original kept as {f["original"]})'
             )
         else:

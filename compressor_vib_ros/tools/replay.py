@@ -1,4 +1,5 @@
-"""``compressor-vib replay RUN --out RERUN.mcap``: a live bag's run again, offline, from its commands.
+"""``compressor-vib replay RUN --out RERUN.mcap``: a live bag's run again, offline, from its
+commands.
 
 The node writes its parameters into the live bag (``custom_data``, :data:`BAG_SETTINGS_KEY`) and
 logs every command it received at the model time it took effect. Replay builds the same plant

@@ -219,7 +219,10 @@ def _spectrogram_figure(run: Run, path) -> None:
     ax.set(
         xlabel='time [s]',
         ylabel='frequency [Hz]',
-        title='housing acceleration, PSD summed over x, y, z [dB re 1 (m/s^2)^2/Hz]; dotted: 1x, 2x, 3x',
+        title=(
+            'housing acceleration, PSD summed over x, y, z [dB re 1 (m/s^2)^2/Hz]; '
+            'dotted: 1x, 2x, 3x'
+        ),
     )
     fig.colorbar(mesh, ax=ax)
     fig.tight_layout()
@@ -246,7 +249,10 @@ def _steady_spectrum_figure(run: Run, reg: Regions, speed_hz: float, path) -> No
         xlim=(0, 400),
         xlabel='frequency [Hz]',
         ylabel='amplitude [m/s^2 peak]',
-        title=f'steady-state housing acceleration spectrum ({speed_hz:.2f} Hz running speed, flat-top)',
+        title=(
+            f'steady-state housing acceleration spectrum ({speed_hz:.2f} Hz running speed, '
+            'flat-top)'
+        ),
     )
     ax.legend()
     ax.grid(alpha=0.3, which='both')
@@ -266,7 +272,10 @@ def summary_markdown(summary: dict, reg: Regions) -> str:
     if 'speed_hz' not in summary:
         return '\n'.join(lines + ['No steady state in this run.'])
     lines += [
-        f'Steady-state housing top-centre displacement at {summary["speed_hz"]:.2f} Hz (1x, peak):',
+        (
+            'Steady-state housing top-centre displacement at '
+            f'{summary["speed_hz"]:.2f} Hz (1x, peak):'
+        ),
         '',
         '| axis | this run [um] | paper Table 2 analytic [um] |',
         '|---|---|---|',
@@ -338,7 +347,9 @@ FAULT_WINDOWS = (
 
 
 def _orders(run: Run, span, orders=(1, 2, 3)) -> tuple[float, np.ndarray]:
-    """Running speed [Hz] and housing-acceleration order amplitudes (orders x 3) [m/s^2] in a window."""
+    """Running speed [Hz] and housing-acceleration order amplitudes (orders x 3) [m/s^2] in a
+    window.
+    """
     sel = _window(run.t_shaft, span)
     speed_hz = float(run.speed[sel].mean() / (2 * math.pi))
     win = _window(run.t_imu, span)
@@ -362,7 +373,8 @@ closed the run is bit for bit the healthy one).
 
 Signatures: the worn bearing's random force is transmitted by the soft suspension mainly below
 the running speed, so it lifts the floor at the kit modes (5-15 Hz) and the housing modes
-(16-44 Hz), horizontally (x, y; the force is normal to the vertical shaft); above ~100 Hz the housing
+(16-44 Hz), horizontally (x, y; the force is normal to the vertical shaft); above ~100 \
+Hz the housing
 does not see it. The rattling tube strikes about once per revolution: the running-speed
 harmonics and the floor above 150 Hz rise along the contact normal (y); the impacts are not
 periodic, so the floor below 1x (the kit and housing modes) rises too. With a gap larger than the
@@ -419,12 +431,15 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
     lines = [
         '# Faults: healthy vs faulty',
         '',
-        'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and 12-16 s. '
+        'Each scenario runs healthy to 8 s, then the fault appears; steady windows 4-8 s and '
+        '12-16 s. '
         'Housing top-centre acceleration order amplitudes [m/s^2, peak] and broadband floors '
-        '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy machine has '
+        '(median amplitude spectral density in the band [mm/s^2/sqrt(Hz)]; where the healthy '
+        'machine has '
         "no vibration there it is the sensor's own noise) (x / y / z):",
         '',
-        '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | 2x faulty | '
+        '| fault | speed [Hz] healthy / faulty | 1x healthy | 1x faulty | 2x healthy | '
+        '2x faulty | '
         + ' | '.join(
             f'floor {lo:g}-{hi:g} Hz {state}'
             for lo, hi in FLOOR_BANDS
@@ -441,7 +456,8 @@ def fault_page(bags: dict[str, Path], out: Path) -> str:
         f0, f1 = (_floors(run, span) for span in FAULT_WINDOWS)
         floors = ' | '.join(f'{fmt(h, 1e3, 1)} | {fmt(x, 1e3, 1)}' for h, x in zip(f0, f1))
         lines.append(
-            f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | {fmt(a1[1])} '
+            f'| {name} | {s0:.2f} / {s1:.2f} | {fmt(a0[0])} | {fmt(a1[0])} | {fmt(a0[1])} | '
+            f'{fmt(a1[1])} '
             f'| {floors} |'
         )
         _fault_figure(run, name, out / f'{name}.png')

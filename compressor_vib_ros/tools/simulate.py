@@ -1,4 +1,6 @@
-"""``compressor-vib simulate``: a scenario, faster than real time, into a rosbag2-compatible MCAP."""
+"""``compressor-vib simulate``: a scenario, faster than real time, into a rosbag2-compatible
+MCAP.
+"""
 
 from __future__ import annotations
 
@@ -43,7 +45,9 @@ def absolute(topic: str, namespace: str = '') -> str:
 
 
 def topic_specs(recording: Recording) -> list[TopicSpec]:
-    """Bag topics with the QoS the live node offers (sensor data best effort, commands reliable)."""
+    """Bag topics with the QoS the live node offers (sensor data best effort, commands
+    reliable).
+    """
     return [TopicSpec(absolute(t), ty, qos_name(t)) for t, ty in recording.topics()]
 
 
@@ -112,7 +116,9 @@ def progress_bar(simulated_s: float, quiet: bool) -> Iterator[Callable[[float], 
         unit='s',
         desc='simulating',
         disable=True if quiet else None,
-        bar_format='{desc} {percentage:5.1f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]',
+        bar_format=(
+            '{desc} {percentage:5.1f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]'
+        ),
         leave=True,
     ) as bar:
         yield lambda fraction: bar.update(fraction * simulated_s - bar.n)

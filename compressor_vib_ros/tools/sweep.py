@@ -1,4 +1,5 @@
-"""``compressor-vib sweep SPEC.yaml --out DIR [--workers N] [--scheduler ADDRESS]``: labelled fleet datasets.
+"""``compressor-vib sweep SPEC.yaml --out DIR [--workers N] [--scheduler ADDRESS]``: labelled
+fleet datasets.
 
 Runs every grid point x seed of a sweep specification (:mod:`..runtime.sweep_spec`) and writes
 ``DIR/index.parquet`` (one row per run: labels, status, bag, features; columns in
@@ -25,7 +26,8 @@ is recorded as ``error`` with its message and the others go on; a run lost with 
 killed process) is not recorded and runs again next time. Exit status: 0 if every run of the
 spec is ``ok``, 1 otherwise, 2 for a bad spec.
 
-Progress on a terminal (tqdm: runs done, failed, ETA) and a summary table per grid point at the end.
+Progress on a terminal (tqdm: runs done, failed, ETA) and a summary table per grid point at the
+end.
 """
 
 from __future__ import annotations
@@ -168,7 +170,8 @@ def run_sweep(
         sweep = Sweep(spec, out, retry_errors)
         todo = sweep.todo
         print(
-            f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, {len(todo)} left'
+            f'{spec.name}: {len(sweep.runs)} runs, {len(sweep.runs) - len(todo)} done, '
+            f'{len(todo)} left'
             + (
                 f' ({sweep.dropped} index rows of runs no longer in the spec dropped)'
                 if sweep.dropped
@@ -222,7 +225,8 @@ def sweep_command(args: argparse.Namespace) -> int:
     print(summary_table(sweep))
     wall = time.perf_counter() - start
     print(
-        f'\n{len(sweep.rows)} of {len(sweep.runs)} runs in {out / sweep_index.INDEX}, {sweep.failed} failed, '
+        f'\n{len(sweep.rows)} of {len(sweep.runs)} runs in {out / sweep_index.INDEX}, '
+        f'{sweep.failed} failed, '
         f'{len(sweep.lost)} lost; {wall:.1f} s',
         file=sys.stderr,
     )

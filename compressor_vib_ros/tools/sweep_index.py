@@ -53,7 +53,9 @@ INDEX = 'index.parquet'
 
 
 def columns(label_keys) -> list[str]:
-    """Column order: fixed labels, the other labels (grid, then scatter keys), outcome, features."""
+    """Column order: fixed labels, the other labels (grid, then scatter keys), outcome,
+    features.
+    """
     fixed = [name for name, _, _ in FIXED]
     return (
         fixed
@@ -93,5 +95,7 @@ def write_rows(directory: Path, rows: list[dict], order: list[str]) -> Path:
 
 
 def describe() -> list[tuple[str, str, str]]:
-    """(column, unit, definition) of the fixed, outcome and feature columns (for docs and tests)."""
+    """(column, unit, definition) of the fixed, outcome and feature columns (for docs and
+    tests).
+    """
     return list(FIXED) + list(OUTCOME) + list(FEATURES)

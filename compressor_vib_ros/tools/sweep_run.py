@@ -29,7 +29,9 @@ BAG_DIR = 'bags'
 
 
 def execute(spec: SweepSpec, run: Run, out_dir: str) -> dict:
-    """The run's index row: ``run_id``, ``seed``, labels, ``status``, ``error``, ``bag``, features."""
+    """The run's index row: ``run_id``, ``seed``, labels, ``status``, ``error``, ``bag``,
+    features.
+    """
     row = {'run_id': run.run_id, 'seed': run.seed, **run.labels}
     try:
         bag, values = _simulate(spec, run, Path(out_dir))
