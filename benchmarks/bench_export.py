@@ -41,7 +41,8 @@ def main() -> None:
     print('| format | s | rows | krows/s | kmsg/s | output MB |\n|---|---:|---:|---:|---:|---:|')
     for fmt, dt, n_rows, size in rows:
         print(
-            f'| {fmt} | {dt:.2f} | {n_rows} | {n_rows / dt / 1e3:.0f} | {messages / dt / 1e3:.1f} | {size / 1e6:.2f} |'
+            f'| {fmt} | {dt:.2f} | {n_rows} | {n_rows / dt / 1e3:.0f} | {messages / dt / 1e3:.1f} '
+            f'| {size / 1e6:.2f} |'
         )
 
 

@@ -134,7 +134,8 @@ def main() -> None:
         f'foxglove.imu_decimation {args.imu_decimation}'
     )
     print(
-        '| Foxglove view | node CPU % of one core (each round) | median | client frames/s |\n|---|---|---:|---:|'
+        '| Foxglove view | node CPU % of one core (each round) | median | client frames/s |\n'
+        '|---|---|---:|---:|'
     )
     labels = {
         'off': 'off',
@@ -145,8 +146,8 @@ def main() -> None:
         cpus = [r['cpu'] for r in runs]
         frames = statistics.median(r['frames_per_s'] for r in runs)
         print(
-            f'| {labels[case]} | {", ".join(f"{c:.1f}" for c in cpus)} | {statistics.median(cpus):.1f} | '
-            f'{frames:.0f} |'
+            f'| {labels[case]} | {", ".join(f"{c:.1f}" for c in cpus)} | '
+            f'{statistics.median(cpus):.1f} | {frames:.0f} |'
         )
 
 

@@ -1,9 +1,10 @@
-"""HIL inputs (issue 14): node CPU with a drive-frequency stream, command-to-effect latency in
+r"""HIL inputs (issue 14): node CPU with a drive-frequency stream, command-to-effect latency in
 model time, and an offline ramp vs a constant line.
 
 1. The node (subprocess, ``config/node.yaml``, MCAP on, as :mod:`bench_node` runs it) for
    ``--duration`` s without commands, then as long with a client streaming ``line/frequency`` at
-   ~``--stream-rate`` Hz (60 +- 10 Hz, a 0.5 Hz sine): the node's CPU (utime + stime, % of one core).
+   ~``--stream-rate`` Hz (60 +- 10 Hz, a 0.5 Hz sine): the node's CPU (utime + stime, % of one
+   core).
 2. ``--trials`` times ``motor/enable`` false then true, without and with the stream: the latency in
    model time = stamp of the first ``shaft/state`` showing the effect (torque 0, torque > 0) minus
    the instant the command was published (system clock; the stamps are t0 + model time on the
@@ -15,7 +16,8 @@ model time, and an offline ramp vs a constant line.
 
 Usage::
 
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_hil.py [--out benchmarks/RESULTS_hil.md]
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_hil.py \
+        [--out benchmarks/RESULTS_hil.md]
 """
 
 from __future__ import annotations
@@ -234,7 +236,8 @@ def main(argv: list[str] | None = None) -> int:
             f'| defaults, no commands, {args.duration:g} s | {cpu["no commands"]:.1f} |',
             f'| with line/frequency at {cpu["stream rate [Hz]"]:.0f} Hz, {args.duration:g} s | '
             f'{cpu["line/frequency stream"]:.1f} |',
-            f'| difference (target <= 3 points) | {more:+.1f} ({"met" if more <= 3.0 else "**not met**"}) |',
+            f'| difference (target <= 3 points) | {more:+.1f} '
+            f'({"met" if more <= 3.0 else "**not met**"}) |',
             '',
             *fmt_latency(lat),
             '',
@@ -250,8 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     load1 = os.getloadavg()
     head = (
         f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
-        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
-        f'at the end; config/node.yaml'
+        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, '
+        f'{load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} at the end; config/node.yaml'
         + (f', shaft_rate {args.shaft_rate:g} Hz' if args.shaft_rate else '')
         + '.'
     )

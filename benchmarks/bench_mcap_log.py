@@ -107,7 +107,9 @@ def _load(path: str):
 
 
 def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[float, int]:
-    """Best time (s) to write ``items`` into a fresh bag under ``tmp``, and the file size (bytes)."""
+    """Best time (s) to write ``items`` into a fresh bag under ``tmp``, and the
+    file size (bytes).
+    """
 
     def write():
         path = Path(tempfile.mkdtemp(dir=tmp), 'run')
@@ -258,11 +260,12 @@ def main_blocks(args) -> None:
                 )
     n = len(raw)
     print(
-        f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression {args.compression}, '
-        f'best of {args.repeat}, two interleaved passes'
+        f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression '
+        f'{args.compression}, best of {args.repeat}, two interleaved passes'
     )
     print(
-        '| case | ms | kmsg/s | file MB | records stepping back in log time |\n|---|---:|---:|---:|---:|'
+        '| case | ms | kmsg/s | file MB | records stepping back in log time |\n'
+        '|---|---:|---:|---:|---:|'
     )
     for label, dt, size, back in rows:
         print(f'| {label} | {dt * 1e3:.1f} | {n / dt / 1e3:.0f} | {size / 1e6:.2f} | {back} |')

@@ -8,8 +8,9 @@ excluded and reported separately):
     outputs and the state recorded every 10 steps. Also with the 3 acceleration rows only and
     in 10 ms blocks (the per-call overhead a node stepping at 100 Hz pays).
 (b) ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-8) on the same ODE written out in 2 + n states
-    (beta, w, q, q', the hysteretic links' internal variables; n = 72): closed-form shaft equation with the ideal cycle P(beta), closed-form kit
-    loads, dense A_c, the gyroscopic moment from the state; right-hand side compiled with numba.
+    (beta, w, q, q', the hysteretic links' internal variables; n = 72): closed-form shaft equation
+    with the ideal cycle P(beta), closed-form kit loads, dense A_c, the gyroscopic moment from
+    the state; right-hand side compiled with numba.
     Only the first ``--ivp-seconds`` are integrated and the time is extrapolated per simulated
     second (the start-up is the most demanding part, so this is if anything pessimistic for
     the later steady running and optimistic for nothing).
@@ -184,7 +185,9 @@ class Ode:
 
 @njit(cache=True, error_model='numpy')
 def _rhs(y, on, p, g, m, a_c, b_c, i_rot, line_hz, work, dy):
-    """The (2 + n)-state right-hand side into ``dy``; the motor is on when ``on``; work (3, 6) scratch."""
+    """The (2 + n)-state right-hand side into ``dy``; the motor is on when ``on``; work
+    (3, 6) scratch.
+    """
     beta, w = y[0], y[1]
     alpha = angular_acceleration(beta, w, line_hz, on, p, g, m)
     a, b, u = work[0], work[1], work[2]
@@ -254,7 +257,9 @@ def rk4_numpy(ode: Ode, seconds: float):
 
 @njit(cache=True, error_model='numpy')
 def _rk4_loop(n, n_on, h, p, g, m, a_c, b_c, i_rot, line_hz, dec, out):
-    """Classical RK4 over n steps of h from rest, motor on for the first n_on; no allocation inside."""
+    """Classical RK4 over n steps of h from rest, motor on for the first n_on; no
+    allocation inside.
+    """
     size = 2 + a_c.shape[0]
     y, y2, k = np.zeros(size), np.empty(size), np.empty((4, size))
     work = np.empty((3, 6))
@@ -469,7 +474,8 @@ def main(argv=None) -> None:
         + '`  '
     )
     print(
-        f'1-minute load average {os.getloadavg()[0]:.2f} at the start (the machine may be shared): '
+        f'1-minute load average {os.getloadavg()[0]:.2f} at the start (the machine may be '
+        f'shared): '
         'times are the best CPU time of the benchmark thread (preemption excluded; the best wall '
         'time is shown too), and the variants compared are timed in the same run.\n'
     )

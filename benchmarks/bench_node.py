@@ -24,7 +24,8 @@ callback had it. ``node real_time_lag`` and ``overruns`` are the node's own view
 ``/diagnostics`` (how far its model was behind its clock). Usage::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_node.py \
-        [--duration 60] [--sweep-duration 20] [--rates 2000,5000,10000,20000] [--out benchmarks/RESULTS_node.md]
+        [--duration 60] [--sweep-duration 20] [--rates 2000,5000,10000,20000] \
+        [--out benchmarks/RESULTS_node.md]
 """
 
 from __future__ import annotations
@@ -247,7 +248,9 @@ def measure(
 
 
 def wait_shaft(sub: Subscriber, since: int, predicate, timeout: float = 5.0) -> int | None:
-    """Receive wall time of the first shaft/state received after ``since`` satisfying ``predicate``."""
+    """Receive wall time of the first shaft/state received after ``since``
+    satisfying ``predicate``.
+    """
     end = time.monotonic() + timeout
     i = 0
     while time.monotonic() < end:
@@ -343,16 +346,16 @@ def fmt_window(w: Window, label: str) -> str:
     return (
         f'| {label} | {w.rate:g} | {w.seconds:.1f} | {w.received} | {w.missing} | {w.disorder} | '
         f'{w.lag(50):.2f} | {w.lag(99):.2f} | {w.lag(100):.2f} | {w.lag(99, "pub_ms"):.2f} | '
-        f'{w.lag(99, "app_ms"):.2f} | '
-        f'{w.node_cpu:.1f} | {w.sub_cpu:.1f} | {w.bag_mb / w.seconds:.2f} | {w.node_lag_ms:.1f} | {w.overruns} |'
+        f'{w.lag(99, "app_ms"):.2f} | {w.node_cpu:.1f} | {w.sub_cpu:.1f} | '
+        f'{w.bag_mb / w.seconds:.2f} | {w.node_lag_ms:.1f} | {w.overruns} |'
     )
 
 
 HEAD = (
     '| run | imu_rate [Hz] | window [s] | Imu received | missing | out of order / off grid | '
     'lag p50 [ms] | lag p99 [ms] | lag max [ms] | publish p99 [ms] | taken p99 [ms] | '
-    'node CPU [% of a core] | subscriber CPU [%] | bag [MB/s] | node real_time_lag max [ms] | node overruns |\n'
-    '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|'
+    'node CPU [% of a core] | subscriber CPU [%] | bag [MB/s] | node real_time_lag max [ms] | '
+    'node overruns |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|'
 )
 
 
@@ -427,8 +430,9 @@ def main(argv: list[str] | None = None) -> int:
     ok = [w.rate for w in sweep if w.gap_free and w.lag(99) <= LAG_TARGET_MS]
     lines += [
         f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
-        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} '
-        f'at the end. Python {sys.version.split()[0]}, rclpy (Fast DDS), subscriber in another process: '
+        f'{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} at start, '
+        f'{load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f} at the end. Python '
+        f'{sys.version.split()[0]}, rclpy (Fast DDS), subscriber in another process: '
         + (
             'sensor-data QoS (best effort, keep last 5)'
             if args.depth == 5
@@ -453,10 +457,11 @@ def main(argv: list[str] | None = None) -> int:
         f'{"yes" if main_run.lag(99) <= LAG_TARGET_MS else "**no**"} |',
         f'| no gaps over {args.duration:g} s | {main_run.missing} missing | '
         f'{"yes" if main_run.gap_free else "**no**"} |',
-        f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | '
-        f'{max(ok):g} Hz | {"yes" if ok and max(ok) >= 10000 else "**no**"} |'
+        f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) '
+        f'| {max(ok):g} Hz | {"yes" if ok and max(ok) >= 10000 else "**no**"} |'
         if ok
-        else f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms (goal >= 10 kHz) | none | **no** |',
+        else f'| highest imu_rate with zero gaps and lag p99 <= {LAG_TARGET_MS:g} ms '
+        f'(goal >= 10 kHz) | none | **no** |',
         '',
         f'Node overrun warnings during the defaults run: {overruns}.',
     ]
@@ -469,7 +474,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, values in lat.items():
             v = np.array(values)
             lines.append(
-                f'| {name} | {np.sum(np.isfinite(v))}/{len(v)} | {np.nanmedian(v):.2f} | {np.nanmax(v):.2f} |'
+                f'| {name} | {np.sum(np.isfinite(v))}/{len(v)} | {np.nanmedian(v):.2f} | '
+                f'{np.nanmax(v):.2f} |'
             )
     write_results('\n'.join(lines), args.out)
     return 0

@@ -159,8 +159,8 @@ def main() -> None:
         f'{n} messages ({counts.get("housing/imu", 0)} Imu): {n / t_e2e:,.0f} msg/s, '
         f'{nbytes / 1e6 / t_e2e:.1f} MB/s written, {nbytes / 1e6:.2f} MB file = '
         f'{nbytes / 1e6 * 60 / SIMULATED_S:.1f} MB per simulated minute.',
-        f'End to end / model only = {t_e2e / t_model:.2f}; writer in the same process / in a child = '
-        f'{t_inproc / t_e2e:.2f}; target >= 50x real time (<= 360 ms).',
+        f'End to end / model only = {t_e2e / t_model:.2f}; writer in the same process / in a '
+        f'child = {t_inproc / t_e2e:.2f}; target >= 50x real time (<= 360 ms).',
     ]
     text = '\n'.join(lines) + '\n'
     print(text)

@@ -64,7 +64,8 @@ def limits_text(problem, ev) -> str:
             parts.append(f'{lim["variable"]} at bound')
         elif lim['constraint'] == 'frequency_margin':
             parts.append(
-                f'mode {lim["mode"]} ({lim["mode_hz"]:.2f} Hz) vs {lim["order"]}x@{lim["line_hz"]:g}'
+                f'mode {lim["mode"]} ({lim["mode_hz"]:.2f} Hz) vs '
+                f'{lim["order"]}x@{lim["line_hz"]:g}'
             )
         else:
             parts.append(lim['constraint'])
@@ -72,7 +73,9 @@ def limits_text(problem, ev) -> str:
 
 
 def bag_check(comp_path: Path, tmp: Path) -> dict | None:
-    """`simulate` (paper scenario) of a compressor file, read back with `report`: 1x housing amplitudes."""
+    """`simulate` (paper scenario) of a compressor file, read back with `report`: 1x
+    housing amplitudes.
+    """
     try:
         from compressor_vib_ros.tools import cli
         from compressor_vib_ros.tools.report import load_run, regions, summarise
@@ -118,23 +121,25 @@ def cost_section(say, comp) -> optimize.SuspensionProblem:
     say('| what | wall | CPU |')
     say('|---|---:|---:|')
     say(
-        f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, start-stop load history, baseline) | '
-        f'{setup * 1e3:.0f} ms | |'
+        f'| problem set-up (shaft orbits + loads at 60 and 50 Hz, start-stop load history, '
+        f'baseline) | {setup * 1e3:.0f} ms | |'
     )
     for label, p in (('without transients', plain), ('with the transient constraints', problem)):
         single = best_of(lambda: [p(x) for x in pop[:30]], 3)
         batch = best_of(lambda: p.scores(pop), 5)
         say(
-            f'| one design, single call, {label} | {single[0] / 30 * 1e6:.0f} us | {single[1] / 30 * 1e6:.0f} us |'
+            f'| one design, single call, {label} | {single[0] / 30 * 1e6:.0f} us | '
+            f'{single[1] / 30 * 1e6:.0f} us |'
         )
         say(
-            f'| one design in a batched generation of {len(pop)} ({feasible} reach the transient model), '
-            f'{label} | {batch[0] / len(pop) * 1e6:.0f} us | {batch[1] / len(pop) * 1e6:.0f} us |'
+            f'| one design in a batched generation of {len(pop)} ({feasible} reach the transient '
+            f'model), {label} | {batch[0] / len(pop) * 1e6:.0f} us | '
+            f'{batch[1] / len(pop) * 1e6:.0f} us |'
         )
     tr = best_of(lambda: problem._transient(core, np.arange(len(pop))), 3)
     say(
-        f'| transient model alone, per design (3600 steps of 12 modes, 200 Hz) | {tr[0] / len(pop) * 1e6:.0f} us | '
-        f'{tr[1] / len(pop) * 1e6:.0f} us |'
+        f'| transient model alone, per design (3600 steps of 12 modes, 200 Hz) | '
+        f'{tr[0] / len(pop) * 1e6:.0f} us | {tr[1] / len(pop) * 1e6:.0f} us |'
     )
     say()
     return problem
@@ -142,12 +147,13 @@ def cost_section(say, comp) -> optimize.SuspensionProblem:
 
 def workers_section(say, comp, problem) -> None:
     say(
-        '## Full default search (paper variables, every constraint, seed 0, popsize 12, maxiter 300, tol 1e-3)'
+        '## Full default search (paper variables, every constraint, seed 0, popsize 12, maxiter '
+        '300, tol 1e-3)'
     )
     say()
     say(
-        '| workers | wall [s] | CPU of the main process [s] | evaluations | generations | evaluations/s | '
-        'reduction [%] |'
+        '| workers | wall [s] | CPU of the main process [s] | evaluations | generations | '
+        'evaluations/s | reduction [%] |'
     )
     say('|---:|---:|---:|---:|---:|---:|---:|')
     runs = {}
@@ -156,18 +162,21 @@ def workers_section(say, comp, problem) -> None:
         res = optimize.optimize(comp, optimize.Settings(workers=workers), problem)
         runs[workers] = res
         say(
-            f'| {workers} | {res.wall_s:.2f} | {time.process_time() - c:.2f} | {res.nfev} | {res.nit} | '
-            f'{res.evaluations_per_s:.0f} | {res.reduction_percent:.2f} |'
+            f'| {workers} | {res.wall_s:.2f} | {time.process_time() - c:.2f} | {res.nfev} | '
+            f'{res.nit} | {res.evaluations_per_s:.0f} | {res.reduction_percent:.2f} |'
         )
     say()
     say(
-        f'Same design with 1 and 2 workers: {np.array_equal(runs[1].optimum.x, runs[2].optimum.x)}.'
+        f'Same design with 1 and 2 workers: '
+        f'{np.array_equal(runs[1].optimum.x, runs[2].optimum.x)}.'
     )
     say()
 
 
 def td_figures(res, td_base: dict) -> tuple[str, str, str, str]:
-    """(td reduction at 60 Hz (fd), start and stop peak change, static + transient offset) of a result."""
+    """(td reduction at 60 Hz (fd), start and stop peak change, static + transient
+    offset) of a result.
+    """
     if res.optimum is res.baseline:
         return '-', '-', '-', '-'
     ev = res.optimum
@@ -184,21 +193,23 @@ def td_figures(res, td_base: dict) -> tuple[str, str, str, str]:
 
 def variants_section(say, comp, maxiter: int) -> None:
     say(
-        f'## Variants (workers 1, seed 0, popsize 12, maxiter {maxiter}), each optimum in the time domain'
+        f'## Variants (workers 1, seed 0, popsize 12, maxiter {maxiter}), each optimum in the '
+        f'time domain'
     )
     say()
     say(
-        'fd = frequency domain (the objective: mean of the 60 and 50 Hz lines); td = the paper scenario '
-        'in the time domain, orders 1..10 fitted over 6-10 s at the 60 Hz line, against the fd reduction at '
-        'that line; peaks and the offset at the kit seats (static + largest transient excursion) from the same '
-        'run. These are single searches, not confirmed: a td peak above 0 shows where the modal transient '
-        'model was optimistic (the command line then searches again, see above).'
+        'fd = frequency domain (the objective: mean of the 60 and 50 Hz lines); td = the paper '
+        'scenario in the time domain, orders 1..10 fitted over 6-10 s at the 60 Hz line, against '
+        'the fd reduction at that line; peaks and the offset at the kit seats (static + largest '
+        'transient excursion) from the same run. These are single searches, not confirmed: a td '
+        'peak above 0 shows where the modal transient model was optimistic (the command line then '
+        'searches again, see above).'
     )
     say()
     say(
-        '| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | td start peak change [%] | '
-        'td stop peak change [%] | static + transient offset at the kit seats [mm] | feasible | wall [s] | '
-        'evaluations | active limits at the optimum |'
+        '| variant | fd reduction [%] | 60 Hz / 50 Hz [%] | td reduction at 60 Hz [%] (fd) | '
+        'td start peak change [%] | td stop peak change [%] | static + transient offset at the '
+        'kit seats [mm] | feasible | wall [s] | evaluations | active limits at the optimum |'
     )
     say('|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|')
     base = optimize.SuspensionProblem(comp).baseline
@@ -214,29 +225,32 @@ def variants_section(say, comp, maxiter: int) -> None:
             else 'no: ' + ', '.join(k for k, v in ev.violations.items() if v > 0)
         )
         say(
-            f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} | {red} | {start} | '
-            f'{stop} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} | {limits_text(res.problem, ev)} |'
+            f'| {label} | {res.reduction_percent:.1f} | {by_line[60.0]:.1f} / {by_line[50.0]:.1f} '
+            f'| {red} | {start} | {stop} | {offset} | {feasible} | {res.wall_s:.1f} | {res.nfev} '
+            f'| {limits_text(res.problem, ev)} |'
         )
     say()
     say(
-        f'Baseline in the time domain: start peak {1e6 * td_base["start_peak_m"]:.0f} um, stop peak '
-        f'{1e6 * td_base["stop_peak_m"]:.0f} um, static + transient offset at the kit seats '
-        f'{1e3 * float((base.seat_lateral + td_base["seat_excursion_m"]).max()):.2f} mm; static tilt '
-        f'{math.degrees(base.static_tilt):.2f} deg.'
+        f'Baseline in the time domain: start peak {1e6 * td_base["start_peak_m"]:.0f} um, stop '
+        f'peak {1e6 * td_base["stop_peak_m"]:.0f} um, static + transient offset at the kit seats '
+        f'{1e3 * float((base.seat_lateral + td_base["seat_excursion_m"]).max()):.2f} mm; static '
+        f'tilt {math.degrees(base.static_tilt):.2f} deg.'
     )
     say()
 
 
 def confirmed_section(say, comp, tmp: Path):
-    """`compressor-vib optimize` as the command line runs it: search, time-domain confirmation, rounds."""
+    """`compressor-vib optimize` as the command line runs it: search, time-domain
+    confirmation, rounds.
+    """
     say('## `compressor-vib optimize` (default settings): search confirmed in the time domain')
     say()
     t = time.perf_counter()
     res, rounds = optimize_check.optimize_confirmed(comp, optimize.Settings())
     wall = time.perf_counter() - t
     say(
-        '| round | transient tightening | fd reduction [%] | start peak td / limit [um] | stop peak td / limit [um] | '
-        'offset at the kit seats td / limit [mm] | all hold in td |'
+        '| round | transient tightening | fd reduction [%] | start peak td / limit [um] | '
+        'stop peak td / limit [um] | offset at the kit seats td / limit [mm] | all hold in td |'
     )
     say('|---:|---:|---:|---:|---:|---:|---|')
     for i, r in enumerate(rounds):
@@ -270,9 +284,9 @@ def bag_section(say, opt_path: Path, tmp: Path) -> None:
         say()
         return
     say(
-        f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` module '
-        f'(1x housing top-centre displacement over its steady window, peak um; {time.perf_counter() - t:.0f} s '
-        f'for both runs):'
+        f'`compressor-vib simulate --scenario paper` of both files, read back with the `report` '
+        f'module (1x housing top-centre displacement over its steady window, peak um; '
+        f'{time.perf_counter() - t:.0f} s for both runs):'
     )
     say()
     say('| axis | baseline | optimised | change |')
@@ -313,10 +327,11 @@ def main() -> None:
     say('# Benchmark: `compressor-vib optimize` (suspension geometry, paper section 6)')
     say()
     say(
-        f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: {os.cpu_count()} cores, '
-        f'{cpu_name}, Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, '
-        f'numba {numba.__version__}. Load average at start {load0[0]:.1f} (other jobs share these cores: wall '
-        f'times are upper bounds, CPU times are given where they differ).'
+        f'`benchmarks/bench_optimize.py`, default `config/compressor.yaml`. Machine: '
+        f'{os.cpu_count()} cores, {cpu_name}, Python {platform.python_version()}, numpy '
+        f'{np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}. Load average at '
+        f'start {load0[0]:.1f} (other jobs share these cores: wall times are upper bounds, CPU '
+        f'times are given where they differ).'
     )
     say()
     problem = cost_section(say, comp)

@@ -13,8 +13,8 @@ scenario (18 s simulated, features over 6-10 s), each from the compressor mappin
 
 Part 2, where a bag run's CPU goes: the same run with each stage's CPU time added up.
 
-Part 3, ``sweep.local_outcomes`` with a local pool of 1 and 2 workers, with and without bags: wall time
-including the pool's start, and the steady rate between the first and the last finished run;
+Part 3, ``sweep.local_outcomes`` with a local pool of 1 and 2 workers, with and without bags: wall
+time including the pool's start, and the steady rate between the first and the last finished run;
 runs per minute per core = rate / workers.
 
     python benchmarks/bench_sweep.py [--repeat 5] [--runs 12] [--out benchmarks/RESULTS_sweep.md]
@@ -198,9 +198,9 @@ def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
     lines = [
         f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})',
         '',
-        f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute load average '
-        f'{load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is shared: compare rows, '
-        f'not runs).',
+        f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute '
+        f'load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is '
+        f'shared: compare rows, not runs).',
         '',
         '## One run, one process (paper scenario, 18 s simulated; best of '
         f'{args.repeat}, variants interleaved)',
@@ -225,9 +225,10 @@ def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
     lines += [f'| {name} | {t * 1e3:.1f} | {t / model:.2f} |' for name, t in stages.items()]
     lines += [
         '',
-        'build: compressor edits, Plant and Recording construction; model: Plant.advance (integrator '
-        '+ sensors); recording: streams, spectra, diagnostics and commands as CDR (ros/recording.py); '
-        'writer: ChunkWriter.write_many and close; features: the window collector and the features.',
+        'build: compressor edits, Plant and Recording construction; model: Plant.advance '
+        '(integrator + sensors); recording: streams, spectra, diagnostics and commands as CDR '
+        '(ros/recording.py); writer: ChunkWriter.write_many and close; features: the window '
+        'collector and the features.',
         '',
         f'## Local pool, {args.runs} runs (paper scenario, healthy and unbalance)',
         '',

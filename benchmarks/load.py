@@ -167,11 +167,12 @@ def main() -> None:
     total_cpu = sum(r['cpu_pct'] for r in rows)
     text = '\n'.join(lines)
     head = (
-        f'# Load: {args.nodes} nodes, {span:.1f} s window ({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})'
-        f'\n\n`benchmarks/load.py --nodes {args.nodes} --duration {args.duration:g}`; config/node.yaml in '
-        f'namespaces, a bag each; {startup_s:.0f} s until all published; {os.cpu_count()} cores, 1-minute '
-        f'load average {os.getloadavg()[0]:.2f} at the end (the nodes included). Total node CPU '
-        f'{total_cpu:.0f} % of one core; '
+        f'# Load: {args.nodes} nodes, {span:.1f} s window '
+        f'({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})\n\n'
+        f'`benchmarks/load.py --nodes {args.nodes} --duration {args.duration:g}`; '
+        f'config/node.yaml in namespaces, a bag each; {startup_s:.0f} s until all published; '
+        f'{os.cpu_count()} cores, 1-minute load average {os.getloadavg()[0]:.2f} at the end (the '
+        f'nodes included). Total node CPU {total_cpu:.0f} % of one core; '
         f'{sum(r["holds_rate"] for r in rows)}/{len(rows)} hold their rate.\n\n'
     )
     print(head + text)

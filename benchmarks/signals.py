@@ -72,23 +72,26 @@ def main() -> None:
                 flush=True,
             )
     lines = [
-        '| signal | runs | exit 0, no traceback | finished (summary) | Imu gap-free | samples per run |',
+        '| signal | runs | exit 0, no traceback | finished (summary) | Imu gap-free '
+        '| samples per run |',
         '|---|---|---|---|---|---|',
     ]
     for name in ('SIGINT', 'SIGTERM'):
         rs = [r for n, _, r in rows if n == name]
         imu = [r.get('imu', 0) for r in rs]
         lines.append(
-            f'| {name} | {len(rs)} | {sum(r.get("code") == 0 and not r.get("traceback") for r in rs)} '
-            f'| {sum(r.get("finished", False) for r in rs)} '
-            f'| {sum(r.get("finished", False) and r.get("gaps") == 0 == r.get("irregular") for r in rs)} '
+            f'| {name} | {len(rs)} | '
+            f'{sum(r.get("code") == 0 and not r.get("traceback") for r in rs)} | '
+            f'{sum(r.get("finished", False) for r in rs)} '
+            f'| {sum(r.get("finished", False) and r.get("gaps") == 0 == r.get("irregular") for r in rs)} '  # noqa: E501
             f'| {min(imu)}-{max(imu)} |'
         )
     text = '\n'.join(lines)
     print(text)
     if args.out:
         args.out.write_text(
-            f'# Signals mid-write (benchmarks/signals.py, {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})\n\n'
+            f'# Signals mid-write (benchmarks/signals.py, '
+            f'{time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})\n\n'
             f'Random 1.5-3 s after the bag file appears; config/node.yaml.\n\n{text}\n'
             + ''.join(f'\nFAILED {n} after {a:.2f} s: {r}\n' for n, a, r in rows if not r['ok'])
         )

@@ -9,7 +9,7 @@ SIGINT and the whole bag is read back: every Imu stamp across all rotated files,
 gap, no duplicate. Summary: RSS growth [MB/h] (least squares after the warm-up).
 
     PYTHONPATH=. python benchmarks/soak.py                      # 30 min
-    PYTHONPATH=. python benchmarks/soak.py --duration 120 --out benchmarks/soak_2min   # CI's version
+    PYTHONPATH=. python benchmarks/soak.py --duration 120 --out benchmarks/soak_2min # CI's version
 """
 
 from __future__ import annotations
@@ -99,7 +99,8 @@ def main() -> None:
             time.sleep(0.1)
         if proc.poll() is not None or not buf:
             raise SystemExit(
-                f'node did not start: {proc.poll()} {proc.stderr.read()[-500:] if proc.poll() is not None else ""}'
+                f'node did not start: {proc.poll()} '
+                f'{proc.stderr.read()[-500:] if proc.poll() is not None else ""}'
             )
         start = time.monotonic()
         last_t, last_cpu, last_stamp = start, cpu_s(proc.pid), None

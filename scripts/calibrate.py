@@ -6,7 +6,8 @@ the kit's rigid-base natural frequencies (damped, the hysteretic links included)
 and the housing top-centre displacement at the running speed (full model, order 1, 60 Hz line)
 matches Table 2 (analytic columns; our axes x 3.8, y 2.4, z 2.7 um, GUIDE.md section 1).
 
-**Plausibility rules** (each is asserted on config/compressor.yaml by test/model/test_calibration.py):
+**Plausibility rules** (each is asserted on config/compressor.yaml by
+test/model/test_calibration.py):
 
 1. The sensor is not fitted: it sits where the geometry puts the housing's top centre, on the
    shell axis (the centre of the grommet pattern: the base plate is symmetric about the shell)
@@ -90,7 +91,9 @@ def shell_axis(comp: params.Compressor) -> np.ndarray:
 
 
 def sensor_position(comp: params.Compressor) -> tuple[float, float, float]:
-    """Rule 1: the housing's top centre, SHELL_HEIGHT above the grommet plane on the shell axis [m]."""
+    """Rule 1: the housing's top centre, SHELL_HEIGHT above the grommet plane on the
+    shell axis [m].
+    """
     x, y = shell_axis(comp)
     z = float(np.mean([f.position[2] for f in comp.feet])) + SHELL_HEIGHT
     return (float(x), float(y), z)
@@ -190,7 +193,9 @@ class Operating:
 
 
 def figures(comp: params.Compressor, op: Operating) -> tuple[dict, np.ndarray, np.ndarray]:
-    """Rigid-base modes {dof: Hz}, order-1 housing top-centre amplitudes [um], coupled modes [Hz]."""
+    """Rigid-base modes {dof: Hz}, order-1 housing top-centre amplitudes [um],
+    coupled modes [Hz].
+    """
     st = suspension.assemble(comp)
     modes = {m.dof: m.frequency_hz for m in modal.natural_modes(suspension.rigid_base(st))}
     coupled = np.array([m.frequency_hz for m in modal.natural_modes(st)])
@@ -199,7 +204,9 @@ def figures(comp: params.Compressor, op: Operating) -> tuple[dict, np.ndarray, n
 
 
 def static_tilt_deg(comp: params.Compressor) -> float:
-    """Rule 7: the kit's static tilt [deg] under its weight on the nominal stiffness (housing held)."""
+    """Rule 7: the kit's static tilt [deg] under its weight on the nominal stiffness
+    (housing held).
+    """
     st = suspension.assemble(comp)
     kit = suspension.KIT
     s = np.linalg.solve(st.stiffness[kit, kit], [0.0, 0.0, -comp.kit.mass * G0, 0.0, 0.0, 0.0])
@@ -286,7 +293,9 @@ def report(comp: params.Compressor, op: Operating) -> None:
 
 
 def sensitivity(comp: params.Compressor, op: Operating) -> None:
-    """d(amplitude) and d(coupled modes) per 5 % of each parameter's range; the fit without rule 4."""
+    """d(amplitude) and d(coupled modes) per 5 % of each parameter's range; the fit
+    without rule 4.
+    """
     lo, hi = np.array([BOUNDS[n][0] for n in NAMES]), np.array([BOUNDS[n][1] for n in NAMES])
     v = current(comp)
     _, amp, coupled = figures(comp, op)
@@ -295,7 +304,8 @@ def sensitivity(comp: params.Compressor, op: Operating) -> None:
         w[i] += 0.05 * (hi[i] - lo[i])
         _, a, c = figures(apply(comp, w), op)
         print(
-            f'{n:16s} d amp % {np.round(100 * (a / amp - 1), 1)}  d modes % {np.round(100 * (c / coupled - 1), 1)}'
+            f'{n:16s} d amp % {np.round(100 * (a / amp - 1), 1)}  d modes % '
+            f'{np.round(100 * (c / coupled - 1), 1)}'
         )
     free = fit(comp, op, starts(comp), separate=False)
     _, a, c = figures(apply(comp, free.x), op)

@@ -19,7 +19,8 @@ from pathlib import Path
 import foxglove.layouts as fl
 
 OUT = Path(__file__).resolve().parents[1] / 'layouts' / 'compressor_vib.foxglove.json'
-#: the spectrum: 4 x 2049 bins row-major (spectrum.length 4096): row 0 frequency [Hz], rows 1-3 x, y, z
+#: the spectrum: 4 x 2049 bins row-major (spectrum.length 4096): row 0 frequency [Hz],
+#: rows 1-3 x, y, z
 BINS = 2049
 
 

@@ -61,7 +61,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope='session')
 def offline_bag(tmp_path_factory) -> Path:
-    """A 3 s bag directory of the paper scenario from ``compressor-vib simulate`` (default start: now)."""
+    """A 3 s bag directory of the paper scenario from ``compressor-vib simulate``
+    (default start: now).
+    """
     from compressor_vib_ros.tools import cli
 
     out = tmp_path_factory.mktemp('offline') / 'paper'

@@ -1,4 +1,6 @@
-"""compressor_vib_ros.bag.writer read back with decoders that do not use rclpy (rosbags, mcap_ros2)."""
+"""compressor_vib_ros.bag.writer read back with decoders that do not use rclpy
+(rosbags, mcap_ros2).
+"""
 
 from __future__ import annotations
 
@@ -43,8 +45,9 @@ from compressor_vib_ros.bag.writer import (  # noqa: E402
 INF = {'sec': 9223372036, 'nsec': 854775807}
 
 # offered_qos_profiles of a best-effort publisher as rosbag2 Jazzy (yaml-cpp) writes it: the layout
-# of a Jazzy metadata.yaml entry (history unknown, depth 0, infinite durations), without its indent.
-# Our text is PyYAML's, so it is compared parsed: rosbag2 reads each QoS map by key, not by position.
+# of a Jazzy metadata.yaml entry (history unknown, depth 0, infinite durations), without its
+# indent. Our text is PyYAML's, so it is compared parsed: rosbag2 reads each QoS map by key, not by
+# position.
 SENSOR_DATA_QOS_TEXT = """\
 - history: unknown
   depth: 0
@@ -586,8 +589,8 @@ def _fill_disk(tmp_path, monkeypatch, items, capacity, sticky=False, **kwargs):
 def test_disk_full_raises_bag_write_error_and_cuts_the_file_to_its_last_flush(
     tmp_path, monkeypatch, items
 ):
-    # chunks close at 256 kB uncompressed or after 1 s: the disk fills while one is written. The mcap
-    # Writer cannot go on after a failed write, so the file is cut back to its last flush and
+    # chunks close at 256 kB uncompressed or after 1 s: the disk fills while one is written. The
+    # mcap Writer cannot go on after a failed write, so the file is cut back to its last flush and
     # keeps no summary: a streaming reader gets every message older than flush_period (1 s).
     writer, raised, sent = _fill_disk(
         tmp_path, monkeypatch, items, capacity=150_000, chunk_size=256 << 10
@@ -655,7 +658,7 @@ def test_on_error_callback_keeps_write_from_raising(tmp_path, monkeypatch, items
     writer.close()
 
 
-# --- docs -----------------------------------------------------------------------------------------
+# --- docs ----------------------------------------------------------------------------------------
 
 
 def test_describe_qos_table():

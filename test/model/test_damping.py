@@ -130,7 +130,9 @@ def test_grommets_stiffen_dynamically_as_rubber_does(comp):
 
 
 def test_dynamic_stiffness_is_the_sum_of_each_links_own(comp):
-    """Independent assembly: sum over links of G^T k_g D_l(f) G against Structure.dynamic_stiffness."""
+    """Independent assembly: sum over links of G^T k_g D_l(f) G against
+    Structure.dynamic_stiffness.
+    """
     st = suspension.assemble(comp)
     f = np.array([3.0, 58.5, 117.0, 700.0])
     expected = np.zeros((f.size, 12, 12), dtype=complex)

@@ -50,7 +50,9 @@ def test_another_seed_changes_only_the_sensor_noise(comp):
 
 
 def test_a_worn_bearing_noise_follows_the_seed_not_the_blocks(comp):
-    """The bearing's random force is a function of (seed, step): blocks do not change it, the seed does."""
+    """The bearing's random force is a function of (seed, step): blocks do not change
+    it, the seed does.
+    """
     worn = replace(comp, faults=(params.Fault(kind='bearing', noise_force=20.0),))
     a = drive(worn, 7, [3000, 6000, 500, 5500])
     b = drive(worn, 7, [1000] * 3 + [2000] * 3 + [500] + [1100] * 5)

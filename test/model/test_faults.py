@@ -45,7 +45,9 @@ def test_weakened_spring_lowers_the_kit_modes(comp):
 
 
 def test_unbalance_adds_a_rotating_1x_force_and_leaves_2x(comp):
-    """A counterweight 30 % light (constant speed): 1x force phasors change by dm r_cw w^2 in x and y."""
+    """A counterweight 30 % light (constant speed): 1x force phasors change by
+    dm r_cw w^2 in x and y.
+    """
     faulty = with_fault(comp, kind='unbalance', counterweight_error=-0.3)
     (h0, r0), (h1, r1) = housing_1x(comp, True), housing_1x(faulty, True)
     m = comp.mechanism
@@ -221,7 +223,9 @@ def tube_closure(plant, states):
 
 
 def test_tube_rattle_with_a_gap_never_closed_is_the_healthy_run(comp):
-    """Start, steady state and stop: a gap the tube never reaches leaves every output bit for bit."""
+    """Start, steady state and stop: a gap the tube never reaches leaves every
+    output bit for bit.
+    """
     from compressor_vib_ros.model.plant import Plant
 
     def drive(c):

@@ -203,7 +203,9 @@ def test_crank_table_needs_a_power_of_two(comp):
 
 
 def fit_orders(t, y, w0, orders):
-    """Least-squares complex amplitudes (orders x channels) of y = Re sum_k X_k exp(i k w0 t) + c."""
+    """Least-squares complex amplitudes (orders x channels) of
+    y = Re sum_k X_k exp(i k w0 t) + c.
+    """
     cols = [np.ones_like(t)]
     for k in range(1, orders + 1):
         cols += [np.cos(k * w0 * t), -np.sin(k * w0 * t)]

@@ -12,7 +12,9 @@ W = 2 * math.pi * 58.5
 
 
 def pure_slider_crank(comp, counterweight_fraction=0.0):
-    """Piston only (plus a counterweight balancing a fraction b of it), mechanism at the kit CoM."""
+    """Piston only (plus a counterweight balancing a fraction b of it), mechanism
+    at the kit CoM.
+    """
     m = comp.mechanism
     r, mp = m.crank_radius, m.piston_mass
     return (
@@ -59,7 +61,8 @@ def test_shaking_force_of_a_pure_slider_crank_matches_closed_forms(comp, b):
     f0 = mp * r * W**2
     assert abs(loads[0, 0]) == pytest.approx((1 - b) * f0, rel=1e-9, abs=1e-9 * f0)
     assert abs(loads[0, 1]) == pytest.approx(b * f0, rel=1e-9, abs=1e-9 * f0)
-    # second order: lam (1 + lam^2/4 + 15 lam^4/128) M_p r w^2 (Fourier series of sqrt(1 - lam^2 sin^2))
+    # second order: lam (1 + lam^2/4 + 15 lam^4/128) M_p r w^2
+    # (Fourier series of sqrt(1 - lam^2 sin^2))
     assert abs(loads[1, 0]) == pytest.approx(
         lam * (1 + lam**2 / 4 + 15 * lam**4 / 128) * f0, rel=1e-5
     )

@@ -41,7 +41,9 @@ def test_calibrated_spring_reproduces_the_baseline_rates():
 
 
 def test_spring_rates_follow_the_wire_formulas():
-    """k_ax = G d^4 / (8 D^3 n); k_lat from the guided Timoshenko beam with Haringx's rigidities."""
+    """k_ax = G d^4 / (8 D^3 n); k_lat from the guided Timoshenko beam with
+    Haringx's rigidities.
+    """
     m, free = optimize.SpringModel.calibrate(3163.0, 2484.0, 0.004)
     for l0 in (0.8 * free, free, 1.4 * free):
         n = (l0 - 2 * m.wire_diameter) / m.pitch
@@ -229,9 +231,9 @@ def toy_compressor(comp):
 
 def test_symmetric_toy_finds_the_analytic_tilt(comp):
     """Vertical load on a symmetric layout: the kit only moves vertically, so the housing response
-    grows with the vertical rate ``4 k_zz(phi) = 4 (k_ax cos^2 + k_lat sin^2)``; the best common tilt
-    is the one where the sag limit becomes active: ``4 k_zz(phi*) = m g / sag_limit``, with k_lat at
-    the loaded length ``L0 - sag cos(phi*)``.
+    grows with the vertical rate ``4 k_zz(phi) = 4 (k_ax cos^2 + k_lat sin^2)``; the best common
+    tilt is the one where the sag limit becomes active: ``4 k_zz(phi*) = m g / sag_limit``, with
+    k_lat at the loaded length ``L0 - sag cos(phi*)``.
     """
     toy = toy_compressor(comp)
     w0 = 2 * math.pi * 58.5

@@ -273,7 +273,8 @@ def test_quoted_number_hint(base):
         (
             '- mechanism\n- gas\n',
             '<root>: expected a mapping with keys mechanism, gas, motor, kit, housing, springs, '
-            "tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; got list ['mechanism', 'gas']",
+            'tubes, feet, sensors, simulation, contacts, faults, oil_drag, circuit, protector; '
+            "got list ['mechanism', 'gas']",
         ),
     ],
 )
@@ -332,7 +333,9 @@ BOMB = 'lol0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"
 
 
 def test_safe_load_shares_alias_bomb_nodes():
-    """What yaml.safe_load does: fast, because aliases become shared objects (9^9 leaves unexpanded)."""
+    """What yaml.safe_load does: fast, because aliases become shared objects (9^9
+    leaves unexpanded).
+    """
     with no_hang():
         data = yaml.safe_load(BOMB)
     assert all(item is data['lol7'] for item in data['lol8'])
@@ -408,8 +411,8 @@ def test_aliases_and_merge_keys_still_work(tmp_path):
     first = '  - {position: [0.05597, 0.05222, -0.05631], '
     assert first in text
     merged = text.replace(first, '  - &spring {position: [0.05597, 0.05222, -0.05631], ').replace(
-        '  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, lateral_stiffness: 1779.0, '
-        'loss_factor: 0.06, reference_frequency: 10.0}',
+        '  - {position: [-0.04227, 0.05222, -0.05631], axial_stiffness: 3363.0, '
+        'lateral_stiffness: 1779.0, loss_factor: 0.06, reference_frequency: 10.0}',
         '  - {<<: *spring, position: [-0.04227, 0.05222, -0.05631]}',
     )
     assert merged.count('<<: *spring') == 1

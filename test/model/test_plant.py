@@ -54,8 +54,8 @@ def test_parameter_change_mid_run_keeps_streaming(comp):
 
 
 def test_bench_accelerometers_on_housing_and_kit_each_in_its_own_frame():
-    """Each sensor's 1x specific force (time domain) equals the frequency-domain acceleration of its
-    mount point on its own body, rotated into its frame; gravity shows in the sensor frame.
+    """Each sensor's 1x specific force (time domain) equals the frequency-domain acceleration of
+    its mount point on its own body, rotated into its frame; gravity shows in the sensor frame.
     """
     from scipy.spatial.transform import Rotation
 

@@ -27,7 +27,9 @@ def analyzer(channels=3, fs=FS, **kw):
 
 
 def sines(n, parts, fs=FS, channels=1, offset=0.0):
-    """(n, channels) sum of A cos(2 pi f t + phi) for (A, f, phi) in parts, same on every channel."""
+    """(n, channels) sum of A cos(2 pi f t + phi) for (A, f, phi) in parts, same
+    on every channel.
+    """
     t = np.arange(n) / fs
     y = offset + sum(a * np.cos(2 * np.pi * f * t + p) for a, f, p in parts)
     return np.tile(y[:, None], (1, channels))
@@ -39,7 +41,7 @@ def spectrum_of(x, channels=None, fs=FS, **kw):
     return an.compute()
 
 
-# -- settings ---------------------------------------------------------------------------------------
+# -- settings -------------------------------------------------------------------------------------
 
 
 def test_settings_defaults_and_schema():
@@ -123,7 +125,8 @@ def test_frequency_axis_exact(fs, length):
 )
 def test_enbw(window, bins):
     an = analyzer(window=window)
-    # analytic for Hann (sum w^2 / (sum w)^2 = (3/8) L / (L/2)^2) and rectangular; flattop to 4 digits
+    # analytic for Hann (sum w^2 / (sum w)^2 = (3/8) L / (L/2)^2) and rectangular;
+    # flattop to 4 digits
     assert an.enbw_hz == pytest.approx(bins * FS / L, rel=1e-12 if window != 'flattop' else 2e-5)
 
 
@@ -184,7 +187,8 @@ def test_flattop_reads_off_bin_sines_within_0p2_percent():
 
 def test_two_sines_more_than_4_bins_apart_are_resolved():
     span = settings().span
-    # on bin centres, 5 bins apart: each reads its amplitude, nothing in between (Hann lobe +-2 bins)
+    # on bin centres, 5 bins apart: each reads its amplitude, nothing in between
+    # (Hann lobe +-2 bins)
     sp = spectrum_of(sines(span, [(1.0, 200 * FS / L, 0.0), (0.5, 205 * FS / L, 1.0)]))
     v = sp.values[0]
     assert v[200] == pytest.approx(1.0, rel=1e-9) and v[205] == pytest.approx(0.5, rel=1e-9)
@@ -367,7 +371,9 @@ GRAVITY = np.array([0.1, -0.2, 9.80665])
 
 
 def angle(t, ripple=0.0, kind='per_rev', drift_hz=0.37):
-    """Crank angle [rad] for speed F_ROT (1 + ripple * (cos(2 pi F_ROT t) | sin(2 pi drift_hz t)))."""
+    """Crank angle [rad] for speed F_ROT
+    (1 + ripple * (cos(2 pi F_ROT t) | sin(2 pi drift_hz t))).
+    """
     w = 2 * np.pi * F_ROT
     if kind == 'per_rev':
         return 0.3 + w * t + ripple * np.sin(w * t)

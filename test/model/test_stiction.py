@@ -1,4 +1,6 @@
-"""Karnopp stick-slip of the shaft (model/shaft.py): at rest it stays at rest, it starts and stalls."""
+"""Karnopp stick-slip of the shaft (model/shaft.py): at rest it stays at rest, it
+starts and stalls.
+"""
 
 import dataclasses as dc
 import math
@@ -13,7 +15,9 @@ STEPS_PER_S = 20000
 
 
 def stop_run(comp):
-    """Paper scenario's motor part: on from rest for 10 s, then off for 9 s; shaft outputs after the stop."""
+    """Paper scenario's motor part: on from rest for 10 s, then off for 9 s; shaft outputs
+    after the stop.
+    """
     sim = Simulator(comp, state_decimation=10**9)
     sim.motor_on = True
     sim.step(10 * STEPS_PER_S)
@@ -47,7 +51,9 @@ def locked_rotor_torque(comp):
 
 @pytest.mark.parametrize('ratio, moves', [(0.9, True), (1.1, False)])
 def test_breakaway_at_the_static_friction_torque(comp, ratio, moves):
-    """Gas off: from rest the motor's locked-rotor torque turns the shaft only if it exceeds T_s."""
+    """Gas off: from rest the motor's locked-rotor torque turns the shaft only if
+    it exceeds T_s.
+    """
     t_start = locked_rotor_torque(comp)
     assert t_start == pytest.approx(
         comp.motor.starting_torque_ratio * comp.motor.rated_torque, rel=0.05

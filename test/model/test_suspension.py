@@ -16,7 +16,9 @@ def kit_on(comp, springs, inertia=(0.013, 0.0115, 0.0095)):
 
 
 def rigid_freqs(comp):
-    """Undamped rigid-base modes of the nominal stiffness (every link at its reference frequency)."""
+    """Undamped rigid-base modes of the nominal stiffness (every link at its
+    reference frequency).
+    """
     modes = modal.natural_modes(suspension.rigid_base(suspension.assemble(comp)), damping=False)
     return {m.dof: m.frequency_hz for m in modes}
 

@@ -1,4 +1,6 @@
-"""Time domain (RK4 shaft + exact modal structure) vs frequency domain (eq. 17) and shaft physics."""
+"""Time domain (RK4 shaft + exact modal structure) vs frequency domain (eq. 17)
+and shaft physics.
+"""
 
 import math
 

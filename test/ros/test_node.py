@@ -520,7 +520,8 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
             Parameter('publish_clock', value=True),
             Parameter('status_period', value=0.0),
             # at 4x real time the default rates publish 8000 Imu per wall second; a quarter of that
-            # keeps a slow or loaded machine from overrunning (the clock, not the streams, is tested)
+            # keeps a slow or loaded machine from overrunning (the clock, not the
+            # streams, is tested)
             Parameter('imu_rate', value=500.0),
             Parameter('motion_rate', value=100.0),
             Parameter('shaft_rate', value=100.0),
@@ -541,7 +542,8 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
         changed = time.monotonic()
         time.sleep(0.6)
     clock = np.array([c for _, c in ticks], dtype=np.int64)
-    # a jump would be the elapsed time x (4 - 1), seconds; one wake-up advances at most max_catch_up
+    # a jump would be the elapsed time x (4 - 1), seconds; one wake-up advances at
+    # most max_catch_up
     assert np.all(np.diff(clock) > 0) and np.diff(clock).max() <= 500_000_000, np.diff(clock).max()
     before = [c for w, c in ticks if w < changed - 0.05]
     after = [(w, c) for w, c in ticks if w > changed + 0.1]

@@ -164,7 +164,8 @@ class Fuzzer:
         wait_for(
             lambda: self.node.counters['commands'] >= self.expected_commands,
             30.0,
-            f'the node to take {self.expected_commands} commands (has {self.node.counters["commands"]})',
+            f'the node to take {self.expected_commands} commands (has '
+            f'{self.node.counters["commands"]})',
         )
         self.pending = 0
 
@@ -274,9 +275,9 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
 
         sequence()
         print(
-            f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic messages, '
-            f'{fz.invalid} invalid), rejected_inputs = {h.node.counters["rejected_inputs"]}, '
-            f'overruns = {h.node.pacer.overruns}'
+            f'\nfuzz: {fz.sequences} sequences, {fz.inputs} inputs ({fz.topic_msgs} topic '
+            f'messages, {fz.invalid} invalid), rejected_inputs = '
+            f'{h.node.counters["rejected_inputs"]}, overruns = {h.node.pacer.overruns}'
         )
         assert fz.sequences >= 10
         bag_dir = tmp_path
@@ -308,8 +309,12 @@ SCENARIOS = {
     'truncated': (ROOT / 'config/scenarios/restart_too_soon.yaml').read_bytes()[:-170],
     'truncated-mid-flow': b'name: x\nduration: 1.0\nevents:\n  - {at: 0.0, motor: tr',
     'wrong-types': b'name: 5\nduration: long\nevents: 7\n',
-    'wrong-event-types': b'name: x\nduration: 1.0\nevents:\n  - {at: soon, motor: maybe}\n  - [1, 2]\n',
-    'unknown-keys': b'name: x\nduration: 1.0\nfoo: 1\nevents:\n  - {at: 0.0, motor: true, colour: red}\n',
+    'wrong-event-types': (
+        b'name: x\nduration: 1.0\nevents:\n  - {at: soon, motor: maybe}\n  - [1, 2]\n'
+    ),
+    'unknown-keys': (
+        b'name: x\nduration: 1.0\nfoo: 1\nevents:\n  - {at: 0.0, motor: true, colour: red}\n'
+    ),
     'non-utf8': b'name: \xff\xfe\x00x\nduration: 1.0\n',
     'empty': b'',
     'not-a-mapping': b'- 1\n- 2\n',
@@ -494,7 +499,8 @@ def test_sigkill_loses_at_most_the_flush_period(tmp_path, listener):
     # the write that publishes a sample 'flush' after a chunk began flushes it; allow one loop more
     lost_s = (last - stamps[-1]) * 1e-9
     print(
-        f'\nSIGKILL: last published stamp - last stamp on disk = {lost_s:.3f} s (flush_period {flush} s)'
+        f'\nSIGKILL: last published stamp - last stamp on disk = {lost_s:.3f} s (flush_period '
+        f'{flush} s)'
     )
     assert stamps[-1] >= last - int((flush + 0.05) * 1e9), lost_s
 
@@ -582,8 +588,8 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
         stamps = stream_imu_stamps(files[0])
         assert stamps and gap_free(stamps)
         print(
-            f'\ndisk full: {len(stamps)} Imu samples ({len(stamps) * 0.5e-3:.1f} s) on a 2 MB tmpfs, '
-            f'{files[0].stat().st_size} B file, diag: {diag["bag_error"][:120]}'
+            f'\ndisk full: {len(stamps)} Imu samples ({len(stamps) * 0.5e-3:.1f} s) on a 2 MB '
+            f'tmpfs, {files[0].stat().st_size} B file, diag: {diag["bag_error"][:120]}'
         )
     finally:
         subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
@@ -629,7 +635,8 @@ def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_fil
         stamps = stream_imu_stamps(out)
         assert stamps and gap_free(stamps)
         print(
-            f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; {proc.stderr.strip()}'
+            f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; '
+            f'{proc.stderr.strip()}'
         )
     finally:
         subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)

@@ -21,8 +21,8 @@ def _window(signal_xyz, f_rot=25.0, seconds=4.0):
 
 
 def test_sine_orders_rms_crest_kurtosis_and_bands():
-    # x: 2x order (50 Hz) of 0.3 m/s^2 + gravity-like offset; y: a 20 Hz sine of 1 m/s^2 (in 3-50 Hz);
-    # z: a 400 Hz sine of 0.5 m/s^2 (in 150-900 Hz)
+    # x: 2x order (50 Hz) of 0.3 m/s^2 + gravity-like offset; y: a 20 Hz sine of 1 m/s^2
+    # (in 3-50 Hz); z: a 400 Hz sine of 0.5 m/s^2 (in 150-900 Hz)
     win = _window(
         [
             lambda t, b: 9.8 + 0.3 * np.cos(2 * b + 0.4),

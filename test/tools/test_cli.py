@@ -150,7 +150,7 @@ def test_running_speed(capsys, line, speed):
     assert rep['line_frequency_hz'] == (float(line) if line else 60.0)
 
 
-# --- errors ---------------------------------------------------------------------------------------
+# --- errors --------------------------------------------------------------------------------------
 
 
 def test_bad_config_exits_2_with_problems_on_stderr(capsys, tmp_path):

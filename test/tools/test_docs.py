@@ -70,7 +70,8 @@ def broken_links(page: Path, text: str) -> list[str]:
         dest = (page.parent / path).resolve() if path else page
         if not dest.exists():
             bad.append(
-                f'{target} (no file {dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest})'
+                f'{target} (no file '
+                f'{dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest})'
             )
         elif (
             anchor
@@ -114,7 +115,8 @@ def test_parameters_page_lists_every_node_parameter_and_the_node_yaml_changes():
 def test_readme_is_a_front_page():
     lines = (ROOT / 'README.md').read_text(encoding='utf-8').count('\n')
     assert lines <= README_MAX_LINES, (
-        f'README.md has {lines} lines (at most {README_MAX_LINES}): move reference material into docs/'
+        f'README.md has {lines} lines (at most {README_MAX_LINES}): move reference material into '
+        f'docs/'
     )
 
 

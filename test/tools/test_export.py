@@ -1,4 +1,6 @@
-"""``compressor-vib export``: tables read back with pandas equal the bag, message by message (issue 12)."""
+"""``compressor-vib export``: tables read back with pandas equal the bag, message by
+message (issue 12).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""The shipped Foxglove and PlotJuggler layouts: every topic and field path exists in a real bag."""
+"""The shipped Foxglove and PlotJuggler layouts: every topic and field path
+exists in a real bag.
+"""
 
 from __future__ import annotations
 

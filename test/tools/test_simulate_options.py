@@ -1,4 +1,6 @@
-"""``compressor-vib simulate``: --start-time, --overwrite, the output errors, tqdm progress (issue 12)."""
+"""``compressor-vib simulate``: --start-time, --overwrite, the output errors, tqdm
+progress (issue 12).
+"""
 
 from __future__ import annotations
 

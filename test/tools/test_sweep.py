@@ -112,8 +112,9 @@ def test_bad_fault_entry_is_an_error_row_and_the_rest_finish(local_sweep):
 
 
 def test_unbalance_moves_1x_as_the_faults_page_says(local_sweep):
-    # docs/faults/faults.md, unbalance (-30 % counterweight): 1x x 0.511 -> 0.794, y 0.325 -> 0.098,
-    # z 0.365 -> 0.512 m/s^2; 2x untouched. Same seed = same unit in both grid points.
+    # docs/faults/faults.md, unbalance (-30 % counterweight): 1x x 0.511 -> 0.794,
+    # y 0.325 -> 0.098, z 0.365 -> 0.512 m/s^2; 2x untouched. Same seed = same unit in both grid
+    # points.
     rows = _by_fault(_rows(local_sweep[0]))
     for seed in (1, 2):
         healthy, faulty = rows['healthy', seed], rows['unbalance', seed]
