@@ -19,6 +19,7 @@ from __future__ import annotations
 import errno as errno_codes
 import multiprocessing
 import signal
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -53,14 +54,30 @@ def _as_tuple(err: OSError) -> tuple:
 
 
 def _send_whole(conn, item) -> None:
-    """Send one item with SIGINT held until it is out: a Ctrl-C in the middle of a send would
-    leave half a message in the pipe, and the child would wait for the rest of it for ever.
+    """Send one item whole: a Ctrl-C in the middle of a send would leave half a message in the
+    pipe (a large one goes out as a header and a body), and the child would wait for the rest of
+    it for ever.
+
+    A SIGINT that arrives during the send is noted and handed to the previous handler (Python's
+    KeyboardInterrupt) once the item is out. Blocking SIGINT in this thread is not enough: the
+    kernel may deliver a process-directed signal to any thread that does not block it (numpy's
+    BLAS threads), and Python then raises KeyboardInterrupt in the main thread between the two
+    writes (seen as a rare hang of ``simulate`` after Ctrl-C). Off the main thread no
+    KeyboardInterrupt can interrupt the send, and Python allows no handler to be set there.
     """
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    if threading.current_thread() is not threading.main_thread():
+        conn.send(item)
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: caught.append(signum))
     try:
         conn.send(item)
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, None)
+    elif caught and previous == signal.SIG_DFL:
+        signal.raise_signal(signal.SIGINT)
 
 
 class _Terminated(Exception):
