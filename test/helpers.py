@@ -257,6 +257,21 @@ def node_process(*args: str) -> subprocess.Popen:
     return process.node_process(*args, domain=DOMAIN, cwd=ROOT)
 
 
+def logging_node(bag_dir: Path, *args: str) -> subprocess.Popen:
+    """The console node with ``config/node.yaml``, its bag under ``bag_dir``, no status line and
+    the further ROS arguments ``args``, on this session's domain (text pipes).
+    """
+    return node_process(
+        '--params-file',
+        str(ROOT / 'config/node.yaml'),
+        '-p',
+        f'bag.path:={bag_dir}',
+        '-p',
+        'status_period:=0.0',
+        *args,
+    )
+
+
 # --- bag test data (test_mcap_log, test_bag_process) --------------------------------------------
 
 TOPICS = [

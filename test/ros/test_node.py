@@ -21,12 +21,12 @@ from helpers import (
     DOMAIN,
     IMU_NS,
     IMU_RATE,
-    ROOT,
     SHAFT_RATE,
     Harness,
     Probe,
     assert_finished,
     gap_free,
+    logging_node,
     mcap_files,
     node_process,
     ns,
@@ -558,14 +558,7 @@ def test_real_time_factor_change_does_not_jump_the_clock(context):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_console_node_stops_on_signal_with_a_finished_bag(tmp_path, sig):
-    proc = node_process(
-        '--params-file',
-        str(ROOT / 'config/node.yaml'),
-        '-p',
-        f'bag.path:={tmp_path}',
-        '-p',
-        'status_period:=0.0',
-    )
+    proc = logging_node(tmp_path)
     code, err = process.signal_after_first_bag(
         proc, tmp_path, sig, 3.0, start_timeout=20.0, stop_timeout=15.0
     )

@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import (  # noqa: F401
+from helpers import (
     DOMAIN,
-    IMU_NS,
     ROOT,
     Harness,
     assert_finished,
     gap_free,
+    logging_node,  # noqa: F401
     mcap_files,
     node_process,
     ns,
@@ -386,15 +386,7 @@ def test_hostile_scenario_file_in_a_console_process(tmp_path):
 
 
 def _run_and_signal(tmp_path: Path, sig: int, after_s: float, *extra: str) -> tuple[int, str]:
-    proc = node_process(
-        '--params-file',
-        str(ROOT / 'config/node.yaml'),
-        '-p',
-        f'bag.path:={tmp_path}',
-        '-p',
-        'status_period:=0.0',
-        *extra,
-    )
+    proc = logging_node(tmp_path, *extra)
     return process.signal_after_first_bag(proc, tmp_path, sig, after_s)
 
 
@@ -467,16 +459,7 @@ def listener():
 
 def test_sigkill_loses_at_most_the_flush_period(tmp_path, listener):
     flush = 0.5
-    proc = node_process(
-        '--params-file',
-        str(ROOT / 'config/node.yaml'),
-        '-p',
-        f'bag.path:={tmp_path}',
-        '-p',
-        'status_period:=0.0',
-        '-p',
-        f'bag.flush_period:={flush}',
-    )
+    proc = logging_node(tmp_path, '-p', f'bag.flush_period:={flush}')
     try:
         wait_for(lambda: mcap_files(tmp_path) or proc.poll() is not None, 60.0, 'the bag file')
         wait_for(
@@ -541,13 +524,8 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
             'cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run'
         )
     try:
-        proc = node_process(
-            '--params-file',
-            str(ROOT / 'config/node.yaml'),
-            '-p',
-            f'bag.path:={mnt}',
-            '-p',
-            'status_period:=0.0',
+        proc = logging_node(
+            mnt,
             '-p',
             'bag.compression:=none',
             '-p',
