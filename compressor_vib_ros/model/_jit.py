@@ -18,7 +18,9 @@ the first, -> 78 with both):
 
 numba's on-disk cache checks only the caller's own source file, and callees are compiled into
 their callers: after editing a helper in another module, clear ``__pycache__`` (this was
-already so before the inlining).
+already so before the inlining). The time-domain loop (:mod:`.step_loop`) calls passes in three
+other modules (:mod:`.shaft_pass`, :mod:`.structure_pass`, :mod:`.output_pass`), so this holds
+for them too.
 """
 
 from numba import njit

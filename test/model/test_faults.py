@@ -179,16 +179,16 @@ def test_bearing_noise_force_is_the_rms_at_rated_speed_and_scales_with_speed(com
     """The parameter's meaning: RMS of the in-plane force vector at the rated speed, proportional
     to the speed, zero at rest; the moment is that of a force at the main bearing.
     """
-    from compressor_vib_ros.model import integrator
+    from compressor_vib_ros.model import bearing_noise
 
     worn = faults.effective(with_fault(comp, **WORN))
-    noise, key = integrator.bearing_noise_terms(worn), integrator.noise_key(0)
+    noise, key = bearing_noise.bearing_noise_terms(worn), bearing_noise.noise_key(0)
     w_rated = 2 * math.pi * comp.motor.rated_speed
 
     def loads(w, n=40000):
         out = np.zeros((n, 6))
         for step in range(n):
-            integrator.bearing_noise(step, w, noise, key, out.T, step)
+            bearing_noise.bearing_noise(step, w, noise, key, out.T, step)
         return out
 
     u = loads(w_rated)

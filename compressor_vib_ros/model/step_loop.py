@@ -1,0 +1,105 @@
+"""The compiled time-domain loop: ``n`` steps in chunks of CHUNK, each in passes.
+
+:func:`advance` works in chunks of ``CHUNK`` steps, each in passes that give the same numbers as
+one fused loop would: the shaft and kit load for the whole chunk (:mod:`.shaft_pass`, a
+latency-bound chain), then the structure (:mod:`.structure_pass`, vectorised over the modes),
+then the fast outputs from the stored modal states (vectorised over the steps) and the decimated
+states (vectorised over the components, :mod:`.output_pass`). Every value is computed by the
+same operations whatever the chunk or block boundaries, so the results do not depend on them.
+:class:`.integrator.Simulator` calls it; its docstring and the module's give the scheme.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+from .output_pass import add_feedthrough, add_gyro_feedthrough, gather_pass, output_pass
+from .shaft_pass import shaft_pass
+from .structure_pass import C_ON, structure_pass
+
+CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
+
+
+@kernel
+def advance(
+    n,
+    h,
+    st,
+    kc,
+    kr,
+    wk,
+    u,
+    op,
+    drive,
+    prescribed,
+    w_fixed,
+    i_rotor,
+    table,
+    g,
+    noise,
+    key,
+    om_d,
+    contact,
+    gyro_d,
+    fast,
+    states,
+    dec,
+    step0,
+    out_shaft,
+    out_fast,
+    out_states,
+):
+    """``n`` steps in chunks of CHUNK (see the module docstring).
+
+    st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and
+    the load u are updated in place; ``op`` and ``drive`` the line point and drive frequency (see
+    :func:`shaft_pass`); ``noise`` and ``key`` drive the bearing noise (see
+    :func:`.bearing_noise.bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
+    :func:`structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
+    gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states`` are
+    (Cr, Dm) output matrices from :meth:`.propagator.ModalPropagator.real_output`: the states are
+    the identity output at the recorded steps, gathered first. The per-step scratch rows are
+    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
+    """
+    width = CHUNK + 8
+    wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
+    gh = np.empty((2, width))
+    hist, acc = np.empty((2 * kc + kr, width)), np.empty((3, width))
+    sel_hist, sel_uh = np.empty((2 * kc + kr, width)), np.empty((6, width))
+    k_state = 0
+    for i0 in range(0, n, CHUNK):
+        c = min(CHUNK, n - i0)
+        wh[0], uh[:, 0] = st[1], u
+        shaft_pass(
+            c,
+            h,
+            st,
+            prescribed,
+            w_fixed,
+            op,
+            drive,
+            table,
+            g,
+            step0 + i0 + 1,
+            noise,
+            key,
+            wh,
+            uh,
+            out_shaft[i0:],
+        )
+        for i in range(c + 1):
+            spin[i] = i_rotor * wh[i]
+        structure_pass(
+            c, kc, kr, wk, spin, uh, om_d, contact[0], contact[1], fh, gyro_d[0], gh, hist, st
+        )
+        output_pass(c, fast[0], fast[1], hist, uh, acc, out_fast, i0)
+        if contact[0][C_ON] != 0.0:
+            add_feedthrough(c, contact[2], fh, out_fast, i0)
+        if gyro_d[0]:
+            add_gyro_feedthrough(c, gyro_d[1], gh, out_fast, i0)
+        first = (dec - (step0 + i0 + 1) % dec) % dec
+        count = gather_pass(first, c, dec, hist, uh, sel_hist, sel_uh)
+        output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
+        k_state += count
+        u[:] = uh[:, c]
