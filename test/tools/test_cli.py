@@ -2,12 +2,13 @@
 
 Runs ``cli.main`` in-process (capsys); one subprocess proves ``python -m compressor_vib_ros``.
 Paper values are typed in here from the paper (Table 1 analytic column, Table 2 analytic column in
-our axes, GUIDE.md section 1), not read from cli.py.
+our axes, GUIDE.md section 1), not read from tools/frequency_domain.py.
 """
 
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -52,6 +53,12 @@ def test_module_entry_point(capsys):
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == run_json(capsys, 'modes')
+
+
+def test_every_subcommand_has_a_handler():
+    """The parser (tools/arguments.py) and the dispatch (cli.COMMANDS) name the same commands."""
+    usage = cli.build_parser().format_usage()
+    assert re.search(r'\{([^}]*)\}', usage).group(1).split(',') == list(cli.COMMANDS)
 
 
 def test_modes_json_schema(capsys):

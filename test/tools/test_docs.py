@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from compressor_vib_ros.tools import cli
+from compressor_vib_ros.tools.describe import parameters_page
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = [ROOT / 'README.md'] + sorted((ROOT / 'docs').rglob('*.md'))
@@ -84,7 +85,7 @@ def broken_links(page: Path, text: str) -> list[str]:
 
 def test_parameters_page_is_current():
     checked_in = (ROOT / 'docs' / 'parameters.md').read_text(encoding='utf-8')
-    assert cli.parameters_page() == checked_in, (
+    assert parameters_page() == checked_in, (
         f'docs/parameters.md is stale: run `{REGENERATE}` and commit the result'
     )
 
@@ -92,14 +93,14 @@ def test_parameters_page_is_current():
 def test_describe_write_writes_the_page(tmp_path, capsys):
     out = tmp_path / 'parameters.md'
     assert cli.main(['describe', '--write', str(out)]) == 0
-    assert out.read_text(encoding='utf-8') == cli.parameters_page()
+    assert out.read_text(encoding='utf-8') == parameters_page()
     assert cli.main(['describe']) == 2  # neither a table nor --write
 
 
 def test_parameters_page_lists_every_node_parameter_and_the_node_yaml_changes():
     from compressor_vib_ros.ros.parameters import RUNTIME, leaves
 
-    page = cli.parameters_page()
+    page = parameters_page()
     rows = {
         line.split('|')[1].strip().strip('`'): line.split('|')
         for line in page.splitlines()
