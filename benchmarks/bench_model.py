@@ -22,7 +22,8 @@ excluded and reported separately):
     structures.
 
 ``--baseline REV`` also times the ``Simulator`` of git revision REV (extracted to a temporary
-directory under another package name) in the same run, side by side. Usage::
+directory under another package name) in the same run, side by side, in one block and in 10 ms
+blocks (the per-call overhead). Usage::
 
     PYTHONPATH=. python benchmarks/bench_model.py --baseline 1536769 > benchmarks/RESULTS_model.md
 """
@@ -346,6 +347,11 @@ def time_simulators(comp, repeat: int, baseline: str | None, ref: np.ndarray, t_
                 Path(tmp) / 'config' / 'compressor.yaml'
             )  # its own file
             variants[f'Simulator ({baseline}), 6 fast rows'] = (old, old_comp, {})
+            variants[f'Simulator ({baseline}), 6 fast rows, 10 ms blocks'] = (
+                old,
+                old_comp,
+                {'block_s': 0.01},
+            )
         devs = {
             label: deviation(ideal_start_states(module, c, t_ref), ref)
             for label, (module, c, kw) in variants.items()

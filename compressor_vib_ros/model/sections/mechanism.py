@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from ..schema import VECTOR3, known, param
 
+# A worn main bearing's knocking; shared by Mechanism and the bearing fault (sections/faults.py).
 BEARING_NOISE = dict(
     unit='N',
     lo=0.0,
