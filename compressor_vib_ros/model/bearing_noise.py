@@ -3,7 +3,7 @@
 A counter-based generator: each step's force is a function of the run's seed and the global
 step number (splitmix64's finaliser as the hash, Box-Muller for the normals), so a run is the
 same for any block split. The time-domain kernel adds it to the kit load
-(:func:`integrator.load_at`).
+(:func:`shaft_pass.load_at`).
 """
 
 from __future__ import annotations
