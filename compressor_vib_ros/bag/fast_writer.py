@@ -55,15 +55,8 @@ from mcap.records import (
 )
 from mcap.writer import MCAP0_MAGIC
 
-from .writer import (
-    LIBRARY,
-    BagWriteError,
-    FileFacts,
-    TopicSpec,
-    bag_metadata,
-    resolve_topics,
-    topics_metadata,
-)
+from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
+from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
@@ -129,7 +122,7 @@ def _resolved(topics: tuple[TopicSpec, ...]):
 
 
 def _yaml(value) -> str:
-    """``writer.dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
+    """``metadata.dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
     return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
 
 

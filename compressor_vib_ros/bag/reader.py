@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
 from .inspect import finished
-from .writer import message_class
+from .metadata import message_class
 
 
 def bag_files(path: str | Path) -> list[Path]:

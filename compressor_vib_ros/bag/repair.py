@@ -29,7 +29,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .inspect import finished
-from .writer import FileFacts, bag_metadata, dump_yaml
+from .metadata import FileFacts, bag_metadata, dump_yaml
 
 ROSBAG2_RECORD = 'rosbag2'
 BACKUP_SUFFIX = '.truncated'

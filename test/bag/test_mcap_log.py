@@ -32,6 +32,7 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 
+from compressor_vib_ros.bag import metadata  # noqa: E402
 from compressor_vib_ros.bag import writer as mcap_log  # noqa: E402
 from compressor_vib_ros.bag.writer import (  # noqa: E402
     QOS_PROFILES,
@@ -269,7 +270,7 @@ def _definition_sections(text: str) -> tuple[str, list[tuple[str, str]]]:
 )
 def test_schema_text_is_msg_files_with_rosbag2_delimiters(bag, msg_type, deps):
     path, writer = bag
-    share = Path(mcap_log._share_dir('std_msgs')).parent
+    share = Path(metadata._share_dir('std_msgs')).parent
     with open(writer.files[0], 'rb') as f:
         schema = next(
             s for s in make_reader(f).get_summary().schemas.values() if s.name == msg_type
