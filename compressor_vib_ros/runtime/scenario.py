@@ -20,19 +20,16 @@ from __future__ import annotations
 
 import copy
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..model import params
 from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
+from .spec_reading import PATH_TOKEN, LineLoader, number, strip_lines
 
 ACTIONS = ('motor', 'line_frequency', 'line_frequency_ramp', 'set')
-_PATH_TOKEN = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
 
 
 @dataclass(frozen=True)
@@ -56,15 +53,6 @@ class Scenario:
     source: str
 
 
-class _LineLoader(yaml.SafeLoader):
-    """Safe loader that records the 1-based line of every mapping under ``__line__``."""
-
-    def construct_mapping(self, node, deep=False):
-        mapping = super().construct_mapping(node, deep=deep)
-        mapping['__line__'] = node.start_mark.line + 1
-        return mapping
-
-
 def load_scenario(path: str | Path, raw_config: dict | None = None) -> Scenario:
     """Load and validate a scenario file; ``raw_config`` (the compressor mapping) checks
     ``set``.
@@ -73,7 +61,7 @@ def load_scenario(path: str | Path, raw_config: dict | None = None) -> Scenario:
     # the compressor files' hardened reader: size limit, UTF-8, alias bombs and recursive
     # aliases refused before anything walks the document, duplicate keys reported
     text = params.read_text(path, 'a scenario')
-    doc, problems = params.parse_yaml(text, str(path), loader_class=_LineLoader)
+    doc, problems = params.parse_yaml(text, str(path), loader_class=LineLoader)
     if problems:
         raise ConfigError(problems, str(path))
     return parse_scenario(doc, str(path), raw_config)
@@ -89,7 +77,7 @@ def parse_scenario(doc: Any, source: str, raw_config: dict | None = None) -> Sce
         problems.append(
             f'line {line}: unknown key {key!r} (known: name, description, duration, events)'
         )
-    duration = _number(doc.get('duration'), 'duration', line, problems, lo=1e-3, hi=1e6)
+    duration = number(doc.get('duration'), 'duration', line, problems, lo=1e-3, hi=1e6)
     events_raw = doc.get('events', [])
     if not isinstance(events_raw, list):
         problems.append(f'line {line}: events: expected a list of events')
@@ -109,20 +97,6 @@ def parse_scenario(doc: Any, source: str, raw_config: dict | None = None) -> Sce
     )
 
 
-def _number(value, key, line, problems, lo=-math.inf, hi=math.inf) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float))
-        or not math.isfinite(value)
-        or not lo <= value <= hi
-    ):
-        problems.append(
-            f'line {line}: {key}: got {value!r}, expected a number in [{lo:g}, {hi:g}]'
-        )
-        return math.nan
-    return float(value)
-
-
 def _parse_event(item, duration, raw_config, problems) -> list[Event]:
     if not isinstance(item, dict):
         problems.append(f'events: expected a mapping like {{at: 0.0, motor: true}}, got {item!r}')
@@ -138,7 +112,7 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
             f'got {actions}'
         )
         return []
-    at = _number(
+    at = number(
         item.get('at'),
         'at',
         line,
@@ -152,7 +126,7 @@ def _parse_event(item, duration, raw_config, problems) -> list[Event]:
             problems.append(f'line {line}: motor: got {value!r}, expected true or false')
         return [Event(at, kind, value, line)]
     if kind == 'line_frequency':
-        return [Event(at, kind, _number(value, kind, line, problems, *LINE_RANGE), line)]
+        return [Event(at, kind, number(value, kind, line, problems, *LINE_RANGE), line)]
     if kind == 'line_frequency_ramp':
         return _ramp(at, value, line, problems)
     return [Event(at, 'set', _parse_set(value, line, raw_config, problems), line)]
@@ -167,8 +141,8 @@ def _ramp(at, value, line, problems) -> list[Event]:
             f'line {line}: line_frequency_ramp: expected {{to: Hz, duration: s}}, got {value!r}'
         )
         return []
-    to = _number(value['to'], 'line_frequency_ramp.to', line, problems, *LINE_RANGE)
-    span = _number(value['duration'], 'line_frequency_ramp.duration', line, problems, 0.0, 1e5)
+    to = number(value['to'], 'line_frequency_ramp.to', line, problems, *LINE_RANGE)
+    span = number(value['duration'], 'line_frequency_ramp.duration', line, problems, 0.0, 1e5)
     if not (math.isfinite(to) and math.isfinite(span)):
         return []
     return [Event(at, 'line_frequency_ramp', (to, span), line)]
@@ -178,22 +152,13 @@ def _parse_set(value, line, raw_config, problems) -> dict:
     if not isinstance(value, dict) or len(value) <= 1:
         problems.append(f'line {line}: set: expected a mapping of parameter paths to values')
         return {}
-    changes = _strip_lines({k: v for k, v in value.items() if k != '__line__'})
+    changes = strip_lines({k: v for k, v in value.items() if k != '__line__'})
     if raw_config is not None:
         try:
             apply_changes(raw_config, changes, f'line {line}')
         except ConfigError as exc:
             problems += [f'line {line}: set: {p}' for p in exc.problems]
     return changes
-
-
-def _strip_lines(value):
-    """The value without the loader's ``__line__`` marks (nested mappings of a ``set``)."""
-    if isinstance(value, dict):
-        return {k: _strip_lines(v) for k, v in value.items() if k != '__line__'}
-    if isinstance(value, list):
-        return [_strip_lines(v) for v in value]
-    return value
 
 
 def apply_changes(raw_config: dict, changes: dict, source: str) -> tuple[dict, params.Compressor]:
@@ -214,7 +179,7 @@ def _assign(raw: dict, path: str, value) -> None:
     tokens = path.split('.')
     node = raw
     for i, token in enumerate(tokens):
-        m = _PATH_TOKEN.fullmatch(token)
+        m = PATH_TOKEN.fullmatch(token)
         if not m:
             raise KeyError(token)
         key, index = m.group(1), m.group(2)

@@ -50,15 +50,8 @@ import numpy as np
 from ..model import params
 from ..model.line import LINE_RANGE
 from ..model.schema import ConfigError
-from .scenario import (
-    _PATH_TOKEN,
-    Scenario,
-    _LineLoader,
-    _number,
-    _strip_lines,
-    apply_changes,
-    load_scenario,
-)
+from .scenario import Scenario, apply_changes, load_scenario
+from .spec_reading import PATH_TOKEN, LineLoader, number, strip_lines
 
 KEYS = (
     'name',
@@ -85,7 +78,7 @@ def _key_line_loader(lines: dict) -> type:
     ``lines[mapping's line, key]``.
     """
 
-    class Loader(_LineLoader):
+    class Loader(LineLoader):
         def construct_mapping(self, node, deep=False):
             mapping = super().construct_mapping(node, deep=deep)
             for key_node, _ in node.value:
@@ -269,7 +262,7 @@ def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scena
         problems += [f'line {line}: scenario {name!r}: {p}' for p in exc.problems]
         return raw, Scenario(name, '', math.nan, (), str(file))
     if 'duration' in doc:
-        duration = _number(
+        duration = number(
             doc['duration'], 'duration', line_of('duration'), problems, lo=1e-3, hi=1e6
         )
         scenario = dataclasses.replace(scenario, duration=duration)
@@ -283,7 +276,7 @@ def _window(value, scenario: Scenario, line: int, problems: list) -> tuple[float
         )
         return math.nan, math.nan
     hi = scenario.duration if math.isfinite(scenario.duration) else 1e6
-    start, end = (_number(v, 'features_window', line, problems, lo=0.0, hi=hi) for v in value)
+    start, end = (number(v, 'features_window', line, problems, lo=0.0, hi=hi) for v in value)
     if start >= end:
         problems.append(
             f'line {line}: features_window: start {start:g} s must be before end {end:g} s'
@@ -319,7 +312,7 @@ def _grid(value, raw: dict, line_of, line: int, problems: list) -> tuple[tuple[s
         if not (isinstance(values, list) and values):
             problems.append(f'line {line}: grid.{key}: expected a non-empty list of values')
             continue
-        values = [_strip_lines(v) for v in values]
+        values = [strip_lines(v) for v in values]
         _grid_problems(key, values, raw, line, problems)
         out.append((str(key), tuple(values)))
     return tuple(out)
@@ -342,7 +335,7 @@ def _grid_problems(key: str, values: list, raw: dict, line: int, problems: list)
         return
     if key == 'line_frequency':
         for v in values:
-            _number(v, 'grid.line_frequency', line, problems, *LINE_RANGE)
+            number(v, 'grid.line_frequency', line, problems, *LINE_RANGE)
         return
     for v in values:
         try:
@@ -361,7 +354,7 @@ def _scatter(value, raw: dict, grid_keys: set, line_of, line: int, problems: lis
     out = []
     for key, sigma in value.items():
         line = line_of(at, key)
-        sigma = _number(sigma, f'scatter.{key}', line, problems, lo=0.0, hi=MAX_SIGMA)
+        sigma = number(sigma, f'scatter.{key}', line, problems, lo=0.0, hi=MAX_SIGMA)
         leaves = _leaves(raw, str(key))
         if not leaves:
             problems.append(
@@ -377,7 +370,7 @@ def _leaves(raw, key: str) -> list[tuple[str, float]]:
     """(concrete dotted key, number) under ``key``; a list section without ``[i]`` fans out."""
     nodes = [('', raw)]
     for token in key.split('.'):
-        m = _PATH_TOKEN.fullmatch(token)
+        m = PATH_TOKEN.fullmatch(token)
         if not m:
             return []
         name, index = m.group(1), m.group(2)
