@@ -26,6 +26,7 @@ from ..model.spectrum import Spectrum, to_rows
 from ..runtime.monitoring import Monitor
 from ..runtime.release import Batch
 from ..runtime.timebase import stamp_ns
+from .fast_cdr import TailEncoder
 
 LEVELS = {
     'OK': DiagnosticStatus.OK,
@@ -36,6 +37,7 @@ LEVELS = {
 SPECTRUM = ('housing/spectrum', 'std_msgs/msg/Float64MultiArray')
 DIAGNOSTICS = ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 Status = Callable[[], tuple[dict[str, str], str]]
+_SPECTRUM_CDR = TailEncoder('data')
 
 
 class DiagnosticsStreams:
@@ -63,7 +65,7 @@ class DiagnosticsStreams:
                 Batch(
                     *SPECTRUM,
                     stamp,
-                    [serialize_message(spectrum_message(self.monitor.spectrum()))],
+                    [spectrum_payload(self.monitor.spectrum())],
                 )
             )
         if due.diagnostics:
@@ -94,19 +96,31 @@ class DiagnosticsStreams:
 def spectrum_message(spec: Spectrum) -> Float64MultiArray:
     """A spectrum as a self-describing Float64MultiArray (see the module docstring)."""
     rows = to_rows(spec)
+    msg = _spectrum_layout(spec, rows.shape)
+    msg.data = rows.ravel().tolist()
+    return msg
+
+
+def spectrum_payload(spec: Spectrum) -> bytes:
+    """``serialize_message(spectrum_message(spec))``, without building the data list."""
+    rows = to_rows(spec)
+    return _SPECTRUM_CDR.encode(_spectrum_layout(spec, rows.shape), rows)
+
+
+def _spectrum_layout(spec: Spectrum, shape: tuple[int, int]) -> Float64MultiArray:
+    """The spectrum's message without its data: the layout of ``shape`` (rows, bins)."""
     label = (
         f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; '
         f'window={spec.window}; '
         f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; '
         f'averages={spec.segments}'
     )
-    n_rows, n_bins = rows.shape
+    n_rows, n_bins = shape
     msg = Float64MultiArray()
     msg.layout.dim = [
         MultiArrayDimension(label=label, size=n_rows, stride=n_rows * n_bins),
         MultiArrayDimension(label='bin', size=n_bins, stride=n_bins),
     ]
-    msg.data = rows.ravel().tolist()
     return msg
 
 

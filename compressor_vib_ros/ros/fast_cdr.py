@@ -5,8 +5,14 @@ serialise through rclpy. Once a message's strings and sequence lengths are fixed
 one joint name), its CDR layout is fixed too, and only a few scalar fields change from message
 to message. :class:`PatchEncoder` serialises a template once with
 ``rclpy.serialization.serialize_message``, finds where each varying field lives by serialising
-probes (so no CDR rule is hand-written), and then writes whole columns of values into a
-``(n, size)`` byte array at once.
+probes (so no CDR rule is hand-written; the offsets are kept per template for the process), and
+then writes whole columns of values into a ``(n, size)`` byte array at once. :class:`Rows` hands
+such an array on as a sequence of ``bytes`` (one per message, made when asked for) that a bag
+writer takes whole (``np.asarray(rows)``).
+
+:class:`TailEncoder` does the same for messages that end in a ``float64[]`` (the spectra's
+``std_msgs/Float64MultiArray``): rclpy serialises the message without its values, and the
+values' bytes follow the prefix learnt, by a probe, for that rest and that many values.
 
 rclpy leaves CDR alignment padding uninitialised (two serialisations of one message can differ
 in those bytes), so a field is located where two different probe values both appear; the tests
@@ -16,11 +22,11 @@ the padding.
 
 from __future__ import annotations
 
-import copy
-from typing import Sequence
+import functools
+from collections.abc import Sequence
 
 import numpy as np
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 _KINDS = {
     'float64': ('<f8', (1.2345678901234567e-289, -9.87654321012345e271)),
@@ -49,29 +55,13 @@ class PatchEncoder:
     """
 
     def __init__(self, template, fields: dict[str, str]):
-        self.template = template
-        self.base = np.frombuffer(serialize_message(template), dtype=np.uint8)
+        data = serialize_message(template)
+        self.base = np.frombuffer(data, dtype=np.uint8)
+        offsets = _offsets(type(template), data, tuple(fields.items()))
         self.fields = {
-            path: (self._locate(path, kind), np.dtype(_KINDS[kind][0]))
-            for path, kind in fields.items()
+            path: (offset, np.dtype(_KINDS[kind][0]))
+            for (path, kind), offset in zip(fields.items(), offsets)
         }
-
-    def _locate(self, path: str, kind: str) -> int:
-        """Byte offset of ``path``: the one place where both probe values show up."""
-        dtype, probes = _KINDS[kind]
-        hits = []
-        for probe in probes:
-            msg = copy.deepcopy(self.template)
-            _set_path(msg, path, probe)
-            data = serialize_message(msg)
-            if len(data) != self.base.size:
-                raise ValueError(f'field {path} changes the message size: layout is not fixed')
-            pattern = np.array([probe], dtype=dtype).tobytes()
-            hits.append({i for i in range(len(data)) if data.startswith(pattern, i)})
-        common = hits[0] & hits[1]
-        if len(common) != 1:
-            raise ValueError(f'could not locate field {path} in the serialised template')
-        return common.pop()
 
     @property
     def size(self) -> int:
@@ -94,6 +84,122 @@ class PatchEncoder:
     def encode_bytes(self, n: int, columns: dict[str, Sequence]) -> list[bytes]:
         """As :meth:`encode`, one ``bytes`` object per message (for publish_raw / MCAP)."""
         return [row.tobytes() for row in self.encode(n, columns)]
+
+    def encode_rows(self, n: int, columns: dict[str, Sequence]) -> Rows:
+        """As :meth:`encode`, as :class:`Rows` (for bag writers, which take the array whole)."""
+        return Rows(self.encode(n, columns))
+
+
+@functools.lru_cache(maxsize=64)
+def _offsets(cls: type, template: bytes, fields: tuple[tuple[str, str], ...]) -> tuple[int, ...]:
+    """Byte offset of each ``(path, kind)`` in the CDR ``template`` of a ``cls`` message: the one
+    place where both probe values show up (computed once per template and process).
+    """
+    out = []
+    for path, kind in fields:
+        dtype, probes = _KINDS[kind]
+        hits = []
+        for probe in probes:
+            msg = deserialize_message(template, cls)
+            _set_path(msg, path, probe)
+            data = serialize_message(msg)
+            if len(data) != len(template):
+                raise ValueError(f'field {path} changes the message size: layout is not fixed')
+            hits.append(_occurrences(data, np.array([probe], dtype=dtype).tobytes()))
+        common = hits[0] & hits[1]
+        if len(common) != 1:
+            raise ValueError(f'could not locate field {path} in the serialised template')
+        out.append(common.pop())
+    return tuple(out)
+
+
+def _occurrences(data: bytes, pattern: bytes) -> set[int]:
+    """Every offset at which ``pattern`` starts in ``data`` (overlapping ones too)."""
+    found, at = set(), data.find(pattern)
+    while at >= 0:
+        found.add(at)
+        at = data.find(pattern, at + 1)
+    return found
+
+
+class Rows(Sequence):
+    """Serialised messages of one size as the rows of an ``(n, size)`` uint8 array.
+
+    A read-only sequence of ``bytes`` (``rows[i]`` copies row i out; a slice is a ``Rows`` view),
+    and ``np.asarray(rows)`` is the array itself: a bag writer takes a batch in one copy, while
+    publishers and other writers see the same bytes as from :meth:`PatchEncoder.encode_bytes`.
+    """
+
+    def __init__(self, array: np.ndarray):
+        if array.ndim != 2 or array.dtype != np.uint8:
+            raise ValueError(
+                f'Rows wants an (n, size) uint8 array, got {array.dtype}{array.shape}'
+            )
+        self.array = array
+
+    def __len__(self) -> int:
+        return len(self.array)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return Rows(self.array[i])
+        return self.array[i].tobytes()
+
+    def __iter__(self):
+        return map(np.ndarray.tobytes, self.array)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        if dtype is not None and np.dtype(dtype) != np.uint8:
+            raise TypeError(f'Rows are uint8, not {dtype}')
+        return self.array.copy() if copy else self.array
+
+
+class TailEncoder:
+    """Serialise messages whose last field is a ``float64[]``, as ``serialize_message`` does.
+
+    ``encode(msg, values)`` gives the bytes of ``msg`` with ``field`` set to ``values``, ``msg``
+    holding that field empty. The bytes before the values (the rest of the message, the
+    sequence length, alignment padding) are learnt from rclpy once per distinct rest (its
+    ``repr``: every field) and number of values: two serialisations with different probe values
+    must each end in its values, and the first one's prefix followed by the second one's values
+    must decode to the second message. Up to ``cache`` prefixes are kept.
+    """
+
+    def __init__(self, field: str, cache: int = 64):
+        self.field, self.cache = field, cache
+        self._prefixes: dict[tuple[str, int], bytes] = {}
+
+    def encode(self, msg, values) -> bytes:
+        """CDR of ``msg`` (``field`` empty) with ``field = values`` (any shape, row-major)."""
+        data = np.ascontiguousarray(values, dtype='<f8').reshape(-1)
+        key = (repr(msg), data.size)
+        prefix = self._prefixes.get(key)
+        if prefix is None:
+            if len(self._prefixes) >= self.cache:
+                self._prefixes.clear()
+            prefix = self._prefixes[key] = self._prefix(msg, data.size)
+        return prefix + data.tobytes()
+
+    def _prefix(self, msg, n: int) -> bytes:
+        if len(getattr(msg, self.field)):
+            raise ValueError(f'{type(msg).__name__}.{self.field} must be empty in the template')
+        probes = [np.arange(1, n + 1, dtype='<f8') * f for f in (np.pi, -np.e)]
+        probed = []
+        for probe in probes:
+            filled = deserialize_message(serialize_message(msg), type(msg))
+            setattr(filled, self.field, probe.tolist())
+            probed.append(serialize_message(filled))
+        cut = len(probed[0]) - 8 * n
+        prefix = probed[0][:cut]
+        if not (
+            all(p.endswith(v.tobytes()) for p, v in zip(probed, probes))
+            and deserialize_message(prefix + probes[1].tobytes(), type(msg)) == filled
+        ):
+            raise ValueError(f'{type(msg).__name__}.{self.field} is not a float64[] ending it')
+        return prefix
 
 
 def stamp_columns(stamps_ns: np.ndarray, prefix: str = 'header.stamp') -> dict[str, np.ndarray]:

@@ -1,6 +1,7 @@
 """A plant's outputs as the serialised messages a run records: the sensor streams
 (:mod:`.streams`), spectrum and diagnostics (:mod:`.diagnostics`) and the commands that drove it
-(:mod:`.interfaces`), all stamped from the model's step counter.
+(:mod:`.interfaces`), all stamped from the model's step counter. The streams' payloads are
+:class:`~.fast_cdr.Rows` (offline runs hand them to a bag writer whole).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class Recording:
         t0_ns: int = 0,
     ):
         self.plant, self.t0_ns = plant, int(t0_ns)
-        self.streams = Streams(plant, streams, t0_ns)
+        self.streams = Streams(plant, streams, t0_ns, rows=True)
         self.diagnostics = DiagnosticsStreams(Monitor(plant, monitor), t0_ns)
 
     def topics(self) -> list[tuple[str, str]]:

@@ -63,11 +63,16 @@ def imu_topics(sensors) -> list[str]:
 
 
 class Streams:
-    """Turns :class:`PlantBlock` results into per-topic message batches."""
+    """Turns :class:`PlantBlock` results into per-topic message batches.
 
-    def __init__(self, plant: Plant, settings: StreamSettings, t0_ns: int = 0):
+    Payloads are lists of ``bytes`` (publishers), or with ``rows=True`` one
+    :class:`~.fast_cdr.Rows` per batch (bag writers take its array whole; the bytes are the same).
+    """
+
+    def __init__(self, plant: Plant, settings: StreamSettings, t0_ns: int = 0, rows: bool = False):
         comp: Compressor = plant.comp
         self.settings, self.t0_ns = settings, int(t0_ns)
+        self._encode = PatchEncoder.encode_rows if rows else PatchEncoder.encode_bytes
         self.rate = comp.simulation.internal_rate
         self.motion_dec = require_decimation('motion_rate', self.rate, settings.motion_rate)
         self.shaft_dec = require_decimation('shaft_rate', self.rate, settings.shaft_rate)
@@ -129,7 +134,7 @@ class Streams:
             f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)
         }
         return Batch(
-            self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._imu[i].encode_bytes(n, cols)
+            self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._encode(self._imu[i], n, cols)
         )
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
@@ -141,7 +146,7 @@ class Streams:
                 'kit/pose',
                 'geometry_msgs/msg/PoseStamped',
                 st,
-                self._pose.encode_bytes(len(idx), stamp_columns(st) | _pose_columns(x[:, :6])),
+                self._encode(self._pose, len(idx), stamp_columns(st) | _pose_columns(x[:, :6])),
             )
         ]
         if self._gather is not None:
@@ -152,7 +157,7 @@ class Streams:
                     'housing/displacement',
                     'geometry_msgs/msg/PointStamped',
                     st,
-                    self._point.encode_bytes(len(idx), cols),
+                    self._encode(self._point, len(idx), cols),
                 )
             )
         return out
@@ -170,7 +175,7 @@ class Streams:
             'shaft/state',
             'sensor_msgs/msg/JointState',
             st,
-            self._joint.encode_bytes(len(idx), cols),
+            self._encode(self._joint, len(idx), cols),
         )
 
 

@@ -1,4 +1,6 @@
-"""PatchEncoder output is byte-identical to rclpy.serialization.serialize_message."""
+"""PatchEncoder output decodes as rclpy's; TailEncoder output is byte-identical to
+rclpy.serialization.serialize_message; Rows are the bytes of encode_bytes.
+"""
 
 import numpy as np
 import pytest
@@ -6,8 +8,12 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from compressor_vib_ros.ros.fast_cdr import PatchEncoder, stamp_columns
+from compressor_vib_ros.model.plant import Plant
+from compressor_vib_ros.ros.diagnostics import spectrum_message, spectrum_payload
+from compressor_vib_ros.ros.fast_cdr import PatchEncoder, Rows, TailEncoder, stamp_columns
+from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -22,6 +28,26 @@ def assert_same(row: bytes, expected, enc):
         TYPESTORE.deserialize_cdr(serialize_message(expected), name),
     )
     assert repr(ours) == repr(ref)
+
+
+def assert_read_bytes_equal(ours: bytes, expected, tail: int = 0) -> None:
+    """``ours`` is rclpy's serialisation of ``expected`` in every byte rclpy's decoder reads.
+
+    rclpy leaves alignment padding uninitialised (two serialisations of one message may differ
+    there), so the bytes are compared where flipping one changes what rclpy decodes; the last
+    ``tail`` bytes (values, no padding) are compared as they are.
+    """
+    ref = serialize_message(expected)
+    assert len(ours) == len(ref) and deserialize_message(ours, type(expected)) == expected
+    assert ours[len(ref) - tail :] == ref[len(ref) - tail :]
+    for i in range(len(ref) - tail):
+        flipped = bytearray(ref)
+        flipped[i] ^= 0xFF
+        try:
+            read = deserialize_message(bytes(flipped), type(expected)) != expected
+        except Exception:  # noqa: BLE001 - a byte whose change breaks decoding is read too
+            read = True
+        assert not read or ours[i] == ref[i], f'byte {i} of {len(ref)}'
 
 
 def imu_template(frame):
@@ -86,3 +112,45 @@ def test_joint_state_and_pose_rows_match_rclpy():
 def test_a_field_that_changes_the_layout_is_refused():
     with pytest.raises(IndexError):
         PatchEncoder(JointState(name=['a']), {'position.0': 'float64'})
+
+
+def test_rows_are_the_same_bytes_as_encode_bytes():
+    enc = PatchEncoder(imu_template('housing'), {'linear_acceleration.x': 'float64'})
+    cols = {'linear_acceleration.x': np.linspace(-1.0, 1.0, 7)}
+    rows, listed = enc.encode_rows(7, cols), enc.encode_bytes(7, cols)
+    assert list(rows) == listed and rows == listed and len(rows) == 7
+    assert rows[3] == listed[3] and list(rows[2:7:2]) == listed[2:7:2]
+    assert isinstance(rows[1:], Rows) and np.asarray(rows) is rows.array
+    assert np.asarray(rows).shape == (7, enc.size)
+    with pytest.raises(ValueError, match='uint8'):
+        Rows(np.zeros((2, 3), np.int16))
+
+
+@pytest.mark.parametrize('label', ['', 'a', 'abcd', 'rows: frequency_hz, x; averages=12'])
+@pytest.mark.parametrize('n', [0, 1, 5, 12])
+def test_tail_encoder_is_serialize_message(label, n):
+    values = np.random.default_rng(n).normal(size=(4, n)) if n else np.zeros((4, 0))
+    layout = Float64MultiArray()
+    layout.layout.dim = [
+        MultiArrayDimension(label=label, size=4, stride=4 * n),
+        MultiArrayDimension(label='bin', size=n, stride=n),
+    ]
+    full = Float64MultiArray(layout=layout.layout, data=values.ravel().tolist())
+    assert_read_bytes_equal(TailEncoder('data').encode(layout, values), full)
+
+
+def test_spectrum_payload_is_the_spectrum_message_serialised(comp):
+    plant = Plant(comp, seed=1)
+    plant.motor_on = True
+    monitor = Monitor(plant, MonitorSettings())
+    monitor.push(plant.advance(int(6.0 * plant.rate)))
+    spec = monitor.spectrum()
+    message = spectrum_message(spec)
+    assert_read_bytes_equal(spectrum_payload(spec), message, tail=8 * len(message.data))
+
+
+def test_tail_encoder_refuses_a_message_that_does_not_end_in_the_field():
+    with pytest.raises(ValueError, match=r'not a float64\[\] ending it'):
+        TailEncoder('position').encode(JointState(), [1.0, 2.0])
+    with pytest.raises(ValueError, match='must be empty in the template'):
+        TailEncoder('data').encode(Float64MultiArray(data=[1.0]), [1.0])
