@@ -140,15 +140,18 @@ def breakdown(spec, run, path: Path) -> dict[str, float]:
     recording.command = _accumulate(spent, 'recording', recording.command)
     collect = _accumulate(spent, 'features', collector)
     write = _accumulate(
-        spent, 'writer', lambda b: bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads)
+        spent,
+        'writer',
+        lambda batches: bag.write_block(
+            [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
+        ),
     )
 
     def on_block(pb):
         collect(pb)
-        for b in recording.block(pb):
-            write(b)
+        write(recording.block(pb))
 
-    runner.run(on_block, lambda c: write(recording.command(c)))
+    runner.run(on_block, lambda c: write([recording.command(c)]))
     _accumulate(spent, 'writer', bag.close)()
     _accumulate(spent, 'features', lambda: features(collector.window()))()
     return spent

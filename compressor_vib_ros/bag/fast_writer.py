@@ -56,61 +56,17 @@ from mcap.records import (
 from mcap.writer import MCAP0_MAGIC
 
 from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
+from .records import Framed, merge_by_time, message_index, message_records
 from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
-_HEADER = np.dtype(
-    [
-        ('opcode', 'u1'),
-        ('length', '<u8'),
-        ('channel', '<u2'),
-        ('sequence', '<u4'),
-        ('log_time', '<u8'),
-        ('publish_time', '<u8'),
-    ]
-)  # a Message record's fixed part
-_INDEX_ENTRY = np.dtype([('time', '<u8'), ('offset', '<u8')])
-_COMPRESS = {'zstd': zstandard.compress, 'lz4': lz4.frame.compress, 'none': None}
-
-
-def message_records(
-    channel_id: int,
-    log_times: np.ndarray,
-    payloads: Sequence[bytes],
-    sizes: np.ndarray | None = None,
-):
-    """The MCAP Message records of one channel's messages (sequence 0, publish time = log time),
-    as one bytes-like object (a uint8 array when the payloads share a size); ``sizes`` are the
-    payloads' lengths if known.
-    """
-    n = len(payloads)
-    sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n) if sizes is None else sizes
-    head = np.zeros(n, _HEADER)
-    head['opcode'] = Opcode.MESSAGE
-    head['length'] = _HEADER.itemsize - 9 + sizes
-    head['channel'] = channel_id
-    head['log_time'] = head['publish_time'] = log_times
-    if n and (sizes == sizes[0]).all():  # fixed layout: one (n, header + size) byte matrix
-        out = np.empty((n, _HEADER.itemsize + int(sizes[0])), np.uint8)
-        out[:, : _HEADER.itemsize] = head.view(np.uint8).reshape(n, _HEADER.itemsize)
-        out[:, _HEADER.itemsize :] = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, -1)
-        return out.reshape(-1)
-    raw = head.tobytes()
-    step = _HEADER.itemsize
-    return b''.join(
-        part for i, p in enumerate(payloads) for part in (raw[i * step : (i + 1) * step], p)
-    )
-
-
-def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:
-    """A MessageIndex record: (log time, offset in the uncompressed chunk) per message."""
-    entries = np.empty(len(times), _INDEX_ENTRY)
-    entries['time'], entries['offset'] = times, offsets
-    body = entries.tobytes()
-    return (
-        struct.pack('<BQHI', Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
-    )
+ZSTD_LEVEL = 1  # see the module docstring
+_COMPRESS = {
+    'zstd': lambda level: zstandard.ZstdCompressor(level=level).compress,
+    'lz4': lambda level: lz4.frame.compress,
+    'none': lambda level: None,
+}
 
 
 @functools.lru_cache(maxsize=8)
@@ -128,21 +84,30 @@ def _yaml(value) -> str:
 
 @dataclass
 class _Pending:
-    """The open chunk: record bytes, and per channel the log times and offsets of its messages."""
+    """The open chunk: record bytes, and the log time, channel and offset of each message."""
 
     parts: list = field(default_factory=list)
     size: int = 0
-    times: dict = field(default_factory=dict)
-    offsets: dict = field(default_factory=dict)
+    blocks: list = field(default_factory=list)  # (times, channels, offsets) per written block
 
-    def add(self, channel_id: int, times: np.ndarray, data, offsets: np.ndarray) -> None:
-        self.times.setdefault(channel_id, []).append(times)
-        self.offsets.setdefault(channel_id, []).append(offsets + self.size)
-        self.parts.append(data)
-        self.size += memoryview(data).nbytes
+    def add(self, framed: Framed) -> None:
+        offsets = np.zeros(len(framed.lengths), np.int64)
+        np.cumsum(framed.lengths[:-1], out=offsets[1:])
+        self.blocks.append((framed.times, framed.channels, offsets + self.size))
+        self.parts.append(framed.data)
+        self.size += framed.data.nbytes
 
-    def count(self, channel_id: int) -> int:
-        return sum(len(t) for t in self.times.get(channel_id, ()))
+    def count(self) -> int:
+        return sum(len(t) for t, _, _ in self.blocks)
+
+    def indexes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """(log times, offsets) of each channel's messages, by channel id."""
+        times, channels, offsets = (np.concatenate(col) for col in zip(*self.blocks))
+        out = {}
+        for ch in np.unique(channels).tolist():
+            mine = channels == ch
+            out[ch] = times[mine], offsets[mine]
+        return out
 
 
 @dataclass
@@ -162,6 +127,7 @@ class ChunkWriter:
     :param topics: the topics, as for ``BagWriter``.
     :param compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
     :param chunk_size: uncompressed bytes after which the open chunk is written.
+    :param zstd_level: the zstd level of ``'zstd'`` chunks (:data:`ZSTD_LEVEL`).
     :raises BagWriteError: the file cannot be created.
     """
 
@@ -172,6 +138,7 @@ class ChunkWriter:
         *,
         compression: str = 'zstd',
         chunk_size: int = 4 << 20,
+        zstd_level: int = ZSTD_LEVEL,
     ):
         path = Path(path)
         if path.suffix != '.mcap':
@@ -182,6 +149,7 @@ class ChunkWriter:
                 'chunk_size > 0'
             )
         self._compression, self._chunk_size = compression, chunk_size
+        self._compress = _COMPRESS[compression](zstd_level)
         self._schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
@@ -201,14 +169,43 @@ class ChunkWriter:
 
     # --- public API ---------------------------------------------------------------------------
 
-    def write_many(
-        self, topic: str, log_times_ns: Sequence[int], payloads: Sequence[bytes]
-    ) -> None:
-        """Record messages of one topic (CDR bytes; log times [ns] non-decreasing per topic)."""
-        channel = self._channels.get(topic)
-        if channel is None:
-            raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
+    def write_many(self, topic: str, log_times_ns: Sequence[int], payloads) -> None:
+        """Record messages of one topic: ``write_block([(topic, log_times_ns, payloads)])``."""
+        self.write_block([(topic, log_times_ns, payloads)])
+
+    def write_block(self, batches: Sequence[tuple[str, Sequence[int], Sequence]]) -> None:
+        """Record the messages of one block of time, several topics, in log-time order.
+
+        :param batches: ``(topic, log times [ns], payloads)`` per topic; payloads are CDR bytes
+            objects or one ``(n, size)`` uint8 array (``ros.fast_cdr.Rows``); each topic's
+            times must be non-decreasing and not precede its previous message.
+        :raises ValueError: an unknown topic or bad times (nothing of the block is written).
+        :raises BagWriteError: an I/O error, now or earlier.
+
+        As ``BagWriter.write_block``: the messages are merged by log time across the topics
+        (stable: equal times keep the batches' order), so blocks handed over in time order give
+        a file whose log times never decrease from one Message record to the next.
+        """
         self._refuse_if_stopped()
+        checked = [self._checked(*batch) for batch in batches]
+        framed = [
+            message_records(self._channels[topic].id, times, payloads)
+            for topic, times, payloads in checked
+            if len(times)
+        ]
+        if not framed:
+            return
+        self._pending.add(merge_by_time(framed))
+        for topic, times, _ in checked:
+            if len(times):
+                self._last[topic] = int(times[-1])
+        if self._pending.size >= self._chunk_size:
+            self._guarded(self._write_chunk)
+
+    def _checked(self, topic: str, log_times_ns, payloads) -> tuple[str, np.ndarray, Sequence]:
+        """``(topic, log times as int64, payloads)``; ValueError if they cannot be recorded."""
+        if topic not in self._channels:
+            raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
         times = np.asarray(log_times_ns, dtype=np.int64)
         if len(times) != len(payloads) or (
             len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())
@@ -216,15 +213,7 @@ class ChunkWriter:
             raise ValueError(
                 f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic'
             )
-        if not len(times):
-            return
-        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
-        records = message_records(channel.id, times, payloads, sizes)
-        starts = np.concatenate([[0], np.cumsum(sizes[:-1] + _HEADER.itemsize)])
-        self._pending.add(channel.id, times, records, starts)
-        self._last[topic] = int(times[-1])
-        if self._pending.size >= self._chunk_size:
-            self._guarded(self._write_chunk)
+        return topic, times, payloads
 
     def close(self) -> None:
         """Write the open chunk, the closing ``rosbag2`` metadata and the summary; idempotent."""
@@ -326,18 +315,15 @@ class ChunkWriter:
     def _write_chunk(self) -> None:
         """The open chunk, compressed, then its message indexes; counted as on disk."""
         p = self._pending
-        if not p.times:
+        if not p.blocks:
             return
         data = b''.join(p.parts)
-        times = {ch: np.concatenate(t) for ch, t in p.times.items()}
-        start, end = (
-            min(int(t.min()) for t in times.values()),
-            max(int(t.max()) for t in times.values()),
-        )
-        compress = _COMPRESS[self._compression]
-        packed = compress(data) if compress else data
+        indexes = p.indexes()
+        start = min(int(t[0]) for t, _ in indexes.values())
+        end = max(int(t[-1]) for t, _ in indexes.values())
+        packed = self._compress(data) if self._compress else data
         chunk = Chunk(
-            compression=self._compression if compress else '',
+            compression=self._compression if self._compress else '',
             data=packed,
             message_start_time=start,
             message_end_time=end,
@@ -347,9 +333,9 @@ class ChunkWriter:
         chunk_start = self._offset
         self._emit(chunk)
         index_start, offsets = self._offset, {}
-        for ch, t in times.items():
+        for ch, (times, at) in indexes.items():
             offsets[ch] = self._offset
-            self._emit(message_index(ch, t, np.concatenate(p.offsets[ch])))
+            self._emit(message_index(ch, times, at))
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
@@ -363,14 +349,14 @@ class ChunkWriter:
                 uncompressed_size=len(data),
             )
         )
-        self._count_on_disk(times, start, end)
+        self._count_on_disk({ch: len(t) for ch, (t, _) in indexes.items()}, start, end)
         self._pending = _Pending()
 
-    def _count_on_disk(self, times: dict, start: int, end: int) -> None:
+    def _count_on_disk(self, counts: dict[int, int], start: int, end: int) -> None:
         f = self._file
         f.start, f.end = min(f.start, start), max(f.end, end)
         for c in self._channels.values():
-            n = len(times.get(c.id, ()))
+            n = counts.get(c.id, 0)
             c.total_count += n
             f.count += n
 
@@ -445,7 +431,7 @@ class ChunkWriter:
 
     def _fail(self, err: OSError) -> None:
         """Cut the file back to its last complete chunk, stop, raise BagWriteError."""
-        lost = sum(self._pending.count(c.id) for c in self._channels.values())
+        lost = self._pending.count()
         path, end = self._file.path, self._complete_end()
         if self._stream is not None:
             try:

@@ -59,14 +59,13 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     recording = Recording(plant)
     try:
         with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
-
-            def write(
-                batches,
-            ):  # ChunkWriter keeps each topic in order, not yet the block across topics
-                for b in batches:
-                    bag.write_many(absolute(b.topic), b.stamps_ns, b.payloads)
-
-            record(_Tee(runner, collect), recording, write)
+            record(
+                _Tee(runner, collect),
+                recording,
+                lambda batches: bag.write_block(
+                    [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
+                ),
+            )
     except BaseException:
         part.unlink(missing_ok=True)  # bags/ holds finished bags only
         raise

@@ -1,4 +1,6 @@
-"""Bags are in log-time order across channels, record by record (issue 12, item 4)."""
+"""Bags are in log-time order across channels, record by record (issue 12, item 4; sweep bags:
+issue 13).
+"""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
+from compressor_vib_ros.bag.fast_writer import ChunkWriter
 from compressor_vib_ros.bag.writer import BagWriter, TopicSpec
 
 TOPICS = [
@@ -50,6 +53,25 @@ def _f64(value: float) -> bytes:
     return serialize_message(Float64(data=value))
 
 
+def _block(block: int) -> list[tuple[str, list[int], list[bytes]]]:
+    """Block ``block`` of three topics at different rates (10 ms blocks)."""
+    t0 = block * 10_000_000
+    a = [t0 + k * 500_000 for k in range(20)]  # 2 kHz
+    b = [t0 + k * 2_000_000 for k in range(1, 6)]  # 500 Hz, not on the block start
+    batches = [('/a', a, [_f64(t) for t in a]), ('/b', b, [_f64(t) for t in b])]
+    if block % 7 == 0:
+        batches.append(('/c', [t0 + 10_000_000], [b'\x00\x01\x00\x00\x01']))  # at the block's end
+    return batches
+
+
+def _by_topic(path: Path) -> dict[str, list[int]]:
+    with path.open('rb') as f:
+        got = {}
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            got.setdefault(channel.topic, []).append(message.log_time)
+    return got
+
+
 def test_write_block_merges_topics_by_log_time_across_flushes_and_chunks(tmp_path):
     """Blocks of three topics at different rates, flushed every 30 ms and closing chunks at 2 kB:
     every record follows the previous one in log time, and every message is there.
@@ -58,25 +80,34 @@ def test_write_block_merges_topics_by_log_time_across_flushes_and_chunks(tmp_pat
     written = {}
     with BagWriter(path, TOPICS, chunk_size=2048, flush_period=0.03) as bag:
         for block in range(50):
-            t0 = block * 10_000_000  # 10 ms blocks
-            a = [t0 + k * 500_000 for k in range(20)]  # 2 kHz
-            b = [t0 + k * 2_000_000 for k in range(1, 6)]  # 500 Hz, not on the block start
-            batches = [('/a', a, [_f64(t) for t in a]), ('/b', b, [_f64(t) for t in b])]
-            if block % 7 == 0:
-                batches.append(
-                    ('/c', [t0 + 10_000_000], [b'\x00\x01\x00\x00\x01'])
-                )  # at the block's end
+            batches = _block(block)
             for topic, times, _ in batches:
                 written.setdefault(topic, []).extend(times)
             bag.write_block(batches)
         bag.write('/c', b'\x00\x01\x00\x00\x00', 500_000_000)  # a single message after the blocks
     written['/c'].append(500_000_000)
     assert assert_time_ordered(path) == sum(len(v) for v in written.values())
+    assert _by_topic(path) == written
+
+
+def test_chunk_writer_merges_topics_by_log_time_across_chunks(tmp_path):
+    """The sweep's ChunkWriter, with the fixed-size topic handed over as one (n, size) array:
+    the same order, record by record, across 2 kB chunks.
+    """
+    path = tmp_path / 'sweep.mcap'
+    written = {}
+    with ChunkWriter(path, TOPICS, chunk_size=2048) as bag:
+        for block in range(50):
+            batches = _block(block)
+            for topic, times, _ in batches:
+                written.setdefault(topic, []).extend(times)
+            topic, times, payloads = batches[0]
+            rows = np.frombuffer(b''.join(payloads), np.uint8).reshape(len(payloads), -1)
+            bag.write_block([(topic, times, rows), *batches[1:]])
+    assert assert_time_ordered(path) == sum(len(v) for v in written.values())
+    assert _by_topic(path) == written
     with path.open('rb') as f:
-        got = {}
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            got.setdefault(channel.topic, []).append(message.log_time)
-    assert got == written
+        assert len(make_reader(f).get_summary().chunk_indexes) > 10
 
 
 def test_write_block_refuses_a_topic_going_back_and_writes_nothing_of_that_block(tmp_path):

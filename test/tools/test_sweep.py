@@ -20,6 +20,8 @@ import distributed
 import pyarrow.parquet as pq
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
 
 from compressor_vib_ros.runtime.features import NAMES
@@ -139,6 +141,13 @@ def test_bags_are_complete_rosbag2_files(local_sweep):
     with AnyReader([path]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts['/housing/imu'] == 4001 and counts['/motor/enable'] == 1
+    with open(path, 'rb') as fh:  # front to back, CRCs checked: log time never goes back
+        times = [
+            r.log_time
+            for r in StreamReader(fh, validate_crcs=True).records
+            if isinstance(r, Message)
+        ]
+    assert len(times) == summary.statistics.message_count and times == sorted(times)
 
 
 def test_rerun_computes_nothing(local_sweep, tmp_path):
