@@ -7,7 +7,8 @@ scenario (18 s simulated, features over 6-10 s), each from the compressor mappin
 * model alone: ``apply_changes`` + ``Plant`` + ``ScenarioRunner`` with no sink;
 * sweep run without bags: the same plus the window's features (``sweep_run.execute``);
 * sweep run with bags: plus the recording (streams, spectra, diagnostics, CDR) and the MCAP
-  through ``bag.fast_writer.ChunkWriter``, zstd (as simulate) and lz4;
+  through ``bag.fast_writer.ChunkWriter``: zstd at its level (``ZSTD_LEVEL``), zstd at level 3
+  (mcap's default, as simulate writes) and lz4;
 * the previous path for comparison: the same recording into ``bag.writer.BagWriter`` in this
   process (what ``simulate``'s child process does, on one core).
 
@@ -23,17 +24,21 @@ runs per minute per core = rate / workers.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import functools
 import os
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+for _name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):  # as sweep workers
+    os.environ.setdefault(_name, '1')  # run (tools/sweep.WORKER_ENV), before numpy is imported
 
 from bench_offline import machine  # noqa: E402
 
-from compressor_vib_ros.bag.fast_writer import ChunkWriter  # noqa: E402
+from compressor_vib_ros.bag.fast_writer import ZSTD_LEVEL, ChunkWriter  # noqa: E402
 from compressor_vib_ros.bag.writer import BagWriter  # noqa: E402
 from compressor_vib_ros.model.plant import Plant  # noqa: E402
 from compressor_vib_ros.ros.recording import Recording  # noqa: E402
@@ -41,9 +46,8 @@ from compressor_vib_ros.runtime.features import WindowCollector, features  # noq
 from compressor_vib_ros.runtime.runner import ScenarioRunner  # noqa: E402
 from compressor_vib_ros.runtime.scenario import apply_changes  # noqa: E402
 from compressor_vib_ros.runtime.sweep_spec import load_sweep  # noqa: E402
-from compressor_vib_ros.tools import sweep  # noqa: E402
+from compressor_vib_ros.tools import sweep, sweep_run  # noqa: E402
 from compressor_vib_ros.tools.simulate import absolute, record, topic_specs  # noqa: E402
-from compressor_vib_ros.tools.sweep_run import execute  # noqa: E402
 
 SPEC = """\
 name: bench
@@ -61,8 +65,30 @@ def model_alone(spec, run) -> None:
     ScenarioRunner(Plant(comp, seed=run.seed), spec.scenario, raw).run(lambda pb: None)
 
 
-def sweep_run(spec, run, out: Path) -> None:
-    row = execute(spec, run, str(out))
+#: bag variants of a sweep run: name -> (bag_compression, zstd level)
+BAGS = {
+    f'zstd level {ZSTD_LEVEL}': ('zstd', ZSTD_LEVEL),
+    'zstd level 3': ('zstd', 3),
+    'lz4': ('lz4', None),
+}
+
+
+@contextlib.contextmanager
+def _zstd_level(level: int | None):
+    """Sweep runs write their bags at zstd ``level`` (the spec has no such key: a bench knob)."""
+    if level is None:
+        yield
+        return
+    sweep_run.ChunkWriter = functools.partial(ChunkWriter, zstd_level=level)
+    try:
+        yield
+    finally:
+        sweep_run.ChunkWriter = ChunkWriter
+
+
+def one_sweep_run(spec, run, out: Path, level: int | None = None) -> None:
+    with _zstd_level(level):
+        row = sweep_run.execute(spec, run, str(out))
     assert row['status'] == 'ok', row['error']
 
 
@@ -87,22 +113,27 @@ def _timed(fn, k: int) -> tuple[float, float]:
     return time.process_time() - c0, time.perf_counter() - w0
 
 
+def _bag_variant(spec, run, out: Path, level: int | None):
+    """Repetition k of a sweep run with bags into ``<out>_<k>``."""
+    return lambda k: one_sweep_run(spec, run, Path(f'{out}_{k}'), level)
+
+
 def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
     """Best (CPU, wall) time [s] of each variant over ``repeat`` interleaved repetitions."""
     run = spec.runs()[0]
     variants = {
         'model alone': lambda k: model_alone(spec, run),
-        'sweep run, no bags': lambda k: sweep_run(
+        'sweep run, no bags': lambda k: one_sweep_run(
             dataclasses.replace(spec, bags=False), run, tmp / f'n{k}'
         ),
-        'sweep run, bags (ChunkWriter, zstd)': lambda k: sweep_run(spec, run, tmp / f'z{k}'),
-        'sweep run, bags (ChunkWriter, lz4)': lambda k: sweep_run(
-            dataclasses.replace(spec, bag_compression='lz4'), run, tmp / f'l{k}'
-        ),
-        'previous path: recording into BagWriter, same process': lambda k: bag_writer_run(
-            spec, run, tmp / f'b{k}.mcap'
-        ),
     }
+    for i, (name, (compression, level)) in enumerate(BAGS.items()):
+        variants[f'sweep run, bags (ChunkWriter, {name})'] = _bag_variant(
+            dataclasses.replace(spec, bag_compression=compression), run, tmp / f'b{i}', level
+        )
+    variants['previous path: recording into BagWriter, same process'] = lambda k: bag_writer_run(
+        spec, run, tmp / f'w{k}.mcap'
+    )
     for fn in variants.values():  # warm-up: JIT caches, imports, cached topic resolution
         fn(-1)
     times = {name: [] for name in variants}
@@ -186,17 +217,18 @@ def main() -> None:
             breakdown(spec, spec.runs()[0], tmp / f'stages_{k}.mcap') for k in range(args.repeat)
         ]
         stages = {name: min(s[name] for s in stages) for name in stages[0]}
-        zstd_mb, lz4_mb = (
-            next((tmp / d / 'bags').glob('*.mcap')).stat().st_size / 1e6 for d in ('z0', 'l0')
-        )
+        sizes = {
+            name: next((tmp / f'b{i}_0' / 'bags').glob('*.mcap')).stat().st_size / 1e6
+            for i, name in enumerate(BAGS)
+        }
         scaling = {(w, b): throughput(spec, tmp, w, b) for b in (False, True) for w in (1, 2)}
-    text = report(best, stages, scaling, zstd_mb, lz4_mb, load0, args)
+    text = report(best, stages, scaling, sizes, load0, args)
     print(text)
     if args.out:
         args.out.write_text(text, encoding='utf-8')
 
 
-def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
+def report(best, stages, scaling, sizes, load0, args) -> str:
     cpu0, wall0 = best['model alone']
     lines = [
         f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})',
@@ -218,9 +250,10 @@ def report(best, stages, scaling, zstd_mb, lz4_mb, load0, args) -> str:
     model = stages['build'] + stages['model']
     lines += [
         '',
-        f'Bag sizes: {zstd_mb:.2f} MB (zstd), {lz4_mb:.2f} MB (lz4).',
+        'Bag sizes: ' + ', '.join(f'{mb:.2f} MB ({name})' for name, mb in sizes.items()) + '.',
         '',
-        "## Where a bag run's CPU goes (zstd; each stage's best of the repetitions)",
+        f"## Where a bag run's CPU goes (zstd level {ZSTD_LEVEL}; each stage's best of the "
+        'repetitions)',
         '',
         '| stage | CPU [ms] | / (build + model) |',
         '|---|---|---|',

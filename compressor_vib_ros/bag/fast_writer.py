@@ -56,7 +56,7 @@ from mcap.records import (
 from mcap.writer import MCAP0_MAGIC
 
 from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
-from .records import Framed, merge_by_time, message_index, message_records
+from .records import Framed, message_index, message_records
 from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
@@ -137,7 +137,7 @@ class ChunkWriter:
         topics: Sequence[TopicSpec],
         *,
         compression: str = 'zstd',
-        chunk_size: int = 4 << 20,
+        chunk_size: int = 1 << 20,
         zstd_level: int = ZSTD_LEVEL,
     ):
         path = Path(path)
@@ -189,13 +189,13 @@ class ChunkWriter:
         self._refuse_if_stopped()
         checked = [self._checked(*batch) for batch in batches]
         framed = [
-            message_records(self._channels[topic].id, times, payloads)
+            (self._channels[topic].id, times, payloads)
             for topic, times, payloads in checked
             if len(times)
         ]
         if not framed:
             return
-        self._pending.add(merge_by_time(framed))
+        self._pending.add(message_records(framed))
         for topic, times, _ in checked:
             if len(times):
                 self._last[topic] = int(times[-1])

@@ -5,9 +5,9 @@ every message (4-12 us). Here one batch of one channel becomes one :class:`Frame
 header array for the fixed part of every record (opcode, length, channel, sequence 0, log time,
 publish time = log time) and, when the payloads share a size (the fixed-layout streams, handed
 over as an ``(n, size)`` uint8 array such as ``ros.fast_cdr.Rows``), one ``(n, 31 + size)`` byte
-matrix: one copy of the payloads. :func:`merge_by_time` orders several channels' records by log
-time with a stable sort and gathers the variable-length records in that order with pyarrow's
-``take`` (a C++ gather of a binary array; no per-record Python work).
+matrix: one copy of the payloads, straight into the block's buffer. The block's records are then
+ordered by log time across channels with a stable sort, the variable-length records gathered in
+that order by pyarrow's ``take`` (a C++ gather of a binary array; no per-record Python work).
 """
 
 from __future__ import annotations
@@ -57,59 +57,71 @@ def payload_rows(payloads) -> np.ndarray | None:
     return rows
 
 
-def message_records(channel_id: int, log_times: np.ndarray, payloads) -> Framed:
-    """The Message records of one channel's messages (payloads: bytes objects, or an
-    ``(n, size)`` uint8 array, see :func:`payload_rows`).
+def message_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Framed:
+    """The Message records of one block of time in log-time order: ``(channel id, log times
+    [ns], payloads)`` per batch, payloads as bytes objects or an ``(n, size)`` uint8 array (see
+    :func:`payload_rows`). Every batch is framed straight into the block's buffer; records out of
+    time order across batches are then gathered in order (:func:`_in_time_order`).
     """
-    n, rows = len(log_times), payload_rows(payloads)
-    if rows is None:
-        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
-    else:
-        sizes = np.full(n, rows.shape[1], dtype=np.int64)
-    head = np.zeros(n, HEADER)
+    rows = [payload_rows(payloads) for _, _, payloads in batches]
+    sizes = [
+        np.full(len(times), r.shape[1], np.int64)
+        if r is not None
+        else np.fromiter(map(len, p), dtype=np.int64, count=len(times))
+        for (_, times, p), r in zip(batches, rows)
+    ]
+    lengths = np.concatenate(sizes) + HEADER.itemsize
+    data = np.empty(int(lengths.sum()), np.uint8)
+    at = 0
+    for (channel_id, times, payloads), r, size in zip(batches, rows, sizes):
+        end = at + int(size.sum()) + len(size) * HEADER.itemsize
+        _frame(data[at:end], _headers(channel_id, times, size), payloads if r is None else r)
+        at = end
+    times = np.concatenate([np.asarray(t, np.int64) for _, t, _ in batches])
+    channels = np.concatenate([np.full(len(t), c, np.uint16) for c, t, _ in batches])
+    return _in_time_order(Framed(data, lengths, times, channels))
+
+
+def _headers(channel_id: int, log_times, sizes: np.ndarray) -> np.ndarray:
+    """The fixed part of each record (sequence 0, publish time = log time)."""
+    head = np.zeros(len(sizes), HEADER)
     head['opcode'] = Opcode.MESSAGE
     head['length'] = HEADER.itemsize - 9 + sizes
     head['channel'] = channel_id
     head['log_time'] = head['publish_time'] = log_times
-    if rows is None and n and (sizes == sizes[0]).all():
-        rows = np.frombuffer(b''.join(payloads), np.uint8).reshape(n, -1)
-    if rows is not None:  # fixed layout: one (n, header + size) byte matrix
-        out = np.empty((n, HEADER.itemsize + rows.shape[1]), np.uint8)
-        out[:, : HEADER.itemsize] = head.view(np.uint8).reshape(n, HEADER.itemsize)
-        out[:, HEADER.itemsize :] = rows
-        data = out.reshape(-1)
-    else:
-        raw, step = head.tobytes(), HEADER.itemsize
-        joined = b''.join(
-            part for i, p in enumerate(payloads) for part in (raw[i * step : (i + 1) * step], p)
-        )
-        data = np.frombuffer(joined, np.uint8)
-    channels = np.full(n, channel_id, dtype=np.uint16)
-    return Framed(data, sizes + HEADER.itemsize, np.asarray(log_times, np.int64), channels)
+    return head
 
 
-def merge_by_time(parts: Sequence[Framed]) -> Framed:
-    """The records of ``parts`` in log-time order; a stable sort, so equal times keep the order
-    of ``parts`` (as ``BagWriter.write_block``) and records already in order are not moved.
-    """
-    if len(parts) == 1:
-        return parts[0]
-    data = np.concatenate([p.data for p in parts])
-    lengths, times, channels = (
-        np.concatenate([getattr(p, name) for p in parts])
-        for name in ('lengths', 'times', 'channels')
+def _frame(out: np.ndarray, head: np.ndarray, payloads) -> None:
+    """Write records (``head`` + payload each) into ``out``, the bytes they take."""
+    n, step = len(head), HEADER.itemsize
+    if isinstance(payloads, np.ndarray):  # fixed layout: an (n, header + size) byte matrix
+        matrix = out.reshape(n, step + payloads.shape[1])
+        matrix[:, :step] = head.view(np.uint8).reshape(n, step)
+        matrix[:, step:] = payloads
+        return
+    raw = head.tobytes()
+    joined = b''.join(
+        part for i, p in enumerate(payloads) for part in (raw[i * step : (i + 1) * step], p)
     )
-    if (np.diff(times) >= 0).all():
-        return Framed(data, lengths, times, channels)
-    order = np.argsort(times, kind='stable')
-    offsets = np.zeros(len(lengths) + 1, np.int64)
-    np.cumsum(lengths, out=offsets[1:])
+    out[:] = np.frombuffer(joined, np.uint8)
+
+
+def _in_time_order(framed: Framed) -> Framed:
+    """``framed`` with its records sorted by log time; a stable sort, so equal times keep their
+    order (as ``BagWriter.write_block``) and records already in order are not moved.
+    """
+    if (np.diff(framed.times) >= 0).all():
+        return framed
+    order = np.argsort(framed.times, kind='stable')
+    offsets = np.zeros(len(order) + 1, np.int64)
+    np.cumsum(framed.lengths, out=offsets[1:])
     records = pa.LargeBinaryArray.from_buffers(
-        pa.large_binary(), len(lengths), [None, pa.py_buffer(offsets), pa.py_buffer(data)]
+        pa.large_binary(), len(order), [None, pa.py_buffer(offsets), pa.py_buffer(framed.data)]
     )
     gathered = records.take(pa.array(order)).buffers()[2]
-    merged = np.frombuffer(gathered, np.uint8, count=int(offsets[-1]))
-    return Framed(merged, lengths[order], times[order], channels[order])
+    data = np.frombuffer(gathered, np.uint8, count=int(offsets[-1]))
+    return Framed(data, framed.lengths[order], framed.times[order], framed.channels[order])
 
 
 def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:

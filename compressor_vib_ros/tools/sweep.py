@@ -50,13 +50,37 @@ from . import sweep_index
 from .sweep_run import execute
 
 Outcome = tuple[Run, dict | None, str]  # the run, its row (None: lost) and why it was lost
+#: One thread per BLAS / OpenMP pool in each local worker, as Dask's nanny starts its workers
+#: (``distributed.nanny.pre-spawn-environ``): a run is one thread, and a library pool per worker
+#: only contends for the cores the other workers use (benchmarks/RESULTS_sweep.md).
+WORKER_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1', 'MKL_NUM_THREADS': '1'}
+
+
+@contextlib.contextmanager
+def _environment(values: dict[str, str]):
+    """``os.environ`` with ``values`` set while the block runs, restored afterwards."""
+    saved = {key: os.environ.get(key) for key in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def local_outcomes(spec: SweepSpec, runs: list[Run], out: Path, workers: int) -> Iterator[Outcome]:
-    """Run ``runs`` in a pool of ``workers`` fresh processes (forkserver), as they finish."""
+    """Run ``runs`` in a pool of ``workers`` fresh processes (forkserver), as they finish.
+
+    The pool's processes start (at the first submits) with :data:`WORKER_ENV`, if this is the
+    process's first forkserver (a running one keeps the environment it was started with).
+    """
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('forkserver'))
     try:
-        futures = {pool.submit(execute, spec, run, str(out)): run for run in runs}
+        with _environment(WORKER_ENV):
+            futures = {pool.submit(execute, spec, run, str(out)): run for run in runs}
         for fut in as_completed(futures):
             exc = fut.exception()
             yield (

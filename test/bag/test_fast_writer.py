@@ -215,31 +215,33 @@ def test_no_space_for_the_header_removes_the_file(tmp_path, batches, monkeypatch
 
 def test_message_records_pack_fixed_and_variable_sizes():
     times = np.array([1, 2, 3])
-    fixed = records.message_records(7, times, [b'abcd', b'efgh', b'ijkl'])
-    rows = records.message_records(
-        7, times, np.frombuffer(b'abcdefghijkl', np.uint8).reshape(3, 4)
-    )
-    mixed = records.message_records(7, times, [b'a', b'', b'xyz'])
-    assert fixed.data.tobytes() == rows.data.tobytes() and len(fixed.data) == 3 * (31 + 4)
+    fixed = records.message_records([(7, times, [b'abcd', b'efgh', b'ijkl'])])
+    rows = np.frombuffer(b'abcdefghijkl', np.uint8).reshape(3, 4)
+    mixed = records.message_records([(7, times, [b'a', b'', b'xyz'])])
+    assert records.message_records([(7, times, rows)]).data.tobytes() == fixed.data.tobytes()
+    assert len(fixed.data) == 3 * (31 + 4) and fixed.lengths.tolist() == [35, 35, 35]
     assert len(mixed.data) == 3 * 31 + 4 and mixed.lengths.tolist() == [32, 31, 34]
-    head = fixed.data.tobytes()
+    head, tail = fixed.data.tobytes(), mixed.data.tobytes()
     assert head[:1] == b'\x05' and int.from_bytes(head[1:9], 'little') == 22 + 4
-    assert mixed.data.tobytes()[31 + 1 + 31 :][:1] == b'\x05' and mixed.data.tobytes().endswith(
-        b'xyz'
-    )
+    assert tail[31 + 1 + 31 :][:1] == b'\x05' and tail.endswith(b'xyz')
     assert fixed.channels.tolist() == [7, 7, 7] and fixed.times.tolist() == [1, 2, 3]
 
 
-def test_merge_by_time_is_a_stable_sort_of_whole_records():
-    a = records.message_records(1, np.array([0, 10, 20]), [b'a0', b'a10', b'a20'])
-    b = records.message_records(2, np.array([5, 10, 25]), [b'b5', b'b10xx', b'b25'])
-    merged = records.merge_by_time([a, b])
+def _payloads(framed) -> list[bytes]:
+    data, at, out = framed.data.tobytes(), 0, []
+    for length in framed.lengths.tolist():
+        out.append(data[at + 31 : at + length])
+        at += length
+    assert at == len(data)
+    return out
+
+
+def test_a_block_is_a_stable_sort_of_whole_records():
+    a = (1, np.array([0, 10, 20]), [b'a0', b'a10', b'a20'])
+    b = (2, np.array([5, 10, 25]), np.frombuffer(b'b05b10b25', np.uint8).reshape(3, 3))
+    merged = records.message_records([a, b])
     assert merged.times.tolist() == [0, 5, 10, 10, 20, 25]
     assert merged.channels.tolist() == [1, 2, 1, 2, 1, 2]  # equal times: a before b
-    data, at, payloads = merged.data.tobytes(), 0, []
-    for length in merged.lengths.tolist():
-        payloads.append(data[at + 31 : at + length])
-        at += length
-    assert payloads == [b'a0', b'b5', b'a10', b'b10xx', b'a20', b'b25'] and at == len(data)
-    in_order = records.merge_by_time([a, records.message_records(2, np.array([30]), [b'c'])])
-    assert in_order.data.tobytes() == a.data.tobytes() + in_order.data.tobytes()[len(a.data) :]
+    assert _payloads(merged) == [b'a0', b'b05', b'a10', b'b10', b'a20', b'b25']
+    in_order = records.message_records([a, (2, np.array([30]), [b'c'])])
+    assert _payloads(in_order) == [b'a0', b'a10', b'a20', b'c']
