@@ -2,20 +2,27 @@
 
 :class:`~.writer.BagWriter` hands every message to mcap-python's ``Writer.add_message``, which
 builds a record object, updates statistics and packs six fields in Python: 4-12 us a message,
-several times what the model takes to compute it. Offline runs deliver messages in batches of
-one topic (``write_many``), so :class:`ChunkWriter` packs a batch's Message records with NumPy
-(one structured header array, one byte matrix when the payloads share a size, which the
-fixed-layout streams do) and its MessageIndex entries as one array; the other records (header,
-schemas, channels, metadata, chunk, chunk index, statistics, summary offsets, footer) are
-mcap-python's own ``mcap.records`` classes. Same content as ``BagWriter`` writes for a
-``.mcap`` path: profile ``ros2``, the same schemas, channel metadata (``offered_qos_profiles``,
-``topic_type_hash``) and ``rosbag2`` metadata record (opening and closing), reused from
-:mod:`.writer`; chunks zstd (level 3, as ``Writer``), lz4 or uncompressed, each followed by its
-message indexes; summary with schemas, channels, statistics, chunk and metadata indexes and
-summary offsets; summary CRC.
+several times what the model takes to compute it. Offline runs deliver a block of time at once,
+a batch per topic, the fixed-layout streams as one ``(n, size)`` uint8 array each
+(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` frames a block's Message records with NumPy and
+orders them by log time across topics (:mod:`.records`), and writes each chunk's message indexes
+as one array per channel; the other records (header, schemas, channels, metadata, chunk, chunk
+index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records`` classes. Same
+content as ``BagWriter`` writes for a ``.mcap`` path: profile ``ros2``, the same schemas,
+channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2`` metadata record
+(opening and closing), from :mod:`.metadata`; Message records in log-time order across channels
+(``write_block`` merges as ``BagWriter.write_block`` does); 1 MiB chunks, zstd, lz4 or
+uncompressed, each followed by its message indexes; summary with schemas, channels,
+statistics, chunk and metadata indexes and summary offsets; summary CRC.
 
-Interface: ``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one ``.mcap``
-file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
+zstd level :data:`ZSTD_LEVEL` = 1, not mcap's 3: on the paper run's 1 MiB chunks (16.8 MB)
+level 3 takes 27.8 ms for 3.39 MB, level 1 18.8 ms for 3.48 MB, level -1 13.7 ms for 3.59 MB,
+lz4 10.6 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level 1 keeps the size within 3 % of
+level 3 for two thirds of its time; the fast negative levels save a few more milliseconds for
+a bag that grows as fast as the time falls.
+
+Interface: ``write_block``/``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one
+``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
 ``chunk_size``). Failure semantics as ``BagWriter``: the path must not exist; any I/O error
 (disk full, EIO) raises :class:`~.writer.BagWriteError`, the file is cut back to its last
 complete chunk (readable by a streaming reader, ``mcap recover`` finishes it) and later writes
