@@ -60,36 +60,34 @@ def payload_rows(payloads) -> np.ndarray | None:
 def message_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Framed:
     """The Message records of one block of time in log-time order: ``(channel id, log times
     [ns], payloads)`` per batch, payloads as bytes objects or an ``(n, size)`` uint8 array (see
-    :func:`payload_rows`). Every batch is framed straight into the block's buffer; records out of
-    time order across batches are then gathered in order (:func:`_in_time_order`).
+    :func:`payload_rows`). The block's headers are built as one array and every batch is framed
+    straight into the block's buffer; records out of time order across batches are then
+    gathered in order (:func:`_in_time_order`).
     """
     rows = [payload_rows(payloads) for _, _, payloads in batches]
-    sizes = [
-        np.full(len(times), r.shape[1], np.int64)
-        if r is not None
-        else np.fromiter(map(len, p), dtype=np.int64, count=len(times))
-        for (_, times, p), r in zip(batches, rows)
-    ]
-    lengths = np.concatenate(sizes) + HEADER.itemsize
-    data = np.empty(int(lengths.sum()), np.uint8)
-    at = 0
-    for (channel_id, times, payloads), r, size in zip(batches, rows, sizes):
-        end = at + int(size.sum()) + len(size) * HEADER.itemsize
-        _frame(data[at:end], _headers(channel_id, times, size), payloads if r is None else r)
-        at = end
+    counts = np.array([len(times) for _, times, _ in batches])
+    channels = np.repeat(np.array([c for c, _, _ in batches], np.uint16), counts)
     times = np.concatenate([np.asarray(t, np.int64) for _, t, _ in batches])
-    channels = np.concatenate([np.full(len(t), c, np.uint16) for c, t, _ in batches])
-    return _in_time_order(Framed(data, lengths, times, channels))
-
-
-def _headers(channel_id: int, log_times, sizes: np.ndarray) -> np.ndarray:
-    """The fixed part of each record (sequence 0, publish time = log time)."""
-    head = np.zeros(len(sizes), HEADER)
+    lengths = HEADER.itemsize + np.concatenate(
+        [
+            np.fromiter(map(len, p), np.int64, len(t))
+            if r is None
+            else np.full(len(t), r.shape[1])
+            for (_, t, p), r in zip(batches, rows)
+        ]
+    )
+    head = np.zeros(len(times), HEADER)
     head['opcode'] = Opcode.MESSAGE
-    head['length'] = HEADER.itemsize - 9 + sizes
-    head['channel'] = channel_id
-    head['log_time'] = head['publish_time'] = log_times
-    return head
+    head['length'] = lengths - 9
+    head['channel'] = channels
+    head['log_time'] = head['publish_time'] = times
+    ends = np.cumsum(lengths)
+    data = np.empty(int(ends[-1]), np.uint8)
+    first = np.cumsum(counts) - counts  # each batch's first record
+    for (_, _, payloads), r, k, n in zip(batches, rows, first.tolist(), counts.tolist()):
+        at, end = int(ends[k] - lengths[k]), int(ends[k + n - 1])
+        _frame(data[at:end], head[k : k + n], payloads if r is None else r)
+    return _in_time_order(Framed(data, lengths, times, channels))
 
 
 def _frame(out: np.ndarray, head: np.ndarray, payloads) -> None:

@@ -125,7 +125,12 @@ def test_bad_input_is_refused(tmp_path, batches):
     bag.write_many('/housing/imu', [5, 6], [b'x', b'y'])
     with pytest.raises(ValueError, match='non-decreasing'):
         bag.write_many('/housing/imu', [4], [b'z'])
+    with pytest.raises(ValueError, match='unknown topic'):  # nothing of the block is written
+        bag.write_block([('/housing/imu', [7], [b'z']), ('/nope', [7], [b''])])
+    with pytest.raises(TypeError, match='uint8'):
+        bag.write_block([('/housing/imu', [7], np.zeros((1, 4), np.float32))])
     bag.close()
+    assert bag.messages_written == 2
     bag.close()  # idempotent
     with pytest.raises(ValueError, match='closed'):
         bag.write_many('/housing/imu', [7], [b'z'])
