@@ -235,7 +235,7 @@ def report(best, stages, scaling, sizes, load0, args) -> str:
         '',
         f'`python benchmarks/bench_sweep.py --repeat {args.repeat} --runs {args.runs}`; 1-minute '
         f'load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at the end (the machine is '
-        f'shared: compare rows, not runs).',
+        f'shared: compare rows, not runs); BLAS/OpenMP pools of one thread, as sweep workers run.',
         '',
         '## One run, one process (paper scenario, 18 s simulated; best of '
         f'{args.repeat}, variants interleaved)',
@@ -263,7 +263,7 @@ def report(best, stages, scaling, sizes, load0, args) -> str:
         '',
         'build: compressor edits, Plant and Recording construction; model: Plant.advance '
         '(integrator + sensors); recording: streams, spectra, diagnostics and commands as CDR '
-        '(ros/recording.py); writer: ChunkWriter.write_many and close; features: the window '
+        '(ros/recording.py); writer: ChunkWriter.write_block and close; features: the window '
         'collector and the features.',
         '',
         f'## Local pool, {args.runs} runs (paper scenario, healthy and unbalance)',
