@@ -18,7 +18,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from compressor_vib_ros.bag import fast_writer
+from compressor_vib_ros.bag import fast_writer, records
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
@@ -125,7 +125,12 @@ def test_bad_input_is_refused(tmp_path, batches):
     bag.write_many('/housing/imu', [5, 6], [b'x', b'y'])
     with pytest.raises(ValueError, match='non-decreasing'):
         bag.write_many('/housing/imu', [4], [b'z'])
+    with pytest.raises(ValueError, match='unknown topic'):  # nothing of the block is written
+        bag.write_block([('/housing/imu', [7], [b'z']), ('/nope', [7], [b''])])
+    with pytest.raises(TypeError, match='uint8'):
+        bag.write_block([('/housing/imu', [7], np.zeros((1, 4), np.float32))])
     bag.close()
+    assert bag.messages_written == 2
     bag.close()  # idempotent
     with pytest.raises(ValueError, match='closed'):
         bag.write_many('/housing/imu', [7], [b'z'])
@@ -215,8 +220,33 @@ def test_no_space_for_the_header_removes_the_file(tmp_path, batches, monkeypatch
 
 def test_message_records_pack_fixed_and_variable_sizes():
     times = np.array([1, 2, 3])
-    fixed = bytes(fast_writer.message_records(7, times, [b'abcd', b'efgh', b'ijkl']))
-    mixed = fast_writer.message_records(7, times, [b'a', b'', b'xyz'])
-    assert len(fixed) == 3 * (31 + 4) and len(mixed) == 3 * 31 + 4
-    assert fixed[:1] == b'\x05' and int.from_bytes(fixed[1:9], 'little') == 22 + 4
-    assert mixed[31 + 1 + 31 :][:1] == b'\x05' and mixed.endswith(b'xyz')
+    fixed = records.message_records([(7, times, [b'abcd', b'efgh', b'ijkl'])])
+    rows = np.frombuffer(b'abcdefghijkl', np.uint8).reshape(3, 4)
+    mixed = records.message_records([(7, times, [b'a', b'', b'xyz'])])
+    assert records.message_records([(7, times, rows)]).data.tobytes() == fixed.data.tobytes()
+    assert len(fixed.data) == 3 * (31 + 4) and fixed.lengths.tolist() == [35, 35, 35]
+    assert len(mixed.data) == 3 * 31 + 4 and mixed.lengths.tolist() == [32, 31, 34]
+    head, tail = fixed.data.tobytes(), mixed.data.tobytes()
+    assert head[:1] == b'\x05' and int.from_bytes(head[1:9], 'little') == 22 + 4
+    assert tail[31 + 1 + 31 :][:1] == b'\x05' and tail.endswith(b'xyz')
+    assert fixed.channels.tolist() == [7, 7, 7] and fixed.times.tolist() == [1, 2, 3]
+
+
+def _payloads(framed) -> list[bytes]:
+    data, at, out = framed.data.tobytes(), 0, []
+    for length in framed.lengths.tolist():
+        out.append(data[at + 31 : at + length])
+        at += length
+    assert at == len(data)
+    return out
+
+
+def test_a_block_is_a_stable_sort_of_whole_records():
+    a = (1, np.array([0, 10, 20]), [b'a0', b'a10', b'a20'])
+    b = (2, np.array([5, 10, 25]), np.frombuffer(b'b05b10b25', np.uint8).reshape(3, 3))
+    merged = records.message_records([a, b])
+    assert merged.times.tolist() == [0, 5, 10, 10, 20, 25]
+    assert merged.channels.tolist() == [1, 2, 1, 2, 1, 2]  # equal times: a before b
+    assert _payloads(merged) == [b'a0', b'b05', b'a10', b'b10', b'a20', b'b25']
+    in_order = records.message_records([a, (2, np.array([30]), [b'c'])])
+    assert _payloads(in_order) == [b'a0', b'a10', b'a20', b'c']
