@@ -101,24 +101,40 @@ class Plant:
         self._grid = max(1, int(round(comp.circuit.update_period / self.sim.h)))
         self.sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
 
-    SNAPSHOT_FIELDS = ('motor_command', 'stalled', 'circuit_state', 'protector_state', '_initial')
+    MODEL_FIELDS = ('motor_command', 'stalled', 'circuit_state', 'protector_state')
 
     def snapshot(self) -> dict:
         """Everything that evolves, at the current step: simulator, sensors, circuit, protector."""
-        return {
-            'plant': snapshot.capture(self, self.SNAPSHOT_FIELDS),
-            'sim': self.sim.snapshot(),
-            'sensors': {name: m.snapshot() for name, m in self.sensor_models.items()},
-        }
+        return {'model': self.model_snapshot(), 'sensors': self.sensors_snapshot()}
 
     def restore(self, saved: dict) -> None:
         """Back to a :meth:`snapshot` taken with the same parameters (no ``set_compressor``
         since): stepping on gives the same blocks and samples bit for bit.
         """
+        self.model_restore(saved['model'])
+        self.sensors_restore(saved['sensors'])
+
+    def model_snapshot(self) -> dict:
+        """What :meth:`integrate` changes: simulator, circuit, protector (not the sensors)."""
+        return {'plant': snapshot.capture(self, self.MODEL_FIELDS), 'sim': self.sim.snapshot()}
+
+    def model_restore(self, saved: dict) -> None:
+        """Back to a :meth:`model_snapshot`."""
         snapshot.restore(self, saved['plant'])
         self.sim.restore(saved['sim'])
+
+    def sensors_snapshot(self) -> dict:
+        """What :meth:`sense` changes: each sensor's filter, noise and counters."""
+        return {
+            'plant': snapshot.capture(self, ('_initial',)),
+            'models': {name: m.snapshot() for name, m in self.sensor_models.items()},
+        }
+
+    def sensors_restore(self, saved: dict) -> None:
+        """Back to a :meth:`sensors_snapshot`."""
+        snapshot.restore(self, saved['plant'])
         for name, model in self.sensor_models.items():
-            model.restore(saved['sensors'][name])
+            model.restore(saved['models'][name])
 
     def _feed(self, fast: np.ndarray) -> dict[str, SensorSamples]:
         out = {}
@@ -197,7 +213,17 @@ class Plant:
 
     def advance(self, n: int) -> PlantBlock:
         """Advance ``n`` internal steps; returns the integrator block and new sensor samples."""
-        block = self._step(n)
+        return self.sense(self.integrate(n))
+
+    def integrate(self, n: int) -> Block:
+        """Advance the model (not the sensors) ``n`` internal steps: the integrator's block, for
+        :meth:`sense`. Each block must be sensed once, in order: blocks integrated after a
+        :meth:`model_restore` replace those after its step.
+        """
+        return self._step(n)
+
+    def sense(self, block: Block) -> PlantBlock:
+        """The sensor samples that fall inside ``block`` (the next after the last sensed)."""
         samples = self._feed(block.fast)
         if self._initial is not None:
             samples = {
