@@ -48,15 +48,20 @@ class DiagnosticsStreams:
         """(topic, type) of every output."""
         return [DIAGNOSTICS] + ([SPECTRUM] if self.monitor.sensor else [])
 
-    def batches(self, pb: PlantBlock, status: Status | None = None) -> list[Batch]:
-        """Spectrum and diagnostics messages due by the end of this block.
+    def batches(
+        self, pb: PlantBlock, status: Status | None = None, plant_status: dict | None = None
+    ) -> list[Batch]:
+        """Spectrum and diagnostics messages due by the end of this block, stamped at its end.
 
         ``status`` returns the caller's extra diagnostics values and the level ('OK', 'WARN',
-        'ERROR'); it is called only when a diagnostics message is due.
+        'ERROR'); it is called only when a diagnostics message is due. ``plant_status``: the
+        plant's state at the block's end when it has been computed further
+        (:meth:`~..runtime.monitoring.Monitor.push`).
         """
-        due = self.monitor.push(pb)
+        due = self.monitor.push(pb, plant_status)
         plant = self.monitor.plant
-        stamp = np.array([stamp_ns(self.t0_ns, plant.step, plant.rate)])
+        end = int(pb.block.index[-1]) if len(pb.block.index) else plant.step
+        stamp = np.array([stamp_ns(self.t0_ns, end, plant.rate)])
         out = []
         if due.spectrum:
             out.append(

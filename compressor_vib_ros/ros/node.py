@@ -258,7 +258,7 @@ class CompressorVibNode(Node):
         self.pipe = ModelPipeline(
             self.plant, self.streams, self.monitor, self.diagnostics, t0, self._status
         )
-        self.pacer.barrier()  # nothing before the new plant's step 0 can be recomputed
+        self.pacer.barrier(self.pipe)  # nothing before the new plant's step 0 is recomputed
 
     def _start_clock(self) -> None:
         """Model time 0 is now: the stamp origin (ROS clock) and the steady origin, taken together.
@@ -394,8 +394,8 @@ class CompressorVibNode(Node):
                 return  # use_sim_time and no /clock yet
             self._start_clock()  # model time 0 = the first /clock time
         due = self.due_ns()
-        self.pacer.apply_commands(self.pipe)  # before releasing: they may change what is due now
-        self._publish(self.pacer.release(due), due)
+        self.pacer.apply_commands(self.pipe, due)  # before releasing: they may change what is due
+        self._publish(self.pacer.release(due, self.pipe), due)
         plan = self.pacer.plan(due, self.stamp_now_ns())
         if plan.skipped:
             self._warn(
@@ -405,7 +405,7 @@ class CompressorVibNode(Node):
             )
         if plan.steps:
             self.pacer.compute(self.pipe, plan.steps)
-            self._publish(self.pacer.release(due), due)
+            self._publish(self.pacer.release(due, self.pipe), due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(_clock_msg(due))
 
@@ -567,6 +567,7 @@ class CompressorVibNode(Node):
         end = -(-sim.state.step // grid) * grid
         if end > sim.state.step:
             self.pacer.compute(self.pipe, end - sim.state.step)
+        self.pacer.barrier(self.pipe)  # the old plant's messages, built
         t0 = stamp_ns(self.pipeline_t0_ns, end, self.plant.rate)
         motor = self.plant.motor_on
         self._start_pipeline(t0, emit_initial=end == 0)
@@ -628,7 +629,7 @@ class CompressorVibNode(Node):
         """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
         (settings, comp), self._staged = self._staged, None
         self.pacer.apply_commands(self.pipe)  # commands that arrived before, then the change
-        self.pacer.barrier()  # which applies where the model is computed, for good
+        self.pacer.barrier(self.pipe)  # which applies where the model is computed, for good
         if comp is not self.comp:
             self.comp = comp
             self.plant.set_compressor(comp)

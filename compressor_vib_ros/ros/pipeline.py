@@ -1,9 +1,11 @@
 """The node's plant with its message builders, as the pacer's :class:`~..runtime.pacer.Pipeline`.
 
-One advance gives the plant block's messages (:class:`~.streams.Streams`, the monitor's spectrum
-and diagnostics); a snapshot holds everything that evolves (plant: simulator, sensors, circuit,
-protector; monitor: period samples, deadlines, spectrum samples), so that the pacer can
-recompute from an earlier step after a command (the streams themselves keep no state).
+The model (simulator, circuit, protector) is integrated ahead in pieces, provisionally; the
+messages of consecutive pieces are built in one call: the sensors sense their blocks, then the
+streams (:class:`~.streams.Streams`) and the monitor's spectrum and diagnostics are made from
+them. So a rollback restores and integrates only the model, and the sensors, the monitor and the
+messages see a step again only when they had been built past it. Each piece keeps the plant's
+state at its end for the diagnostics summary (the plant itself is then further on).
 """
 
 from __future__ import annotations
@@ -11,8 +13,9 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from ..model.integrator import Block
 from ..model.plant import Plant
-from ..runtime.monitoring import Monitor
+from ..runtime.monitoring import Monitor, plant_status
 from ..runtime.release import Batch
 from ..runtime.timebase import stamp_ns
 from .diagnostics import DiagnosticsStreams
@@ -57,16 +60,29 @@ class ModelPipeline:
             step += 1
         return step
 
-    def advance(self, n: int) -> list[Batch]:
-        """``n`` more steps; every message they make."""
-        pb = self.plant.advance(n)
-        return self.streams.batches(pb) + self.diagnostics.batches(pb, self.status)
+    def integrate(self, n: int) -> tuple[Block, dict]:
+        """``n`` more steps of the model: its block and the plant's state at the block's end."""
+        return self.plant.integrate(n), plant_status(self.plant)
 
-    def snapshot(self) -> tuple[dict, dict]:
-        """Plant and monitor state now."""
-        return self.plant.snapshot(), self.monitor.snapshot()
+    def build(self, outputs: list[tuple[Block, dict]]) -> list[Batch]:
+        """Every message of consecutive :meth:`integrate` outputs (one sensing, one build)."""
+        block = outputs[0][0] if len(outputs) == 1 else Block.concatenate([b for b, _ in outputs])
+        pb = self.plant.sense(block)
+        return self.streams.batches(pb) + self.diagnostics.batches(pb, self.status, outputs[-1][1])
 
-    def restore(self, saved: tuple[dict, dict]) -> None:
-        """Back to a :meth:`snapshot`."""
-        self.plant.restore(saved[0])
+    def model_snapshot(self) -> dict:
+        """The model's state now."""
+        return self.plant.model_snapshot()
+
+    def model_restore(self, saved: dict) -> None:
+        """Back to a :meth:`model_snapshot`."""
+        self.plant.model_restore(saved)
+
+    def build_snapshot(self) -> tuple[dict, dict]:
+        """Sensors and monitor now (after the last output built)."""
+        return self.plant.sensors_snapshot(), self.monitor.snapshot()
+
+    def build_restore(self, saved: tuple[dict, dict]) -> None:
+        """Back to a :meth:`build_snapshot`."""
+        self.plant.sensors_restore(saved[0])
         self.monitor.restore(saved[1])

@@ -54,6 +54,22 @@ def machine_state(plant: Plant) -> str:
     return 'stopping' if w > 0.01 * running else 'stopped'
 
 
+def plant_status(plant: Plant) -> dict[str, float | str]:
+    """What the period summary reports of the plant's state now (its last step): machine state,
+    motor, pressures [Pa], instantaneous speed [Hz] and line frequency [Hz].
+    """
+    sim = plant.sim
+    return {
+        'state': machine_state(plant),
+        'motor_on': str(plant.motor_on).lower(),
+        'motor_energised': str(sim.motor_on).lower(),
+        'suction_pressure_pa': float(sim.pressures[0]),
+        'discharge_pressure_pa': float(sim.pressures[1]),
+        'speed_hz': sim.state.w / (2 * math.pi),
+        'line_frequency_hz': sim.line_frequency,
+    }
+
+
 @dataclass(frozen=True)
 class Due:
     """What came due by the end of a block."""
@@ -96,8 +112,9 @@ class Monitor:
         self._spectrum = _Period(settings.spectrum_period)
         self._diagnostics = _Period(settings.diagnostics_period)
         self.last_summary: dict[str, float | str] = {}  # of the latest completed period
+        self._status: dict[str, float | str] | None = None  # at the end of the latest push
 
-    SNAPSHOT_FIELDS = ('_spectrum', '_diagnostics', 'last_summary')
+    SNAPSHOT_FIELDS = ('_spectrum', '_diagnostics', 'last_summary', '_status')
 
     def snapshot(self) -> dict:
         """The period's samples, the next deadlines and the spectrum's samples, now (the
@@ -127,10 +144,14 @@ class Monitor:
         self._spectrum.change(spectrum_period, now)
         self._diagnostics.change(diagnostics_period, now)
 
-    def push(self, pb: PlantBlock) -> Due:
-        """Take one block's samples; what came due by its end."""
+    def push(self, pb: PlantBlock, status: dict[str, float | str] | None = None) -> Due:
+        """Take one block's samples; what came due by its end. ``status`` is the
+        :func:`plant_status` at the block's end, when the plant has been computed further (the
+        node's provisional lead); None: the plant is at the block's end.
+        """
         self._collect(pb)
-        now = self.plant.time
+        self._status = status
+        now = pb.block.index[-1] / self.plant.rate if len(pb.block.index) else self.plant.time
         spectrum = self._spectrum.pop(now) and self.analyzer is not None and self.analyzer.ready
         return Due(spectrum=spectrum, diagnostics=self._diagnostics.pop(now))
 
@@ -162,20 +183,19 @@ class Monitor:
         """State, speed (mean and ripple), line frequency, RMS and orders over the current
         period.
         """
-        plant, sim = self.plant, self.plant.sim
+        status = self._status or plant_status(self.plant)
         out: dict[str, float | str] = {
-            'state': machine_state(plant),
-            'motor_on': str(plant.motor_on).lower(),
-            'motor_energised': str(sim.motor_on).lower(),
-            'faults': faults_text(plant.description.faults),
-            'suction_pressure_pa': float(sim.pressures[0]),
-            'discharge_pressure_pa': float(sim.pressures[1]),
+            k: status[k] for k in ('state', 'motor_on', 'motor_energised')
+        } | {
+            'faults': faults_text(self.plant.description.faults),
+            'suction_pressure_pa': status['suction_pressure_pa'],
+            'discharge_pressure_pa': status['discharge_pressure_pa'],
         }
         if not self._window:
             return out | {
-                'speed_hz': sim.state.w / (2 * math.pi),
+                'speed_hz': status['speed_hz'],
                 'speed_ripple_hz': 0.0,
-                'line_frequency_hz': sim.line_frequency,
+                'line_frequency_hz': status['line_frequency_hz'],
             }
         y = np.vstack([w[0] for w in self._window])
         beta = np.concatenate([w[1] for w in self._window])
@@ -183,7 +203,7 @@ class Monitor:
         out |= {
             'speed_hz': float(speed.mean()),
             'speed_ripple_hz': float(np.ptp(speed)),
-            'line_frequency_hz': sim.line_frequency,
+            'line_frequency_hz': status['line_frequency_hz'],
         }
         for axis, value in zip('xyz', rms(y)):
             out[f'rms_{axis}_ms2'] = float(value)

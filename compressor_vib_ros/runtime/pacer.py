@@ -105,7 +105,10 @@ class Plan:
 
 
 class Pipeline(Protocol):
-    """What the pacer computes ahead: a plant and the messages built from it (the node's)."""
+    """What the pacer computes ahead: a model, and the messages built from its output (the
+    node's plant and message builders). The model is integrated in pieces, provisionally; the
+    messages of consecutive pieces are built in one call (sensors, messages, monitor).
+    """
 
     @property
     def step(self) -> int:
@@ -117,18 +120,43 @@ class Pipeline(Protocol):
     def step_at(self, stamp_ns: int) -> int:
         """The first step stamped at or after ``stamp_ns``."""
 
-    def advance(self, n: int) -> list[Batch]:
-        """Compute ``n`` more steps; their messages."""
+    def integrate(self, n: int) -> object:
+        """Integrate ``n`` more steps of the model; their output, for :meth:`build`."""
 
-    def snapshot(self) -> object:
-        """Everything that evolves, at the current step."""
+    def build(self, outputs: list) -> list[Batch]:
+        """The messages of consecutive :meth:`integrate` outputs, the next after those built."""
 
-    def restore(self, saved: object) -> None:
-        """Back to a :meth:`snapshot`: advancing again gives the same messages bit for bit."""
+    def model_snapshot(self) -> object:
+        """What :meth:`integrate` changes, at the current step."""
+
+    def model_restore(self, saved: object) -> None:
+        """Back to a :meth:`model_snapshot`: integrating again gives the same output."""
+
+    def build_snapshot(self) -> object:
+        """What :meth:`build` changes (sensors, monitor), after the last output built."""
+
+    def build_restore(self, saved: object) -> None:
+        """Back to a :meth:`build_snapshot`: building again gives the same messages."""
+
+
+@dataclass
+class _Piece:
+    """One :meth:`Pipeline.integrate` call from ``step``, the model's snapshot there, its output,
+    and whether its messages are built (queued).
+    """
+
+    step: int
+    saved: object
+    output: object
+    built: bool = False
 
 
 @dataclass(frozen=True)
-class _Snapshot:
+class _Build:
+    """The start of one :meth:`Pipeline.build` call: its first piece's step and stamp [ns], and
+    the builder's snapshot there.
+    """
+
     step: int
     stamp_ns: int
     saved: object
@@ -147,8 +175,12 @@ class Pacer:
         self.released_ns = -(
             1 << 62
         )  # the latest stamp released: all at or before it are out [ns]
-        self._snapshots: list[_Snapshot] = []  # at the start of each block still provisional
+        self._pieces: list[_Piece] = []  # integrated from the first build still provisional on
+        self._builds: list[_Build] = []  # each build's start, from the latest released one on
         self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
+        self._final_only = False  # a command rolled the model back this wake-up
+        self._final_step = 0  # no rollback before it: the pieces before it have no snapshot
+        self._built_ns = -(1 << 62)  # the stamp [ns] up to which messages are built
         self.rollbacks = 0
 
     def due_ns(self, clock_ns: int) -> int:
@@ -159,18 +191,34 @@ class Pacer:
         """Queue computed messages for their release."""
         self.queue.push(batches)
 
-    def release(self, due_ns: int) -> list[Batch]:
+    def release(self, due_ns: int, pipe: Pipeline | None = None) -> list[Batch]:
         """Everything stamped at or before ``due_ns``, in stamp order per topic: from now
-        on final.
+        on final. With ``pipe``, first build the messages of what it has integrated
+        (:meth:`build`).
         """
+        if pipe is not None:
+            self.build(pipe, due_ns)
         out, oldest = self.queue.pop_due(due_ns)
         if oldest is not None:
             self._release_lag_ns = max(self._release_lag_ns, due_ns - oldest)
         if out:
             self.released_ns = max(self.released_ns, *(int(b.stamps_ns[-1]) for b in out))
-        while len(self._snapshots) > 1 and self._snapshots[1].stamp_ns <= self.released_ns:
-            self._snapshots.pop(0)  # the latest at or before the released stamp stays
+        if self._built_ns <= self.released_ns:
+            self._builds.clear()  # every message built is out: none is built again
+        while len(self._builds) > 1 and self._builds[1].stamp_ns <= self.released_ns:
+            self._builds.pop(0)  # the latest at or before the released stamp stays
+        floor = self._floor()
+        while self._pieces and self._pieces[0].built and floor > self._pieces[0].step:
+            self._pieces.pop(0)  # before every step a rollback can go back to
         return out
+
+    def _floor(self, computed: int = 0) -> int:
+        """The earliest step a rollback can go back to: the start of the earliest build that
+        may be built again, or else the first piece not built (the model's only), or else
+        ``computed`` (the model's step); never before the last wake-up's final step.
+        """
+        first = next((p.step for p in self._pieces if not p.built), computed)
+        return max(self._builds[0].step if self._builds else first, self._final_step)
 
     def take_release_lag(self) -> int:
         """The worst delay [ns] of a released message behind its stamp since the last call."""
@@ -200,27 +248,56 @@ class Pacer:
     # --- provisional computation and commands --------------------------------------------------
 
     def compute(self, pipe: Pipeline, n: int) -> None:
-        """Compute ``n`` more steps of ``pipe`` and queue their messages, applying on the way the
-        commands whose arrival step lies ahead of the computed model (it lagged the clock).
+        """Integrate ``n`` more steps of ``pipe``, applying on the way the commands whose arrival
+        step lies ahead of the computed model (it lagged the clock); :meth:`release` builds their
+        messages.
         """
         end = pipe.step + n
         while (
             self._commands
             and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end
         ):
-            self._advance(pipe, step - pipe.step)
+            self._integrate(pipe, step - pipe.step)
             self._commands.pop(0)[1]()
-        self._advance(pipe, end - pipe.step)
+        self._integrate(pipe, end - pipe.step)
 
-    def _advance(self, pipe: Pipeline, n: int) -> None:
-        """Snapshot, ``n`` steps, queue what they make (except what is already out)."""
+    def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:
+        """One piece of ``n`` steps, with the model's snapshot at its start unless it ends at or
+        before ``final`` (released at this wake-up: no rollback goes back into it).
+        """
         if n > 0:
-            self._snapshots.append(_Snapshot(pipe.step, pipe.stamp_ns(pipe.step), pipe.snapshot()))
-            self.push(after(pipe.advance(n), self.released_ns))
+            saved = pipe.model_snapshot() if pipe.step + n > final else None
+            self._pieces.append(_Piece(pipe.step, saved, pipe.integrate(n)))
 
-    def barrier(self) -> None:
-        """No rollback before the pipeline's current step (a parameter change, a new pipeline)."""
-        self._snapshots.clear()
+    def build(self, pipe: Pipeline, due_ns: int | None = None) -> None:
+        """Build and queue the messages of the pieces integrated and not built, in one call: all
+        of them (the lead, built once), or after a rollback at this wake-up those up to
+        ``due_ns`` (final: the next command's rollback then recomputes only the model). None:
+        all of them.
+        """
+        final = None if due_ns is None or not self._final_only else pipe.step_at(due_ns + 1) - 1
+        new = []
+        for piece in self._pieces:
+            if not piece.built and (final is None or piece.step < final):
+                new.append(piece)
+        if not new:
+            return
+        first, rest = new[0].step, self._pieces[self._pieces.index(new[-1]) + 1 :]
+        self._built_ns = pipe.stamp_ns(rest[0].step if rest else pipe.step)
+        if due_ns is None or self._built_ns > due_ns:  # not all released now: may be rebuilt
+            self._builds.append(_Build(first, pipe.stamp_ns(first), pipe.build_snapshot()))
+        self.push(after(pipe.build([p.output for p in new]), self.released_ns))
+        for piece in new:
+            piece.built = True
+
+    def barrier(self, pipe: Pipeline) -> None:
+        """No rollback before ``pipe``'s current step (a parameter change, a new pipeline): what
+        it integrated is built first.
+        """
+        self._final_only, self._final_step = False, 0
+        self.build(pipe)
+        self._builds.clear()
+        self._pieces.clear()
 
     def submit(self, arrival_ns: int, apply: Callable[[], None]) -> None:
         """A command that arrived when the stamp ``arrival_ns`` was due; ``apply`` sets it on the
@@ -237,20 +314,20 @@ class Pacer:
     def effect_step(self, pipe: Pipeline, arrival_ns: int) -> int:
         """Where a command that arrived at ``arrival_ns`` takes effect: its arrival step (the
         first stamped at or after both its arrival and the last release), but not before the
-        earliest snapshot (a barrier: then where the model is computed, or its arrival step if
-        that is later).
+        earliest build that may be recomputed (a barrier: then where the model is computed, or
+        its arrival step if that is later).
         """
-        step = self._arrival_step(pipe, arrival_ns)
-        floor = self._snapshots[0].step if self._snapshots else pipe.step
-        return max(step, floor)
+        return max(self._arrival_step(pipe, arrival_ns), self._floor(pipe.step))
 
-    def apply_commands(self, pipe: Pipeline) -> list[int]:
+    def apply_commands(self, pipe: Pipeline, due_ns: int | None = None) -> list[int]:
         """Apply the submitted commands whose step the model has computed, each at its
-        :meth:`effect_step` (in arrival order), rolling the provisional model back once and
-        recomputing to where it was computed; the steps they took effect at. The others wait
-        for :meth:`compute` to get there.
+        :meth:`effect_step` (in arrival order), rolling the provisional model back once, to the
+        earliest, and integrating again to where it was computed (with a piece ending at the
+        last step stamped at or before ``due_ns``: the next :meth:`release` builds only up to
+        it); the steps they took effect at. The others wait for :meth:`compute` to get there.
         """
         ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
+        self._final_only = bool(ready)
         if not ready:
             return []
         self._commands = self._commands[len(ready) :]
@@ -258,17 +335,30 @@ class Pacer:
         end = pipe.step
         if steps[0] < end:
             self._rewind(pipe, steps[0])
+        final = -1 if due_ns is None else min(end, pipe.step_at(due_ns + 1) - 1)
         for step, (_, apply) in zip(steps, ready):
-            self._advance(pipe, step - pipe.step)
+            self._integrate(pipe, step - pipe.step, final)
             apply()
-        self._advance(pipe, end - pipe.step)
+        self._integrate(pipe, final - pipe.step, final)
+        self._integrate(pipe, end - pipe.step)
+        self._final_step = max(self._final_step, final)
         return steps
 
     def _rewind(self, pipe: Pipeline, step: int) -> None:
-        """Restore the latest snapshot at or before ``step``; drop the queued messages after it."""
-        i = max(i for i, snap in enumerate(self._snapshots) if snap.step <= step)
-        snap = self._snapshots[i]
-        del self._snapshots[i:]  # compute() takes it again, with what follows
-        pipe.restore(snap.saved)
-        self.queue.drop_after(snap.stamp_ns)
+        """Back to ``step``: the model to the latest piece at or before it; when messages after it
+        are built, the builder to the latest build at or before it, dropping the queued messages
+        after that build's start (its pieces are built again).
+        """
+        frontier = next((p.step for p in self._pieces if not p.built), pipe.step)
+        if frontier > step:  # built beyond it
+            start = [b for b in self._builds if b.step <= step][-1]
+            del self._builds[self._builds.index(start) :]
+            pipe.build_restore(start.saved)
+            self.queue.drop_after(start.stamp_ns)
+            for piece in self._pieces:
+                piece.built = piece.built and piece.step < start.step
+        saved = [i for i, p in enumerate(self._pieces) if p.step <= step and p.saved is not None]
+        i = saved[-1]
+        pipe.model_restore(self._pieces[i].saved)
+        del self._pieces[i:]
         self.rollbacks += 1

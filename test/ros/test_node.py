@@ -468,7 +468,7 @@ def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
             raise FloatingPointError('model state not finite')
 
         with node._lock:
-            node.plant.advance = diverge
+            node.plant.integrate = diverge
         wait_for(lambda: node.failure is not None, 10.0, 'the loop failure')
         assert isinstance(node.failure, FloatingPointError)
         node._thread.join(timeout=5.0)

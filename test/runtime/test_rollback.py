@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from compressor_vib_ros.model import params
+from compressor_vib_ros.model.integrator import Block
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
 from compressor_vib_ros.runtime.pacer import Pacer, PacerSettings
@@ -52,13 +53,24 @@ class SamplePipeline:
     def step_at(self, stamp: int) -> int:
         return max(0, -(-(stamp - T0) // STEP_NS))
 
+    def integrate(self, n: int):
+        return self.plant.integrate(n)
+
+    def build(self, blocks) -> list[Batch]:
+        return self.messages(
+            self.plant.sense(blocks[0] if len(blocks) == 1 else Block.concatenate(blocks))
+        )
+
     def advance(self, n: int) -> list[Batch]:
-        pb = self.plant.advance(n)
+        return self.messages(self.plant.advance(n))
+
+    def messages(self, pb) -> list[Batch]:
         s = next(iter(pb.sensors.values()))
         imu_st = T0 + (s.first + np.arange(len(s.data))) * (STEP_NS * round(20_000 / s.rate))
         keep = (
             pb.block.index % SHAFT_DEC == 0
         )  # as the node's shaft/state: the latest release trails the due stamp
+        end = self.stamp_ns(int(pb.block.index[-1]))
         out = [
             Batch('imu', 't', imu_st, [row.tobytes() for row in s.data]),
             Batch(
@@ -72,26 +84,25 @@ class SamplePipeline:
         if due.spectrum:
             out.append(
                 Batch(
-                    'spectrum',
-                    't',
-                    np.array([self.stamp_ns(self.step)]),
-                    [self.monitor.spectrum().amplitude.tobytes()],
+                    'spectrum', 't', np.array([end]), [self.monitor.spectrum().amplitude.tobytes()]
                 )
             )
         if due.diagnostics:
             summary = self.monitor.close_period()
-            out.append(
-                Batch(
-                    'summary', 't', np.array([self.stamp_ns(self.step)]), [repr(summary).encode()]
-                )
-            )
+            out.append(Batch('summary', 't', np.array([end]), [repr(summary).encode()]))
         return out
 
-    def snapshot(self):
-        return self.plant.snapshot(), self.monitor.snapshot()
+    def model_snapshot(self):
+        return self.plant.model_snapshot()
 
-    def restore(self, saved) -> None:
-        self.plant.restore(saved[0])
+    def model_restore(self, saved) -> None:
+        self.plant.model_restore(saved)
+
+    def build_snapshot(self):
+        return self.plant.sensors_snapshot(), self.monitor.snapshot()
+
+    def build_restore(self, saved) -> None:
+        self.plant.sensors_restore(saved[0])
         self.monitor.restore(saved[1])
 
 
@@ -100,25 +111,37 @@ def paced_run(comp, command: bool, later: int = 0):
     after ARRIVAL_NS. Returns the released messages per topic [(stamp, payload)], the effect
     step, the pacer.
     """
-    pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
-    released: dict[str, list[tuple[int, bytes]]] = {}
     effect = []
-    for w in range(1, WAKES + 1):
+
+    def commands(w, pacer, pipe):
         if command and w == COMMAND_WAKE + 1 + later:
             pacer.submit(
                 ARRIVAL_NS + later * LOOP_NS,
                 lambda: (effect.append(pipe.step), setattr(pipe.plant, 'motor_on', False)),
             )
+
+    released, pacer = wake_ups(comp, commands)
+    return released, effect, pacer
+
+
+def wake_ups(comp, commands):
+    """WAKES wake-ups as the node does them, ``commands(w, pacer, pipe)`` submitting what arrived
+    before wake-up ``w``; the released messages per topic [(stamp, payload)] and the pacer.
+    """
+    pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
+    released: dict[str, list[tuple[int, bytes]]] = {}
+    for w in range(1, WAKES + 1):
+        commands(w, pacer, pipe)
         due = T0 + w * LOOP_NS + WAKE_OFFSET_NS
-        pacer.apply_commands(pipe)
-        out = pacer.release(due)
+        pacer.apply_commands(pipe, due)
+        out = pacer.release(due, pipe)
         plan = pacer.plan(due, pipe.stamp_ns(pipe.step))
         if plan.steps:
             pacer.compute(pipe, plan.steps)
-            out += pacer.release(due)
+            out += pacer.release(due, pipe)
         for b in out:
             released.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
-    return released, effect, pacer
+    return released, pacer
 
 
 def on_time_run(comp, effect_step: int, end_step: int):
@@ -169,11 +192,11 @@ def test_released_messages_are_never_sent_again_or_changed(comp):
 def test_a_command_never_acts_before_the_last_release_nor_beyond_the_computed_model(comp):
     pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
     pacer.compute(pipe, 400)
-    pacer.release(T0 + 100 * STEP_NS + 1)
+    pacer.release(T0 + 100 * STEP_NS + 1, pipe)
     assert pacer.effect_step(pipe, T0 + 50 * STEP_NS) == 100  # arrived before the release: at it
     assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 250
     assert pacer.effect_step(pipe, T0 + 900 * STEP_NS) == 900  # not computed that far: waits
-    pacer.barrier()
+    pacer.barrier(pipe)
     assert pacer.effect_step(pipe, T0 + 250 * STEP_NS) == 400  # nothing before a barrier
 
 
@@ -186,3 +209,42 @@ def test_a_command_ahead_of_a_lagging_model_waits_for_its_step(comp):
     assert pacer.apply_commands(pipe) == [] and at == []
     pacer.compute(pipe, 400)
     assert at == [600] and pipe.step == 800 and pacer.rollbacks == 0
+
+
+def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on_time(comp):
+    """A line/frequency value every 1 ms for 60 wake-ups (two per wake-up, as a 1 kHz drive
+    setpoint stream): at most one rollback per wake-up, each value at the step of its arrival,
+    and the released samples those of a run that applied every value at its step offline.
+    """
+    effects: list[tuple[int, int, float]] = []  # (step, arrival, Hz)
+
+    def commands(w, pacer, pipe):
+        if COMMAND_WAKE < w <= COMMAND_WAKE + 60:
+            for j, offset in enumerate((300_000, 1_300_000)):
+                hz, arrival = (
+                    60.0 + (w % 7) + 0.5 * j,
+                    T0 + (w - 1) * LOOP_NS + WAKE_OFFSET_NS + offset,
+                )
+                pacer.submit(
+                    arrival,
+                    lambda hz=hz, arrival=arrival: (
+                        effects.append((pipe.step, arrival, hz)),
+                        setattr(pipe.plant.sim, 'line_frequency', hz),
+                    ),
+                )
+
+    released, pacer = wake_ups(comp, commands)
+    assert 30 <= pacer.rollbacks <= 60 and len(effects) == 120
+    for step, arrival, _ in effects:
+        assert T0 + step * STEP_NS >= arrival > T0 + (step - 1) * STEP_NS
+    pipe, batches = SamplePipeline(comp), []
+    for step, _, hz in effects:
+        batches += pipe.advance(step - pipe.step) if step > pipe.step else []
+        pipe.plant.sim.line_frequency = hz
+    batches += pipe.advance(4000)
+    ref: dict[str, list[tuple[int, bytes]]] = {}
+    for b in batches:
+        ref.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
+    for topic in ('imu', 'shaft'):
+        got = released[topic]
+        assert len(got) >= 400 and got == ref[topic][: len(got)], topic
