@@ -8,8 +8,10 @@ connect, so subscribe to the sensor topics best effort.
 
 from __future__ import annotations
 
+import struct
+
 import yaml
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Bool, Float64, String
 
 from ..model.line import line_problem
@@ -21,6 +23,20 @@ LINE = ('line/frequency', 'std_msgs/msg/Float64')
 SCENARIO_EVENTS = ('scenario/events', 'std_msgs/msg/String')
 COMMAND_TOPICS = [MOTOR, LINE]
 RELIABLE = {MOTOR[0], LINE[0], SCENARIO_EVENTS[0], '/diagnostics'}
+
+
+#: CDR encapsulation id (second header byte) -> byte order of a double: plain CDR and XCDR2
+_BYTE_ORDER = {0: '>d', 1: '<d', 6: '>d', 7: '<d'}
+
+
+def float64_data(cdr: bytes) -> float:
+    """The ``data`` of a serialised ``std_msgs/Float64`` (its CDR bytes, as a subscription with
+    ``raw=True`` receives them): after the 4-byte encapsulation header, the IEEE double in the
+    header's byte order (plain CDR and XCDR2 alike); any other encoding through rclpy.
+    """
+    if len(cdr) >= 12 and cdr[0] == 0 and cdr[1] in _BYTE_ORDER:
+        return struct.unpack_from(_BYTE_ORDER[cdr[1]], cdr, 4)[0]
+    return deserialize_message(cdr, Float64).data
 
 
 def qos_name(topic: str) -> str:

@@ -68,7 +68,7 @@ from ..runtime.pacer import ModelClock, Pacer
 from ..runtime.timebase import stamp_ns
 from . import parameters
 from .diagnostics import DiagnosticsStreams
-from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
+from .interfaces import COMMAND_TOPICS, LINE, MOTOR, float64_data, qos_name
 from .parameters import NodeSettings
 from .pipeline import ModelPipeline
 from .streams import Streams
@@ -161,9 +161,9 @@ class CompressorVibNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.t0_ns = self.get_clock().now().nanoseconds  # provisional: _start_clock() sets it
         self.counters = {'rejected_inputs': 0, 'commands': 0}
-        self._command_log: list[
-            tuple[int, str, bytes]
-        ] = []  # (stamp, topic, CDR): to the bag when released
+        self._command_log: list[tuple[int, str, bytes]] = []  # (stamp, topic, CDR), to log
+        self._unlogged: list = []  # released batches, to the bag every block_period
+        self._logged_ns = 0  # the due stamp [ns] when the bag was last written
         self._last_warn = {}
         self._lock = threading.RLock()  # the real-time thread vs executor callbacks
         self._halt = threading.Event()
@@ -292,7 +292,9 @@ class CompressorVibNode(Node):
             )
         reliable = QOS_PROFILES['reliable']
         self.create_subscription(Bool, MOTOR[0], self._on_motor, reliable)
-        self.create_subscription(Float64, LINE[0], self._on_line, reliable)
+        # raw: the 8-byte value is read from the CDR bytes (float64_data), which are logged as
+        # they came; rclpy does not build a message object per value of a 1 kHz stream
+        self.create_subscription(Float64, LINE[0], self._on_line, reliable, raw=True)
         self.create_service(SetBool, '~/set_motor', self._srv_set_motor)
         self.create_service(Trigger, '~/reset', self._srv_reset)
 
@@ -421,13 +423,19 @@ class CompressorVibNode(Node):
             if self.foxglove is not None:
                 self.foxglove.publish(self.full_names[batch.topic], batch.payloads, due)
         if self.bag is not None and released:
-            self._log_released(released)
+            self._unlogged += released
+            if due - self._logged_ns >= self.settings.pacer.block_period * 1e9:
+                self._log_released()
+                self._logged_ns = due
 
-    def _log_released(self, released) -> None:
-        """One block of the bag: the released batches and the commands that took effect up to
-        their latest stamp, merged by log time (the bag stays in log-time order).
+    def _log_released(self) -> None:
+        """One block of the bag: the batches released since the last and the commands that took
+        effect up to their latest stamp, merged by log time (the bag stays in log-time order).
+        Written every ``block_period`` of releases, not at every wake-up: the writer's cost is
+        per call as much as per message.
         """
-        last = max(int(b.stamps_ns[-1]) for b in released)
+        released, self._unlogged = self._unlogged, []
+        last = max(int(b.stamps_ns[-1]) for b in released) if released else -1
         block = [(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in released]
         while self._command_log and self._command_log[0][0] <= last:
             stamp, topic, data = self._command_log.pop(0)
@@ -504,7 +512,8 @@ class CompressorVibNode(Node):
         """
         if self.bag is None and self.foxglove is None:
             return
-        data, stamp = serialize_message(msg), self.stamp_now_ns()
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
+        stamp = self.stamp_now_ns()
         if self.bag is not None:
             self._command_log.append((stamp, self.full_names[topic], data))
         if self.foxglove is not None:
@@ -516,11 +525,12 @@ class CompressorVibNode(Node):
             arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data))
         )
 
-    def _on_line(self, msg: Float64) -> None:
-        """A bad value is refused, counted and warned about at once (and logged where it
-        arrived).
+    def _on_line(self, cdr: bytes) -> None:
+        """A ``Float64`` as CDR bytes: a bad value is refused, counted and warned about at once
+        (and logged where it arrived).
         """
-        arrival, problem = self.due_ns(), line_problem(msg.data)
+        arrival, hz = self.due_ns(), float64_data(cdr)
+        problem = line_problem(hz)
         if problem:
             with self._lock:
                 self.counters['rejected_inputs'] += 1
@@ -528,8 +538,8 @@ class CompressorVibNode(Node):
         self._submit(
             arrival,
             'line/frequency',
-            msg,
-            (lambda: None) if problem else (lambda: self.set_line_frequency(msg.data)),
+            cdr,
+            (lambda: None) if problem else (lambda: self.set_line_frequency(hz)),
         )
 
     def set_line_frequency(self, hz: float) -> str | None:
@@ -668,6 +678,8 @@ class CompressorVibNode(Node):
             thread.join()
         with self._lock:
             if self.bag is not None:
+                if self._unlogged:
+                    self._log_released()
                 if self._command_log:  # received, applied, and nothing released after them
                     self.bag.write_block(
                         [(topic, [stamp], [data]) for stamp, topic, data in self._command_log]
