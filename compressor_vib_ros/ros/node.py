@@ -11,7 +11,9 @@ arrival, the pacer rolling the provisional model back to it at the next wake-up 
 lead (:mod:`..runtime.pacer`, :mod:`.pipeline`). With ``use_sim_time`` "now" is the ROS clock
 (``/clock``); with ``publish_clock`` the node is the clock and runs at ``real_time_factor``.
 Callbacks (commands, services, parameters) run on whatever executor spins the node and share one
-lock with the real-time thread.
+lock with the real-time thread. The class is put together from its concerns: the real-time
+thread (:mod:`.loop`), the command inputs (:mod:`.commands`) and the parameter changes
+(:mod:`.parameter_changes`); this module sets it up and runs it (:func:`main`).
 
 Interfaces (relative names: a namespace gives another virtual compressor):
 
@@ -34,24 +36,19 @@ ERROR status while publishing goes on.
 from __future__ import annotations
 
 import difflib
-import functools
 import math
 import signal
 import sys
 import threading
 import time
-import traceback
 from pathlib import Path
 
 import rclpy
 import yaml
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Float64
@@ -59,90 +56,24 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..bag.writer import QOS_PROFILES, BagWriteError, BagWriter, TopicSpec, message_class
 from ..model import params
-from ..model.line import line_problem
 from ..model.plant import Plant
-from ..model.sampling import rate_problem
-from ..model.schema import ConfigError, build
+from ..model.schema import ConfigError
 from ..runtime.monitoring import Monitor, machine_state
 from ..runtime.pacer import ModelClock, Pacer
-from ..runtime.timebase import stamp_ns
 from . import parameters
+from .commands import CommandInputs
 from .diagnostics import DiagnosticsStreams
-from .interfaces import COMMAND_TOPICS, LINE, MOTOR, float64_data, qos_name
-from .parameters import NodeSettings
+from .interfaces import COMMAND_TOPICS, LINE, MOTOR, qos_name
+from .loop import RealTimeLoop, locked
+from .parameter_changes import ROS_OWN_PARAMETERS, ParameterChanges
+from .parameters import NodeSettings, rate_problems, state_decimation, with_faults, with_imu_rate
 from .pipeline import ModelPipeline
 from .streams import Streams
 
 WARN_THROTTLE_S = 5.0
-#: parameters rclpy declares itself, which a params file may set
-ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
-def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
-    """Every output rate that does not divide the model's internal rate."""
-    rates = {
-        'imu_rate': settings.imu_rate,
-        'motion_rate': settings.streams.motion_rate,
-        'shaft_rate': settings.streams.shaft_rate,
-    }
-    problems = (rate_problem(name, internal_rate, rate) for name, rate in rates.items())
-    return [p for p in problems if p]
-
-
-def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
-    """``comp`` with the faults of the YAML list ``text`` (validated by the compressor schema)."""
-    try:
-        faults = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError([f'faults: malformed YAML: {exc}'], 'node parameters') from None
-    if not isinstance(faults, list):
-        raise ConfigError(
-            [f'faults: expected a YAML list of faults, got {text!r}'], 'node parameters'
-        )
-    problems: list[str] = []
-    built = [build(params.Fault, f, f'faults[{i}]', problems) for i, f in enumerate(faults)]
-    if not problems:
-        out = params.replace(comp, faults=tuple(built))
-        problems = [f'{key}: {msg}' for key, msg in out.check()]
-    if problems:
-        raise ConfigError(problems, 'node parameters')
-    return out
-
-
-def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
-    """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
-    problem = rate_problem('imu_rate', comp.simulation.internal_rate, rate)
-    if problem:
-        raise ConfigError([problem], 'node parameters')
-    return params.replace(
-        comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors)
-    )
-
-
-def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
-    """Steps between recorded structural states: every Imu and every motion sample's step."""
-    dec = [round(internal_rate / r) for r in (settings.imu_rate, settings.streams.motion_rate)]
-    return math.gcd(*dec)
-
-
-def _locked(callback):
-    """Run an executor callback under the node's lock (the real-time thread holds it per cycle)."""
-
-    @functools.wraps(callback)
-    def wrapper(self, *args):
-        with self._lock:
-            return callback(self, *args)
-
-    return wrapper
-
-
-def _clock_msg(ns: int) -> ClockMsg:
-    msg = ClockMsg()
-    msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
-    return msg
-
-
-class CompressorVibNode(Node):
+class CompressorVibNode(RealTimeLoop, CommandInputs, ParameterChanges, Node):
     """The virtual compressor node; see the module docstring."""
 
     def __init__(self, **kwargs):
@@ -337,115 +268,6 @@ class CompressorVibNode(Node):
         self.get_logger().info(f'Foxglove WebSocket server on ws://{f.host}:{view.port}')
         return view
 
-    # --- the loop -------------------------------------------------------------------------------
-
-    # Model time t [ns since t0] follows the steady clock (times real_time_factor with
-    # publish_clock) or, with use_sim_time, the ROS clock; the pacer (runtime/pacer.py) turns it
-    # into the due stamp, the lead and the releases. ~/reset starts a new plant whose step 0
-    # continues the stamps on the same grid.
-
-    def _clock_ns(self) -> int:
-        """Model time [ns since t0] the clock says it is now."""
-        if self._use_sim_time:
-            return self.get_clock().now().nanoseconds - self.t0_ns
-        return self.clock.read()
-
-    def due_ns(self) -> int:
-        """The stamp [ns] that is due now: every message stamped up to it goes out at this
-        wake-up.
-        """
-        return self.pacer.due_ns(self.t0_ns + self._clock_ns())
-
-    def stamp_now_ns(self) -> int:
-        """Stamp of the model's current state [ns]: where a command takes effect (and is
-        logged).
-        """
-        return stamp_ns(self.pipeline_t0_ns, self.plant.step, self.plant.rate)
-
-    def _run(self) -> None:
-        """The real-time thread: every ``loop_period`` (steady clock), one :meth:`_cycle`."""
-        period, wake = self.settings.pacer.loop_period, time.monotonic()
-        while not self._halt.is_set():
-            wake += period
-            delay = wake - time.monotonic()
-            if delay > 0.0:
-                time.sleep(delay)
-            else:
-                wake = time.monotonic()  # woke late: keep the period from now, do not spiral
-            with self._lock:
-                if self._halt.is_set() or not self.context.ok():
-                    return
-                try:
-                    self._cycle()
-                except Exception as exc:  # noqa: BLE001 - report it, stop streaming, let main() exit 1
-                    self._fail(exc)
-                    return
-
-    def _fail(self, exc: Exception) -> None:
-        if not self.context.ok():
-            return  # shut down under our feet: not a failure
-        self.failure = exc
-        self.get_logger().fatal(f'real-time loop stopped: {exc!r}\n{traceback.format_exc()}')
-
-    def _cycle(self) -> None:
-        """Publish what has come due, then top up the model's lead over the clock (and publish
-        what that block made due at once: after a start or a stall the lead can be short).
-        """
-        if self._awaiting_clock:
-            if self.get_clock().now().nanoseconds == 0:
-                return  # use_sim_time and no /clock yet
-            self._start_clock()  # model time 0 = the first /clock time
-        due = self.due_ns()
-        self.pacer.apply_commands(self.pipe, due)  # before releasing: they may change what is due
-        self._publish(self.pacer.release(due, self.pipe), due)
-        plan = self.pacer.plan(due, self.stamp_now_ns())
-        if plan.skipped:
-            self._warn(
-                'overrun',
-                f'fell {-plan.late_ns * 1e-9:.3f} s behind real time; '
-                f'skipping {plan.skipped / self.plant.rate:.3f} s',
-            )
-        if plan.steps:
-            self.pacer.compute(self.pipe, plan.steps)
-            self._publish(self.pacer.release(due, self.pipe), due)
-        if self.settings.publish_clock:
-            self.pubs['/clock'].publish(_clock_msg(due))
-
-    def _publish(self, released, due: int) -> None:
-        """Publish released batches (and mirror them to the Foxglove view, logged at ``due``),
-        then log them: the bag holds what went out, never a provisional message that a command's
-        rollback replaced.
-        """
-        for batch in released:
-            publish = self.pubs[batch.topic].publish
-            for payload in batch.payloads:
-                publish(payload)
-            if self.foxglove is not None:
-                self.foxglove.publish(self.full_names[batch.topic], batch.payloads, due)
-        if self.bag is not None and released:
-            self._unlogged += released
-            if due - self._logged_ns >= self.settings.pacer.block_period * 1e9:
-                self._log_released()
-                self._logged_ns = due
-
-    def _log_released(self) -> None:
-        """One block of the bag: the batches released since the last and the commands that took
-        effect up to their latest stamp, merged by log time (the bag stays in log-time order).
-        Written every ``block_period`` of releases, not at every wake-up: the writer's cost is
-        per call as much as per message.
-        """
-        released, self._unlogged = self._unlogged, []
-        last = max(int(b.stamps_ns[-1]) for b in released) if released else -1
-        block = [(self.full_names[b.topic], b.stamps_ns.tolist(), b.payloads) for b in released]
-        while self._command_log and self._command_log[0][0] <= last:
-            stamp, topic, data = self._command_log.pop(0)
-            block.append((topic, [stamp], [data]))
-        self.bag.write_block(block)
-
-    def lag_s(self) -> float:
-        """How far the computed model is behind the due stamp [s]: negative while it runs ahead."""
-        return (self.due_ns() - self.stamp_now_ns()) * 1e-9
-
     def _status(self) -> tuple[dict[str, str], str]:
         """Diagnostics the node adds to the monitor's, and the level (when a message is due)."""
         return self._extra_diagnostics(), self._diagnostic_level()
@@ -475,7 +297,7 @@ class CompressorVibNode(Node):
             return 'ERROR'
         return 'WARN' if self.pacer.overruns or self.counters['rejected_inputs'] else 'OK'
 
-    @_locked
+    @locked
     def _log_status(self) -> None:
         summary = self.monitor.last_summary  # the period /diagnostics reported last
         nan = float('nan')
@@ -495,175 +317,6 @@ class CompressorVibNode(Node):
         if now - self._last_warn.get(key, -math.inf) >= WARN_THROTTLE_S:
             self._last_warn[key] = now
             self.get_logger().warning(text)
-
-    # --- commands: submitted with their arrival, applied by the pacer at that step ------------
-
-    def _submit(self, arrival_ns: int, topic: str, msg, apply) -> None:
-        """Hand a command to the pacer (:meth:`Pacer.submit`): at the next wake-up it is applied
-        at the step of its arrival and logged at the model time it takes effect.
-        """
-        with self._lock:
-            self.counters['commands'] += 1
-            self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
-
-    def _log_command(self, topic: str, msg) -> None:
-        """Log a command at the model time it takes effect (the pipeline's step while applying):
-        into the bag with the release that reaches that stamp, to the Foxglove view at once.
-        """
-        if self.bag is None and self.foxglove is None:
-            return
-        data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        stamp = self.stamp_now_ns()
-        if self.bag is not None:
-            self._command_log.append((stamp, self.full_names[topic], data))
-        if self.foxglove is not None:
-            self.foxglove.publish(self.full_names[topic], [data], stamp)
-
-    def _on_motor(self, msg: Bool) -> None:
-        arrival = self.due_ns()  # before waiting for the lock: the instant it arrived
-        self._submit(
-            arrival, 'motor/enable', msg, lambda: setattr(self.plant, 'motor_on', bool(msg.data))
-        )
-
-    def _on_line(self, cdr: bytes) -> None:
-        """A ``Float64`` as CDR bytes: a bad value is refused, counted and warned about at once
-        (and logged where it arrived).
-        """
-        arrival, hz = self.due_ns(), float64_data(cdr)
-        problem = line_problem(hz)
-        if problem:
-            with self._lock:
-                self.counters['rejected_inputs'] += 1
-                self._warn('line', f'line/frequency rejected: {problem}')
-        self._submit(
-            arrival,
-            'line/frequency',
-            cdr,
-            (lambda: None) if problem else (lambda: self.set_line_frequency(hz)),
-        )
-
-    def set_line_frequency(self, hz: float) -> str | None:
-        """Apply a line frequency [Hz]; returns the reason when it is refused."""
-        problem = line_problem(hz)
-        if problem:
-            return problem
-        self.line_frequency = self.plant.sim.line_frequency = hz
-        return None
-
-    def _srv_set_motor(
-        self, request: SetBool.Request, response: SetBool.Response
-    ) -> SetBool.Response:
-        arrival, on = self.due_ns(), bool(request.data)
-        self._submit(
-            arrival, 'motor/enable', Bool(data=on), lambda: setattr(self.plant, 'motor_on', on)
-        )
-        response.success, response.message = True, f'motor {"on" if request.data else "off"}'
-        return response
-
-    @_locked
-    def _srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        """Restart the model from rest; every stream's stamps continue on their grid, gap-free.
-
-        The old plant runs on to the next step on which every stream has a sample (a few ms at
-        most); the new plant's step 0 is that instant, and its sample 0 is not published again.
-        """
-        self.pacer.apply_commands(self.pipe)  # what arrived before the reset, on the old plant
-        sim = self.plant.sim
-        grid = math.lcm(
-            self.streams.motion_dec,
-            self.streams.shaft_dec,
-            *(m.decimation for m in self.plant.sensor_models.values()),
-        )
-        end = -(-sim.state.step // grid) * grid
-        if end > sim.state.step:
-            self.pacer.compute(self.pipe, end - sim.state.step)
-        self.pacer.barrier(self.pipe)  # the old plant's messages, built
-        t0 = stamp_ns(self.pipeline_t0_ns, end, self.plant.rate)
-        motor = self.plant.motor_on
-        self._start_pipeline(t0, emit_initial=end == 0)
-        self.plant.motor_on = motor
-        response.success = True
-        response.message = f'model restarted from rest at t = {(t0 - self.t0_ns) * 1e-9:.6f} s'
-        return response
-
-    # --- parameters: counted before rclpy's checks, validated on set, applied after set ---------
-
-    def _check(
-        self, changes: list[Parameter]
-    ) -> tuple[str | None, NodeSettings | None, params.Compressor]:
-        """Why a parameter request is refused (None when it is not), and the settings and
-        compressor it would give: the same verdict as rclpy's own checks (declared, read-only,
-        ranges: the descriptors come from the same schema) plus the schema's and the faults'.
-        """
-        declared = {name for name, _ in parameters.leaves()}
-        unknown = [
-            p.name for p in changes if p.name not in declared and p.name not in ROS_OWN_PARAMETERS
-        ]
-        if unknown:
-            return f'{", ".join(unknown)}: not a parameter of this node', None, self.comp
-        # use_sim_time among them: the model's time line follows one clock from start to end
-        fixed = [p.name for p in changes if p.name not in parameters.RUNTIME]
-        if fixed:
-            return f'{", ".join(fixed)}: cannot change while the node runs', None, self.comp
-        try:
-            settings = parameters.from_flat(self._values() | {p.name: p.value for p in changes})
-            comp = (
-                with_faults(self.comp, settings.faults)
-                if settings.faults != self.settings.faults
-                else self.comp
-            )
-        except ConfigError as exc:
-            return '; '.join(exc.problems), None, self.comp
-        return None, settings, comp
-
-    @_locked
-    def _count_refusal(self, changes: list[Parameter]) -> list[Parameter]:
-        """Pre-set callback: every request that will be refused counts once in
-        ``rejected_inputs``, including those rclpy refuses before any other callback runs.
-        """
-        if self._check(changes)[0] is not None:
-            self.counters['rejected_inputs'] += 1
-        return changes
-
-    @_locked
-    def _validate_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        """On-set callback: refuse with the reason, or keep the validated result for post-set."""
-        reason, settings, comp = self._check(changes)
-        if reason is not None:
-            return SetParametersResult(successful=False, reason=reason)
-        self._staged = (settings, comp)
-        return SetParametersResult(successful=True)
-
-    @_locked
-    def _apply_parameters(self, changes: list[Parameter]) -> None:
-        """Post-set callback: apply what :meth:`_validate_parameters` accepted."""
-        (settings, comp), self._staged = self._staged, None
-        self.pacer.apply_commands(self.pipe)  # commands that arrived before, then the change
-        self.pacer.barrier(self.pipe)  # which applies where the model is computed, for good
-        if comp is not self.comp:
-            self.comp = comp
-            self.plant.set_compressor(comp)
-            self.get_logger().info(f'faults now {settings.faults}')
-        # applied whenever it is set: line/frequency may have changed the line since the last set
-        if any(p.name == 'line_frequency' for p in changes):
-            self.set_line_frequency(float(settings.line_frequency))
-        self.settings = settings
-        self.monitor.set_periods(
-            settings.monitor.spectrum_period, settings.monitor.diagnostics_period
-        )
-        rtf = settings.real_time_factor if settings.publish_clock else 1.0
-        self.clock.set_rate(rtf)
-        self.pacer.rtf = rtf
-        if settings.status_period != self._status_period:
-            if self._status_timer is not None:
-                self.destroy_timer(self._status_timer)
-            self._start_status_timer(settings.status_period)
-
-    def _start_status_timer(self, period: float) -> None:
-        self._status_period = period
-        self._status_timer = (
-            self.create_timer(period, self._log_status, clock=self._steady) if period else None
-        )
 
     def _on_bag_error(self, err: BagWriteError) -> None:
         self.get_logger().error(f'MCAP logging stopped: {err}; streaming continues')

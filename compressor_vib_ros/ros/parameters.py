@@ -11,9 +11,12 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from ..model import params
 from ..model.line import LINE_RANGE
+from ..model.sampling import rate_problem
 from ..model.schema import (
     BOOL,
     CHOICE,
@@ -269,3 +272,53 @@ def from_flat(values: dict[str, object], source: str = 'parameters') -> NodeSett
     if problems or settings is None:
         raise ConfigError(problems or ['invalid parameters'], source)
     return settings
+
+
+# --- the compressor the node runs, from its parameters ----------------------------------------
+
+
+def rate_problems(internal_rate: float, settings: NodeSettings) -> list[str]:
+    """Every output rate that does not divide the model's internal rate."""
+    rates = {
+        'imu_rate': settings.imu_rate,
+        'motion_rate': settings.streams.motion_rate,
+        'shaft_rate': settings.streams.shaft_rate,
+    }
+    problems = (rate_problem(name, internal_rate, rate) for name, rate in rates.items())
+    return [p for p in problems if p]
+
+
+def with_faults(comp: params.Compressor, text: str) -> params.Compressor:
+    """``comp`` with the faults of the YAML list ``text`` (validated by the compressor schema)."""
+    try:
+        faults = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError([f'faults: malformed YAML: {exc}'], 'node parameters') from None
+    if not isinstance(faults, list):
+        raise ConfigError(
+            [f'faults: expected a YAML list of faults, got {text!r}'], 'node parameters'
+        )
+    problems: list[str] = []
+    built = [build(params.Fault, f, f'faults[{i}]', problems) for i, f in enumerate(faults)]
+    if not problems:
+        out = params.replace(comp, faults=tuple(built))
+        problems = [f'{key}: {msg}' for key, msg in out.check()]
+    if problems:
+        raise ConfigError(problems, 'node parameters')
+    return out
+
+
+def with_imu_rate(comp: params.Compressor, rate: float) -> params.Compressor:
+    """Every accelerometer at the node's ``imu_rate``, which must divide the internal rate."""
+    problem = rate_problem('imu_rate', comp.simulation.internal_rate, rate)
+    if problem:
+        raise ConfigError([problem], 'node parameters')
+    return params.replace(
+        comp, sensors=tuple(params.replace(s, output_rate=rate) for s in comp.sensors)
+    )
+
+
+def state_decimation(internal_rate: float, settings: NodeSettings) -> int:
+    """Steps between recorded structural states: every Imu and every motion sample's step."""
+    dec = [round(internal_rate / r) for r in (settings.imu_rate, settings.streams.motion_rate)]
+    return math.gcd(*dec)

@@ -12,6 +12,7 @@ from helpers import DOMAIN
 rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 
 from compressor_vib_ros.bag.reader import read_messages  # noqa: E402
@@ -52,8 +53,8 @@ def live_bag(tmp_path_factory):
     try:
         for pause, command, msg in (
             (0.8, node._on_motor, Bool(data=False)),
-            (0.2, node._on_line, Float64(data=50.0)),
-            (0.1, node._on_line, Float64(data=float('nan'))),
+            (0.2, node._on_line, serialize_message(Float64(data=50.0))),
+            (0.1, node._on_line, serialize_message(Float64(data=float('nan')))),
             (0.15, node._on_motor, Bool(data=True)),
             (0.7, None, None),
         ):
