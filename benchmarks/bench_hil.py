@@ -11,7 +11,11 @@ model time, and an offline ramp vs a constant line.
    node's ROS clock, the same clock), and the count of effects stamped before the command was sent.
    ``shaft/state`` comes at ``shaft_rate`` (250 Hz at the defaults: 4 ms between samples), so the
    measured figure includes up to one shaft period of sampling; ``--shaft-rate`` changes it.
-3. Offline (no DDS): a 12 s scenario with a 4 s ramp 60 -> 120 Hz vs the same at a constant 60 Hz,
+3. The floor: a bare rclpy process (``--receiver``: one node, a reliable ``line/frequency``
+   subscription as the node's, ``EventsExecutor`` as the node's ``main()``) receiving the same
+   stream, with messages and with ``raw=True``, and idle (no stream): its CPU is what rclpy costs
+   for the stream before the node does anything with it.
+4. Offline (no DDS): a 12 s scenario with a 4 s ramp 60 -> 120 Hz vs the same at a constant 60 Hz,
    plant only (``ScenarioRunner``), best of ``--repeats``.
 
 Usage::
@@ -26,6 +30,7 @@ import argparse
 import math
 import os
 import random
+import subprocess
 import sys
 import threading
 import time
@@ -35,9 +40,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import rclpy  # noqa: E402
-from bench_node import DOMAIN, NodeProcess, Subscriber, commit, cpu_seconds, machine, write_results  # noqa: E402
+from bench_node import (  # noqa: E402
+    DOMAIN,
+    RELIABLE,
+    NodeProcess,
+    Subscriber,
+    commit,
+    cpu_seconds,
+    machine,
+    write_results,
+)
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.experimental import EventsExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 
@@ -125,6 +140,57 @@ def cpu_window(node: NodeProcess, seconds: float) -> float:
     return 100.0 * (cpu_seconds(node.proc.pid) - c0) / (time.monotonic() - w0)
 
 
+def receive(mode: str, seconds: float, domain: int) -> None:
+    """The floor's receiver (``--receiver``): print its CPU [% of one core] and messages per
+    second over ``seconds`` after a 2 s warm-up; ``mode`` 'raw' subscribes with ``raw=True``.
+    It spins as the node's ``main()`` does (``spin_once`` with a 0.1 s timeout).
+    """
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('floor', context=ctx)
+    count = [0]
+    node.create_subscription(
+        Float64,
+        'line/frequency',
+        lambda _m: count.__setitem__(0, count[0] + 1),
+        RELIABLE,
+        raw=mode == 'raw',
+    )
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(node)
+
+    def measure():
+        time.sleep(2.0)
+        c0, n0, w0 = time.process_time(), count[0], time.monotonic()
+        time.sleep(seconds)
+        wall = time.monotonic() - w0
+        print(f'{100.0 * (time.process_time() - c0) / wall} {(count[0] - n0) / wall}', flush=True)
+        os._exit(0)  # the executor is not shut down
+
+    threading.Thread(target=measure, daemon=True).start()
+    while True:
+        ex.spin_once(timeout_sec=0.1)
+
+
+def receiver_cpu(mode: str, seconds: float) -> tuple[float, float]:
+    """(CPU [% of one core], messages per second) of a ``--receiver`` process."""
+    cmd = [sys.executable, __file__, '--receiver', mode, '--duration', str(seconds)]
+    out = subprocess.run(
+        [*cmd, '--domain', str(DOMAIN)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    return float(out[0]), float(out[1])
+
+
+def floor_runs(sub: StampedSubscriber, args) -> dict[str, tuple[float, float]]:
+    """The bare rclpy receiver with the stream (messages, raw) and without it (idle)."""
+    out = {}
+    with Stream(sub, args.stream_rate):
+        for mode in ('message', 'raw'):
+            out[mode] = receiver_cpu(mode, args.duration)
+    out['idle'] = receiver_cpu('idle', args.duration)
+    return out
+
+
 def node_runs(args) -> tuple[dict, dict]:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
@@ -134,6 +200,7 @@ def node_runs(args) -> tuple[dict, dict]:
     threading.Thread(target=ex.spin, daemon=True).start()
     cpu, lat = {}, {}
     try:
+        floor = floor_runs(sub, args)
         node = NodeProcess(*([f'shaft_rate:={args.shaft_rate}'] if args.shaft_rate else []))
         try:
             node.wait_started()
@@ -156,7 +223,7 @@ def node_runs(args) -> tuple[dict, dict]:
         ex.shutdown()
         sub.destroy_node()
         ctx.try_shutdown()
-    return cpu, lat
+    return cpu, lat, floor
 
 
 def offline_ramp(repeats: int) -> dict[str, float]:
@@ -205,6 +272,26 @@ def fmt_latency(lat: dict) -> list[str]:
     return lines
 
 
+def fmt_floor(floor: dict[str, tuple[float, float]], more: float, seconds: float) -> list[str]:
+    """The floor table: the bare receiver's CPU, and what the node adds above it."""
+    idle = floor['idle'][0]
+    rows = [
+        '| bare rclpy receiver (EventsExecutor, reliable), %g s | CPU [%% of one core] | '
+        'messages/s | above idle [points] |' % seconds,
+        '|---|---|---|---|',
+        f'| idle (no stream) | {idle:.2f} | {floor["idle"][1]:.0f} | |',
+    ]
+    for mode in ('message', 'raw'):
+        c, n = floor[mode]
+        rows.append(f'| stream, {mode} | {c:.2f} | {n:.0f} | {c - idle:+.2f} |')
+    raw = floor['raw'][0] - idle
+    rows.append(
+        f"| the node's stream cost above the raw floor (the node subscribes raw) | | | "
+        f'{more - raw:+.1f} |'
+    )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=20.0, help='each CPU window [s]')
@@ -224,13 +311,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--repeats', type=int, default=3, help='offline runs per case (best counts)')
     ap.add_argument('--skip-node', action='store_true', help='offline part only')
     ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
+    ap.add_argument('--receiver', choices=('message', 'raw', 'idle'), help=argparse.SUPPRESS)
+    ap.add_argument('--domain', type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.receiver:
+        receive(args.receiver, args.duration, args.domain)
     started, load0 = time.strftime('%Y-%m-%d %H:%M:%S %Z'), os.getloadavg()
     lines = []
     if not args.skip_node:
-        cpu, lat = node_runs(args)
+        cpu, lat, floor = node_runs(args)
         more = cpu['line/frequency stream'] - cpu['no commands']
         lines += [
+            *fmt_floor(floor, more, args.duration),
+            '',
             '| node CPU [% of one core] | measured |',
             '|---|---|',
             f'| defaults, no commands, {args.duration:g} s | {cpu["no commands"]:.1f} |',
