@@ -275,6 +275,8 @@ class Pacer:
         ``due_ns`` (final: the next command's rollback then recomputes only the model). None:
         all of them.
         """
+        if not self._pieces or self._pieces[-1].built:
+            return  # nothing new (most wake-ups: the lead is built)
         final = None if due_ns is None or not self._final_only else pipe.step_at(due_ns + 1) - 1
         new = []
         for piece in self._pieces:
