@@ -13,18 +13,30 @@ two wake-ups (the next wake-up finds its messages computed even if this one's bl
 while) and that plus one block. A model more than ``max_catch_up`` behind skips the backlog
 (an overrun): stamps fall behind by the skipped, whole steps.
 
+Two stages. The model is integrated ahead in pieces (:meth:`Pipeline.integrate`: the
+simulator, circuit and protector), each with a snapshot of the model at its start; the messages
+of consecutive pieces are built in one call (:meth:`Pipeline.build`: the sensors sense the
+pieces' blocks, the streams, spectrum and diagnostics are made from them), with a snapshot of the
+builder (sensors, monitor) at its start. Without commands each block is one piece and one build,
+queued at once, so the default cost is per block, not per wake-up.
+
 Commands. What is computed and not released is provisional. A command is submitted with the
 stamp that was due when it arrived (:meth:`Pacer.submit`); at the next wake-up
-(:meth:`Pacer.apply_commands`) the pacer restores the pipeline's snapshot at or before the
-command's step, recomputes to that step (the identical computation: the same samples), applies
-it there and recomputes to where the model had been computed: the lead stays, and a command
-takes effect at the first step stamped at or after its arrival (never before the last released
-message, never before it arrived), at most one ``loop_period`` after the wake-up that follows its
-arrival. A model that lags the clock applies it when it gets there (:meth:`Pacer.compute`).
-Released messages are never changed or sent again. The cost of a rollback is the lead it
-recomputes: ``block_period`` sets the lead, ``loop_period`` the latency bound. A snapshot is taken
-at the start of every computed block and kept while anything after it is provisional; a parameter
-change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
+(:meth:`Pacer.apply_commands`) the pacer rolls back once, to the earliest command's step: it
+restores the model's snapshot at or before that step (and, only when messages beyond it were
+built, the builder's snapshot and drops those messages), integrates to each command's step (the
+identical computation: the same samples), applies it there and integrates to where the model had
+been computed: the lead stays. A command takes effect at the first step stamped at or after its
+arrival (never before the last released message, never before it arrived), at most one
+``loop_period`` after the wake-up that follows its arrival. A model that lags the clock applies
+it when it gets there (:meth:`Pacer.compute`). After a rollback only what this wake-up releases
+is built (:meth:`Pacer.build`): those messages are final, so the next command (a setpoint stream
+sends one per millisecond) rolls back the model only, and sensors, monitor and messages see each
+step once; without further commands the next build is the rest of the lead, in one call.
+Released messages are never changed or sent again. The cost of a rollback is the model it
+integrates again (``block_period`` sets the lead, ``loop_period`` the latency bound) and one
+build of what comes due. A parameter change or a new pipeline is a barrier
+(:meth:`Pacer.barrier`).
 
 The pacer is the Drake-style "clock + policy" half of the node; the node turns its decisions
 into plant steps and publishes (:mod:`..ros.node`). It is tested on a simulated clock.

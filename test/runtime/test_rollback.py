@@ -39,6 +39,7 @@ class SamplePipeline:
     def __init__(self, comp):
         self.plant = Plant(comp, seed=5)
         self.plant.motor_on = True
+        self.sensed = 0  # steps the sensors and the monitor were given, all builds
         self.monitor = Monitor(
             self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05)
         )
@@ -57,6 +58,7 @@ class SamplePipeline:
         return self.plant.integrate(n)
 
     def build(self, blocks) -> list[Batch]:
+        self.sensed += sum(len(b.index) for b in blocks)
         return self.messages(
             self.plant.sense(blocks[0] if len(blocks) == 1 else Block.concatenate(blocks))
         )
@@ -120,13 +122,14 @@ def paced_run(comp, command: bool, later: int = 0):
                 lambda: (effect.append(pipe.step), setattr(pipe.plant, 'motor_on', False)),
             )
 
-    released, pacer = wake_ups(comp, commands)
+    released, pacer, _ = wake_ups(comp, commands)
     return released, effect, pacer
 
 
 def wake_ups(comp, commands):
     """WAKES wake-ups as the node does them, ``commands(w, pacer, pipe)`` submitting what arrived
-    before wake-up ``w``; the released messages per topic [(stamp, payload)] and the pacer.
+    before wake-up ``w``; the released messages per topic [(stamp, payload)], the pacer and the
+    pipeline.
     """
     pacer, pipe = Pacer(PacerSettings(), 20_000.0), SamplePipeline(comp)
     released: dict[str, list[tuple[int, bytes]]] = {}
@@ -141,7 +144,7 @@ def wake_ups(comp, commands):
             out += pacer.release(due, pipe)
         for b in out:
             released.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
-    return released, pacer
+    return released, pacer, pipe
 
 
 def on_time_run(comp, effect_step: int, end_step: int):
@@ -233,8 +236,10 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
                     ),
                 )
 
-    released, pacer = wake_ups(comp, commands)
+    released, pacer, paced = wake_ups(comp, commands)
     assert 30 <= pacer.rollbacks <= 60 and len(effects) == 120
+    # each step sensed and built once, but the lead built before the first value arrived
+    assert paced.step <= paced.sensed <= paced.step + 400
     for step, arrival, _ in effects:
         assert T0 + step * STEP_NS >= arrival > T0 + (step - 1) * STEP_NS
     pipe, batches = SamplePipeline(comp), []
