@@ -237,16 +237,12 @@ class Pacer:
         lag, self._release_lag_ns = self._release_lag_ns, 0
         return lag
 
-    def _low_ns(self) -> int:
-        """The least lead [ns]: two wake-ups of model time."""
-        return round(2 * self.settings.loop_period * self.rtf * 1e9)
-
     def plan(self, due_ns: int, computed_ns: int) -> Plan:
         """How many steps to compute now, the model being computed up to the stamp
         ``computed_ns`` and ``due_ns`` being due (see the module docstring).
         """
         s, h = self.settings, self.h
-        low = self._low_ns()
+        low = round(2 * s.loop_period * self.rtf * 1e9)  # two wake-ups of model time
         lead = computed_ns - due_ns
         if lead >= low:
             return Plan(0)
@@ -340,11 +336,9 @@ class Pacer:
     def apply_commands(self, pipe: Pipeline, due_ns: int | None = None) -> list[int]:
         """Apply the submitted commands whose step the model has computed, each at its
         :meth:`effect_step` (in arrival order), rolling the provisional model back once, to the
-        earliest, and integrating again to where it was computed; with ``due_ns``, with a piece
-        ending at the last step stamped at or before it (the next :meth:`release` builds only up
-        to it), and only as far as the least lead (:meth:`plan`'s two wake-ups) needs: the next
-        command of a stream rolls back again, and without one the next wake-up computes a block.
-        The steps they took effect at; the others wait for :meth:`compute` to get there.
+        earliest, and integrating again to where it was computed (with a piece ending at the
+        last step stamped at or before ``due_ns``: the next :meth:`release` builds only up to
+        it); the steps they took effect at. The others wait for :meth:`compute` to get there.
         """
         ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
         self._final_only = bool(ready)
@@ -360,8 +354,6 @@ class Pacer:
             self._integrate(pipe, step - pipe.step, final)
             apply()
         self._integrate(pipe, final - pipe.step, final)
-        if due_ns is not None:
-            end = min(end, pipe.step_at(due_ns + self._low_ns()))
         self._integrate(pipe, end - pipe.step)
         self._final_step = max(self._final_step, final)
         return steps
