@@ -117,7 +117,8 @@ def latency_trials(sub: StampedSubscriber, trials: int) -> dict[str, list[tuple[
     spinning = lambda s, tq: s > 40.0 and tq > 0.0  # noqa: E731
     for _ in range(trials):
         if first_effect(sub, time.time_ns(), spinning, 10.0) is None:
-            raise RuntimeError('the compressor is not running')
+            last = sub.shaft[-1] if sub.shaft else None
+            raise RuntimeError(f'the compressor is not running: last shaft/state {last}')
         time.sleep(0.2 + random.random() * 0.1)  # random phase against the node's loop
         for name, on, effect in (
             ('motor/enable false -> torque 0', False, lambda s, tq: tq == 0.0),
@@ -217,8 +218,12 @@ def node_runs(args) -> tuple[dict, dict]:
             sub.line.publish(Float64(data=60.0))
             time.sleep(2.0)
             lat['without the stream'] = latency_trials(sub, args.trials)
+        except Exception:
+            print(f'node stderr:\n{node.stop()[-4000:]}', file=sys.stderr)
+            raise
         finally:
-            node.stop()
+            if node.proc.poll() is None:
+                node.stop()
     finally:
         ex.shutdown()
         sub.destroy_node()

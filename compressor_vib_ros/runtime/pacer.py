@@ -359,20 +359,21 @@ class Pacer:
         return steps
 
     def _rewind(self, pipe: Pipeline, step: int) -> None:
-        """Back to ``step``: the model to the latest piece at or before it; when messages after it
-        are built, the builder to the latest build at or before it, dropping the queued messages
-        after that build's start (its pieces are built again).
+        """Back to ``step``: the model to the latest piece with a snapshot at or before it; when
+        messages after that piece's start are built, the builder to the latest build at or
+        before it, dropping the queued messages after that build's start (its pieces are built
+        again, the model's output before the piece kept).
         """
+        i = [i for i, p in enumerate(self._pieces) if p.step <= step and p.saved is not None][-1]
+        back = self._pieces[i].step
         frontier = next((p.step for p in self._pieces if not p.built), pipe.step)
-        if frontier > step:  # built beyond it
-            start = [b for b in self._builds if b.step <= step][-1]
+        if frontier > back:  # built beyond it
+            start = [b for b in self._builds if b.step <= back][-1]
             del self._builds[self._builds.index(start) :]
             pipe.build_restore(start.saved)
             self.queue.drop_after(start.stamp_ns)
             for piece in self._pieces:
                 piece.built = piece.built and piece.step < start.step
-        saved = [i for i, p in enumerate(self._pieces) if p.step <= step and p.saved is not None]
-        i = saved[-1]
         pipe.model_restore(self._pieces[i].saved)
         del self._pieces[i:]
         self.rollbacks += 1
