@@ -191,7 +191,6 @@ class Pacer:
         self._builds: list[_Build] = []  # each build's start, from the latest released one on
         self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
         self._final_only = False  # a command rolled the model back this wake-up
-        self._final_step = 0  # no rollback before it: the pieces before it have no snapshot
         self._built_ns = -(1 << 62)  # the stamp [ns] up to which messages are built
         self.rollbacks = 0
 
@@ -227,10 +226,10 @@ class Pacer:
     def _floor(self, computed: int = 0) -> int:
         """The earliest step a rollback can go back to: the start of the earliest build that
         may be built again, or else the first piece not built (the model's only), or else
-        ``computed`` (the model's step); never before the last wake-up's final step.
+        ``computed`` (the model's step).
         """
         first = next((p.step for p in self._pieces if not p.built), computed)
-        return max(self._builds[0].step if self._builds else first, self._final_step)
+        return self._builds[0].step if self._builds else first
 
     def take_release_lag(self) -> int:
         """The worst delay [ns] of a released message behind its stamp since the last call."""
@@ -273,13 +272,10 @@ class Pacer:
             self._commands.pop(0)[1]()
         self._integrate(pipe, end - pipe.step)
 
-    def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:
-        """One piece of ``n`` steps, with the model's snapshot at its start unless it ends at or
-        before ``final`` (released at this wake-up: no rollback goes back into it).
-        """
+    def _integrate(self, pipe: Pipeline, n: int) -> None:
+        """One piece of ``n`` steps, with the model's snapshot at its start."""
         if n > 0:
-            saved = pipe.model_snapshot() if pipe.step + n > final else None
-            self._pieces.append(_Piece(pipe.step, saved, pipe.integrate(n)))
+            self._pieces.append(_Piece(pipe.step, pipe.model_snapshot(), pipe.integrate(n)))
 
     def build(self, pipe: Pipeline, due_ns: int | None = None) -> None:
         """Build and queue the messages of the pieces integrated and not built, in one call: all
@@ -308,7 +304,7 @@ class Pacer:
         """No rollback before ``pipe``'s current step (a parameter change, a new pipeline): what
         it integrated is built first.
         """
-        self._final_only, self._final_step = False, 0
+        self._final_only = False
         self.build(pipe)
         self._builds.clear()
         self._pieces.clear()
@@ -351,20 +347,19 @@ class Pacer:
             self._rewind(pipe, steps[0])
         final = -1 if due_ns is None else min(end, pipe.step_at(due_ns + 1) - 1)
         for step, (_, apply) in zip(steps, ready):
-            self._integrate(pipe, step - pipe.step, final)
+            self._integrate(pipe, step - pipe.step)
             apply()
-        self._integrate(pipe, final - pipe.step, final)
+        self._integrate(pipe, final - pipe.step)
         self._integrate(pipe, end - pipe.step)
-        self._final_step = max(self._final_step, final)
         return steps
 
     def _rewind(self, pipe: Pipeline, step: int) -> None:
-        """Back to ``step``: the model to the latest piece with a snapshot at or before it; when
-        messages after that piece's start are built, the builder to the latest build at or
-        before it, dropping the queued messages after that build's start (its pieces are built
-        again, the model's output before the piece kept).
+        """Back to ``step``: the model to the latest piece at or before it; when messages after
+        that piece's start are built, the builder to the latest build at or before it (builds
+        start at pieces), dropping the queued messages after that build's start (its pieces are
+        built again, the model's output before the piece kept).
         """
-        i = [i for i, p in enumerate(self._pieces) if p.step <= step and p.saved is not None][-1]
+        i = [i for i, p in enumerate(self._pieces) if p.step <= step][-1]
         back = self._pieces[i].step
         frontier = next((p.step for p in self._pieces if not p.built), pipe.step)
         if frontier > back:  # built beyond it
