@@ -191,6 +191,7 @@ class Pacer:
         self._builds: list[_Build] = []  # each build's start, from the latest released one on
         self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
         self._final_only = False  # a command rolled the model back this wake-up
+        self._final_step = 0  # no rollback before it: the pieces before it have no snapshot
         self._built_ns = -(1 << 62)  # the stamp [ns] up to which messages are built
         self.rollbacks = 0
 
@@ -218,18 +219,24 @@ class Pacer:
             self._builds.clear()  # every message built is out: none is built again
         while len(self._builds) > 1 and self._builds[1].stamp_ns <= self.released_ns:
             self._builds.pop(0)  # the latest at or before the released stamp stays
-        floor = self._floor()
-        while self._pieces and self._pieces[0].built and floor > self._pieces[0].step:
-            self._pieces.pop(0)  # before every step a rollback can go back to
+        keep = self._keep_from()
+        while self._pieces and self._pieces[0].built and keep > self._pieces[0].step:
+            self._pieces.pop(0)  # before every piece a rollback may integrate or build again
         return out
 
-    def _floor(self, computed: int = 0) -> int:
-        """The earliest step a rollback can go back to: the start of the earliest build that
-        may be built again, or else the first piece not built (the model's only), or else
-        ``computed`` (the model's step).
+    def _keep_from(self, computed: int = 0) -> int:
+        """The start of the earliest build that may be built again, or else of the first piece
+        not built (the model's only), or else ``computed`` (the model's step).
         """
         first = next((p.step for p in self._pieces if not p.built), computed)
         return self._builds[0].step if self._builds else first
+
+    def _floor(self, computed: int = 0) -> int:
+        """The earliest step a command can take effect at: :meth:`_keep_from`, but not before
+        the last rollback's final step (the pieces before it were released at once and have no
+        model snapshot).
+        """
+        return max(self._keep_from(computed), self._final_step)
 
     def take_release_lag(self) -> int:
         """The worst delay [ns] of a released message behind its stamp since the last call."""
@@ -272,10 +279,13 @@ class Pacer:
             self._commands.pop(0)[1]()
         self._integrate(pipe, end - pipe.step)
 
-    def _integrate(self, pipe: Pipeline, n: int) -> None:
-        """One piece of ``n`` steps, with the model's snapshot at its start."""
+    def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:
+        """One piece of ``n`` steps, with the model's snapshot at its start unless it ends at or
+        before ``final`` (released at this wake-up: no rollback goes back into it).
+        """
         if n > 0:
-            self._pieces.append(_Piece(pipe.step, pipe.model_snapshot(), pipe.integrate(n)))
+            saved = pipe.model_snapshot() if pipe.step + n > final else None
+            self._pieces.append(_Piece(pipe.step, saved, pipe.integrate(n)))
 
     def build(self, pipe: Pipeline, due_ns: int | None = None) -> None:
         """Build and queue the messages of the pieces integrated and not built, in one call: all
@@ -304,7 +314,7 @@ class Pacer:
         """No rollback before ``pipe``'s current step (a parameter change, a new pipeline): what
         it integrated is built first.
         """
-        self._final_only = False
+        self._final_only, self._final_step = False, 0
         self.build(pipe)
         self._builds.clear()
         self._pieces.clear()
@@ -347,19 +357,20 @@ class Pacer:
             self._rewind(pipe, steps[0])
         final = -1 if due_ns is None else min(end, pipe.step_at(due_ns + 1) - 1)
         for step, (_, apply) in zip(steps, ready):
-            self._integrate(pipe, step - pipe.step)
+            self._integrate(pipe, step - pipe.step, final)
             apply()
-        self._integrate(pipe, final - pipe.step)
+        self._integrate(pipe, final - pipe.step, final)
         self._integrate(pipe, end - pipe.step)
+        self._final_step = max(self._final_step, final)
         return steps
 
     def _rewind(self, pipe: Pipeline, step: int) -> None:
-        """Back to ``step``: the model to the latest piece at or before it; when messages after
-        that piece's start are built, the builder to the latest build at or before it (builds
-        start at pieces), dropping the queued messages after that build's start (its pieces are
-        built again, the model's output before the piece kept).
+        """Back to ``step``: the model to the latest piece with a snapshot at or before it; when
+        messages after that piece's start are built, the builder to the latest build at or
+        before it, dropping the queued messages after that build's start (its pieces are built
+        again, the model's output before the piece kept).
         """
-        i = [i for i, p in enumerate(self._pieces) if p.step <= step][-1]
+        i = [i for i, p in enumerate(self._pieces) if p.step <= step and p.saved is not None][-1]
         back = self._pieces[i].step
         frontier = next((p.step for p in self._pieces if not p.built), pipe.step)
         if frontier > back:  # built beyond it

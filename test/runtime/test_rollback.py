@@ -214,16 +214,28 @@ def test_a_command_ahead_of_a_lagging_model_waits_for_its_step(comp):
     assert at == [600] and pipe.step == 800 and pacer.rollbacks == 0
 
 
-def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on_time(comp):
-    """A line/frequency value every 1 ms for 60 wake-ups (two per wake-up, as a 1 kHz drive
-    setpoint stream): at most one rollback per wake-up, each value at the step of its arrival,
-    and the released samples those of a run that applied every value at its step offline.
+#: arrival offsets [ns] after each wake-up's due stamp: two per wake-up (1 kHz), or a stream with
+#: gaps (none at every third wake-up, one or three at the others)
+STREAMS = {
+    '1 kHz': lambda w: (300_000, 1_300_000),
+    'gaps': lambda w: () if w % 3 == 0 else (900_000,) if w % 3 == 1 else (1, 700_000, 1_999_999),
+}
+
+
+@pytest.mark.parametrize('stream', STREAMS)
+def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on_time(
+    comp, stream
+):
+    """line/frequency values for 60 wake-ups (two per wake-up, as a 1 kHz drive setpoint stream,
+    or with gaps, so that the lead is built whole between them): at most one rollback per
+    wake-up, each value at the step of its arrival, and the released samples those of a run that
+    applied every value at its step offline.
     """
     effects: list[tuple[int, int, float]] = []  # (step, arrival, Hz)
 
     def commands(w, pacer, pipe):
         if COMMAND_WAKE < w <= COMMAND_WAKE + 60:
-            for j, offset in enumerate((300_000, 1_300_000)):
+            for j, offset in enumerate(STREAMS[stream](w)):
                 hz, arrival = (
                     60.0 + (w % 7) + 0.5 * j,
                     T0 + (w - 1) * LOOP_NS + WAKE_OFFSET_NS + offset,
@@ -237,9 +249,10 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
                 )
 
     released, pacer, paced = wake_ups(comp, commands)
-    assert 30 <= pacer.rollbacks <= 60 and len(effects) == 120
-    # each step sensed and built once, but the lead built before the first value arrived
-    assert paced.step <= paced.sensed <= paced.step + 400
+    sent = sum(len(STREAMS[stream](w)) for w in range(COMMAND_WAKE + 1, COMMAND_WAKE + 61))
+    assert 30 <= pacer.rollbacks <= 60 and len(effects) == sent
+    if stream == '1 kHz':  # each step sensed once, but the lead built before the first value
+        assert paced.step <= paced.sensed <= paced.step + 400
     for step, arrival, _ in effects:
         assert T0 + step * STEP_NS >= arrival > T0 + (step - 1) * STEP_NS
     pipe, batches = SamplePipeline(comp), []
