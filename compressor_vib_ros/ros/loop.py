@@ -106,7 +106,7 @@ class RealTimeLoop:
                 f'skipping {plan.skipped / self.plant.rate:.3f} s',
             )
         if plan.steps:
-            self.pacer.compute(self.pipe, plan.steps)
+            self.pacer.compute(self.pipe, plan.steps, due)
             self._publish(self.pacer.release(due, self.pipe), due)
         if self.settings.publish_clock:
             self.pubs['/clock'].publish(clock_msg(due))

@@ -265,18 +265,24 @@ class Pacer:
 
     # --- provisional computation and commands --------------------------------------------------
 
-    def compute(self, pipe: Pipeline, n: int) -> None:
+    def compute(self, pipe: Pipeline, n: int, due_ns: int | None = None) -> None:
         """Integrate ``n`` more steps of ``pipe``, applying on the way the commands whose arrival
         step lies ahead of the computed model (it lagged the clock); :meth:`release` builds their
-        messages.
+        messages. When it applied one and ``due_ns`` is given, a piece ends at the last step
+        stamped at or before it and only that far is built at this wake-up, as after a rollback
+        (a stream's next value then rolls back the model only).
         """
-        end = pipe.step + n
+        end, applied = pipe.step + n, False
         while (
             self._commands
             and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end
         ):
             self._integrate(pipe, step - pipe.step)
             self._commands.pop(0)[1]()
+            applied = True
+        if applied and due_ns is not None:
+            self._final_only = True
+            self._integrate(pipe, min(end, pipe.step_at(due_ns + 1) - 1) - pipe.step)
         self._integrate(pipe, end - pipe.step)
 
     def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:

@@ -140,7 +140,7 @@ def wake_ups(comp, commands):
         out = pacer.release(due, pipe)
         plan = pacer.plan(due, pipe.stamp_ns(pipe.step))
         if plan.steps:
-            pacer.compute(pipe, plan.steps)
+            pacer.compute(pipe, plan.steps, due)
             out += pacer.release(due, pipe)
         for b in out:
             released.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
