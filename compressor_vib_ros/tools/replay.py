@@ -24,7 +24,7 @@ from ..model import params
 from ..model.plant import Plant
 from ..ros import parameters
 from ..ros.interfaces import apply_received
-from ..ros.node import state_decimation, with_faults, with_imu_rate
+from ..ros.parameters import state_decimation, with_faults, with_imu_rate
 from ..ros.recording import Recording
 from .simulate import absolute, prepare_output, topic_specs
 
