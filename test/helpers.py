@@ -12,6 +12,7 @@ import math
 import os
 import random
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -269,6 +270,25 @@ def logging_node(bag_dir: Path, *args: str) -> subprocess.Popen:
         '-p',
         'status_period:=0.0',
         *args,
+    )
+
+
+def cli_command(*args: str) -> list[str]:
+    """The command line ``compressor-vib ARGS`` as this interpreter runs it (``-m``)."""
+    return [sys.executable, '-m', 'compressor_vib_ros', *args]
+
+
+def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run ``compressor-vib ARGS`` in a process from the repository root, this tree first on
+    the path, and wait for it (text output captured).
+    """
+    return subprocess.run(
+        cli_command(*args),
+        env=os.environ | {'PYTHONPATH': str(ROOT)},
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
 
 

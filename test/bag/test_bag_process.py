@@ -6,13 +6,12 @@ import errno
 import os
 import signal
 import subprocess
-import sys
 import time
 from itertools import groupby
 from pathlib import Path
 
 import pytest
-from helpers import TOPICS, scenario
+from helpers import TOPICS, cli_command, scenario
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 
@@ -82,10 +81,7 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
     out = tmp_path / 'long.mcap'
     env = os.environ | {'PYTHONPATH': str(ROOT)}
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            '-m',
-            'compressor_vib_ros',
+        cli_command(
             'simulate',
             '--scenario',
             'paper',
@@ -94,7 +90,7 @@ def test_simulate_interrupted_finishes_the_bag(tmp_path, after_bytes):
             '--out',
             str(out),
             '--quiet',
-        ],
+        ),
         cwd=ROOT,
         env=env,
         stderr=subprocess.PIPE,

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import random
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,6 +32,7 @@ from helpers import (
     node_process,
     ns,
     read_bag,
+    run_cli,
     wait_for,
 )
 
@@ -356,24 +355,8 @@ def test_hostile_scenario_file_in_a_console_process(tmp_path):
     """The same through the console script: exit 2, one clear message, no traceback."""
     path = tmp_path / 'bomb.yaml'
     path.write_text(_bomb(), encoding='utf-8')
-    env = os.environ | {'PYTHONPATH': str(ROOT)}
-    proc = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'compressor_vib_ros',
-            'simulate',
-            '--scenario',
-            str(path),
-            '--out',
-            str(tmp_path / 'o.mcap'),
-            '--quiet',
-        ],
-        env=env,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
+    proc = run_cli(
+        'simulate', '--scenario', str(path), '--out', str(tmp_path / 'o.mcap'), '--quiet'
     )
     assert (
         proc.returncode == 2
@@ -585,25 +568,7 @@ def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_fil
         )
     try:
         out = mnt / 'run.mcap'
-        env = os.environ | {'PYTHONPATH': str(ROOT)}
-        proc = subprocess.run(
-            [
-                sys.executable,
-                '-m',
-                'compressor_vib_ros',
-                'simulate',
-                '--scenario',
-                'paper',
-                '--out',
-                str(out),
-                '--quiet',
-            ],
-            env=env,
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+        proc = run_cli('simulate', '--scenario', 'paper', '--out', str(out), '--quiet')
         assert (
             proc.returncode == 1
             and proc.stderr.startswith('error: ')

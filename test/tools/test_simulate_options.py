@@ -9,13 +9,13 @@ import os
 import pty
 import struct
 import subprocess
-import sys
 import termios
 import time
 from datetime import datetime, timezone
 
 import pytest
 import yaml
+from helpers import cli_command
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
@@ -128,10 +128,7 @@ def test_an_output_below_a_file_names_the_bag_and_the_file_in_the_way(tmp_path, 
 
 def _simulate_process(stderr, *extra):
     return subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'compressor_vib_ros',
+        cli_command(
             'simulate',
             '--scenario',
             'paper',
@@ -141,7 +138,7 @@ def _simulate_process(stderr, *extra):
             '0',
             '--overwrite',
             *extra,
-        ],
+        ),
         stdout=subprocess.PIPE,
         stderr=stderr,
         timeout=300,

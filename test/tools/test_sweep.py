@@ -12,13 +12,13 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import textwrap
 import time
 
 import distributed
 import pyarrow.parquet as pq
 import pytest
+from helpers import cli_command
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
@@ -189,17 +189,14 @@ def test_sigkill_loses_only_the_runs_in_flight(tmp_path):
     )
     out = tmp_path / 'out'
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            '-m',
-            'compressor_vib_ros',
+        cli_command(
             'sweep',
             str(path),
             '--out',
             str(out),
             '--workers',
             '1',
-        ],
+        ),
         start_new_session=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
