@@ -9,6 +9,7 @@ figures (how many sequences, inputs) are printed (``pytest -s``). The long versi
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import random
@@ -483,7 +484,11 @@ def test_unwritable_bag_path_exits_2_at_start_up(tmp_path):
         assert 'configuration error' in err and 'bag.path' in err and 'Traceback' not in err, err
 
 
-def _tmpfs(size: str) -> Path | None:
+@contextlib.contextmanager
+def _tmpfs(size: str):
+    """A tmpfs of ``size`` mounted on a fresh directory (the test is skipped where mounting is
+    not allowed); unmounted and removed afterwards.
+    """
     mnt = Path(tempfile.mkdtemp(prefix='cv_tmpfs_'))
     try:
         done = subprocess.run(
@@ -496,17 +501,18 @@ def _tmpfs(size: str) -> Path | None:
         done = None
     if done is None or done.returncode != 0:
         mnt.rmdir()
-        return None
-    return mnt
-
-
-def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
-    mnt = _tmpfs('2m')
-    if mnt is None:
         pytest.skip(
             'cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run'
         )
     try:
+        yield mnt
+    finally:
+        subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
+        shutil.rmtree(mnt, ignore_errors=True)
+
+
+def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
+    with _tmpfs('2m') as mnt:
         proc = logging_node(
             mnt,
             '-p',
@@ -552,21 +558,13 @@ def test_disk_full_stops_logging_with_an_error_and_streaming_goes_on(listener):
             f'\ndisk full: {len(stamps)} Imu samples ({len(stamps) * 0.5e-3:.1f} s) on a 2 MB '
             f'tmpfs, {files[0].stat().st_size} B file, diag: {diag["bag_error"][:120]}'
         )
-    finally:
-        subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
-        shutil.rmtree(mnt, ignore_errors=True)
 
 
 def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_file():
     """The offline writer (a child process) hits ENOSPC: one 'error:' line naming it, exit 1, no
     traceback, and the file keeps every complete chunk (gap-free Imu up to where it ends).
     """
-    mnt = _tmpfs('1m')
-    if mnt is None:
-        pytest.skip(
-            'cannot mount a tmpfs here (needs root / CAP_SYS_ADMIN): disk-full case not run'
-        )
-    try:
+    with _tmpfs('1m') as mnt:
         out = mnt / 'run.mcap'
         proc = run_cli('simulate', '--scenario', 'paper', '--out', str(out), '--quiet')
         assert (
@@ -581,6 +579,3 @@ def test_simulate_onto_a_full_disk_exits_1_with_a_clear_error_and_a_readable_fil
             f'\nsimulate, disk full: {len(stamps)} Imu samples kept in {out.stat().st_size} B; '
             f'{proc.stderr.strip()}'
         )
-    finally:
-        subprocess.run(['umount', str(mnt)], capture_output=True, timeout=30)
-        shutil.rmtree(mnt, ignore_errors=True)
