@@ -184,9 +184,8 @@ class Pacer:
         self.overruns = self.skipped_steps = 0
         self.rtf = 1.0  # model seconds per loop-period second (the lead scales with it)
         self._release_lag_ns = 0  # worst publish delay since the last take_release_lag()
-        self.released_ns = -(
-            1 << 62
-        )  # the latest stamp released: all at or before it are out [ns]
+        # the latest stamp released: all at or before it are out [ns]
+        self.released_ns = -(1 << 62)
         self._pieces: list[_Piece] = []  # integrated from the first build still provisional on
         self._builds: list[_Build] = []  # each build's start, from the latest released one on
         self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
