@@ -2,7 +2,9 @@ r"""Real-time behaviour of ``compressor_vib_node``, measured from another proces
 
 The node runs as a subprocess (``python -m compressor_vib_ros.ros.node --ros-args --params-file
 config/node.yaml``, MCAP on, bag in a temp dir); this script is the subscriber. DDS stays on this
-machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a random domain.
+machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on ``ROS_DOMAIN_ID`` if set, else a random
+domain. ``--tree DIR`` runs the node of another source tree (a worktree of an older commit) with
+this script, for side-by-side runs.
 
 1. Defaults (2 kHz Imu, spectra at 2 Hz, MCAP on) for ``--duration`` s (60): the node's CPU
    (utime + stime from ``/proc/<pid>/stat``, % of one core), publish lag on ``housing/imu`` =
@@ -25,7 +27,7 @@ callback had it. ``node real_time_lag`` and ``overruns`` are the node's own view
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_node.py \
         [--duration 60] [--sweep-duration 20] [--rates 2000,5000,10000,20000] \
-        [--out benchmarks/RESULTS_node.md]
+        [--tree /work/wt-old] [--out benchmarks/RESULTS_node.md]
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-DOMAIN = random.SystemRandom().randint(1, 100)
+DOMAIN = int(os.environ.get('ROS_DOMAIN_ID') or random.SystemRandom().randint(1, 100))
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)
 
 import numpy as np  # noqa: E402
@@ -58,7 +60,7 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[1]  # the tree whose node runs (--tree)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 STAMP = struct.Struct('<iI')  # header.stamp after the 4-byte CDR encapsulation header
@@ -71,19 +73,28 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
+def node_module(tree: Path) -> str:
+    """The node's module in ``tree`` (``ros/node.py``; the flat layout before the layers)."""
+    layered = (tree / 'compressor_vib_ros' / 'ros' / 'node.py').exists()
+    return 'compressor_vib_ros.ros.node' if layered else 'compressor_vib_ros.node'
+
+
 class NodeProcess:
     """compressor_vib_node in a subprocess, bag in a temp dir."""
 
     extra: tuple[str, ...] = ()  # --param, for every run
+    tree: Path = ROOT  # --tree: the source tree the node runs from
 
     def __init__(self, *params: str):
         self.tmp = tempfile.TemporaryDirectory(prefix='bench_node_')
         env = os.environ | {
-            'PYTHONPATH': os.pathsep.join(filter(None, [str(ROOT), os.environ.get('PYTHONPATH')]))
+            'PYTHONPATH': os.pathsep.join(
+                filter(None, [str(self.tree), os.environ.get('PYTHONPATH')])
+            )
         }
         args = [
             '--params-file',
-            str(ROOT / 'config/node.yaml'),
+            str(self.tree / 'config/node.yaml'),
             '-p',
             f'bag.path:={self.tmp.name}',
             '-p',
@@ -92,8 +103,8 @@ class NodeProcess:
         for p in (*self.extra, *params):
             args += ['-p', p]
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'compressor_vib_ros.ros.node', '--ros-args', *args],
-            cwd=ROOT,
+            [sys.executable, '-m', node_module(self.tree), '--ros-args', *args],
+            cwd=self.tree,
             env=env,
             stderr=subprocess.PIPE,
             text=True,
@@ -324,11 +335,14 @@ def machine() -> str:
 
 def commit() -> str:
     r = subprocess.run(
-        ['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True
+        ['git', 'rev-parse', '--short', 'HEAD'],
+        cwd=NodeProcess.tree,
+        capture_output=True,
+        text=True,
     )
     dirty = subprocess.run(
         ['git', 'status', '--porcelain', '--untracked-files=no'],
-        cwd=ROOT,
+        cwd=NodeProcess.tree,
         capture_output=True,
         text=True,
     ).stdout.strip()
@@ -388,10 +402,16 @@ def main(argv: list[str] | None = None) -> int:
         metavar='NAME:=VALUE',
         help='extra node parameter for every run (repeatable), e.g. loop_period:=0.002',
     )
+    ap.add_argument(
+        '--tree',
+        type=Path,
+        default=ROOT,
+        help='run the node of this source tree (e.g. a worktree of another commit)',
+    )
     ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
     args = ap.parse_args(argv)
     rates = [float(r) for r in args.rates.split(',') if r]
-    NodeProcess.extra = tuple(args.param)
+    NodeProcess.extra, NodeProcess.tree = tuple(args.param), args.tree.resolve()
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)

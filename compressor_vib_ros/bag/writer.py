@@ -13,10 +13,13 @@ possible) and the live node (long runs, rotation, crash safety)::
 A path ending in ``.mcap`` is written as that one file (no rotation, no ``metadata.yaml``:
 the ``rosbag2`` metadata record inside is all ``ros2 bag`` needs). Otherwise
 ``bags/run`` is a rosbag2 bag directory (as ``ros2 bag record -o bags/run`` makes):
-``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is written by one
-``mcap.writer.Writer`` (records, chunks, message indexes, CRCs, statistics and summary are
-all the mcap library's), is complete on its own and opens in ``ros2 bag info/play`` without
-``metadata.yaml``:
+``run_0.mcap``, ``run_1.mcap``, ... and ``metadata.yaml``. Each ``.mcap`` is complete on its
+own and opens in ``ros2 bag info/play`` without ``metadata.yaml``. A block's Message records are
+framed at once (:func:`.records.message_records`: one NumPy header array, the payloads copied in,
+a stable sort by log time) instead of one mcap-python ``Writer.add_message`` call per message
+(about 12 us each, the node's largest cost at its defaults); :class:`.chunk_file.ChunkFile`
+writes them, and every other record, as ``mcap.writer.Writer`` lays a file out (records,
+chunks, message indexes, CRCs, statistics and summary with mcap-python's record classes):
 
 * header profile ``ros2``; one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``,
   holding the ``.msg`` text and its dependencies exactly as rosbag2's
@@ -34,12 +37,12 @@ Schema data, QoS YAML and the rosbag2 bag metadata are :mod:`.metadata`'s; this 
 re-exports its public names.
 
 Crash safety: every ``flush_period`` seconds of log time, and whenever the writer closes a
-chunk at ``chunk_size``, the chunk is written out (``Writer.flush``, optionally fsync'ed), so a
+chunk at ``chunk_size``, the chunk is written out (unbuffered, optionally fsync'ed), so a
 hard kill loses at most that much; the complete chunks of a truncated file stay readable by a
 streaming reader. I/O errors (disk full, EIO) never escape ``write`` as anything but
-:class:`BagWriteError`. An mcap ``Writer`` whose stream failed cannot go on, so the file is
-then cut back to the end of its last flush: it ends on a complete chunk, *without* a summary
-(read it with a streaming reader, or ``mcap recover`` it to a finished file).
+:class:`BagWriteError`. A failed write may have left a torn record, so the file is then cut
+back to the end of its last flush: it ends on a complete chunk, *without* a summary (read it
+with a streaming reader, ``bag/repair.py`` or ``mcap recover`` it to a finished file).
 
 Times are integer nanoseconds; durations given to :class:`BagWriter` are seconds.
 """
@@ -47,21 +50,18 @@ Times are integer nanoseconds; durations given to :class:`BagWriter` are seconds
 from __future__ import annotations
 
 import errno as errno_codes
-import io
 import os
 from dataclasses import dataclass
 from importlib.metadata import version as dist_version
-from itertools import repeat
-from operator import itemgetter
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from mcap.writer import CompressionType, Writer
-
+from .chunk_file import COMPRESSORS, ChunkFile, message_record
 from .metadata import (
     NS_MAX,
     QOS_PROFILES,
     FileFacts,
+    TopicChannel,
     TopicSpec,
     bag_metadata,
     describe_qos,
@@ -74,6 +74,7 @@ from .metadata import (
     topics_metadata,
     type_hash,
 )
+from .records import message_records, payload_rows
 
 __all__ = [
     'BagWriteError',
@@ -96,11 +97,6 @@ LIBRARY = (
     f'mcap-python {dist_version("mcap")}'
 )
 _NEVER = 2**64  # a log time no message reaches
-_COMPRESSION = {
-    'zstd': CompressionType.ZSTD,
-    'lz4': CompressionType.LZ4,
-    'none': CompressionType.NONE,
-}
 
 
 class BagWriteError(OSError):
@@ -115,21 +111,6 @@ def _create(path: Path):
     return open(path, 'xb', buffering=0)
 
 
-class _Stream(io.BufferedWriter):
-    """The buffered file an mcap ``Writer`` writes to; ``dirty`` notes that it was written.
-
-    With chunking on, the ``Writer`` writes to its stream only when it closes a chunk (or for
-    a metadata record), so ``dirty`` after ``add_message`` means a chunk reached ``chunk_size``.
-    """
-
-    dirty = False
-
-    def write(self, data) -> int:
-        """Buffer ``data`` (bytes-like) like ``BufferedWriter.write`` and note the write."""
-        self.dirty = True
-        return super().write(data)
-
-
 @dataclass(eq=False)
 class _File:
     """An MCAP file being written; ``offset`` is its size (bytes) after the last flush.
@@ -138,8 +119,8 @@ class _File:
     """
 
     path: Path
-    stream: _Stream
-    writer: Writer
+    stream: object  # the raw file
+    chunks: ChunkFile
     offset: int = 0
     start: int = NS_MAX
     end: int = 0
@@ -154,8 +135,8 @@ class BagWriter:
     :param topics: topics to record; message types must be installed with their ``.msg``/
         ``.json`` files.
     :param compression: ``'zstd'``, ``'lz4'`` or ``'none'`` (chunk compression).
-    :param chunk_size: uncompressed chunk size (bytes) beyond which the mcap writer closes a
-        chunk; each such chunk is flushed to the file at once.
+    :param chunk_size: uncompressed chunk size (bytes) beyond which the writer closes a chunk
+        (after the write or block that crossed it); each such chunk is written out at once.
     :param flush_period: log-time span (s) after which the open chunk is closed and written,
         bounding what a hard kill or a disk-full error loses; 0 = only by ``chunk_size``.
         Checked as messages arrive: if they may pause, call :meth:`flush` from a timer too.
@@ -194,11 +175,11 @@ class BagWriter:
             raise ValueError(f'{path}: a single .mcap file cannot rotate; pass a bag directory')
         if not topics or len({t.name for t in topics}) != len(topics):
             raise ValueError('topics must be non-empty with unique names')
-        if compression not in _COMPRESSION:
+        if compression not in COMPRESSORS:
             raise ValueError(f"compression {compression!r} is not 'zstd', 'lz4' or 'none'")
         if chunk_size <= 0 or flush_period < 0 or max_bytes < 0 or max_duration < 0:
             raise ValueError('chunk_size must be > 0; flush_period, max_bytes, max_duration >= 0')
-        self._compression = _COMPRESSION[compression]
+        self._compression = compression
         self._chunk_size = chunk_size
         self._flush_ns = int(flush_period * 1e9) or _NEVER
         self._max_bytes = max_bytes
@@ -266,35 +247,15 @@ class BagWriter:
         :raises TypeError: ``msg`` is neither the topic's message type nor bytes.
         :raises BagWriteError: an I/O error (only without ``on_error``).
         """
-        channel = self._live.get(topic)
+        channel = self._accepted(topic, (log_time_ns,), 1)
         if channel is None:
-            return self._refuse(topic)
-        if log_time_ns < channel.last_time:
-            raise ValueError(
-                f'log_time_ns {log_time_ns} on {topic} is before the previous '
-                f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
-            )
-        data = channel.data(msg)
-        if log_time_ns >= self._next_check and not self._guard(
-            self._on_time, log_time_ns, in_flight=1
-        ):
             return
-        f = self._file
-        try:
-            f.writer.add_message(
-                channel.id,
-                log_time_ns,
-                data,
-                log_time_ns if publish_time_ns is None else publish_time_ns,
-            )
-        except OSError as err:  # closing a full chunk failed
-            return self._fail(err, in_flight=1)
-        if not channel.pending:
-            channel.first = log_time_ns
-        channel.pending += 1
-        channel.last_time = log_time_ns
-        if f.stream.dirty:  # the writer closed a chunk at chunk_size
-            self._guard(self._flush_chunk)
+        data = channel.data(msg)
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        self._record(
+            [(channel, (log_time_ns,))],
+            lambda: message_record(channel.id, log_time_ns, data, publish),
+        )
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
         """Record several messages of one topic:
@@ -317,44 +278,55 @@ class BagWriter:
         runner do), thus gets files whose ``log_time`` never decreases from one record to the
         next, across channels and flushes (what ``mcap doctor`` warns about when it does).
         """
-        entries = []
+        accepted, framing = [], []
         for topic, times, payloads in batches:
-            channel = self._live.get(topic)
+            channel = self._accepted(topic, times, len(payloads))
             if channel is None:
-                return self._refuse(topic)
-            if len(times) != len(payloads):
-                raise ValueError(f'{topic}: {len(times)} log times for {len(payloads)} payloads')
-            if not len(times):
-                continue
-            if min(times) < channel.last_time:
-                raise ValueError(
-                    f'log_time_ns {min(times)} on {topic} is before the previous '
-                    f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
-                )
-            entries += zip(times, repeat(channel), map(channel.data, payloads))
-        if not entries:
-            return
-        entries.sort(key=itemgetter(0))
-        first = entries[0][0]
+                return
+            if len(times):
+                if payload_rows(payloads) is None:
+                    payloads = list(map(channel.data, payloads))
+                accepted.append((channel, times))
+                framing.append((channel, times, payloads))
+        if accepted:
+            self._record(accepted, lambda: message_records([(c.id, t, p) for c, t, p in framing]))
+
+    def _accepted(self, topic: str, times: Sequence[int], payloads: int) -> TopicChannel | None:
+        """The channel of ``topic`` if ``times`` [ns] (one per payload, ``payloads`` of them) may
+        be recorded on it; None if the writer refused them (closed, or stopped by an error).
+
+        :raises ValueError: unknown topic, a count mismatch, or a log time before the topic's
+            previous one.
+        """
+        channel = self._live.get(topic)
+        if channel is None:
+            return self._refuse(topic)
+        if len(times) != payloads:
+            raise ValueError(f'{topic}: {len(times)} log times for {payloads} payloads')
+        if len(times) and min(times) < channel.last_time:
+            raise ValueError(
+                f'log_time_ns {min(times)} on {topic} is before the previous '
+                f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
+            )
+        return channel
+
+    def _record(self, accepted: list[tuple[TopicChannel, Sequence[int]]], frame) -> None:
+        """Rotate or flush as the earliest of the accepted log times [ns] requires, add the
+        Message records ``frame()`` builds to the open chunk, count them as pending and write
+        the chunk once it is beyond ``chunk_size``.
+        """
+        first = min(min(times) for _, times in accepted)
         if first >= self._next_check and not self._guard(
-            self._on_time, first, in_flight=len(entries)
+            self._on_time, first, in_flight=sum(len(times) for _, times in accepted)
         ):
             return
-        for topic, times, _ in batches:
-            channel = self._live[topic]
-            if len(times):
-                if not channel.pending:
-                    channel.first = min(times)
-                channel.pending += len(times)
-                channel.last_time = max(channel.last_time, max(times))
-        f = self._file
-        add = f.writer.add_message
-        try:
-            for t, channel, data in entries:
-                add(channel.id, t, data, t)
-        except OSError as err:  # closing a full chunk failed
-            return self._fail(err, in_flight=0)
-        if f.stream.dirty:  # the writer closed a chunk at chunk_size
+        self._file.chunks.add(frame())
+        for channel, times in accepted:
+            if not channel.pending:
+                channel.first = min(times)
+            channel.pending += len(times)
+            channel.last_time = max(channel.last_time, max(times))
+        if self._file.chunks.full:
             self._guard(self._flush_chunk)
 
     def flush(self) -> None:
@@ -423,22 +395,20 @@ class BagWriter:
         and channels (they open the first chunk).
         """
         path = self._single or self._dir / f'{self._dir.name}_{len(self._done)}.mcap'
-        stream = _Stream(_create(path))
-        writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression)
-        self._file = _File(path, stream, writer)
-        writer.start(profile='ros2', library=LIBRARY)
+        stream = _create(path)
+        self._file = _File(
+            path,
+            stream,
+            ChunkFile(
+                stream,
+                self._schemas,
+                list(self._channels.values()),
+                compression=self._compression,
+                chunk_size=self._chunk_size,
+            ),
+        )
+        self._file.chunks.start(profile='ros2', library=LIBRARY)
         self._add_rosbag2_metadata()
-        schema_ids = {
-            msg_type: writer.register_schema(msg_type, 'ros2msg', data)
-            for msg_type, data in self._schemas.items()
-        }
-        for c in self._channels.values():
-            c.id = writer.register_channel(
-                c.spec.name,
-                message_encoding='cdr',
-                schema_id=schema_ids[c.spec.msg_type],
-                metadata=c.metadata,
-            )
         self._flush_chunk()  # the file's first safe end
         self._file_t0 = self._chunk_t0 = None
         self._rotate_pending = False
@@ -446,18 +416,17 @@ class BagWriter:
 
     def _add_rosbag2_metadata(self) -> None:
         """The ``rosbag2`` metadata record of the bag so far (on-disk messages)."""
-        self._file.writer.add_metadata(
+        self._file.chunks.add_metadata(
             'rosbag2', {'serialized_metadata': dump_yaml(self._bag_metadata())}
         )
 
     def _flush_chunk(self) -> None:
         """Close the open chunk, flush (and fsync) the file, count what is now on disk."""
         f = self._file
-        f.writer.flush()
+        f.chunks.write_chunk()
         if self._fsync:
             os.fsync(f.stream.fileno())
-        f.stream.dirty = False
-        f.offset = f.stream.tell()
+        f.offset = f.chunks.offset
         active = [c for c in self._channels.values() if c.pending]
         if active:
             f.start = min(f.start, min(c.first for c in active))
@@ -478,11 +447,10 @@ class BagWriter:
         self._flush_chunk()
         self._add_rosbag2_metadata()
         f = self._file
-        f.writer.finish()
-        f.stream.flush()
+        f.chunks.finish()
         if self._fsync:
             os.fsync(f.stream.fileno())
-        f.offset = f.stream.tell()
+        f.offset = f.chunks.offset
         self._file = None
         self._done.append(f)
         f.stream.close()
@@ -579,12 +547,11 @@ class BagWriter:
 
     @staticmethod
     def _close_stream(f: _File) -> None:
-        """Close a file whose writer failed; what its buffer still holds may be lost."""
-        for close in (f.stream.close, f.stream.raw.close):
-            try:
-                close()
-            except (OSError, ValueError):
-                pass
+        """Close a file whose write failed (it is unbuffered: nothing more is lost)."""
+        try:
+            f.stream.close()
+        except (OSError, ValueError):
+            pass
 
     def _refuse(self, topic: str) -> None:
         """write() on an unknown topic, a closed writer, or after an I/O error."""
