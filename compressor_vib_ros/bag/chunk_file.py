@@ -6,7 +6,8 @@ public way in for records framed at once. :class:`ChunkFile` keeps a block's Mes
 framed by :func:`.records.message_records` (or one by one with ``mcap.records.Message``, see
 :func:`message_record`), as the open chunk and writes every record of the file as
 ``Writer`` (``chunk_size``, ``compression``, ``index_types=ALL``, the defaults otherwise)
-lays it out, with mcap-python's own record classes (``mcap.records``) and compressors:
+lays it out, with mcap-python's own record classes (``mcap.records``) and compressors (the
+caller decides when a chunk is written, e.g. beyond ``chunk_size`` as ``Writer`` does):
 
 * magic, Header; Metadata records (indexed) between chunks;
 * schemas and channels first in the first chunk, ids from 1 in registration order;
@@ -120,7 +121,6 @@ class ChunkFile:
     :param schemas: schema data (``ros2msg`` text) by type name, in registration order.
     :param channels: the topics' channels; their ``id`` is set here (1, 2, ...).
     :param compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
-    :param chunk_size: uncompressed bytes of the open chunk beyond which :attr:`full` is true.
 
     Nothing is written before :meth:`start`.
     """
@@ -132,9 +132,8 @@ class ChunkFile:
         channels: Sequence[TopicChannel],
         *,
         compression: str,
-        chunk_size: int,
     ):
-        self._stream, self._chunk_size = stream, chunk_size
+        self._stream = stream
         self._compression, self._compress = compression, COMPRESSORS[compression]
         ids = {name: i for i, name in enumerate(schemas, 1)}
         self._schemas = [
@@ -166,9 +165,9 @@ class ChunkFile:
         self._chunk.add_records(_built(*self._schemas, *self._channels))
 
     @property
-    def full(self) -> bool:
-        """The open chunk is beyond ``chunk_size`` (write it)."""
-        return self._chunk.size > self._chunk_size
+    def size(self) -> int:
+        """Uncompressed bytes of the open chunk (schemas and channels in the first)."""
+        return self._chunk.size
 
     def add(self, framed: Framed) -> None:
         """Append Message records (in log-time order) to the open chunk; nothing is written."""

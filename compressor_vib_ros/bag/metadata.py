@@ -324,9 +324,13 @@ class TopicChannel:
     total_count: int = 0
 
     def data(self, msg) -> bytes:
-        """The CDR bytes of ``msg`` (this topic's message instance, or bytes as they are)."""
-        if isinstance(msg, (bytes, bytearray)):
+        """The CDR bytes of ``msg``: this topic's message instance serialised, bytes as they are,
+        a bytearray copied (a writer may hold the bytes until its chunk is written).
+        """
+        if isinstance(msg, bytes):
             return msg
+        if isinstance(msg, bytearray):
+            return bytes(msg)
         if type(msg) is self.msg_class:
             return serialize_message(msg)
         raise TypeError(

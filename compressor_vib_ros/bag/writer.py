@@ -56,6 +56,8 @@ from importlib.metadata import version as dist_version
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+import numpy as np
+
 from .chunk_file import COMPRESSORS, ChunkFile, message_record
 from .metadata import (
     NS_MAX,
@@ -74,7 +76,7 @@ from .metadata import (
     topics_metadata,
     type_hash,
 )
-from .records import message_records, payload_rows
+from .records import HEADER, message_records, payload_rows
 
 __all__ = [
     'BagWriteError',
@@ -194,6 +196,8 @@ class BagWriter:
         self._file_t0: int | None = None
         self._next_check = -1  # log time at which write() takes the slow path
         self._rotate_pending = False
+        self._waiting: list = []  # (channel id, log times, payloads) of the blocks to frame
+        self._waiting_bytes = 0  # the bytes of their records
         self._done: list[_File] = []
         self._file: _File | None = None
         self._error: BagWriteError | None = None
@@ -251,11 +255,11 @@ class BagWriter:
         if channel is None:
             return
         data = channel.data(msg)
-        publish = log_time_ns if publish_time_ns is None else publish_time_ns
-        self._record(
-            [(channel, (log_time_ns,))],
-            lambda: message_record(channel.id, log_time_ns, data, publish),
-        )
+        if self._due(log_time_ns, 1):
+            self._frame_waiting()  # records of earlier blocks go first
+            publish = log_time_ns if publish_time_ns is None else publish_time_ns
+            self._file.chunks.add(message_record(channel.id, log_time_ns, data, publish))
+            self._count([(channel, log_time_ns, log_time_ns, 1)], HEADER.itemsize + len(data))
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
         """Record several messages of one topic:
@@ -267,8 +271,8 @@ class BagWriter:
         """Record the messages of one block of time, several topics, in log-time order.
 
         :param batches: ``(topic, log times [ns], payloads)`` per topic; payloads are CDR
-            bytes or the topic's message instances; each topic's times must not precede its
-            previous message.
+            bytes, the topic's message instances, or one ``(n, size)`` uint8 array (such as
+            ``ros.fast_cdr.Rows``); each topic's times must not precede its previous message.
         :raises ValueError, TypeError, BagWriteError: as :meth:`write`.
 
         The messages are merged by log time across the topics (a stable sort: equal times
@@ -277,19 +281,33 @@ class BagWriter:
         each block's messages at or after the previous block's (the node and the offline
         runner do), thus gets files whose ``log_time`` never decreases from one record to the
         next, across channels and flushes (what ``mcap doctor`` warns about when it does).
+
+        The block is checked and its payloads taken over (bytes as they are, messages
+        serialised, arrays copied) at once, but its records are framed when the open chunk is
+        written (:meth:`_frame_waiting`): all blocks since the last chunk in one
+        :func:`.records.message_records` call, a stable sort of their batches in the order they
+        came, so each block is in time order after the ones before it as above.
         """
-        accepted, framing = [], []
+        accepted, batches_in, size = [], [], 0
         for topic, times, payloads in batches:
             channel = self._accepted(topic, times, len(payloads))
             if channel is None:
                 return
             if len(times):
-                if payload_rows(payloads) is None:
+                rows = payload_rows(payloads)
+                if rows is None:
                     payloads = list(map(channel.data, payloads))
-                accepted.append((channel, times))
-                framing.append((channel, times, payloads))
-        if accepted:
-            self._record(accepted, lambda: message_records([(c.id, t, p) for c, t, p in framing]))
+                    size += sum(map(len, payloads))
+                else:
+                    payloads = rows.copy()
+                    size += payloads.nbytes
+                accepted.append((channel, min(times), max(times), len(times)))
+                times = times.astype(np.int64) if isinstance(times, np.ndarray) else list(times)
+                batches_in.append((channel.id, times, payloads))
+        first = min((a[1] for a in accepted), default=None)
+        if first is not None and self._due(first, sum(a[3] for a in accepted)):
+            self._waiting += batches_in
+            self._count(accepted, size + HEADER.itemsize * sum(a[3] for a in accepted))
 
     def _accepted(self, topic: str, times: Sequence[int], payloads: int) -> TopicChannel | None:
         """The channel of ``topic`` if ``times`` [ns] (one per payload, ``payloads`` of them) may
@@ -310,24 +328,30 @@ class BagWriter:
             )
         return channel
 
-    def _record(self, accepted: list[tuple[TopicChannel, Sequence[int]]], frame) -> None:
-        """Rotate or flush as the earliest of the accepted log times [ns] requires, add the
-        Message records ``frame()`` builds to the open chunk, count them as pending and write
-        the chunk once it is beyond ``chunk_size``.
+    def _due(self, first: int, count: int) -> bool:
+        """Rotate or flush as log time ``first`` [ns] requires; False if that failed (the
+        ``count`` messages on their way are then lost).
         """
-        first = min(min(times) for _, times in accepted)
-        if first >= self._next_check and not self._guard(
-            self._on_time, first, in_flight=sum(len(times) for _, times in accepted)
-        ):
-            return
-        self._file.chunks.add(frame())
-        for channel, times in accepted:
+        return first < self._next_check or self._guard(self._on_time, first, in_flight=count)
+
+    def _count(self, accepted: list[tuple[TopicChannel, int, int, int]], size: int) -> None:
+        """Count accepted messages as pending: ``(channel, first, last log time [ns], count)``
+        each, ``size`` bytes of records in all; write the chunk once it is beyond ``chunk_size``.
+        """
+        for channel, first, last, n in accepted:
             if not channel.pending:
-                channel.first = min(times)
-            channel.pending += len(times)
-            channel.last_time = max(channel.last_time, max(times))
-        if self._file.chunks.full:
+                channel.first = first
+            channel.pending += n
+            channel.last_time = max(channel.last_time, last)
+        self._waiting_bytes += size
+        if self._file.chunks.size + self._waiting_bytes > self._chunk_size:
             self._guard(self._flush_chunk)
+
+    def _frame_waiting(self) -> None:
+        """Frame the blocks waiting since the last chunk into the open chunk (no I/O)."""
+        if self._waiting:
+            self._file.chunks.add(message_records(self._waiting))
+            self._waiting, self._waiting_bytes = [], 0
 
     def flush(self) -> None:
         """Close the open chunk and write it out now (and fsync if configured)."""
@@ -404,7 +428,6 @@ class BagWriter:
                 self._schemas,
                 list(self._channels.values()),
                 compression=self._compression,
-                chunk_size=self._chunk_size,
             ),
         )
         self._file.chunks.start(profile='ros2', library=LIBRARY)
@@ -422,6 +445,7 @@ class BagWriter:
 
     def _flush_chunk(self) -> None:
         """Close the open chunk, flush (and fsync) the file, count what is now on disk."""
+        self._frame_waiting()
         f = self._file
         f.chunks.write_chunk()
         if self._fsync:
@@ -502,6 +526,7 @@ class BagWriter:
         pending = in_flight + sum(c.pending for c in self._channels.values())
         for c in self._channels.values():
             c.pending = 0
+        self._waiting, self._waiting_bytes = [], 0
         self._lost += pending
         self._live = {}
         path = self._file.path if self._file else self._dir
