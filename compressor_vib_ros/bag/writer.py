@@ -56,8 +56,6 @@ from importlib.metadata import version as dist_version
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-import numpy as np
-
 from .chunk_file import COMPRESSORS, ChunkFile, message_record
 from .metadata import (
     NS_MAX,
@@ -76,7 +74,8 @@ from .metadata import (
     topics_metadata,
     type_hash,
 )
-from .records import HEADER, message_records, payload_rows
+from .pending import PendingMessages
+from .records import payload_rows
 
 __all__ = [
     'BagWriteError',
@@ -196,8 +195,7 @@ class BagWriter:
         self._file_t0: int | None = None
         self._next_check = -1  # log time at which write() takes the slow path
         self._rotate_pending = False
-        self._waiting: list = []  # (channel id, log times, payloads) of the blocks to frame
-        self._waiting_bytes = 0  # the bytes of their records
+        self._waiting = PendingMessages()  # accepted since the last chunk, not framed yet
         self._done: list[_File] = []
         self._file: _File | None = None
         self._error: BagWriteError | None = None
@@ -251,15 +249,19 @@ class BagWriter:
         :raises TypeError: ``msg`` is neither the topic's message type nor bytes.
         :raises BagWriteError: an I/O error (only without ``on_error``).
         """
-        channel = self._accepted(topic, (log_time_ns,), 1)
-        if channel is None:
+        checked = self._accepted(topic, (log_time_ns,), 1)
+        if checked is None:
             return
+        channel = checked[0]
         data = channel.data(msg)
-        if self._due(log_time_ns, 1):
-            self._frame_waiting()  # records of earlier blocks go first
-            publish = log_time_ns if publish_time_ns is None else publish_time_ns
-            self._file.chunks.add(message_record(channel.id, log_time_ns, data, publish))
-            self._count([(channel, log_time_ns, log_time_ns, 1)], HEADER.itemsize + len(data))
+        if not self._due(log_time_ns, 1):
+            return
+        if publish_time_ns is None or publish_time_ns == log_time_ns:
+            self._waiting.add(channel.id, [log_time_ns], [data])
+        else:  # framed now, after what came before it
+            self._frame_waiting()
+            self._file.chunks.add(message_record(channel.id, log_time_ns, data, publish_time_ns))
+        self._count([checked])
 
     def write_many(self, topic: str, log_times_ns: Sequence[int], payloads: Sequence) -> None:
         """Record several messages of one topic:
@@ -282,36 +284,33 @@ class BagWriter:
         runner do), thus gets files whose ``log_time`` never decreases from one record to the
         next, across channels and flushes (what ``mcap doctor`` warns about when it does).
 
-        The block is checked and its payloads taken over (bytes as they are, messages
-        serialised, arrays copied) at once, but its records are framed when the open chunk is
-        written (:meth:`_frame_waiting`): all blocks since the last chunk in one
-        :func:`.records.message_records` call, a stable sort of their batches in the order they
-        came, so each block is in time order after the ones before it as above.
+        The block is checked and its payloads taken over at once (bytes as they are, messages
+        serialised, arrays copied); its records are framed when the open chunk is written,
+        with everything since the last chunk (:mod:`.pending`: one batch per topic, so equal
+        log times across topics keep the order of the topics' first messages since then).
         """
-        accepted, batches_in, size = [], [], 0
+        accepted, taken = [], []
         for topic, times, payloads in batches:
-            channel = self._accepted(topic, times, len(payloads))
-            if channel is None:
+            checked = self._accepted(topic, times, len(payloads))
+            if checked is None:
                 return
-            if len(times):
+            if checked[3]:
+                channel = checked[0]
                 rows = payload_rows(payloads)
-                if rows is None:
-                    payloads = list(map(channel.data, payloads))
-                    size += sum(map(len, payloads))
-                else:
-                    payloads = rows.copy()
-                    size += payloads.nbytes
-                accepted.append((channel, min(times), max(times), len(times)))
-                times = times.astype(np.int64) if isinstance(times, np.ndarray) else list(times)
-                batches_in.append((channel.id, times, payloads))
-        first = min((a[1] for a in accepted), default=None)
-        if first is not None and self._due(first, sum(a[3] for a in accepted)):
-            self._waiting += batches_in
-            self._count(accepted, size + HEADER.itemsize * sum(a[3] for a in accepted))
+                payloads = list(map(channel.data, payloads)) if rows is None else rows.copy()
+                accepted.append(checked)
+                taken.append((channel.id, times, payloads))
+        if accepted and self._due(min(a[1] for a in accepted), sum(a[3] for a in accepted)):
+            for batch in taken:
+                self._waiting.add(*batch)
+            self._count(accepted)
 
-    def _accepted(self, topic: str, times: Sequence[int], payloads: int) -> TopicChannel | None:
-        """The channel of ``topic`` if ``times`` [ns] (one per payload, ``payloads`` of them) may
-        be recorded on it; None if the writer refused them (closed, or stopped by an error).
+    def _accepted(
+        self, topic: str, times: Sequence[int], payloads: int
+    ) -> tuple[TopicChannel, int, int, int] | None:
+        """``(channel, first, last log time [ns], count)`` of ``times`` on ``topic`` if they
+        may be recorded (one per payload, ``payloads`` of them); None if the writer refused
+        them (closed, or stopped by an error).
 
         :raises ValueError: unknown topic, a count mismatch, or a log time before the topic's
             previous one.
@@ -319,14 +318,18 @@ class BagWriter:
         channel = self._live.get(topic)
         if channel is None:
             return self._refuse(topic)
-        if len(times) != payloads:
-            raise ValueError(f'{topic}: {len(times)} log times for {payloads} payloads')
-        if len(times) and min(times) < channel.last_time:
+        n = len(times)
+        if n != payloads:
+            raise ValueError(f'{topic}: {n} log times for {payloads} payloads')
+        if not n:
+            return channel, 0, 0, 0
+        first = min(times)
+        if first < channel.last_time:
             raise ValueError(
-                f'log_time_ns {min(times)} on {topic} is before the previous '
+                f'log_time_ns {first} on {topic} is before the previous '
                 f'{channel.last_time}: log times must be >= 0 and non-decreasing per topic'
             )
-        return channel
+        return channel, first, max(times), n
 
     def _due(self, first: int, count: int) -> bool:
         """Rotate or flush as log time ``first`` [ns] requires; False if that failed (the
@@ -334,24 +337,24 @@ class BagWriter:
         """
         return first < self._next_check or self._guard(self._on_time, first, in_flight=count)
 
-    def _count(self, accepted: list[tuple[TopicChannel, int, int, int]], size: int) -> None:
-        """Count accepted messages as pending: ``(channel, first, last log time [ns], count)``
-        each, ``size`` bytes of records in all; write the chunk once it is beyond ``chunk_size``.
+    def _count(self, accepted: list[tuple[TopicChannel, int, int, int]]) -> None:
+        """Count accepted messages as pending, ``(channel, first, last log time [ns], count)``
+        each; write the chunk once it is beyond ``chunk_size``.
         """
         for channel, first, last, n in accepted:
             if not channel.pending:
                 channel.first = first
             channel.pending += n
             channel.last_time = max(channel.last_time, last)
-        self._waiting_bytes += size
-        if self._file.chunks.size + self._waiting_bytes > self._chunk_size:
+        if self._file.chunks.size + self._waiting.size > self._chunk_size:
             self._guard(self._flush_chunk)
 
     def _frame_waiting(self) -> None:
-        """Frame the blocks waiting since the last chunk into the open chunk (no I/O)."""
-        if self._waiting:
-            self._file.chunks.add(message_records(self._waiting))
-            self._waiting, self._waiting_bytes = [], 0
+        """Frame the messages waiting since the last chunk into the open chunk (no I/O)."""
+        framed = self._waiting.framed()
+        if framed is not None:
+            self._file.chunks.add(framed)
+            self._waiting.clear()
 
     def flush(self) -> None:
         """Close the open chunk and write it out now (and fsync if configured)."""
@@ -526,7 +529,7 @@ class BagWriter:
         pending = in_flight + sum(c.pending for c in self._channels.values())
         for c in self._channels.values():
             c.pending = 0
-        self._waiting, self._waiting_bytes = [], 0
+        self._waiting.clear()
         self._lost += pending
         self._live = {}
         path = self._file.path if self._file else self._dir
