@@ -17,11 +17,21 @@ so its equal stamps come out as when its blocks were framed one by one.
 
 from __future__ import annotations
 
+import functools
 from itertools import chain
 
 import numpy as np
 
 from .records import HEADER, Framed, message_records
+
+
+@functools.cache
+def warm_up() -> None:
+    """Frame a tiny block that needs sorting, once per process: the first
+    ``message_records`` call initialises pyarrow's compute kernels (0.25-0.4 s measured), which
+    must not happen at a live bag's first chunk, inside the node's real-time thread.
+    """
+    message_records([(1, [2], [b'b']), (2, [1], [b'a'])])
 
 
 class PendingMessages:

@@ -74,7 +74,7 @@ from .metadata import (
     topics_metadata,
     type_hash,
 )
-from .pending import PendingMessages
+from .pending import PendingMessages, warm_up
 from .records import payload_rows
 
 __all__ = [
@@ -196,6 +196,7 @@ class BagWriter:
         self._next_check = -1  # log time at which write() takes the slow path
         self._rotate_pending = False
         self._waiting = PendingMessages()  # accepted since the last chunk, not framed yet
+        warm_up()
         self._done: list[_File] = []
         self._file: _File | None = None
         self._error: BagWriteError | None = None
