@@ -5,12 +5,17 @@ a 512-bin Float64MultiArray spectrum at 10 Hz, DiagnosticArray at 1 Hz and a few
 Prints, best of ``--repeat``: the writer on pre-serialised CDR bytes (ms, messages/s, MB/s of
 CDR payload, file size), the writer serialising rclpy messages itself, and serialize_message
 alone. ``--compare FILE`` times another ``mcap_log.py`` (e.g. the previous version) on the
-same bytes in the same run. ``--blocks MS`` times the block-wise hand-over instead (per-topic
-``write_many`` against the time-ordering ``write_block``) and counts out-of-order records::
+same bytes in the same run (a standalone module: the flat layout's ``mcap_log.py``). ``--blocks
+MS`` times the block-wise hand-over instead (per-topic ``write_many`` against the time-ordering
+``write_block``) and counts out-of-order records; ``--release 2`` cuts each block into a batch
+per topic and 2 ms, as the node's blocks come. Another tree's writer (a worktree of another
+commit) is timed by this script with that tree first on ``PYTHONPATH``, alternated with this
+one::
 
-    git show HEAD~1:compressor_vib_ros/mcap_log.py > /tmp/old_mcap_log.py
-    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. \
-        python benchmarks/bench_mcap_log.py --compare /tmp/old_mcap_log.py
+    for tree in /work/wt-base . /work/wt-base .; do
+      ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=$tree \
+        python benchmarks/bench_mcap_log.py --blocks 10 --release 2
+    done
 """
 
 from __future__ import annotations
@@ -121,14 +126,16 @@ def _bench(writer_cls, items, tmp: str, compression: str, repeat: int) -> tuple[
     return _time(write, repeat), write().bytes_written
 
 
-def blocks(items, block_ns: int) -> list[list[tuple[str, list[int], list]]]:
+def blocks(items, block_ns: int, release_ns: int = 0) -> list[list[tuple[str, list[int], list]]]:
     """``items`` cut into blocks of ``block_ns`` of log time, each a list of per-topic batches
-    ``(topic, times, payloads)`` in topic order: how the node and the offline runner hand over
-    their output.
+    ``(topic, times, payloads)`` in topic order: how the offline runner hands over its output.
+    With ``release_ns``, each block holds a batch per topic for every ``release_ns`` of log time
+    instead, as the node's blocks hold what its wake-ups released (2 ms: ~18 small batches).
     """
-    out: dict[int, dict[str, tuple[str, list, list]]] = {}
+    out: dict[int, dict[tuple[int, str], tuple[str, list, list]]] = {}
     for topic, m, t in items:
-        batch = out.setdefault(t // block_ns, {}).setdefault(topic, (topic, [], []))
+        key = (t // release_ns if release_ns else 0, topic)
+        batch = out.setdefault(t // block_ns, {}).setdefault(key, (topic, [], []))
         batch[1].append(t)
         batch[2].append(m)
     return [list(out[k].values()) for k in sorted(out)]
@@ -184,6 +191,14 @@ def main() -> None:
         'simulate: 250), per-topic write_many against write_block, and count the '
         'records that step back in log time',
     )
+    parser.add_argument(
+        '--release',
+        type=float,
+        default=0.0,
+        metavar='MS',
+        help='with --blocks: a batch per topic for every MS ms in each block, as the node '
+        'releases them (2)',
+    )
     args = parser.parse_args()
     if args.blocks:
         return main_blocks(args)
@@ -232,7 +247,7 @@ def main() -> None:
 def main_blocks(args) -> None:
     """``--blocks``: the writer's cost of the time ordering, side by side in one run."""
     raw = [(topic, serialize_message(m), t) for topic, m, t in scenario()]
-    block_list = blocks(raw, int(args.blocks * 1e6))
+    block_list = blocks(raw, int(args.blocks * 1e6), int(args.release * 1e6))
     cases = [
         ('write_many per topic and block', BagWriter, False),
         ('write_block per block', BagWriter, True),
@@ -260,7 +275,8 @@ def main_blocks(args) -> None:
                 )
     n = len(raw)
     print(
-        f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms, compression '
+        f'{n} messages in {len(block_list)} blocks of {args.blocks:g} ms '
+        f'({sum(map(len, block_list)) / len(block_list):.1f} batches each), compression '
         f'{args.compression}, best of {args.repeat}, two interleaved passes'
     )
     print(
