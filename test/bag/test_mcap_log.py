@@ -409,6 +409,25 @@ def test_rosbag2_metadata_record_and_metadata_yaml(bag, items):
         }
 
 
+def test_dump_yaml_writes_pure_python_pyyamls_document(bag):
+    """dump_yaml (libyaml's emitter) gives the text yaml.safe_dump gives on the bag's closing
+    metadata with custom data like the node's (a multi-line YAML document), long and empty
+    strings, tiny floats, None, booleans and empty lists; a long string that needs escapes
+    (non-ASCII) is folded elsewhere by libyaml, the same value when read.
+    """
+    path, writer = bag
+    meta = rosbag2_records(writer.files[0])[-1]
+    params = {
+        f'group_{k}.value_{k}': [k * 1e-300, None, k % 2 == 0, f'text {k}'] for k in range(40)
+    }
+    meta['custom_data'] = {'compressor_vib.node_parameters': yaml.safe_dump(params), 'e': ''}
+    meta['extra'] = [[], {}, 'x' * 300, '- not a list', 'yes', '0x1f', '1e3']
+    pure = dict(sort_keys=False, default_flow_style=False)
+    assert metadata.dump_yaml(meta) == yaml.safe_dump(meta, **pure)
+    meta['custom_data']['note'] = 'Verdichter \u00fc ' * 30
+    assert yaml.safe_load(metadata.dump_yaml(meta)) == meta
+
+
 # --- validation --------------------------------------------------------------------------------
 
 
