@@ -278,17 +278,17 @@ class BagWriter:
             ``ros.fast_cdr.Rows``); each topic's times must not precede its previous message.
         :raises ValueError, TypeError, BagWriteError: as :meth:`write`.
 
-        The messages are merged by log time across the topics (a stable sort: equal times
-        keep the batches' order) and the periodic flush and rotation are decided before the
-        block, by its earliest message. A producer that hands its output over block by block,
-        each block's messages at or after the previous block's (the node and the offline
-        runner do), thus gets files whose ``log_time`` never decreases from one record to the
-        next, across channels and flushes (what ``mcap doctor`` warns about when it does).
-
         The block is checked and its payloads taken over at once (bytes as they are, messages
         serialised, arrays copied); its records are framed when the open chunk is written,
-        with everything since the last chunk (:mod:`.pending`: one batch per topic, so equal
-        log times across topics keep the order of the topics' first messages since then).
+        with everything accepted since the last chunk (:mod:`.pending`), merged by log time
+        across the topics by a stable sort: each topic keeps its order, equal times across
+        topics keep the order of the topics' first messages since the last chunk (for a
+        producer that lists its topics in one order, as the node and the offline runner do:
+        the batches' order). The periodic flush and rotation are decided before the block, by
+        its earliest message. A producer that hands its output over block by block, each
+        block's messages at or after the previous block's, thus gets files whose ``log_time``
+        never decreases from one record to the next, across channels and flushes (what
+        ``mcap doctor`` warns about when it does).
         """
         accepted, taken = [], []
         for topic, times, payloads in batches:
