@@ -4,9 +4,11 @@
 builds a record object, updates statistics and packs six fields in Python: 4-12 us a message,
 several times what the model takes to compute it. Offline runs deliver a block of time at once,
 a batch per topic, the fixed-layout streams as one ``(n, size)`` uint8 array each
-(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` frames a block's Message records with NumPy and
-orders them by log time across topics (:mod:`.records`), and writes each chunk's message indexes
-as one array per channel; the other records (header, schemas, channels, metadata, chunk, chunk
+(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` frames a block's Message records with NumPy as
+the block comes (one copy of the payloads: the caller may reuse its arrays), orders a chunk's
+records by log time across topics once, when the chunk is written (:mod:`.records`; per block
+that sort cost 15 ms a paper run, per chunk 7), and writes each chunk's message indexes as one
+array per channel; the other records (header, schemas, channels, metadata, chunk, chunk
 index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records`` classes. Same
 content as ``BagWriter`` writes for a ``.mcap`` path: profile ``ros2``, the same schemas,
 channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2`` metadata record
@@ -63,7 +65,7 @@ from mcap.records import (
 from mcap.writer import MCAP0_MAGIC
 
 from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
-from .records import Framed, message_index, message_records
+from .records import Framed, framed_records, in_time_order, message_index
 from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
@@ -91,30 +93,39 @@ def _yaml(value) -> str:
 
 @dataclass
 class _Pending:
-    """The open chunk: record bytes, and the log time, channel and offset of each message."""
+    """The open chunk: its first records' bytes (schemas and channels, in the first chunk) and
+    the blocks' Message records as framed, in the order written (time-ordered once, when the
+    chunk is written).
+    """
 
-    parts: list = field(default_factory=list)
-    size: int = 0
-    blocks: list = field(default_factory=list)  # (times, channels, offsets) per written block
+    prefix: bytes = b''
+    blocks: list = field(default_factory=list)  # Framed per written block
+    size: int = 0  # bytes of the prefix and the records
 
     def add(self, framed: Framed) -> None:
-        offsets = np.zeros(len(framed.lengths), np.int64)
-        np.cumsum(framed.lengths[:-1], out=offsets[1:])
-        self.blocks.append((framed.times, framed.channels, offsets + self.size))
-        self.parts.append(framed.data)
+        self.blocks.append(framed)
         self.size += framed.data.nbytes
 
     def count(self) -> int:
-        return sum(len(t) for t, _, _ in self.blocks)
+        return sum(len(f.times) for f in self.blocks)
 
-    def indexes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """(log times, offsets) of each channel's messages, by channel id."""
-        times, channels, offsets = (np.concatenate(col) for col in zip(*self.blocks))
-        out = {}
-        for ch in np.unique(channels).tolist():
-            mine = channels == ch
-            out[ch] = times[mine], offsets[mine]
-        return out
+    def records(self) -> tuple[Framed, np.ndarray]:
+        """The chunk's Message records in log-time order and each one's offset in the chunk."""
+        framed = in_time_order(self.blocks)
+        offsets = np.empty(len(framed.lengths), np.int64)
+        offsets[0] = len(self.prefix)
+        np.cumsum(framed.lengths[:-1], out=offsets[1:])
+        offsets[1:] += len(self.prefix)
+        return framed, offsets
+
+
+def _indexes(framed: Framed, offsets: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """(log times, offsets) of each channel's messages, by channel id."""
+    out = {}
+    for ch in np.unique(framed.channels).tolist():
+        mine = framed.channels == ch
+        out[ch] = framed.times[mine], offsets[mine]
+    return out
 
 
 @dataclass
@@ -202,7 +213,7 @@ class ChunkWriter:
         ]
         if not framed:
             return
-        self._pending.add(message_records(framed))
+        self._pending.add(framed_records(framed))
         for topic, times, _ in checked:
             if len(times):
                 self._last[topic] = int(times[-1])
@@ -298,8 +309,8 @@ class ChunkWriter:
         builder = RecordBuilder()  # schemas and channels open the first chunk
         for r in self._definitions():
             r.write(builder)
-        self._pending.parts.append(builder.end())
-        self._pending.size = len(self._pending.parts[0])
+        self._pending.prefix = builder.end()
+        self._pending.size = len(self._pending.prefix)
 
     def _definitions(self) -> list:
         ids = {t: i + 1 for i, t in enumerate(self._schemas)}
@@ -324,10 +335,10 @@ class ChunkWriter:
         p = self._pending
         if not p.blocks:
             return
-        data = b''.join(p.parts)
-        indexes = p.indexes()
-        start = min(int(t[0]) for t, _ in indexes.values())
-        end = max(int(t[-1]) for t, _ in indexes.values())
+        framed, at = p.records()
+        indexes = _indexes(framed, at)
+        start, end = int(framed.times[0]), int(framed.times[-1])
+        data = b''.join((p.prefix, framed.data)) if p.prefix else memoryview(framed.data)
         packed = self._compress(data) if self._compress else data
         chunk = Chunk(
             compression=self._compression if self._compress else '',

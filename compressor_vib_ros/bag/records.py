@@ -5,9 +5,11 @@ every message (4-12 us). Here one batch of one channel becomes one :class:`Frame
 header array for the fixed part of every record (opcode, length, channel, sequence 0, log time,
 publish time = log time) and, when the payloads share a size (the fixed-layout streams, handed
 over as an ``(n, size)`` uint8 array such as ``ros.fast_cdr.Rows``), one ``(n, 31 + size)`` byte
-matrix: one copy of the payloads, straight into the block's buffer. The block's records are then
-ordered by log time across channels with a stable sort, the variable-length records gathered in
-that order by pyarrow's ``take`` (a C++ gather of a binary array; no per-record Python work).
+matrix: one copy of the payloads, straight into the block's buffer (:func:`framed_records`).
+The records of one or several blocks are then ordered by log time across channels with a stable
+sort, the variable-length records gathered in that order by pyarrow's ``take`` (a C++ gather of
+a binary array; no per-record Python work; :func:`in_time_order`). :func:`message_records` does
+both for one block.
 """
 
 from __future__ import annotations
@@ -60,9 +62,15 @@ def payload_rows(payloads) -> np.ndarray | None:
 def message_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Framed:
     """The Message records of one block of time in log-time order: ``(channel id, log times
     [ns], payloads)`` per batch, payloads as bytes objects or an ``(n, size)`` uint8 array (see
-    :func:`payload_rows`). The block's headers are built as one array and every batch is framed
-    straight into the block's buffer; records out of time order across batches are then
-    gathered in order (:func:`_in_time_order`).
+    :func:`payload_rows`); ``in_time_order([framed_records(batches)])``.
+    """
+    return in_time_order([framed_records(batches)])
+
+
+def framed_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Framed:
+    """The Message records of ``batches`` (as :func:`message_records` takes them) in the
+    batches' order: the block's headers are built as one array and every batch is framed
+    straight into the block's buffer (one copy of the payloads).
     """
     rows = [payload_rows(payloads) for _, _, payloads in batches]
     counts = np.array([len(times) for _, times, _ in batches])
@@ -87,7 +95,7 @@ def message_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Fram
     for (_, _, payloads), r, k, n in zip(batches, rows, first.tolist(), counts.tolist()):
         at, end = int(ends[k] - lengths[k]), int(ends[k + n - 1])
         _frame(data[at:end], head[k : k + n], payloads if r is None else r)
-    return _in_time_order(Framed(data, lengths, times, channels))
+    return Framed(data, lengths, times, channels)
 
 
 def _frame(out: np.ndarray, head: np.ndarray, payloads) -> None:
@@ -105,21 +113,27 @@ def _frame(out: np.ndarray, head: np.ndarray, payloads) -> None:
     out[:] = np.frombuffer(joined, np.uint8)
 
 
-def _in_time_order(framed: Framed) -> Framed:
-    """``framed`` with its records sorted by log time; a stable sort, so equal times keep their
-    order (as ``BagWriter.write_block``) and records already in order are not moved.
+def in_time_order(parts: Sequence[Framed]) -> Framed:
+    """The records of ``parts``, one after the other, sorted by log time: a stable sort, so
+    equal times keep their order (as ``BagWriter.write_block``) and records already in order
+    are not moved. Out-of-order records are gathered by pyarrow's ``take`` (a C++ gather of a
+    binary array; no per-record Python work).
     """
-    if (np.diff(framed.times) >= 0).all():
-        return framed
-    order = np.argsort(framed.times, kind='stable')
+    times = np.concatenate([p.times for p in parts]) if len(parts) > 1 else parts[0].times
+    lengths = np.concatenate([p.lengths for p in parts]) if len(parts) > 1 else parts[0].lengths
+    channels = np.concatenate([p.channels for p in parts]) if len(parts) > 1 else parts[0].channels
+    data = np.concatenate([p.data for p in parts]) if len(parts) > 1 else parts[0].data
+    if (np.diff(times) >= 0).all():
+        return Framed(data, lengths, times, channels)
+    order = np.argsort(times, kind='stable')
     offsets = np.zeros(len(order) + 1, np.int64)
-    np.cumsum(framed.lengths, out=offsets[1:])
+    np.cumsum(lengths, out=offsets[1:])
     records = pa.LargeBinaryArray.from_buffers(
-        pa.large_binary(), len(order), [None, pa.py_buffer(offsets), pa.py_buffer(framed.data)]
+        pa.large_binary(), len(order), [None, pa.py_buffer(offsets), pa.py_buffer(data)]
     )
     gathered = records.take(pa.array(order)).buffers()[2]
     data = np.frombuffer(gathered, np.uint8, count=int(offsets[-1]))
-    return Framed(data, framed.lengths[order], framed.times[order], framed.channels[order])
+    return Framed(data, lengths[order], times[order], channels[order])
 
 
 def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:

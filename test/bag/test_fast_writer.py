@@ -29,16 +29,31 @@ from compressor_vib_ros.tools.simulate import absolute, record, topic_specs
 
 
 @pytest.fixture(scope='module')
-def batches(comp):
-    """A 1.5 s run's batches (motor on at 0) and its topics, as simulate records them."""
+def calls(comp):
+    """A 1.5 s run's topics and batches (motor on at 0) as simulate records them: a list of
+    ``(topic, times, payloads)`` per call of the write function (one block, or one command).
+    """
     scenario = parse_scenario(
         {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
     )
     runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
     recording = Recording(runner.plant)
     out = []
-    record(runner, recording, out.extend)
-    return topic_specs(recording), [(absolute(b.topic), b.stamps_ns, b.payloads) for b in out]
+    record(
+        runner,
+        recording,
+        lambda batches: out.append(
+            [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
+        ),
+    )
+    return topic_specs(recording), out
+
+
+@pytest.fixture(scope='module')
+def batches(calls):
+    """The run's batches, one after the other, and its topics."""
+    topics, out = calls
+    return topics, [batch for call in out for batch in call]
 
 
 def _write(cls, path, topics, items, **kw):
@@ -250,3 +265,17 @@ def test_a_block_is_a_stable_sort_of_whole_records():
     assert _payloads(merged) == [b'a0', b'b05', b'a10', b'b10', b'a20', b'b25']
     in_order = records.message_records([a, (2, np.array([30]), [b'c'])])
     assert _payloads(in_order) == [b'a0', b'a10', b'a20', b'c']
+
+
+def test_ordering_a_chunk_at_once_is_ordering_each_block(calls):
+    """Blocks in time order: one stable sort over a chunk's blocks gives the bytes that sorting
+    each block on its own and concatenating gives (the writer sorts per chunk since sweep3).
+    """
+    topics, out = calls
+    ids = {t.name: i + 1 for i, t in enumerate(topics)}
+    blocks = [[(ids[topic], np.asarray(t), p) for topic, t, p in call] for call in out]
+    per_block = b''.join(records.message_records(b).data.tobytes() for b in blocks)
+    chunk = records.in_time_order([records.framed_records(b) for b in blocks])
+    assert len(blocks) > 4 and chunk.data.tobytes() == per_block
+    assert np.all(np.diff(chunk.times) >= 0) and len(set(chunk.channels.tolist())) > 3
+    assert sum(1 for b in blocks if not np.all(np.diff(records.framed_records(b).times) >= 0)) > 4
