@@ -7,8 +7,8 @@ scenario (18 s simulated, features over 6-10 s), each from the compressor mappin
 * model alone: ``apply_changes`` + ``Plant`` + ``ScenarioRunner`` with no sink;
 * sweep run without bags: the same plus the window's features (``sweep_run.execute``);
 * sweep run with bags: plus the recording (streams, spectra, diagnostics, CDR) and the MCAP
-  through ``bag.fast_writer.ChunkWriter``: zstd at its level (``ZSTD_LEVEL``), zstd at level 3
-  (mcap's default, as simulate writes) and lz4;
+  through ``bag.fast_writer.ChunkWriter``: zstd at its level (``ZSTD_LEVEL``), at level 1 (the
+  level before), at level 3 (mcap's default, as simulate writes) and lz4;
 * the previous path for comparison: the same recording into ``bag.writer.BagWriter`` in this
   process (what ``simulate``'s child process does, on one core).
 
@@ -24,9 +24,7 @@ runs per minute per core = rate / workers.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
-import functools
 import os
 import tempfile
 import time
@@ -65,30 +63,17 @@ def model_alone(spec, run) -> None:
     ScenarioRunner(Plant(comp, seed=run.seed), spec.scenario, raw).run(lambda pb: None)
 
 
-#: bag variants of a sweep run: name -> (bag_compression, zstd level)
+#: bag variants of a sweep run: name -> (bag_compression, bag_zstd_level)
 BAGS = {
-    f'zstd level {ZSTD_LEVEL}': ('zstd', ZSTD_LEVEL),
+    f'zstd level {ZSTD_LEVEL}': ('zstd', None),
+    'zstd level 1': ('zstd', 1),
     'zstd level 3': ('zstd', 3),
     'lz4': ('lz4', None),
 }
 
 
-@contextlib.contextmanager
-def _zstd_level(level: int | None):
-    """Sweep runs write their bags at zstd ``level`` (the spec has no such key: a bench knob)."""
-    if level is None:
-        yield
-        return
-    sweep_run.ChunkWriter = functools.partial(ChunkWriter, zstd_level=level)
-    try:
-        yield
-    finally:
-        sweep_run.ChunkWriter = ChunkWriter
-
-
-def one_sweep_run(spec, run, out: Path, level: int | None = None) -> None:
-    with _zstd_level(level):
-        row = sweep_run.execute(spec, run, str(out))
+def one_sweep_run(spec, run, out: Path) -> None:
+    row = sweep_run.execute(spec, run, str(out))
     assert row['status'] == 'ok', row['error']
 
 
@@ -113,9 +98,9 @@ def _timed(fn, k: int) -> tuple[float, float]:
     return time.process_time() - c0, time.perf_counter() - w0
 
 
-def _bag_variant(spec, run, out: Path, level: int | None):
+def _bag_variant(spec, run, out: Path):
     """Repetition k of a sweep run with bags into ``<out>_<k>``."""
-    return lambda k: one_sweep_run(spec, run, Path(f'{out}_{k}'), level)
+    return lambda k: one_sweep_run(spec, run, Path(f'{out}_{k}'))
 
 
 def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
@@ -129,7 +114,9 @@ def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
     }
     for i, (name, (compression, level)) in enumerate(BAGS.items()):
         variants[f'sweep run, bags (ChunkWriter, {name})'] = _bag_variant(
-            dataclasses.replace(spec, bag_compression=compression), run, tmp / f'b{i}', level
+            dataclasses.replace(spec, bag_compression=compression, bag_zstd_level=level),
+            run,
+            tmp / f'b{i}',
         )
     variants['previous path: recording into BagWriter, same process'] = lambda k: bag_writer_run(
         spec, run, tmp / f'w{k}.mcap'

@@ -17,11 +17,12 @@ channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2``
 uncompressed, each followed by its message indexes; summary with schemas, channels,
 statistics, chunk and metadata indexes and summary offsets; summary CRC.
 
-zstd level :data:`ZSTD_LEVEL` = 1, not mcap's 3: on the paper run's 1 MiB chunks (16.8 MB)
-level 3 takes 27.8 ms for 3.39 MB, level 1 18.8 ms for 3.48 MB, level -1 13.7 ms for 3.59 MB,
-lz4 10.6 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level 1 keeps the size within 3 % of
-level 3 for two thirds of its time; the fast negative levels save a few more milliseconds for
-a bag that grows as fast as the time falls.
+zstd level :data:`ZSTD_LEVEL` = -2 (one of zstd's fast levels), not mcap's 3: on the paper run's
+1 MiB chunks (16.8 MB of records, each level's best of 7 in one process) level 3 takes 30.3 ms
+for 3.39 MB, level 1 19.1 ms for 3.47 MB, level -2 12.1 ms for 3.59 MB, level -3 11.4 ms for
+3.69 MB, lz4 11.4 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level -2 saves 7 ms a run
+against level 1 for 3.4 % more chunk bytes (2.7 % on the 4.5 MB file, whose message indexes are
+not compressed); a sweep chooses another with ``bag_zstd_level``.
 
 Interface: ``write_block``/``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one
 ``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
@@ -70,7 +71,7 @@ from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
-ZSTD_LEVEL = 1  # see the module docstring
+ZSTD_LEVEL = -2  # see the module docstring
 _COMPRESS = {
     'zstd': lambda level: zstandard.ZstdCompressor(level=level).compress,
     'lz4': lambda level: lz4.frame.compress,

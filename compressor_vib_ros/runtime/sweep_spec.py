@@ -20,8 +20,9 @@ Format (every problem is reported with the file, line and key, like scenario fil
       springs.axial_stiffness: 0.05   # a list section without [i]: each entry gets its own draw
       feet.axial_stiffness: 0.10
     bags: true                    # write each run's MCAP (false: features only)
-    bag_compression: zstd         # optional: zstd (default, as simulate),
-                                  # lz4 (faster, ~20 % larger), none
+    bag_compression: zstd         # optional: zstd (default), lz4 (~20 % larger), none
+    bag_zstd_level: -2            # optional: zstd's level, -7..22 (default: the sweep
+                                  # writer's, bag.fast_writer.ZSTD_LEVEL)
 
 Scatter: each concrete key (``springs[2].axial_stiffness``) is the base value times
 ``1 + sigma z``, ``z`` a standard normal drawn from ``SeedSequence([seed, crc32(key)])``: the same
@@ -29,7 +30,8 @@ seed is the same unit in every grid point (paired healthy/faulty comparisons), a
 leaves the others' draws unchanged.
 
 A run's id hashes everything it depends on (base mapping, scenario, duration, window, grid
-point, seed, scatter, bags), so a rerun of the same spec finds its finished runs.
+point, seed, scatter, bags and their compression), so a rerun of the same spec finds its finished
+runs.
 """
 
 from __future__ import annotations
@@ -64,8 +66,10 @@ KEYS = (
     'scatter',
     'bags',
     'bag_compression',
+    'bag_zstd_level',
 )
 COMPRESSIONS = ('zstd', 'lz4', 'none')
+ZSTD_LEVELS = (-7, 22)  # bag_zstd_level's range: zstd's fast levels up to its strongest
 SCENARIO_DIR = params.default_config_path().parent / 'scenarios'
 LINE_KEY = 'simulation.line_frequency'
 MAX_SIGMA = 0.5  # relative 1-sigma of a scatter key
@@ -116,6 +120,7 @@ class SweepSpec:
     bags: bool
     source: str
     bag_compression: str = 'zstd'
+    bag_zstd_level: int | None = None  # None: the writer's default
 
     def runs(self) -> list[Run]:
         """Every grid point x seed, in index order."""
@@ -155,6 +160,7 @@ class SweepSpec:
             'scatter': self.scatter,
             'bags': self.bags,
             'bag_compression': self.bag_compression,
+            'bag_zstd_level': self.bag_zstd_level,
         }
         return hashlib.sha256(_json(shared).encode()).hexdigest()
 
@@ -228,6 +234,7 @@ def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
             f'line {line_of(at, "bag_compression")}: bag_compression: got {compression!r}, '
             f'expected one of {", ".join(COMPRESSIONS)}'
         )
+    level = _zstd_level(doc.get('bag_zstd_level'), line_of(at, 'bag_zstd_level'), problems)
     if not isinstance(doc.get('name'), str) or not doc.get('name'):
         problems.append(f'line {line_of(at, "name")}: name: expected a non-empty string')
     count = math.prod(len(v) for _, v in grid) * len(seeds)
@@ -238,8 +245,21 @@ def parse_sweep(doc: Any, path: Path, line_of=lambda at, key: at) -> SweepSpec:
     if problems:
         raise ConfigError(problems, source)
     return SweepSpec(
-        doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source, compression
+        doc['name'], raw, scenario, window, seeds, grid, scatter, bags, source, compression, level
     )
+
+
+def _zstd_level(level, line: int, problems: list) -> int | None:
+    """``bag_zstd_level`` as an int, None when absent; a problem if it is not a level."""
+    lo, hi = ZSTD_LEVELS
+    if level is None:
+        return None
+    if isinstance(level, bool) or not isinstance(level, int) or not lo <= level <= hi:
+        problems.append(
+            f'line {line}: bag_zstd_level: got {level!r}, expected an integer in [{lo}, {hi}]'
+        )
+        return None
+    return level
 
 
 def _inputs(doc: dict, path: Path, line_of, problems: list) -> tuple[dict, Scenario]:

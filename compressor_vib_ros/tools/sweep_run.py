@@ -58,7 +58,10 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     part.unlink(missing_ok=True)  # left by a run that was killed
     recording = Recording(plant)
     try:
-        with ChunkWriter(part, topic_specs(recording), compression=spec.bag_compression) as bag:
+        level = {} if spec.bag_zstd_level is None else {'zstd_level': spec.bag_zstd_level}
+        with ChunkWriter(
+            part, topic_specs(recording), compression=spec.bag_compression, **level
+        ) as bag:
             record(
                 _Tee(runner, collect),
                 recording,

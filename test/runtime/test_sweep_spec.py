@@ -120,6 +120,9 @@ def test_a_changed_input_changes_every_run_id(tmp_path):
             'vary it through the grid key line_frequency',
         ),
         (('bags: false', 'bag_compression: gzip'), "line 15: bag_compression: got 'gzip'"),
+        (('bags: false', 'bag_zstd_level: 23'), 'line 15: bag_zstd_level: got 23'),
+        (('bags: false', 'bag_zstd_level: 1.5'), 'line 15: bag_zstd_level: got 1.5'),
+        (('bags: false', 'bag_zstd_level: true'), 'line 15: bag_zstd_level: got True'),
         (('duration: 3.0', 'duration: 0'), 'line 3: duration: got 0'),
     ],
 )
@@ -142,3 +145,12 @@ def test_all_problems_at_once_and_hostile_files(tmp_path):
         _load(tmp_path, '- 1\n- 2\n')
     with pytest.raises(ConfigError, match='alias'):
         _load(tmp_path, 'a: &a [' + ', '.join(['*a'] * 5) + ']\n')
+
+
+def test_the_zstd_level_is_the_writers_unless_set_and_part_of_the_run_id(tmp_path):
+    default = _load(tmp_path, GOOD)
+    assert default.bag_zstd_level is None
+    level = _load(tmp_path, GOOD.replace('bags: false', 'bags: true\nbag_zstd_level: -7'))
+    assert level.bag_zstd_level == -7
+    bags = _load(tmp_path, GOOD.replace('bags: false', 'bags: true'))
+    assert {r.run_id for r in level.runs()}.isdisjoint(r.run_id for r in bags.runs())
