@@ -65,8 +65,9 @@ from mcap.records import (
 )
 from mcap.writer import MCAP0_MAGIC
 
+from .chunk_records import ChunkRecords
 from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
-from .records import Framed, framed_records, in_time_order, message_index
+from .records import Framed, message_index
 from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
@@ -95,29 +96,31 @@ def _yaml(value) -> str:
 @dataclass
 class _Pending:
     """The open chunk: its first records' bytes (schemas and channels, in the first chunk) and
-    the blocks' Message records as framed, in the order written (time-ordered once, when the
-    chunk is written).
+    its Message records (:class:`~.chunk_records.ChunkRecords`, time-ordered when the chunk is
+    written).
     """
 
     prefix: bytes = b''
-    blocks: list = field(default_factory=list)  # Framed per written block
-    size: int = 0  # bytes of the prefix and the records
+    messages: ChunkRecords = field(default_factory=ChunkRecords)
 
-    def add(self, framed: Framed) -> None:
-        self.blocks.append(framed)
-        self.size += framed.data.nbytes
-
-    def count(self) -> int:
-        return sum(len(f.times) for f in self.blocks)
+    @property
+    def size(self) -> int:
+        """Bytes of the prefix and the records."""
+        return len(self.prefix) + self.messages.nbytes
 
     def records(self) -> tuple[Framed, np.ndarray]:
         """The chunk's Message records in log-time order and each one's offset in the chunk."""
-        framed = in_time_order(self.blocks)
+        framed = self.messages.records()
         offsets = np.empty(len(framed.lengths), np.int64)
         offsets[0] = len(self.prefix)
         np.cumsum(framed.lengths[:-1], out=offsets[1:])
         offsets[1:] += len(self.prefix)
         return framed, offsets
+
+    def clear(self) -> None:
+        """An empty chunk follows (without the prefix)."""
+        self.prefix = b''
+        self.messages.clear()
 
 
 def _indexes(framed: Framed, offsets: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -214,7 +217,7 @@ class ChunkWriter:
         ]
         if not framed:
             return
-        self._pending.add(framed_records(framed))
+        self._pending.messages.add(framed)
         for topic, times, _ in checked:
             if len(times):
                 self._last[topic] = int(times[-1])
@@ -311,7 +314,6 @@ class ChunkWriter:
         for r in self._definitions():
             r.write(builder)
         self._pending.prefix = builder.end()
-        self._pending.size = len(self._pending.prefix)
 
     def _definitions(self) -> list:
         ids = {t: i + 1 for i, t in enumerate(self._schemas)}
@@ -334,7 +336,7 @@ class ChunkWriter:
     def _write_chunk(self) -> None:
         """The open chunk, compressed, then its message indexes; counted as on disk."""
         p = self._pending
-        if not p.blocks:
+        if not p.messages.count:
             return
         framed, at = p.records()
         indexes = _indexes(framed, at)
@@ -369,7 +371,7 @@ class ChunkWriter:
             )
         )
         self._count_on_disk({ch: len(t) for ch, (t, _) in indexes.items()}, start, end)
-        self._pending = _Pending()
+        p.clear()
 
     def _count_on_disk(self, counts: dict[int, int], start: int, end: int) -> None:
         f = self._file
@@ -450,7 +452,7 @@ class ChunkWriter:
 
     def _fail(self, err: OSError) -> None:
         """Cut the file back to its last complete chunk, stop, raise BagWriteError."""
-        lost = self._pending.count()
+        lost = self._pending.messages.count
         path, end = self._file.path, self._complete_end()
         if self._stream is not None:
             try:

@@ -19,6 +19,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from compressor_vib_ros.bag import fast_writer, records
+from compressor_vib_ros.bag.chunk_records import ChunkRecords
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
@@ -267,15 +268,31 @@ def test_a_block_is_a_stable_sort_of_whole_records():
     assert _payloads(in_order) == [b'a0', b'a10', b'a20', b'c']
 
 
-def test_ordering_a_chunk_at_once_is_ordering_each_block(calls):
-    """Blocks in time order: one stable sort over a chunk's blocks gives the bytes that sorting
-    each block on its own and concatenating gives (the writer sorts per chunk since sweep3).
+def test_a_chunk_gathered_by_the_kernel_is_the_blocks_sorted_one_by_one(calls):
+    """Blocks in time order: the chunk's records as the compiled gather writes them
+    (ChunkRecords, one stable sort over the chunk) are the bytes, lengths, times and channels
+    that NumPy framing and pyarrow's gather give block by block (message_records) and over the
+    whole chunk (in_time_order of framed_records): the same bytes rearranged, so bit for bit.
     """
     topics, out = calls
     ids = {t.name: i + 1 for i, t in enumerate(topics)}
     blocks = [[(ids[topic], np.asarray(t), p) for topic, t, p in call] for call in out]
-    per_block = b''.join(records.message_records(b).data.tobytes() for b in blocks)
-    chunk = records.in_time_order([records.framed_records(b) for b in blocks])
-    assert len(blocks) > 4 and chunk.data.tobytes() == per_block
-    assert np.all(np.diff(chunk.times) >= 0) and len(set(chunk.channels.tolist())) > 3
+    per_block = [records.message_records(b) for b in blocks]
+    whole = records.in_time_order([records.framed_records(b) for b in blocks])
+    chunk = ChunkRecords(capacity=1024)  # grows
+    for b in blocks:
+        chunk.add(b)
+    gathered = chunk.records()
+    assert len(blocks) > 4 and chunk.count == len(whole.times) and chunk.nbytes == whole.data.size
+    assert (
+        gathered.data.tobytes()
+        == whole.data.tobytes()
+        == b''.join(f.data.tobytes() for f in per_block)
+    )
+    for name in ('lengths', 'times', 'channels'):
+        assert np.array_equal(getattr(gathered, name), getattr(whole, name))
+    assert np.all(np.diff(whole.times) >= 0) and len(set(whole.channels.tolist())) > 3
     assert sum(1 for b in blocks if not np.all(np.diff(records.framed_records(b).times) >= 0)) > 4
+    chunk.clear()
+    chunk.add(blocks[0])
+    assert chunk.records().data.tobytes() == per_block[0].data.tobytes()
