@@ -30,7 +30,7 @@ class Recording:
     ):
         self.plant, self.t0_ns = plant, int(t0_ns)
         self.streams = Streams(plant, streams, t0_ns, rows=True)
-        self.diagnostics = DiagnosticsStreams(Monitor(plant, monitor), t0_ns)
+        self.diagnostics = DiagnosticsStreams(Monitor(plant, monitor, offline=True), t0_ns)
 
     def topics(self) -> list[tuple[str, str]]:
         """Every (relative topic, type) a run records."""

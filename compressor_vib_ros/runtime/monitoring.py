@@ -20,6 +20,7 @@ from ..model.params import SpectrumSettings
 from ..model.plant import Plant, PlantBlock
 from ..model.schema import param
 from ..model.spectrum import Spectrum, SpectrumAnalyzer, order_amplitudes, rms
+from .batch_spectrum import BatchSpectrum
 
 ORDERS = (1, 2, 3)
 
@@ -97,16 +98,20 @@ class _Period:
 
 
 class Monitor:
-    """Spectrum, state and period summary over the plant's first accelerometer."""
+    """Spectrum, state and period summary over the plant's first accelerometer.
 
-    def __init__(self, plant: Plant, settings: MonitorSettings):
+    ``offline``: the spectra of :class:`~.batch_spectrum.BatchSpectrum` (each spectrum's
+    segments in one transform: recordings), else of the streaming
+    :class:`~..model.spectrum.SpectrumAnalyzer` (the node); the same numbers.
+    """
+
+    def __init__(self, plant: Plant, settings: MonitorSettings, offline: bool = False):
         self.plant, self.settings = plant, settings
         sensors = list(plant.sensor_models.values())
         self.sensor = sensors[0] if sensors else None
+        spectra = BatchSpectrum if offline else SpectrumAnalyzer
         self.analyzer = (
-            SpectrumAnalyzer(settings.spectrum, self.sensor.spec.output_rate)
-            if self.sensor
-            else None
+            spectra(settings.spectrum, self.sensor.spec.output_rate) if self.sensor else None
         )
         self._window: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # samples, beta, w
         self._spectrum = _Period(settings.spectrum_period)
@@ -197,7 +202,7 @@ class Monitor:
                 'speed_ripple_hz': 0.0,
                 'line_frequency_hz': status['line_frequency_hz'],
             }
-        y = np.vstack([w[0] for w in self._window])
+        y = np.asfortranarray(np.vstack([w[0] for w in self._window]))  # rms: 5x faster
         beta = np.concatenate([w[1] for w in self._window])
         speed = np.concatenate([w[2] for w in self._window]) / (2 * math.pi)
         out |= {

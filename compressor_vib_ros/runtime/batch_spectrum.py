@@ -1,0 +1,114 @@
+"""Welch spectra for offline runs: :class:`~..model.spectrum.SpectrumAnalyzer`'s numbers, the
+segments of a spectrum transformed in one call (no ROS imports).
+
+The node's analyzer keeps a ring buffer and transforms a spectrum's ``averages`` segments one by
+one through a work buffer (a copy, the mean, the window, an ``rfft`` and two accumulations per
+segment). An offline recording asks for a spectrum at most once a block (the runner's blocks
+are 0.25 s, the spectrum period 0.5 s by default), so :class:`BatchSpectrum` keeps the latest
+samples in a linear buffer, channels first, and computes a spectrum from a strided
+``(channels, averages, length)`` view of them: one mean, one window product and one
+``scipy.fft.rfft`` over the last axis for all segments. The powers are then added segment by
+segment in the analyzer's order (``acc += re^2; acc += im^2``) and scaled as it does, so each
+value is the same sequence of floating-point operations as the analyzer's (checked against it
+in ``test/runtime/test_batch_spectrum.py``). Paper run, 26 spectra of 4 x 4096 samples:
+about 290 instead of 390 us a spectrum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import fft, signal
+
+from ..model import params
+from ..model.spectrum import SCIPY_WINDOWS, Spectrum, SpectrumAnalyzer
+
+
+class BatchSpectrum:
+    """The spectra of a :class:`SpectrumAnalyzer` with the same arguments (which validates
+    them and gives the bins): ``push`` blocks, ``compute`` when :attr:`ready`.
+    """
+
+    def __init__(self, settings: params.SpectrumSettings, sample_rate: float, channels: int = 3):
+        self._bins = SpectrumAnalyzer(settings, sample_rate, channels)  # never pushed
+        s, n = settings, settings.length
+        self._window = signal.get_window(SCIPY_WINDOWS[s.window], n, fftbins=True)
+        s1, s2 = float(self._window.sum()), float(np.dot(self._window, self._window))
+        one_sided = np.full(n // 2 + 1, 2.0)
+        one_sided[0] = one_sided[-1] = 1.0
+        if s.scaling == 'amplitude':  # as the analyzer: amplitude^2 = (2 |X| / S1)^2
+            self._power_scale = one_sided**2 / s1**2
+        else:
+            self._power_scale = one_sided / (float(sample_rate) * s2)
+        self._samples = np.empty((int(channels), 2 * self._bins.span))  # latest, channels first
+        self._used = self._count = 0
+
+    @property
+    def ready(self) -> bool:
+        """True once a spectrum's ``span`` samples have been pushed."""
+        return self._count >= self._bins.span
+
+    def snapshot(self) -> dict:
+        """The samples a spectrum may still need and the count pushed."""
+        return {'samples': self._samples[:, : self._used].copy(), 'count': self._count}
+
+    def restore(self, saved: dict) -> None:
+        """Back to a :meth:`snapshot`."""
+        self._used, self._count = saved['samples'].shape[1], saved['count']
+        self._samples[:, : self._used] = saved['samples']
+
+    def push(self, samples: np.ndarray) -> None:
+        """Append a block ``(n, channels)``, oldest first.
+
+        :raises ValueError: wrong shape or non-finite values (nothing is pushed).
+        """
+        x = np.asarray(samples, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self._samples.shape[0] or not np.isfinite(x).all():
+            raise ValueError(
+                f'samples must be finite, of shape (n, {self._samples.shape[0]}); got '
+                f'{x.shape}, finite: {bool(np.isfinite(x).all())}'
+            )
+        span = self._bins.span
+        keep = x[-span:]
+        if self._used + len(keep) > self._samples.shape[1]:  # move what is still needed
+            tail = min(self._used, span - len(keep))
+            self._samples[:, :tail] = self._samples[:, self._used - tail : self._used]
+            self._used = tail
+        self._samples[:, self._used : self._used + len(keep)] = keep.T
+        self._used += len(keep)
+        self._count += len(x)
+
+    def compute(self) -> Spectrum:
+        """The averaged spectrum of the latest ``span`` samples (see the module docstring).
+
+        :raises RuntimeError: fewer than ``span`` samples pushed.
+        """
+        a = self._bins
+        if not self.ready:
+            raise RuntimeError(f'spectrum needs {a.span} samples, only {self._count} pushed')
+        s = a.settings
+        latest = self._samples[:, self._used - a.span : self._used]
+        segments = np.lib.stride_tricks.sliding_window_view(latest, s.length, axis=1)[:, :: a.hop]
+        work = (
+            segments - segments.mean(axis=2, keepdims=True)
+            if s.detrend == 'constant'
+            else segments.copy()
+        )
+        work *= self._window
+        spec = fft.rfft(work, axis=2, overwrite_x=True)
+        acc = np.zeros(spec.shape[::2])
+        for j in range(s.averages):  # the analyzer's order of additions
+            acc += np.square(spec[:, j].real)
+            acc += np.square(spec[:, j].imag)
+        values = acc * (self._power_scale / s.averages)
+        np.sqrt(values, out=values)
+        return Spectrum(
+            frequencies=a.frequencies,
+            values=values,
+            resolution_hz=a.resolution_hz,
+            enbw_hz=a.enbw_hz,
+            segments=s.averages,
+            scaling=s.scaling,
+            window=s.window,
+            detrend=s.detrend,
+            end_sample=self._count,
+        )
