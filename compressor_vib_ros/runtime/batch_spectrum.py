@@ -39,6 +39,16 @@ class BatchSpectrum:
             self._power_scale = one_sided**2 / s1**2
         else:
             self._power_scale = one_sided / (float(sample_rate) * s2)
+        a = self._bins
+        self._fields = {  # of every Spectrum but its values and end
+            'frequencies': a.frequencies,
+            'resolution_hz': a.resolution_hz,
+            'enbw_hz': a.enbw_hz,
+            'segments': s.averages,
+            'scaling': s.scaling,
+            'window': s.window,
+            'detrend': s.detrend,
+        }
         self._samples = np.empty((int(channels), 2 * self._bins.span))  # latest, channels first
         self._used = self._count = 0
 
@@ -101,14 +111,4 @@ class BatchSpectrum:
             acc += np.square(spec[:, j].imag)
         values = acc * (self._power_scale / s.averages)
         np.sqrt(values, out=values)
-        return Spectrum(
-            frequencies=a.frequencies,
-            values=values,
-            resolution_hz=a.resolution_hz,
-            enbw_hz=a.enbw_hz,
-            segments=s.averages,
-            scaling=s.scaling,
-            window=s.window,
-            detrend=s.detrend,
-            end_sample=self._count,
-        )
+        return Spectrum(**self._fields, values=values, end_sample=self._count)
