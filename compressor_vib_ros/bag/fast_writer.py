@@ -88,9 +88,32 @@ def _resolved(topics: tuple[TopicSpec, ...]):
     return resolve_topics(topics)
 
 
+class _Represented:
+    """A value that every metadata record holds unchanged (a topic's metadata: name, type, QoS
+    profiles, type hash), represented as a YAML node once and the node reused: PyYAML's
+    representer walks Python objects at ~10 us a node, most of a record's 2 ms.
+    """
+
+    def __init__(self, value):
+        self.value, self.node = value, None
+
+
+class _Dumper(_DUMPER):
+    """``_DUMPER`` that represents a :class:`_Represented` once."""
+
+
+def _represent_once(dumper, data: _Represented):
+    if data.node is None:
+        data.node = dumper.represent_data(data.value)
+    return data.node
+
+
+_Dumper.add_representer(_Represented, _represent_once)
+
+
 def _yaml(value) -> str:
     """``metadata.dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
-    return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+    return yaml.dump(value, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
 
 
 @dataclass
@@ -174,6 +197,9 @@ class ChunkWriter:
         self._compress = _COMPRESS[compression](zstd_level)
         self._schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
+        self._topic_metadata = [
+            _Represented(meta) for meta, _ in topics_metadata(self._channels.values())
+        ]
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._file = _OnDisk(path)
         self._last = {name: 0 for name in self._channels}
@@ -284,19 +310,22 @@ class ChunkWriter:
             view = view[self._stream.write(view) :]
         self._offset += len(data)
 
-    def bag_metadata(self) -> dict:
-        """``rosbag2_storage::BagMetadata`` of what is on disk, as :class:`BagWriter` gives it."""
+    def bag_metadata(self, topics: list[tuple] | None = None) -> dict:
+        """``rosbag2_storage::BagMetadata`` of what is on disk, as :class:`BagWriter` gives it
+        (``topics``: the topics' ``(metadata, count)``, by default ``topics_metadata``'s).
+        """
         f = self._file
         return bag_metadata(
             [FileFacts(f.path.name, f.start, f.end, f.count)],
-            topics_metadata(self._channels.values()),
+            topics_metadata(self._channels.values()) if topics is None else topics,
             None,
             self._ros_distro,
         )
 
     def _metadata(self) -> Metadata:
         """The ``rosbag2`` metadata record of what is on disk (BagWriter's bag metadata)."""
-        text = _yaml(self.bag_metadata())
+        counts = [c.total_count for c in self._channels.values()]
+        text = _yaml(self.bag_metadata(list(zip(self._topic_metadata, counts))))
         return Metadata(name='rosbag2', metadata={'serialized_metadata': text})
 
     def _add_metadata(self) -> None:

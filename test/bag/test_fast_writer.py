@@ -125,10 +125,21 @@ def test_rosbags_reads_every_message(tmp_path, batches):
 
 
 def test_yaml_text_is_bag_writers(batches, tmp_path):
+    """Also the records' text, whose topics' nodes are represented once and reused: the
+    opening record (no message yet) and the closing one are BagWriter's YAML of the same
+    metadata.
+    """
     topics, items = batches
-    bag = _write(ChunkWriter, tmp_path / 'run.mcap', topics, items)
+    bag = ChunkWriter(tmp_path / 'run.mcap', topics)
+    opening = bag._metadata().metadata['serialized_metadata']
+    assert opening == dump_yaml(bag.bag_metadata()) and 'message_count: 0' in opening
+    for topic, times, payloads in items:
+        bag.write_many(topic, times, payloads)
+    bag.close()
     meta = bag.bag_metadata()
     assert fast_writer._yaml(meta) == dump_yaml(meta)
+    closing = bag._metadata().metadata['serialized_metadata']
+    assert closing == dump_yaml(meta) and closing != opening
 
 
 def test_bad_input_is_refused(tmp_path, batches):
