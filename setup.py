@@ -37,6 +37,7 @@ setup(
         'matplotlib>=3.7',
         'tqdm>=4.60',
         'pyarrow>=14',
+        'isal>=1.6',  # bag/fast_writer.py: CRC-32 of the sweep bags' chunks (zlib's, faster)
     ],
     extras_require={
         # mcap >= 1.6: mcap_log flushes chunks with the public Writer.flush().

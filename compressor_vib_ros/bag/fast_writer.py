@@ -24,6 +24,9 @@ for 3.39 MB, level 1 19.1 ms for 3.47 MB, level -2 12.1 ms for 3.59 MB, level -3
 against level 1 for 3.4 % more chunk bytes (2.7 % on the 4.5 MB file, whose message indexes are
 not compressed); a sweep chooses another with ``bag_zstd_level``.
 
+CRCs: ``isal_zlib.crc32`` (python-isal, Intel ISA-L's folded CRC-32), the value of
+``zlib.crc32`` at 3.4x its speed here (82 against 276 us a MiB): 3 ms of a paper run's 16.8 MB.
+
 Interface: ``write_block``/``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one
 ``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
 ``chunk_size``). Failure semantics as ``BagWriter``: the path must not exist; any I/O error
@@ -39,7 +42,6 @@ import errno as errno_codes
 import functools
 import os
 import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -48,6 +50,7 @@ import lz4.frame
 import numpy as np
 import yaml
 import zstandard
+from isal import isal_zlib
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -377,7 +380,7 @@ class ChunkWriter:
             data=packed,
             message_start_time=start,
             message_end_time=end,
-            uncompressed_crc=zlib.crc32(data),
+            uncompressed_crc=isal_zlib.crc32(data),
             uncompressed_size=len(data),
         )
         chunk_start = self._offset
@@ -431,9 +434,9 @@ class ChunkWriter:
         for o in offsets:
             o.write(builder)
         summary = builder.end()
-        crc = zlib.crc32(
+        crc = isal_zlib.crc32(
             struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start),
-            zlib.crc32(summary),
+            isal_zlib.crc32(summary),
         )
         self._emit(
             summary,

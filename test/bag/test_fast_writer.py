@@ -7,6 +7,7 @@ from __future__ import annotations
 import errno
 import io
 import os
+import zlib
 
 import numpy as np
 import pytest
@@ -307,3 +308,16 @@ def test_a_chunk_gathered_by_the_kernel_is_the_blocks_sorted_one_by_one(calls):
     chunk.clear()
     chunk.add(blocks[0])
     assert chunk.records().data.tobytes() == per_block[0].data.tobytes()
+
+
+def test_the_chunks_crc_is_zlibs():
+    """python-isal's CRC-32 (the writer's) against zlib's, on record bytes, chained as the
+    summary CRC is, and on a view; the readers' CRC checks above test it on whole files.
+    """
+    rng = np.random.default_rng(0)
+    for size in (0, 1, 31, 4096 + 7, 1 << 20):
+        data = rng.integers(0, 256, size, dtype=np.uint8)
+        assert fast_writer.isal_zlib.crc32(data) == zlib.crc32(data)
+        assert fast_writer.isal_zlib.crc32(memoryview(data)[1:], 12345) == zlib.crc32(
+            data[1:].tobytes(), 12345
+        )
