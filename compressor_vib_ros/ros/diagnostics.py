@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import numpy as np
@@ -101,25 +102,39 @@ class DiagnosticsStreams:
 def spectrum_message(spec: Spectrum) -> Float64MultiArray:
     """A spectrum as a self-describing Float64MultiArray (see the module docstring)."""
     rows = to_rows(spec)
-    msg = _spectrum_layout(spec, rows.shape)
+    msg = _layout(_spectrum_label(spec), rows.shape)
     msg.data = rows.ravel().tolist()
     return msg
 
 
 def spectrum_payload(spec: Spectrum) -> bytes:
-    """``serialize_message(spectrum_message(spec))``, without building the data list."""
-    rows = to_rows(spec)
-    return _SPECTRUM_CDR.encode(_spectrum_layout(spec, rows.shape), rows)
+    """``serialize_message(spectrum_message(spec))``, without building the data list: the CDR
+    before the values is the same for every spectrum of one layout and computed once.
+    """
+    rows = np.ascontiguousarray(to_rows(spec), dtype='<f8')
+    return _spectrum_prefix(_spectrum_label(spec), rows.shape) + rows.tobytes()
 
 
-def _spectrum_layout(spec: Spectrum, shape: tuple[int, int]) -> Float64MultiArray:
-    """The spectrum's message without its data: the layout of ``shape`` (rows, bins)."""
-    label = (
+@functools.lru_cache(maxsize=16)
+def _spectrum_prefix(label: str, shape: tuple[int, int]) -> bytes:
+    """TailEncoder's bytes before the ``shape`` values of a spectrum labelled ``label``."""
+    values = np.zeros(shape)
+    return _SPECTRUM_CDR.encode(_layout(label, shape), values)[: -values.nbytes]
+
+
+def _spectrum_label(spec: Spectrum) -> str:
+    return (
         f'rows: frequency_hz, x, y, z [{spec.unit}]; scaling={spec.scaling}; '
         f'window={spec.window}; '
         f'resolution_hz={spec.resolution_hz:.6g}; enbw_hz={spec.enbw_hz:.6g}; '
         f'averages={spec.segments}'
     )
+
+
+def _layout(label: str, shape: tuple[int, int]) -> Float64MultiArray:
+    """The spectrum's message without its data: ``label`` and the layout of ``shape`` (rows,
+    bins).
+    """
     n_rows, n_bins = shape
     msg = Float64MultiArray()
     msg.layout.dim = [

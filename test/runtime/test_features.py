@@ -72,3 +72,23 @@ def test_collector_keeps_the_window_of_a_run(comp):
     assert np.all(np.diff(win.angle) > 0)
     with pytest.raises(ValueError, match='holds no sample'):
         WindowCollector(plant, 5.0, 6.0).window()
+
+
+def test_collector_skips_only_blocks_wholly_outside(comp):
+    """Blocks of odd lengths around a window whose ends fall inside blocks and on sample
+    instants: the collector keeps exactly the samples ``start <= k / rate < end`` of the whole
+    run (collected with an unbounded window and selected here).
+    """
+    plant = Plant(comp, seed=2)
+    plant.motor_on = True
+    window, everything = WindowCollector(plant, 0.3005, 0.6), WindowCollector(plant, 0.0, 1e9)
+    for n in (1, 2999, 1700, 4321, 777, 5000, 3):
+        pb = plant.advance(n)
+        window(pb)
+        everything(pb)
+    whole, win = everything.window(), window.window()
+    t = (np.arange(len(whole.samples)) + 1) / whole.rate  # the first kept sample is k = 1
+    keep = (t >= 0.3005) & (t < 0.6)
+    assert 0 < keep.sum() == len(win.samples) < len(whole.samples)
+    assert np.array_equal(win.samples, whole.samples[keep])
+    assert np.array_equal(win.angle, whole.angle[keep])
