@@ -31,7 +31,7 @@ class ChunkRecords:
 
     def __init__(self, capacity: int = 1 << 21):
         self._buffer = np.empty(capacity, np.uint8)  # the payloads back to back
-        self._used = 0
+        self._used = self._count = 0
         self._times: list[np.ndarray] = []
         self._sizes: list[np.ndarray] = []
         self._channels: list[tuple[int, int]] = []  # (channel id, messages) per batch
@@ -39,7 +39,7 @@ class ChunkRecords:
     @property
     def count(self) -> int:
         """Messages added since the last :meth:`clear`."""
-        return sum(n for _, n in self._channels)
+        return self._count
 
     @property
     def nbytes(self) -> int:
@@ -64,6 +64,7 @@ class ChunkRecords:
             self._times.append(times)
             self._sizes.append(sizes)
             self._channels.append((channel, len(times)))
+            self._count += len(times)
 
     def _reserve(self, extra: int) -> None:
         if self._used + extra > self._buffer.size:
@@ -116,5 +117,5 @@ class ChunkRecords:
 
     def clear(self) -> None:
         """Forget the records (the buffer is kept for the next chunk)."""
-        self._used = 0
+        self._used = self._count = 0
         self._times, self._sizes, self._channels = [], [], []

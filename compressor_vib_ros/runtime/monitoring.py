@@ -177,12 +177,11 @@ class Monitor:
         if len(samples.data) == 0:
             return
         self.analyzer.push(samples.data)
-        rows = (
-            samples.first + np.arange(len(samples.data))
-        ) * self.sensor.decimation - pb.block.index[0]
-        inside = rows >= 0  # sample 0 (the state at t = 0) precedes the first block's steps
-        shaft = pb.block.shaft[rows[inside]]
-        self._window.append((samples.data[inside], shaft[:, 0], shaft[:, 1]))
+        dec = self.sensor.decimation
+        first = samples.first * dec - int(pb.block.index[0])  # the samples' rows, dec apart
+        skip = max(0, -(first // dec))  # sample 0 (the state at t = 0) precedes the first block
+        shaft = pb.block.shaft[first + skip * dec :: dec][: len(samples.data) - skip]
+        self._window.append((samples.data[skip:].copy(), shaft[:, 0].copy(), shaft[:, 1].copy()))
 
     def summary(self) -> dict[str, float | str]:
         """State, speed (mean and ripple), line frequency, RMS and orders over the current
