@@ -383,12 +383,14 @@ class ChunkWriter:
             uncompressed_crc=isal_zlib.crc32(data),
             uncompressed_size=len(data),
         )
+        builder = RecordBuilder()
+        chunk.write(builder)
+        records = [builder.end()] + [message_index(ch, t, at) for ch, (t, at) in indexes.items()]
         chunk_start = self._offset
-        self._emit(chunk)
-        index_start, offsets = self._offset, {}
-        for ch, (times, at) in indexes.items():
-            offsets[ch] = self._offset
-            self._emit(message_index(ch, times, at))
+        index_start = chunk_start + len(records[0])
+        ends = (index_start + np.cumsum([len(r) for r in records[1:]])).tolist()
+        offsets = dict(zip(indexes, [index_start] + ends[:-1]))
+        self._emit(*records)  # the chunk and its indexes in one write
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,

@@ -9,12 +9,14 @@ import io
 import os
 import zlib
 
+import lz4.frame
 import numpy as np
 import pytest
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
-from mcap.records import Message
+from mcap.records import Chunk, Message, MessageIndex
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -321,3 +323,37 @@ def test_the_chunks_crc_is_zlibs():
         assert fast_writer.isal_zlib.crc32(memoryview(data)[1:], 12345) == zlib.crc32(
             data[1:].tobytes(), 12345
         )
+
+
+def _record(data: bytes, at: int, cls):
+    """The record of type ``cls`` at byte ``at`` (opcode and length first), by mcap's reader."""
+    length = int.from_bytes(data[at + 1 : at + 9], 'little')
+    stream = ReadDataStream(io.BytesIO(data[at + 9 : at + 9 + length]))
+    return cls.read(stream, length) if cls is Message else cls.read(stream)
+
+
+def test_message_indexes_follow_their_chunk_and_point_at_its_messages(tmp_path, batches):
+    """Each chunk and its message indexes are written together: the chunk index's offsets must
+    still name each channel's index, right after the chunk, and each entry that channel's
+    message at that log time in the uncompressed chunk.
+    """
+    topics, items = batches
+    path = tmp_path / 'run.mcap'
+    _write(ChunkWriter, path, topics, items, compression='lz4', chunk_size=128 << 10)
+    data = path.read_bytes()
+    with open(path, 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    entries = 0
+    for ci in summary.chunk_indexes:
+        raw = lz4.frame.decompress(_record(data, ci.chunk_start_offset, Chunk).data)
+        offsets = sorted(ci.message_index_offsets.values())
+        assert offsets[0] == ci.chunk_start_offset + ci.chunk_length
+        assert offsets[-1] < ci.chunk_start_offset + ci.chunk_length + ci.message_index_length
+        for channel, offset in ci.message_index_offsets.items():
+            index = _record(data, offset, MessageIndex)
+            assert index.channel_id == channel and index.records
+            for log_time, at in index.records:
+                message = _record(raw, at, Message)
+                assert (message.channel_id, message.log_time) == (channel, log_time)
+                entries += 1
+    assert entries == summary.statistics.message_count > 4000 and len(summary.chunk_indexes) > 3
