@@ -4,12 +4,13 @@
 builds a record object, updates statistics and packs six fields in Python: 4-12 us a message,
 several times what the model takes to compute it. Offline runs deliver a block of time at once,
 a batch per topic, the fixed-layout streams as one ``(n, size)`` uint8 array each
-(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` frames a block's Message records with NumPy as
-the block comes (one copy of the payloads: the caller may reuse its arrays), orders a chunk's
-records by log time across topics once, when the chunk is written (:mod:`.records`; per block
-that sort cost 15 ms a paper run, per chunk 7), and writes each chunk's message indexes as one
-array per channel; the other records (header, schemas, channels, metadata, chunk, chunk
-index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records`` classes. Same
+(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` copies a block's payloads as the block comes
+(one contiguous copy per batch: the caller may reuse its arrays), frames and orders a chunk's
+Message records by log time across topics once, when the chunk is written (one pyarrow gather,
+:mod:`.chunk_records`), and writes each chunk's message indexes as one array per channel, the
+chunk and its indexes in one write; the other records (header, schemas, channels, metadata,
+chunk, chunk index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records``
+classes. Same
 content as ``BagWriter`` writes for a ``.mcap`` path: profile ``ros2``, the same schemas,
 channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2`` metadata record
 (opening and closing), from :mod:`.metadata`; Message records in log-time order across channels
