@@ -151,12 +151,16 @@ class _Pending:
 
 
 def _indexes(framed: Framed, offsets: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """(log times, offsets) of each channel's messages, by channel id."""
-    out = {}
-    for ch in np.unique(framed.channels).tolist():
-        mine = framed.channels == ch
-        out[ch] = framed.times[mine], offsets[mine]
-    return out
+    """(log times, offsets) of each channel's messages in the chunk's order, by channel id
+    (one stable sort by channel, split where the channel changes).
+    """
+    by_channel = np.argsort(framed.channels, kind='stable')
+    channels = framed.channels[by_channel]
+    cuts = (np.flatnonzero(channels[1:] != channels[:-1]) + 1).tolist()
+    firsts = [0] + cuts
+    times = np.split(framed.times[by_channel], cuts)
+    at = np.split(offsets[by_channel], cuts)
+    return {int(channels[i]): (t, a) for i, t, a in zip(firsts, times, at)}
 
 
 @dataclass
