@@ -264,7 +264,7 @@ class ChunkWriter:
             raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
         times = np.asarray(log_times_ns, dtype=np.int64)
         if len(times) != len(payloads) or (
-            len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())
+            len(times) and (times[0] < self._last[topic] or (times[1:] < times[:-1]).any())
         ):
             raise ValueError(
                 f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic'

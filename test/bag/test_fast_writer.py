@@ -155,6 +155,8 @@ def test_bad_input_is_refused(tmp_path, batches):
     bag.write_many('/housing/imu', [5, 6], [b'x', b'y'])
     with pytest.raises(ValueError, match='non-decreasing'):
         bag.write_many('/housing/imu', [4], [b'z'])
+    with pytest.raises(ValueError, match='non-decreasing'):
+        bag.write_many('/housing/imu', [9, 8], [b'z', b'z'])
     with pytest.raises(ValueError, match='unknown topic'):  # nothing of the block is written
         bag.write_block([('/housing/imu', [7], [b'z']), ('/nope', [7], [b''])])
     with pytest.raises(TypeError, match='uint8'):
