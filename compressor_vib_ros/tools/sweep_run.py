@@ -4,8 +4,9 @@
 scenario in a :class:`~..model.plant.Plant` seeded with the run's seed, computes the features over
 the spec's window (:mod:`..runtime.features`) and, with ``bags: true``, records the run the way
 ``compressor-vib simulate`` does into ``bags/<run_id>.mcap`` through the vectorised
-:class:`~..bag.fast_writer.ChunkWriter` (written as ``.<run_id>.part.mcap`` and renamed when
-finished, so a bag in ``bags/`` is always complete). Its result is the run's index row; an
+:class:`~..bag.fast_writer.ChunkWriter` (written as ``bags/.<run_id>.part/<run_id>.mcap`` and
+moved up when finished, so a bag in ``bags/`` is always complete and its ``rosbag2`` metadata
+names its own file). Its result is the run's index row; an
 exception inside the run is the row's ``error``, never raised. Nothing here depends on where it
 runs: the same spec entry and seed give the same row, bit for bit.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 from pathlib import Path
 
 from ..bag.fast_writer import ChunkWriter
@@ -54,8 +56,8 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
         runner.run(collect)
         return '', features(collect.window())
     relative = f'{BAG_DIR}/{run.run_id}.mcap'
-    part = out_dir / BAG_DIR / f'.{run.run_id}.part.mcap'
-    part.unlink(missing_ok=True)  # left by a run that was killed
+    part = out_dir / BAG_DIR / f'.{run.run_id}.part' / f'{run.run_id}.mcap'
+    shutil.rmtree(part.parent, ignore_errors=True)  # left by a run that was killed
     recording = Recording(plant)
     try:
         level = {} if spec.bag_zstd_level is None else {'zstd_level': spec.bag_zstd_level}
@@ -70,9 +72,10 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
                 ),
             )
     except BaseException:
-        part.unlink(missing_ok=True)  # bags/ holds finished bags only
+        shutil.rmtree(part.parent, ignore_errors=True)  # bags/ holds finished bags only
         raise
     os.replace(part, out_dir / relative)
+    part.parent.rmdir()
     return relative, features(collect.window())
 
 

@@ -18,6 +18,7 @@ import time
 import distributed
 import pyarrow.parquet as pq
 import pytest
+import yaml
 from helpers import cli_command
 from mcap.reader import make_reader
 from mcap.records import Message
@@ -148,6 +149,10 @@ def test_bags_are_complete_rosbag2_files(local_sweep):
             if isinstance(r, Message)
         ]
     assert len(times) == summary.statistics.message_count and times == sorted(times)
+    with open(path, 'rb') as fh:  # rosbag2's metadata names the file, not the one written
+        for record in make_reader(fh).iter_metadata():
+            meta = yaml.safe_load(record.metadata['serialized_metadata'])
+            assert meta['relative_file_paths'] == [path.name] == [meta['files'][0]['path']]
 
 
 def test_rerun_computes_nothing(local_sweep, tmp_path):
@@ -171,7 +176,8 @@ def test_a_killed_sweep_resumes_with_the_runs_it_lost(tmp_path):
     full = _rows(out)
     kept = full[:2]  # as if killed after two runs
     sweep_index.write_rows(out, kept, list(full[0]))
-    stale = out / 'bags' / f'.{full[3]["run_id"]}.part.mcap'
+    stale = out / 'bags' / f'.{full[3]["run_id"]}.part' / f'{full[3]["run_id"]}.mcap'
+    stale.parent.mkdir()
     stale.write_bytes(b'torn')  # an unfinished bag of the killed sweep
     log = io.StringIO()
     run_sweep(spec, out, workers=2, stream=log)
