@@ -4,10 +4,13 @@
 builds a record object, updates statistics and packs six fields in Python: 4-12 us a message,
 several times what the model takes to compute it. Offline runs deliver a block of time at once,
 a batch per topic, the fixed-layout streams as one ``(n, size)`` uint8 array each
-(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` frames a block's Message records with NumPy and
-orders them by log time across topics (:mod:`.records`), and writes each chunk's message indexes
-as one array per channel; the other records (header, schemas, channels, metadata, chunk, chunk
-index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records`` classes. Same
+(``ros.fast_cdr.Rows``), so :class:`ChunkWriter` copies a block's payloads as the block comes
+(one contiguous copy per batch: the caller may reuse its arrays), frames and orders a chunk's
+Message records by log time across topics once, when the chunk is written (one pyarrow gather,
+:mod:`.chunk_records`), and writes each chunk's message indexes as one array per channel, the
+chunk and its indexes in one write; the other records (header, schemas, channels, metadata,
+chunk, chunk index, statistics, summary offsets, footer) are mcap-python's own ``mcap.records``
+classes. Same
 content as ``BagWriter`` writes for a ``.mcap`` path: profile ``ros2``, the same schemas,
 channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2`` metadata record
 (opening and closing), from :mod:`.metadata`; Message records in log-time order across channels
@@ -15,11 +18,15 @@ channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2``
 uncompressed, each followed by its message indexes; summary with schemas, channels,
 statistics, chunk and metadata indexes and summary offsets; summary CRC.
 
-zstd level :data:`ZSTD_LEVEL` = 1, not mcap's 3: on the paper run's 1 MiB chunks (16.8 MB)
-level 3 takes 27.8 ms for 3.39 MB, level 1 18.8 ms for 3.48 MB, level -1 13.7 ms for 3.59 MB,
-lz4 10.6 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level 1 keeps the size within 3 % of
-level 3 for two thirds of its time; the fast negative levels save a few more milliseconds for
-a bag that grows as fast as the time falls.
+zstd level :data:`ZSTD_LEVEL` = -2 (one of zstd's fast levels), not mcap's 3: on the paper run's
+1 MiB chunks (16.8 MB of records, each level's best of 7 in one process) level 3 takes 30.3 ms
+for 3.39 MB, level 1 19.1 ms for 3.47 MB, level -2 12.1 ms for 3.59 MB, level -3 11.4 ms for
+3.69 MB, lz4 11.4 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level -2 saves 7 ms a run
+against level 1 for 3.4 % more chunk bytes (2.7 % on the 4.5 MB file, whose message indexes are
+not compressed); a sweep chooses another with ``bag_zstd_level``.
+
+CRCs: ``isal_zlib.crc32`` (python-isal, Intel ISA-L's folded CRC-32), the value of
+``zlib.crc32`` at 3.4x its speed here (82 against 276 us a MiB): 3 ms of a paper run's 16.8 MB.
 
 Interface: ``write_block``/``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one
 ``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
@@ -36,7 +43,6 @@ import errno as errno_codes
 import functools
 import os
 import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -45,6 +51,7 @@ import lz4.frame
 import numpy as np
 import yaml
 import zstandard
+from isal import isal_zlib
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -62,13 +69,14 @@ from mcap.records import (
 )
 from mcap.writer import MCAP0_MAGIC
 
+from .chunk_records import ChunkRecords
 from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
-from .records import Framed, message_index, message_records
+from .records import Framed, message_index
 from .writer import LIBRARY, BagWriteError
 
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
-ZSTD_LEVEL = 1  # see the module docstring
+ZSTD_LEVEL = -2  # see the module docstring
 _COMPRESS = {
     'zstd': lambda level: zstandard.ZstdCompressor(level=level).compress,
     'lz4': lambda level: lz4.frame.compress,
@@ -84,37 +92,75 @@ def _resolved(topics: tuple[TopicSpec, ...]):
     return resolve_topics(topics)
 
 
+class _Represented:
+    """A value that every metadata record holds unchanged (a topic's metadata: name, type, QoS
+    profiles, type hash), represented as a YAML node once and the node reused: PyYAML's
+    representer walks Python objects at ~10 us a node, most of a record's 2 ms.
+    """
+
+    def __init__(self, value):
+        self.value, self.node = value, None
+
+
+class _Dumper(_DUMPER):
+    """``_DUMPER`` that represents a :class:`_Represented` once."""
+
+
+def _represent_once(dumper, data: _Represented):
+    if data.node is None:
+        data.node = dumper.represent_data(data.value)
+    return data.node
+
+
+_Dumper.add_representer(_Represented, _represent_once)
+
+
 def _yaml(value) -> str:
     """``metadata.dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
-    return yaml.dump(value, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+    return yaml.dump(value, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
 
 
 @dataclass
 class _Pending:
-    """The open chunk: record bytes, and the log time, channel and offset of each message."""
+    """The open chunk: its first records' bytes (schemas and channels, in the first chunk) and
+    its Message records (:class:`~.chunk_records.ChunkRecords`, time-ordered when the chunk is
+    written).
+    """
 
-    parts: list = field(default_factory=list)
-    size: int = 0
-    blocks: list = field(default_factory=list)  # (times, channels, offsets) per written block
+    prefix: bytes = b''
+    messages: ChunkRecords = field(default_factory=ChunkRecords)
 
-    def add(self, framed: Framed) -> None:
-        offsets = np.zeros(len(framed.lengths), np.int64)
+    @property
+    def size(self) -> int:
+        """Bytes of the prefix and the records."""
+        return len(self.prefix) + self.messages.nbytes
+
+    def records(self) -> tuple[Framed, np.ndarray]:
+        """The chunk's Message records in log-time order and each one's offset in the chunk."""
+        framed = self.messages.records()
+        offsets = np.empty(len(framed.lengths), np.int64)
+        offsets[0] = len(self.prefix)
         np.cumsum(framed.lengths[:-1], out=offsets[1:])
-        self.blocks.append((framed.times, framed.channels, offsets + self.size))
-        self.parts.append(framed.data)
-        self.size += framed.data.nbytes
+        offsets[1:] += len(self.prefix)
+        return framed, offsets
 
-    def count(self) -> int:
-        return sum(len(t) for t, _, _ in self.blocks)
+    def clear(self) -> None:
+        """An empty chunk follows (without the prefix)."""
+        self.prefix = b''
+        self.messages.clear()
 
-    def indexes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """(log times, offsets) of each channel's messages, by channel id."""
-        times, channels, offsets = (np.concatenate(col) for col in zip(*self.blocks))
-        out = {}
-        for ch in np.unique(channels).tolist():
-            mine = channels == ch
-            out[ch] = times[mine], offsets[mine]
-        return out
+
+def _indexes(framed: Framed, offsets: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """(log times, offsets) of each channel's messages in the chunk's order, by channel id
+    (one stable sort by channel, split where the channel changes).
+    """
+    by_channel = np.argsort(framed.channels, kind='stable')
+    channels = framed.channels[by_channel]
+    cuts = (np.flatnonzero(channels[1:] != channels[:-1]) + 1).tolist()
+    firsts = [0] + cuts
+    times = np.split(framed.times[by_channel], cuts)
+    at = np.split(offsets[by_channel], cuts)
+    return {int(channels[i]): (t, a) for i, t, a in zip(firsts, times, at)}
 
 
 @dataclass
@@ -159,6 +205,9 @@ class ChunkWriter:
         self._compress = _COMPRESS[compression](zstd_level)
         self._schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
+        self._topic_metadata = [
+            _Represented(meta) for meta, _ in topics_metadata(self._channels.values())
+        ]
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._file = _OnDisk(path)
         self._last = {name: 0 for name in self._channels}
@@ -202,7 +251,7 @@ class ChunkWriter:
         ]
         if not framed:
             return
-        self._pending.add(message_records(framed))
+        self._pending.messages.add(framed)
         for topic, times, _ in checked:
             if len(times):
                 self._last[topic] = int(times[-1])
@@ -215,7 +264,7 @@ class ChunkWriter:
             raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
         times = np.asarray(log_times_ns, dtype=np.int64)
         if len(times) != len(payloads) or (
-            len(times) and (times[0] < self._last[topic] or (np.diff(times) < 0).any())
+            len(times) and (times[0] < self._last[topic] or (times[1:] < times[:-1]).any())
         ):
             raise ValueError(
                 f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic'
@@ -269,19 +318,22 @@ class ChunkWriter:
             view = view[self._stream.write(view) :]
         self._offset += len(data)
 
-    def bag_metadata(self) -> dict:
-        """``rosbag2_storage::BagMetadata`` of what is on disk, as :class:`BagWriter` gives it."""
+    def bag_metadata(self, topics: list[tuple] | None = None) -> dict:
+        """``rosbag2_storage::BagMetadata`` of what is on disk, as :class:`BagWriter` gives it
+        (``topics``: the topics' ``(metadata, count)``, by default ``topics_metadata``'s).
+        """
         f = self._file
         return bag_metadata(
             [FileFacts(f.path.name, f.start, f.end, f.count)],
-            topics_metadata(self._channels.values()),
+            topics_metadata(self._channels.values()) if topics is None else topics,
             None,
             self._ros_distro,
         )
 
     def _metadata(self) -> Metadata:
         """The ``rosbag2`` metadata record of what is on disk (BagWriter's bag metadata)."""
-        text = _yaml(self.bag_metadata())
+        counts = [c.total_count for c in self._channels.values()]
+        text = _yaml(self.bag_metadata(list(zip(self._topic_metadata, counts))))
         return Metadata(name='rosbag2', metadata={'serialized_metadata': text})
 
     def _add_metadata(self) -> None:
@@ -298,8 +350,7 @@ class ChunkWriter:
         builder = RecordBuilder()  # schemas and channels open the first chunk
         for r in self._definitions():
             r.write(builder)
-        self._pending.parts.append(builder.end())
-        self._pending.size = len(self._pending.parts[0])
+        self._pending.prefix = builder.end()
 
     def _definitions(self) -> list:
         ids = {t: i + 1 for i, t in enumerate(self._schemas)}
@@ -322,27 +373,29 @@ class ChunkWriter:
     def _write_chunk(self) -> None:
         """The open chunk, compressed, then its message indexes; counted as on disk."""
         p = self._pending
-        if not p.blocks:
+        if not p.messages.count:
             return
-        data = b''.join(p.parts)
-        indexes = p.indexes()
-        start = min(int(t[0]) for t, _ in indexes.values())
-        end = max(int(t[-1]) for t, _ in indexes.values())
+        framed, at = p.records()
+        indexes = _indexes(framed, at)
+        start, end = int(framed.times[0]), int(framed.times[-1])
+        data = b''.join((p.prefix, framed.data)) if p.prefix else memoryview(framed.data)
         packed = self._compress(data) if self._compress else data
         chunk = Chunk(
             compression=self._compression if self._compress else '',
             data=packed,
             message_start_time=start,
             message_end_time=end,
-            uncompressed_crc=zlib.crc32(data),
+            uncompressed_crc=isal_zlib.crc32(data),
             uncompressed_size=len(data),
         )
+        builder = RecordBuilder()
+        chunk.write(builder)
+        records = [builder.end()] + [message_index(ch, t, at) for ch, (t, at) in indexes.items()]
         chunk_start = self._offset
-        self._emit(chunk)
-        index_start, offsets = self._offset, {}
-        for ch, (times, at) in indexes.items():
-            offsets[ch] = self._offset
-            self._emit(message_index(ch, times, at))
+        index_start = chunk_start + len(records[0])
+        ends = (index_start + np.cumsum([len(r) for r in records[1:]])).tolist()
+        offsets = dict(zip(indexes, [index_start] + ends[:-1]))
+        self._emit(*records)  # the chunk and its indexes in one write
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
@@ -357,7 +410,7 @@ class ChunkWriter:
             )
         )
         self._count_on_disk({ch: len(t) for ch, (t, _) in indexes.items()}, start, end)
-        self._pending = _Pending()
+        p.clear()
 
     def _count_on_disk(self, counts: dict[int, int], start: int, end: int) -> None:
         f = self._file
@@ -388,9 +441,9 @@ class ChunkWriter:
         for o in offsets:
             o.write(builder)
         summary = builder.end()
-        crc = zlib.crc32(
+        crc = isal_zlib.crc32(
             struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start),
-            zlib.crc32(summary),
+            isal_zlib.crc32(summary),
         )
         self._emit(
             summary,
@@ -438,7 +491,7 @@ class ChunkWriter:
 
     def _fail(self, err: OSError) -> None:
         """Cut the file back to its last complete chunk, stop, raise BagWriteError."""
-        lost = self._pending.count()
+        lost = self._pending.messages.count
         path, end = self._file.path, self._complete_end()
         if self._stream is not None:
             try:

@@ -7,18 +7,22 @@ from __future__ import annotations
 import errno
 import io
 import os
+import zlib
 
+import lz4.frame
 import numpy as np
 import pytest
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
-from mcap.records import Message
+from mcap.records import Chunk, Message, MessageIndex
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from compressor_vib_ros.bag import fast_writer, records
+from compressor_vib_ros.bag.chunk_records import ChunkRecords
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
@@ -29,16 +33,31 @@ from compressor_vib_ros.tools.simulate import absolute, record, topic_specs
 
 
 @pytest.fixture(scope='module')
-def batches(comp):
-    """A 1.5 s run's batches (motor on at 0) and its topics, as simulate records them."""
+def calls(comp):
+    """A 1.5 s run's topics and batches (motor on at 0) as simulate records them: a list of
+    ``(topic, times, payloads)`` per call of the write function (one block, or one command).
+    """
     scenario = parse_scenario(
         {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
     )
     runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
     recording = Recording(runner.plant)
     out = []
-    record(runner, recording, out.extend)
-    return topic_specs(recording), [(absolute(b.topic), b.stamps_ns, b.payloads) for b in out]
+    record(
+        runner,
+        recording,
+        lambda batches: out.append(
+            [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
+        ),
+    )
+    return topic_specs(recording), out
+
+
+@pytest.fixture(scope='module')
+def batches(calls):
+    """The run's batches, one after the other, and its topics."""
+    topics, out = calls
+    return topics, [batch for call in out for batch in call]
 
 
 def _write(cls, path, topics, items, **kw):
@@ -109,10 +128,21 @@ def test_rosbags_reads_every_message(tmp_path, batches):
 
 
 def test_yaml_text_is_bag_writers(batches, tmp_path):
+    """Also the records' text, whose topics' nodes are represented once and reused: the
+    opening record (no message yet) and the closing one are BagWriter's YAML of the same
+    metadata.
+    """
     topics, items = batches
-    bag = _write(ChunkWriter, tmp_path / 'run.mcap', topics, items)
+    bag = ChunkWriter(tmp_path / 'run.mcap', topics)
+    opening = bag._metadata().metadata['serialized_metadata']
+    assert opening == dump_yaml(bag.bag_metadata()) and 'message_count: 0' in opening
+    for topic, times, payloads in items:
+        bag.write_many(topic, times, payloads)
+    bag.close()
     meta = bag.bag_metadata()
     assert fast_writer._yaml(meta) == dump_yaml(meta)
+    closing = bag._metadata().metadata['serialized_metadata']
+    assert closing == dump_yaml(meta) and closing != opening
 
 
 def test_bad_input_is_refused(tmp_path, batches):
@@ -125,6 +155,8 @@ def test_bad_input_is_refused(tmp_path, batches):
     bag.write_many('/housing/imu', [5, 6], [b'x', b'y'])
     with pytest.raises(ValueError, match='non-decreasing'):
         bag.write_many('/housing/imu', [4], [b'z'])
+    with pytest.raises(ValueError, match='non-decreasing'):
+        bag.write_many('/housing/imu', [9, 8], [b'z', b'z'])
     with pytest.raises(ValueError, match='unknown topic'):  # nothing of the block is written
         bag.write_block([('/housing/imu', [7], [b'z']), ('/nope', [7], [b''])])
     with pytest.raises(TypeError, match='uint8'):
@@ -250,3 +282,80 @@ def test_a_block_is_a_stable_sort_of_whole_records():
     assert _payloads(merged) == [b'a0', b'b05', b'a10', b'b10', b'a20', b'b25']
     in_order = records.message_records([a, (2, np.array([30]), [b'c'])])
     assert _payloads(in_order) == [b'a0', b'a10', b'a20', b'c']
+
+
+def test_a_chunk_gathered_by_the_kernel_is_the_blocks_sorted_one_by_one(calls):
+    """Blocks in time order: the chunk's records as the compiled gather writes them
+    (ChunkRecords, one stable sort over the chunk) are the bytes, lengths, times and channels
+    that NumPy framing and pyarrow's gather give block by block (message_records) and over the
+    whole chunk (in_time_order of framed_records): the same bytes rearranged, so bit for bit.
+    """
+    topics, out = calls
+    ids = {t.name: i + 1 for i, t in enumerate(topics)}
+    blocks = [[(ids[topic], np.asarray(t), p) for topic, t, p in call] for call in out]
+    per_block = [records.message_records(b) for b in blocks]
+    whole = records.in_time_order([records.framed_records(b) for b in blocks])
+    chunk = ChunkRecords(capacity=1024)  # grows
+    for b in blocks:
+        chunk.add(b)
+    gathered = chunk.records()
+    assert len(blocks) > 4 and chunk.count == len(whole.times) and chunk.nbytes == whole.data.size
+    assert (
+        gathered.data.tobytes()
+        == whole.data.tobytes()
+        == b''.join(f.data.tobytes() for f in per_block)
+    )
+    for name in ('lengths', 'times', 'channels'):
+        assert np.array_equal(getattr(gathered, name), getattr(whole, name))
+    assert np.all(np.diff(whole.times) >= 0) and len(set(whole.channels.tolist())) > 3
+    assert sum(1 for b in blocks if not np.all(np.diff(records.framed_records(b).times) >= 0)) > 4
+    chunk.clear()
+    chunk.add(blocks[0])
+    assert chunk.records().data.tobytes() == per_block[0].data.tobytes()
+
+
+def test_the_chunks_crc_is_zlibs():
+    """python-isal's CRC-32 (the writer's) against zlib's, on record bytes, chained as the
+    summary CRC is, and on a view; the readers' CRC checks above test it on whole files.
+    """
+    rng = np.random.default_rng(0)
+    for size in (0, 1, 31, 4096 + 7, 1 << 20):
+        data = rng.integers(0, 256, size, dtype=np.uint8)
+        assert fast_writer.isal_zlib.crc32(data) == zlib.crc32(data)
+        assert fast_writer.isal_zlib.crc32(memoryview(data)[1:], 12345) == zlib.crc32(
+            data[1:].tobytes(), 12345
+        )
+
+
+def _record(data: bytes, at: int, cls):
+    """The record of type ``cls`` at byte ``at`` (opcode and length first), by mcap's reader."""
+    length = int.from_bytes(data[at + 1 : at + 9], 'little')
+    stream = ReadDataStream(io.BytesIO(data[at + 9 : at + 9 + length]))
+    return cls.read(stream, length) if cls is Message else cls.read(stream)
+
+
+def test_message_indexes_follow_their_chunk_and_point_at_its_messages(tmp_path, batches):
+    """Each chunk and its message indexes are written together: the chunk index's offsets must
+    still name each channel's index, right after the chunk, and each entry that channel's
+    message at that log time in the uncompressed chunk.
+    """
+    topics, items = batches
+    path = tmp_path / 'run.mcap'
+    _write(ChunkWriter, path, topics, items, compression='lz4', chunk_size=128 << 10)
+    data = path.read_bytes()
+    with open(path, 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    entries = 0
+    for ci in summary.chunk_indexes:
+        raw = lz4.frame.decompress(_record(data, ci.chunk_start_offset, Chunk).data)
+        offsets = sorted(ci.message_index_offsets.values())
+        assert offsets[0] == ci.chunk_start_offset + ci.chunk_length
+        assert offsets[-1] < ci.chunk_start_offset + ci.chunk_length + ci.message_index_length
+        for channel, offset in ci.message_index_offsets.items():
+            index = _record(data, offset, MessageIndex)
+            assert index.channel_id == channel and index.records
+            for log_time, at in index.records:
+                message = _record(raw, at, Message)
+                assert (message.channel_id, message.log_time) == (channel, log_time)
+                entries += 1
+    assert entries == summary.statistics.message_count > 4000 and len(summary.chunk_indexes) > 3
