@@ -11,9 +11,9 @@ caller decides when a chunk is written, e.g. beyond ``chunk_size`` as ``Writer``
 
 * magic, Header; Metadata records (indexed) between chunks;
 * schemas and channels first in the first chunk, ids from 1 in registration order;
-* chunks (``zstandard.compress``, level 3, or ``lz4.frame.compress``, or stored), each with
-  its uncompressed CRC, followed by one MessageIndex per channel (:func:`.records.message_index`);
-  a chunk without messages is not written;
+* chunks (zstd at ``zstd_level``, 3 as ``Writer``; or ``lz4.frame.compress``; or stored), each
+  with its uncompressed CRC, followed by one MessageIndex per channel
+  (:func:`.records.message_index`); a chunk without messages is not written;
 * DataEnd (CRC 0), the summary (schemas, channels, statistics, chunk, attachment and metadata
   indexes, one summary offset per group), Footer with the summary CRC, magic.
 
@@ -21,18 +21,25 @@ The file is a raw (unbuffered) binary stream: each call that writes (the opening
 its indexes, a metadata record, the end) hands its records over in one buffer and returns once
 all of it is written, so after every call that returned the file ends on a complete record, at
 :attr:`ChunkFile.offset` bytes. An ``OSError`` from the stream propagates; the file then may end
-in a torn record, which the caller cuts back to an offset it saw (``BagWriter`` does).
+in a torn record, which the caller cuts back to an offset it saw (:func:`cut_back`).
+
+Both writers of the package write their files through :class:`ChunkFile`: ``BagWriter`` (the
+node's live bags, rotated and flushed) and ``fast_writer.ChunkWriter`` (sweep bags, zstd -2).
+CRCs: ``isal_zlib.crc32`` (python-isal, Intel ISA-L's folded CRC-32), the value of
+``zlib.crc32`` in about a third of its time (4.6 -> 1.4 ms for a paper run's 16.8 MB of
+chunks; ``test/bag/test_fast_writer.py`` compares them).
 """
 
 from __future__ import annotations
 
-import zlib
+import os
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import lz4.frame
 import numpy as np
 import zstandard
+from isal import isal_zlib
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -54,11 +61,12 @@ from mcap.writer import MCAP0_MAGIC
 from .metadata import TopicChannel
 from .records import Framed, message_index
 
-COMPRESSORS = {  # as mcap.writer.Writer compresses a chunk
-    'zstd': zstandard.compress,
-    'lz4': lz4.frame.compress,
-    'none': None,
+COMPRESSORS = {  # a chunk's compressor by name, from the zstd level
+    'zstd': lambda level: zstandard.ZstdCompressor(level=level).compress,
+    'lz4': lambda level: lz4.frame.compress,  # as mcap.writer.Writer
+    'none': lambda level: None,
 }
+MCAP_ZSTD_LEVEL = 3  # zstandard.compress's default level, which mcap.writer.Writer uses
 
 
 def message_record(channel_id: int, log_time: int, data: bytes, publish_time: int) -> Framed:
@@ -101,17 +109,24 @@ class _OpenChunk:
         self.parts.append(framed.data)
         self.size += framed.data.nbytes
 
+    def data(self):
+        """The chunk's uncompressed bytes (the one part itself when there is one: no copy)."""
+        return (
+            memoryview(self.parts[0]).cast('B') if len(self.parts) == 1 else b''.join(self.parts)
+        )
+
     def indexes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """(log times, offsets) of each channel's messages in record order, by channel id."""
+        """(log times, offsets) of each channel's messages in record order, by channel id
+        (one stable sort by channel, split where the channel changes).
+        """
         times, channels, offsets = (
             np.concatenate(c) for c in (self.times, self.channels, self.offsets)
         )
         order = np.argsort(channels, kind='stable')
-        ids, first = np.unique(channels[order], return_index=True)
-        cut = np.append(first[1:], len(order))
-        return {
-            int(ch): (times[order[a:b]], offsets[order[a:b]]) for ch, a, b in zip(ids, first, cut)
-        }
+        channels = channels[order]
+        cuts = (np.flatnonzero(channels[1:] != channels[:-1]) + 1).tolist()
+        parts = zip(np.split(times[order], cuts), np.split(offsets[order], cuts))
+        return {int(channels[i]): part for i, part in zip([0] + cuts, parts)}
 
 
 class ChunkFile:
@@ -121,6 +136,7 @@ class ChunkFile:
     :param schemas: schema data (``ros2msg`` text) by type name, in registration order.
     :param channels: the topics' channels; their ``id`` is set here (1, 2, ...).
     :param compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
+    :param zstd_level: the level of ``'zstd'`` chunks (:data:`MCAP_ZSTD_LEVEL`: ``Writer``'s).
 
     Nothing is written before :meth:`start`.
     """
@@ -132,9 +148,11 @@ class ChunkFile:
         channels: Sequence[TopicChannel],
         *,
         compression: str,
+        zstd_level: int = MCAP_ZSTD_LEVEL,
     ):
         self._stream = stream
-        self._compression, self._compress = compression, COMPRESSORS[compression]
+        self._compression = compression
+        self._compress = COMPRESSORS[compression](zstd_level)
         ids = {name: i for i, name in enumerate(schemas, 1)}
         self._schemas = [
             Schema(id=i, name=name, encoding='ros2msg', data=schemas[name])
@@ -169,6 +187,21 @@ class ChunkFile:
         """Uncompressed bytes of the open chunk (schemas and channels in the first)."""
         return self._chunk.size
 
+    @property
+    def pending_messages(self) -> int:
+        """Messages in the open chunk (added, not yet written)."""
+        return sum(map(len, self._chunk.times))
+
+    @property
+    def message_counts(self) -> dict[int, int]:
+        """Messages in the written chunks, by channel id (channels without any left out)."""
+        return dict(self._counts)
+
+    @property
+    def time_span(self) -> tuple[int, int]:
+        """First and last log time [ns] in the written chunks ((0, 0) before the first)."""
+        return self._span
+
     def add(self, framed: Framed) -> None:
         """Append Message records (in log-time order) to the open chunk; nothing is written."""
         self._chunk.add_messages(framed)
@@ -186,7 +219,7 @@ class ChunkFile:
         c = self._chunk
         if not c.times:
             return
-        data = b''.join(c.parts)
+        data = c.data()
         indexes = c.indexes()
         times = np.concatenate(c.times)
         start, end = int(times.min()), int(times.max())
@@ -196,7 +229,7 @@ class ChunkFile:
             data=packed,
             message_start_time=start,
             message_end_time=end,
-            uncompressed_crc=zlib.crc32(data),
+            uncompressed_crc=isal_zlib.crc32(data),
             uncompressed_size=len(data),
         )
         chunk_start, chunk_bytes = self.offset, _built(chunk)
@@ -240,7 +273,7 @@ class ChunkFile:
         summary = b''.join(groups) + _built(*offsets)
         footer = Footer(summary_start=start, summary_offset_start=at, summary_crc=0)
         covered = _built(footer)[:-4]  # the CRC covers the summary and the Footer up to it
-        footer.summary_crc = zlib.crc32(covered, zlib.crc32(summary))
+        footer.summary_crc = isal_zlib.crc32(covered, isal_zlib.crc32(summary))
         self._emit(summary, footer, MCAP0_MAGIC)
 
     def _summary_groups(self) -> list[tuple[int, list]]:
@@ -285,3 +318,21 @@ def _built(*records) -> bytes:
     for r in records:
         r.write(builder)
     return builder.end()
+
+
+def cut_back(path, offset: int) -> str:
+    """After a failed write: cut the file at ``path`` back to ``offset`` bytes (the end of its
+    last complete record, :attr:`ChunkFile.offset`), or remove it if that is 0; a note for the
+    error message saying how the file now ends.
+
+    :raises OSError: the file could not be cut back or removed.
+    """
+    name = os.path.basename(path)
+    if offset:
+        os.truncate(path, offset)
+        return (
+            f'; {name} ends at its last complete chunk (byte {offset}), without a summary '
+            '(streaming readers and `mcap recover` read it)'
+        )
+    os.unlink(path)
+    return f'; {name} held nothing and was removed'

@@ -56,7 +56,7 @@ from importlib.metadata import version as dist_version
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from .chunk_file import COMPRESSORS, ChunkFile, message_record
+from .chunk_file import COMPRESSORS, ChunkFile, cut_back, message_record
 from .metadata import (
     NS_MAX,
     QOS_PROFILES,
@@ -552,16 +552,9 @@ class BagWriter:
         f, self._file = self._file, None
         self._close_stream(f)
         try:
+            note = cut_back(f.path, f.offset)
             if f.offset:
-                os.truncate(f.path, f.offset)
                 self._done.append(f)
-                note = (
-                    f'; {f.path.name} ends at its last complete chunk (byte {f.offset}), '
-                    f'without a summary (streaming readers and `mcap recover` read it)'
-                )
-            else:
-                f.path.unlink()
-                note = f'; {f.path.name} held nothing and was removed'
         except OSError as err:
             self._done.append(f)
             note = (

@@ -21,7 +21,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from compressor_vib_ros.bag import fast_writer, records
+from compressor_vib_ros.bag import chunk_file, fast_writer, records
 from compressor_vib_ros.bag.chunk_records import ChunkRecords
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
@@ -129,19 +129,23 @@ def test_rosbags_reads_every_message(tmp_path, batches):
 
 def test_yaml_text_is_bag_writers(batches, tmp_path):
     """Also the records' text, whose topics' nodes are represented once and reused: the
-    opening record (no message yet) and the closing one are BagWriter's YAML of the same
-    metadata.
+    opening record (no message yet) and the closing one in the file are BagWriter's YAML of
+    the same metadata.
     """
     topics, items = batches
-    bag = ChunkWriter(tmp_path / 'run.mcap', topics)
-    opening = bag._metadata().metadata['serialized_metadata']
-    assert opening == dump_yaml(bag.bag_metadata()) and 'message_count: 0' in opening
+    path = tmp_path / 'run.mcap'
+    bag = ChunkWriter(path, topics)
+    expected_opening = dump_yaml(bag.bag_metadata())
     for topic, times, payloads in items:
         bag.write_many(topic, times, payloads)
     bag.close()
     meta = bag.bag_metadata()
     assert fast_writer._yaml(meta) == dump_yaml(meta)
-    closing = bag._metadata().metadata['serialized_metadata']
+    with open(path, 'rb') as f:
+        records = list(make_reader(f).iter_metadata())
+    opening, closing = (r.metadata['serialized_metadata'] for r in records)
+    assert [r.name for r in records] == ['rosbag2', 'rosbag2']
+    assert opening == expected_opening and 'message_count: 0' in opening
     assert closing == dump_yaml(meta) and closing != opening
 
 
@@ -321,8 +325,8 @@ def test_the_chunks_crc_is_zlibs():
     rng = np.random.default_rng(0)
     for size in (0, 1, 31, 4096 + 7, 1 << 20):
         data = rng.integers(0, 256, size, dtype=np.uint8)
-        assert fast_writer.isal_zlib.crc32(data) == zlib.crc32(data)
-        assert fast_writer.isal_zlib.crc32(memoryview(data)[1:], 12345) == zlib.crc32(
+        assert chunk_file.isal_zlib.crc32(data) == zlib.crc32(data)
+        assert chunk_file.isal_zlib.crc32(memoryview(data)[1:], 12345) == zlib.crc32(
             data[1:].tobytes(), 12345
         )
 
