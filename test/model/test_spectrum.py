@@ -469,3 +469,30 @@ def test_rms_of_a_sine():
         spectrum.rms(y, detrend=False), np.sqrt(9.8**2 + amp**2 / 2), rtol=1e-12
     )
     assert np.isnan(spectrum.rms(np.zeros((0, 3)))).all()
+
+
+def test_whole_orders_as_powers_equal_the_direct_exponentials():
+    """Orders 1x-5x are demodulated with powers of exp(-i theta) (one exponential per sample);
+    against the direct form exp(-i k theta) over 300 revolutions at a varying speed. Both
+    carry phase roundings of about k theta eps (theta up to 1900 rad: 2e-12 for 5x), summed
+    over weights that integrate to 2 pi R and divided by pi R: at most ~5e-12 x max|y|.
+    """
+    t = np.arange(int(300.4 / F_ROT * FS)) / FS
+    beta = angle(t, 0.005)
+    y = signal_of(beta)
+    orders = (1, 2, 3, 4, 5)
+    got = spectrum.order_amplitudes(y, beta, orders)
+    revs = math.floor((beta[-1] - beta[0]) / (2 * np.pi))
+    theta_a = beta[-1] - 2 * np.pi * revs
+    i = int(np.searchsorted(beta, theta_a, side='right'))
+    frac = (theta_a - beta[i - 1]) / (beta[i] - beta[i - 1])
+    nodes = np.concatenate([[0.0], beta[i:] - theta_a])
+    values = np.vstack([y[i - 1] + frac * (y[i] - y[i - 1]), y[i:]])
+    w = np.zeros(len(nodes))
+    w[:-1] += np.diff(nodes) / 2
+    w[1:] += np.diff(nodes) / 2
+    values = values - (w @ values) / (2 * np.pi * revs)
+    direct = np.abs((np.exp(-1j * np.outer(orders, nodes)) * w) @ values) / (np.pi * revs)
+    np.testing.assert_allclose(got, direct, rtol=0, atol=1e-11 * np.abs(y).max())
+    fractional = spectrum.order_amplitudes(y, beta, (1.5, 2.0))  # not whole: the direct form
+    np.testing.assert_allclose(fractional[1], got[1], rtol=0, atol=1e-11 * np.abs(y).max())
