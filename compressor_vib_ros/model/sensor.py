@@ -40,9 +40,11 @@ Signal chain for every block handed to :meth:`AccelerometerModel.process`:
 5. **Clip** to ``+-range``, then **quantise** to multiples of ``resolution`` (0: none), with the
    codes limited to ``+-floor(range / resolution)`` so the output stays within the range.
 
-Processing is vectorised (in chunks of :data:`CHUNK` internal samples, to stay in cache) and
-carries all state (filter, offset, random walk, RNG, sample phase) between calls: any split of
-the input into blocks gives bit-identical output.
+Steps 1-5 run as one compiled pass per block (:mod:`.sensor_chain`; the filter computes what
+``scipy.signal.sosfilt`` computes, bit for bit, and the normals are drawn from the generator
+before the pass, in the order above). The model carries all state (filter, offset, random
+walk, RNG, sample phase) between calls: any split of the input into blocks gives bit-identical
+output.
 """
 
 from __future__ import annotations
@@ -53,11 +55,10 @@ import numpy as np
 from scipy import signal
 from scipy.spatial.transform import Rotation
 
-from . import params, snapshot
+from . import params, sensor_chain, snapshot
 from .sampling import require_decimation
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
-CHUNK = 16384  # internal samples filtered per step inside process()
 
 
 def antialias_sos(spec: params.Accelerometer, internal_rate: float) -> np.ndarray:
@@ -108,10 +109,16 @@ class AccelerometerModel:
         self._spec, self._seed = spec, seed
         self._sos = antialias_sos(spec, internal_rate)
         self._group_delay_s = dc_group_delay(self._sos) / internal_rate
-        self._rot = Rotation.from_euler('xyz', spec.rpy).as_matrix()
         self._gravity = STANDARD_GRAVITY if spec.gravity else 0.0
         self._sigma = spec.noise_density * math.sqrt(spec.output_rate / 2.0)
         self._sigma_walk = spec.bias_random_walk / math.sqrt(2.0 * spec.output_rate)
+        top = math.floor(spec.range / spec.resolution * (1.0 + 1e-12)) if spec.resolution else 0
+        self._rot_errors = (  # R_s, and sensor_chain's (bias, sigma, sigma_walk, range, res, top)
+            Rotation.from_euler('xyz', spec.rpy).as_matrix(),
+            np.array(
+                [*spec.bias, self._sigma, self._sigma_walk, spec.range, spec.resolution, top]
+            ),
+        )
         self.reset()
 
     SNAPSHOT_FIELDS = (
@@ -188,23 +195,33 @@ class AccelerometerModel:
         :raises ValueError: wrong shapes or non-finite values (the model state is unchanged).
         """
         accel, tilt = self._checked(accel, tilt)
-        if len(accel) == 0:
-            return np.empty((0, 3))
         if self._offset is None:
-            self._offset = self._body_frame_force(accel[:1], tilt[:1])
-        body = np.concatenate(
-            [
-                self._filter_decimate(accel[i : i + CHUNK], tilt[i : i + CHUNK])
-                for i in range(0, len(accel), CHUNK)
-            ],
-            axis=1,
+            if len(accel) == 0:
+                return np.empty((0, 3))
+            self._offset = np.empty(3)
+            sensor_chain.body_force(accel, tilt, self._gravity, 0, self._offset)
+        first = -self._fed % self._decimation
+        out = np.empty((len(range(first, len(accel), self._decimation)), 3))
+        noisy = self._sigma > 0.0 or self._sigma_walk > 0.0
+        draws = self._rng.standard_normal((len(out) if noisy else 0, 6))
+        sensor_chain.sense_block(
+            accel,
+            tilt,
+            self._gravity,
+            self._offset,
+            self._sos,
+            self._zi,
+            first,
+            self._decimation,
+            self._rot_errors[0],
+            self._rot_errors[1],
+            self._walk,
+            draws,
+            out,
         )
-        self._emitted += body.shape[1]
-        r = self._rot
-        sensor = np.stack(
-            [r[0, i] * body[0] + r[1, i] * body[1] + r[2, i] * body[2] for i in range(3)], axis=1
-        )
-        return self._add_sensor_errors(sensor)
+        self._fed += len(accel)
+        self._emitted += len(out)
+        return out
 
     def _checked(self, accel, tilt) -> tuple[np.ndarray, np.ndarray]:
         accel = np.asarray(accel, dtype=float)
@@ -213,51 +230,11 @@ class AccelerometerModel:
             raise ValueError(f'accel must have shape (N, 3), got {accel.shape}')
         if tilt.shape != accel.shape:
             raise ValueError(f'tilt must have the shape of accel {accel.shape}, got {tilt.shape}')
-        for name, arr in (('accel', accel), ('tilt', tilt)):
-            if not np.isfinite(arr).all():
-                row = int(np.argwhere(~np.isfinite(arr))[0, 0])
-                raise ValueError(
-                    f'{name} is not finite at row {row} of this block '
-                    f'(internal sample {self._fed + row}): {arr[row].tolist()}'
-                )
+        row = sensor_chain.first_non_finite(accel, tilt)
+        if row >= 0:
+            name, arr = ('accel', accel) if not np.isfinite(accel[row]).all() else ('tilt', tilt)
+            raise ValueError(
+                f'{name} is not finite at row {row} of this block '
+                f'(internal sample {self._fed + row}): {arr[row].tolist()}'
+            )
         return accel, tilt
-
-    def _body_frame_force(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """(3, N) specific force in the body's frame, ``f - tilt x f`` with ``f = a - g``.
-
-        Written out element-wise (no BLAS, whose kernels may depend on the array size) so every
-        sample is computed identically whatever the block length.
-        """
-        (fx, fy, fz), (tx, ty, tz) = (
-            accel.T.copy(),
-            np.ascontiguousarray(tilt.T),
-        )  # copy: fz changes
-        fz += self._gravity
-        return np.stack(
-            [fx - (ty * fz - tz * fy), fy - (tz * fx - tx * fz), fz - (tx * fy - ty * fx)]
-        )
-
-    def _filter_decimate(self, accel: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """Anti-alias filter one chunk and keep its samples at multiples of D: (3, M)
-        body frame.
-        """
-        deviation = self._body_frame_force(accel, tilt) - self._offset
-        filtered, self._zi = signal.sosfilt(self._sos, deviation, axis=-1, zi=self._zi)
-        first = -self._fed % self._decimation
-        self._fed += len(accel)
-        return filtered[:, first :: self._decimation] + self._offset
-
-    def _add_sensor_errors(self, x: np.ndarray) -> np.ndarray:
-        """Bias, random walk and white noise, then clip and quantise (module doc, steps 4-5)."""
-        spec = self._spec
-        x = x + np.asarray(spec.bias)
-        if self._sigma > 0.0 or self._sigma_walk > 0.0:
-            draws = self._rng.standard_normal((len(x), 6))
-            walk = np.cumsum(np.vstack([self._walk, self._sigma_walk * draws[:, 3:]]), axis=0)
-            self._walk = walk[-1].copy()
-            x = x + walk[1:] + self._sigma * draws[:, :3]
-        x = np.clip(x, -spec.range, spec.range)
-        if spec.resolution > 0.0:
-            top = math.floor(spec.range / spec.resolution * (1.0 + 1e-12))
-            x = np.clip(np.rint(x / spec.resolution), -top, top) * spec.resolution
-        return x

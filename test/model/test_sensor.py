@@ -230,7 +230,7 @@ def test_block_invariance_with_random_block_sizes(resolution):
     noisy = NOISY | {'resolution': resolution}
     whole = make(**noisy).process(accel, tilt)
     rng = np.random.default_rng(11)
-    sizes = [0, 1, 0, 1, 3, 9, 11, 0, sensor.CHUNK + 5] + list(rng.integers(0, 40, 300))
+    sizes = [0, 1, 0, 1, 3, 9, 11, 0, 16389] + list(rng.integers(0, 40, 300))
     edges = np.cumsum([0] + sizes)
     edges = np.append(edges[edges < len(accel)], len(accel))
     model = make(**noisy)
@@ -238,6 +238,65 @@ def test_block_invariance_with_random_block_sizes(resolution):
     assert all(p.shape[1] == 3 for p in parts)
     assert np.array_equal(np.concatenate(parts), whole)
     assert model.samples_emitted == len(whole) == math.ceil(len(accel) / model.decimation)
+
+
+def library_chain(spec, internal_rate, seed, blocks):
+    """The sensor chain written with numpy and ``scipy.signal.sosfilt`` (the model's path before
+    its compiled pass): body-frame force, filter the deviation from the first sample (``zi``
+    carried), decimate, rotate, bias + random walk + white noise, clip, quantise.
+    """
+    sos, dec = sensor.antialias_sos(spec, internal_rate), round(internal_rate / spec.output_rate)
+    rot = Rotation.from_euler('xyz', spec.rpy).as_matrix()
+    sigma = spec.noise_density * math.sqrt(spec.output_rate / 2.0)
+    sigma_w = spec.bias_random_walk / math.sqrt(2.0 * spec.output_rate)
+    rng, zi, walk, fed, offset = (
+        np.random.Generator(np.random.PCG64(seed)),
+        None,
+        np.zeros(3),
+        0,
+        0,
+    )
+    out = []
+    for accel, tilt in blocks:
+        (fx, fy, fz), (tx, ty, tz) = accel.T.copy(), tilt.T
+        fz += G if spec.gravity else 0.0
+        body = np.stack(
+            [fx - (ty * fz - tz * fy), fy - (tz * fx - tx * fz), fz - (tx * fy - ty * fx)]
+        )
+        if zi is None:
+            offset, zi = body[:, :1].copy(), np.zeros((len(sos), 3, 2))
+        filtered, zi = signal.sosfilt(sos, body - offset, axis=-1, zi=zi)
+        b = filtered[:, -fed % dec :: dec] + offset
+        fed += len(accel)
+        x = np.stack([rot[0, i] * b[0] + rot[1, i] * b[1] + rot[2, i] * b[2] for i in range(3)], 1)
+        x = x + np.asarray(spec.bias)
+        draws = rng.standard_normal((len(x), 6))
+        steps = np.cumsum(np.vstack([walk, sigma_w * draws[:, 3:]]), axis=0)
+        walk = steps[-1]
+        x = np.clip(x + steps[1:] + sigma * draws[:, :3], -spec.range, spec.range)
+        if spec.resolution > 0.0:
+            top = math.floor(spec.range / spec.resolution * (1.0 + 1e-12))
+            x = np.clip(np.rint(x / spec.resolution), -top, top) * spec.resolution
+        out.append(x)
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize('resolution', [0.0, 0.01])
+def test_compiled_chain_equals_the_numpy_scipy_chain_bit_for_bit(resolution):
+    """The same products and sums in the same order (sosfilt's direct form II transposed), so
+    the same doubles: compared exactly, in blocks of odd sizes (the filter state carried), with
+    tilt, a rotated sensor, noise, clipping, and unquantised (no rounding hides a bit) or
+    quantised.
+    """
+    spec = params.Accelerometer(**(NOISY | {'resolution': resolution, 'range': 1.5}))
+    accel, tilt = random_kinematics(20000)
+    accel += (0.0, 0.0, -G)
+    edges = [0, 1, 8, 9, 40, 41, 977, 5000, 20000]
+    blocks = [(accel[a:b], tilt[a:b]) for a, b in zip(edges[:-1], edges[1:])]
+    model = sensor.AccelerometerModel(spec, FS, 3)
+    ours = np.concatenate([model.process(a, t) for a, t in blocks])
+    assert np.abs(ours).max() == pytest.approx(1.5, abs=1e-9)  # some samples clipped
+    assert np.array_equal(ours, library_chain(spec, FS, 3, blocks))
 
 
 def test_emitted_count_follows_the_internal_index():
