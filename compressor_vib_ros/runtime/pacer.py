@@ -232,8 +232,8 @@ class Pacer:
 
     def _floor(self, computed: int = 0) -> int:
         """The earliest step a command can take effect at: :meth:`_keep_from`, but not before
-        the last rollback's final step (the pieces before it were released at once and have no
-        model snapshot).
+        the last step of a build released whole at its wake-up (after a rollback: the pieces
+        before it have no model snapshot, and no build before it is kept).
         """
         return max(self._keep_from(computed), self._final_step)
 
@@ -301,18 +301,25 @@ class Pacer:
         if not self._pieces or self._pieces[-1].built:
             return  # nothing new (most wake-ups: the lead is built)
         final = None if due_ns is None or not self._final_only else pipe.step_at(due_ns + 1) - 1
-        new = []
-        for piece in self._pieces:
-            if not piece.built and (final is None or piece.step < final):
-                new.append(piece)
+        new = [
+            i
+            for i, p in enumerate(self._pieces)
+            if not p.built and (final is None or p.step < final)
+        ]
         if not new:
             return
-        first, rest = new[0].step, self._pieces[self._pieces.index(new[-1]) + 1 :]
-        self._built_ns = pipe.stamp_ns(rest[0].step if rest else pipe.step)
-        if due_ns is None or self._built_ns > due_ns:  # not all released now: may be rebuilt
+        last = new[-1] + 1
+        end = self._pieces[last].step if last < len(self._pieces) else pipe.step
+        first, self._built_ns = self._pieces[new[0]].step, pipe.stamp_ns(end)
+        if due_ns is not None and self._built_ns <= due_ns:
+            # all of it goes out at this wake-up: no rollback goes back into it
+            self._builds.clear()
+            self._final_step = max(self._final_step, end)
+        else:  # not all released now: may be built again
             self._builds.append(_Build(first, pipe.stamp_ns(first), pipe.build_snapshot()))
-        self.push(after(pipe.build([p.output for p in new]), self.released_ns))
-        for piece in new:
+        pieces = [self._pieces[i] for i in new]
+        self.push(after(pipe.build([p.output for p in pieces]), self.released_ns))
+        for piece in pieces:
             piece.built = True
 
     def barrier(self, pipe: Pipeline) -> None:

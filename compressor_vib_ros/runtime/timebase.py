@@ -15,5 +15,8 @@ def stamps(t0_ns: int, index, rate: float) -> np.ndarray:
 
 
 def stamp_ns(t0_ns: int, index: int, rate: float) -> int:
-    """The stamp [ns] of one sample or step ``index`` at ``rate`` [Hz]: :func:`stamps` of one."""
-    return int(stamps(t0_ns, np.array([index]), rate)[0])
+    """The stamp [ns] of one sample or step ``index`` at ``rate`` [Hz]: :func:`stamps` of one,
+    in Python scalars (the same double product, rounded half to even as ``np.round``; the pacer
+    asks for a dozen per wake-up).
+    """
+    return int(t0_ns) + round(float(index) * (1e9 / rate))

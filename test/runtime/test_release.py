@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from compressor_vib_ros.runtime import timebase
 from compressor_vib_ros.runtime.release import Batch, ReleaseQueue
 
 
@@ -46,3 +47,14 @@ def test_a_late_wake_up_releases_the_backlog_and_reports_the_oldest():
     assert q.pop_due(29) == ([], None)
     out, oldest = q.pop_due(30)
     assert [(b.topic, b.payloads) for b in out] == [('pose', [b'pose@30'])] and oldest == 30
+
+
+def test_scalar_stamp_equals_the_array_stamps():
+    """timebase.stamp_ns (Python scalars) gives stamps() (numpy) of the same index exactly: at
+    rates that do not divide 1e9, at halves (round half to even) and far from t0.
+    """
+    rng = np.random.default_rng(3)
+    index = np.concatenate([np.arange(5000), rng.integers(0, 1 << 32, 5000)])
+    for rate, t0 in ((20000.0, 1_700_000_000_123_456_789), (3.0, 7), (1.6e9, 0), (2e9, 5)):
+        expected = timebase.stamps(t0, index, rate)
+        assert [timebase.stamp_ns(t0, int(i), rate) for i in index] == expected.tolist()

@@ -40,6 +40,7 @@ class SamplePipeline:
         self.plant = Plant(comp, seed=5)
         self.plant.motor_on = True
         self.sensed = 0  # steps the sensors and the monitor were given, all builds
+        self.kept = 0  # the most pieces the pacer held after a wake-up
         self.monitor = Monitor(
             self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05)
         )
@@ -144,6 +145,7 @@ def wake_ups(comp, commands):
             out += pacer.release(due, pipe)
         for b in out:
             released.setdefault(b.topic, []).extend(zip(b.stamps_ns.tolist(), b.payloads))
+        pipe.kept = max(pipe.kept, len(pacer._pieces))  # what it holds for a later rollback
     return released, pacer, pipe
 
 
@@ -214,10 +216,15 @@ def test_a_command_ahead_of_a_lagging_model_waits_for_its_step(comp):
     assert at == [600] and pipe.step == 800 and pacer.rollbacks == 0
 
 
-#: arrival offsets [ns] after each wake-up's due stamp: two per wake-up (1 kHz), or a stream with
-#: gaps (none at every third wake-up, one or three at the others)
+#: arrival offsets [ns] after each wake-up's due stamp: two per wake-up (1 kHz; or with the second
+#: 10 us before the next wake-up's due stamp, after the last step stamped before it, so that it
+#: takes effect on the step after the released ones; or one in each half of the loop period, at
+#: scattered phases), or a stream with gaps (none at every third wake-up, one or three at the
+#: others)
 STREAMS = {
     '1 kHz': lambda w: (300_000, 1_300_000),
+    '1 kHz, just before the wake-up': lambda w: (1_000_000, 1_999_990),
+    '1 kHz, any phase': lambda w: (w * 7919 % 1000 * 1000, 1_000_000 + w * 104729 % 1000 * 1000),
     'gaps': lambda w: () if w % 3 == 0 else (900_000,) if w % 3 == 1 else (1, 700_000, 1_999_999),
 }
 
@@ -251,8 +258,9 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
     released, pacer, paced = wake_ups(comp, commands)
     sent = sum(len(STREAMS[stream](w)) for w in range(COMMAND_WAKE + 1, COMMAND_WAKE + 61))
     assert 30 <= pacer.rollbacks <= 60 and len(effects) == sent
-    if stream == '1 kHz':  # each step sensed once, but the lead built before the first value
+    if stream.startswith('1 kHz'):  # each step sensed once, but the lead built before the first
         assert paced.step <= paced.sensed <= paced.step + 400
+        assert paced.kept <= 6  # the released pieces are let go (a stale build kept 66)
     for step, arrival, _ in effects:
         assert T0 + step * STEP_NS >= arrival > T0 + (step - 1) * STEP_NS
     pipe, batches = SamplePipeline(comp), []
