@@ -62,6 +62,15 @@ class PatchEncoder:
             path: (offset, np.dtype(_KINDS[kind][0]))
             for (path, kind), offset in zip(fields.items(), offsets)
         }
+        # one message as a record: each field at its learnt offset, the message's size
+        self._record = np.dtype(
+            {
+                'names': list(self.fields),
+                'formats': [dtype for _, dtype in self.fields.values()],
+                'offsets': [offset for offset, _ in self.fields.values()],
+                'itemsize': self.size,
+            }
+        )
 
     @property
     def size(self) -> int:
@@ -69,16 +78,16 @@ class PatchEncoder:
         return self.base.size
 
     def encode(self, n: int, columns: dict[str, Sequence]) -> np.ndarray:
-        """(n, size) uint8 array: the template with ``columns[path][i]`` written into row i."""
-        out = np.tile(self.base, (n, 1))
+        """(n, size) uint8 array: the template with ``columns[path][i]`` written into row i.
+
+        The rows are viewed as records whose fields lie at the learnt offsets, so each column
+        is converted to its field's type and written in place, in one assignment.
+        """
+        out = np.empty((n, self.size), np.uint8)
+        out[:] = self.base
+        records = out.view(self._record).reshape(n)
         for path, values in columns.items():
-            offset, dtype = self.fields[path]
-            col = (
-                np.ascontiguousarray(np.asarray(values, dtype=dtype))
-                .view(np.uint8)
-                .reshape(n, dtype.itemsize)
-            )
-            out[:, offset : offset + dtype.itemsize] = col
+            records[path] = values
         return out
 
     def encode_bytes(self, n: int, columns: dict[str, Sequence]) -> list[bytes]:

@@ -97,6 +97,7 @@ class Streams:
             plant.sim.structure.housing_point(comp.sensors[0].position) if comp.sensors else None
         )
         self._imu_topics = imu_topics(comp.sensors)
+        self._types = dict(self.topics())
 
     @staticmethod
     def _imu_encoder(frame: str, covariance) -> PatchEncoder:
@@ -121,62 +122,50 @@ class Streams:
         return out
 
     def batches(self, pb: PlantBlock) -> list[Batch]:
-        """All messages due in one plant block, per topic, in stamp order."""
-        out = [self._imu_batch(i, s) for i, s in enumerate(pb.sensors.values())]
-        out += self._motion_batches(pb)
-        out.append(self._shaft_batch(pb))
-        return [b for b in out if len(b.payloads)]
+        """All messages due in one plant block, per topic, in stamp order (a topic with none
+        in it has no batch).
+        """
+        out = [self._imu_batch(i, s) for i, s in enumerate(pb.sensors.values()) if len(s.data)]
+        return out + self._motion_batches(pb) + self._shaft_batch(pb)
+
+    def _batch(self, topic: str, encoder: PatchEncoder, st: np.ndarray, columns: dict) -> Batch:
+        """One topic's messages stamped ``st`` [ns] with the fields ``columns`` (and the
+        stamps').
+        """
+        payloads = self._encode(encoder, len(st), stamp_columns(st) | columns)
+        return Batch(topic, self._types[topic], st, payloads)
 
     def _imu_batch(self, i: int, samples) -> Batch:
         n = len(samples.data)
         st = stamps(self.t0_ns, samples.first + np.arange(n), samples.rate)
-        cols = stamp_columns(st) | {
-            f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)
-        }
-        return Batch(
-            self._imu_topics[i], 'sensor_msgs/msg/Imu', st, self._encode(self._imu[i], n, cols)
-        )
+        cols = {f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)}
+        return self._batch(self._imu_topics[i], self._imu[i], st, cols)
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
         keep = pb.block.state_index % self.motion_dec == 0
-        idx, x = pb.block.state_index[keep], pb.block.states[keep]
-        st = stamps(self.t0_ns, idx, self.rate)
-        out = [
-            Batch(
-                'kit/pose',
-                'geometry_msgs/msg/PoseStamped',
-                st,
-                self._encode(self._pose, len(idx), stamp_columns(st) | _pose_columns(x[:, :6])),
-            )
-        ]
+        idx = pb.block.state_index[keep]
+        if not len(idx):
+            return []
+        x, st = pb.block.states[keep], stamps(self.t0_ns, idx, self.rate)
+        out = [self._batch('kit/pose', self._pose, st, _pose_columns(x[:, :6]))]
         if self._gather is not None:
             d = x[:, :12] @ self._gather.T
-            cols = stamp_columns(st) | {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}
-            out.append(
-                Batch(
-                    'housing/displacement',
-                    'geometry_msgs/msg/PointStamped',
-                    st,
-                    self._encode(self._point, len(idx), cols),
-                )
-            )
+            cols = {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}
+            out.append(self._batch('housing/displacement', self._point, st, cols))
         return out
 
-    def _shaft_batch(self, pb: PlantBlock) -> Batch:
+    def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
         keep = pb.block.index % self.shaft_dec == 0
-        idx, sh = pb.block.index[keep], pb.block.shaft[keep]
-        st = stamps(self.t0_ns, idx, self.rate)
-        cols = stamp_columns(st) | {
+        idx = pb.block.index[keep]
+        if not len(idx):
+            return []
+        sh = pb.block.shaft[keep]
+        cols = {
             'position.0': np.mod(sh[:, 0], 2 * math.pi),
             'velocity.0': sh[:, 1],
             'effort.0': sh[:, 3],
         }
-        return Batch(
-            'shaft/state',
-            'sensor_msgs/msg/JointState',
-            st,
-            self._encode(self._joint, len(idx), cols),
-        )
+        return [self._batch('shaft/state', self._joint, stamps(self.t0_ns, idx, self.rate), cols)]
 
 
 def _header_fields() -> dict[str, str]:
@@ -199,7 +188,7 @@ def _pose_columns(q6: np.ndarray) -> dict[str, np.ndarray]:
     q = (theta/2, sqrt(1-|theta/2|^2)).
     """
     half = 0.5 * q6[:, 3:6]
-    w = np.sqrt(np.clip(1.0 - (half**2).sum(axis=1), 0.0, None))
+    w = np.sqrt(np.maximum(1.0 - (half * half).sum(axis=1), 0.0))
     cols = {f'pose.position.{a}': q6[:, j] for j, a in enumerate(XYZ)}
     return (
         cols
