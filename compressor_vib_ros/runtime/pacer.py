@@ -25,18 +25,22 @@ stamp that was due when it arrived (:meth:`Pacer.submit`); at the next wake-up
 (:meth:`Pacer.apply_commands`) the pacer rolls back once, to the earliest command's step: it
 restores the model's snapshot at or before that step (and, only when messages beyond it were
 built, the builder's snapshot and drops those messages), integrates to each command's step (the
-identical computation: the same samples), applies it there and integrates to where the model had
-been computed: the lead stays. A command takes effect at the first step stamped at or after its
-arrival (never before the last released message, never before it arrived), at most one
-``loop_period`` after the wake-up that follows its arrival. A model that lags the clock applies
-it when it gets there (:meth:`Pacer.compute`). After a rollback only what this wake-up releases
-is built (:meth:`Pacer.build`): those messages are final, so the next command (a setpoint stream
-sends one per millisecond) rolls back the model only, and sensors, monitor and messages see each
-step once; without further commands the next build is the rest of the lead, in one call.
-Released messages are never changed or sent again. The cost of a rollback is the model it
-integrates again (``block_period`` sets the lead, ``loop_period`` the latency bound) and one
-build of what comes due. A parameter change or a new pipeline is a barrier
-(:meth:`Pacer.barrier`).
+identical computation: the same samples) and applies it there. A command takes effect at the
+first step stamped at or after its arrival (never before the last released message, never
+before it arrived), at most one ``loop_period`` after the wake-up that follows its arrival. A
+model that lags the clock applies it when it gets there (:meth:`Pacer.compute`).
+
+After a command the model is integrated only up to the last step stamped at or before the due
+stamp, and only that is built (:meth:`Pacer.build`) and released at once: those messages are
+final, and no lead is computed at that wake-up. A setpoint stream sends a value per
+millisecond, so a lead computed after one would be rolled back at the next wake-up (measured:
+the model's per-call cost made that the larger part of a streaming wake-up); while values keep
+coming, each wake-up integrates from the last released step to each value's step and to the due
+stamp, with no snapshot and no rollback, and sensors, monitor and messages see each step once.
+The first wake-up without a command computes the lead again (:meth:`Pacer.plan`). Released
+messages are never changed or sent again. The cost of a rollback is the model it integrates
+again (``block_period`` sets the lead, ``loop_period`` the latency bound) and one build of what
+comes due. A parameter change or a new pipeline is a barrier (:meth:`Pacer.barrier`).
 
 The pacer is the Drake-style "clock + policy" half of the node; the node turns its decisions
 into plant steps and publishes (:mod:`..ros.node`). It is tested on a simulated clock.
@@ -218,7 +222,7 @@ class Pacer:
             self._builds.clear()  # every message built is out: none is built again
         while len(self._builds) > 1 and self._builds[1].stamp_ns <= self.released_ns:
             self._builds.pop(0)  # the latest at or before the released stamp stays
-        keep = self._keep_from()
+        keep = self._keep_from(1 << 62)  # all built and none kept: none is needed
         while self._pieces and self._pieces[0].built and keep > self._pieces[0].step:
             self._pieces.pop(0)  # before every piece a rollback may integrate or build again
         return out
@@ -259,7 +263,8 @@ class Pacer:
             skipped_ns = round(skip * h * 1e9)
             self.behind_ns += skipped_ns
             lead += skipped_ns
-        target = low + s.block_period * 1e9
+        # after a command at this wake-up, up to the due stamp only (module docstring)
+        target = 0 if self._final_only else low + s.block_period * 1e9
         return Plan(math.floor((target - lead) * 1e-9 / h + 1e-9), skip, computed_ns - due_ns)
 
     # --- provisional computation and commands --------------------------------------------------
@@ -267,22 +272,29 @@ class Pacer:
     def compute(self, pipe: Pipeline, n: int, due_ns: int | None = None) -> None:
         """Integrate ``n`` more steps of ``pipe``, applying on the way the commands whose arrival
         step lies ahead of the computed model (it lagged the clock); :meth:`release` builds their
-        messages. When it applied one and ``due_ns`` is given, a piece ends at the last step
-        stamped at or before it and only that far is built at this wake-up, as after a rollback
-        (a stream's next value then rolls back the model only).
+        messages. When it applied one and ``due_ns`` is given, it stops at the last step stamped
+        at or before it (or at the last command's step, if later), which is built and released
+        at this wake-up (no lead after a command: module docstring).
         """
-        end, applied = pipe.step + n, False
+        end, final = pipe.step + n, -1 if due_ns is None else pipe.step_at(due_ns + 1) - 1
+        applied = False
         while (
             self._commands
             and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end
         ):
-            self._integrate(pipe, step - pipe.step)
+            self._to_command(pipe, step, final)
             self._commands.pop(0)[1]()
             applied = True
-        if applied and due_ns is not None:
-            self._final_only = True
-            self._integrate(pipe, min(end, pipe.step_at(due_ns + 1) - 1) - pipe.step)
-        self._integrate(pipe, end - pipe.step)
+        if applied and due_ns is not None:  # built up to final now; no lead (module docstring)
+            self._final_only, end = True, max(pipe.step, min(end, final))
+        self._integrate(pipe, end - pipe.step, final if applied else -1)
+
+    def _to_command(self, pipe: Pipeline, step: int, final: int) -> None:
+        """Integrate to a command's ``step``, with a piece ending at ``final`` on the way (what
+        this wake-up builds ends there).
+        """
+        self._integrate(pipe, min(step, final) - pipe.step, final)
+        self._integrate(pipe, step - pipe.step, final)
 
     def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:
         """One piece of ``n`` steps, with the model's snapshot at its start unless it ends at or
@@ -354,9 +366,9 @@ class Pacer:
     def apply_commands(self, pipe: Pipeline, due_ns: int | None = None) -> list[int]:
         """Apply the submitted commands whose step the model has computed, each at its
         :meth:`effect_step` (in arrival order), rolling the provisional model back once, to the
-        earliest, and integrating again to where it was computed (with a piece ending at the
-        last step stamped at or before ``due_ns``: the next :meth:`release` builds only up to
-        it); the steps they took effect at. The others wait for :meth:`compute` to get there.
+        earliest, and integrating again up to the last step stamped at or before ``due_ns`` (the
+        next :meth:`release` builds up to it; without ``due_ns``: to where the model had been
+        computed); the steps they took effect at. The others wait for :meth:`compute`.
         """
         ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
         self._final_only = bool(ready)
@@ -369,10 +381,11 @@ class Pacer:
             self._rewind(pipe, steps[0])
         final = -1 if due_ns is None else min(end, pipe.step_at(due_ns + 1) - 1)
         for step, (_, apply) in zip(steps, ready):
-            self._integrate(pipe, step - pipe.step, final)
+            self._to_command(pipe, step, final)
             apply()
         self._integrate(pipe, final - pipe.step, final)
-        self._integrate(pipe, end - pipe.step)
+        if due_ns is None:  # no wake-up builds what is due: where the model had been computed
+            self._integrate(pipe, end - pipe.step)
         self._final_step = max(self._final_step, final)
         return steps
 

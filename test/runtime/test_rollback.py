@@ -234,9 +234,9 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
     comp, stream
 ):
     """line/frequency values for 60 wake-ups (two per wake-up, as a 1 kHz drive setpoint stream,
-    or with gaps, so that the lead is built whole between them): at most one rollback per
-    wake-up, each value at the step of its arrival, and the released samples those of a run that
-    applied every value at its step offline.
+    or with gaps, so that the lead is built whole between them): a rollback only into a lead
+    computed at a wake-up without values, each value at the step of its arrival, and the released
+    samples those of a run that applied every value at its step offline.
     """
     effects: list[tuple[int, int, float]] = []  # (step, arrival, Hz)
 
@@ -257,7 +257,14 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
 
     released, pacer, paced = wake_ups(comp, commands)
     sent = sum(len(STREAMS[stream](w)) for w in range(COMMAND_WAKE + 1, COMMAND_WAKE + 61))
-    assert 30 <= pacer.rollbacks <= 60 and len(effects) == sent
+    values = [
+        STREAMS[stream](w) if w > COMMAND_WAKE else ()
+        for w in range(COMMAND_WAKE, COMMAND_WAKE + 61)
+    ]
+    # a value rolls back only a lead computed at a wake-up without values: after one the model is
+    # computed up to the due stamp only
+    assert pacer.rollbacks == sum(1 for a, b in zip(values, values[1:]) if b and not a) >= 1
+    assert len(effects) == sent
     if stream.startswith('1 kHz'):  # each step sensed once, but the lead built before the first
         assert paced.step <= paced.sensed <= paced.step + 400
         assert paced.kept <= 6  # the released pieces are let go (a stale build kept 66)
