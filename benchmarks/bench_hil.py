@@ -18,7 +18,7 @@ model time, and an offline ramp vs a constant line.
 4. Offline (no DDS): a 12 s scenario with a 4 s ramp 60 -> 120 Hz vs the same at a constant 60 Hz,
    plant only (``ScenarioRunner``), best of ``--repeats``.
 
-Usage::
+Usage (``ROS_DOMAIN_ID``, when set, is the domain of every process; else a random one)::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONPATH=. python benchmarks/bench_hil.py \
         [--out benchmarks/RESULTS_hil.md]
@@ -39,9 +39,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+_DOMAIN = os.environ.get('ROS_DOMAIN_ID')  # bench_node draws one at random unless it is set
+import bench_node  # noqa: E402
 import rclpy  # noqa: E402
 from bench_node import (  # noqa: E402
-    DOMAIN,
     RELIABLE,
     NodeProcess,
     Subscriber,
@@ -55,6 +56,9 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
+
+DOMAIN = int(_DOMAIN) if _DOMAIN else bench_node.DOMAIN
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)  # the node's and the floor's processes inherit it
 
 
 class StampedSubscriber(Subscriber):
