@@ -6,7 +6,8 @@ one joint name), its CDR layout is fixed too, and only a few scalar fields chang
 to message. :class:`PatchEncoder` serialises a template once with
 ``rclpy.serialization.serialize_message``, finds where each varying field lives by serialising
 probes (so no CDR rule is hand-written; the offsets are kept per template for the process), and
-then writes whole columns of values into a ``(n, size)`` byte array at once. :class:`Rows` hands
+then writes the fields of n messages into a ``(n, size)`` byte array in one compiled pass (a
+block of a few messages costs one call, not one per field). :class:`Rows` hands
 such an array on as a sequence of ``bytes`` (one per message, made when asked for) that a bag
 writer takes whole (``np.asarray(rows)``).
 
@@ -23,10 +24,16 @@ the padding.
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
+
+from ..model._jit import kernel
+
+if sys.byteorder != 'little':  # CDR as rclpy writes it here is little-endian, as _fill's bytes
+    raise ImportError('fast_cdr writes little-endian CDR on a little-endian host only')
 
 _KINDS = {
     'float64': ('<f8', (1.2345678901234567e-289, -9.87654321012345e271)),
@@ -62,15 +69,8 @@ class PatchEncoder:
             path: (offset, np.dtype(_KINDS[kind][0]))
             for (path, kind), offset in zip(fields.items(), offsets)
         }
-        # one message as a record: each field at its learnt offset, the message's size
-        self._record = np.dtype(
-            {
-                'names': list(self.fields),
-                'formats': [dtype for _, dtype in self.fields.values()],
-                'offsets': [offset for offset, _ in self.fields.values()],
-                'itemsize': self.size,
-            }
-        )
+        self._at = np.array([offset for offset, _ in self.fields.values()], dtype=np.int64)
+        self._whole = np.array([dtype.kind != 'f' for _, dtype in self.fields.values()])
 
     @property
     def size(self) -> int:
@@ -78,25 +78,49 @@ class PatchEncoder:
         return self.base.size
 
     def encode(self, n: int, columns: dict[str, Sequence]) -> np.ndarray:
-        """(n, size) uint8 array: the template with ``columns[path][i]`` written into row i.
-
-        The rows are viewed as records whose fields lie at the learnt offsets, so each column
-        is converted to its field's type and written in place, in one assignment.
+        """(n, size) uint8 array: the template with ``columns[path][i]`` written into row i
+        (every field; :meth:`fill` with the columns in the fields' order).
         """
-        out = np.empty((n, self.size), np.uint8)
-        out[:] = self.base
-        records = out.view(self._record).reshape(n)
-        for path, values in columns.items():
-            records[path] = values
+        values = np.empty((n, len(self.fields)))
+        for j, path in enumerate(self.fields):
+            values[:, j] = columns[path]
+        return self.fill(values)
+
+    def fill(self, values: np.ndarray) -> np.ndarray:
+        """(n, size) uint8 array: the template with row i's fields set to ``values[i]`` (n x
+        fields, in the order of ``fields``; an int32 or uint32 field's value is a whole number
+        in its range, exact in a double), in one compiled pass.
+        """
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != len(self.fields):
+            raise ValueError(f'values must be (n, {len(self.fields)}), got {values.shape}')
+        out = np.empty((len(values), self.size), np.uint8)
+        _fill(self.base, self._at, self._whole, values, out)
         return out
 
-    def encode_bytes(self, n: int, columns: dict[str, Sequence]) -> list[bytes]:
-        """As :meth:`encode`, one ``bytes`` object per message (for publish_raw / MCAP)."""
-        return [row.tobytes() for row in self.encode(n, columns)]
 
-    def encode_rows(self, n: int, columns: dict[str, Sequence]) -> Rows:
-        """As :meth:`encode`, as :class:`Rows` (for bag writers, which take the array whole)."""
-        return Rows(self.encode(n, columns))
+def as_bytes(rows: np.ndarray) -> list[bytes]:
+    """One ``bytes`` object per row of an encoded array (for publish_raw / MCAP)."""
+    return [row.tobytes() for row in rows]
+
+
+@kernel
+def _fill(base, at, whole, values, out) -> None:
+    """Row i of ``out`` = ``base`` with field j at byte ``at[j]``: ``values[i, j]`` as a
+    little-endian float64, or where ``whole[j]`` the low four bytes of its int64 (int32 and
+    uint32 alike: two's complement).
+    """
+    real, integer = np.empty(1, np.float64), np.empty(1, np.int64)
+    real_bytes, integer_bytes = real.view(np.uint8), integer.view(np.uint8)
+    for i in range(values.shape[0]):
+        out[i, :] = base
+        for j in range(at.shape[0]):
+            if whole[j]:
+                integer[0] = np.int64(values[i, j])
+                out[i, at[j] : at[j] + 4] = integer_bytes[:4]
+            else:
+                real[0] = values[i, j]
+                out[i, at[j] : at[j] + 8] = real_bytes
 
 
 @functools.lru_cache(maxsize=64)
@@ -136,7 +160,7 @@ class Rows(Sequence):
 
     A read-only sequence of ``bytes`` (``rows[i]`` copies row i out; a slice is a ``Rows`` view),
     and ``np.asarray(rows)`` is the array itself: a bag writer takes a batch in one copy, while
-    publishers and other writers see the same bytes as from :meth:`PatchEncoder.encode_bytes`.
+    publishers and other writers see the same bytes as from :func:`as_bytes`.
     """
 
     def __init__(self, array: np.ndarray):
@@ -209,12 +233,3 @@ class TailEncoder:
         ):
             raise ValueError(f'{type(msg).__name__}.{self.field} is not a float64[] ending it')
         return prefix
-
-
-def stamp_columns(stamps_ns: np.ndarray, prefix: str = 'header.stamp') -> dict[str, np.ndarray]:
-    """``builtin_interfaces/Time`` columns (sec, nanosec) from integer nanoseconds."""
-    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
-    return {
-        f'{prefix}.sec': stamps_ns // 1_000_000_000,
-        f'{prefix}.nanosec': stamps_ns % 1_000_000_000,
-    }

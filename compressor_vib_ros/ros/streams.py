@@ -32,7 +32,7 @@ from ..model.sampling import require_decimation
 from ..model.schema import PREFIX, param
 from ..runtime.release import Batch
 from ..runtime.timebase import stamps
-from .fast_cdr import PatchEncoder, stamp_columns
+from .fast_cdr import PatchEncoder, Rows, as_bytes
 
 FRAME = 'compressor'  # O_ref: the kit CoM at rest
 XYZ = 'xyz'
@@ -72,7 +72,7 @@ class Streams:
     def __init__(self, plant: Plant, settings: StreamSettings, t0_ns: int = 0, rows: bool = False):
         comp: Compressor = plant.comp
         self.settings, self.t0_ns = settings, int(t0_ns)
-        self._encode = PatchEncoder.encode_rows if rows else PatchEncoder.encode_bytes
+        self._payloads = Rows if rows else as_bytes
         self.rate = comp.simulation.internal_rate
         self.motion_dec = require_decimation('motion_rate', self.rate, settings.motion_rate)
         self.shaft_dec = require_decimation('shaft_rate', self.rate, settings.shaft_rate)
@@ -128,30 +128,29 @@ class Streams:
         out = [self._imu_batch(i, s) for i, s in enumerate(pb.sensors.values()) if len(s.data)]
         return out + self._motion_batches(pb) + self._shaft_batch(pb)
 
-    def _batch(self, topic: str, encoder: PatchEncoder, st: np.ndarray, columns: dict) -> Batch:
-        """One topic's messages stamped ``st`` [ns] with the fields ``columns`` (and the
-        stamps').
-        """
-        payloads = self._encode(encoder, len(st), stamp_columns(st) | columns)
-        return Batch(topic, self._types[topic], st, payloads)
+    def _batch(self, topic: str, encoder: PatchEncoder, st: np.ndarray, values) -> Batch:
+        """One topic's messages stamped ``st`` [ns] from their :func:`stamped` ``values``."""
+        return Batch(topic, self._types[topic], st, self._payloads(encoder.fill(values)))
 
     def _imu_batch(self, i: int, samples) -> Batch:
-        n = len(samples.data)
-        st = stamps(self.t0_ns, samples.first + np.arange(n), samples.rate)
-        cols = {f'linear_acceleration.{a}': samples.data[:, j] for j, a in enumerate(XYZ)}
-        return self._batch(self._imu_topics[i], self._imu[i], st, cols)
+        index = samples.first + np.arange(len(samples.data))
+        st, values = stamped(self.t0_ns, index, samples.rate)
+        values[:, 2:] = samples.data
+        return self._batch(self._imu_topics[i], self._imu[i], st, values)
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
         keep = pb.block.state_index % self.motion_dec == 0
         idx = pb.block.state_index[keep]
         if not len(idx):
             return []
-        x, st = pb.block.states[keep], stamps(self.t0_ns, idx, self.rate)
-        out = [self._batch('kit/pose', self._pose, st, _pose_columns(x[:, :6]))]
+        x = pb.block.states[keep]
+        st, pose = stamped(self.t0_ns, idx, self.rate, 7)
+        _pose_values(x[:, :6], pose[:, 2:])
+        out = [self._batch('kit/pose', self._pose, st, pose)]
         if self._gather is not None:
-            d = x[:, :12] @ self._gather.T
-            cols = {f'point.{a}': d[:, j] for j, a in enumerate(XYZ)}
-            out.append(self._batch('housing/displacement', self._point, st, cols))
+            point = np.empty((len(st), 5))
+            point[:, :2], point[:, 2:] = pose[:, :2], x[:, :12] @ self._gather.T
+            out.append(self._batch('housing/displacement', self._point, st, point))
         return out
 
     def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
@@ -160,12 +159,24 @@ class Streams:
         if not len(idx):
             return []
         sh = pb.block.shaft[keep]
-        cols = {
-            'position.0': np.mod(sh[:, 0], 2 * math.pi),
-            'velocity.0': sh[:, 1],
-            'effort.0': sh[:, 3],
-        }
-        return [self._batch('shaft/state', self._joint, stamps(self.t0_ns, idx, self.rate), cols)]
+        st, values = stamped(self.t0_ns, idx, self.rate)
+        values[:, 2], values[:, 3], values[:, 4] = (
+            np.mod(sh[:, 0], 2 * math.pi),
+            sh[:, 1],
+            sh[:, 3],
+        )
+        return [self._batch('shaft/state', self._joint, st, values)]
+
+
+def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """The stamps [ns] of ``index`` at ``rate`` [Hz], and (n, 2 + fields) values for
+    :meth:`PatchEncoder.fill`: the header's sec and nanosec (whole numbers, exact in a double),
+    then ``fields`` columns for the caller to fill.
+    """
+    st = stamps(t0_ns, index, rate)
+    out = np.empty((len(st), 2 + fields))
+    out[:, 0], out[:, 1] = np.divmod(st, 1_000_000_000)
+    return st, out
 
 
 def _header_fields() -> dict[str, str]:
@@ -183,15 +194,11 @@ def _pose_fields() -> dict[str, str]:
     return fields | {f'pose.orientation.{a}': 'float64' for a in 'xyzw'}
 
 
-def _pose_columns(q6: np.ndarray) -> dict[str, np.ndarray]:
-    """Position and unit quaternion of a small rotation vector theta:
-    q = (theta/2, sqrt(1-|theta/2|^2)).
+def _pose_values(q6: np.ndarray, out: np.ndarray) -> None:
+    """Position and unit quaternion of a small rotation vector theta into ``out`` (n x 7,
+    pose.position xyz then pose.orientation xyzw): q = (theta/2, sqrt(1-|theta/2|^2)).
     """
-    half = 0.5 * q6[:, 3:6]
-    w = np.sqrt(np.maximum(1.0 - (half * half).sum(axis=1), 0.0))
-    cols = {f'pose.position.{a}': q6[:, j] for j, a in enumerate(XYZ)}
-    return (
-        cols
-        | {f'pose.orientation.{a}': half[:, j] for j, a in enumerate(XYZ)}
-        | {'pose.orientation.w': w}
-    )
+    out[:, :3] = q6[:, :3]
+    half = out[:, 3:6]
+    np.multiply(q6[:, 3:6], 0.5, out=half)
+    out[:, 6] = np.sqrt(np.maximum(1.0 - (half * half).sum(axis=1), 0.0))

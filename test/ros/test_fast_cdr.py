@@ -1,5 +1,5 @@
 """PatchEncoder output decodes as rclpy's; TailEncoder output is byte-identical to
-rclpy.serialization.serialize_message; Rows are the bytes of encode_bytes.
+rclpy.serialization.serialize_message; Rows are the bytes of as_bytes.
 """
 
 import numpy as np
@@ -12,7 +12,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.ros.diagnostics import spectrum_message, spectrum_payload
-from compressor_vib_ros.ros.fast_cdr import PatchEncoder, Rows, TailEncoder, stamp_columns
+from compressor_vib_ros.ros.fast_cdr import PatchEncoder, Rows, TailEncoder, as_bytes
 from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -73,11 +73,12 @@ def test_imu_rows_match_rclpy(frame):
     )
     rng = np.random.default_rng(3)
     stamps = 1_700_000_000_000_000_000 + np.arange(50) * 500_000
+    stamps[-2:] = (-3 * 10**9 + 1, (2**31 - 1) * 10**9 + 999_999_999)  # int32 limits: sec < 0
     acc = rng.normal(size=(50, 3)) * 10
-    cols = stamp_columns(stamps) | {
+    cols = {'header.stamp.sec': stamps // 10**9, 'header.stamp.nanosec': stamps % 10**9} | {
         f'linear_acceleration.{a}': acc[:, i] for i, a in enumerate('xyz')
     }
-    rows = enc.encode_bytes(50, cols)
+    rows = as_bytes(enc.encode(50, cols))
     for i in range(50):
         m = imu_template(frame)
         m.header.stamp.sec, m.header.stamp.nanosec = (
@@ -93,8 +94,10 @@ def test_joint_state_and_pose_rows_match_rclpy():
     enc = PatchEncoder(
         js, {'position.0': 'float64', 'velocity.0': 'float64', 'effort.0': 'float64'}
     )
-    rows = enc.encode_bytes(
-        2, {'position.0': [1.5, -2.0], 'velocity.0': [367.0, 0.0], 'effort.0': [0.3, 0.1]}
+    rows = as_bytes(
+        enc.encode(
+            2, {'position.0': [1.5, -2.0], 'velocity.0': [367.0, 0.0], 'effort.0': [0.3, 0.1]}
+        )
     )
     assert_same(
         rows[1],
@@ -104,7 +107,7 @@ def test_joint_state_and_pose_rows_match_rclpy():
     pose = PoseStamped()
     pose.header.frame_id = 'compressor'
     enc = PatchEncoder(pose, {'pose.orientation.w': 'float64', 'pose.position.z': 'float64'})
-    rows = enc.encode_bytes(1, {'pose.orientation.w': [0.5], 'pose.position.z': [1e-5]})
+    rows = as_bytes(enc.encode(1, {'pose.orientation.w': [0.5], 'pose.position.z': [1e-5]}))
     pose.pose.orientation.w, pose.pose.position.z = 0.5, 1e-5
     assert_same(rows[0], pose, enc)
 
@@ -114,10 +117,10 @@ def test_a_field_that_changes_the_layout_is_refused():
         PatchEncoder(JointState(name=['a']), {'position.0': 'float64'})
 
 
-def test_rows_are_the_same_bytes_as_encode_bytes():
+def test_rows_are_the_same_bytes_as_as_bytes():
     enc = PatchEncoder(imu_template('housing'), {'linear_acceleration.x': 'float64'})
     cols = {'linear_acceleration.x': np.linspace(-1.0, 1.0, 7)}
-    rows, listed = enc.encode_rows(7, cols), enc.encode_bytes(7, cols)
+    rows, listed = Rows(enc.encode(7, cols)), as_bytes(enc.encode(7, cols))
     assert list(rows) == listed and rows == listed and len(rows) == 7
     assert rows[3] == listed[3] and list(rows[2:7:2]) == listed[2:7:2]
     assert isinstance(rows[1:], Rows) and np.asarray(rows) is rows.array
