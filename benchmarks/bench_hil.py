@@ -17,6 +17,14 @@ model time, and an offline ramp vs a constant line.
    for the stream before the node does anything with it.
 4. Offline (no DDS): a 12 s scenario with a 4 s ramp 60 -> 120 Hz vs the same at a constant 60 Hz,
    plant only (``ScenarioRunner``), best of ``--repeats``.
+5. In-process (no DDS, no bag, no publishing): the node's pipeline (plant, streams, monitor,
+   diagnostics) and pacer through the node's cycle on a simulated clock, ``--in-process`` s of
+   model time without commands and with two ``line/frequency`` values per 2 ms wake-up (one in
+   each half of the loop period, at seeded random phases), as fast as it goes: the real-time
+   thread's CPU [% of one core] per model second (``time.thread_time``), best of
+   ``--repeats``. Its difference is the work the stream adds, whatever the machine's load does
+   to the node's wake-ups (a starved node wakes up late and handles several values per
+   rollback, so its CPU in part 1 is capped by what it gets).
 
 Usage (``ROS_DOMAIN_ID``, when set, is the domain of every process; else a random one)::
 
@@ -27,6 +35,7 @@ Usage (``ROS_DOMAIN_ID``, when set, is the domain of every process; else a rando
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import random
@@ -263,6 +272,72 @@ def offline_ramp(repeats: int) -> dict[str, float]:
     return out
 
 
+def in_process(seconds: float, stream: bool) -> float:
+    """The node's cycle on a simulated clock (part 5): CPU [% of one core] per model second."""
+    from compressor_vib_ros.model import params
+    from compressor_vib_ros.model.plant import Plant
+    from compressor_vib_ros.ros.diagnostics import DiagnosticsStreams
+    from compressor_vib_ros.ros.pipeline import ModelPipeline
+    from compressor_vib_ros.ros.streams import Streams, StreamSettings
+    from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
+    from compressor_vib_ros.runtime.pacer import Pacer, PacerSettings
+
+    t0, loop, rng = 1_000_000_000, 2_000_000, np.random.default_rng(0)
+    plant = Plant(params.load_compressor(), seed=0)
+    plant.motor_on = True
+    monitor = Monitor(plant, MonitorSettings())
+    pipe = ModelPipeline(
+        plant,
+        Streams(plant, StreamSettings(), t0),
+        monitor,
+        DiagnosticsStreams(monitor, t0),
+        t0,
+        lambda: ({}, 'OK'),
+    )
+    pacer = Pacer(PacerSettings(), plant.rate)
+    pacer.barrier(pipe)
+
+    def set_line(hz: float) -> None:
+        plant.sim.line_frequency = hz
+
+    def wake_up(due: int) -> None:
+        for half in (2, 1) if stream else ():
+            arrival = due - half * 1_000_000 + int(rng.integers(1, 1_000_000))
+            hz = 60.0 + 10.0 * math.sin(math.pi * arrival * 1e-9)
+            pacer.submit(arrival, functools.partial(set_line, hz))
+        pacer.apply_commands(pipe, due)
+        pacer.release(due, pipe)
+        plan = pacer.plan(due, pipe.stamp_ns(pipe.step))
+        if plan.steps:
+            pacer.compute(pipe, plan.steps, due)
+            pacer.release(due, pipe)
+
+    wakes = round(seconds * 1e9 / loop)
+    for w in range(200):  # warm-up: compiled kernels, the lead
+        wake_up(t0 + w * loop + 370_000)
+    cpu = time.thread_time()
+    for w in range(200, 200 + wakes):
+        wake_up(t0 + w * loop + 370_000)
+    return 100.0 * (time.thread_time() - cpu) / seconds
+
+
+def fmt_in_process(seconds: float, repeats: int) -> list[str]:
+    """Part 5's table: best of ``repeats`` each, alternated."""
+    runs = {False: [], True: []}
+    for _ in range(repeats):
+        for stream in (False, True):
+            runs[stream].append(in_process(seconds, stream))
+    quiet, streamed = min(runs[False]), min(runs[True])
+    return [
+        '| in-process, simulated clock, %g s of model time | thread CPU [%% of one core] '
+        '(best of %d) |' % (seconds, repeats),
+        '|---|---|',
+        f'| no commands | {quiet:.1f} |',
+        f'| two line/frequency values per 2 ms wake-up | {streamed:.1f} |',
+        f'| the work the stream adds [points] | {streamed - quiet:+.1f} |',
+    ]
+
+
 def fmt_latency(lat: dict) -> list[str]:
     lines = [
         '| command -> effect | stream | trials | model time p50 [ms] | model time max [ms] | '
@@ -318,7 +393,13 @@ def main(argv: list[str] | None = None) -> int:
         help='shaft_rate for the node (0: config/node.yaml)',
     )
     ap.add_argument('--repeats', type=int, default=3, help='offline runs per case (best counts)')
-    ap.add_argument('--skip-node', action='store_true', help='offline part only')
+    ap.add_argument('--skip-node', action='store_true', help='offline parts only')
+    ap.add_argument(
+        '--in-process',
+        type=float,
+        default=5.0,
+        help='model seconds of the in-process cycle (0: skip it)',
+    )
     ap.add_argument('--out', type=Path, help='also write the results (Markdown) to this file')
     ap.add_argument('--receiver', choices=('message', 'raw', 'idle'), help=argparse.SUPPRESS)
     ap.add_argument('--domain', type=int, help=argparse.SUPPRESS)
@@ -352,6 +433,8 @@ def main(argv: list[str] | None = None) -> int:
         *[f'| {k} | {v:.3f} |' for k, v in off.items()],
         f'| ratio (target <= 1.5) | {ratio:.2f} ({"met" if ratio <= 1.5 else "**not met**"}) |',
     ]
+    if args.in_process:
+        lines += ['', *fmt_in_process(args.in_process, args.repeats)]
     load1 = os.getloadavg()
     head = (
         f'Run {started}, commit {commit()}, {machine()}; load average (1/5/15 min) '
