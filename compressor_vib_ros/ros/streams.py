@@ -173,9 +173,8 @@ def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray
     :meth:`PatchEncoder.fill`: the header's sec and nanosec (whole numbers, exact in a double),
     then ``fields`` columns for the caller to fill.
     """
-    st = stamps(t0_ns, index, rate)
-    out = np.empty((len(st), 2 + fields))
-    out[:, 0], out[:, 1] = np.divmod(st, 1_000_000_000)
+    out = np.empty((len(index), 2 + fields))
+    st = stamps(t0_ns, index, rate, split=out)
     return st, out
 
 
