@@ -26,6 +26,7 @@ import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import Imu, JointState
 
+from ..model._jit import kernel
 from ..model.params import Compressor
 from ..model.plant import Plant, PlantBlock
 from ..model.sampling import require_decimation
@@ -193,11 +194,16 @@ def _pose_fields() -> dict[str, str]:
     return fields | {f'pose.orientation.{a}': 'float64' for a in 'xyzw'}
 
 
+@kernel
 def _pose_values(q6: np.ndarray, out: np.ndarray) -> None:
     """Position and unit quaternion of a small rotation vector theta into ``out`` (n x 7,
-    pose.position xyz then pose.orientation xyzw): q = (theta/2, sqrt(1-|theta/2|^2)).
+    pose.position xyz then pose.orientation xyzw): q = (theta/2, sqrt(1-|theta/2|^2)), the
+    square root of 0 where |theta/2| > 1. Compiled: the NumPy version's dozen calls on a
+    block's 125 rows took 22 us.
     """
-    out[:, :3] = q6[:, :3]
-    half = out[:, 3:6]
-    np.multiply(q6[:, 3:6], 0.5, out=half)
-    out[:, 6] = np.sqrt(np.maximum(1.0 - (half * half).sum(axis=1), 0.0))
+    for i in range(q6.shape[0]):
+        for a in range(3):
+            out[i, a] = q6[i, a]
+            out[i, 3 + a] = q6[i, 3 + a] * 0.5
+        norm = out[i, 3] * out[i, 3] + out[i, 4] * out[i, 4] + out[i, 5] * out[i, 5]
+        out[i, 6] = np.sqrt(np.maximum(1.0 - norm, 0.0))
