@@ -140,7 +140,7 @@ class Streams:
         return self._batch(self._imu_topics[i], self._imu[i], st, values)
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
-        keep = pb.block.state_index % self.motion_dec == 0
+        keep = _multiples(pb.block.state_index, self.motion_dec)
         idx = pb.block.state_index[keep]
         if not len(idx):
             return []
@@ -155,7 +155,7 @@ class Streams:
         return out
 
     def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
-        keep = pb.block.index % self.shaft_dec == 0
+        keep = _multiples(pb.block.index, self.shaft_dec)
         idx = pb.block.index[keep]
         if not len(idx):
             return []
@@ -177,6 +177,19 @@ def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray
     out = np.empty((len(index), 2 + fields))
     st = stamps(t0_ns, index, rate, split=out)
     return st, out
+
+
+def _multiples(index: np.ndarray, dec: int) -> slice | np.ndarray:
+    """The rows of ``index`` that are multiples of ``dec``. A block's steps (and its state
+    steps) are evenly spaced (``integrator.Block``): where they are, starting at a multiple of
+    a spacing that divides ``dec``, a slice (the rows as views, not copied through a mask:
+    ~25 us a paper-run block less); else the boolean mask.
+    """
+    if len(index) > 1:
+        first, step = int(index[0]), int(index[1] - index[0])
+        if step > 0 and dec % step == 0 and first % step == 0 and (np.diff(index) == step).all():
+            return slice(-first % dec // step, None, dec // step)
+    return index % dec == 0
 
 
 def _header_fields() -> dict[str, str]:
