@@ -76,6 +76,16 @@ class _Dumper(_DUMPER):
     """``_DUMPER`` that represents a :class:`_Represented` once."""
 
 
+@functools.lru_cache(maxsize=8)
+def _represented_topics(topics: tuple[TopicSpec, ...]) -> tuple[_Represented, ...]:
+    """Each topic's metadata as a :class:`_Represented`, kept per process: a sweep worker's
+    runs (same topics) represent them once, not twice a bag (0.7-0.8 of a bag's 3.4 ms of
+    metadata YAML).
+    """
+    _, channels = _resolved(topics)
+    return tuple(_Represented(meta) for meta, _ in topics_metadata(channels.values()))
+
+
 def _represent_once(dumper, data: _Represented):
     if data.node is None:
         data.node = dumper.represent_data(data.value)
@@ -121,9 +131,7 @@ class ChunkWriter:
         self._path, self._chunk_size = path, chunk_size
         schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
-        self._topic_metadata = [
-            _Represented(meta) for meta, _ in topics_metadata(self._channels.values())
-        ]
+        self._topic_metadata = _represented_topics(tuple(topics))
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._last = {name: 0 for name in self._channels}
         self._records = ChunkRecords()
