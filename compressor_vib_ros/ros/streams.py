@@ -181,15 +181,27 @@ def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray
 
 def _multiples(index: np.ndarray, dec: int) -> slice | np.ndarray:
     """The rows of ``index`` that are multiples of ``dec``. A block's steps (and its state
-    steps) are evenly spaced (``integrator.Block``): where they are, starting at a multiple of
-    a spacing that divides ``dec``, a slice (the rows as views, not copied through a mask:
-    ~25 us a paper-run block less); else the boolean mask.
+    steps) are evenly spaced (``integrator.Block``): where they are (:func:`_spacing`),
+    starting at a multiple of a spacing that divides ``dec``, a slice (the rows as views, not
+    copied through a mask: ~25 us a paper-run block less); else the boolean mask.
     """
-    if len(index) > 1:
-        first, step = int(index[0]), int(index[1] - index[0])
-        if step > 0 and dec % step == 0 and first % step == 0 and (np.diff(index) == step).all():
-            return slice(-first % dec // step, None, dec // step)
+    step = _spacing(index)
+    first = int(index[0]) if step else 0
+    if step and dec % step == 0 and first % step == 0:
+        return slice(-first % dec // step, None, dec // step)
     return index % dec == 0
+
+
+@kernel
+def _spacing(index: np.ndarray) -> int:
+    """The spacing of an evenly spaced increasing ``index`` of two or more; else 0."""
+    if index.shape[0] < 2 or index[1] <= index[0]:
+        return 0
+    step = index[1] - index[0]
+    for i in range(2, index.shape[0]):
+        if index[i] - index[i - 1] != step:
+            return 0
+    return step
 
 
 def _header_fields() -> dict[str, str]:
