@@ -73,7 +73,26 @@ class _Represented:
 
 
 class _Dumper(_DUMPER):
-    """``_DUMPER`` that represents a :class:`_Represented` once."""
+    """``_DUMPER`` that represents a :class:`_Represented` once and looks up the implicit tag
+    of a scalar it has seen (:func:`_scalar_tag`).
+    """
+
+    def resolve(self, kind, value, implicit):
+        if kind is yaml.ScalarNode:
+            return _scalar_tag(value, implicit)
+        return super().resolve(kind, value, implicit)
+
+
+_RESOLVER = yaml.resolver.Resolver()  # _DUMPER's resolver; no path resolvers: a pure function
+
+
+@functools.lru_cache(maxsize=4096)
+def _scalar_tag(value: str, implicit: tuple[bool, bool]) -> str:
+    """The tag PyYAML's resolver gives a plain scalar ``value``: the serializer asks twice a
+    scalar (~1700 regular-expression look-ups a sweep run's two records), most of them the
+    same topic names, types and QoS keys each time.
+    """
+    return _RESOLVER.resolve(yaml.ScalarNode, value, implicit)
 
 
 @functools.lru_cache(maxsize=8)
