@@ -66,11 +66,19 @@ def columns(label_keys) -> list[str]:
 
 
 def read_rows(directory: Path) -> dict[str, dict]:
-    """The rows of an existing index by ``run_id`` (empty if there is none)."""
+    """The rows of an existing index by ``run_id`` (empty if there is none).
+
+    Read through one open file: ``pq.read_table(path)`` opens the path twice (footer, then
+    pages), so an index replaced between the two opens (a sweep running) mixed two files
+    ("Page was smaller than expected": 349 of 2816 reads while a thread rewrote the index).
+    """
     path = Path(directory) / INDEX
-    if not path.exists():
+    try:
+        fh = open(path, 'rb')
+    except FileNotFoundError:
         return {}
-    return {row['run_id']: row for row in pq.read_table(path).to_pylist()}
+    with fh:
+        return {row['run_id']: row for row in pq.read_table(fh).to_pylist()}
 
 
 def write_rows(directory: Path, rows: list[dict], order: list[str]) -> Path:
