@@ -113,9 +113,7 @@ class CompressorVibNode(RealTimeLoop, CommandInputs, ParameterChanges, Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         if self.settings.motor_autostart:
             self.plant.motor_on = True
-        self.plant.sim.step(
-            0
-        )  # loads (or compiles) the integrator's kernels before the clock starts
+        self.pipe.warm_up()  # loads (or compiles) every kernel of a wake-up before the clock
         self._start_status_timer(self.settings.status_period)
         self._start_clock()
         self._thread = threading.Thread(target=self._run, name='compressor_vib_loop', daemon=True)

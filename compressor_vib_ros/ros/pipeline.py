@@ -64,11 +64,26 @@ class ModelPipeline:
         """``n`` more steps of the model: its block and the plant's state at the block's end."""
         return self.plant.integrate(n), plant_status(self.plant)
 
-    def build(self, outputs: list[tuple[Block, dict]]) -> list[Batch]:
-        """Every message of consecutive :meth:`integrate` outputs (one sensing, one build)."""
+    def build(self, outputs: list[tuple[Block, dict]], status=None) -> list[Batch]:
+        """Every message of consecutive :meth:`integrate` outputs (one sensing, one build);
+        ``status`` instead of the node's for a diagnostics message.
+        """
         block = outputs[0][0] if len(outputs) == 1 else Block.concatenate([b for b, _ in outputs])
         pb = self.plant.sense(block)
-        return self.streams.batches(pb) + self.diagnostics.batches(pb, self.status, outputs[-1][1])
+        diagnostics = self.diagnostics.batches(pb, status or self.status, outputs[-1][1])
+        return self.streams.batches(pb) + diagnostics
+
+    def warm_up(self, seconds: float = 0.02) -> None:
+        """Integrate and build ``seconds`` of model once and go back to where it was: numba
+        loads (with a cold cache: compiles, seconds) every kernel a wake-up calls now, before
+        the clock starts, not at the first wake-ups in the real-time thread. The messages are
+        dropped; the snapshots restore everything they changed (as after a rollback).
+        """
+        model, build = self.model_snapshot(), self.build_snapshot()
+        steps = max(1, round(seconds * self.plant.rate))
+        self.build([self.integrate(steps)], status=lambda: ({}, 'OK'))
+        self.model_restore(model)
+        self.build_restore(build)
 
     def model_snapshot(self) -> dict:
         """The model's state now."""
