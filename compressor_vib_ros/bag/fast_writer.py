@@ -42,14 +42,20 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import yaml
 
 from .chunk_file import COMPRESSORS, ChunkFile, cut_back
 from .chunk_records import ChunkRecords
-from .metadata import FileFacts, TopicSpec, bag_metadata, resolve_topics, topics_metadata
+from .metadata import (
+    NS_MAX,
+    YAML_DUMPER,
+    FileFacts,
+    TopicSpec,
+    bag_metadata,
+    dump_yaml,
+    resolve_topics,
+    topics_metadata,
+)
 from .writer import LIBRARY, BagWriteError
-
-_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: the same text, ~20x faster
 
 ZSTD_LEVEL = -2  # see the module docstring
 
@@ -72,8 +78,8 @@ class _Represented:
         self.value, self.node = value, None
 
 
-class _Dumper(_DUMPER):
-    """``_DUMPER`` that represents a :class:`_Represented` once."""
+class _Dumper(YAML_DUMPER):
+    """``metadata.YAML_DUMPER`` that represents a :class:`_Represented` once."""
 
 
 def _represent_once(dumper, data: _Represented):
@@ -86,8 +92,8 @@ _Dumper.add_representer(_Represented, _represent_once)
 
 
 def _yaml(value) -> str:
-    """``metadata.dump_yaml``'s block-style YAML, through libyaml when PyYAML has it."""
-    return yaml.dump(value, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+    """``metadata.dump_yaml`` with :class:`_Dumper` (the topics' nodes represented once)."""
+    return dump_yaml(value, _Dumper)
 
 
 class ChunkWriter:
@@ -235,7 +241,7 @@ class ChunkWriter:
         count = self.messages_written
         start, end = self._file.time_span
         return bag_metadata(
-            [FileFacts(self._path.name, start if count else 2**63 - 1, end, count)],
+            [FileFacts(self._path.name, start if count else NS_MAX, end, count)],
             topics_metadata(self._channels.values()) if topics is None else topics,
             None,
             self._ros_distro,
