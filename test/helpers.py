@@ -8,6 +8,7 @@ domain picked at random per session, so parallel sessions do not hear each other
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import os
 import random
@@ -178,7 +179,14 @@ def dominant_frequency(msg: Float64MultiArray) -> float:
 
 
 class Harness:
-    """The node and the probe, each spun by its own executor thread."""
+    """The node and the probe, each spun by its own executor thread.
+
+    The objects the test process holds when it starts (~300 000 after test/bag and test/model)
+    are frozen (``gc.freeze``) until :meth:`stop`: the probe's messages (2 000 Imu a second) drive
+    the collector, and a full collection of those objects held the GIL for 213 ms (traced),
+    putting the node that long behind the clock. A console node's process does not collect at
+    all at defaults (one gen-0 collection in 60 s, measured); this is the test process's cost.
+    """
 
     def __init__(self, context: Context, bag_dir: Path, overrides: dict):
         params = (
@@ -196,6 +204,8 @@ class Harness:
             context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
         )
         self.probe = Probe(context, self.node.get_fully_qualified_name())
+        gc.collect()
+        gc.freeze()
         self.executors = []
         for n in (self.node, self.probe):
             ex = SingleThreadedExecutor(context=context)
@@ -215,6 +225,7 @@ class Harness:
         self.node.close()
         self.node.destroy_node()
         self.probe.destroy_node()
+        gc.unfreeze()
 
 
 def gap_free(stamps) -> bool:

@@ -103,8 +103,32 @@ def running(harness):
 # --- streaming ---------------------------------------------------------------------------------
 
 
+def keeps_real_time(node: CompressorVibNode, duration: float) -> tuple[int, int, float]:
+    """Samples the node computed over ``duration`` seconds of wall time and after, until its
+    model is caught up with the clock again (lag <= 0), from a caught-up start, and the samples
+    of the wall time that passed: both ends are 0 to one lead (<= 14 ms) ahead; also the worst lag
+    [s] seen, polled every 10 ms. Fails if the node skipped a backlog (an overrun) meanwhile or
+    is not caught up 1 s after the window.
+    """
+    wait_for(lambda: node.lag_s() <= 0.0, 2.0, 'the model caught up with the clock')
+    skipped0, step0, t0 = node.pacer.skipped_steps, node.plant.sim.state.step, time.time_ns()
+    worst, end = 0.0, time.monotonic() + duration
+    while time.monotonic() < end or node.lag_s() > 0.0:
+        worst = max(worst, node.lag_s())
+        assert time.monotonic() < end + 1.0, f'not caught up 1 s later (lag {node.lag_s()} s)'
+        time.sleep(0.01)
+    step1, t1 = node.plant.sim.state.step, time.time_ns()
+    assert node.pacer.skipped_steps == skipped0, 'the node skipped a backlog'
+    return (step1 - step0) // (20000 // IMU_RATE), round(IMU_RATE * (t1 - t0) * 1e-9), worst
+
+
 def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
     """The node samples at imu_rate in real time; what arrives here lies on that grid.
+
+    Real time: over 2 s and until the model is caught up again, the node computed the samples of
+    the wall time that passed (to within the lead at both ends, <= 14 ms) and skipped none. A
+    stall of the whole process (a loaded machine) may put it behind for a while (the worst lag
+    is in the message); a node slower than real time never catches up.
 
     Best effort over DDS into a subscriber that shares the GIL with the node: on a loaded machine
     some messages are dropped here, so the gap-free check of every stamp is on the node's side
@@ -113,16 +137,12 @@ def test_imu_arrives_at_the_configured_rate_with_gap_free_stamps(harness):
     p = harness.probe
     with p.imu_listening():
         time.sleep(0.2)
-        start, t0, step0 = len(p.imu), time.time_ns(), harness.node.plant.sim.state.step
-        time.sleep(2.0)
-        end, t1, step1 = len(p.imu), time.time_ns(), harness.node.plant.sim.state.step
+        start = len(p.imu)
+        sampled, expected, worst_lag = keeps_real_time(harness.node, 2.0)
+        end = len(p.imu)
+    # 2 % of >= 2 s: the lead at both ends (<= 14 ms) and reading the clock after the model
+    assert abs(sampled - expected) <= 0.02 * expected, (sampled, expected, worst_lag)
     rows = p.imu[start:end]
-    expected = IMU_RATE * (t1 - t0) * 1e-9
-    sampled = (step1 - step0) // (20000 // IMU_RATE)
-    assert abs(sampled - expected) <= 0.05 * expected, (
-        sampled,
-        expected,
-    )  # the node keeps real time
     assert len(rows) >= 0.5 * sampled, (len(rows), sampled)
     stamps = np.array([s for _, s in rows])
     assert np.all(np.diff(stamps) > 0) and np.all((stamps - harness.node.t0_ns) % IMU_NS == 0)
