@@ -29,7 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from mcap.reader import make_reader  # noqa: E402
 from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
 from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -178,6 +178,37 @@ def dominant_frequency(msg: Float64MultiArray) -> float:
     return float(freq[np.argmax(power)])
 
 
+class Spinner:
+    """An executor spinning ``nodes`` in a daemon thread until :meth:`stop`.
+
+    The thread checks a flag between ``spin_once`` calls; :meth:`stop` sets it, joins the thread
+    and only then shuts the executor down. ``Executor.shutdown`` from another thread while
+    ``spin`` runs destroys the guard condition under it (ros2/rclpy#968, open): seen here as
+    "'NoneType' object has no attribute 'handle'" in an executor thread at a fixture's teardown.
+    """
+
+    def __init__(self, context: Context, *nodes: Node):
+        self.executor = SingleThreadedExecutor(context=context)
+        for n in nodes:
+            self.executor.add_node(n)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set() and self.executor.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass  # the context was shut down: nothing left to spin
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=10.0)
+        assert not self.thread.is_alive(), 'the executor thread did not stop within 10 s'
+        self.executor.shutdown()
+
+
 class Harness:
     """The node and the probe, each spun by its own executor thread.
 
@@ -206,22 +237,15 @@ class Harness:
         self.probe = Probe(context, self.node.get_fully_qualified_name())
         gc.collect()
         gc.freeze()
-        self.executors = []
-        for n in (self.node, self.probe):
-            ex = SingleThreadedExecutor(context=context)
-            ex.add_node(n)
-            thread = threading.Thread(target=ex.spin, daemon=True)
-            thread.start()
-            self.executors.append((ex, thread))
+        self.spinners = [Spinner(context, n) for n in (self.node, self.probe)]
         self.stopped = False
 
     def stop(self) -> None:
         if self.stopped:
             return
         self.stopped = True
-        for ex, thread in self.executors:
-            ex.shutdown(timeout_sec=2.0)
-            thread.join(timeout=5.0)
+        for spinner in self.spinners:
+            spinner.stop()
         self.node.close()
         self.node.destroy_node()
         self.probe.destroy_node()
@@ -248,16 +272,11 @@ def assert_finished(path: Path) -> None:
 
 @contextlib.contextmanager
 def spinning(context: Context, *nodes: Node):
-    ex = SingleThreadedExecutor(context=context)
-    for n in nodes:
-        ex.add_node(n)
-    thread = threading.Thread(target=ex.spin, daemon=True)
-    thread.start()
+    spinner = Spinner(context, *nodes)
     try:
         yield
     finally:
-        ex.shutdown(timeout_sec=2.0)
-        thread.join(timeout=5.0)
+        spinner.stop()
         for n in nodes:
             if isinstance(n, CompressorVibNode):
                 n.close()

@@ -10,15 +10,14 @@ import json
 import random
 import socket
 import struct
-import threading
 import time
 
 import pytest
 import rclpy
+from helpers import Spinner
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -65,17 +64,10 @@ def live(tmp_path_factory):
     probe.motor = probe.create_publisher(
         Bool, node.full_names['motor/enable'], QOS_PROFILES['reliable']
     )
-    spinners = []
-    for n in (node, probe):
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(n)
-        thread = threading.Thread(target=ex.spin, daemon=True)
-        thread.start()
-        spinners.append((ex, thread))
+    spinners = [Spinner(ctx, n) for n in (node, probe)]
     yield node, probe
-    for ex, thread in spinners:
-        ex.shutdown(timeout_sec=2.0)
-        thread.join(timeout=5.0)
+    for spinner in spinners:
+        spinner.stop()
     node.close()
     node.destroy_node()
     probe.destroy_node()

@@ -26,6 +26,7 @@ from helpers import (
     DOMAIN,
     ROOT,
     Harness,
+    Spinner,
     assert_finished,
     gap_free,
     logging_node,  # noqa: F401
@@ -252,7 +253,7 @@ def test_fuzz_commands_parameters_and_services(tmp_path):
             fz.drain()
             node = fz.node
             step = node.plant.sim.state.step
-            assert all(t.is_alive() for _, t in h.executors), 'an executor thread died'
+            assert all(s.thread.is_alive() for s in h.spinners), 'an executor thread died'
             assert state_finite(node.plant.sim.state), node.plant.sim.state
             assert node.counters['rejected_inputs'] == fz.expected_rejected, (
                 node.counters,
@@ -426,17 +427,9 @@ def listener():
         ),
         QOS_PROFILES['reliable'],
     )
-    import threading
-
-    from rclpy.executors import SingleThreadedExecutor
-
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    thread = threading.Thread(target=ex.spin, daemon=True)
-    thread.start()
+    spinner = Spinner(ctx, node)
     yield node
-    ex.shutdown(timeout_sec=2.0)
-    thread.join(timeout=5.0)
+    spinner.stop()
     node.destroy_node()
     ctx.try_shutdown()
 
