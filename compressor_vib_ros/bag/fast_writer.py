@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import yaml
 
 from .chunk_file import COMPRESSORS, ChunkFile, cut_back
 from .chunk_records import ChunkRecords
@@ -79,7 +80,36 @@ class _Represented:
 
 
 class _Dumper(YAML_DUMPER):
-    """``metadata.YAML_DUMPER`` that represents a :class:`_Represented` once."""
+    """``metadata.YAML_DUMPER`` that represents a :class:`_Represented` once and looks up the
+    implicit tag of a scalar it has seen (:func:`_scalar_tag`).
+    """
+
+    def resolve(self, kind, value, implicit):
+        if kind is yaml.ScalarNode:
+            return _scalar_tag(value, implicit)
+        return super().resolve(kind, value, implicit)
+
+
+_RESOLVER = yaml.resolver.Resolver()  # YAML_DUMPER's resolver; no path resolvers: a pure function
+
+
+@functools.lru_cache(maxsize=4096)
+def _scalar_tag(value: str, implicit: tuple[bool, bool]) -> str:
+    """The tag PyYAML's resolver gives a plain scalar ``value``: the serializer asks twice a
+    scalar (~1700 regular-expression look-ups a sweep run's two records), most of them the
+    same topic names, types and QoS keys each time.
+    """
+    return _RESOLVER.resolve(yaml.ScalarNode, value, implicit)
+
+
+@functools.lru_cache(maxsize=8)
+def _represented_topics(topics: tuple[TopicSpec, ...]) -> tuple[_Represented, ...]:
+    """Each topic's metadata as a :class:`_Represented`, kept per process: a sweep worker's
+    runs (same topics) represent them once, not twice a bag (0.7-0.8 of a bag's 3.4 ms of
+    metadata YAML).
+    """
+    _, channels = _resolved(topics)
+    return tuple(_Represented(meta) for meta, _ in topics_metadata(channels.values()))
 
 
 def _represent_once(dumper, data: _Represented):
@@ -127,9 +157,7 @@ class ChunkWriter:
         self._path, self._chunk_size = path, chunk_size
         schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
-        self._topic_metadata = [
-            _Represented(meta) for meta, _ in topics_metadata(self._channels.values())
-        ]
+        self._topic_metadata = _represented_topics(tuple(topics))
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._last = {name: 0 for name in self._channels}
         self._records = ChunkRecords()

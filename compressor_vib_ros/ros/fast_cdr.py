@@ -107,20 +107,23 @@ def as_bytes(rows: np.ndarray) -> list[bytes]:
 @kernel
 def _fill(base, at, whole, values, out) -> None:
     """Row i of ``out`` = ``base`` with field j at byte ``at[j]``: ``values[i, j]`` as a
-    little-endian float64, or where ``whole[j]`` the low four bytes of its int64 (int32 and
-    uint32 alike: two's complement).
+    little-endian float64 (its IEEE bits), or where ``whole[j]`` the low four bytes of its
+    int64 (int32 and uint32 alike: two's complement).
+
+    Byte loops over the flat output, not slice assignments: numba builds an array view per
+    slice, which made a 324-byte Imu row cost ~160 ns; the loops take ~50 (same bytes,
+    ``test_fast_cdr.py`` compares them with rclpy's).
     """
-    real, integer = np.empty(1, np.float64), np.empty(1, np.int64)
-    real_bytes, integer_bytes = real.view(np.uint8), integer.view(np.uint8)
-    for i in range(values.shape[0]):
-        out[i, :] = base
+    n, size = out.shape
+    flat, bits = out.reshape(-1), values.view(np.int64)
+    for i in range(n):
+        row = i * size
+        for k in range(size):
+            flat[row + k] = base[k]
         for j in range(at.shape[0]):
-            if whole[j]:
-                integer[0] = np.int64(values[i, j])
-                out[i, at[j] : at[j] + 4] = integer_bytes[:4]
-            else:
-                real[0] = values[i, j]
-                out[i, at[j] : at[j] + 8] = real_bytes
+            word, width = (np.int64(values[i, j]), 4) if whole[j] else (bits[i, j], 8)
+            for b in range(width):
+                flat[row + at[j] + b] = np.uint8((word >> (8 * b)) & 0xFF)
 
 
 @functools.lru_cache(maxsize=64)

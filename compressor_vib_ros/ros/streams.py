@@ -26,6 +26,7 @@ import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import Imu, JointState
 
+from ..model._jit import kernel
 from ..model.params import Compressor
 from ..model.plant import Plant, PlantBlock
 from ..model.sampling import require_decimation
@@ -139,7 +140,7 @@ class Streams:
         return self._batch(self._imu_topics[i], self._imu[i], st, values)
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
-        keep = pb.block.state_index % self.motion_dec == 0
+        keep = _multiples(pb.block.state_index, self.motion_dec)
         idx = pb.block.state_index[keep]
         if not len(idx):
             return []
@@ -154,7 +155,7 @@ class Streams:
         return out
 
     def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
-        keep = pb.block.index % self.shaft_dec == 0
+        keep = _multiples(pb.block.index, self.shaft_dec)
         idx = pb.block.index[keep]
         if not len(idx):
             return []
@@ -173,10 +174,34 @@ def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray
     :meth:`PatchEncoder.fill`: the header's sec and nanosec (whole numbers, exact in a double),
     then ``fields`` columns for the caller to fill.
     """
-    st = stamps(t0_ns, index, rate)
-    out = np.empty((len(st), 2 + fields))
-    out[:, 0], out[:, 1] = np.divmod(st, 1_000_000_000)
+    out = np.empty((len(index), 2 + fields))
+    st = stamps(t0_ns, index, rate, split=out)
     return st, out
+
+
+def _multiples(index: np.ndarray, dec: int) -> slice | np.ndarray:
+    """The rows of ``index`` that are multiples of ``dec``. A block's steps (and its state
+    steps) are evenly spaced (``integrator.Block``): where they are (:func:`_spacing`),
+    starting at a multiple of a spacing that divides ``dec``, a slice (the rows as views, not
+    copied through a mask: ~25 us a paper-run block less); else the boolean mask.
+    """
+    step = _spacing(index)
+    first = int(index[0]) if step else 0
+    if step and dec % step == 0 and first % step == 0:
+        return slice(-first % dec // step, None, dec // step)
+    return index % dec == 0
+
+
+@kernel
+def _spacing(index: np.ndarray) -> int:
+    """The spacing of an evenly spaced increasing ``index`` of two or more; else 0."""
+    if index.shape[0] < 2 or index[1] <= index[0]:
+        return 0
+    step = index[1] - index[0]
+    for i in range(2, index.shape[0]):
+        if index[i] - index[i - 1] != step:
+            return 0
+    return step
 
 
 def _header_fields() -> dict[str, str]:
@@ -194,11 +219,16 @@ def _pose_fields() -> dict[str, str]:
     return fields | {f'pose.orientation.{a}': 'float64' for a in 'xyzw'}
 
 
+@kernel
 def _pose_values(q6: np.ndarray, out: np.ndarray) -> None:
     """Position and unit quaternion of a small rotation vector theta into ``out`` (n x 7,
-    pose.position xyz then pose.orientation xyzw): q = (theta/2, sqrt(1-|theta/2|^2)).
+    pose.position xyz then pose.orientation xyzw): q = (theta/2, sqrt(1-|theta/2|^2)), the
+    square root of 0 where |theta/2| > 1. Compiled: the NumPy version's dozen calls on a
+    block's 125 rows took 22 us.
     """
-    out[:, :3] = q6[:, :3]
-    half = out[:, 3:6]
-    np.multiply(q6[:, 3:6], 0.5, out=half)
-    out[:, 6] = np.sqrt(np.maximum(1.0 - (half * half).sum(axis=1), 0.0))
+    for i in range(q6.shape[0]):
+        for a in range(3):
+            out[i, a] = q6[i, a]
+            out[i, 3 + a] = q6[i, 3 + a] * 0.5
+        norm = out[i, 3] * out[i, 3] + out[i, 4] * out[i, 4] + out[i, 5] * out[i, 5]
+        out[i, 6] = np.sqrt(np.maximum(1.0 - norm, 0.0))

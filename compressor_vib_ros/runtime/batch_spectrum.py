@@ -7,11 +7,15 @@ segment). An offline recording asks for a spectrum at most once a block (the run
 are 0.25 s, the spectrum period 0.5 s by default), so :class:`BatchSpectrum` keeps the latest
 samples in a linear buffer, channels first, and computes a spectrum from a strided
 ``(channels, averages, length)`` view of them: one mean, one window product and one
-``scipy.fft.rfft`` over the last axis for all segments. The powers are then added segment by
-segment in the analyzer's order (``acc += re^2; acc += im^2``) and scaled as it does, so each
-value is the same sequence of floating-point operations as the analyzer's (checked against it
-in ``test/runtime/test_batch_spectrum.py``). Paper run, 26 spectra of 4 x 4096 samples:
-about 290 instead of 390 us a spectrum.
+``scipy.fft.rfft`` over the last axis for all segments (the detrended, windowed segments in a
+work buffer kept between spectra). The powers are then added segment by segment in the
+analyzer's order (``acc += re^2; acc += im^2``) and scaled as it does, in one compiled pass
+(:func:`_amplitudes`; done with NumPy it was 16 calls over strided real and imaginary views),
+so each value is the same sequence of floating-point operations as the analyzer's (checked
+against it in ``test/runtime/test_batch_spectrum.py``). Paper run, 26 spectra of 4 x 4096
+samples: about 290 instead of 390 us a spectrum; then with the buffer and the compiled pass
+250-260 instead of 365-375 us (microbenchmark, best of 5, one process, rfft 143 us of it), 415-432
+instead of 479-500 on the loaded machine (1-minute load 1.85).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import numpy as np
 from scipy import fft, signal
 
 from ..model import params
+from ..model._jit import kernel
 from ..model.spectrum import SCIPY_WINDOWS, Spectrum, SpectrumAnalyzer
 
 
@@ -36,9 +41,9 @@ class BatchSpectrum:
         one_sided = np.full(n // 2 + 1, 2.0)
         one_sided[0] = one_sided[-1] = 1.0
         if s.scaling == 'amplitude':  # as the analyzer: amplitude^2 = (2 |X| / S1)^2
-            self._power_scale = one_sided**2 / s1**2
+            power_scale = one_sided**2 / s1**2
         else:
-            self._power_scale = one_sided / (float(sample_rate) * s2)
+            power_scale = one_sided / (float(sample_rate) * s2)
         a = self._bins
         self._fields = {  # of every Spectrum but its values and end
             'frequencies': a.frequencies,
@@ -50,6 +55,8 @@ class BatchSpectrum:
             'detrend': s.detrend,
         }
         self._samples = np.empty((int(channels), 2 * self._bins.span))  # latest, channels first
+        self._work = np.empty((int(channels), s.averages, n))  # detrended, windowed segments
+        self._scale = power_scale / s.averages  # the analyzer's order: the scale first
         self._used = self._count = 0
 
     @property
@@ -97,18 +104,34 @@ class BatchSpectrum:
             raise RuntimeError(f'spectrum needs {a.span} samples, only {self._count} pushed')
         s = a.settings
         latest = self._samples[:, self._used - a.span : self._used]
-        segments = np.lib.stride_tricks.sliding_window_view(latest, s.length, axis=1)[:, :: a.hop]
-        work = (
-            segments - segments.mean(axis=2, keepdims=True)
-            if s.detrend == 'constant'
-            else segments.copy()
+        row, col = latest.strides  # the averages segments, hop apart (as_strided: 5 us, not 18)
+        segments = np.lib.stride_tricks.as_strided(
+            latest, (len(latest), s.averages, s.length), (row, a.hop * col, col), writeable=False
         )
-        work *= self._window
-        spec = fft.rfft(work, axis=2, overwrite_x=True)
-        acc = np.zeros(spec.shape[::2])
-        for j in range(s.averages):  # the analyzer's order of additions
-            acc += np.square(spec[:, j].real)
-            acc += np.square(spec[:, j].imag)
-        values = acc * (self._power_scale / s.averages)
-        np.sqrt(values, out=values)
+        if s.detrend == 'constant':
+            np.subtract(segments, segments.mean(axis=2, keepdims=True), out=self._work)
+        else:
+            np.copyto(self._work, segments)
+        np.multiply(self._work, self._window, out=self._work)
+        spec = fft.rfft(self._work, axis=2)
+        values = np.empty(spec.shape[::2])
+        _amplitudes(spec, self._scale, values)
         return Spectrum(**self._fields, values=values, end_sample=self._count)
+
+
+@kernel
+def _amplitudes(spec, scale, out) -> None:
+    """``out[c, k] = sqrt(scale[k] * sum_j (re^2 + im^2))`` of ``spec[c, j, k]`` (channels,
+    segments, bins), added as the analyzer does: ``acc += re*re; acc += im*im``, segment by
+    segment from 0.0.
+    """
+    channels, segments, bins = spec.shape
+    for c in range(channels):  # segment by segment over all bins: contiguous, 13 us not 24
+        out[c, :] = 0.0
+        for j in range(segments):
+            for k in range(bins):
+                z = spec[c, j, k]
+                out[c, k] += z.real * z.real
+                out[c, k] += z.imag * z.imag
+        for k in range(bins):
+            out[c, k] = np.sqrt(out[c, k] * scale[k])

@@ -128,25 +128,26 @@ def test_rosbags_reads_every_message(tmp_path, batches):
 
 
 def test_yaml_text_is_bag_writers(batches, tmp_path):
-    """Also the records' text, whose topics' nodes are represented once and reused: the
-    opening record (no message yet) and the closing one in the file are BagWriter's YAML of
-    the same metadata.
+    """Also the records' text, whose topics' nodes are represented once per process and
+    reused: the opening record (no message yet) and the closing one in each file, also of a
+    second writer of the same topics, are BagWriter's YAML of the same metadata.
     """
     topics, items = batches
-    path = tmp_path / 'run.mcap'
-    bag = ChunkWriter(path, topics)
-    expected_opening = dump_yaml(bag.bag_metadata())
-    for topic, times, payloads in items:
-        bag.write_many(topic, times, payloads)
-    bag.close()
-    meta = bag.bag_metadata()
-    assert fast_writer._yaml(meta) == dump_yaml(meta)
-    with open(path, 'rb') as f:
-        records = list(make_reader(f).iter_metadata())
-    opening, closing = (r.metadata['serialized_metadata'] for r in records)
-    assert [r.name for r in records] == ['rosbag2', 'rosbag2']
-    assert opening == expected_opening and 'message_count: 0' in opening
-    assert closing == dump_yaml(meta) and closing != opening
+    for name in ('run.mcap', 'again.mcap'):
+        path = tmp_path / name
+        bag = ChunkWriter(path, topics)
+        expected_opening = dump_yaml(bag.bag_metadata())
+        for topic, times, payloads in items:
+            bag.write_many(topic, times, payloads)
+        bag.close()
+        meta = bag.bag_metadata()
+        assert fast_writer._yaml(meta) == dump_yaml(meta)
+        with open(path, 'rb') as f:
+            records = list(make_reader(f).iter_metadata())
+        opening, closing = (r.metadata['serialized_metadata'] for r in records)
+        assert [r.name for r in records] == ['rosbag2', 'rosbag2']
+        assert opening == expected_opening and 'message_count: 0' in opening
+        assert closing == dump_yaml(meta) and closing != opening
 
 
 def test_bad_input_is_refused(tmp_path, batches):

@@ -117,6 +117,31 @@ def test_a_field_that_changes_the_layout_is_refused():
         PatchEncoder(JointState(name=['a']), {'position.0': 'float64'})
 
 
+def test_fill_is_numpy_byte_views_of_the_values():
+    """The compiled fill against an independent NumPy construction: the template tiled, each
+    float64 field its ``<f8`` bytes (NaN, inf, -0.0 and subnormals too: the IEEE bits), each
+    int32/uint32 field the ``<i4``/``<u4`` bytes of the whole number (the range edges too).
+    """
+    m = Imu()
+    m.header.frame_id = 'housing_top'
+    fields = {'header.stamp.sec': 'int32', 'header.stamp.nanosec': 'uint32'}
+    enc = PatchEncoder(m, fields | {f'linear_acceleration.{a}': 'float64' for a in 'xyz'})
+    rng = np.random.default_rng(7)
+    n = 257
+    values = np.empty((n, 5))
+    values[:, 0] = rng.integers(-(2**31), 2**31, n)
+    values[:, 1] = rng.integers(0, 2**32, n)
+    values[:, 2:] = rng.standard_normal((n, 3)) * 10.0 ** rng.integers(-300, 300, (n, 3))
+    values[:4, 0], values[:4, 1] = [-(2**31), 2**31 - 1, -1, 0], [0, 2**32 - 1, 1, 2**31]
+    values[:5, 2] = [np.nan, np.inf, -np.inf, -0.0, 5e-324]
+    expected = np.tile(enc.base, (n, 1))
+    for j, (at, dtype) in enumerate(enc.fields.values()):
+        column = values[:, j].astype(dtype.newbyteorder('<'))
+        expected[:, at : at + dtype.itemsize] = column.view(np.uint8).reshape(n, -1)
+    assert np.array_equal(enc.fill(values), expected)
+    assert enc.fill(values[:0]).shape == (0, enc.size)
+
+
 def test_rows_are_the_same_bytes_as_as_bytes():
     enc = PatchEncoder(imu_template('housing'), {'linear_acceleration.x': 'float64'})
     cols = {'linear_acceleration.x': np.linspace(-1.0, 1.0, 7)}

@@ -22,7 +22,7 @@ from scipy import signal
 from compressor_vib_ros.model.params import SpectrumSettings
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.model.spectrum import SCIPY_WINDOWS, SpectrumAnalyzer
-from compressor_vib_ros.runtime.batch_spectrum import BatchSpectrum
+from compressor_vib_ros.runtime.batch_spectrum import BatchSpectrum, _amplitudes
 from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
 
 EPS = np.finfo(float).eps
@@ -144,3 +144,22 @@ def test_an_offline_monitor_reports_what_the_nodes_does(comp):
                 else:
                     assert b[key] == value
     assert spectra > 10
+
+
+@pytest.mark.parametrize('segments', [1, 4, 7])
+def test_compiled_amplitudes_are_the_numpy_sums_bit_for_bit(segments):
+    """The compiled pass against the NumPy loop it replaced (the analyzer's): the same
+    additions in the same order, so the same bits (no tolerance).
+    """
+    rng = np.random.default_rng(segments)
+    spec = rng.standard_normal((3, segments, 2049)) + 1j * rng.standard_normal((3, segments, 2049))
+    spec *= 10.0 ** rng.integers(-8, 8, spec.shape)
+    scale = rng.uniform(0.5, 2.0, 2049) * 1e-7
+    acc = np.zeros((3, 2049))
+    for j in range(segments):
+        acc += np.square(spec[:, j].real)
+        acc += np.square(spec[:, j].imag)
+    expected = np.sqrt(acc * scale)
+    out = np.empty((3, 2049))
+    _amplitudes(spec, scale, out)
+    assert np.array_equal(out, expected)
