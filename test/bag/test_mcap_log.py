@@ -5,11 +5,13 @@
 from __future__ import annotations
 
 import errno
+import gc
 import io
 import os
 import re
 import struct
 import time
+import weakref
 from pathlib import Path
 
 import pytest
@@ -523,6 +525,21 @@ def test_rotation_by_size(tmp_path, items):
     writer = write_bag(tmp_path / 'size', items, max_bytes=60_000, chunk_size=32 << 10)
     _check_split(writer, items, tmp_path / 'size')
     assert all(f.stat().st_size < 60_000 + (32 << 10) + 30_000 for f in writer.files)
+
+
+def test_a_rotated_file_frees_its_chunk_writer(tmp_path, items):
+    """Once a file is finished nothing holds its ``ChunkFile`` (zstd context, indexes, buffers):
+    the list of files done kept it, 0.87 MB of RSS per rotation in a live node.
+    """
+    bag = BagWriter(tmp_path / 'rot', TOPICS, max_duration=0.5, flush_period=0.2)
+    first = weakref.ref(bag._file.chunks)  # the open file's writer (private: nothing shows it)
+    for topic, msg, t, pub in items:
+        bag.write(topic, msg, t, pub)
+    assert len(bag.files) > 1
+    gc.collect()
+    assert first() is None
+    bag.close()
+    _check_split(bag, items, tmp_path / 'rot')
 
 
 # --- crash safety ------------------------------------------------------------------------------
