@@ -119,10 +119,10 @@ def in_time_order(parts: Sequence[Framed]) -> Framed:
     are not moved. Out-of-order records are gathered by pyarrow's ``take`` (a C++ gather of a
     binary array; no per-record Python work).
     """
-    times = np.concatenate([p.times for p in parts]) if len(parts) > 1 else parts[0].times
-    lengths = np.concatenate([p.lengths for p in parts]) if len(parts) > 1 else parts[0].lengths
-    channels = np.concatenate([p.channels for p in parts]) if len(parts) > 1 else parts[0].channels
-    data = np.concatenate([p.data for p in parts]) if len(parts) > 1 else parts[0].data
+    data, lengths, times, channels = (
+        np.concatenate([getattr(p, f) for p in parts]) if len(parts) > 1 else getattr(parts[0], f)
+        for f in ('data', 'lengths', 'times', 'channels')
+    )
     if (np.diff(times) >= 0).all():
         return Framed(data, lengths, times, channels)
     order = np.argsort(times, kind='stable')
