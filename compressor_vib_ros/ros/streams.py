@@ -140,12 +140,10 @@ class Streams:
         return self._batch(self._imu_topics[i], self._imu[i], st, values)
 
     def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
-        keep = _multiples(pb.block.state_index, self.motion_dec)
-        idx = pb.block.state_index[keep]
-        if not len(idx):
+        due = self._decimated(pb.block.state_index, pb.block.states, self.motion_dec, 7)
+        if due is None:
             return []
-        x = pb.block.states[keep]
-        st, pose = stamped(self.t0_ns, idx, self.rate, 7)
+        st, pose, x = due
         _pose_values(x[:, :6], pose[:, 2:])
         out = [self._batch('kit/pose', self._pose, st, pose)]
         if self._gather is not None:
@@ -155,18 +153,26 @@ class Streams:
         return out
 
     def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
-        keep = _multiples(pb.block.index, self.shaft_dec)
-        idx = pb.block.index[keep]
-        if not len(idx):
+        due = self._decimated(pb.block.index, pb.block.shaft, self.shaft_dec)
+        if due is None:
             return []
-        sh = pb.block.shaft[keep]
-        st, values = stamped(self.t0_ns, idx, self.rate)
+        st, values, sh = due
         values[:, 2], values[:, 3], values[:, 4] = (
             np.mod(sh[:, 0], 2 * math.pi),
             sh[:, 1],
             sh[:, 3],
         )
         return [self._batch('shaft/state', self._joint, st, values)]
+
+    def _decimated(self, index: np.ndarray, rows: np.ndarray, dec: int, fields: int = 3):
+        """The steps of ``index`` (and their ``rows``) that are multiples of ``dec``: their
+        stamps, :func:`stamped` values and rows; None when the block has none.
+        """
+        keep = _multiples(index, dec)
+        idx = index[keep]
+        if not len(idx):
+            return None
+        return *stamped(self.t0_ns, idx, self.rate, fields), rows[keep]
 
 
 def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray, np.ndarray]:

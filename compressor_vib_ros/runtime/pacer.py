@@ -276,7 +276,7 @@ class Pacer:
         at or before it (or at the last command's step, if later), which is built and released
         at this wake-up (no lead after a command: module docstring).
         """
-        end, final = pipe.step + n, -1 if due_ns is None else pipe.step_at(due_ns + 1) - 1
+        end, final = pipe.step + n, -1 if due_ns is None else _last_due(pipe, due_ns)
         applied = False
         while (
             self._commands
@@ -312,7 +312,7 @@ class Pacer:
         """
         if not self._pieces or self._pieces[-1].built:
             return  # nothing new (most wake-ups: the lead is built)
-        final = None if due_ns is None or not self._final_only else pipe.step_at(due_ns + 1) - 1
+        final = None if due_ns is None or not self._final_only else _last_due(pipe, due_ns)
         new = [
             i
             for i, p in enumerate(self._pieces)
@@ -379,7 +379,7 @@ class Pacer:
         end = pipe.step
         if steps[0] < end:
             self._rewind(pipe, steps[0])
-        final = -1 if due_ns is None else min(end, pipe.step_at(due_ns + 1) - 1)
+        final = -1 if due_ns is None else min(end, _last_due(pipe, due_ns))
         for step, (_, apply) in zip(steps, ready):
             self._to_command(pipe, step, final)
             apply()
@@ -408,3 +408,8 @@ class Pacer:
         pipe.model_restore(self._pieces[i].saved)
         del self._pieces[i:]
         self.rollbacks += 1
+
+
+def _last_due(pipe: Pipeline, due_ns: int) -> int:
+    """The last step of ``pipe`` stamped at or before ``due_ns``: what a wake-up releases."""
+    return pipe.step_at(due_ns + 1) - 1
