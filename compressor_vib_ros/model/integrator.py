@@ -315,12 +315,11 @@ class Simulator:
         """Advance ``n`` whole steps; inputs set before the call apply from its first step."""
         if n < 0:
             raise ValueError(f'step count must be >= 0, got {n}')
-        if not (math.isfinite(self.line_frequency) and self.line_frequency > 0.0):
-            raise ValueError(
-                f'line frequency must be finite and > 0 Hz, got {self.line_frequency}'
-            )
+        hz = self.line_frequency
+        if not (math.isfinite(hz) and hz > 0.0):
+            raise ValueError(f'line frequency must be finite and > 0 Hz, got {hz}')
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
-        op = line_point(float(self.line_frequency), bool(self.motor_on), self._m, self._p)
+        op = line_point(hz, bool(self.motor_on), self._m, self._p)
         if not prescribed:  # inputs may have changed since the last step: restart the slope
             s.alpha = slope(s.beta, s.w, s.gas_c, self._table, op, self._g)
             load_at(
@@ -338,7 +337,7 @@ class Simulator:
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
         st = np.array([s.beta, s.w, s.alpha, s.gas_c, s.gyro[0], s.gyro[1]])
-        wk, (kc, kr) = self._work, self.modal.padded_modes()
+        wk, (kc, kr) = self._work, self.modal.padded_modes
         self.modal.pack(s.zt, wk)
         drive = np.array([*self.drive, self._m[motor.POLES]])
         advance(

@@ -15,6 +15,7 @@ modes (padded to LANES), N_SEGMENTS segments of KC values, then for the ``KR`` r
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,6 +131,7 @@ class ModalPropagator:
         dm = (cm @ self.gb).real + (0.0 if dmat is None else dmat)
         return np.ascontiguousarray(cm), np.ascontiguousarray(dm)
 
+    @functools.cached_property
     def padded_modes(self) -> tuple[int, int]:
         """(KC, KR): the numbers of complex and real modes, each padded to a multiple of LANES (the
         padding modes stay zero).
@@ -145,7 +147,7 @@ class ModalPropagator:
         ``contact`` (2 x n) the contact's closure and closing speed, ``e_contact`` (modes) is
         the modal input of the held contact force; the state segments are left zero.
         """
-        (kc, kr), nc = self.padded_modes(), self.n_complex
+        (kc, kr), nc = self.padded_modes, self.n_complex
         nr = self.d.shape[0] - nc
         cx, rl = slice(0, nc), slice(nc, None)
         om, ct = omega @ self.vw, contact @ self.vw
@@ -187,7 +189,7 @@ class ModalPropagator:
         """(Cr, Dm) with ``C x + D u = Cr [Re zt_c; Im zt_c; zt_r] + Dm u`` (the kernel's history
         rows), Cr (rows x (2 KC + KR)) zero-padded.
         """
-        (kc, kr), nc = self.padded_modes(), self.n_complex
+        (kc, kr), nc = self.padded_modes, self.n_complex
         cm, dm = self.output(c, dmat)
         nr = cm.shape[1] - nc
         cr = np.zeros((cm.shape[0], 2 * kc + kr))
@@ -200,20 +202,22 @@ class ModalPropagator:
 
     def pack(self, zt: np.ndarray, wk: np.ndarray) -> None:
         """Write the modal state ``zt`` into the state segments of the work vector ``wk``."""
-        (kc, _), nc = self.padded_modes(), self.n_complex
+        (kc, _), nc = self.padded_modes, self.n_complex
         rb = N_SEGMENTS * kc
-        wk[SEG_ZR * kc : SEG_ZR * kc + nc], wk[SEG_ZI * kc : SEG_ZI * kc + nc] = (
-            zt[:nc].real,
-            zt[:nc].imag,
-        )
-        wk[rb : rb + zt.shape[0] - nc] = zt[nc:].real
+        wk[SEG_ZR * kc : SEG_ZR * kc + nc] = zt.real[:nc]
+        wk[SEG_ZI * kc : SEG_ZI * kc + nc] = zt.imag[:nc]
+        wk[rb : rb + zt.shape[0] - nc] = zt.real[nc:]
 
     def unpack(self, wk: np.ndarray) -> np.ndarray:
         """The modal state zt (complex, real modes with zero imaginary part) from ``wk``."""
-        (kc, _), nc = self.padded_modes(), self.n_complex
-        rb, nr = N_SEGMENTS * kc, self.d.shape[0] - nc
-        zc = wk[SEG_ZR * kc : SEG_ZR * kc + nc] + 1j * wk[SEG_ZI * kc : SEG_ZI * kc + nc]
-        return np.concatenate([zc, wk[rb : rb + nr].astype(complex)])
+        (kc, _), nc = self.padded_modes, self.n_complex
+        rb = N_SEGMENTS * kc
+        zt = np.empty(self.d.shape[0], complex)
+        zt.real[:nc] = wk[SEG_ZR * kc : SEG_ZR * kc + nc]
+        zt.imag[:nc] = wk[SEG_ZI * kc : SEG_ZI * kc + nc]
+        zt.real[nc:] = wk[rb : rb + zt.shape[0] - nc]
+        zt.imag[nc:] = 0.0
+        return zt
 
     def to_modal(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Zt from the physical state x and current load u (real modes: real part)."""

@@ -58,14 +58,19 @@ OP_DRY_T, OP_DRY_INV_W, OP_STATIC_T, OP_STICK_W = N_OP, N_OP + 1, N_OP + 2, N_OP
 N_LINE = N_OP + 4  # entries of line_point()
 
 
-def line_point(line_hz: float, on: bool, m: np.ndarray, p: np.ndarray) -> np.ndarray:
+@kernel
+def line_point(line_hz, on, m, p):
     """The shaft line's constants at a line frequency: the motor's operating point
     (:func:`motor.operating_point`) followed by the dry friction ``T_c`` [N m], ``1 / w_c``
     [s/rad], the breakaway torque ``T_s`` [N m] and the stick window ``w_s`` [rad/s].
+    Compiled: it is computed at every :meth:`.integrator.Simulator.step` call (a setpoint
+    stream's many short ones).
     """
-    return np.concatenate(
-        [operating_point(line_hz, on, m), [p[T_DRY], 1.0 / p[W_DRY], p[T_STATIC], p[W_STICK]]]
-    )
+    out = np.empty(N_LINE)
+    out[:N_OP] = operating_point(line_hz, on, m)
+    out[OP_DRY_T], out[OP_DRY_INV_W] = p[T_DRY], 1.0 / p[W_DRY]
+    out[OP_STATIC_T], out[OP_STICK_W] = p[T_STATIC], p[W_STICK]
+    return out
 
 
 @inline_kernel
