@@ -11,6 +11,9 @@ model time, and an offline ramp vs a constant line.
    node's ROS clock, the same clock), and the count of effects stamped before the command was sent.
    ``shaft/state`` comes at ``shaft_rate`` (250 Hz at the defaults: 4 ms between samples), so the
    measured figure includes up to one shaft period of sampling; ``--shaft-rate`` changes it.
+   Without that sampling: the stamp the node logged each command at in its bag (the step it
+   took effect at, :mod:`compressor_vib_ros.ros.commands`) minus the instant it was sent; the
+   ``shaft/state`` figure checks that the physics shows the effect from there on.
 3. The floor: a bare rclpy process (``--receiver``: one node, a reliable ``line/frequency``
    subscription as the node's, ``EventsExecutor`` as the node's ``main()``) receiving the same
    stream, with messages and with ``raw=True``, and idle (no stream): its CPU is what rclpy costs
@@ -60,11 +63,15 @@ from bench_node import (  # noqa: E402
     machine,
     write_results,
 )
+from mcap.reader import make_reader  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
+
+from compressor_vib_ros.bag.inspect import mcap_files  # noqa: E402
 
 DOMAIN = int(_DOMAIN) if _DOMAIN else bench_node.DOMAIN
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)  # the node's and the floor's processes inherit it
@@ -124,8 +131,10 @@ def first_effect(sub: StampedSubscriber, since_ns: int, predicate, timeout: floa
     return None
 
 
-def latency_trials(sub: StampedSubscriber, trials: int) -> dict[str, list[tuple[float, float]]]:
-    """(model-time latency, wall latency to reception) [ms] of motor off and motor on."""
+def latency_trials(sub: StampedSubscriber, trials: int, sent: list) -> dict[str, list[tuple]]:
+    """(model-time latency, wall latency to reception) [ms] of motor off and motor on; each
+    command's (name, trial, send instant [ns], value) appended to ``sent``.
+    """
     out = {'motor/enable false -> torque 0': [], 'motor/enable true -> torque > 0': []}
     spinning = lambda s, tq: s > 40.0 and tq > 0.0  # noqa: E731
     for _ in range(trials):
@@ -137,14 +146,42 @@ def latency_trials(sub: StampedSubscriber, trials: int) -> dict[str, list[tuple[
             ('motor/enable false -> torque 0', False, lambda s, tq: tq == 0.0),
             ('motor/enable true -> torque > 0', True, lambda s, tq: tq > 0.0),
         ):
-            sent = time.time_ns()
+            at = time.time_ns()
             sub.motor.publish(Bool(data=on))
-            hit = first_effect(sub, sent, effect)
+            sent.append((name, len(out[name]), at, on))
+            hit = first_effect(sub, at, effect)
             out[name].append(
-                ((hit[0] - sent) * 1e-6, (hit[1] - sent) * 1e-6) if hit else (math.nan, math.nan)
+                ((hit[0] - at) * 1e-6, (hit[1] - at) * 1e-6) if hit else (math.nan, math.nan)
             )
         time.sleep(0.5)
     return out
+
+
+def effect_stamps(bag_dir: Path) -> list[tuple[int, bool]]:
+    """(log time [ns], value) of every ``motor/enable`` in the node's bag, in log-time order:
+    the node logs a command at the stamp of the step it took effect at.
+    """
+    out = []
+    for file in mcap_files(bag_dir):
+        with file.open('rb') as f:
+            for _, _, message in make_reader(f).iter_messages(topics=['/motor/enable']):
+                out.append((message.log_time, deserialize_message(message.data, Bool).data))
+    return sorted(out)
+
+
+def add_effect_latency(lat: dict, sent: dict, effects: list[tuple[int, bool]]) -> None:
+    """Append to each trial's figures the latency to its effect step [ms] (logged stamp minus
+    send instant): the bag's last commands matched to the ones sent, case by case in the order
+    they ran (the same values, or RuntimeError).
+    """
+    sends = [(case, *row) for case, rows in sent.items() for row in rows]
+    effects = effects[len(effects) - len(sends) :]
+    if len(effects) != len(sends) or any(
+        row[-1] != value for row, (_, value) in zip(sends, effects)
+    ):
+        raise RuntimeError(f'{len(sends)} commands sent, the bag logged {len(effects)}')
+    for (case, name, k, at, _), (stamp, _) in zip(sends, effects):
+        lat[case][name][k] += ((stamp - at) * 1e-6,)
 
 
 def cpu_window(node: NodeProcess, seconds: float) -> float:
@@ -212,7 +249,7 @@ def node_runs(args) -> tuple[dict, dict]:
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(sub)
     threading.Thread(target=ex.spin, daemon=True).start()
-    cpu, lat = {}, {}
+    cpu, lat, sent = {}, {}, {'with the stream': [], 'without the stream': []}
     try:
         floor = floor_runs(sub, args)
         node = NodeProcess(*([f'shaft_rate:={args.shaft_rate}'] if args.shaft_rate else []))
@@ -226,11 +263,16 @@ def node_runs(args) -> tuple[dict, dict]:
             with Stream(sub, args.stream_rate) as stream:
                 time.sleep(1.0)
                 cpu['line/frequency stream'] = cpu_window(node, args.duration)
-                lat['with the stream'] = latency_trials(sub, args.trials)
+                lat['with the stream'] = latency_trials(sub, args.trials, sent['with the stream'])
             cpu['stream rate [Hz]'] = stream.sent / stream.seconds
             sub.line.publish(Float64(data=60.0))
             time.sleep(2.0)
-            lat['without the stream'] = latency_trials(sub, args.trials)
+            lat['without the stream'] = latency_trials(
+                sub, args.trials, sent['without the stream']
+            )
+            node.stop(cleanup=False)
+            add_effect_latency(lat, sent, effect_stamps(Path(node.tmp.name)))
+            node.tmp.cleanup()
         except Exception:
             print(f'node stderr:\n{node.stop()[-4000:]}', file=sys.stderr)
             raise
@@ -339,17 +381,20 @@ def fmt_in_process(seconds: float, repeats: int) -> list[str]:
 
 
 def fmt_latency(lat: dict) -> list[str]:
+    """Per case: the effect step's latency (the bag) and the effect in ``shaft/state``."""
     lines = [
-        '| command -> effect | stream | trials | model time p50 [ms] | model time max [ms] | '
-        'effects stamped before the command was sent | reception p50 [ms] | reception max [ms] |',
-        '|---|---|---|---|---|---|---|---|',
+        '| command -> effect | stream | trials | effect step p50 [ms] | effect step max [ms] | '
+        'effect steps before the command was sent | in shaft/state p50 [ms] | '
+        'in shaft/state max [ms] | shaft/state before sent | reception p50 [ms] | '
+        'reception max [ms] |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for stream, rows in lat.items():
         for name, values in rows.items():
-            v = np.array(values)
-            model, wall = v[:, 0], v[:, 1]
+            model, wall, step = np.array(values).T
             lines.append(
                 f'| {name} | {stream} | {np.sum(np.isfinite(model))}/{len(model)} | '
+                f'{np.median(step):.2f} | {np.max(step):.2f} | {int(np.sum(step < 0))} | '
                 f'{np.nanmedian(model):.2f} | {np.nanmax(model):.2f} | {int(np.sum(model < 0))} | '
                 f'{np.nanmedian(wall):.2f} | {np.nanmax(wall):.2f} |'
             )

@@ -121,14 +121,18 @@ class NodeProcess:
                 raise RuntimeError('node did not start')
             time.sleep(0.05)
 
-    def stop(self) -> str:
+    def stop(self, cleanup: bool = True) -> str:
+        """Stop the node (SIGINT: it finishes its bag); its stderr. ``cleanup``: remove the bag
+        (else the caller reads it in ``tmp`` and removes it).
+        """
         self.proc.send_signal(2)
         try:
             _, err = self.proc.communicate(timeout=20)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             _, err = self.proc.communicate()
-        self.tmp.cleanup()
+        if cleanup:
+            self.tmp.cleanup()
         return err
 
     def bag_bytes(self) -> int:
