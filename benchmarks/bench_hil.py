@@ -38,7 +38,6 @@ Usage (``ROS_DOMAIN_ID``, when set, is the domain of every process; else a rando
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import os
 import random
@@ -339,14 +338,11 @@ def in_process(seconds: float, stream: bool) -> float:
     pacer = Pacer(PacerSettings(), plant.rate)
     pacer.barrier(pipe)
 
-    def set_line(hz: float) -> None:
-        plant.sim.line_frequency = hz
-
     def wake_up(due: int) -> None:
         for half in (2, 1) if stream else ():
             arrival = due - half * 1_000_000 + int(rng.integers(1, 1_000_000))
             hz = 60.0 + 10.0 * math.sin(math.pi * arrival * 1e-9)
-            pacer.submit(arrival, functools.partial(set_line, hz))
+            pacer.submit_drive(arrival, hz, lambda step: None)
         pacer.apply_commands(pipe, due)
         pacer.release(due, pipe)
         plan = pacer.plan(due, pipe.stamp_ns(pipe.step))

@@ -43,12 +43,29 @@ from . import crank_tables, gas_cycle, kinematics, line, motor, snapshot
 from .bearing_noise import bearing_noise_terms, noise_key
 from .params import Compressor
 from .propagator import ModalPropagator
-from .shaft import line_point, slope
-from .shaft_pass import load_at
 from .step_loop import advance
 from .suspension import KIT, Structure, assemble
 
 N_STATE = 24  # the physical structural state [q; q'] outputs and recorded states refer to
+
+
+_NO_CHANGES = np.zeros((0, 2))  # Simulator.step without drive changes
+
+
+def _checked_changes(changes, n: int) -> np.ndarray:
+    """``changes`` as a (k, 2) float array of (step offset, frequency [Hz]); ValueError unless
+    the offsets are whole, increasing and in (0, n) and the frequencies finite and > 0 (a
+    loop: a wake-up has a few, and NumPy's checks cost more than the step).
+    """
+    last = 0
+    for at, hz in changes:
+        if not (at == int(at) and last < at < n and math.isfinite(hz) and hz > 0.0):
+            raise ValueError(
+                f'drive changes must be (step offset, Hz) with whole, increasing offsets in '
+                f'(0, {n}) and finite frequencies > 0 Hz, got {list(changes)}'
+            )
+        last = at
+    return np.array(changes, dtype=float).reshape(-1, 2)
 
 
 def state_space(structure: Structure) -> tuple[np.ndarray, np.ndarray]:
@@ -311,28 +328,20 @@ class Simulator:
             return
         self.drive = (float(self.state.step), start, (to_hz - start) * self.h / duration, to_hz)
 
-    def step(self, n: int) -> Block:
-        """Advance ``n`` whole steps; inputs set before the call apply from its first step."""
+    def step(self, n: int, changes: np.ndarray | None = None) -> Block:
+        """Advance ``n`` whole steps; inputs set before the call apply from its first step.
+
+        ``changes`` (k x 2): constant drive frequencies [Hz] from step offsets in (0, n)
+        (increasing) on, in the one compiled call: the same numbers as calls of those lengths
+        with :attr:`line_frequency` set between them.
+        """
         if n < 0:
             raise ValueError(f'step count must be >= 0, got {n}')
         hz = self.line_frequency
         if not (math.isfinite(hz) and hz > 0.0):
             raise ValueError(f'line frequency must be finite and > 0 Hz, got {hz}')
+        changes = _NO_CHANGES if changes is None else _checked_changes(changes, n)
         s, dec, prescribed = self.state, self.state_decimation, self.prescribed_speed is not None
-        op = line_point(hz, bool(self.motor_on), self._m, self._p)
-        if not prescribed:  # inputs may have changed since the last step: restart the slope
-            s.alpha = slope(s.beta, s.w, s.gas_c, self._table, op, self._g)
-            load_at(
-                s.step,
-                s.beta,
-                s.w,
-                s.alpha,
-                self._table,
-                self._noise,
-                self._key,
-                s.u.reshape(6, 1),
-                0,
-            )
         first = s.step + 1
         out_shaft, out_fast = np.empty((n, 4)), np.empty((n, self._fast[0].shape[0]))
         out_states = np.empty(((s.step + n) // dec - s.step // dec, N_STATE))
@@ -348,8 +357,11 @@ class Simulator:
             kr,
             wk,
             s.u,
-            op,
+            bool(self.motor_on),
+            self._m,
+            self._p,
             drive,
+            changes,
             prescribed,
             float(self.prescribed_speed or 0.0),
             float(self._p[kinematics.I_ROT]),
@@ -371,6 +383,9 @@ class Simulator:
         s.beta, s.w, s.alpha, s.gas_c = st[:4].tolist()
         s.gyro = st[4:6].copy()
         s.zt = self.modal.unpack(wk)
+        if len(changes):  # as the line_frequency setter at the last change's step
+            last = float(changes[-1, 1])
+            self.drive = (float(s.step + changes[-1, 0]), last, 0.0, last)
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
         return Block(np.arange(first, first + n), out_shaft, out_fast, st_idx, out_states)

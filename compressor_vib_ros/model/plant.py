@@ -12,6 +12,7 @@ Used alike by the offline scenario runner, the benchmarks and the ROS node.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -199,28 +200,61 @@ class Plant:
             )
             sim.set_pressures(self.circuit_state.suction, self.circuit_state.discharge)
 
-    def _step(self, n: int) -> Block:
-        """Integrator steps, pausing on the slow grid when circuit or protector are enabled."""
+    def _step(self, n: int, changes: Sequence[tuple[int, float]] = ()) -> Block:
+        """Integrator steps, pausing on the slow grid when circuit or protector are enabled; the
+        drive ``changes`` (see :meth:`integrate`) into the integrator's calls.
+        """
+        end, k = self.sim.state.step + n, 0
         if not (self.comp.circuit.enabled or self.comp.protector.enabled):
-            return self.sim.step(n)
-        blocks, end = [], self.sim.state.step + n
-        while self.sim.state.step < end:
+            return self._sim_step(end, changes, 0)[0]
+        blocks = []
+        while self.sim.state.step < end or not blocks:
             step = self.sim.state.step
-            if step % self._grid == 0:
+            k = self._set_line(changes, k, step)  # before the slow update, as between calls
+            if step % self._grid == 0 and step < end:
                 self._slow_update()
-            blocks.append(self.sim.step(min(end, (step // self._grid + 1) * self._grid) - step))
-        return Block.concatenate(blocks) if blocks else self.sim.step(0)
+            block, k = self._sim_step(min(end, (step // self._grid + 1) * self._grid), changes, k)
+            blocks.append(block)
+        return Block.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+
+    def _set_line(self, changes, k: int, step: int) -> int:
+        """Apply the changes from ``k`` on that are due at ``step``; the next one's index."""
+        while k < len(changes) and changes[k][0] <= step:
+            self.sim.line_frequency = changes[k][1]
+            k += 1
+        return k
+
+    def _sim_step(self, end: int, changes, k: int) -> tuple[Block, int]:
+        """The integrator to step ``end`` with the changes from ``k`` on before it; the block
+        and the next change's index.
+        """
+        step = self.sim.state.step
+        k = self._set_line(changes, k, step)
+        inner = k
+        while inner < len(changes) and changes[inner][0] < end:
+            inner += 1
+        offsets = [(at - step, hz) for at, hz in changes[k:inner]]
+        return self.sim.step(end - step, offsets or None), inner
 
     def advance(self, n: int) -> PlantBlock:
         """Advance ``n`` internal steps; returns the integrator block and new sensor samples."""
         return self.sense(self.integrate(n))
 
-    def integrate(self, n: int) -> Block:
+    def integrate(self, n: int, changes: Sequence[tuple[int, float]] = ()) -> Block:
         """Advance the model (not the sensors) ``n`` internal steps: the integrator's block, for
         :meth:`sense`. Each block must be sensed once, in order: blocks integrated after a
         :meth:`model_restore` replace those after its step.
+
+        ``changes``: (global step, frequency [Hz]) constant drive frequencies from those steps
+        on, increasing, from the current step to before the last: the same numbers as
+        integrating to each and setting ``sim.line_frequency`` there, in fewer calls.
         """
-        return self._step(n)
+        step = self.sim.state.step
+        if len(changes) and not (step <= changes[0][0] and changes[-1][0] < step + n):
+            raise ValueError(
+                f'drive changes must lie in steps [{step}, {step + n}), got {list(changes)}'
+            )
+        return self._step(n, changes)
 
     def sense(self, block: Block) -> PlantBlock:
         """The sensor samples that fall inside ``block`` (the next after the last sensed)."""

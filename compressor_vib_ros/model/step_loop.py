@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
+from .line import ramp_value
 from .output_pass import add_feedthrough, add_gyro_feedthrough, gather_pass, output_pass
-from .shaft_pass import shaft_pass
+from .shaft import line_point, slope
+from .shaft_pass import load_at, shaft_pass
 from .structure_pass import C_ON, structure_pass
 
 CHUNK = 512  # steps per pass of the compiled loop (its scratch arrays stay in cache)
@@ -30,8 +32,11 @@ def advance(
     kr,
     wk,
     u,
-    op,
+    on,
+    m,
+    p,
     drive,
+    changes,
     prescribed,
     w_fixed,
     i_rotor,
@@ -53,8 +58,12 @@ def advance(
     """``n`` steps in chunks of CHUNK (see the module docstring).
 
     st = [beta, w, alpha, gas_c, g_n-1 (x, y)], the work vector ``wk`` (with the modal state) and
-    the load u are updated in place; ``op`` and ``drive`` the line point and drive frequency (see
-    :func:`shaft_pass`); ``noise`` and ``key`` drive the bearing noise (see
+    the load u are updated in place; ``drive`` the drive frequency (see :func:`shaft_pass`; its
+    line point from ``on``, the motor vector ``m`` and the mechanism vector ``p``), ``changes``
+    (k x 2: step offset in (0, n), increasing; frequency [Hz]) new constant drive frequencies
+    from those steps on. At the first step and at each change the slope and the kit load
+    restart (:func:`_restart`: what a call that starts there does); ``noise`` and ``key`` drive
+    the bearing noise (see
     :func:`.bearing_noise.bearing_noise`), ``contact`` = (contact array, cd, dc) the contact (see
     :func:`structure_pass`; dc its direct term in the fast outputs), ``gyro_d`` = (flag, dg) the
     gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states`` are
@@ -67,9 +76,14 @@ def advance(
     gh = np.empty((2, width))
     hist, acc = np.empty((2 * kc + kr, width)), np.empty((3, width))
     sel_hist, sel_uh = np.empty((2 * kc + kr, width)), np.empty((6, width))
-    k_state = 0
-    for i0 in range(0, n, CHUNK):
-        c = min(CHUNK, n - i0)
+    k_state, ends = 0, np.empty(changes.shape[0] + 1, np.int64)
+    for j in range(changes.shape[0]):
+        ends[j] = np.int64(changes[j, 0])
+    ends[-1] = n
+    op = _restart(step0, on, m, p, drive, prescribed, st, u, table, g, noise, key)
+    i0, j = 0, 0
+    while i0 < n:
+        c = min(CHUNK, ends[j] - i0)  # no chunk across a change
         wh[0], uh[:, 0] = st[1], u
         shaft_pass(
             c,
@@ -103,3 +117,21 @@ def advance(
         output_pass(count, states[0], states[1], sel_hist, sel_uh, acc, out_states, k_state)
         k_state += count
         u[:] = uh[:, c]
+        i0 += c
+        if i0 == ends[j] and j < changes.shape[0]:
+            drive[0], drive[1], drive[2], drive[3] = step0 + i0, changes[j, 1], 0.0, changes[j, 1]
+            op = _restart(step0 + i0, on, m, p, drive, prescribed, st, u, table, g, noise, key)
+            j += 1
+
+
+@inline_kernel
+def _restart(step, on, m, p, drive, prescribed, st, u, table, g, noise, key):
+    """The line point at global ``step`` from the drive, and (unless the speed is prescribed)
+    the slope ``st[2]`` and the kit load ``u`` there again: the inputs may have changed.
+    """
+    hz = ramp_value(drive[1], drive[2], drive[3], float(step) - drive[0])
+    op = line_point(hz, on, m, p)
+    if not prescribed:
+        st[2] = slope(st[0], st[1], st[3], table, op, g)
+        load_at(step, st[0], st[1], st[2], table, noise, key, u.reshape((6, 1)), 0)
+    return op

@@ -32,14 +32,30 @@ class CommandInputs:
             self.counters['commands'] += 1
             self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
 
-    def _log_command(self, topic: str, msg) -> None:
-        """Log a command at the model time it takes effect (the pipeline's step while applying):
-        into the bag with the release that reaches that stamp, to the Foxglove view at once.
+    def _submit_line(self, arrival_ns: int, cdr: bytes, hz: float) -> None:
+        """Hand a drive frequency to the pacer as a value (:meth:`Pacer.submit_drive`: a
+        wake-up's values are integrated in one piece); logged at the step it took effect at.
+        """
+
+        def took_effect(step: int) -> None:
+            self._log_command(
+                'line/frequency', cdr, stamp_ns(self.pipeline_t0_ns, step, self.plant.rate)
+            )
+            self.line_frequency = hz
+
+        with self._lock:
+            self.counters['commands'] += 1
+            self.pacer.submit_drive(arrival_ns, hz, took_effect)
+
+    def _log_command(self, topic: str, msg, stamp: int | None = None) -> None:
+        """Log a command at the model time it takes effect (``stamp`` [ns], or the pipeline's
+        step while applying): into the bag with the release that reaches that stamp, to the
+        Foxglove view at once.
         """
         if self.bag is None and self.foxglove is None:
             return
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        stamp = self.stamp_now_ns()
+        stamp = self.stamp_now_ns() if stamp is None else stamp
         if self.bag is not None:
             self._command_log.append((stamp, self.full_names[topic], data))
         if self.foxglove is not None:
@@ -57,16 +73,13 @@ class CommandInputs:
         """
         arrival, hz = self.due_ns(), float64_data(cdr)
         problem = line_problem(hz)
-        if problem:
-            with self._lock:
-                self.counters['rejected_inputs'] += 1
-                self._warn('line', f'line/frequency rejected: {problem}')
-        self._submit(
-            arrival,
-            'line/frequency',
-            cdr,
-            (lambda: None) if problem else (lambda: self.set_line_frequency(hz)),
-        )
+        if not problem:
+            self._submit_line(arrival, cdr, hz)
+            return
+        with self._lock:
+            self.counters['rejected_inputs'] += 1
+            self._warn('line', f'line/frequency rejected: {problem}')
+        self._submit(arrival, 'line/frequency', cdr, lambda: None)
 
     def set_line_frequency(self, hz: float) -> str | None:
         """Apply a line frequency [Hz]; returns the reason when it is refused."""

@@ -60,9 +60,15 @@ class ModelPipeline:
             step += 1
         return step
 
-    def integrate(self, n: int) -> tuple[Block, dict]:
-        """``n`` more steps of the model: its block and the plant's state at the block's end."""
-        return self.plant.integrate(n), plant_status(self.plant)
+    def integrate(self, n: int, changes=()) -> tuple[Block, dict]:
+        """``n`` more steps of the model (with drive ``changes``: ``Plant.integrate``): its
+        block and the plant's state at the block's end.
+        """
+        return self.plant.integrate(n, changes), plant_status(self.plant)
+
+    def set_drive(self, hz: float) -> None:
+        """The drive frequency [Hz] from the current step on."""
+        self.plant.sim.line_frequency = hz
 
     def build(self, outputs: list[tuple[Block, dict]], status=None) -> list[Batch]:
         """Every message of consecutive :meth:`integrate` outputs (one sensing, one build);

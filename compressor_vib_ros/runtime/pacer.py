@@ -37,6 +37,10 @@ millisecond, so a lead computed after one would be rolled back at the next wake-
 the model's per-call cost made that the larger part of a streaming wake-up); while values keep
 coming, each wake-up integrates from the last released step to each value's step and to the due
 stamp, with no snapshot and no rollback, and sensors, monitor and messages see each step once.
+Drive values submitted as data (:meth:`Pacer.submit_drive`, the node's ``line/frequency``) are
+integrated in one piece, the values as changes of the call (:meth:`Pipeline.integrate`; the
+kernel restarts slope and load at each, as a call starting there does: the same samples), so
+a wake-up of a setpoint stream costs one integration, not one a value.
 The first wake-up without a command computes the lead again (:meth:`Pacer.plan`). Released
 messages are never changed or sent again. The cost of a rollback is the model it integrates
 again (``block_period`` sets the lead, ``loop_period`` the latency bound) and one build of what
@@ -51,7 +55,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable, NamedTuple, Protocol, Sequence
 
 from ..model.schema import param
 from .release import Batch, ReleaseQueue, after
@@ -136,8 +140,14 @@ class Pipeline(Protocol):
     def step_at(self, stamp_ns: int) -> int:
         """The first step stamped at or after ``stamp_ns``."""
 
-    def integrate(self, n: int) -> object:
-        """Integrate ``n`` more steps of the model; their output, for :meth:`build`."""
+    def integrate(self, n: int, changes: Sequence[tuple[int, float]] = ()) -> object:
+        """Integrate ``n`` more steps of the model; their output, for :meth:`build`.
+        ``changes``: (step, Hz) drive frequencies from those steps on, in the steps integrated
+        (the same output as integrating to each and :meth:`set_drive` there).
+        """
+
+    def set_drive(self, hz: float) -> None:
+        """The drive frequency [Hz] from the current step on."""
 
     def build(self, outputs: list) -> list[Batch]:
         """The messages of consecutive :meth:`integrate` outputs, the next after those built."""
@@ -153,6 +163,16 @@ class Pipeline(Protocol):
 
     def build_restore(self, saved: object) -> None:
         """Back to a :meth:`build_snapshot`: building again gives the same messages."""
+
+
+class _Command(NamedTuple):
+    """A submitted command: the stamp due at its arrival [ns]; ``apply()`` at its step, or for
+    a drive value ``hz`` [Hz], set through the pipeline, ``apply(step)`` once it took effect.
+    """
+
+    arrival_ns: int
+    apply: Callable
+    hz: float | None = None
 
 
 @dataclass
@@ -192,7 +212,7 @@ class Pacer:
         self.released_ns = -(1 << 62)
         self._pieces: list[_Piece] = []  # integrated from the first build still provisional on
         self._builds: list[_Build] = []  # each build's start, from the latest released one on
-        self._commands: list[tuple[int, Callable[[], None]]] = []  # (arrival due stamp, apply)
+        self._commands: list[_Command] = []  # in arrival order
         self._final_only = False  # a command rolled the model back this wake-up
         self._final_step = 0  # no rollback before it: the pieces before it have no snapshot
         self._built_ns = -(1 << 62)  # the stamp [ns] up to which messages are built
@@ -274,20 +294,57 @@ class Pacer:
         step lies ahead of the computed model (it lagged the clock); :meth:`release` builds their
         messages. When it applied one and ``due_ns`` is given, it stops at the last step stamped
         at or before it (or at the last command's step, if later), which is built and released
-        at this wake-up (no lead after a command: module docstring).
+        at this wake-up (no lead after a command: module docstring). Drive values up to that
+        step are integrated in one piece (:meth:`_drive_values`).
         """
         end, final = pipe.step + n, -1 if due_ns is None else _last_due(pipe, due_ns)
+        if due_ns is not None and self._drive_values(pipe, end, final):
+            return
         applied = False
-        while (
-            self._commands
-            and (step := max(self._arrival_step(pipe, self._commands[0][0]), pipe.step)) <= end
-        ):
+        while self._commands and (step := self._ahead_step(pipe, self._commands[0])) <= end:
             self._to_command(pipe, step, final)
-            self._commands.pop(0)[1]()
+            self._apply(pipe, self._commands.pop(0))
             applied = True
         if applied and due_ns is not None:  # built up to final now; no lead (module docstring)
             self._final_only, end = True, max(pipe.step, min(end, final))
         self._integrate(pipe, end - pipe.step, final if applied else -1)
+
+    def _ahead_step(self, pipe: Pipeline, command: _Command) -> int:
+        """Where a command takes effect on a model computed up to before it."""
+        return max(self._arrival_step(pipe, command.arrival_ns), pipe.step)
+
+    def _drive_values(self, pipe: Pipeline, end: int, final: int) -> bool:
+        """A setpoint stream's wake-up: when every command due by ``end`` is a drive value due
+        by ``final`` (at least one), integrate up to ``final`` (not beyond ``end``) in one piece
+        with the values as its changes, set those due at its end, and report each where it took
+        effect; whether it did. The same output as :meth:`compute` integrating to each value and
+        applying it there (:meth:`Pipeline.integrate`), in one call instead of one a value.
+        """
+        due = [c for c in self._commands if self._ahead_step(pipe, c) <= end]
+        if not due or any(c.hz is None for c in due):
+            return False
+        steps = [self._ahead_step(pipe, c) for c in due]
+        if steps[-1] > final:
+            return False
+        stop = max(pipe.step, min(end, final))
+        inside = {s: c.hz for s, c in zip(steps, due) if s < stop}  # of one step: the last
+        self._integrate(pipe, stop - pipe.step, final, list(inside.items()))
+        for s, c in zip(steps, due):
+            if s >= stop:
+                pipe.set_drive(c.hz)
+        for s, c in zip(steps, due):
+            c.apply(s)
+        self._commands = self._commands[len(due) :]
+        self._final_only = True
+        return True
+
+    def _apply(self, pipe: Pipeline, command: _Command) -> None:
+        """Apply a command at the pipeline's step."""
+        if command.hz is None:
+            command.apply()
+        else:
+            pipe.set_drive(command.hz)
+            command.apply(pipe.step)
 
     def _to_command(self, pipe: Pipeline, step: int, final: int) -> None:
         """Integrate to a command's ``step``, with a piece ending at ``final`` on the way (what
@@ -296,13 +353,14 @@ class Pacer:
         self._integrate(pipe, min(step, final) - pipe.step, final)
         self._integrate(pipe, step - pipe.step, final)
 
-    def _integrate(self, pipe: Pipeline, n: int, final: int = -1) -> None:
-        """One piece of ``n`` steps, with the model's snapshot at its start unless it ends at or
-        before ``final`` (released at this wake-up: no rollback goes back into it).
+    def _integrate(self, pipe: Pipeline, n: int, final: int = -1, changes=()) -> None:
+        """One piece of ``n`` steps (with drive ``changes``, :meth:`Pipeline.integrate`), with
+        the model's snapshot at its start unless it ends at or before ``final`` (released at
+        this wake-up: no rollback goes back into it).
         """
         if n > 0:
             saved = pipe.model_snapshot() if pipe.step + n > final else None
-            self._pieces.append(_Piece(pipe.step, saved, pipe.integrate(n)))
+            self._pieces.append(_Piece(pipe.step, saved, pipe.integrate(n, changes)))
 
     def build(self, pipe: Pipeline, due_ns: int | None = None) -> None:
         """Build and queue the messages of the pieces integrated and not built, in one call: all
@@ -348,8 +406,17 @@ class Pacer:
         pipeline (and may log it: the pipeline is then at the step it takes effect).
         :meth:`apply_commands` applies it, or :meth:`compute` when the model has not got there.
         """
-        self._commands.append((arrival_ns, apply))
-        self._commands.sort(key=lambda c: c[0])
+        self._commands.append(_Command(arrival_ns, apply))
+        self._commands.sort(key=lambda c: c.arrival_ns)
+
+    def submit_drive(self, arrival_ns: int, hz: float, took_effect: Callable[[int], None]) -> None:
+        """A drive frequency [Hz] (a setpoint) that arrived when ``arrival_ns`` was due: as
+        :meth:`submit`, the pacer setting it (:meth:`Pipeline.set_drive`, or as a change of an
+        integration) and calling ``took_effect(step)`` with the step it took effect at (maybe
+        after integrating beyond it).
+        """
+        self._commands.append(_Command(arrival_ns, took_effect, float(hz)))
+        self._commands.sort(key=lambda c: c.arrival_ns)
 
     def _arrival_step(self, pipe: Pipeline, arrival_ns: int) -> int:
         """The first step stamped at or after both ``arrival_ns`` and the last release."""
@@ -370,19 +437,19 @@ class Pacer:
         next :meth:`release` builds up to it; without ``due_ns``: to where the model had been
         computed); the steps they took effect at. The others wait for :meth:`compute`.
         """
-        ready = [c for c in self._commands if self.effect_step(pipe, c[0]) <= pipe.step]
+        ready = [c for c in self._commands if self.effect_step(pipe, c.arrival_ns) <= pipe.step]
         self._final_only = bool(ready)
         if not ready:
             return []
         self._commands = self._commands[len(ready) :]
-        steps = [self.effect_step(pipe, arrival) for arrival, _ in ready]
+        steps = [self.effect_step(pipe, c.arrival_ns) for c in ready]
         end = pipe.step
         if steps[0] < end:
             self._rewind(pipe, steps[0])
         final = -1 if due_ns is None else min(end, _last_due(pipe, due_ns))
-        for step, (_, apply) in zip(steps, ready):
+        for step, command in zip(steps, ready):
             self._to_command(pipe, step, final)
-            apply()
+            self._apply(pipe, command)
         self._integrate(pipe, final - pipe.step, final)
         if due_ns is None:  # no wake-up builds what is due: where the model had been computed
             self._integrate(pipe, end - pipe.step)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from compressor_vib_ros.model import integrator, line, params
+from compressor_vib_ros.model.plant import Plant
 
 START, RAMP, END = (
     4000,
@@ -104,3 +105,59 @@ def test_ramp_input_is_checked(comp):
         sim.ramp_line(90.0, -1.0)
     sim.ramp_line(70.0, 0.0)  # a step
     assert sim.line_frequency == 70.0
+
+
+#: (global step, Hz) of a setpoint stream: adjacent steps, a grid step of the slow physics
+#: (200 steps at the defaults), values after a ramp had started
+CHANGES = [(4100, 61.5), (4101, 58.25), (4400, 59.0), (4401, 62.0), (5000, 57.5), (5333, 60.5)]
+
+
+def drive_plant(comp, one_call: bool, changes=CHANGES):
+    """Motor on, a ramp from step 4000, then ``changes``: in one ``Plant.integrate`` call or in
+    calls ending at each value's step with ``sim.line_frequency`` set between them.
+    """
+    comp = params.replace(
+        comp,
+        circuit=params.replace(comp.circuit, enabled=True, equalisation_time=5.0),
+        protector=params.replace(comp.protector, enabled=True, trip_time=3.0, reset_time=10.0),
+    )
+    plant = Plant(comp, seed=4)
+    plant.motor_on = True
+    blocks = [plant.integrate(START)]
+    plant.sim.ramp_line(90.0, RAMP * plant.sim.h)
+    blocks.append(plant.integrate(100))
+    end = 6000
+    if one_call:
+        blocks.append(plant.integrate(end - plant.step, changes))
+    else:
+        for step, hz in changes:
+            blocks.append(plant.integrate(step - plant.step))
+            plant.sim.line_frequency = hz
+        blocks.append(plant.integrate(end - plant.step))
+    blocks.append(plant.integrate(700))
+    return plant, integrator.Block.concatenate(blocks)
+
+
+def test_drive_changes_in_one_call_are_the_calls_between_them(comp):
+    """The kernel restarts the slope and the kit load at each change as a call starting there
+    does: the identical computation, so bit for bit (stamps, shaft, outputs, states, state).
+    """
+    one, a = drive_plant(comp, True)
+    split, b = drive_plant(comp, False)
+    for name in ('index', 'shaft', 'fast', 'state_index', 'states'):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    assert one.sim.drive == split.sim.drive and one.sim.line_frequency == 60.5
+    assert one.sim.state.zt.tobytes() == split.sim.state.zt.tobytes()
+    assert one.circuit_state == split.circuit_state
+    _, ramp_only = drive_plant(comp, True, [])  # the values matter: the comparison can fail
+    assert np.abs(ramp_only.shaft[:, 1] - a.shaft[:, 1]).max() > 1e-3
+
+
+def test_drive_changes_are_checked(comp):
+    sim = make_sim(comp)
+    for bad in ([(0, 60.0)], [(5, 60.0), (5, 61.0)], [(10, 60.0)], [(3, math.nan)], [(3, 0.0)]):
+        with pytest.raises(ValueError, match='drive changes'):
+            sim.step(10, bad)
+    plant = Plant(comp, seed=0)
+    with pytest.raises(ValueError, match=r'drive changes must lie in steps \[0, 10\)'):
+        plant.integrate(10, [(10, 60.0)])

@@ -484,7 +484,7 @@ def test_a_failing_model_step_stops_the_loop_and_is_reported(context):
     )
     try:
 
-        def diverge(n):
+        def diverge(n, changes=()):
             raise FloatingPointError('model state not finite')
 
         with node._lock:

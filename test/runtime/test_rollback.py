@@ -41,6 +41,7 @@ class SamplePipeline:
         self.plant.motor_on = True
         self.sensed = 0  # steps the sensors and the monitor were given, all builds
         self.kept = 0  # the most pieces the pacer held after a wake-up
+        self.integrations = 0  # integrate calls
         self.monitor = Monitor(
             self.plant, MonitorSettings(spectrum_period=0.1, diagnostics_period=0.05)
         )
@@ -55,8 +56,12 @@ class SamplePipeline:
     def step_at(self, stamp: int) -> int:
         return max(0, -(-(stamp - T0) // STEP_NS))
 
-    def integrate(self, n: int):
-        return self.plant.integrate(n)
+    def integrate(self, n: int, changes=()):
+        self.integrations += 1
+        return self.plant.integrate(n, changes)
+
+    def set_drive(self, hz: float) -> None:
+        self.plant.sim.line_frequency = hz
 
     def build(self, blocks) -> list[Batch]:
         self.sensed += sum(len(b.index) for b in blocks)
@@ -229,16 +234,12 @@ STREAMS = {
 }
 
 
-@pytest.mark.parametrize('stream', STREAMS)
-def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on_time(
-    comp, stream
-):
-    """line/frequency values for 60 wake-ups (two per wake-up, as a 1 kHz drive setpoint stream,
-    or with gaps, so that the lead is built whole between them): a rollback only into a lead
-    computed at a wake-up without values, each value at the step of its arrival, and the released
-    samples those of a run that applied every value at its step offline.
+def setpoint_stream(comp, stream: str, drive: bool):
+    """The wake-ups with line/frequency values for 60 of them: as commands (``apply()`` sets the
+    frequency) or, ``drive``, as drive values (``submit_drive``); the released messages, the
+    pacer, the pipeline and the values' (effect step, arrival, Hz).
     """
-    effects: list[tuple[int, int, float]] = []  # (step, arrival, Hz)
+    effects: list[tuple[int, int, float]] = []
 
     def commands(w, pacer, pipe):
         if COMMAND_WAKE < w <= COMMAND_WAKE + 60:
@@ -247,6 +248,11 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
                     60.0 + (w % 7) + 0.5 * j,
                     T0 + (w - 1) * LOOP_NS + WAKE_OFFSET_NS + offset,
                 )
+                if drive:
+                    pacer.submit_drive(
+                        arrival, hz, lambda step, a=arrival, f=hz: effects.append((step, a, f))
+                    )
+                    continue
                 pacer.submit(
                     arrival,
                     lambda hz=hz, arrival=arrival: (
@@ -255,7 +261,21 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
                     ),
                 )
 
-    released, pacer, paced = wake_ups(comp, commands)
+    return (*wake_ups(comp, commands), effects)
+
+
+@pytest.mark.parametrize('drive', [False, True], ids=['commands', 'drive values'])
+@pytest.mark.parametrize('stream', STREAMS)
+def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on_time(
+    comp, stream, drive
+):
+    """line/frequency values for 60 wake-ups (two per wake-up, as a 1 kHz drive setpoint stream,
+    or with gaps, so that the lead is built whole between them): a rollback only into a lead
+    computed at a wake-up without values, each value at the step of its arrival, and the released
+    samples those of a run that applied every value at its step offline. As drive values
+    (``submit_drive``) a wake-up's values are integrated in one call: the same samples.
+    """
+    released, pacer, paced, effects = setpoint_stream(comp, stream, drive)
     sent = sum(len(STREAMS[stream](w)) for w in range(COMMAND_WAKE + 1, COMMAND_WAKE + 61))
     values = [
         STREAMS[stream](w) if w > COMMAND_WAKE else ()
@@ -281,3 +301,14 @@ def test_a_setpoint_stream_gives_the_samples_of_a_run_in_which_each_value_was_on
     for topic in ('imu', 'shaft'):
         got = released[topic]
         assert len(got) >= 400 and got == ref[topic][: len(got)], topic
+
+
+def test_drive_values_cost_one_integration_a_wake_up(comp):
+    """The 1 kHz stream as commands: an integration to each value and one to the due stamp
+    (about three a wake-up); as drive values one (the samples are the same, above): measured
+    218 against 100 calls over the 250 wake-ups.
+    """
+    counts = {
+        drive: setpoint_stream(comp, '1 kHz', drive)[2].integrations for drive in (False, True)
+    }
+    assert counts[False] - counts[True] >= 100  # of the 120 integrations to a value
