@@ -7,7 +7,10 @@ on/off, the drive frequency) are attributes of :class:`Simulator` and take effec
 step; the drive frequency may also be a linear ramp (:meth:`Simulator.ramp_line`), which the
 kernel follows per step (no block restart). :meth:`Simulator.step` advances any number of whole
 steps and returns a :class:`Block`; stepping in blocks of any size gives bit-identical results to
-one long run.
+one long run. Inputs changed between two calls restart the shaft's slope and the kit load at the
+second call's first step; constant drive frequencies given to one call at step offsets inside it
+(``changes``, a setpoint stream's values) restart them there in the kernel, with the same
+numbers as calls split at those steps.
 
 Per step of ``h = 1 / internal_rate``:
 

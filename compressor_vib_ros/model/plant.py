@@ -202,19 +202,23 @@ class Plant:
 
     def _step(self, n: int, changes: Sequence[tuple[int, float]] = ()) -> Block:
         """Integrator steps, pausing on the slow grid when circuit or protector are enabled; the
-        drive ``changes`` (see :meth:`integrate`) into the integrator's calls.
+        drive ``changes`` (see :meth:`integrate`) set at a pause, or inside the integrator's call.
         """
-        end, k = self.sim.state.step + n, 0
-        if not (self.comp.circuit.enabled or self.comp.protector.enabled):
-            return self._sim_step(end, changes, 0)[0]
-        blocks = []
+        end, k, blocks = self.sim.state.step + n, 0, []
+        slow = self.comp.circuit.enabled or self.comp.protector.enabled
         while self.sim.state.step < end or not blocks:
-            step = self.sim.state.step
+            step, stop = self.sim.state.step, end
             k = self._set_line(changes, k, step)  # before the slow update, as between calls
-            if step % self._grid == 0 and step < end:
-                self._slow_update()
-            block, k = self._sim_step(min(end, (step // self._grid + 1) * self._grid), changes, k)
-            blocks.append(block)
+            if slow:
+                if step % self._grid == 0 and step < end:
+                    self._slow_update()
+                stop = min(end, (step // self._grid + 1) * self._grid)
+            inner = k
+            while inner < len(changes) and changes[inner][0] < stop:
+                inner += 1
+            offsets = [(at - step, hz) for at, hz in changes[k:inner]]
+            blocks.append(self.sim.step(stop - step, offsets or None))
+            k = inner
         return Block.concatenate(blocks) if len(blocks) > 1 else blocks[0]
 
     def _set_line(self, changes, k: int, step: int) -> int:
@@ -223,18 +227,6 @@ class Plant:
             self.sim.line_frequency = changes[k][1]
             k += 1
         return k
-
-    def _sim_step(self, end: int, changes, k: int) -> tuple[Block, int]:
-        """The integrator to step ``end`` with the changes from ``k`` on before it; the block
-        and the next change's index.
-        """
-        step = self.sim.state.step
-        k = self._set_line(changes, k, step)
-        inner = k
-        while inner < len(changes) and changes[inner][0] < end:
-            inner += 1
-        offsets = [(at - step, hz) for at, hz in changes[k:inner]]
-        return self.sim.step(end - step, offsets or None), inner
 
     def advance(self, n: int) -> PlantBlock:
         """Advance ``n`` internal steps; returns the integrator block and new sensor samples."""
