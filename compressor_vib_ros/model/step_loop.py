@@ -69,9 +69,11 @@ def advance(
     gyroscopic moment's direct term in the fast outputs (kit points); ``fast`` and ``states`` are
     (Cr, Dm) output matrices from :meth:`.propagator.ModalPropagator.real_output`: the states are
     the identity output at the recorded steps, gathered first. The per-step scratch rows are
-    CHUNK + 8 long: a stride of a multiple of 4 KiB would put a step's values in one L1 set.
+    the longest chunk + 8 long: a stride of a multiple of 4 KiB would put a step's values in
+    one L1 set, and a short call (a wake-up's few steps) touches a few KiB, not ~0.4 MB.
     """
-    width = CHUNK + 8
+    width = min(n, CHUNK) + 8
+    width += 8 if width % 512 == 0 else 0
     wh, uh, spin, fh = np.empty(width), np.empty((6, width)), np.empty(width), np.zeros(width)
     gh = np.empty((2, width))
     hist, acc = np.empty((2 * kc + kr, width)), np.empty((3, width))

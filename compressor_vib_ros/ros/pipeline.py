@@ -41,6 +41,7 @@ class ModelPipeline:
             diagnostics,
         )
         self.t0_ns, self.status = t0_ns, status
+        self._rate = plant.rate  # fixed for a plant's life (Plant.set_compressor keeps it)
 
     @property
     def step(self) -> int:
@@ -49,11 +50,11 @@ class ModelPipeline:
 
     def stamp_ns(self, step: int) -> int:
         """The stamp [ns] of ``step``."""
-        return stamp_ns(self.t0_ns, step, self.plant.rate)
+        return stamp_ns(self.t0_ns, step, self._rate)
 
     def step_at(self, stamp: int) -> int:
         """The first step stamped at or after ``stamp`` [ns] (0 for a stamp before t0)."""
-        step = max(0, math.ceil((stamp - self.t0_ns) * 1e-9 * self.plant.rate))
+        step = max(0, math.ceil((stamp - self.t0_ns) * 1e-9 * self._rate))
         while step > 0 and self.stamp_ns(step - 1) >= stamp:
             step -= 1
         while self.stamp_ns(step) < stamp:

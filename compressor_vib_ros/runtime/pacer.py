@@ -320,11 +320,14 @@ class Pacer:
         effect; whether it did. The same output as :meth:`compute` integrating to each value and
         applying it there (:meth:`Pipeline.integrate`), in one call instead of one a value.
         """
-        due = [c for c in self._commands if self._ahead_step(pipe, c) <= end]
-        if not due or any(c.hz is None for c in due):
-            return False
-        steps = [self._ahead_step(pipe, c) for c in due]
-        if steps[-1] > final:
+        due, steps = [], []
+        for c in self._commands:  # in arrival order: their steps do not decrease
+            step = self._ahead_step(pipe, c)
+            if step > end:
+                break
+            due.append(c)
+            steps.append(step)
+        if not due or any(c.hz is None for c in due) or steps[-1] > final:
             return False
         stop = max(pipe.step, min(end, final))
         inside = {s: c.hz for s, c in zip(steps, due) if s < stop}  # of one step: the last
