@@ -4,6 +4,7 @@ live run's sensor samples, bit for bit (issue 14).
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -18,6 +19,8 @@ from std_msgs.msg import Bool, Float64  # noqa: E402
 from compressor_vib_ros.bag.reader import read_messages  # noqa: E402
 from compressor_vib_ros.ros.node import CompressorVibNode  # noqa: E402
 from compressor_vib_ros.tools import cli  # noqa: E402
+
+STREAM = 150  # setpoint values of the live run's stream
 
 
 def samples(bag, suffix: str) -> dict[int, tuple]:
@@ -36,8 +39,16 @@ def samples(bag, suffix: str) -> dict[int, tuple]:
 @pytest.fixture(scope='module')
 def live_bag(tmp_path_factory):
     """A live run of 2 s with commands at random instants of the node's loop (called as the
-    executor would call the subscriptions): motor off, line 50 Hz, a rejected NaN, motor on.
+    executor would call the subscriptions): motor off, line 50 Hz, a rejected NaN, motor on,
+    then a setpoint stream of 150 values about 1 ms apart (several per wake-up: integrated as
+    one piece with the values inside it, ``Pacer.submit_drive``).
     """
+
+    def stream(_msg) -> None:
+        for k in range(STREAM):
+            node._on_line(serialize_message(Float64(data=55.0 + 5.0 * math.sin(0.05 * k))))
+            time.sleep(0.001)
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     tmp = tmp_path_factory.mktemp('live')
@@ -56,7 +67,8 @@ def live_bag(tmp_path_factory):
             (0.2, node._on_line, serialize_message(Float64(data=50.0))),
             (0.1, node._on_line, serialize_message(Float64(data=float('nan')))),
             (0.15, node._on_motor, Bool(data=True)),
-            (0.7, None, None),
+            (0.3, stream, None),
+            (0.4, None, None),
         ):
             time.sleep(pause)
             if command is not None:
@@ -70,7 +82,9 @@ def live_bag(tmp_path_factory):
 
 def test_replay_reproduces_the_live_runs_samples(live_bag, tmp_path):
     bag, counters = live_bag
-    assert counters['commands'] == 4 and counters['rejected_inputs'] == 1
+    assert counters['commands'] == 4 + STREAM and counters['rejected_inputs'] == 1
+    logged = [t for topic, _, _, t in read_messages(bag) if topic.endswith('line/frequency')]
+    assert len(logged) == 2 + STREAM  # each value logged at the step it took effect
     out = tmp_path / 'rerun.mcap'
     assert cli.main(['replay', str(bag), '--out', str(out)]) == 0
     for suffix in ('housing/imu', 'shaft/state'):
