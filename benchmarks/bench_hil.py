@@ -23,7 +23,8 @@ model time, and an offline ramp vs a constant line.
 5. In-process (no DDS, no bag, no publishing): the node's pipeline (plant, streams, monitor,
    diagnostics) and pacer through the node's cycle on a simulated clock, ``--in-process`` s of
    model time without commands and with two ``line/frequency`` values per 2 ms wake-up (one in
-   each half of the loop period, at seeded random phases), as fast as it goes: the real-time
+   each half of the loop period, at seeded random phases; submitted as the node submits them,
+   ``Pacer.submit_drive``), as fast as it goes: the real-time
    thread's CPU [% of one core] per model second (``time.thread_time``), best of
    ``--repeats``. Its difference is the work the stream adds, whatever the machine's load does
    to the node's wake-ups (a starved node wakes up late and handles several values per
