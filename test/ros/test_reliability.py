@@ -406,9 +406,14 @@ def stream_imu_stamps(path: Path) -> list[int]:
     return stamps
 
 
-@pytest.fixture
-def listener():
-    """A context of this process with a node hearing shaft/state and /diagnostics."""
+@pytest.fixture(scope='module')
+def _hearing():
+    """A context of this process with a node hearing shaft/state, housing/imu and /diagnostics,
+    one for the module: it is destroyed once, at the module's end. Destroying it right after a
+    test had SIGKILLed the node it heard crashed the test process in rclpy's ``destroy_node``
+    (segfault; clean-clone CI runs in two sessions, the second with the spin thread already
+    joined, ``helpers.Spinner``): at the module's end other tests have run since the kill.
+    """
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = Node('reliability_listener', context=ctx)
@@ -432,6 +437,15 @@ def listener():
     spinner.stop()
     node.destroy_node()
     ctx.try_shutdown()
+
+
+@pytest.fixture
+def listener(_hearing):
+    """The module's listening node with what it heard so far forgotten."""
+    _hearing.shaft.clear()
+    _hearing.imu[0] = 0
+    _hearing.diags.clear()
+    return _hearing
 
 
 def test_sigkill_loses_at_most_the_flush_period(tmp_path, listener):
