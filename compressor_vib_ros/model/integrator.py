@@ -386,9 +386,8 @@ class Simulator:
         s.beta, s.w, s.alpha, s.gas_c = st[:4].tolist()
         s.gyro = st[4:6].copy()
         s.zt = self.modal.unpack(wk)
-        if len(changes):  # as the line_frequency setter at the last change's step
-            last = float(changes[-1, 1])
-            self.drive = (float(s.step + changes[-1, 0]), last, 0.0, last)
+        if len(changes):  # the kernel set it at the last change, as the line_frequency setter
+            self.drive = tuple(drive[:4].tolist())
         s.step += n
         st_idx = np.arange((first - 1) // dec + 1, s.step // dec + 1) * dec
         return Block(np.arange(first, first + n), out_shaft, out_fast, st_idx, out_states)

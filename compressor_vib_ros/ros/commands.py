@@ -24,28 +24,22 @@ from .loop import locked
 class CommandInputs:
     """Command callbacks of the node."""
 
-    def _submit(self, arrival_ns: int, topic: str, msg, apply) -> None:
+    def _submit(self, arrival_ns: int, topic: str, msg, apply, drive_hz=None) -> None:
         """Hand a command to the pacer (:meth:`Pacer.submit`): at the next wake-up it is applied
-        at the step of its arrival and logged at the model time it takes effect.
+        at the step of its arrival and logged at the model time it takes effect. With
+        ``drive_hz`` a drive frequency [Hz] as a value (:meth:`Pacer.submit_drive`: a wake-up's
+        values are integrated in one piece); ``apply`` then runs once it took effect.
         """
         with self._lock:
             self.counters['commands'] += 1
-            self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
-
-    def _submit_line(self, arrival_ns: int, cdr: bytes, hz: float) -> None:
-        """Hand a drive frequency to the pacer as a value (:meth:`Pacer.submit_drive`: a
-        wake-up's values are integrated in one piece); logged at the step it took effect at.
-        """
-
-        def took_effect(step: int) -> None:
-            self._log_command(
-                'line/frequency', cdr, stamp_ns(self.pipeline_t0_ns, step, self.plant.rate)
+            if drive_hz is None:
+                self.pacer.submit(arrival_ns, lambda: (self._log_command(topic, msg), apply()))
+                return
+            self.pacer.submit_drive(
+                arrival_ns,
+                drive_hz,
+                lambda step: (self._log_command(topic, msg, self.pipe.stamp_ns(step)), apply()),
             )
-            self.line_frequency = hz
-
-        with self._lock:
-            self.counters['commands'] += 1
-            self.pacer.submit_drive(arrival_ns, hz, took_effect)
 
     def _log_command(self, topic: str, msg, stamp: int | None = None) -> None:
         """Log a command at the model time it takes effect (``stamp`` [ns], or the pipeline's
@@ -74,7 +68,9 @@ class CommandInputs:
         arrival, hz = self.due_ns(), float64_data(cdr)
         problem = line_problem(hz)
         if not problem:
-            self._submit_line(arrival, cdr, hz)
+            self._submit(
+                arrival, 'line/frequency', cdr, lambda: setattr(self, 'line_frequency', hz), hz
+            )
             return
         with self._lock:
             self.counters['rejected_inputs'] += 1

@@ -409,8 +409,7 @@ class Pacer:
         pipeline (and may log it: the pipeline is then at the step it takes effect).
         :meth:`apply_commands` applies it, or :meth:`compute` when the model has not got there.
         """
-        self._commands.append(_Command(arrival_ns, apply))
-        self._commands.sort(key=lambda c: c.arrival_ns)
+        self._queue(_Command(arrival_ns, apply))
 
     def submit_drive(self, arrival_ns: int, hz: float, took_effect: Callable[[int], None]) -> None:
         """A drive frequency [Hz] (a setpoint) that arrived when ``arrival_ns`` was due: as
@@ -418,7 +417,13 @@ class Pacer:
         integration) and calling ``took_effect(step)`` with the step it took effect at (maybe
         after integrating beyond it).
         """
-        self._commands.append(_Command(arrival_ns, took_effect, float(hz)))
+        self._queue(_Command(arrival_ns, took_effect, float(hz)))
+
+    def _queue(self, command: _Command) -> None:
+        """Keep a command until it is applied, in arrival order (stable: equal arrivals keep
+        the order they came in).
+        """
+        self._commands.append(command)
         self._commands.sort(key=lambda c: c.arrival_ns)
 
     def _arrival_step(self, pipe: Pipeline, arrival_ns: int) -> int:
