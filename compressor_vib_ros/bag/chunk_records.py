@@ -1,4 +1,4 @@
-"""The Message records of an open chunk, gathered once, in log-time order (sweep bags).
+"""The Message records of an open chunk, framed once, in log-time order (sweep bags).
 
 :func:`.records.message_records` frames a block with NumPy (one strided copy per batch into an
 ``(n, 31 + size)`` matrix) and orders it with pyarrow's ``take`` (a second copy); done per block
@@ -6,11 +6,12 @@ and then per chunk that was 20 and 14 ms of a paper run's writer time, mostly pe
 and strided byte copies. :class:`ChunkRecords` instead copies each block's payloads as they come,
 back to back, into one reused buffer (one contiguous copy per batch: the caller may reuse its
 arrays at once). When the chunk is written it sorts the chunk's log times once (stable, as
-``BagWriter.write_block``), builds the headers (:data:`.records.HEADER` rows) in that order
-after the payloads, and one pyarrow ``take`` over the buffer read as a binary array gathers
-header, payload, header, payload ... (one copy, in C++). The result is byte for byte
+``BagWriter.write_block``) and one compiled pass (:func:`_frame`) writes each record's header
+(:data:`.records.HEADER`) and copies its payload, in that order. The result is byte for byte
 ``records.in_time_order`` of the blocks' ``framed_records`` (``test/bag/test_fast_writer.py``),
-and the files read back with CRCs checked.
+and the files read back with CRCs checked. The pass replaced a header array and a pyarrow
+``take`` over the buffer read as a binary array (header, payload, header, ...): a paper run's
+14 chunks 5.5 -> 2.8 ms (replayed blocks, best of 8, one process).
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-import pyarrow as pa
 from mcap.opcode import Opcode
+from numba import njit
 
 from .records import HEADER, Framed, payload_rows
 
@@ -83,39 +84,48 @@ class ChunkRecords:
         order = np.arange(len(times))
         if not (np.diff(times) >= 0).all():
             order = np.argsort(times, kind='stable')
-            times, channels = times[order], channels[order]
-        lengths = sizes[order] + HEADER.itemsize
-        head = np.zeros(len(times), HEADER)
-        head['opcode'] = Opcode.MESSAGE
-        head['length'] = lengths - 9
-        head['channel'] = channels
-        head['log_time'] = head['publish_time'] = times
-        return Framed(self._interleaved(head, sizes, order), lengths, times, channels)
-
-    def _interleaved(self, head: np.ndarray, sizes: np.ndarray, order: np.ndarray) -> np.ndarray:
-        """``head[i]`` then payload ``order[i]`` for every ``i``, back to back. The headers are
-        put after the payloads (``sizes`` in the order added), the buffer is read as one binary
-        array whose elements are the payloads then the headers, and pyarrow's ``take`` gathers
-        header 0, payload ``order[0]``, header 1, ... in one pass.
-        """
-        n, step = len(head), HEADER.itemsize
-        self._reserve(n * step)
-        end = self._used + n * step
-        self._buffer[self._used : end] = head.view(np.uint8)
-        offsets = np.empty(2 * n + 1, np.int64)
-        offsets[0] = 0
-        np.cumsum(sizes, out=offsets[1 : n + 1])
-        offsets[n + 1 :] = self._used + step * np.arange(1, n + 1)
-        elements = pa.LargeBinaryArray.from_buffers(
-            pa.large_binary(), 2 * n, [None, pa.py_buffer(offsets), pa.py_buffer(self._buffer)]
-        )
-        picks = np.empty((n, 2), np.int64)
-        picks[:, 0] = n + np.arange(n)
-        picks[:, 1] = order
-        gathered = elements.take(pa.array(picks.reshape(-1))).buffers()[2]
-        return np.frombuffer(gathered, np.uint8, count=end)
+        starts = np.cumsum(sizes) - sizes  # of the payloads in the buffer, in the order added
+        data = np.empty(self.nbytes, np.uint8)
+        _frame(self._buffer, starts, sizes, times, channels, order, int(Opcode.MESSAGE), data)
+        return Framed(data, sizes[order] + HEADER.itemsize, times[order], channels[order])
 
     def clear(self) -> None:
         """Forget the records (the buffer is kept for the next chunk)."""
         self._used = self._count = 0
         self._times, self._sizes, self._channels = [], [], []
+
+
+_HEAD = HEADER.itemsize  # 31 bytes: opcode, length, channel, sequence, log and publish time
+
+
+@njit(cache=True)
+def _frame(buffer, starts, sizes, times, channels, order, opcode, out) -> None:
+    """Record ``i`` of ``out``: a :data:`.records.HEADER` (``opcode``, length, channel,
+    sequence 0, log time = publish time, little-endian) then payload ``order[i]``
+    (``sizes[r]`` bytes of ``buffer`` from ``starts[r]``), back to back.
+
+    Byte loops with unsigned indices: with signed ones numba keeps a negative-index branch per
+    byte and the copies do not vectorise (500 Imu records 250 instead of 12 us).
+    """
+    at = np.uint64(0)
+    for i in range(order.shape[0]):
+        r = order[i]
+        size, time = np.uint64(sizes[r]), np.uint64(times[r])
+        _put(out, at, np.uint64(opcode), 1)
+        _put(out, at + np.uint64(1), size + np.uint64(_HEAD - 9), 8)
+        _put(out, at + np.uint64(9), np.uint64(channels[r]), 2)
+        _put(out, at + np.uint64(11), np.uint64(0), 4)
+        _put(out, at + np.uint64(15), time, 8)
+        _put(out, at + np.uint64(23), time, 8)
+        at += np.uint64(_HEAD)
+        source = np.uint64(starts[r])
+        for k in range(size):
+            out[at + np.uint64(k)] = buffer[source + np.uint64(k)]
+        at += size
+
+
+@njit(cache=True, inline='always')
+def _put(out, at, value, width) -> None:
+    """The low ``width`` bytes of ``value`` (uint64) at ``out[at:]``, little-endian."""
+    for b in range(width):
+        out[at + np.uint64(b)] = np.uint8((value >> np.uint64(8 * b)) & np.uint64(0xFF))
