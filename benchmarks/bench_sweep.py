@@ -46,6 +46,7 @@ from compressor_vib_ros.runtime.scenario import apply_changes  # noqa: E402
 from compressor_vib_ros.runtime.sweep_spec import load_sweep  # noqa: E402
 from compressor_vib_ros.tools import sweep, sweep_run  # noqa: E402
 from compressor_vib_ros.tools.simulate import absolute, record, topic_specs  # noqa: E402
+from compressor_vib_ros.tools.sweep_run import Tee  # noqa: E402
 
 SPEC = """\
 name: bench
@@ -154,9 +155,8 @@ def breakdown(spec, run, path: Path) -> dict[str, float]:
     bag = ChunkWriter(path, topic_specs(recording))
     spent['build'] = time.process_time() - c0
     plant.advance = _accumulate(spent, 'model', plant.advance)
-    recording.block = _accumulate(spent, 'recording', recording.block)
-    recording.command = _accumulate(spent, 'recording', recording.command)
-    collect = _accumulate(spent, 'features', collector)
+    for name in ('streamed', 'monitored', 'command'):
+        setattr(recording, name, _accumulate(spent, 'recording', getattr(recording, name)))
     write = _accumulate(
         spent,
         'writer',
@@ -164,12 +164,7 @@ def breakdown(spec, run, path: Path) -> dict[str, float]:
             [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
         ),
     )
-
-    def on_block(pb):
-        collect(pb)
-        write(recording.block(pb))
-
-    runner.run(on_block, lambda c: write([recording.command(c)]))
+    record(Tee(runner, _accumulate(spent, 'features', collector)), recording, write)
     _accumulate(spent, 'writer', bag.close)()
     _accumulate(spent, 'features', lambda: features(collector.window()))()
     return spent

@@ -95,6 +95,18 @@ class ChunkRecords:
         self._times, self._sizes, self._channels = [], [], []
 
 
+@njit(cache=True)
+def in_order(times, last) -> bool:
+    """Whether the int64 ``times`` never decrease and none precedes ``last`` (one pass; the
+    NumPy comparisons cost 5 us a batch, most of it per call).
+    """
+    for t in times:
+        if t < last:
+            return False
+        last = t
+    return True
+
+
 _HEAD = HEADER.itemsize  # 31 bytes: opcode, length, channel, sequence, log and publish time
 
 

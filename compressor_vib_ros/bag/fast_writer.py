@@ -45,7 +45,7 @@ import numpy as np
 import yaml
 
 from .chunk_file import COMPRESSORS, ChunkFile, cut_back
-from .chunk_records import ChunkRecords
+from .chunk_records import ChunkRecords, in_order
 from .metadata import (
     NS_MAX,
     YAML_DUMPER,
@@ -56,6 +56,7 @@ from .metadata import (
     resolve_topics,
     topics_metadata,
 )
+from .records import HEADER, payload_bytes
 from .writer import LIBRARY, BagWriteError
 
 ZSTD_LEVEL = -2  # see the module docstring
@@ -161,6 +162,7 @@ class ChunkWriter:
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._last = {name: 0 for name in self._channels}
         self._records = ChunkRecords()
+        self._incoming = 0  # messages of a block whose chunk is being made room for
         self._error: BagWriteError | None = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -187,44 +189,55 @@ class ChunkWriter:
     def write_block(self, batches: Sequence[tuple[str, Sequence[int], Sequence]]) -> None:
         """Record the messages of one block of time, several topics, in log-time order.
 
-        :param batches: ``(topic, log times [ns], payloads)`` per topic; payloads are CDR bytes
-            objects or one ``(n, size)`` uint8 array (``ros.fast_cdr.Rows``); each topic's
-            times must be non-decreasing and not precede its previous message.
+        :param batches: ``(topic, log times [ns], payloads)``; payloads are CDR bytes objects
+            or one ``(n, size)`` uint8 array (``ros.fast_cdr.Rows``); each topic's times must
+            be non-decreasing and not precede its previous message (a topic may come in
+            several batches, in order).
         :raises ValueError: an unknown topic or bad times (nothing of the block is written).
         :raises BagWriteError: an I/O error, now or earlier.
 
         As ``BagWriter.write_block``: the messages are merged by log time across the topics
         (stable: equal times keep the batches' order), so blocks handed over in time order give
-        a file whose log times never decrease from one Message record to the next.
+        a file whose log times never decrease from one Message record to the next. The open
+        chunk is written first if the block would take it past ``chunk_size`` (a chunk is
+        larger only when one block is).
         """
         self._refuse_if_stopped()
-        checked = [self._checked(*batch) for batch in batches]
-        framed = [
-            (self._channels[topic].id, times, payloads)
-            for topic, times, payloads in checked
-            if len(times)
-        ]
+        last, framed, incoming = dict(self._last), [], 0
+        for topic, times, payloads in batches:
+            times = self._checked(topic, times, payloads, last[topic] if topic in last else None)
+            if len(times):
+                framed.append((self._channels[topic].id, times, payloads))
+                last[topic] = int(times[-1])
+                incoming += payload_bytes(payloads) + HEADER.itemsize * len(times)
         if not framed:
             return
+        if self._records.count and self._open_bytes + incoming > self._chunk_size:
+            self._incoming = sum(len(t) for _, t, _ in framed)  # lost too if this write fails
+            self._guarded(self._write_chunk)
+            self._incoming = 0
         self._records.add(framed)
-        for topic, times, _ in checked:
-            if len(times):
-                self._last[topic] = int(times[-1])
-        if self._file.size + self._records.nbytes >= self._chunk_size:
+        self._last = last
+        if self._open_bytes >= self._chunk_size:
             self._guarded(self._write_chunk)
 
-    def _checked(self, topic: str, log_times_ns, payloads) -> tuple[str, np.ndarray, Sequence]:
-        """``(topic, log times as int64, payloads)``; ValueError if they cannot be recorded."""
-        if topic not in self._channels:
+    @property
+    def _open_bytes(self) -> int:
+        """Uncompressed bytes of the open chunk: its first records and the messages added."""
+        return self._file.size + self._records.nbytes
+
+    def _checked(self, topic: str, log_times_ns, payloads, last: int | None) -> np.ndarray:
+        """The log times as int64, ``last`` the topic's latest so far (None: an unknown
+        topic); ValueError if they cannot be recorded.
+        """
+        if last is None:
             raise ValueError(f'unknown topic {topic!r}; known: {sorted(self._channels)}')
         times = np.asarray(log_times_ns, dtype=np.int64)
-        if len(times) != len(payloads) or (
-            len(times) and (times[0] < self._last[topic] or (times[1:] < times[:-1]).any())
-        ):
+        if len(times) != len(payloads) or (len(times) and not in_order(times, last)):
             raise ValueError(
                 f'{topic}: one payload per log time, log times >= 0 and non-decreasing per topic'
             )
-        return topic, times, payloads
+        return times
 
     def close(self) -> None:
         """Write the open chunk, the closing ``rosbag2`` metadata and the summary; idempotent."""
@@ -316,7 +329,7 @@ class ChunkWriter:
 
     def _fail(self, err: OSError) -> None:
         """Cut the file back to its last complete record, stop, raise BagWriteError."""
-        lost = self._records.count + self._file.pending_messages
+        lost = self._records.count + self._file.pending_messages + self._incoming
         self._records.clear()
         if self._stream is not None:
             try:

@@ -59,6 +59,12 @@ def payload_rows(payloads) -> np.ndarray | None:
     return rows
 
 
+def payload_bytes(payloads) -> int:
+    """The bytes of ``payloads`` (as :func:`payload_rows` takes them)."""
+    rows = payload_rows(payloads)
+    return sum(map(len, payloads)) if rows is None else rows.size
+
+
 def message_records(batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> Framed:
     """The Message records of one block of time in log-time order: ``(channel id, log times
     [ns], payloads)`` per batch, payloads as bytes objects or an ``(n, size)`` uint8 array (see

@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from ..model.plant import Plant, PlantBlock
@@ -41,6 +43,16 @@ class Recording:
     def block(self, pb: PlantBlock) -> list[Batch]:
         """The messages of one plant block, per topic in stamp order."""
         return self.streams.batches(pb) + self.diagnostics.batches(pb)
+
+    def monitored(self, pb: PlantBlock) -> list[Batch]:
+        """The spectrum and diagnostics messages of one plant block, computed now: they report
+        the plant's state at the block's end (the streams of :meth:`block` can wait).
+        """
+        return self.diagnostics.batches(pb)
+
+    def streamed(self, pbs: Sequence[PlantBlock]) -> list[Batch]:
+        """The stream messages of consecutive plant blocks, one batch per topic."""
+        return self.streams.batches_of(pbs)
 
     def command(self, command: Command) -> Batch:
         """The message of an applied input, stamped at the step it took effect."""

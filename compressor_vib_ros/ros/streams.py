@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
@@ -28,7 +29,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from ..model._jit import kernel
 from ..model.params import Compressor
-from ..model.plant import Plant, PlantBlock
+from ..model.plant import Plant, PlantBlock, SensorSamples
 from ..model.sampling import require_decimation
 from ..model.schema import PREFIX, param
 from ..runtime.release import Batch
@@ -126,21 +127,34 @@ class Streams:
         """All messages due in one plant block, per topic, in stamp order (a topic with none
         in it has no batch).
         """
-        out = [self._imu_batch(i, s) for i, s in enumerate(pb.sensors.values()) if len(s.data)]
-        return out + self._motion_batches(pb) + self._shaft_batch(pb)
+        return self.batches_of([pb])
+
+    def batches_of(self, pbs: Sequence[PlantBlock]) -> list[Batch]:
+        """All messages due in consecutive plant blocks: those of :meth:`batches` of each
+        block, one batch per topic for all of them (one fill per topic: offline recordings
+        hand several blocks to the bag writer at once).
+        """
+        out = []
+        for i, name in enumerate(pbs[0].sensors if pbs else ()):
+            parts = [pb.sensors[name] for pb in pbs if len(pb.sensors[name].data)]
+            if parts:
+                out.append(self._imu_batch(i, parts))
+        return out + self._motion_batches(pbs) + self._shaft_batch(pbs)
 
     def _batch(self, topic: str, encoder: PatchEncoder, st: np.ndarray, values) -> Batch:
         """One topic's messages stamped ``st`` [ns] from their :func:`stamped` ``values``."""
         return Batch(topic, self._types[topic], st, self._payloads(encoder.fill(values)))
 
-    def _imu_batch(self, i: int, samples) -> Batch:
-        index = samples.first + np.arange(len(samples.data))
-        st, values = stamped(self.t0_ns, index, samples.rate)
-        values[:, 2:] = samples.data
+    def _imu_batch(self, i: int, parts: Sequence[SensorSamples]) -> Batch:
+        data = _joined([p.data for p in parts])
+        st, values = stamped(self.t0_ns, parts[0].first + np.arange(len(data)), parts[0].rate)
+        values[:, 2:] = data
         return self._batch(self._imu_topics[i], self._imu[i], st, values)
 
-    def _motion_batches(self, pb: PlantBlock) -> list[Batch]:
-        due = self._decimated(pb.block.state_index, pb.block.states, self.motion_dec, 7)
+    def _motion_batches(self, pbs: Sequence[PlantBlock]) -> list[Batch]:
+        due = self._due(
+            [(pb.block.state_index, pb.block.states) for pb in pbs], self.motion_dec, 7
+        )
         if due is None:
             return []
         st, pose, x = due
@@ -152,8 +166,8 @@ class Streams:
             out.append(self._batch('housing/displacement', self._point, st, point))
         return out
 
-    def _shaft_batch(self, pb: PlantBlock) -> list[Batch]:
-        due = self._decimated(pb.block.index, pb.block.shaft, self.shaft_dec)
+    def _shaft_batch(self, pbs: Sequence[PlantBlock]) -> list[Batch]:
+        due = self._due([(pb.block.index, pb.block.shaft) for pb in pbs], self.shaft_dec)
         if due is None:
             return []
         st, values, sh = due
@@ -164,6 +178,11 @@ class Streams:
         )
         return [self._batch('shaft/state', self._joint, st, values)]
 
+    def _due(self, parts, dec: int, fields: int = 3):
+        """:meth:`_decimated` of each block's ``(index, rows)``, joined; None when none is due."""
+        due = [d for d in (self._decimated(i, r, dec, fields) for i, r in parts) if d is not None]
+        return tuple(_joined(list(a)) for a in zip(*due)) if due else None
+
     def _decimated(self, index: np.ndarray, rows: np.ndarray, dec: int, fields: int = 3):
         """The steps of ``index`` (and their ``rows``) that are multiples of ``dec``: their
         stamps, :func:`stamped` values and rows; None when the block has none.
@@ -173,6 +192,11 @@ class Streams:
         if not len(idx):
             return None
         return *stamped(self.t0_ns, idx, self.rate, fields), rows[keep]
+
+
+def _joined(arrays: list[np.ndarray]) -> np.ndarray:
+    """The arrays one after the other (the one itself, not a copy, when there is one)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
 def stamped(t0_ns: int, index, rate: float, fields: int = 3) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from tqdm import tqdm
 from ..bag.process import BagResult, BagWriterProcess
 from ..bag.writer import TopicSpec
 from ..model import params
-from ..model.plant import Plant
+from ..model.plant import Plant, PlantBlock
 from ..ros.interfaces import qos_name
 from ..ros.recording import Recording
 from ..runtime.release import Batch
@@ -124,25 +124,52 @@ def progress_bar(simulated_s: float, quiet: bool) -> Iterator[Callable[[float], 
         yield lambda fraction: bar.update(fraction * simulated_s - bar.n)
 
 
+#: plant blocks whose messages go to the bag writer in one call (1 s of the runner's 0.25 s
+#: blocks, about 0.9 MB of a paper run's messages): a sweep run's writer and stream encoders
+#: cost less called 18 than 72 times (benchmarks/RESULTS_sweep.md)
+GROUP = 4
+
+
 def record(
     runner: ScenarioRunner,
     recording: Recording,
     write: Callable[[list[Batch]], None],
     progress=None,
+    group: int = GROUP,
 ) -> tuple[RunSummary, dict[str, int]]:
-    """Run a scenario, handing ``write`` the recorded batches of each plant block (and of each
-    applied command) together; the run's summary and the messages per topic.
+    """Run a scenario, handing ``write`` the recorded batches of ``group`` consecutive plant
+    blocks together (one batch per stream topic, then each block's spectrum and diagnostics
+    batches in block order), and of each applied command after the blocks before it; the run's
+    summary and the messages per topic. Each block's spectrum and diagnostics are computed at
+    its end (they report the plant's state then), its streams when the group is written.
     """
     counts: dict[str, int] = {}
+    held: list[PlantBlock] = []
+    monitored: list[Batch] = []
 
     def emit(batches: list[Batch]) -> None:
         write(batches)
         for b in batches:
             counts[b.topic] = counts.get(b.topic, 0) + len(b.payloads)
 
-    summary = runner.run(
-        lambda pb: emit(recording.block(pb)), lambda c: emit([recording.command(c)]), progress
-    )
+    def flush() -> None:
+        if held:
+            emit(recording.streamed(held) + monitored)
+            held.clear()
+            monitored.clear()
+
+    def on_block(pb: PlantBlock) -> None:
+        held.append(pb)
+        monitored.extend(recording.monitored(pb))
+        if len(held) >= group:
+            flush()
+
+    def on_command(command) -> None:
+        flush()
+        emit([recording.command(command)])
+
+    summary = runner.run(on_block, on_command, progress)
+    flush()
     return summary, counts
 
 

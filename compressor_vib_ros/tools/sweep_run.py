@@ -65,7 +65,7 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
             part, topic_specs(recording), compression=spec.bag_compression, **level
         ) as bag:
             record(
-                _Tee(runner, collect),
+                Tee(runner, collect),
                 recording,
                 lambda batches: bag.write_block(
                     [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
@@ -79,7 +79,7 @@ def _simulate(spec: SweepSpec, run: Run, out_dir: Path) -> tuple[str, dict]:
     return relative, features(collect.window())
 
 
-class _Tee:
+class Tee:
     """A runner whose blocks also reach ``collect`` (``simulate.record`` takes a runner)."""
 
     def __init__(self, runner: ScenarioRunner, collect: WindowCollector):

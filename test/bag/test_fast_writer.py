@@ -19,14 +19,17 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message, MessageIndex
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
 from compressor_vib_ros.bag import chunk_file, fast_writer, records
 from compressor_vib_ros.bag.chunk_records import ChunkRecords
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
+from compressor_vib_ros.bag.metadata import message_class
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.ros.recording import Recording
+from compressor_vib_ros.runtime.monitoring import MonitorSettings
 from compressor_vib_ros.runtime.runner import ScenarioRunner
 from compressor_vib_ros.runtime.scenario import parse_scenario
 from compressor_vib_ros.tools.simulate import absolute, record, topic_specs
@@ -34,8 +37,9 @@ from compressor_vib_ros.tools.simulate import absolute, record, topic_specs
 
 @pytest.fixture(scope='module')
 def calls(comp):
-    """A 1.5 s run's topics and batches (motor on at 0) as simulate records them: a list of
-    ``(topic, times, payloads)`` per call of the write function (one block, or one command).
+    """A 1.5 s run's topics and batches (motor on at 0) as simulate records them one block a
+    call: a list of ``(topic, times, payloads)`` per call of the write function (one block, or
+    one command).
     """
     scenario = parse_scenario(
         {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
@@ -49,6 +53,7 @@ def calls(comp):
         lambda batches: out.append(
             [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
         ),
+        group=1,
     )
     return topic_specs(recording), out
 
@@ -150,6 +155,67 @@ def test_yaml_text_is_bag_writers(batches, tmp_path):
         assert closing == dump_yaml(meta) and closing != opening
 
 
+def _run_calls(comp, group: int) -> list:
+    """The write calls of the ``calls`` run, ``/diagnostics`` every 0.5 s, recorded ``group``
+    blocks a call.
+    """
+    scenario = parse_scenario(
+        {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
+    )
+    runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
+    out = []
+    record(
+        runner,
+        Recording(runner.plant, monitor=MonitorSettings(diagnostics_period=0.5)),
+        lambda batches: out.append(
+            [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
+        ),
+        group=group,
+    )
+    return out
+
+
+def _file_order(path) -> list:
+    """(topic, log time, message) of every message in the order of the file's records; the
+    message decoded by rclpy (it leaves the CDR padding of the messages it serialises, commands
+    and diagnostics, uninitialised: equal messages need not be equal bytes).
+    """
+    with open(path, 'rb') as fh:
+        return [
+            (ch.topic, m.log_time, deserialize_message(m.data, message_class(sc.name)))
+            for sc, ch, m in make_reader(fh).iter_messages(log_time_order=False)
+        ]
+
+
+@pytest.mark.parametrize('group', [3, 4])
+def test_blocks_recorded_in_groups_give_the_same_records(tmp_path, comp, calls, group):
+    """simulate.record hands the writer several blocks a call (streams as one batch per topic,
+    each block's spectrum and diagnostics as they came, commands after the blocks before
+    them): the file holds the same messages in the same order as one block a call, and no
+    chunk is larger than chunk_size (the writer writes the open chunk before a block that
+    would take it past that).
+    """
+    topics, _ = calls
+    single, grouped = _run_calls(comp, 1), _run_calls(comp, group)
+    assert len(grouped) < len(single) - 2
+    assert any(sum(topic == '/diagnostics' for topic, _, _ in c) > 1 for c in grouped)
+    paths = []
+    for name, out in (('single', single), ('grouped', grouped)):
+        paths.append(tmp_path / f'{name}.mcap')
+        with ChunkWriter(paths[-1], topics, chunk_size=256 << 10) as bag:
+            for call in out:
+                bag.write_block(call)
+    a, b = (_file_order(p) for p in paths)
+    assert a == b and len(a) > 4000 and len({t for t, _, _ in a}) > 5
+    call_bytes = [sum(records.payload_bytes(p) + 31 * len(t) for _, t, p in c) for c in grouped]
+    with open(paths[1], 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    first = sum(len(r.data) for r in summary.schemas.values()) + 4096  # schemas, channels
+    sizes = [c.uncompressed_size for c in summary.chunk_indexes]
+    assert len(sizes) > 2 and max(sizes) <= max(call_bytes) + first
+    assert sum(sizes) > sum(call_bytes)  # every call's records are in a chunk
+
+
 def test_bad_input_is_refused(tmp_path, batches):
     topics, _ = batches
     with pytest.raises(ValueError, match='one .mcap file'):
@@ -164,6 +230,8 @@ def test_bad_input_is_refused(tmp_path, batches):
         bag.write_many('/housing/imu', [9, 8], [b'z', b'z'])
     with pytest.raises(ValueError, match='unknown topic'):  # nothing of the block is written
         bag.write_block([('/housing/imu', [7], [b'z']), ('/nope', [7], [b''])])
+    with pytest.raises(ValueError, match='non-decreasing'):  # a topic twice: in order too
+        bag.write_block([('/housing/imu', [9], [b'z']), ('/housing/imu', [8], [b'z'])])
     with pytest.raises(TypeError, match='uint8'):
         bag.write_block([('/housing/imu', [7], np.zeros((1, 4), np.float32))])
     bag.close()
