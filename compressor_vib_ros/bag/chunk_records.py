@@ -49,23 +49,36 @@ class ChunkRecords:
 
     def add(self, batches: Sequence[tuple[int, np.ndarray, Sequence]]) -> None:
         """Copy the payloads of ``(channel id, log times [ns] as int64, payloads)`` batches,
-        payloads as bytes objects or an ``(n, size)`` uint8 array (``records.payload_rows``).
+        payloads as bytes objects, an ``(n, size)`` uint8 array (``records.payload_rows``) or
+        rows that fill themselves (a ``row_size`` and ``fill_into(out)`` writing the
+        ``(n, row_size)`` bytes into ``out``, such as ``ros.fast_cdr.FilledRows``: filled
+        straight into the buffer).
         """
         for channel, times, payloads in batches:
-            rows = payload_rows(payloads)
-            if rows is None:
-                sizes = np.fromiter(map(len, payloads), np.int64, len(times))
-                data = np.frombuffer(b''.join(payloads), np.uint8)
+            n = len(times)
+            if hasattr(payloads, 'fill_into'):
+                size = payloads.row_size
+                payloads.fill_into(self._room(n * size).reshape(n, size))
+                sizes = np.full(n, size, np.int64)
             else:
-                sizes = np.full(len(times), rows.shape[1], np.int64)
-                data = rows.reshape(-1)
-            self._reserve(data.size)
-            self._buffer[self._used : self._used + data.size] = data
-            self._used += data.size
+                rows = payload_rows(payloads)
+                if rows is None:
+                    sizes = np.fromiter(map(len, payloads), np.int64, n)
+                    data = np.frombuffer(b''.join(payloads), np.uint8)
+                else:
+                    sizes = np.full(n, rows.shape[1], np.int64)
+                    data = rows.reshape(-1)
+                self._room(data.size)[:] = data
             self._times.append(times)
             self._sizes.append(sizes)
-            self._channels.append((channel, len(times)))
-            self._count += len(times)
+            self._channels.append((channel, n))
+            self._count += n
+
+    def _room(self, size: int) -> np.ndarray:
+        """The next ``size`` bytes of the buffer, counted as used."""
+        self._reserve(size)
+        self._used += size
+        return self._buffer[self._used - size : self._used]
 
     def _reserve(self, extra: int) -> None:
         if self._used + extra > self._buffer.size:

@@ -60,7 +60,11 @@ def payload_rows(payloads) -> np.ndarray | None:
 
 
 def payload_bytes(payloads) -> int:
-    """The bytes of ``payloads`` (as :func:`payload_rows` takes them)."""
+    """The bytes of ``payloads`` (as :func:`payload_rows` takes them, or rows that fill
+    themselves, see :meth:`.chunk_records.ChunkRecords.add`: not filled here).
+    """
+    if hasattr(payloads, 'fill_into'):
+        return len(payloads) * payloads.row_size
     rows = payload_rows(payloads)
     return sum(map(len, payloads)) if rows is None else rows.size
 

@@ -86,15 +86,20 @@ class PatchEncoder:
             values[:, j] = columns[path]
         return self.fill(values)
 
-    def fill(self, values: np.ndarray) -> np.ndarray:
+    def fill(self, values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """(n, size) uint8 array: the template with row i's fields set to ``values[i]`` (n x
         fields, in the order of ``fields``; an int32 or uint32 field's value is a whole number
-        in its range, exact in a double), in one compiled pass.
+        in its range, exact in a double), in one compiled pass; into ``out`` (a C-contiguous
+        (n, size) uint8 array) when given.
         """
         values = np.ascontiguousarray(values, dtype=np.float64)
         if values.ndim != 2 or values.shape[1] != len(self.fields):
             raise ValueError(f'values must be (n, {len(self.fields)}), got {values.shape}')
-        out = np.empty((len(values), self.size), np.uint8)
+        shape = (len(values), self.size)
+        if out is None:
+            out = np.empty(shape, np.uint8)
+        elif out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+            raise ValueError(f'out must be a C-contiguous {shape} uint8 array')
         _fill(self.base, self._at, self._whole, values, out)
         return out
 
@@ -191,6 +196,40 @@ class Rows(Sequence):
         if dtype is not None and np.dtype(dtype) != np.uint8:
             raise TypeError(f'Rows are uint8, not {dtype}')
         return self.array.copy() if copy else self.array
+
+
+class FilledRows(Rows):
+    """The :class:`Rows` of ``encoder.fill(values)``, filled when first read, or straight into
+    a caller's array by :meth:`fill_into` (a bag writer's chunk buffer: one pass over the
+    bytes, no copy). Pickled as the plain :class:`Rows` it fills.
+    """
+
+    def __init__(self, encoder: PatchEncoder, values: np.ndarray):
+        self._encoder, self._values, self._array = encoder, values, None
+
+    @property
+    def array(self) -> np.ndarray:
+        if self._array is None:
+            self._array = self._encoder.fill(self._values)
+        return self._array
+
+    @property
+    def row_size(self) -> int:
+        """Bytes per message."""
+        return self._encoder.size
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def fill_into(self, out: np.ndarray) -> None:
+        """The rows' bytes into ``out``, a C-contiguous ``(len(self), row_size)`` uint8 array."""
+        if self._array is None:
+            self._encoder.fill(self._values, out)
+        else:
+            out[...] = self._array
+
+    def __reduce__(self):
+        return Rows, (self.array,)
 
 
 class TailEncoder:

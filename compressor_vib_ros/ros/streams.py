@@ -34,7 +34,7 @@ from ..model.sampling import require_decimation
 from ..model.schema import PREFIX, param
 from ..runtime.release import Batch
 from ..runtime.timebase import stamps
-from .fast_cdr import PatchEncoder, Rows, as_bytes
+from .fast_cdr import FilledRows, PatchEncoder, as_bytes
 
 FRAME = 'compressor'  # O_ref: the kit CoM at rest
 XYZ = 'xyz'
@@ -68,13 +68,14 @@ class Streams:
     """Turns :class:`PlantBlock` results into per-topic message batches.
 
     Payloads are lists of ``bytes`` (publishers), or with ``rows=True`` one
-    :class:`~.fast_cdr.Rows` per batch (bag writers take its array whole; the bytes are the same).
+    :class:`~.fast_cdr.FilledRows` per batch (bag writers take its array whole, or have it
+    filled into their chunk buffer; the bytes are the same).
     """
 
     def __init__(self, plant: Plant, settings: StreamSettings, t0_ns: int = 0, rows: bool = False):
         comp: Compressor = plant.comp
         self.settings, self.t0_ns = settings, int(t0_ns)
-        self._payloads = Rows if rows else as_bytes
+        self._payloads = FilledRows if rows else _listed
         self.rate = comp.simulation.internal_rate
         self.motion_dec = require_decimation('motion_rate', self.rate, settings.motion_rate)
         self.shaft_dec = require_decimation('shaft_rate', self.rate, settings.shaft_rate)
@@ -143,7 +144,7 @@ class Streams:
 
     def _batch(self, topic: str, encoder: PatchEncoder, st: np.ndarray, values) -> Batch:
         """One topic's messages stamped ``st`` [ns] from their :func:`stamped` ``values``."""
-        return Batch(topic, self._types[topic], st, self._payloads(encoder.fill(values)))
+        return Batch(topic, self._types[topic], st, self._payloads(encoder, values))
 
     def _imu_batch(self, i: int, parts: Sequence[SensorSamples]) -> Batch:
         data = _joined([p.data for p in parts])
@@ -192,6 +193,11 @@ class Streams:
         if not len(idx):
             return None
         return *stamped(self.t0_ns, idx, self.rate, fields), rows[keep]
+
+
+def _listed(encoder: PatchEncoder, values: np.ndarray) -> list[bytes]:
+    """The messages ``encoder.fill(values)`` as a list of ``bytes`` (publishers)."""
+    return as_bytes(encoder.fill(values))
 
 
 def _joined(arrays: list[np.ndarray]) -> np.ndarray:

@@ -2,6 +2,8 @@
 rclpy.serialization.serialize_message; Rows are the bytes of as_bytes.
 """
 
+import pickle
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
@@ -12,7 +14,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.ros.diagnostics import spectrum_message, spectrum_payload
-from compressor_vib_ros.ros.fast_cdr import PatchEncoder, Rows, TailEncoder, as_bytes
+from compressor_vib_ros.ros.fast_cdr import FilledRows, PatchEncoder, Rows, TailEncoder, as_bytes
 from compressor_vib_ros.runtime.monitoring import Monitor, MonitorSettings
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -152,6 +154,27 @@ def test_rows_are_the_same_bytes_as_as_bytes():
     assert np.asarray(rows).shape == (7, enc.size)
     with pytest.raises(ValueError, match='uint8'):
         Rows(np.zeros((2, 3), np.int16))
+
+
+def test_filled_rows_are_the_rows_of_fill_and_fill_a_callers_buffer():
+    enc = PatchEncoder(
+        imu_template('housing'), {f'linear_acceleration.{a}': 'float64' for a in 'xyz'}
+    )
+    values = np.random.default_rng(1).normal(size=(9, 3))
+    expected = enc.fill(values)
+    buffer = np.full(7 + 9 * enc.size, 0xAB, np.uint8)  # rows at an odd offset of a buffer
+    lazy = FilledRows(enc, values)
+    assert len(lazy) == 9 and lazy.row_size == enc.size
+    lazy.fill_into(buffer[7:].reshape(9, enc.size))
+    assert buffer[7:].tobytes() == expected.tobytes() and (buffer[:7] == 0xAB).all()
+    assert list(lazy) == as_bytes(expected) and np.array_equal(np.asarray(lazy), expected)
+    again = np.zeros((9, enc.size), np.uint8)
+    lazy.fill_into(again)  # once filled, copied
+    assert np.array_equal(again, expected)
+    unpickled = pickle.loads(pickle.dumps(FilledRows(enc, values)))
+    assert type(unpickled) is Rows and np.array_equal(unpickled.array, expected)
+    with pytest.raises(ValueError, match='C-contiguous'):
+        enc.fill(values, np.zeros((9, enc.size + 1), np.uint8))
 
 
 @pytest.mark.parametrize('label', ['', 'a', 'abcd', 'rows: frequency_hz, x; averages=12'])
