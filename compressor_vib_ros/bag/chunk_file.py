@@ -13,7 +13,7 @@ caller decides when a chunk is written, e.g. beyond ``chunk_size`` as ``Writer``
 * schemas and channels first in the first chunk, ids from 1 in registration order;
 * chunks (zstd at ``zstd_level``, 3 as ``Writer``; or ``lz4.frame.compress``; or stored), each
   with its uncompressed CRC, followed by one MessageIndex per channel
-  (:func:`.records.message_index`); a chunk without messages is not written;
+  (:func:`.records.message_indexes`); a chunk without messages is not written;
 * DataEnd (CRC 0), the summary (schemas, channels, statistics, chunk, attachment and metadata
   indexes, one summary offset per group), Footer with the summary CRC, magic.
 
@@ -59,7 +59,7 @@ from mcap.records import (
 from mcap.writer import MCAP0_MAGIC
 
 from .metadata import TopicChannel
-from .records import Framed, message_index
+from .records import Framed, message_indexes
 
 COMPRESSORS = {  # a chunk's compressor by name, from the zstd level
     'zstd': lambda level: zstandard.ZstdCompressor(level=level).compress,
@@ -115,18 +115,15 @@ class _OpenChunk:
             memoryview(self.parts[0]).cast('B') if len(self.parts) == 1 else b''.join(self.parts)
         )
 
-    def indexes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """(log times, offsets) of each channel's messages in record order, by channel id
-        (one stable sort by channel, split where the channel changes).
+    def indexes(self) -> tuple[bytes, dict[int, int], dict[int, int]]:
+        """The chunk's MessageIndex records, one per channel in channel order, back to back:
+        their bytes, each channel's offset in them and its message count
+        (:func:`.records.message_indexes`).
         """
         times, channels, offsets = (
             np.concatenate(c) for c in (self.times, self.channels, self.offsets)
         )
-        order = np.argsort(channels, kind='stable')
-        channels = channels[order]
-        cuts = (np.flatnonzero(channels[1:] != channels[:-1]) + 1).tolist()
-        parts = zip(np.split(times[order], cuts), np.split(offsets[order], cuts))
-        return {int(channels[i]): part for i, part in zip([0] + cuts, parts)}
+        return message_indexes(channels, times, offsets)
 
 
 class ChunkFile:
@@ -220,7 +217,7 @@ class ChunkFile:
         if not c.times:
             return
         data = c.data()
-        indexes = c.indexes()
+        index_bytes, index_at, counts = c.indexes()
         times = np.concatenate(c.times)
         start, end = int(times.min()), int(times.max())
         packed = self._compress(data) if self._compress else data
@@ -233,13 +230,10 @@ class ChunkFile:
             uncompressed_size=len(data),
         )
         chunk_start, chunk_bytes = self.offset, _built(chunk)
-        index_start = at = chunk_start + len(chunk_bytes)
-        index_offsets, index_records = {}, []
-        for ch, (t, offsets) in indexes.items():
-            index_offsets[ch] = at
-            index_records.append(message_index(ch, t, offsets))
-            at += len(index_records[-1])
-        self._write(chunk_bytes + b''.join(index_records))
+        index_start = chunk_start + len(chunk_bytes)
+        index_offsets = {ch: index_start + at for ch, at in index_at.items()}
+        at = index_start + len(index_bytes)
+        self._write(chunk_bytes + index_bytes)
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
@@ -254,8 +248,8 @@ class ChunkFile:
             )
         )
         self.offset = at
-        for ch, (t, _) in indexes.items():
-            self._counts[ch] = self._counts.get(ch, 0) + len(t)
+        for ch, n in counts.items():
+            self._counts[ch] = self._counts.get(ch, 0) + n
         first = start if len(self._chunk_indexes) == 1 else min(self._span[0], start)
         self._span = (first, max(self._span[1], end))
         self._chunk = _OpenChunk()

@@ -22,7 +22,7 @@ import numpy as np
 from mcap.opcode import Opcode
 from numba import njit
 
-from .records import HEADER, Framed, payload_rows
+from .records import HEADER, Framed, payload_rows, put_le
 
 
 class ChunkRecords:
@@ -136,21 +136,14 @@ def _frame(buffer, starts, sizes, times, channels, order, opcode, out) -> None:
     for i in range(order.shape[0]):
         r = order[i]
         size, time = np.uint64(sizes[r]), np.uint64(times[r])
-        _put(out, at, np.uint64(opcode), 1)
-        _put(out, at + np.uint64(1), size + np.uint64(_HEAD - 9), 8)
-        _put(out, at + np.uint64(9), np.uint64(channels[r]), 2)
-        _put(out, at + np.uint64(11), np.uint64(0), 4)
-        _put(out, at + np.uint64(15), time, 8)
-        _put(out, at + np.uint64(23), time, 8)
+        put_le(out, at, np.uint64(opcode), 1)
+        put_le(out, at + np.uint64(1), size + np.uint64(_HEAD - 9), 8)
+        put_le(out, at + np.uint64(9), np.uint64(channels[r]), 2)
+        put_le(out, at + np.uint64(11), np.uint64(0), 4)
+        put_le(out, at + np.uint64(15), time, 8)
+        put_le(out, at + np.uint64(23), time, 8)
         at += np.uint64(_HEAD)
         source = np.uint64(starts[r])
         for k in range(size):
             out[at + np.uint64(k)] = buffer[source + np.uint64(k)]
         at += size
-
-
-@njit(cache=True, inline='always')
-def _put(out, at, value, width) -> None:
-    """The low ``width`` bytes of ``value`` (uint64) at ``out[at:]``, little-endian."""
-    for b in range(width):
-        out[at + np.uint64(b)] = np.uint8((value >> np.uint64(8 * b)) & np.uint64(0xFF))

@@ -9,18 +9,19 @@ matrix: one copy of the payloads, straight into the block's buffer (:func:`frame
 The records of one or several blocks are then ordered by log time across channels with a stable
 sort, the variable-length records gathered in that order by pyarrow's ``take`` (a C++ gather of
 a binary array; no per-record Python work; :func:`in_time_order`). :func:`message_records` does
-both for one block.
+both for one block. A chunk's message indexes are written by one compiled pass
+(:func:`message_indexes`).
 """
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 import pyarrow as pa
 from mcap.opcode import Opcode
+from numba import njit
 
 HEADER = np.dtype(
     [
@@ -32,7 +33,6 @@ HEADER = np.dtype(
         ('publish_time', '<u8'),
     ]
 )  # a Message record's fixed part (31 bytes)
-_INDEX_ENTRY = np.dtype([('time', '<u8'), ('offset', '<u8')])
 
 
 @dataclass(frozen=True)
@@ -146,11 +146,55 @@ def in_time_order(parts: Sequence[Framed]) -> Framed:
     return Framed(data, lengths[order], times[order], channels[order])
 
 
-def message_index(channel_id: int, times: np.ndarray, offsets: np.ndarray) -> bytes:
-    """A MessageIndex record: (log time, offset in the uncompressed chunk) per message."""
-    entries = np.empty(len(times), _INDEX_ENTRY)
-    entries['time'], entries['offset'] = times, offsets
-    body = entries.tobytes()
+def message_indexes(
+    channels: np.ndarray, times: np.ndarray, offsets: np.ndarray
+) -> tuple[bytes, dict[int, int], dict[int, int]]:
+    """A chunk's MessageIndex records, one per channel in channel-id order, each listing
+    (log time, offset in the uncompressed chunk) of its messages in record order: the records'
+    bytes back to back, each channel's record offset in them and its message count. One
+    compiled pass (:func:`_index_records`) instead of a stable sort by channel, a split and a
+    structured array per channel (90 -> 10 us a paper-run chunk, 7 channels, 3300 messages).
+    """
+    counts = np.bincount(channels.astype(np.int64)) if len(channels) else np.zeros(0, np.int64)
+    ids = np.flatnonzero(counts)
+    sizes = 15 + 16 * counts[ids]  # opcode, length, channel, records' length, 16 a message
+    starts = np.cumsum(sizes) - sizes
+    out = np.empty(int(sizes.sum()), np.uint8)
+    at = np.zeros(len(counts), np.int64)
+    at[ids] = starts
+    _index_records(channels, times, offsets, counts, at, int(Opcode.MESSAGE_INDEX), out)
     return (
-        struct.pack('<BQHI', Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+        out.tobytes(),
+        dict(zip(ids.tolist(), starts.tolist())),
+        dict(zip(ids.tolist(), counts[ids].tolist())),
     )
+
+
+@njit(cache=True)
+def _index_records(channels, times, offsets, counts, at, opcode, out) -> None:
+    """Channel ``c``'s MessageIndex record at ``out[at[c]:]`` (for every ``c`` with
+    ``counts[c]`` messages): opcode, record length, channel id, records' length, then
+    (time, offset) of each of its messages in the order of ``channels``; little-endian.
+    """
+    cursor = np.empty(len(counts), np.uint64)
+    for c in range(len(counts)):
+        if counts[c]:
+            n = np.uint64(counts[c])
+            head = np.uint64(at[c])
+            put_le(out, head, np.uint64(opcode), 1)
+            put_le(out, head + np.uint64(1), np.uint64(6) + np.uint64(16) * n, 8)
+            put_le(out, head + np.uint64(9), np.uint64(c), 2)
+            put_le(out, head + np.uint64(11), np.uint64(16) * n, 4)
+            cursor[c] = head + np.uint64(15)
+    for i in range(len(channels)):
+        c = channels[i]
+        put_le(out, cursor[c], np.uint64(times[i]), 8)
+        put_le(out, cursor[c] + np.uint64(8), np.uint64(offsets[i]), 8)
+        cursor[c] += np.uint64(16)
+
+
+@njit(cache=True, inline='always')
+def put_le(out, at, value, width) -> None:
+    """The low ``width`` bytes of ``value`` (uint64) at ``out[at:]``, little-endian."""
+    for b in range(width):
+        out[at + np.uint64(b)] = np.uint8((value >> np.uint64(8 * b)) & np.uint64(0xFF))

@@ -13,7 +13,7 @@ import lz4.frame
 import numpy as np
 import pytest
 import yaml
-from mcap.data_stream import ReadDataStream
+from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message, MessageIndex
@@ -385,6 +385,28 @@ def test_a_chunk_gathered_by_the_kernel_is_the_blocks_sorted_one_by_one(calls):
     chunk.clear()
     chunk.add(blocks[0])
     assert chunk.records().data.tobytes() == per_block[0].data.tobytes()
+
+
+def test_message_indexes_are_mcaps_records():
+    """The compiled MessageIndex records: byte for byte mcap-python's, one per channel in id
+    order, each channel's entries in record order.
+    """
+    rng = np.random.default_rng(5)
+    channels = rng.choice(np.array([1, 2, 5, 9], np.uint16), 500)
+    times, offsets = np.sort(rng.integers(0, 2**62, 500)), rng.integers(0, 2**40, 500)
+    data, at, counts = records.message_indexes(channels, times, offsets)
+    expected, starts = b'', {}
+    for ch in (1, 2, 5, 9):
+        mine = channels == ch
+        builder = RecordBuilder()
+        MessageIndex(
+            channel_id=ch, records=list(zip(times[mine].tolist(), offsets[mine].tolist()))
+        ).write(builder)
+        starts[ch] = len(expected)
+        expected += builder.end()
+    assert data == expected and at == starts
+    assert counts == {ch: int((channels == ch).sum()) for ch in (1, 2, 5, 9)}
+    assert records.message_indexes(channels[:0], times[:0], offsets[:0]) == (b'', {}, {})
 
 
 def test_the_chunks_crc_is_zlibs():
