@@ -38,6 +38,7 @@ import dataclasses
 import errno as errno_codes
 import functools
 import os
+import re
 from pathlib import Path
 from typing import Sequence
 
@@ -127,6 +128,53 @@ def _yaml(value) -> str:
     return dump_yaml(value, _Dumper)
 
 
+_SENTINEL = 7_310_000_000_000_000_000  # the k-th number that varies in a template: + k
+_SENTINELS = re.compile(r'7310000000000000\d{3}')
+_SENTINEL_NAME = 'sentinel-file-5e0c.mcap'
+
+
+@functools.lru_cache(maxsize=8)
+def _template(topics: tuple[TopicSpec, ...], ros_distro: str) -> str:
+    """:func:`_yaml` of the metadata of a one-file bag of ``topics``, its numbers that vary
+    (start, duration, message count, each topic's count) the sentinels ``_SENTINEL + k`` and
+    its file ``_SENTINEL_NAME``: dumped once per process, filled in by :func:`_filled`.
+    """
+    s = _SENTINEL
+    counts = range(s + 3, s + 3 + len(topics))
+    return _yaml(
+        bag_metadata(
+            [FileFacts(_SENTINEL_NAME, s, s + s + 1, s + 2)],
+            list(zip(_represented_topics(topics), counts)),
+            None,
+            ros_distro,
+        )
+    )
+
+
+def _filled(template: str, meta: dict) -> str | None:
+    """:func:`_yaml` of ``meta`` (a one-file bag's metadata) from its :func:`_template`: the
+    numbers and the file name put in (1.7 ms -> 30 us a record: PyYAML walks 840 scalars
+    of a bag's 7 topics); None when ``meta`` is not of that form or its file name would not
+    be one plain line.
+    """
+    (f,) = meta['files']
+    start, duration = meta['starting_time']['nanoseconds_since_epoch'], meta['duration']
+    numbers = [start, duration['nanoseconds'], meta['message_count']]
+    numbers += [t['message_count'] for t in meta['topics_with_message_count']]
+    name = _yaml([f['path']])
+    if not (
+        (f['starting_time']['nanoseconds_since_epoch'], f['duration']['nanoseconds'])
+        == (start, duration['nanoseconds'])
+        and f['message_count'] == meta['message_count']
+        and meta['relative_file_paths'] == [f['path']]
+        and name.startswith('- ')
+        and name.count('\n') == 1
+    ):
+        return None
+    text = _SENTINELS.sub(lambda m: str(numbers[int(m.group()) - _SENTINEL]), template)
+    return text.replace(_SENTINEL_NAME, name[2:-1])
+
+
 class ChunkWriter:
     """Write one rosbag2-compatible ``.mcap`` file; see the module docstring.
 
@@ -158,7 +206,8 @@ class ChunkWriter:
         self._path, self._chunk_size = path, chunk_size
         schemas, channels = _resolved(tuple(topics))
         self._channels = {name: dataclasses.replace(c) for name, c in channels.items()}
-        self._topic_metadata = _represented_topics(tuple(topics))
+        self._topics = tuple(topics)
+        self._topic_metadata = _represented_topics(self._topics)
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._last = {name: 0 for name in self._channels}
         self._records = ChunkRecords()
@@ -291,7 +340,8 @@ class ChunkWriter:
     def _add_metadata(self) -> None:
         """The ``rosbag2`` metadata record of what is on disk (BagWriter's bag metadata)."""
         counts = [c.total_count for c in self._channels.values()]
-        text = _yaml(self.bag_metadata(list(zip(self._topic_metadata, counts))))
+        meta = self.bag_metadata(list(zip(self._topic_metadata, counts)))
+        text = _filled(_template(self._topics, self._ros_distro), meta) or _yaml(meta)
         self._file.add_metadata('rosbag2', {'serialized_metadata': text})
 
     def _start(self) -> None:

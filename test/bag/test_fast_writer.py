@@ -25,7 +25,7 @@ from rosbags.highlevel import AnyReader
 from compressor_vib_ros.bag import chunk_file, fast_writer, records
 from compressor_vib_ros.bag.chunk_records import ChunkRecords
 from compressor_vib_ros.bag.fast_writer import ChunkWriter
-from compressor_vib_ros.bag.metadata import message_class
+from compressor_vib_ros.bag.metadata import NS_MAX, FileFacts, bag_metadata, message_class
 from compressor_vib_ros.bag.writer import BagWriteError, BagWriter, dump_yaml
 from compressor_vib_ros.model.plant import Plant
 from compressor_vib_ros.ros.recording import Recording
@@ -214,6 +214,31 @@ def test_blocks_recorded_in_groups_give_the_same_records(tmp_path, comp, calls, 
     sizes = [c.uncompressed_size for c in summary.chunk_indexes]
     assert len(sizes) > 2 and max(sizes) <= max(call_bytes) + first
     assert sum(sizes) > sum(call_bytes)  # every call's records are in a chunk
+
+
+@pytest.mark.parametrize(
+    'name', ['run.mcap', 'ffbb47ba58beb8ec.mcap', '@odd: name #1.mcap', 'long ' * 30 + '.mcap']
+)
+def test_metadata_text_from_the_template_is_the_dump(batches, name):
+    """The records' YAML is filled into a template dumped once per process: for any counts
+    and times it is dump_yaml's text of the metadata; a file name that would not be one line
+    (PyYAML folds a long plain scalar) is left to the dump (None).
+    """
+    topics, _ = batches
+    template = fast_writer._template(tuple(topics), 'jazzy')
+    nodes = fast_writer._represented_topics(tuple(topics))
+    rng = np.random.default_rng(2)
+    for count in (0, 1, 36001):
+        start = int(rng.integers(0, 2**62)) if count else NS_MAX
+        facts = [FileFacts(name, start, start + int(rng.integers(0, 10**12)), count)]
+        counts = rng.integers(0, 10**6, len(nodes)).tolist()
+        filled = fast_writer._filled(
+            template, bag_metadata(facts, list(zip(nodes, counts)), None, 'jazzy')
+        )
+        expected = dump_yaml(
+            bag_metadata(facts, list(zip([n.value for n in nodes], counts)), None, 'jazzy')
+        )
+        assert filled is None if len(name) > 80 else filled == expected
 
 
 def test_bad_input_is_refused(tmp_path, batches):
