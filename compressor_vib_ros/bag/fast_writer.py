@@ -1,35 +1,37 @@
 """A rosbag2-compatible single-file MCAP writer that builds whole chunks vectorised (offline runs).
 
 mcap-python's ``Writer.add_message`` builds a record object, updates statistics and packs six
-fields in Python: 4-12 us a message, several times what the model takes to compute it. Offline
-runs deliver a block of time at once, a batch per topic, the fixed-layout streams as one
-``(n, size)`` uint8 array each (``ros.fast_cdr.Rows``), so :class:`ChunkWriter` copies a block's
-payloads as the block comes (one contiguous copy per batch: the caller may reuse its arrays),
-frames and orders a chunk's Message records by log time across topics once, when the chunk is
-written (one pyarrow gather, :mod:`.chunk_records`), and writes the file through
-:class:`.chunk_file.ChunkFile` (as ``BagWriter`` does): each chunk's message indexes as one array
-per channel, the chunk and its indexes in one write, the other records mcap-python's own
-``mcap.records`` classes. Same content as ``BagWriter`` writes for a ``.mcap`` path: profile
-``ros2``, the same schemas, channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and
-``rosbag2`` metadata record (opening and closing), from :mod:`.metadata`; Message records in
-log-time order across channels (``write_block`` merges as ``BagWriter.write_block`` does);
-1 MiB chunks, zstd, lz4 or uncompressed, each followed by its message indexes; summary with
-schemas, channels, statistics, chunk, attachment and metadata indexes and summary offsets;
-summary CRC.
+fields in Python: 4-12 us a message, several times what the model takes to compute it. Offline runs
+deliver a block of time at once (``tools.simulate.record``: four plant blocks), a batch per topic,
+the fixed-layout streams as rows that fill themselves (``ros.fast_cdr.FilledRows``, filled straight
+into the chunk buffer) or one ``(n, size)`` uint8 array each (copied as the block comes, one
+contiguous copy per batch: the caller may reuse its arrays), so :class:`ChunkWriter` frames and
+orders a chunk's Message records by log time across topics once, when the chunk is written (one
+compiled pass, :mod:`.chunk_records`), and writes the file through :class:`.chunk_file.ChunkFile`
+(as ``BagWriter`` does): each chunk's message indexes written by one compiled pass, the chunk and
+its indexes in one write, the other records mcap-python's own ``mcap.records`` classes; the two
+``rosbag2`` metadata records filled into a YAML template dumped once per process
+(:func:`_template`). Same content as ``BagWriter`` writes for a ``.mcap`` path: profile ``ros2``,
+the same schemas, channel metadata (``offered_qos_profiles``, ``topic_type_hash``) and ``rosbag2``
+metadata record (opening and closing), from :mod:`.metadata`; Message records in log-time order
+across channels (``write_block`` merges as ``BagWriter.write_block`` does); chunks of at most 1 MiB
+(more only when one block is), zstd, lz4 or uncompressed, each followed by its message indexes;
+summary with schemas, channels, statistics, chunk, attachment and metadata indexes and summary
+offsets; summary CRC.
 
 zstd level :data:`ZSTD_LEVEL` = -2 (one of zstd's fast levels), not mcap's 3: on the paper run's
-1 MiB chunks (16.8 MB of records, each level's best of 7 in one process) level 3 takes 30.3 ms
-for 3.39 MB, level 1 19.1 ms for 3.47 MB, level -2 12.1 ms for 3.59 MB, level -3 11.4 ms for
-3.69 MB, lz4 11.4 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level -2 saves 7 ms a run
-against level 1 for 3.4 % more chunk bytes (2.7 % on the 4.5 MB file, whose message indexes are
-not compressed); a sweep chooses another with ``bag_zstd_level``.
+1 MiB chunks (16.8 MB of records, each level's best of 7 in one process) level 3 takes 30.3 ms for
+3.39 MB, level 1 19.1 ms for 3.47 MB, level -2 12.1 ms for 3.59 MB, level -3 11.4 ms for 3.69 MB,
+lz4 11.4 ms for 4.36 MB (benchmarks/RESULTS_sweep.md). Level -2 saves 7 ms a run against level 1
+for 3.4 % more chunk bytes (2.7 % on the 4.5 MB file, whose message indexes are not compressed); a
+sweep chooses another with ``bag_zstd_level``.
 
 Interface: ``write_block``/``write_many``/``close`` as :class:`~.process.BagWriterProcess`, one
-``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk when it reaches
-``chunk_size``). Failure semantics as ``BagWriter``: the path must not exist; any I/O error
-(disk full, EIO) raises :class:`~.writer.BagWriteError`, the file is cut back to its last
-complete record (:func:`.chunk_file.cut_back`: readable by a streaming reader, ``mcap recover``
-finishes it) and later writes raise again.
+``.mcap`` file, no rotation and no time-driven flush (a chunk goes to disk before a block that
+would take it past ``chunk_size``, or when one block fills it). Failure semantics as ``BagWriter``:
+the path must not exist; any I/O error (disk full, EIO) raises :class:`~.writer.BagWriteError`, the
+file is cut back to its last complete record (:func:`.chunk_file.cut_back`: readable by a streaming
+reader, ``mcap recover`` finishes it) and later writes raise again.
 """
 
 from __future__ import annotations
