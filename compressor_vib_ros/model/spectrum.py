@@ -138,6 +138,7 @@ class SpectrumAnalyzer:
         n = settings.length
         self._hop, self._span = settings.hop, settings.span
         self._window = signal.get_window(SCIPY_WINDOWS[settings.window], n, fftbins=True)
+        self._window.setflags(write=False)
         s1, s2 = float(self._window.sum()), float(np.dot(self._window, self._window))
         bins = n // 2 + 1
         self._frequencies = np.arange(bins) * self._fs / n
@@ -153,6 +154,7 @@ class SpectrumAnalyzer:
             self._power_scale = one_sided**2 / s1**2
         else:
             self._power_scale = one_sided / (self._fs * s2)
+        self._power_scale.setflags(write=False)
         self._ring = np.zeros((self._channels, self._span))
         self._work = np.empty((self._channels, n))
         self._acc = np.empty((self._channels, bins))
@@ -222,6 +224,18 @@ class SpectrumAnalyzer:
     def enbw_hz(self) -> float:
         """Equivalent noise bandwidth of the window, ``sample_rate * S2 / S1^2`` [Hz]."""
         return self._enbw
+
+    @property
+    def window(self) -> np.ndarray:
+        """(length,) the periodic window ``w`` each segment is multiplied by (read-only)."""
+        return self._window
+
+    @property
+    def power_scale(self) -> np.ndarray:
+        """(bins,) factor from the segments' mean ``|X_k|^2`` to the squared values (one-sided,
+        per the scaling; read-only).
+        """
+        return self._power_scale
 
     def push(self, samples: np.ndarray):
         """Append a block of samples, ``(n, channels)``, oldest first. O(n).

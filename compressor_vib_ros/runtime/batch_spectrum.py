@@ -21,11 +21,11 @@ instead of 479-500 on the loaded machine (1-minute load 1.85).
 from __future__ import annotations
 
 import numpy as np
-from scipy import fft, signal
+from scipy import fft
 
 from ..model import params
 from ..model._jit import kernel
-from ..model.spectrum import SCIPY_WINDOWS, Spectrum, SpectrumAnalyzer
+from ..model.spectrum import Spectrum, SpectrumAnalyzer
 
 
 class BatchSpectrum:
@@ -36,14 +36,7 @@ class BatchSpectrum:
     def __init__(self, settings: params.SpectrumSettings, sample_rate: float, channels: int = 3):
         self._bins = SpectrumAnalyzer(settings, sample_rate, channels)  # never pushed
         s, n = settings, settings.length
-        self._window = signal.get_window(SCIPY_WINDOWS[s.window], n, fftbins=True)
-        s1, s2 = float(self._window.sum()), float(np.dot(self._window, self._window))
-        one_sided = np.full(n // 2 + 1, 2.0)
-        one_sided[0] = one_sided[-1] = 1.0
-        if s.scaling == 'amplitude':  # as the analyzer: amplitude^2 = (2 |X| / S1)^2
-            power_scale = one_sided**2 / s1**2
-        else:
-            power_scale = one_sided / (float(sample_rate) * s2)
+        self._window = self._bins.window
         a = self._bins
         self._fields = {  # of every Spectrum but its values and end
             'frequencies': a.frequencies,
@@ -56,7 +49,7 @@ class BatchSpectrum:
         }
         self._samples = np.empty((int(channels), 2 * self._bins.span))  # latest, channels first
         self._work = np.empty((int(channels), s.averages, n))  # detrended, windowed segments
-        self._scale = power_scale / s.averages  # the analyzer's order: the scale first
+        self._scale = self._bins.power_scale / s.averages  # the analyzer's order: scale first
         self._used = self._count = 0
 
     @property
