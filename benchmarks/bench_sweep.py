@@ -1,7 +1,9 @@
 """Benchmark of ``compressor-vib sweep`` (issue 13): cost of a run, throughput, scaling.
 
 Part 1, one process, variants interleaved (one of each per repetition, best of N; CPU time of
-the process, which another user's load changes little, and wall time), the paper
+the process, which another user's load changes little, and wall time; and each variant against
+the model alone of its own repetition, median and range, which follows a changing load less
+than the ratio of two bests taken at different moments), the paper
 scenario (18 s simulated, features over 6-10 s), each from the compressor mapping to its result:
 
 * model alone: ``apply_changes`` + ``Plant`` + ``ScenarioRunner`` with no sink;
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -104,8 +107,8 @@ def _bag_variant(spec, run, out: Path):
     return lambda k: one_sweep_run(spec, run, Path(f'{out}_{k}'))
 
 
-def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
-    """Best (CPU, wall) time [s] of each variant over ``repeat`` interleaved repetitions."""
+def per_run(spec, tmp: Path, repeat: int) -> dict[str, list[tuple[float, float]]]:
+    """(CPU, wall) time [s] of each variant in each of ``repeat`` interleaved repetitions."""
     run = spec.runs()[0]
     variants = {
         'model alone': lambda k: model_alone(spec, run),
@@ -128,7 +131,7 @@ def per_run(spec, tmp: Path, repeat: int) -> dict[str, tuple[float, float]]:
     for k in range(repeat):
         for name, fn in variants.items():
             times[name].append(_timed(fn, k))
-    return {name: (min(c for c, _ in t), min(w for _, w in t)) for name, t in times.items()}
+    return times
 
 
 def _accumulate(spent: dict, stage: str, fn):
@@ -194,7 +197,7 @@ def main() -> None:
         tmp = Path(tmp)
         (tmp / 'spec.yaml').write_text(SPEC.format(seeds=list(range(1, args.runs // 2 + 1))))
         spec = load_sweep(tmp / 'spec.yaml')
-        best = per_run(spec, tmp, args.repeat)
+        times = per_run(spec, tmp, args.repeat)
         stages = [
             breakdown(spec, spec.runs()[0], tmp / f'stages_{k}.mcap') for k in range(args.repeat)
         ]
@@ -204,13 +207,19 @@ def main() -> None:
             for i, name in enumerate(BAGS)
         }
         scaling = {(w, b): throughput(spec, tmp, w, b) for b in (False, True) for w in (1, 2)}
-    text = report(best, stages, scaling, sizes, load0, args)
+    text = report(times, stages, scaling, sizes, load0, args)
     print(text)
     if args.out:
         args.out.write_text(text, encoding='utf-8')
 
 
-def report(best, stages, scaling, sizes, load0, args) -> str:
+def _spread(ratios: list[float]) -> str:
+    """``median [lowest, highest]`` of ``ratios``."""
+    return f'{statistics.median(ratios):.2f} [{min(ratios):.2f}, {max(ratios):.2f}]'
+
+
+def report(times, stages, scaling, sizes, load0, args) -> str:
+    best = {name: (min(c for c, _ in t), min(w for _, w in t)) for name, t in times.items()}
     cpu0, wall0 = best['model alone']
     lines = [
         f'# Sweep benchmark ({time.strftime("%Y-%m-%d")}, {machine()})',
@@ -228,6 +237,18 @@ def report(best, stages, scaling, sizes, load0, args) -> str:
     lines += [
         f'| {name} | {c * 1e3:.1f} | {c / cpu0:.2f} | {w * 1e3:.1f} | {w / wall0:.2f} |'
         for name, (c, w) in best.items()
+    ]
+    lines += [
+        '',
+        'The same, per repetition (each variant against the model alone of its own repetition, '
+        'so that both saw about the same load): CPU / model alone, median [lowest, highest] of '
+        f'the {args.repeat} repetitions: '
+        + '; '.join(
+            f'{name} {_spread([c / m for (c, _), (m, _) in zip(t, times["model alone"])])}'
+            for name, t in times.items()
+            if name != 'model alone'
+        )
+        + '.',
     ]
     model = stages['build'] + stages['model']
     lines += [
