@@ -136,14 +136,16 @@ _SENTINEL_NAME = 'sentinel-file-5e0c.mcap'
 
 
 @functools.lru_cache(maxsize=8)
-def _template(topics: tuple[TopicSpec, ...], ros_distro: str) -> str:
+def _template(topics: tuple[TopicSpec, ...], ros_distro: str) -> str | None:
     """:func:`_yaml` of the metadata of a one-file bag of ``topics``, its numbers that vary
     (start, duration, message count, each topic's count) the sentinels ``_SENTINEL + k`` and
-    its file ``_SENTINEL_NAME``: dumped once per process, filled in by :func:`_filled`.
+    its file ``_SENTINEL_NAME``: dumped once per process, filled in by :func:`_filled`. None
+    if the sentinels are not found exactly where they were put (start, duration and count
+    twice, each topic's count once).
     """
     s = _SENTINEL
     counts = range(s + 3, s + 3 + len(topics))
-    return _yaml(
+    text = _yaml(
         bag_metadata(
             [FileFacts(_SENTINEL_NAME, s, s + s + 1, s + 2)],
             list(zip(_represented_topics(topics), counts)),
@@ -151,14 +153,17 @@ def _template(topics: tuple[TopicSpec, ...], ros_distro: str) -> str:
             ros_distro,
         )
     )
+    return text if len(_SENTINELS.findall(text)) == 6 + len(topics) else None
 
 
-def _filled(template: str, meta: dict) -> str | None:
+def _filled(template: str | None, meta: dict) -> str | None:
     """:func:`_yaml` of ``meta`` (a one-file bag's metadata) from its :func:`_template`: the
-    numbers and the file name put in (1.7 ms -> 30 us a record: PyYAML walks 840 scalars
-    of a bag's 7 topics); None when ``meta`` is not of that form or its file name would not
-    be one plain line.
+    numbers and the file name put in (1.7 ms -> 0.07 ms a record: PyYAML resolves each of a
+    bag's 420 scalars twice, in Python); None when there is no template, ``meta`` is not of
+    that form or its file name would not be one line.
     """
+    if template is None:
+        return None
     (f,) = meta['files']
     start, duration = meta['starting_time']['nanoseconds_since_epoch'], meta['duration']
     numbers = [start, duration['nanoseconds'], meta['message_count']]

@@ -226,6 +226,7 @@ def test_metadata_text_from_the_template_is_the_dump(batches, name):
     """
     topics, _ = batches
     template = fast_writer._template(tuple(topics), 'jazzy')
+    assert template is not None and fast_writer._SENTINEL_NAME in template
     nodes = fast_writer._represented_topics(tuple(topics))
     rng = np.random.default_rng(2)
     for count in (0, 1, 36001):
