@@ -374,15 +374,16 @@ def order_amplitudes(samples: np.ndarray, crank_angle: np.ndarray, orders=(1, 2,
     i = int(np.searchsorted(theta, theta_a, side='right'))  # theta[i-1] <= theta_a < theta[i]
     frac = (theta_a - theta[i - 1]) / (theta[i] - theta[i - 1])
     y_a = y[i - 1] + frac * (y[i] - y[i - 1])
+    nodes = np.concatenate([[0.0], theta[i:] - theta_a])
+    values = np.vstack([y_a[np.newaxis, :], y[i:]])
+    weights = _trapezoid_weights(nodes)
+    total = 2.0 * math.pi * revolutions
     if (k == np.round(k)).all() and k.max() <= 16:
         sums = np.empty((int(k.max()), y.shape[1]), complex)
-        _whole_order_sums(theta[i:] - theta_a, y_a, y[i:], 2.0 * math.pi * revolutions, sums)
+        _whole_order_sums(nodes, weights, values, total, sums)
         sums = sums[k.astype(int) - 1]
     else:
-        nodes = np.concatenate([[0.0], theta[i:] - theta_a])
-        values = np.vstack([y_a[np.newaxis, :], y[i:]])
-        weights = _trapezoid_weights(nodes)
-        values = values - (weights @ values) / (2.0 * math.pi * revolutions)
+        values = values - (weights @ values) / total
         sums = (np.exp(-1j * np.outer(k, nodes)) * weights) @ values
     out[:] = np.abs(sums) / (math.pi * revolutions)
     return out
@@ -398,38 +399,31 @@ def _trapezoid_weights(nodes: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def _whole_order_sums(nodes, y_a, y, total, out) -> None:
-    """``out[k-1, c] = integral (y_c - m_c) exp(-i k theta) dtheta`` for ``k = 1 .. len(out)``
-    by the trapezoidal rule on the nodes ``0, nodes[0], nodes[1], ...`` [rad] with the values
-    ``y_a, y[0], y[1], ...``; ``m_c`` is the angle-mean over ``total`` [rad].
+def _whole_order_sums(nodes, weights, values, total, out) -> None:
+    """``out[k-1, c] = sum_j weights[j] (values[j, c] - m_c) exp(-i k nodes[j])`` for
+    ``k = 1 .. len(out)``: the trapezoidal rule of ``(y_c - m_c) exp(-i k theta)`` on the nodes
+    [rad], ``m_c = sum_j weights[j] values[j, c] / total`` the angle-mean over ``total`` [rad].
 
     Two passes over the samples (the mean, then the sums), ``exp(-i k theta)`` as powers of
     ``exp(-i theta)``: one cosine and sine per sample, each power one rounding more (``k eps``
     relative for order ``k``, as small as the rounding of ``k theta`` in the direct form).
-    Compiled: the NumPy version (weights, phasor matrix, a complex matrix product) took 200 us
-    for 2000 samples.
+    Compiled: the NumPy version (phasor matrix, a complex matrix product) took 200 us for 2000
+    samples.
     """
-    n, channels, orders = y.shape[0], y.shape[1], out.shape[0]
-    weights = np.empty(n + 1)
-    before = 0.0
-    for j in range(n + 1):  # node j's weight: half of the gaps on either side
-        after = (nodes[j] - (nodes[j - 1] if j else 0.0)) / 2.0 if j < n else 0.0
-        weights[j] = after + before
-        before = after
-    mean = weights[0] * y_a
+    n, channels, orders = values.shape[0], values.shape[1], out.shape[0]
+    mean = np.zeros(channels)
     for j in range(n):
         for c in range(channels):
-            mean[c] += weights[j + 1] * y[j, c]
+            mean[c] += weights[j] * values[j, c]
     mean /= total
     re = np.zeros((orders, channels))
     im = np.zeros((orders, channels))
-    for j in range(n + 1):
-        theta = nodes[j - 1] if j else 0.0
-        cos1, sin1 = math.cos(theta), -math.sin(theta)
+    for j in range(n):
+        cos1, sin1 = math.cos(nodes[j]), -math.sin(nodes[j])
         cos_k, sin_k = cos1, sin1
         for k in range(orders):
             for c in range(channels):
-                wv = weights[j] * ((y[j - 1, c] if j else y_a[c]) - mean[c])
+                wv = weights[j] * (values[j, c] - mean[c])
                 re[k, c] += wv * cos_k
                 im[k, c] += wv * sin_k
             cos_k, sin_k = cos_k * cos1 - sin_k * sin1, cos_k * sin1 + sin_k * cos1
