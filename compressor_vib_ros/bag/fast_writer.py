@@ -218,7 +218,6 @@ class ChunkWriter:
         self._ros_distro = os.environ.get('ROS_DISTRO', 'jazzy')
         self._last = {name: 0 for name in self._channels}
         self._records = ChunkRecords()
-        self._incoming = 0  # messages of a block whose chunk is being made room for
         self._error: BagWriteError | None = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -245,8 +244,9 @@ class ChunkWriter:
     def write_block(self, batches: Sequence[tuple[str, Sequence[int], Sequence]]) -> None:
         """Record the messages of one block of time, several topics, in log-time order.
 
-        :param batches: ``(topic, log times [ns], payloads)``; payloads are CDR bytes objects
-            or one ``(n, size)`` uint8 array (``ros.fast_cdr.Rows``); each topic's times must
+        :param batches: ``(topic, log times [ns], payloads)``; payloads are CDR bytes objects,
+            one ``(n, size)`` uint8 array (``ros.fast_cdr.Rows``) or rows that fill themselves
+            (``ros.fast_cdr.FilledRows``, see ``ChunkRecords.add``); each topic's times must
             be non-decreasing and not precede its previous message (a topic may come in
             several batches, in order).
         :raises ValueError: an unknown topic or bad times (nothing of the block is written).
@@ -261,7 +261,7 @@ class ChunkWriter:
         self._refuse_if_stopped()
         last, framed, incoming = dict(self._last), [], 0
         for topic, times, payloads in batches:
-            times = self._checked(topic, times, payloads, last[topic] if topic in last else None)
+            times = self._checked(topic, times, payloads, last.get(topic))
             if len(times):
                 framed.append((self._channels[topic].id, times, payloads))
                 last[topic] = int(times[-1])
@@ -269,9 +269,7 @@ class ChunkWriter:
         if not framed:
             return
         if self._records.count and self._open_bytes + incoming > self._chunk_size:
-            self._incoming = sum(len(t) for _, t, _ in framed)  # lost too if this write fails
-            self._guarded(self._write_chunk)
-            self._incoming = 0
+            self._guarded(self._write_chunk, also_lost=sum(len(t) for _, t, _ in framed))
         self._records.add(framed)
         self._last = last
         if self._open_bytes >= self._chunk_size:
@@ -377,16 +375,18 @@ class ChunkWriter:
 
     # --- errors ---------------------------------------------------------------------------------
 
-    def _guarded(self, action, *args):
-        """Run an I/O action; an OSError stops the writer (see :meth:`_fail`)."""
+    def _guarded(self, action, also_lost: int = 0):
+        """Run an I/O action; an OSError stops the writer (see :meth:`_fail`), ``also_lost``
+        messages not yet added counted as lost with the open chunk's.
+        """
         try:
-            return action(*args)
+            return action()
         except OSError as err:
-            self._fail(err)
+            self._fail(err, also_lost)
 
-    def _fail(self, err: OSError) -> None:
+    def _fail(self, err: OSError, also_lost: int = 0) -> None:
         """Cut the file back to its last complete record, stop, raise BagWriteError."""
-        lost = self._records.count + self._file.pending_messages + self._incoming
+        lost = self._records.count + self._file.pending_messages + also_lost
         self._records.clear()
         if self._stream is not None:
             try:

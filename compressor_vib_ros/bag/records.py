@@ -153,7 +153,7 @@ def message_indexes(
     (log time, offset in the uncompressed chunk) of its messages in record order: the records'
     bytes back to back, each channel's record offset in them and its message count. One
     compiled pass (:func:`_index_records`) instead of a stable sort by channel, a split and a
-    structured array per channel (90 -> 10 us a paper-run chunk, 7 channels, 3300 messages).
+    structured array per channel (86 -> 37 us a paper-run chunk, 7 channels, 3300 messages).
     """
     counts = np.bincount(channels.astype(np.int64)) if len(channels) else np.zeros(0, np.int64)
     ids = np.flatnonzero(counts)
