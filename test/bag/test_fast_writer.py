@@ -41,11 +41,18 @@ def calls(comp):
     call: a list of ``(topic, times, payloads)`` per call of the write function (one block, or
     one command).
     """
+    return _run_calls(comp, 1)
+
+
+def _run_calls(comp, group: int, monitor: MonitorSettings = MonitorSettings()):
+    """The topics and write calls of the ``calls`` run recorded ``group`` blocks a call, with
+    ``monitor``'s periods.
+    """
     scenario = parse_scenario(
         {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
     )
     runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
-    recording = Recording(runner.plant)
+    recording = Recording(runner.plant, monitor=monitor)
     out = []
     record(
         runner,
@@ -53,7 +60,7 @@ def calls(comp):
         lambda batches: out.append(
             [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
         ),
-        group=1,
+        group=group,
     )
     return topic_specs(recording), out
 
@@ -155,26 +162,6 @@ def test_yaml_text_is_bag_writers(batches, tmp_path):
         assert closing == dump_yaml(meta) and closing != opening
 
 
-def _run_calls(comp, group: int) -> list:
-    """The write calls of the ``calls`` run, ``/diagnostics`` every 0.5 s, recorded ``group``
-    blocks a call.
-    """
-    scenario = parse_scenario(
-        {'duration': 1.5, 'events': [{'at': 0.0, 'motor': True, '__line__': 1}]}, 'test'
-    )
-    runner = ScenarioRunner(Plant(comp, seed=3), scenario, None)
-    out = []
-    record(
-        runner,
-        Recording(runner.plant, monitor=MonitorSettings(diagnostics_period=0.5)),
-        lambda batches: out.append(
-            [(absolute(b.topic), b.stamps_ns, b.payloads) for b in batches]
-        ),
-        group=group,
-    )
-    return out
-
-
 def _file_order(path) -> list:
     """(topic, log time, message) of every message in the order of the file's records; the
     message decoded by rclpy (it leaves the CDR padding of the messages it serialises, commands
@@ -192,11 +179,13 @@ def test_blocks_recorded_in_groups_give_the_same_records(tmp_path, comp, calls, 
     """simulate.record hands the writer several blocks a call (streams as one batch per topic,
     each block's spectrum and diagnostics as they came, commands after the blocks before
     them): the file holds the same messages in the same order as one block a call, and no
-    chunk is larger than chunk_size (the writer writes the open chunk before a block that
-    would take it past that).
+    chunk holds more than its largest call (plus the schemas and channels of the first): the
+    writer writes the open chunk before a block that would take it past chunk_size (here
+    256 KiB, less than a call of three blocks).
     """
     topics, _ = calls
-    single, grouped = _run_calls(comp, 1), _run_calls(comp, group)
+    every_half_second = MonitorSettings(diagnostics_period=0.5)
+    single, grouped = (_run_calls(comp, g, every_half_second)[1] for g in (1, group))
     assert len(grouped) < len(single) - 2
     assert any(sum(topic == '/diagnostics' for topic, _, _ in c) > 1 for c in grouped)
     paths = []
